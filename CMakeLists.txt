@@ -1,0 +1,44 @@
+cmake_minimum_required(VERSION 3.25)
+project(cobsp VERSION 0.1.0 LANGUAGES C CXX)
+
+# Cooperative belief space planning: see README.md and docs/.
+
+option(COBSP_WITH_DDS "Build the DDS transport, the IDL types and the services" ON)
+option(COBSP_WARNINGS_AS_ERRORS "Treat warnings in cobsp's own code as errors" OFF)
+option(COBSP_BUILD_TESTS "Build the tests" ON)
+option(COBSP_BUILD_BENCHMARKS "Build the benchmarks" ON)
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
+include(CobspTargets)
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(Threads REQUIRED)
+
+if(COBSP_WITH_DDS)
+  find_package(fastcdr REQUIRED)
+  find_package(fastrtps REQUIRED)
+  find_package(CycloneDDS REQUIRED)
+  find_program(COBSP_FASTDDSGEN fastddsgen REQUIRED)
+  add_subdirectory(idl)
+endif()
+
+add_subdirectory(common)
+
+if(COBSP_WITH_DDS)
+  add_subdirectory(services)
+endif()
+
+if(COBSP_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  add_subdirectory(tests)
+endif()
+
+if(COBSP_BUILD_BENCHMARKS AND COBSP_WITH_DDS)
+  find_package(benchmark REQUIRED)
+  add_subdirectory(bench)
+endif()

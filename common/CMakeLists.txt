@@ -1,0 +1,32 @@
+# The domain library. Only common/transport/{fastdds,cyclone} include vendor
+# headers; everything else builds and tests with COBSP_WITH_DDS=OFF.
+add_library(cobsp_core core/status.cpp)
+target_include_directories(cobsp_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+cobsp_configure_target(cobsp_core)
+
+add_library(cobsp_msg msg/messages.cpp msg/validate.cpp)
+target_link_libraries(cobsp_msg PUBLIC cobsp_core Eigen3::Eigen)
+cobsp_configure_target(cobsp_msg)
+
+if(COBSP_WITH_DDS)
+  add_library(cobsp_transport_fastdds STATIC
+    transport/fastdds/fastdds_convert.cpp
+    transport/fastdds/fastdds_participant.cpp)
+  target_link_libraries(cobsp_transport_fastdds PRIVATE cobsp_idl_fastdds PUBLIC cobsp_msg)
+  cobsp_configure_target(cobsp_transport_fastdds)
+
+  add_library(cobsp_transport_cyclone STATIC
+    transport/cyclone/cyclone_convert.cpp
+    transport/cyclone/cyclone_participant.cpp)
+  target_link_libraries(cobsp_transport_cyclone PRIVATE cobsp_idl_cyclone PUBLIC cobsp_msg)
+  cobsp_configure_target(cobsp_transport_cyclone)
+
+  add_library(cobsp_transport
+    transport/message_set.cpp
+    transport/participant.cpp
+    transport/qos.cpp)
+  target_link_libraries(cobsp_transport
+    PUBLIC cobsp_msg Threads::Threads
+    PRIVATE cobsp_transport_fastdds cobsp_transport_cyclone)
+  cobsp_configure_target(cobsp_transport)
+endif()

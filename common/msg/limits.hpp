@@ -1,0 +1,19 @@
+// Natural bounds of the wire messages (idl/cobsp_messages.idl). The transport
+// converters static_assert that the generated types agree with these.
+#pragma once
+
+#include <cstddef>
+
+namespace cobsp::msg {
+
+inline constexpr std::size_t kStateDim = 15;           // robot state tangent
+inline constexpr std::size_t kMaxOtherRobots = 63;     // cross-covariances
+inline constexpr std::size_t kMaxObservations = 1024;  // per keyframe batch
+inline constexpr std::size_t kMaxRelativePoses = 63;
+inline constexpr std::size_t kMaxWaypoints = 4096;
+inline constexpr std::size_t kMaxNameLength = 64;
+inline constexpr std::size_t kMaxKnownLandmarks = 65536;
+inline constexpr std::size_t kMaxImuSamples = 4096;
+inline constexpr std::size_t kMaxFeatures = 4096;
+
+}  // namespace cobsp::msg

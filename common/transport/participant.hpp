@@ -1,0 +1,232 @@
+// Middleware-neutral publish/subscribe over the domain message types.
+//
+//   auto p = Participant::create({.backend = Backend::kCycloneDds});
+//   auto pub = p.value()->create_publisher<msg::Belief>("cobsp/belief",
+//                                                      QosProfile::kBeliefState);
+//   Status s = pub->write(belief);
+//
+// The backend (Fast DDS or Cyclone DDS) is chosen at run time; both speak the
+// same IDL types on the wire and interoperate. Every sample is validated
+// before it is written and after it is received: a malformed sample is
+// refused with a message and counted, and the subscriber keeps receiving.
+#pragma once
+
+#include <chrono>
+#include <condition_variable>
+#include <cstdint>
+#include <deque>
+#include <functional>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <string_view>
+#include <unordered_map>
+#include <vector>
+
+#include "core/status.hpp"
+#include "msg/validate.hpp"
+#include "transport/message_set.hpp"
+#include "transport/qos.hpp"
+
+namespace cobsp::transport {
+
+enum class Backend : std::uint8_t { kFastDds, kCycloneDds };
+std::string_view to_string(Backend backend);
+// "fastdds" or "cyclonedds".
+Result<Backend> parse_backend(std::string_view name);
+
+// Where DDS traffic may go. The default keeps everything on this host.
+struct NetworkOptions {
+  enum class Scope : std::uint8_t {
+    kLocalhost,     // loopback (and Fast DDS shared memory) only
+    kUnicastPeers,  // one interface, discovery by unicast to listed peers
+    kVendorProfile, // a vendor XML file from deploy/dds (explicit cross-host)
+  };
+  Scope scope = Scope::kLocalhost;
+  std::string interface_address;   // kUnicastPeers: IPv4 of the interface
+  std::vector<std::string> peers;  // kUnicastPeers: IPv4 of peer hosts
+  std::string vendor_profile;      // kVendorProfile: path to the XML file
+  Status validate() const;
+};
+
+struct ParticipantOptions {
+  Backend backend = Backend::kFastDds;
+  std::uint32_t domain_id = 0;  // DDS domain, 0..232 (RTPS port mapping)
+  std::string name = "cobsp";
+  NetworkOptions network;
+  Status validate() const;
+};
+
+struct SubscriberStats {
+  std::uint64_t received = 0;            // samples the middleware handed over
+  std::uint64_t delivered = 0;           // passed every check
+  std::uint64_t rejected_malformed = 0;  // conversion or validation failed
+  std::uint64_t rejected_replay = 0;     // seq not after the key's last one
+  std::uint64_t dropped_queue_full = 0;  // take() not called often enough
+  std::uint64_t deadline_missed = 0;     // QoS deadline missed (wall clock)
+  std::string last_error;                // message of the last rejection
+};
+
+namespace detail {
+
+class WriterPort {
+ public:
+  virtual ~WriterPort() = default;
+  virtual Status write(MessageRef message) = 0;
+  virtual int matched_readers() const = 0;
+};
+
+class ReaderPort {
+ public:
+  virtual ~ReaderPort() = default;
+  virtual int matched_writers() const = 0;
+};
+
+// What a backend hands every received sample to: the converted message or
+// the reason it could not be converted.
+class SampleSink {
+ public:
+  virtual ~SampleSink() = default;
+  virtual void on_sample(Result<AnyMessage> sample) = 0;
+  virtual void on_deadline_missed(std::uint64_t total_count) = 0;
+};
+
+// Validation, replay refusal, counters, and delivery (callback or queue):
+// the part of a subscriber that is the same for every backend and type.
+class ReaderCore final : public SampleSink {
+ public:
+  using Callback = std::function<void(const AnyMessage&)>;
+  ReaderCore(std::size_t type_index, std::string topic, Callback callback);
+
+  void on_sample(Result<AnyMessage> sample) override;
+  void on_deadline_missed(std::uint64_t total_count) override;
+
+  std::vector<AnyMessage> take();
+  bool wait_for_queued(std::size_t count, std::chrono::milliseconds timeout);
+  SubscriberStats stats() const;
+
+  static constexpr std::size_t kMaxQueued = 1 << 16;
+
+ private:
+  void reject(std::uint64_t SubscriberStats::*counter, const Status& why);
+
+  const std::size_t type_index_;
+  const std::string topic_;
+  const Callback callback_;
+  mutable std::mutex mutex_;
+  std::condition_variable queued_cv_;
+  std::mutex callback_mutex_;  // callbacks of one subscriber never overlap
+  std::deque<AnyMessage> queue_;
+  std::unordered_map<std::uint32_t, std::uint64_t> last_seq_;
+  SubscriberStats stats_;
+};
+
+bool wait_until(const std::function<bool()>& condition,
+                std::chrono::milliseconds timeout);
+
+}  // namespace detail
+
+template <Message T>
+class Publisher {
+ public:
+  // Validates, converts and writes. An invalid message is not sent.
+  Status write(const T& message) {
+    if (Status s = msg::validate(message); !s) {
+      return s.with_context("not published on '" + topic_ + "'");
+    }
+    return port_->write(MessageRef(&message));
+  }
+  int matched_subscribers() const { return port_->matched_readers(); }
+  bool wait_for_subscribers(int count, std::chrono::milliseconds timeout) const {
+    return detail::wait_until(
+        [&] { return port_->matched_readers() >= count; }, timeout);
+  }
+  const std::string& topic() const { return topic_; }
+
+ private:
+  friend class Participant;
+  Publisher(std::string topic, std::unique_ptr<detail::WriterPort> port)
+      : topic_(std::move(topic)), port_(std::move(port)) {}
+  std::string topic_;
+  std::unique_ptr<detail::WriterPort> port_;
+};
+
+template <Message T>
+class Subscriber {
+ public:
+  // Called on a middleware thread, never concurrently for one subscriber.
+  // It may publish, but should not block for long.
+  using Callback = std::function<void(const T&)>;
+
+  // Samples received since the last take (subscribers without a callback).
+  std::vector<T> take() {
+    std::vector<T> out;
+    for (AnyMessage& m : core_->take()) out.push_back(std::get<T>(std::move(m)));
+    return out;
+  }
+  // Waits until at least `count` samples are queued for take().
+  bool wait_for_samples(std::size_t count, std::chrono::milliseconds timeout) {
+    return core_->wait_for_queued(count, timeout);
+  }
+  SubscriberStats stats() const { return core_->stats(); }
+  int matched_publishers() const { return port_->matched_writers(); }
+  bool wait_for_publishers(int count, std::chrono::milliseconds timeout) const {
+    return detail::wait_until(
+        [&] { return port_->matched_writers() >= count; }, timeout);
+  }
+
+ private:
+  friend class Participant;
+  Subscriber(std::unique_ptr<detail::ReaderCore> core)
+      : core_(std::move(core)) {}
+  // Declared in this order so the port (and its callbacks) goes first.
+  std::unique_ptr<detail::ReaderCore> core_;
+  std::unique_ptr<detail::ReaderPort> port_;
+};
+
+class Participant {
+ public:
+  static Result<std::unique_ptr<Participant>> create(
+      const ParticipantOptions& options);
+  virtual ~Participant() = default;
+  virtual Backend backend() const = 0;
+
+  template <Message T>
+  Result<Publisher<T>> create_publisher(const std::string& topic,
+                                        QosProfile profile) {
+    auto port = open_writer(kMessageIndex<T>, topic, qos_settings(profile));
+    if (!port) return port.status();
+    return Publisher<T>(topic, std::move(port).value());
+  }
+
+  template <Message T>
+  Result<Subscriber<T>> create_subscriber(const std::string& topic,
+                                          QosProfile profile,
+                                          typename Subscriber<T>::Callback
+                                              callback = {}) {
+    detail::ReaderCore::Callback erased;
+    if (callback) {
+      erased = [cb = std::move(callback)](const AnyMessage& m) {
+        cb(std::get<T>(m));
+      };
+    }
+    auto core = std::make_unique<detail::ReaderCore>(kMessageIndex<T>, topic,
+                                                     std::move(erased));
+    auto port =
+        open_reader(kMessageIndex<T>, topic, qos_settings(profile), core.get());
+    if (!port) return port.status();
+    Subscriber<T> sub(std::move(core));
+    sub.port_ = std::move(port).value();
+    return sub;
+  }
+
+ protected:
+  virtual Result<std::unique_ptr<detail::WriterPort>> open_writer(
+      std::size_t type_index, const std::string& topic,
+      const QosSettings& qos) = 0;
+  virtual Result<std::unique_ptr<detail::ReaderPort>> open_reader(
+      std::size_t type_index, const std::string& topic, const QosSettings& qos,
+      detail::SampleSink* sink) = 0;
+};
+
+}  // namespace cobsp::transport

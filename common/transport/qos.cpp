@@ -1,0 +1,64 @@
+#include "transport/qos.hpp"
+
+namespace cobsp::transport {
+
+using std::chrono::milliseconds;
+
+QosSettings qos_settings(QosProfile profile) {
+  QosSettings q;
+  switch (profile) {
+    case QosProfile::kSensorStream:
+      // Every sample matters for pre-integration, but a reader that joins
+      // late has no use for old raw data: reliable, volatile, deep.
+      q.reliability = Reliability::kReliable;
+      q.durability = Durability::kVolatile;
+      q.depth = 256;
+      return q;
+    case QosProfile::kMeasurementLog:
+      // Factors are added once each by every estimator; a late joiner must
+      // rebuild the whole graph, so the durable history is deep.
+      q.reliability = Reliability::kReliable;
+      q.durability = Durability::kTransientLocal;
+      q.depth = 4096;
+      return q;
+    case QosProfile::kBeliefState:
+      // Consumers need the newest belief only. Keyframes come at ~1 Hz:
+      // a deadline of two periods flags a stalled estimator.
+      q.reliability = Reliability::kReliable;
+      q.durability = Durability::kTransientLocal;
+      q.depth = 1;
+      q.deadline = milliseconds(2000);
+      q.liveliness_lease = milliseconds(3000);
+      return q;
+    case QosProfile::kPlanCommand:
+      q.reliability = Reliability::kReliable;
+      q.durability = Durability::kTransientLocal;
+      q.depth = 1;
+      return q;
+    case QosProfile::kConfiguration:
+      q.reliability = Reliability::kReliable;
+      q.durability = Durability::kTransientLocal;
+      q.depth = 1;
+      return q;
+    case QosProfile::kGroundTruth:
+      q.reliability = Reliability::kReliable;
+      q.durability = Durability::kVolatile;
+      q.depth = 64;
+      return q;
+  }
+  return q;
+}
+
+std::string_view to_string(QosProfile profile) {
+  switch (profile) {
+    case QosProfile::kSensorStream: return "sensor_stream";
+    case QosProfile::kMeasurementLog: return "measurement_log";
+    case QosProfile::kBeliefState: return "belief_state";
+    case QosProfile::kPlanCommand: return "plan_command";
+    case QosProfile::kConfiguration: return "configuration";
+    case QosProfile::kGroundTruth: return "ground_truth";
+  }
+  return "unknown";
+}
+
+}  // namespace cobsp::transport

@@ -1,0 +1,4 @@
+idlc_generate(TARGET cobsp_idl_cyclone_gen FILES ${COBSP_IDL})
+add_library(cobsp_idl_cyclone STATIC)
+target_link_libraries(cobsp_idl_cyclone PUBLIC cobsp_idl_cyclone_gen CycloneDDS::ddsc)
+set_target_properties(cobsp_idl_cyclone PROPERTIES POSITION_INDEPENDENT_CODE ON)
