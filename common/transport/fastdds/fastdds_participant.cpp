@@ -23,6 +23,7 @@
 
 #include "cobsp_messagesPubSubTypes.h"
 #include "transport/backends.hpp"
+#include "transport/fastdds/fastdds_config.hpp"
 #include "transport/fastdds/fastdds_convert.hpp"
 
 namespace cobsp::transport {
@@ -86,28 +87,6 @@ eprosima::fastrtps::Duration_t to_duration(std::chrono::nanoseconds ns) {
   const auto count = ns.count();
   return eprosima::fastrtps::Duration_t(static_cast<std::int32_t>(count / 1000000000),
                          static_cast<std::uint32_t>(count % 1000000000));
-}
-
-template <class Qos>
-void apply_common(const QosSettings& q, Qos& qos) {
-  qos.reliability().kind = q.reliability == Reliability::kReliable
-                               ? dds::RELIABLE_RELIABILITY_QOS
-                               : dds::BEST_EFFORT_RELIABILITY_QOS;
-  qos.durability().kind = q.durability == Durability::kTransientLocal
-                              ? dds::TRANSIENT_LOCAL_DURABILITY_QOS
-                              : dds::VOLATILE_DURABILITY_QOS;
-  qos.history().kind = dds::KEEP_LAST_HISTORY_QOS;
-  qos.history().depth = q.depth;
-  qos.resource_limits().max_instances = q.max_instances;
-  qos.resource_limits().max_samples_per_instance = q.depth;
-  qos.resource_limits().max_samples = q.depth * q.max_instances;
-  if (q.deadline) qos.deadline().period = to_duration(*q.deadline);
-  if (q.liveliness_lease) {
-    qos.liveliness().kind = dds::AUTOMATIC_LIVELINESS_QOS;
-    qos.liveliness().lease_duration = to_duration(*q.liveliness_lease);
-    qos.liveliness().announcement_period =
-        to_duration(*q.liveliness_lease / 3);
-  }
 }
 
 // Entities of one participant, shared by its ports so that a publisher or
@@ -270,8 +249,12 @@ class FastDdsParticipant final : public Participant {
     auto t = domain_->topic<T>(topic);
     if (!t) return t.status();
     dds::DataWriterQos qos = dds::DATAWRITER_QOS_DEFAULT;
-    apply_common(q, qos);
+    fastdds::apply_qos(q, qos);
     qos.publish_mode().kind = dds::SYNCHRONOUS_PUBLISH_MODE;
+    // A Cyclone reader that missed the first heartbeat waits for the next
+    // one before it asks for data; Fast DDS's default period is 3 s.
+    qos.reliable_writer_qos().times.heartbeatPeriod =
+        eprosima::fastrtps::Duration_t(0, 100000000);
     dds::DataWriter* writer = domain_->publisher->create_datawriter(*t, qos);
     if (Status s = created(writer, "create writer on '" + topic + "'"); !s) {
       return s;
@@ -286,7 +269,7 @@ class FastDdsParticipant final : public Participant {
     auto t = domain_->topic<T>(topic);
     if (!t) return t.status();
     dds::DataReaderQos qos = dds::DATAREADER_QOS_DEFAULT;
-    apply_common(q, qos);
+    fastdds::apply_qos(q, qos);
     auto port = std::make_unique<FastReaderPort<T>>(domain_, sink);
     dds::DataReader* reader = domain_->subscriber->create_datareader(
         *t, qos, port.get(), dds::StatusMask::all());
@@ -300,8 +283,35 @@ class FastDdsParticipant final : public Participant {
   std::shared_ptr<FastDomain> domain_;
 };
 
+}  // namespace
+
+namespace fastdds {
+namespace {
+template <class Qos>
+void apply_endpoint_qos(const QosSettings& q, Qos& qos) {
+  qos.reliability().kind = q.reliability == Reliability::kReliable
+                               ? dds::RELIABLE_RELIABILITY_QOS
+                               : dds::BEST_EFFORT_RELIABILITY_QOS;
+  qos.durability().kind = q.durability == Durability::kTransientLocal
+                              ? dds::TRANSIENT_LOCAL_DURABILITY_QOS
+                              : dds::VOLATILE_DURABILITY_QOS;
+  qos.history().kind = dds::KEEP_LAST_HISTORY_QOS;
+  qos.history().depth = q.depth;
+  qos.resource_limits().max_instances = q.max_instances;
+  qos.resource_limits().max_samples_per_instance = q.depth;
+  qos.resource_limits().max_samples = q.depth * q.max_instances;
+  if (q.deadline) qos.deadline().period = to_duration(*q.deadline);
+  if (q.liveliness_lease) {
+    qos.liveliness().kind = dds::AUTOMATIC_LIVELINESS_QOS;
+    qos.liveliness().lease_duration = to_duration(*q.liveliness_lease);
+    qos.liveliness().announcement_period =
+        to_duration(*q.liveliness_lease / 3);
+  }
+}
+
+
 Result<rtps_legacy::Locator_t> ipv4_locator(const std::string& address,
-                                     std::uint32_t port) {
+                                            std::uint32_t port) {
   rtps_legacy::Locator_t locator;
   locator.kind = LOCATOR_KIND_UDPv4;
   if (!eprosima::fastrtps::rtps::IPLocator::setIPv4(locator, address)) {
@@ -310,10 +320,18 @@ Result<rtps_legacy::Locator_t> ipv4_locator(const std::string& address,
   locator.port = port;
   return locator;
 }
+}  // namespace
+
+void apply_qos(const QosSettings& q, dds::DataWriterQos& qos) {
+  apply_endpoint_qos(q, qos);
+}
+void apply_qos(const QosSettings& q, dds::DataReaderQos& qos) {
+  apply_endpoint_qos(q, qos);
+}
 
 // Localhost or unicast-peer scope: only the named interface, no multicast,
 // discovery by unicast to the peers (participant ids 0..31 on each).
-Result<dds::DomainParticipantQos> unicast_qos(const ParticipantOptions& o) {
+Result<dds::DomainParticipantQos> participant_qos(const ParticipantOptions& o) {
   dds::DomainParticipantQos qos = dds::PARTICIPANT_QOS_DEFAULT;
   qos.name(o.name);
   const bool localhost = o.network.scope == NetworkOptions::Scope::kLocalhost;
@@ -327,9 +345,12 @@ Result<dds::DomainParticipantQos> unicast_qos(const ParticipantOptions& o) {
   auto udp = std::make_shared<rtps::UDPv4TransportDescriptor>();
   udp->interfaceWhiteList = {interface};
   udp->maxInitialPeersRange = kMaxParticipantsPerHost;
-  // Shared memory stays on this host; it never reaches the network.
-  transport.user_transports.push_back(
-      std::make_shared<rtps::SharedMemTransportDescriptor>());
+  if (localhost) {
+    // Shared memory between processes of this host. Not in the peer scope,
+    // where every byte is to cross the named interface.
+    transport.user_transports.push_back(
+        std::make_shared<rtps::SharedMemTransportDescriptor>());
+  }
   transport.user_transports.push_back(udp);
 
   auto& builtin = qos.wire_protocol().builtin;
@@ -361,11 +382,11 @@ void configure_library_once() {
   });
 }
 
-}  // namespace
+}  // namespace fastdds
 
 Result<std::unique_ptr<Participant>> make_fastdds_participant(
     const ParticipantOptions& options) {
-  configure_library_once();
+  fastdds::configure_library_once();
   auto* factory = dds::DomainParticipantFactory::get_instance();
   dds::DomainParticipantQos qos;
   if (options.network.scope == NetworkOptions::Scope::kVendorProfile) {
@@ -384,7 +405,7 @@ Result<std::unique_ptr<Participant>> make_fastdds_participant(
     }
     qos.name(options.name);
   } else {
-    auto built = unicast_qos(options);
+    auto built = fastdds::participant_qos(options);
     if (!built) return built.status();
     qos = std::move(built).value();
   }

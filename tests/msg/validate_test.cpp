@@ -1,0 +1,120 @@
+#include "msg/validate.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+
+#include "msg/limits.hpp"
+#include "sample_messages.hpp"
+
+namespace cobsp::msg {
+namespace {
+
+using testing::SampleSize;
+
+void expect_refused(const Status& s, const std::string& fragment) {
+  EXPECT_FALSE(s) << "accepted, expected refusal mentioning: " << fragment;
+  EXPECT_NE(s.message().find(fragment), std::string::npos) << s.message();
+}
+
+TEST(Validate, GeneratedSamplesOfEverySizeAreValid) {
+  for (SampleSize size :
+       {SampleSize::kEmpty, SampleSize::kTypical, SampleSize::kMaximal}) {
+    EXPECT_TRUE(validate(testing::make_belief(1, 1, size)));
+    EXPECT_TRUE(validate(testing::make_batch(1, 1, size)));
+    EXPECT_TRUE(validate(testing::make_plan(1, 1, size)));
+    EXPECT_TRUE(validate(testing::make_team_member(1, size)));
+    EXPECT_TRUE(validate(testing::make_known_region(1, size)));
+    EXPECT_TRUE(validate(testing::make_imu_samples(1, 1, size)));
+    EXPECT_TRUE(validate(testing::make_camera_frame(1, 1, size)));
+  }
+}
+
+TEST(Validate, BeliefDefects) {
+  const Belief good = testing::make_belief(4, 1, SampleSize::kTypical);
+  Belief b = good;
+  b.covariance(2, 2) = std::numeric_limits<double>::quiet_NaN();
+  expect_refused(validate(b), "Belief(robot 4).covariance(2,2) is not finite");
+
+  b = good;
+  b.covariance(0, 1) += 0.5;
+  expect_refused(validate(b), "covariance is not symmetric");
+
+  b = good;
+  b.covariance = Matrix15::Identity();
+  b.covariance(5, 5) = -1.0;
+  expect_refused(validate(b), "covariance is not positive semi-definite");
+
+  b = good;
+  b.q_WB.coeffs() *= 1.1;
+  expect_refused(validate(b), "q_WB is not a unit quaternion");
+
+  b = good;
+  b.cross[1].other_robot_id = b.cross[0].other_robot_id;
+  expect_refused(validate(b), "cross[1] repeats robot");
+
+  b = good;
+  b.cross[0].other_robot_id = 4;
+  expect_refused(validate(b), "cross[0] names the belief's own robot");
+
+  b = testing::make_belief(4, 1, SampleSize::kMaximal);
+  b.cross.push_back(b.cross.back());
+  b.cross.back().other_robot_id = 1000;
+  expect_refused(validate(b), "more than its bound 63");
+}
+
+TEST(Validate, PositiveSemiDefiniteIsAcceptedSingularOrNot) {
+  Belief b = testing::make_belief(1, 1, SampleSize::kEmpty);
+  b.covariance.setZero();
+  b.covariance(0, 0) = 4.0;  // rank 1: semi-definite, valid
+  EXPECT_TRUE(validate(b));
+}
+
+TEST(Validate, MeasurementBatchDefects) {
+  const MeasurementBatch good = testing::make_batch(2, 3, SampleSize::kTypical);
+  MeasurementBatch m = good;
+  m.imu.delta_t = 0.0;
+  expect_refused(validate(m), "imu.delta_t must be finite and > 0");
+
+  m = good;
+  m.has_imu = false;
+  m.imu.delta_t = 0.0;  // ignored without IMU
+  EXPECT_TRUE(validate(m));
+
+  m = good;
+  m.observations[7].uv.x() = std::numeric_limits<double>::infinity();
+  expect_refused(validate(m), "observations[7].uv(0,0) is not finite");
+
+  m = good;
+  m.relative_poses[0].other_robot_id = 2;
+  expect_refused(validate(m), "relative_poses[0] names the batch's own robot");
+}
+
+TEST(Validate, OtherMessageDefects) {
+  Plan p = testing::make_plan(1, 1, SampleSize::kTypical);
+  p.waypoints[3].stamp = p.waypoints[2].stamp - 1.0;
+  expect_refused(validate(p), "waypoints[3].stamp goes back in time");
+
+  TeamMember t = testing::make_team_member(1, SampleSize::kTypical);
+  t.name = std::string(kMaxNameLength + 1, 'x');
+  expect_refused(validate(t), "name has 65 elements");
+  t = testing::make_team_member(1, SampleSize::kTypical);
+  t.camera.fx = -400;
+  expect_refused(validate(t), "camera.fx must be finite and > 0");
+
+  KnownRegion r = testing::make_known_region(1, SampleSize::kTypical);
+  r.prior_sigma = 0.0;
+  expect_refused(validate(r), "prior_sigma must be finite and > 0");
+
+  ImuSamples s = testing::make_imu_samples(1, 1, SampleSize::kTypical);
+  s.samples[5].stamp = s.samples[4].stamp;
+  expect_refused(validate(s), "samples[5].stamp is not after the previous one");
+
+  CameraFrame f = testing::make_camera_frame(1, 1, SampleSize::kTypical);
+  f.features.resize(kMaxFeatures + 1);
+  expect_refused(validate(f), "features has 4097 elements");
+}
+
+}  // namespace
+}  // namespace cobsp::msg

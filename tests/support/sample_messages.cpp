@@ -1,0 +1,242 @@
+#include "sample_messages.hpp"
+
+#include <random>
+
+#include "msg/limits.hpp"
+
+namespace cobsp::testing {
+namespace {
+
+// A fixed generator per (type, key, seq) keeps samples reproducible
+// across processes and vendors.
+std::mt19937_64 generator(std::uint64_t type_tag, std::uint64_t key,
+                          std::uint64_t seq) {
+  std::seed_seq s{type_tag, key, seq};
+  return std::mt19937_64(s);
+}
+
+double uniform(std::mt19937_64& g, double lo = -1.0, double hi = 1.0) {
+  return std::uniform_real_distribution<double>(lo, hi)(g);
+}
+
+template <class M>
+M random_matrix(std::mt19937_64& g, double scale = 1.0) {
+  M m;
+  for (Eigen::Index i = 0; i < m.size(); ++i) m.data()[i] = scale * uniform(g);
+  return m;
+}
+
+// A A^T + 1e-3 I: symmetric positive definite, bit-for-bit reproducible.
+template <class M>
+M random_covariance(std::mt19937_64& g) {
+  const M a = random_matrix<M>(g);
+  M c = a * a.transpose();
+  c += 1e-3 * M::Identity();
+  return 0.5 * (c + c.transpose());
+}
+
+Eigen::Quaterniond random_rotation(std::mt19937_64& g) {
+  Eigen::Quaterniond q(uniform(g), uniform(g), uniform(g), uniform(g));
+  q.normalize();
+  return q;
+}
+
+std::size_t pick(SampleSize size, std::size_t typical, std::size_t maximal) {
+  switch (size) {
+    case SampleSize::kEmpty: return 0;
+    case SampleSize::kTypical: return typical;
+    case SampleSize::kMaximal: return maximal;
+  }
+  return 0;
+}
+
+msg::LandmarkObservation random_observation(std::mt19937_64& g) {
+  msg::LandmarkObservation o;
+  o.landmark_id = g() % 100000;
+  o.uv = {uniform(g, 0, 640), uniform(g, 0, 480)};
+  return o;
+}
+
+}  // namespace
+
+msg::Belief make_belief(std::uint32_t robot, std::uint64_t seq,
+                        SampleSize size) {
+  auto g = generator(1, robot, seq);
+  msg::Belief b;
+  b.robot_id = robot;
+  b.seq = seq;
+  b.stamp = 0.5 * static_cast<double>(seq);
+  b.keyframe = static_cast<std::uint32_t>(seq);
+  b.p_WB = random_matrix<Eigen::Vector3d>(g, 100.0);
+  b.v_WB = random_matrix<Eigen::Vector3d>(g, 15.0);
+  b.q_WB = random_rotation(g);
+  b.gyro_drift = random_matrix<Eigen::Vector3d>(g, 5e-5);
+  b.accel_bias = random_matrix<Eigen::Vector3d>(g, 0.1);
+  b.covariance = random_covariance<msg::Matrix15>(g);
+  const std::size_t n = pick(size, 2, msg::kMaxOtherRobots);
+  for (std::size_t i = 0; i < n; ++i) {
+    msg::CrossCovariance c;
+    c.other_robot_id = robot + 1 + static_cast<std::uint32_t>(i);
+    c.other_keyframe = static_cast<std::uint32_t>(seq + i);
+    c.block = random_matrix<msg::Matrix15>(g, 0.01);
+    b.cross.push_back(c);
+  }
+  b.health = static_cast<msg::EstimatorHealth>(seq % msg::kEstimatorHealthCount);
+  return b;
+}
+
+msg::MeasurementBatch make_batch(std::uint32_t robot, std::uint64_t seq,
+                                 SampleSize size) {
+  auto g = generator(2, robot, seq);
+  msg::MeasurementBatch m;
+  m.robot_id = robot;
+  m.seq = seq;
+  m.keyframe = static_cast<std::uint32_t>(seq);
+  m.stamp = static_cast<double>(seq);
+  m.has_imu = size != SampleSize::kEmpty;
+  m.imu.delta_t = 1.0;
+  m.imu.delta_q = random_rotation(g);
+  m.imu.delta_p = random_matrix<Eigen::Vector3d>(g, 15.0);
+  m.imu.delta_v = random_matrix<Eigen::Vector3d>(g, 1.0);
+  m.imu.covariance = random_covariance<msg::Matrix9>(g);
+  m.imu.lin_gyro_drift = random_matrix<Eigen::Vector3d>(g, 5e-5);
+  m.imu.lin_accel_bias = random_matrix<Eigen::Vector3d>(g, 0.1);
+  m.imu.bias_jacobian = random_matrix<msg::Matrix9x6>(g);
+  const std::size_t n_obs = pick(size, 45, msg::kMaxObservations);
+  for (std::size_t i = 0; i < n_obs; ++i) {
+    m.observations.push_back(random_observation(g));
+  }
+  const std::size_t n_rel = pick(size, 1, msg::kMaxRelativePoses);
+  for (std::size_t i = 0; i < n_rel; ++i) {
+    msg::RelativePose r;
+    r.other_robot_id = robot + 1 + static_cast<std::uint32_t>(i);
+    r.other_keyframe = static_cast<std::uint32_t>(seq);
+    r.p_AB = random_matrix<Eigen::Vector3d>(g, 20.0);
+    r.q_AB = random_rotation(g);
+    r.covariance = random_covariance<msg::Matrix6>(g);
+    m.relative_poses.push_back(r);
+  }
+  return m;
+}
+
+msg::Plan make_plan(std::uint32_t robot, std::uint64_t seq, SampleSize size) {
+  auto g = generator(3, robot, seq);
+  msg::Plan p;
+  p.robot_id = robot;
+  p.seq = seq;
+  p.stamp = static_cast<double>(seq);
+  p.based_on_keyframe = static_cast<std::uint32_t>(seq);
+  p.method = static_cast<msg::PlanMethod>(seq % msg::kPlanMethodCount);
+  p.role = static_cast<msg::RobotRole>(robot % msg::kRobotRoleCount);
+  const std::size_t n = pick(size, 25, msg::kMaxWaypoints);
+  for (std::size_t i = 0; i < n; ++i) {
+    msg::Waypoint w;
+    w.p_W = random_matrix<Eigen::Vector3d>(g, 500.0);
+    w.stamp = p.stamp + static_cast<double>(i);
+    p.waypoints.push_back(w);
+  }
+  p.expected_cost = uniform(g, 0, 100);
+  p.expected_position_cov_trace = uniform(g, 0, 400);
+  p.expected_calibration_cov_trace = uniform(g, 0, 1e-3);
+  return p;
+}
+
+msg::TeamMember make_team_member(std::uint32_t robot, SampleSize size) {
+  auto g = generator(4, robot, 0);
+  msg::TeamMember t;
+  t.robot_id = robot;
+  t.name = std::string(pick(size, 8, msg::kMaxNameLength), 'r');
+  if (!t.name.empty()) t.name[0] = static_cast<char>('A' + robot % 26);
+  t.role = static_cast<msg::RobotRole>(robot % msg::kRobotRoleCount);
+  t.goal_W = random_matrix<Eigen::Vector3d>(g, 1000.0);
+  t.speed = uniform(g, 5, 20);
+  t.camera.q_BC = random_rotation(g);
+  t.camera.p_BC = random_matrix<Eigen::Vector3d>(g, 0.1);
+  t.imu.rate = 200.0 + uniform(g, 0, 10);
+  return t;
+}
+
+msg::KnownRegion make_known_region(std::uint32_t region, SampleSize size) {
+  const std::size_t n = pick(size, 162, msg::kMaxKnownLandmarks);
+  return make_known_region_of_bytes(region, n * 32);
+}
+
+msg::KnownRegion make_known_region_of_bytes(std::uint32_t region,
+                                            std::size_t bytes) {
+  auto g = generator(5, region, bytes);
+  msg::KnownRegion r;
+  r.region_id = region;
+  r.name = "region-" + std::to_string(region);
+  r.prior_sigma = 1e-5;
+  const std::size_t n = std::min(bytes / 32, msg::kMaxKnownLandmarks);
+  r.landmarks.resize(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    r.landmarks[i].landmark_id = i;
+    r.landmarks[i].p_W = random_matrix<Eigen::Vector3d>(g, 150.0);
+  }
+  return r;
+}
+
+msg::ImuSamples make_imu_samples(std::uint32_t robot, std::uint64_t seq,
+                                 SampleSize size) {
+  auto g = generator(6, robot, seq);
+  msg::ImuSamples s;
+  s.robot_id = robot;
+  s.seq = seq;
+  const std::size_t n = pick(size, 20, msg::kMaxImuSamples);
+  for (std::size_t i = 0; i < n; ++i) {
+    msg::ImuSample x;
+    x.stamp = static_cast<double>(seq) + 0.005 * static_cast<double>(i);
+    x.specific_force_B = random_matrix<Eigen::Vector3d>(g, 0.5);
+    x.specific_force_B.z() += 9.81;
+    x.angular_rate_B = random_matrix<Eigen::Vector3d>(g, 0.1);
+    s.samples.push_back(x);
+  }
+  return s;
+}
+
+msg::CameraFrame make_camera_frame(std::uint32_t robot, std::uint64_t seq,
+                                   SampleSize size) {
+  auto g = generator(7, robot, seq);
+  msg::CameraFrame f;
+  f.robot_id = robot;
+  f.seq = seq;
+  f.stamp = static_cast<double>(seq);
+  const std::size_t n = pick(size, 45, msg::kMaxFeatures);
+  for (std::size_t i = 0; i < n; ++i) f.features.push_back(random_observation(g));
+  return f;
+}
+
+template <>
+msg::Belief make_sample(std::uint32_t key, std::uint64_t seq, SampleSize size) {
+  return make_belief(key, seq, size);
+}
+template <>
+msg::MeasurementBatch make_sample(std::uint32_t key, std::uint64_t seq,
+                                  SampleSize size) {
+  return make_batch(key, seq, size);
+}
+template <>
+msg::Plan make_sample(std::uint32_t key, std::uint64_t seq, SampleSize size) {
+  return make_plan(key, seq, size);
+}
+template <>
+msg::TeamMember make_sample(std::uint32_t key, std::uint64_t, SampleSize size) {
+  return make_team_member(key, size);
+}
+template <>
+msg::KnownRegion make_sample(std::uint32_t key, std::uint64_t, SampleSize size) {
+  return make_known_region(key, size);
+}
+template <>
+msg::ImuSamples make_sample(std::uint32_t key, std::uint64_t seq,
+                            SampleSize size) {
+  return make_imu_samples(key, seq, size);
+}
+template <>
+msg::CameraFrame make_sample(std::uint32_t key, std::uint64_t seq,
+                             SampleSize size) {
+  return make_camera_frame(key, seq, size);
+}
+
+}  // namespace cobsp::testing

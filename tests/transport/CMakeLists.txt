@@ -1,0 +1,1 @@
+cobsp_add_test(transport_roundtrip_test SOURCES roundtrip_test.cpp LIBS cobsp_transport)

@@ -1,0 +1,189 @@
+// Contract test: every message type, every (writer, reader) backend pair,
+// in one process. Samples arrive equal field by field, for empty, typical
+// and maximal sequences.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <thread>
+
+#include "sample_messages.hpp"
+#include "transport/participant.hpp"
+#include "transport/topics.hpp"
+#include "transport_fixture.hpp"
+
+namespace cobsp::transport {
+namespace {
+
+using testing::SampleSize;
+
+constexpr std::uint32_t kDomain = 21;
+constexpr auto kMatchTimeout = std::chrono::seconds(15);
+constexpr auto kReceiveTimeout = std::chrono::seconds(30);
+
+template <class T>
+class RoundTrip : public ::testing::Test {};
+
+using MessageTypes =
+    ::testing::Types<msg::Belief, msg::MeasurementBatch, msg::Plan,
+                     msg::TeamMember, msg::KnownRegion, msg::ImuSamples,
+                     msg::CameraFrame>;
+TYPED_TEST_SUITE(RoundTrip, MessageTypes);
+
+std::uint32_t key_of_sample(const auto& m) {
+  if constexpr (requires { m.region_id; }) {
+    return m.region_id;
+  } else {
+    return m.robot_id;
+  }
+}
+
+TYPED_TEST(RoundTrip, EveryBackendPairDeliversEqualSamples) {
+  using T = TypeParam;
+  // One key per size: the belief, plan and configuration profiles keep
+  // only the last sample of each key.
+  const std::vector<T> sent = {
+      testing::make_sample<T>(1, 1, SampleSize::kEmpty),
+      testing::make_sample<T>(2, 1, SampleSize::kTypical),
+      testing::make_sample<T>(3, 1, SampleSize::kMaximal)};
+  for (Backend writer_backend : testing::kBackends) {
+    for (Backend reader_backend : testing::kBackends) {
+      SCOPED_TRACE(std::string(to_string(writer_backend)) + " -> " +
+                   std::string(to_string(reader_backend)));
+      auto writer_side =
+          Participant::create(testing::local_options(writer_backend, kDomain));
+      ASSERT_TRUE(writer_side) << writer_side.status().to_string();
+      auto reader_side =
+          Participant::create(testing::local_options(reader_backend, kDomain));
+      ASSERT_TRUE(reader_side) << reader_side.status().to_string();
+
+      const std::string topic = testing::unique_topic(
+          std::string(Topic<T>::kName) + "/" +
+          std::string(to_string(writer_backend)) + "_to_" +
+          std::string(to_string(reader_backend)));
+      auto sub = reader_side.value()->template create_subscriber<T>(
+          topic, Topic<T>::kProfile);
+      ASSERT_TRUE(sub) << sub.status().to_string();
+      auto pub = writer_side.value()->template create_publisher<T>(
+          topic, Topic<T>::kProfile);
+      ASSERT_TRUE(pub) << pub.status().to_string();
+      ASSERT_TRUE(pub->wait_for_subscribers(1, kMatchTimeout));
+      ASSERT_TRUE(sub->wait_for_publishers(1, kMatchTimeout));
+
+      if (qos_settings(Topic<T>::kProfile).durability == Durability::kVolatile &&
+          writer_backend == Backend::kFastDds &&
+          reader_backend == Backend::kCycloneDds) {
+        // Known interop defect (docs/qos.md): a Cyclone 0.10 volatile reader
+        // drops the first fragmented (> 64 KB) sample a Fast DDS 2.9 writer
+        // sends after matching, and acknowledges it. A warm-up sample of
+        // maximal size absorbs it; it is taken and discarded below.
+        ASSERT_TRUE(pub->write(testing::make_sample<T>(99, 1, SampleSize::kMaximal)));
+        std::this_thread::sleep_for(std::chrono::milliseconds(200));
+        (void)sub->take();
+      }
+      for (const T& m : sent) {
+        Status s = pub->write(m);
+        ASSERT_TRUE(s) << s.to_string();
+      }
+      ASSERT_TRUE(sub->wait_for_samples(sent.size(), kReceiveTimeout))
+          << "received " << sub->stats().delivered << " of " << sent.size();
+      std::vector<T> got = sub->take();
+      ASSERT_EQ(got.size(), sent.size());
+      std::sort(got.begin(), got.end(), [](const T& a, const T& b) {
+        return key_of_sample(a) < key_of_sample(b);
+      });
+      for (std::size_t i = 0; i < sent.size(); ++i) {
+        EXPECT_TRUE(got[i] == sent[i]) << "sample " << i << " differs";
+      }
+      const SubscriberStats stats = sub->stats();
+      EXPECT_EQ(stats.rejected_malformed, 0u) << stats.last_error;
+      EXPECT_EQ(stats.rejected_replay, 0u) << stats.last_error;
+    }
+  }
+}
+
+TEST(Publisher, RefusesAnInvalidMessageWithoutSending) {
+  for (Backend backend : testing::kBackends) {
+    SCOPED_TRACE(std::string(to_string(backend)));
+    auto p = Participant::create(testing::local_options(backend, kDomain));
+    ASSERT_TRUE(p) << p.status().to_string();
+    const std::string topic = testing::unique_topic("refuse");
+    auto sub = p.value()->create_subscriber<msg::Belief>(
+        topic, QosProfile::kBeliefState);
+    auto pub = p.value()->create_publisher<msg::Belief>(
+        topic, QosProfile::kBeliefState);
+    ASSERT_TRUE(sub && pub);
+    ASSERT_TRUE(pub->wait_for_subscribers(1, kMatchTimeout));
+
+    msg::Belief bad = testing::make_belief(1, 1, SampleSize::kTypical);
+    bad.covariance(3, 4) += 1.0;  // no longer symmetric
+    const Status s = pub->write(bad);
+    EXPECT_EQ(s.code(), StatusCode::kInvalidArgument);
+    EXPECT_NE(s.message().find("Belief(robot 1).covariance is not symmetric"),
+              std::string::npos)
+        << s.message();
+
+    msg::Belief good = testing::make_belief(1, 2, SampleSize::kTypical);
+    ASSERT_TRUE(pub->write(good));
+    ASSERT_TRUE(sub->wait_for_samples(1, kReceiveTimeout));
+    const auto got = sub->take();
+    ASSERT_EQ(got.size(), 1u);
+    EXPECT_EQ(got[0].seq, 2u);
+  }
+}
+
+// A subscriber callback may publish to a reader in the same process
+// (Fast DDS would deadlock with synchronous intra-process delivery).
+TEST(Subscriber, CallbackMayPublishInTheSameProcess) {
+  for (Backend backend : testing::kBackends) {
+    SCOPED_TRACE(std::string(to_string(backend)));
+    auto p = Participant::create(testing::local_options(backend, kDomain));
+    ASSERT_TRUE(p) << p.status().to_string();
+    const std::string in_topic = testing::unique_topic("relay_in");
+    const std::string out_topic = testing::unique_topic("relay_out");
+    auto relay_pub = p.value()->create_publisher<msg::Plan>(
+        out_topic, QosProfile::kPlanCommand);
+    ASSERT_TRUE(relay_pub);
+    auto out_sub = p.value()->create_subscriber<msg::Plan>(
+        out_topic, QosProfile::kPlanCommand);
+    ASSERT_TRUE(out_sub);
+    auto relay = p.value()->create_subscriber<msg::Plan>(
+        in_topic, QosProfile::kPlanCommand, [&](const msg::Plan& plan) {
+          msg::Plan copy = plan;
+          copy.robot_id += 100;
+          (void)relay_pub->write(copy);
+        });
+    auto in_pub = p.value()->create_publisher<msg::Plan>(
+        in_topic, QosProfile::kPlanCommand);
+    ASSERT_TRUE(relay && in_pub);
+    ASSERT_TRUE(in_pub->wait_for_subscribers(1, kMatchTimeout));
+    ASSERT_TRUE(relay_pub->wait_for_subscribers(1, kMatchTimeout));
+    ASSERT_TRUE(in_pub->write(testing::make_plan(7, 1, SampleSize::kTypical)));
+    ASSERT_TRUE(out_sub->wait_for_samples(1, kReceiveTimeout));
+    const auto got = out_sub->take();
+    ASSERT_EQ(got.size(), 1u);
+    EXPECT_EQ(got[0].robot_id, 107u);
+  }
+}
+
+TEST(ParticipantOptions, BadOptionsAreRefusedWithAReason) {
+  ParticipantOptions o;
+  o.domain_id = 300;
+  auto p = Participant::create(o);
+  ASSERT_FALSE(p);
+  EXPECT_NE(p.status().message().find("domain_id 300"), std::string::npos);
+
+  o = {};
+  o.network.scope = NetworkOptions::Scope::kUnicastPeers;
+  o.network.interface_address = "198.18.0.1";
+  o.network.peers = {"not-an-address"};
+  p = Participant::create(o);
+  ASSERT_FALSE(p);
+  EXPECT_NE(p.status().message().find("'not-an-address' is not an IPv4"),
+            std::string::npos);
+
+  EXPECT_FALSE(parse_backend("opendds"));
+  EXPECT_EQ(parse_backend("cyclonedds").value(), Backend::kCycloneDds);
+}
+
+}  // namespace
+}  // namespace cobsp::transport
