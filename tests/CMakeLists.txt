@@ -18,4 +18,5 @@ cobsp_add_test(msg_validate_test SOURCES msg/validate_test.cpp LIBS cobsp_msg)
 
 if(COBSP_WITH_DDS)
   add_subdirectory(transport)
+  add_subdirectory(network)
 endif()

@@ -1,1 +1,12 @@
 cobsp_add_test(transport_roundtrip_test SOURCES roundtrip_test.cpp LIBS cobsp_transport)
+
+add_executable(cobsp_transport_peer transport_peer.cpp)
+target_link_libraries(cobsp_transport_peer PRIVATE cobsp_transport cobsp_test_support)
+cobsp_configure_target(cobsp_transport_peer)
+
+cobsp_add_test(transport_cross_process_test
+  SOURCES cross_process_test.cpp ../support/child_process.cpp
+  LIBS cobsp_transport)
+target_compile_definitions(transport_cross_process_test PRIVATE
+  COBSP_TRANSPORT_PEER="$<TARGET_FILE:cobsp_transport_peer>")
+add_dependencies(transport_cross_process_test cobsp_transport_peer)
