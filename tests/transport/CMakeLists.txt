@@ -10,3 +10,8 @@ cobsp_add_test(transport_cross_process_test
 target_compile_definitions(transport_cross_process_test PRIVATE
   COBSP_TRANSPORT_PEER="$<TARGET_FILE:cobsp_transport_peer>")
 add_dependencies(transport_cross_process_test cobsp_transport_peer)
+
+# The hostile peer speaks raw Fast DDS, so this test sees the vendor types.
+cobsp_add_test(transport_malformed_input_test
+  SOURCES malformed_input_test.cpp
+  LIBS cobsp_transport cobsp_transport_fastdds cobsp_idl_fastdds)
