@@ -7,6 +7,7 @@ option(COBSP_WITH_DDS "Build the DDS transport, the IDL types and the services" 
 option(COBSP_WARNINGS_AS_ERRORS "Treat warnings in cobsp's own code as errors" OFF)
 option(COBSP_BUILD_TESTS "Build the tests" ON)
 option(COBSP_BUILD_BENCHMARKS "Build the benchmarks" ON)
+option(COBSP_SANITIZE "Build with AddressSanitizer and UBSan" OFF)
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
