@@ -1,1 +1,33 @@
+# Benchmarks (Google Benchmark). Speed is claimed here, as ratios against a
+# baseline measured in the same run, and recorded in docs/performance.md.
+# Each raw baseline sees only its own vendor's generated header (both are
+# named cobsp_messages.h).
+add_library(cobsp_bench_raw_cyclone STATIC pingpong_cyclone.cpp)
+target_include_directories(cobsp_bench_raw_cyclone PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(cobsp_bench_raw_cyclone
+  PUBLIC cobsp_transport PRIVATE cobsp_transport_cyclone cobsp_idl_cyclone)
+cobsp_configure_target(cobsp_bench_raw_cyclone)
 
+add_library(cobsp_bench_pingpong STATIC pingpong.cpp)
+target_include_directories(cobsp_bench_pingpong PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(cobsp_bench_pingpong
+  PUBLIC cobsp_transport cobsp_bench_raw_cyclone
+  PRIVATE cobsp_transport_fastdds cobsp_idl_fastdds)
+cobsp_configure_target(cobsp_bench_pingpong)
+
+add_executable(cobsp_bench_pong bench_pong.cpp)
+target_link_libraries(cobsp_bench_pong PRIVATE cobsp_bench_pingpong)
+cobsp_configure_target(cobsp_bench_pong)
+
+add_executable(cobsp_transport_bench transport_bench.cpp ../tests/support/child_process.cpp)
+target_include_directories(cobsp_transport_bench PRIVATE ../tests/support)
+target_link_libraries(cobsp_transport_bench PRIVATE cobsp_bench_pingpong benchmark::benchmark)
+target_compile_definitions(cobsp_transport_bench PRIVATE
+  COBSP_BENCH_PONG="$<TARGET_FILE:cobsp_bench_pong>")
+add_dependencies(cobsp_transport_bench cobsp_bench_pong)
+cobsp_configure_target(cobsp_transport_bench)
+
+add_executable(cobsp_message_bench message_bench.cpp)
+target_link_libraries(cobsp_message_bench PRIVATE
+  cobsp_bench_pingpong cobsp_transport_fastdds cobsp_idl_fastdds benchmark::benchmark)
+cobsp_configure_target(cobsp_message_bench)

@@ -2,7 +2,6 @@
 
 #include <Eigen/Cholesky>
 #include <cmath>
-#include <set>
 #include <sstream>
 
 #include "msg/limits.hpp"
@@ -10,71 +9,62 @@
 namespace cobsp::msg {
 namespace {
 
-constexpr double kSymmetryTolerance = 1e-9;   // relative to max |entry|
-constexpr double kPsdTolerance = 1e-9;        // relative to max diagonal
+constexpr double kSymmetryTolerance = 1e-9;  // relative to max |entry|
+constexpr double kPsdTolerance = 1e-9;       // relative to max diagonal
 constexpr double kQuaternionNormTolerance = 1e-6;
 
-std::string indexed(const std::string& what, std::size_t i) {
-  return what + "[" + std::to_string(i) + "]";
-}
+// The name of a field, e.g. "Belief(robot 4).cross[2].block", built only
+// when a check fails: valid messages (the hot path) allocate nothing.
+class Field {
+ public:
+  Field(const char* message, std::uint32_t key, const char* key_kind = "robot")
+      : message_(message), key_(key), key_kind_(key_kind) {}
+  Field operator/(const char* name) const { return Field(this, name, kNoIndex); }
+  Field operator[](std::size_t index) const { return Field(this, nullptr, index); }
 
-Status check_finite_scalar(double x, const std::string& what) {
-  if (!std::isfinite(x)) {
-    return invalid_argument(what + " is not finite (" + std::to_string(x) + ")");
-  }
-  return Status::ok();
-}
-
-Status check_bound(std::size_t size, std::size_t bound,
-                   const std::string& what) {
-  if (size > bound) {
-    return out_of_range(what + " has " + std::to_string(size) +
-                        " elements, more than its bound " +
-                        std::to_string(bound));
-  }
-  return Status::ok();
-}
-
-Status check_positive(double x, const std::string& what) {
-  if (!(std::isfinite(x) && x > 0.0)) {
-    return invalid_argument(what + " must be finite and > 0, got " +
-                            std::to_string(x));
-  }
-  return Status::ok();
-}
-
-Status check_non_negative(double x, const std::string& what) {
-  if (!(std::isfinite(x) && x >= 0.0)) {
-    return invalid_argument(what + " must be finite and >= 0, got " +
-                            std::to_string(x));
-  }
-  return Status::ok();
-}
-
-Status check_observations(const std::vector<LandmarkObservation>& obs,
-                          const std::string& what) {
-  for (std::size_t i = 0; i < obs.size(); ++i) {
-    if (Status s = check_finite(obs[i].uv, indexed(what, i) + ".uv"); !s) {
-      return s;
+  std::string str() const {
+    if (parent_ == nullptr) {
+      if (message_ == nullptr) return what_;
+      return std::string(message_) + "(" + key_kind_ + " " +
+             std::to_string(key_) + ")";
     }
+    if (name_ != nullptr) return parent_->str() + "." + name_;
+    return parent_->str() + "[" + std::to_string(index_) + "]";
   }
-  return Status::ok();
+  // A root that is already a full name (the public check_* functions).
+  static Field named(std::string what) {
+    Field f(nullptr, 0);
+    f.what_ = std::move(what);
+    return f;
+  }
+
+ private:
+  static constexpr std::size_t kNoIndex = static_cast<std::size_t>(-1);
+  Field(const Field* parent, const char* name, std::size_t index)
+      : parent_(parent), name_(name), index_(index) {}
+
+  const Field* parent_ = nullptr;
+  const char* name_ = nullptr;
+  std::size_t index_ = kNoIndex;
+  const char* message_ = nullptr;
+  std::uint32_t key_ = 0;
+  const char* key_kind_ = "";
+  std::string what_;
+};
+
+Status finite(double x, const Field& f) {
+  if (std::isfinite(x)) return Status::ok();
+  return invalid_argument(f.str() + " is not finite (" + std::to_string(x) + ")");
 }
 
-Status check_name(const std::string& name, const std::string& what) {
-  // The IDL bound is string<64>: 64 characters, no terminator counted.
-  return check_bound(name.size(), kMaxNameLength, what);
-}
-
-}  // namespace
-
-Status check_finite(const Eigen::Ref<const Eigen::MatrixXd>& m,
-                    const std::string& what) {
+template <class Derived>
+Status finite(const Eigen::DenseBase<Derived>& m, const Field& f) {
+  if (m.allFinite()) return Status::ok();
   for (Eigen::Index r = 0; r < m.rows(); ++r) {
     for (Eigen::Index c = 0; c < m.cols(); ++c) {
       if (!std::isfinite(m(r, c))) {
         std::ostringstream os;
-        os << what << "(" << r << "," << c << ") is not finite (" << m(r, c)
+        os << f.str() << "(" << r << "," << c << ") is not finite (" << m(r, c)
            << ")";
         return invalid_argument(os.str());
       }
@@ -83,129 +73,182 @@ Status check_finite(const Eigen::Ref<const Eigen::MatrixXd>& m,
   return Status::ok();
 }
 
-Status check_unit_quaternion(const Eigen::Quaterniond& q,
-                             const std::string& what) {
-  if (Status s = check_finite(q.coeffs(), what); !s) return s;
+Status unit_quaternion(const Eigen::Quaterniond& q, const Field& f) {
+  if (Status s = finite(q.coeffs(), f); !s) return s;
   const double norm = q.norm();
   if (std::abs(norm - 1.0) > kQuaternionNormTolerance) {
-    return invalid_argument(what + " is not a unit quaternion (norm " +
+    return invalid_argument(f.str() + " is not a unit quaternion (norm " +
                             std::to_string(norm) + ")");
   }
   return Status::ok();
 }
 
-Status check_covariance(const Eigen::Ref<const Eigen::MatrixXd>& cov,
-                        const std::string& what) {
-  if (cov.rows() != cov.cols()) {
-    return invalid_argument(what + " is not square");
-  }
-  if (Status s = check_finite(cov, what); !s) return s;
+// Symmetric and positive semi-definite, both to 1e-9 relative. Fixed-size
+// inputs factor on the stack.
+template <class Derived>
+Status covariance(const Eigen::MatrixBase<Derived>& cov, const Field& f) {
+  if (cov.rows() != cov.cols()) return invalid_argument(f.str() + " is not square");
+  if (Status s = finite(cov, f); !s) return s;
   const double scale = cov.cwiseAbs().maxCoeff();
-  const double asymmetry = (cov - cov.transpose()).cwiseAbs().maxCoeff();
+  double asymmetry = 0.0;
+  for (Eigen::Index r = 0; r < cov.rows(); ++r) {
+    for (Eigen::Index c = r + 1; c < cov.cols(); ++c) {
+      asymmetry = std::max(asymmetry, std::abs(cov(r, c) - cov(c, r)));
+    }
+  }
   if (asymmetry > kSymmetryTolerance * scale) {
     std::ostringstream os;
-    os << what << " is not symmetric (max |C - C^T| = " << asymmetry
+    os << f.str() << " is not symmetric (max |C - C^T| = " << asymmetry
        << ", max |C| = " << scale << ")";
     return invalid_argument(os.str());
   }
+  using Plain = Eigen::Matrix<double, Derived::RowsAtCompileTime,
+                              Derived::ColsAtCompileTime, Eigen::ColMajor,
+                              Derived::MaxRowsAtCompileTime,
+                              Derived::MaxColsAtCompileTime>;
   const double max_diagonal = cov.diagonal().maxCoeff();
-  const Eigen::LDLT<Eigen::MatrixXd> ldlt(cov);
+  const Eigen::LDLT<Plain> ldlt{Plain(cov)};
   const double min_pivot = ldlt.vectorD().minCoeff();
-  if (ldlt.info() != Eigen::Success ||
-      min_pivot < -kPsdTolerance * std::max(max_diagonal, 0.0) ||
-      max_diagonal < 0.0) {
+  if (ldlt.info() != Eigen::Success || max_diagonal < 0.0 ||
+      min_pivot < -kPsdTolerance * max_diagonal) {
     std::ostringstream os;
-    os << what << " is not positive semi-definite (smallest LDLT pivot "
+    os << f.str() << " is not positive semi-definite (smallest LDLT pivot "
        << min_pivot << ", largest diagonal " << max_diagonal << ")";
     return invalid_argument(os.str());
   }
   return Status::ok();
 }
 
-Status validate(const Belief& b) {
-  const std::string w = "Belief(robot " + std::to_string(b.robot_id) + ")";
-  if (Status s = check_finite_scalar(b.stamp, w + ".stamp"); !s) return s;
-  if (Status s = check_finite(b.p_WB, w + ".p_WB"); !s) return s;
-  if (Status s = check_finite(b.v_WB, w + ".v_WB"); !s) return s;
-  if (Status s = check_unit_quaternion(b.q_WB, w + ".q_WB"); !s) return s;
-  if (Status s = check_finite(b.gyro_drift, w + ".gyro_drift"); !s) return s;
-  if (Status s = check_finite(b.accel_bias, w + ".accel_bias"); !s) return s;
-  if (Status s = check_covariance(b.covariance, w + ".covariance"); !s) {
-    return s;
+Status bound(std::size_t size, std::size_t limit, const Field& f) {
+  if (size <= limit) return Status::ok();
+  return out_of_range(f.str() + " has " + std::to_string(size) +
+                      " elements, more than its bound " + std::to_string(limit));
+}
+
+Status positive(double x, const Field& f) {
+  if (std::isfinite(x) && x > 0.0) return Status::ok();
+  return invalid_argument(f.str() + " must be finite and > 0, got " +
+                          std::to_string(x));
+}
+
+Status non_negative(double x, const Field& f) {
+  if (std::isfinite(x) && x >= 0.0) return Status::ok();
+  return invalid_argument(f.str() + " must be finite and >= 0, got " +
+                          std::to_string(x));
+}
+
+Status observations(const std::vector<LandmarkObservation>& obs,
+                    const Field& f) {
+  for (std::size_t i = 0; i < obs.size(); ++i) {
+    if (Status s = finite(obs[i].uv, f[i] / "uv"); !s) return s;
   }
-  if (Status s = check_bound(b.cross.size(), kMaxOtherRobots, w + ".cross");
+  return Status::ok();
+}
+
+// The IDL bound is string<64>: 64 characters, no terminator counted.
+Status name(const std::string& n, const Field& f) {
+  return bound(n.size(), kMaxNameLength, f);
+}
+
+// Runs checks in order and stops at the first failure.
+template <class... Checks>
+Status first_failure(Checks&&... checks) {
+  Status result;
+  ((result = checks(), result.is_ok()) && ...);
+  return result;
+}
+
+}  // namespace
+
+Status check_finite(const Eigen::Ref<const Eigen::MatrixXd>& m,
+                    const std::string& what) {
+  return finite(m, Field::named(what));
+}
+
+Status check_unit_quaternion(const Eigen::Quaterniond& q,
+                             const std::string& what) {
+  return unit_quaternion(q, Field::named(what));
+}
+
+Status check_covariance(const Eigen::Ref<const Eigen::MatrixXd>& cov,
+                        const std::string& what) {
+  return covariance(cov, Field::named(what));
+}
+
+Status validate(const Belief& b) {
+  const Field w("Belief", b.robot_id);
+  if (Status s = first_failure(
+          [&] { return finite(b.stamp, w / "stamp"); },
+          [&] { return finite(b.p_WB, w / "p_WB"); },
+          [&] { return finite(b.v_WB, w / "v_WB"); },
+          [&] { return unit_quaternion(b.q_WB, w / "q_WB"); },
+          [&] { return finite(b.gyro_drift, w / "gyro_drift"); },
+          [&] { return finite(b.accel_bias, w / "accel_bias"); },
+          [&] { return covariance(b.covariance, w / "covariance"); },
+          [&] { return bound(b.cross.size(), kMaxOtherRobots, w / "cross"); });
       !s) {
     return s;
   }
-  std::set<std::uint32_t> others;
+  const Field cross = w / "cross";
   for (std::size_t i = 0; i < b.cross.size(); ++i) {
     const CrossCovariance& c = b.cross[i];
-    const std::string where = indexed(w + ".cross", i);
     if (c.other_robot_id == b.robot_id) {
-      return invalid_argument(where + " names the belief's own robot");
+      return invalid_argument(cross[i].str() + " names the belief's own robot");
     }
-    if (!others.insert(c.other_robot_id).second) {
-      return invalid_argument(where + " repeats robot " +
-                              std::to_string(c.other_robot_id));
+    for (std::size_t j = 0; j < i; ++j) {
+      if (b.cross[j].other_robot_id == c.other_robot_id) {
+        return invalid_argument(cross[i].str() + " repeats robot " +
+                                std::to_string(c.other_robot_id));
+      }
     }
-    if (Status s = check_finite(c.block, where + ".block"); !s) return s;
+    if (Status s = finite(c.block, cross[i] / "block"); !s) return s;
   }
   return Status::ok();
 }
 
 Status validate(const MeasurementBatch& m) {
-  const std::string w =
-      "MeasurementBatch(robot " + std::to_string(m.robot_id) + ")";
-  if (Status s = check_finite_scalar(m.stamp, w + ".stamp"); !s) return s;
+  const Field w("MeasurementBatch", m.robot_id);
+  if (Status s = finite(m.stamp, w / "stamp"); !s) return s;
   if (m.has_imu) {
     const PreintegratedImu& imu = m.imu;
-    if (Status s = check_positive(imu.delta_t, w + ".imu.delta_t"); !s) {
-      return s;
-    }
-    if (Status s = check_unit_quaternion(imu.delta_q, w + ".imu.delta_q"); !s) {
-      return s;
-    }
-    if (Status s = check_finite(imu.delta_p, w + ".imu.delta_p"); !s) return s;
-    if (Status s = check_finite(imu.delta_v, w + ".imu.delta_v"); !s) return s;
-    if (Status s = check_covariance(imu.covariance, w + ".imu.covariance");
-        !s) {
-      return s;
-    }
-    if (Status s = check_finite(imu.lin_gyro_drift, w + ".imu.lin_gyro_drift");
-        !s) {
-      return s;
-    }
-    if (Status s = check_finite(imu.lin_accel_bias, w + ".imu.lin_accel_bias");
-        !s) {
-      return s;
-    }
-    if (Status s = check_finite(imu.bias_jacobian, w + ".imu.bias_jacobian");
+    const Field f = w / "imu";
+    if (Status s = first_failure(
+            [&] { return positive(imu.delta_t, f / "delta_t"); },
+            [&] { return unit_quaternion(imu.delta_q, f / "delta_q"); },
+            [&] { return finite(imu.delta_p, f / "delta_p"); },
+            [&] { return finite(imu.delta_v, f / "delta_v"); },
+            [&] { return covariance(imu.covariance, f / "covariance"); },
+            [&] { return finite(imu.lin_gyro_drift, f / "lin_gyro_drift"); },
+            [&] { return finite(imu.lin_accel_bias, f / "lin_accel_bias"); },
+            [&] { return finite(imu.bias_jacobian, f / "bias_jacobian"); });
         !s) {
       return s;
     }
   }
-  if (Status s = check_bound(m.observations.size(), kMaxObservations,
-                             w + ".observations");
+  if (Status s = first_failure(
+          [&] {
+            return bound(m.observations.size(), kMaxObservations,
+                         w / "observations");
+          },
+          [&] { return observations(m.observations, w / "observations"); },
+          [&] {
+            return bound(m.relative_poses.size(), kMaxRelativePoses,
+                         w / "relative_poses");
+          });
       !s) {
     return s;
   }
-  if (Status s = check_observations(m.observations, w + ".observations"); !s) {
-    return s;
-  }
-  if (Status s = check_bound(m.relative_poses.size(), kMaxRelativePoses,
-                             w + ".relative_poses");
-      !s) {
-    return s;
-  }
+  const Field rel = w / "relative_poses";
   for (std::size_t i = 0; i < m.relative_poses.size(); ++i) {
     const RelativePose& r = m.relative_poses[i];
-    const std::string where = indexed(w + ".relative_poses", i);
     if (r.other_robot_id == m.robot_id) {
-      return invalid_argument(where + " names the batch's own robot");
+      return invalid_argument(rel[i].str() + " names the batch's own robot");
     }
-    if (Status s = check_finite(r.p_AB, where + ".p_AB"); !s) return s;
-    if (Status s = check_unit_quaternion(r.q_AB, where + ".q_AB"); !s) return s;
-    if (Status s = check_covariance(r.covariance, where + ".covariance"); !s) {
+    if (Status s = first_failure(
+            [&] { return finite(r.p_AB, rel[i] / "p_AB"); },
+            [&] { return unit_quaternion(r.q_AB, rel[i] / "q_AB"); },
+            [&] { return covariance(r.covariance, rel[i] / "covariance"); });
+        !s) {
       return s;
     }
   }
@@ -213,126 +256,124 @@ Status validate(const MeasurementBatch& m) {
 }
 
 Status validate(const Plan& p) {
-  const std::string w = "Plan(robot " + std::to_string(p.robot_id) + ")";
-  if (Status s = check_finite_scalar(p.stamp, w + ".stamp"); !s) return s;
-  if (Status s = check_bound(p.waypoints.size(), kMaxWaypoints,
-                             w + ".waypoints");
+  const Field w("Plan", p.robot_id);
+  if (Status s = first_failure(
+          [&] { return finite(p.stamp, w / "stamp"); },
+          [&] { return bound(p.waypoints.size(), kMaxWaypoints, w / "waypoints"); });
       !s) {
     return s;
   }
+  const Field wp = w / "waypoints";
   for (std::size_t i = 0; i < p.waypoints.size(); ++i) {
-    const std::string where = indexed(w + ".waypoints", i);
-    if (Status s = check_finite(p.waypoints[i].p_W, where + ".p_W"); !s) {
-      return s;
-    }
-    if (Status s = check_finite_scalar(p.waypoints[i].stamp, where + ".stamp");
+    if (Status s = first_failure(
+            [&] { return finite(p.waypoints[i].p_W, wp[i] / "p_W"); },
+            [&] { return finite(p.waypoints[i].stamp, wp[i] / "stamp"); });
         !s) {
       return s;
     }
     if (i > 0 && !(p.waypoints[i].stamp >= p.waypoints[i - 1].stamp)) {
-      return invalid_argument(where + ".stamp goes back in time");
+      return invalid_argument((wp[i] / "stamp").str() + " goes back in time");
     }
   }
-  if (Status s = check_finite_scalar(p.expected_cost, w + ".expected_cost");
-      !s) {
-    return s;
-  }
-  if (Status s = check_non_negative(p.expected_position_cov_trace,
-                                    w + ".expected_position_cov_trace");
-      !s) {
-    return s;
-  }
-  return check_non_negative(p.expected_calibration_cov_trace,
-                            w + ".expected_calibration_cov_trace");
+  return first_failure(
+      [&] { return finite(p.expected_cost, w / "expected_cost"); },
+      [&] {
+        return non_negative(p.expected_position_cov_trace,
+                            w / "expected_position_cov_trace");
+      },
+      [&] {
+        return non_negative(p.expected_calibration_cov_trace,
+                            w / "expected_calibration_cov_trace");
+      });
 }
 
 Status validate(const TeamMember& t) {
-  const std::string w = "TeamMember(robot " + std::to_string(t.robot_id) + ")";
-  if (Status s = check_name(t.name, w + ".name"); !s) return s;
-  if (Status s = check_finite(t.goal_W, w + ".goal_W"); !s) return s;
-  if (Status s = check_positive(t.speed, w + ".speed"); !s) return s;
+  const Field w("TeamMember", t.robot_id);
+  const Field cam = w / "camera";
+  const Field imu = w / "imu";
   const CameraModel& c = t.camera;
-  for (const auto& [value, field] :
-       {std::pair{c.fx, ".camera.fx"}, std::pair{c.fy, ".camera.fy"},
-        std::pair{c.pixel_sigma, ".camera.pixel_sigma"}}) {
-    if (Status s = check_positive(value, w + field); !s) return s;
-  }
-  if (Status s = check_finite_scalar(c.cx, w + ".camera.cx"); !s) return s;
-  if (Status s = check_finite_scalar(c.cy, w + ".camera.cy"); !s) return s;
-  if (c.width == 0 || c.height == 0) {
-    return invalid_argument(w + ".camera has an empty image size");
-  }
-  if (Status s = check_unit_quaternion(c.q_BC, w + ".camera.q_BC"); !s) {
-    return s;
-  }
-  if (Status s = check_finite(c.p_BC, w + ".camera.p_BC"); !s) return s;
-  if (Status s = check_positive(t.imu.rate, w + ".imu.rate"); !s) return s;
-  for (const auto& [value, field] :
-       {std::pair{t.imu.accel_noise_density, ".imu.accel_noise_density"},
-        std::pair{t.imu.gyro_noise_density, ".imu.gyro_noise_density"},
-        std::pair{t.imu.accel_bias_random_walk, ".imu.accel_bias_random_walk"},
-        std::pair{t.imu.gyro_drift_random_walk, ".imu.gyro_drift_random_walk"}}) {
-    if (Status s = check_non_negative(value, w + field); !s) return s;
-  }
-  return Status::ok();
+  return first_failure(
+      [&] { return name(t.name, w / "name"); },
+      [&] { return finite(t.goal_W, w / "goal_W"); },
+      [&] { return positive(t.speed, w / "speed"); },
+      [&] { return positive(c.fx, cam / "fx"); },
+      [&] { return positive(c.fy, cam / "fy"); },
+      [&] { return finite(c.cx, cam / "cx"); },
+      [&] { return finite(c.cy, cam / "cy"); },
+      [&] {
+        return c.width > 0 && c.height > 0
+                   ? Status::ok()
+                   : invalid_argument(cam.str() + " has an empty image size");
+      },
+      [&] { return positive(c.pixel_sigma, cam / "pixel_sigma"); },
+      [&] { return unit_quaternion(c.q_BC, cam / "q_BC"); },
+      [&] { return finite(c.p_BC, cam / "p_BC"); },
+      [&] { return positive(t.imu.rate, imu / "rate"); },
+      [&] {
+        return non_negative(t.imu.accel_noise_density,
+                            imu / "accel_noise_density");
+      },
+      [&] {
+        return non_negative(t.imu.gyro_noise_density, imu / "gyro_noise_density");
+      },
+      [&] {
+        return non_negative(t.imu.accel_bias_random_walk,
+                            imu / "accel_bias_random_walk");
+      },
+      [&] {
+        return non_negative(t.imu.gyro_drift_random_walk,
+                            imu / "gyro_drift_random_walk");
+      });
 }
 
 Status validate(const KnownRegion& r) {
-  const std::string w = "KnownRegion(" + std::to_string(r.region_id) + ")";
-  if (Status s = check_name(r.name, w + ".name"); !s) return s;
-  if (Status s = check_positive(r.prior_sigma, w + ".prior_sigma"); !s) {
-    return s;
-  }
-  if (Status s = check_bound(r.landmarks.size(), kMaxKnownLandmarks,
-                             w + ".landmarks");
+  const Field w("KnownRegion", r.region_id, "region");
+  if (Status s = first_failure(
+          [&] { return name(r.name, w / "name"); },
+          [&] { return positive(r.prior_sigma, w / "prior_sigma"); },
+          [&] {
+            return bound(r.landmarks.size(), kMaxKnownLandmarks, w / "landmarks");
+          });
       !s) {
     return s;
   }
+  const Field lm = w / "landmarks";
   for (std::size_t i = 0; i < r.landmarks.size(); ++i) {
-    if (Status s = check_finite(r.landmarks[i].p_W,
-                                indexed(w + ".landmarks", i) + ".p_W");
-        !s) {
-      return s;
-    }
+    if (Status s = finite(r.landmarks[i].p_W, lm[i] / "p_W"); !s) return s;
   }
   return Status::ok();
 }
 
 Status validate(const ImuSamples& m) {
-  const std::string w = "ImuSamples(robot " + std::to_string(m.robot_id) + ")";
-  if (Status s = check_bound(m.samples.size(), kMaxImuSamples, w + ".samples");
-      !s) {
+  const Field w("ImuSamples", m.robot_id);
+  if (Status s = bound(m.samples.size(), kMaxImuSamples, w / "samples"); !s) {
     return s;
   }
+  const Field samples = w / "samples";
   for (std::size_t i = 0; i < m.samples.size(); ++i) {
     const ImuSample& s = m.samples[i];
-    const std::string where = indexed(w + ".samples", i);
-    if (Status st = check_finite_scalar(s.stamp, where + ".stamp"); !st) {
+    const Field f = samples[i];
+    if (Status st = first_failure(
+            [&] { return finite(s.stamp, f / "stamp"); },
+            [&] { return finite(s.specific_force_B, f / "specific_force_B"); },
+            [&] { return finite(s.angular_rate_B, f / "angular_rate_B"); });
+        !st) {
       return st;
     }
     if (i > 0 && !(s.stamp > m.samples[i - 1].stamp)) {
-      return invalid_argument(where + ".stamp is not after the previous one");
-    }
-    if (Status st = check_finite(s.specific_force_B, where + ".specific_force_B");
-        !st) {
-      return st;
-    }
-    if (Status st = check_finite(s.angular_rate_B, where + ".angular_rate_B");
-        !st) {
-      return st;
+      return invalid_argument((f / "stamp").str() +
+                              " is not after the previous one");
     }
   }
   return Status::ok();
 }
 
 Status validate(const CameraFrame& f) {
-  const std::string w = "CameraFrame(robot " + std::to_string(f.robot_id) + ")";
-  if (Status s = check_finite_scalar(f.stamp, w + ".stamp"); !s) return s;
-  if (Status s = check_bound(f.features.size(), kMaxFeatures, w + ".features");
-      !s) {
-    return s;
-  }
-  return check_observations(f.features, w + ".features");
+  const Field w("CameraFrame", f.robot_id);
+  return first_failure(
+      [&] { return finite(f.stamp, w / "stamp"); },
+      [&] { return bound(f.features.size(), kMaxFeatures, w / "features"); },
+      [&] { return observations(f.features, w / "features"); });
 }
 
 }  // namespace cobsp::msg

@@ -1,4 +1,5 @@
 cobsp_add_test(transport_roundtrip_test SOURCES roundtrip_test.cpp LIBS cobsp_transport)
+target_compile_definitions(transport_roundtrip_test PRIVATE COBSP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 add_executable(cobsp_transport_peer transport_peer.cpp)
 target_link_libraries(cobsp_transport_peer PRIVATE cobsp_transport cobsp_test_support)

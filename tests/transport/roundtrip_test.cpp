@@ -187,3 +187,39 @@ TEST(ParticipantOptions, BadOptionsAreRefusedWithAReason) {
 
 }  // namespace
 }  // namespace cobsp::transport
+
+namespace cobsp::transport {
+namespace {
+
+// The deploy/dds localhost files load, and the vendors interoperate
+// through them exactly as through the built-in scope.
+TEST(VendorProfile, LocalhostProfilesInteroperate) {
+  auto options = [](Backend backend, const char* file) {
+    ParticipantOptions o = testing::local_options(backend, 27);
+    o.network.scope = NetworkOptions::Scope::kVendorProfile;
+    o.network.vendor_profile = std::string(COBSP_SOURCE_DIR) + "/deploy/dds/" + file;
+    return o;
+  };
+  auto fast = Participant::create(options(Backend::kFastDds, "fastdds-localhost.xml"));
+  ASSERT_TRUE(fast) << fast.status().to_string();
+  auto cyclone =
+      Participant::create(options(Backend::kCycloneDds, "cyclonedds-localhost.xml"));
+  ASSERT_TRUE(cyclone) << cyclone.status().to_string();
+  const std::string topic = testing::unique_topic("vendor_profile");
+  auto sub = cyclone.value()->create_subscriber<msg::Plan>(topic, QosProfile::kPlanCommand);
+  auto pub = fast.value()->create_publisher<msg::Plan>(topic, QosProfile::kPlanCommand);
+  ASSERT_TRUE(sub && pub);
+  ASSERT_TRUE(pub->wait_for_subscribers(1, kMatchTimeout));
+  const msg::Plan plan = testing::make_plan(3, 1, SampleSize::kTypical);
+  ASSERT_TRUE(pub->write(plan));
+  ASSERT_TRUE(sub->wait_for_samples(1, kReceiveTimeout));
+  EXPECT_TRUE(sub->take().at(0) == plan);
+
+  ParticipantOptions missing = options(Backend::kFastDds, "no-such-file.xml");
+  auto bad = Participant::create(missing);
+  ASSERT_FALSE(bad);
+  EXPECT_NE(bad.status().message().find("cannot be read"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace cobsp::transport

@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "transport/backends.hpp"
+#include "transport/cyclone/cyclone_config.hpp"
 #include "transport/cyclone/cyclone_convert.hpp"
 
 namespace cobsp::transport {
@@ -59,40 +60,6 @@ template <> struct CycloneTypes<msg::CameraFrame> {
   using Idl = cobsp_idl_CameraFrame;
   static const dds_topic_descriptor_t* desc() { return &cobsp_idl_CameraFrame_desc; }
 };
-
-struct QosDeleter {
-  void operator()(dds_qos_t* q) const { dds_delete_qos(q); }
-};
-using QosPtr = std::unique_ptr<dds_qos_t, QosDeleter>;
-
-QosPtr make_qos(const QosSettings& q, bool writer) {
-  QosPtr qos(dds_create_qos());
-  dds_qset_reliability(qos.get(),
-                       q.reliability == Reliability::kReliable
-                           ? DDS_RELIABILITY_RELIABLE
-                           : DDS_RELIABILITY_BEST_EFFORT,
-                       DDS_MSECS(100));
-  dds_qset_durability(qos.get(), q.durability == Durability::kTransientLocal
-                                     ? DDS_DURABILITY_TRANSIENT_LOCAL
-                                     : DDS_DURABILITY_VOLATILE);
-  dds_qset_history(qos.get(), DDS_HISTORY_KEEP_LAST, q.depth);
-  if (writer && q.durability == Durability::kTransientLocal) {
-    // Cyclone keeps transient-local history per durability_service, not
-    // per history; its default (keep-last 1) would lose all but one.
-    dds_qset_durability_service(qos.get(), 0, DDS_HISTORY_KEEP_LAST, q.depth,
-                                DDS_LENGTH_UNLIMITED, DDS_LENGTH_UNLIMITED,
-                                DDS_LENGTH_UNLIMITED);
-  }
-  if (q.deadline) dds_qset_deadline(qos.get(), q.deadline->count());
-  if (q.liveliness_lease) {
-    dds_qset_liveliness(qos.get(), DDS_LIVELINESS_AUTOMATIC,
-                        q.liveliness_lease->count());
-  }
-  // Fast DDS 2.9 understands XCDR1 only.
-  const dds_data_representation_id_t xcdr1 = DDS_DATA_REPRESENTATION_XCDR1;
-  dds_qset_data_representation(qos.get(), 1, &xcdr1);
-  return qos;
-}
 
 // One Cyclone domain per (process, domain id), shared by its participants.
 // Created explicitly with our configuration; deleted with its last user.
@@ -168,8 +135,9 @@ class CycloneWriterPort final : public detail::WriterPort {
     typename CycloneTypes<T>::Idl sample{};
     cyclone::Scratch scratch;
     cyclone::to_idl(*std::get<const T*>(message), sample, scratch);
-    return from_cyclone(dds_write(writer_, &sample),
-                        "write on '" + topic_ + "'");
+    const dds_return_t rc = dds_write(writer_, &sample);
+    if (rc >= 0) return Status::ok();
+    return from_cyclone(rc, "write on '" + topic_ + "'");
   }
 
   int matched_readers() const override {
@@ -203,7 +171,7 @@ class CycloneReaderPort final : public detail::ReaderPort {
     dds_lset_data_available(listener, &CycloneReaderPort::on_data_available);
     dds_lset_requested_deadline_missed(listener,
                                        &CycloneReaderPort::on_deadline_missed);
-    QosPtr qos = make_qos(q, /*writer=*/false);
+    cyclone::QosPtr qos = cyclone::endpoint_qos(q, /*writer=*/false);
     reader_ = dds_create_reader(domain_->participant, topic, qos.get(), listener);
     dds_delete_listener(listener);
     return from_cyclone(reader_, "create reader on '" + name + "'");
@@ -266,7 +234,7 @@ class CycloneParticipant final : public Participant {
         type_index, [&]<class T>() -> Result<std::unique_ptr<detail::WriterPort>> {
           auto t = topic_for<T>(topic);
           if (!t) return t.status();
-          QosPtr qos = make_qos(q, /*writer=*/true);
+          cyclone::QosPtr qos = cyclone::endpoint_qos(q, /*writer=*/true);
           const dds_entity_t writer =
               dds_create_writer(domain_->participant, *t, qos.get(), nullptr);
           if (Status s = from_cyclone(writer, "create writer on '" + topic + "'");
@@ -314,9 +282,42 @@ Result<std::string> read_file(const std::string& path) {
   return text.str();
 }
 
+}  // namespace
+
+namespace cyclone {
+
+QosPtr endpoint_qos(const QosSettings& q, bool writer) {
+  QosPtr qos(dds_create_qos());
+  dds_qset_reliability(qos.get(),
+                       q.reliability == Reliability::kReliable
+                           ? DDS_RELIABILITY_RELIABLE
+                           : DDS_RELIABILITY_BEST_EFFORT,
+                       DDS_MSECS(100));
+  dds_qset_durability(qos.get(), q.durability == Durability::kTransientLocal
+                                     ? DDS_DURABILITY_TRANSIENT_LOCAL
+                                     : DDS_DURABILITY_VOLATILE);
+  dds_qset_history(qos.get(), DDS_HISTORY_KEEP_LAST, q.depth);
+  if (writer && q.durability == Durability::kTransientLocal) {
+    // Cyclone keeps transient-local history per durability_service, not
+    // per history; its default (keep-last 1) would lose all but one.
+    dds_qset_durability_service(qos.get(), 0, DDS_HISTORY_KEEP_LAST, q.depth,
+                                DDS_LENGTH_UNLIMITED, DDS_LENGTH_UNLIMITED,
+                                DDS_LENGTH_UNLIMITED);
+  }
+  if (q.deadline) dds_qset_deadline(qos.get(), q.deadline->count());
+  if (q.liveliness_lease) {
+    dds_qset_liveliness(qos.get(), DDS_LIVELINESS_AUTOMATIC,
+                        q.liveliness_lease->count());
+  }
+  // Fast DDS 2.9 understands XCDR1 only.
+  const dds_data_representation_id_t xcdr1 = DDS_DATA_REPRESENTATION_XCDR1;
+  dds_qset_data_representation(qos.get(), 1, &xcdr1);
+  return qos;
+}
+
 // Localhost or unicast-peer scope: one interface, no multicast, discovery
 // by unicast to the peers with fixed participant indices (as Fast DDS).
-std::string unicast_config(const ParticipantOptions& o) {
+std::string domain_config(const ParticipantOptions& o) {
   const bool localhost = o.network.scope == NetworkOptions::Scope::kLocalhost;
   std::ostringstream xml;
   xml << "<CycloneDDS><Domain Id=\"any\"><General><Interfaces>"
@@ -337,7 +338,7 @@ std::string unicast_config(const ParticipantOptions& o) {
   return xml.str();
 }
 
-}  // namespace
+}  // namespace cyclone
 
 Result<std::unique_ptr<Participant>> make_cyclone_participant(
     const ParticipantOptions& options) {
@@ -347,7 +348,7 @@ Result<std::unique_ptr<Participant>> make_cyclone_participant(
     if (!text) return text.status();
     config = std::move(text).value();
   } else {
-    config = unicast_config(options);
+    config = cyclone::domain_config(options);
   }
   if (Status s = DomainRegistry::instance().acquire(options.domain_id, config);
       !s) {

@@ -139,10 +139,14 @@ class FastWriterPort final : public detail::WriterPort {
   ~FastWriterPort() override { (void)domain_->publisher->delete_datawriter(writer_); }
 
   Status write(MessageRef message) override {
-    typename FastTypes<T>::Idl sample;
-    fastdds::to_idl(*std::get<const T*>(message), sample);
-    return from_fastdds(writer_->write(&sample, rtps_legacy::c_InstanceHandle_Unknown),
-                        "write on '" + topic_ + "'");
+    // The IDL sample is kept between writes so its sequences keep their
+    // capacity; the mutex makes concurrent writers safe.
+    std::lock_guard lock(mutex_);
+    fastdds::to_idl(*std::get<const T*>(message), sample_);
+    const ReturnCode_t rc =
+        writer_->write(&sample_, rtps_legacy::c_InstanceHandle_Unknown);
+    if (rc == ReturnCode_t::RETCODE_OK) return Status::ok();
+    return from_fastdds(rc, "write on '" + topic_ + "'");
   }
 
   int matched_readers() const override {
@@ -157,6 +161,8 @@ class FastWriterPort final : public detail::WriterPort {
   std::shared_ptr<FastDomain> domain_;
   dds::DataWriter* writer_;
   std::string topic_;
+  std::mutex mutex_;
+  typename FastTypes<T>::Idl sample_;
 };
 
 template <Message T>
@@ -183,12 +189,12 @@ class FastReaderPort final : public detail::ReaderPort,
   void on_data_available(dds::DataReader* reader) override {
     std::shared_lock lock(callback_mutex_);
     if (closing_) return;
-    typename FastTypes<T>::Idl sample;
+    std::lock_guard take_lock(take_mutex_);
     dds::SampleInfo info;
-    while (reader->take_next_sample(&sample, &info) ==
+    while (reader->take_next_sample(&sample_, &info) ==
            ReturnCode_t::RETCODE_OK) {
       if (!info.valid_data) continue;
-      auto converted = fastdds::from_idl(sample);
+      auto converted = fastdds::from_idl(sample_);
       if (converted) {
         sink_->on_sample(AnyMessage(std::move(converted).value()));
       } else {
@@ -217,6 +223,8 @@ class FastReaderPort final : public detail::ReaderPort,
   dds::DataReader* reader_ = nullptr;
   std::shared_mutex callback_mutex_;
   bool closing_ = false;
+  std::mutex take_mutex_;
+  typename FastTypes<T>::Idl sample_;  // reused: keeps sequence capacity
 };
 
 class FastDdsParticipant final : public Participant {

@@ -1,0 +1,49 @@
+// Ping-pong over one DDS domain: a pinger writes a Belief on <prefix>/ping
+// and waits for its echo on <prefix>/pong; a ponger echoes every ping.
+// Two implementations per vendor: through cobsp's transport API (with
+// conversion and validation), and raw vendor API on the generated types
+// (the baseline the API is measured against, in the same run).
+#pragma once
+
+#include <chrono>
+#include <memory>
+#include <string>
+
+#include "transport/participant.hpp"
+
+namespace cobsp::bench {
+
+enum class Impl { kApi, kRaw };
+
+struct PingPongConfig {
+  Impl impl = Impl::kApi;
+  transport::Backend backend = transport::Backend::kFastDds;
+  std::uint32_t domain_id = 0;
+  std::string prefix = "cobsp_bench";
+};
+
+class Pinger {
+ public:
+  virtual ~Pinger() = default;
+  // Waits until the ponger is matched both ways.
+  virtual bool wait_ready(std::chrono::milliseconds timeout) = 0;
+  // One round trip; false on timeout.
+  virtual bool round_trip(std::chrono::milliseconds timeout) = 0;
+};
+
+class Ponger {
+ public:
+  virtual ~Ponger() = default;
+};
+
+std::unique_ptr<Pinger> make_pinger(const PingPongConfig& config);
+std::unique_ptr<Ponger> make_ponger(const PingPongConfig& config);
+
+// Raw Cyclone implementations (pingpong_cyclone.cpp).
+std::unique_ptr<Pinger> make_raw_cyclone_pinger(const PingPongConfig& config);
+std::unique_ptr<Ponger> make_raw_cyclone_ponger(const PingPongConfig& config);
+
+// The ~2 KB belief that travels (15x15 covariance, no cross-covariances).
+msg::Belief bench_belief(std::uint64_t seq);
+
+}  // namespace cobsp::bench
