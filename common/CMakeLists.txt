@@ -8,6 +8,14 @@ add_library(cobsp_msg msg/messages.cpp msg/validate.cpp)
 target_link_libraries(cobsp_msg PUBLIC cobsp_core Eigen3::Eigen)
 cobsp_configure_target(cobsp_msg)
 
+add_library(cobsp_geometry geometry/so3.cpp)
+target_link_libraries(cobsp_geometry PUBLIC cobsp_core Eigen3::Eigen)
+cobsp_configure_target(cobsp_geometry)
+
+add_library(cobsp_imu imu/preintegrated_imu.cpp)
+target_link_libraries(cobsp_imu PUBLIC cobsp_geometry)
+cobsp_configure_target(cobsp_imu)
+
 if(COBSP_WITH_DDS)
   add_library(cobsp_transport_fastdds STATIC
     transport/fastdds/fastdds_convert.cpp

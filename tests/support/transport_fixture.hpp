@@ -3,6 +3,7 @@
 
 #include <unistd.h>
 
+#include <ostream>
 #include <string>
 
 #include "transport/participant.hpp"
@@ -28,3 +29,8 @@ inline constexpr transport::Backend kBackends[] = {
     transport::Backend::kFastDds, transport::Backend::kCycloneDds};
 
 }  // namespace cobsp::testing
+
+namespace cobsp::transport {
+// Readable test parameter names in gtest output.
+inline void PrintTo(Backend backend, std::ostream* os) { *os << to_string(backend); }
+}  // namespace cobsp::transport

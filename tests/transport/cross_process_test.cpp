@@ -16,6 +16,9 @@ using namespace std::chrono_literals;
 struct Pair {
   Backend writer, reader;
 };
+void PrintTo(const Pair& p, std::ostream* os) {
+  *os << to_string(p.writer) << " -> " << to_string(p.reader);
+}
 
 std::string name(const ::testing::TestParamInfo<Pair>& info) {
   return std::string(to_string(info.param.writer)) + "_to_" +
