@@ -8,10 +8,12 @@ QosSettings qos_settings(QosProfile profile) {
   QosSettings q;
   switch (profile) {
     case QosProfile::kSensorStream:
-      // Every sample matters for pre-integration, but a reader that joins
-      // late has no use for old raw data: reliable, volatile, deep.
+      // Every sample matters for pre-integration: reliable and deep.
+      // Transient-local, not volatile: a (re)starting estimator gets the
+      // recent raw data, and Cyclone 0.10's volatile readers lose the first
+      // fragmented sample from a Fast DDS writer (docs/qos.md).
       q.reliability = Reliability::kReliable;
-      q.durability = Durability::kVolatile;
+      q.durability = Durability::kTransientLocal;
       q.depth = 256;
       return q;
     case QosProfile::kMeasurementLog:
@@ -41,8 +43,9 @@ QosSettings qos_settings(QosProfile profile) {
       q.depth = 1;
       return q;
     case QosProfile::kGroundTruth:
+      // Evaluation only; transient-local for the same reason as sensors.
       q.reliability = Reliability::kReliable;
-      q.durability = Durability::kVolatile;
+      q.durability = Durability::kTransientLocal;
       q.depth = 64;
       return q;
   }

@@ -4,7 +4,6 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
-#include <thread>
 
 #include "sample_messages.hpp"
 #include "transport/participant.hpp"
@@ -69,17 +68,6 @@ TYPED_TEST(RoundTrip, EveryBackendPairDeliversEqualSamples) {
       ASSERT_TRUE(pub->wait_for_subscribers(1, kMatchTimeout));
       ASSERT_TRUE(sub->wait_for_publishers(1, kMatchTimeout));
 
-      if (qos_settings(Topic<T>::kProfile).durability == Durability::kVolatile &&
-          writer_backend == Backend::kFastDds &&
-          reader_backend == Backend::kCycloneDds) {
-        // Known interop defect (docs/qos.md): a Cyclone 0.10 volatile reader
-        // drops the first fragmented (> 64 KB) sample a Fast DDS 2.9 writer
-        // sends after matching, and acknowledges it. A warm-up sample of
-        // maximal size absorbs it; it is taken and discarded below.
-        ASSERT_TRUE(pub->write(testing::make_sample<T>(99, 1, SampleSize::kMaximal)));
-        std::this_thread::sleep_for(std::chrono::milliseconds(200));
-        (void)sub->take();
-      }
       for (const T& m : sent) {
         Status s = pub->write(m);
         ASSERT_TRUE(s) << s.to_string();

@@ -31,7 +31,6 @@ using Clock = std::chrono::steady_clock;
 volatile std::sig_atomic_t g_stop = 0;
 void on_signal(int) { g_stop = 1; }
 
-constexpr std::uint32_t kWarmupKey = 99;
 constexpr std::uint32_t kLargeRegionKey = 4;
 constexpr std::size_t kLargeRegionBytes = 200 * 1024;
 constexpr auto kTimeout = std::chrono::seconds(40);
@@ -82,12 +81,6 @@ bool write_exchange(Participant& p, const Args& a) {
     std::fprintf(stderr, "no reader matched on %s\n", topic_name<T>(a).c_str());
     return false;
   }
-  if (qos_settings(Topic<T>::kProfile).durability == Durability::kVolatile) {
-    // See docs/qos.md, known interop defects: absorbs the first fragmented
-    // sample after matching that a Cyclone volatile reader may drop.
-    (void)pub->write(testing::make_sample<T>(kWarmupKey, 1, SampleSize::kMaximal));
-    std::this_thread::sleep_for(std::chrono::milliseconds(200));
-  }
   for (const T& m : expected_exchange<T>()) {
     if (Status s = pub->write(m); !s) {
       std::fprintf(stderr, "%s\n", s.to_string().c_str());
@@ -114,7 +107,7 @@ bool read_exchange(Participant& p, const Args& a) {
     sub->wait_for_samples(1, std::chrono::milliseconds(200));
     for (T& m : sub->take()) {
       const std::uint32_t key = sample_key(m);
-      if (key != kWarmupKey) got.insert_or_assign(key, std::move(m));
+      got.insert_or_assign(key, std::move(m));
     }
   }
   bool ok = got.size() == expected.size();
