@@ -8,13 +8,17 @@ add_library(cobsp_msg msg/messages.cpp msg/validate.cpp)
 target_link_libraries(cobsp_msg PUBLIC cobsp_core Eigen3::Eigen)
 cobsp_configure_target(cobsp_msg)
 
-add_library(cobsp_geometry geometry/so3.cpp)
+add_library(cobsp_geometry geometry/so3.cpp geometry/se3.cpp)
 target_link_libraries(cobsp_geometry PUBLIC cobsp_core Eigen3::Eigen)
 cobsp_configure_target(cobsp_geometry)
 
 add_library(cobsp_imu imu/preintegrated_imu.cpp)
 target_link_libraries(cobsp_imu PUBLIC cobsp_geometry)
 cobsp_configure_target(cobsp_imu)
+
+add_library(cobsp_graph graph/values.cpp graph/factor.cpp graph/factors.cpp)
+target_link_libraries(cobsp_graph PUBLIC cobsp_imu)
+cobsp_configure_target(cobsp_graph)
 
 if(COBSP_WITH_DDS)
   add_library(cobsp_transport_fastdds STATIC

@@ -23,6 +23,7 @@ target_compile_definitions(cobsp_test_support PUBLIC COBSP_REFERENCE_DIR="${COBS
 cobsp_add_test(msg_validate_test SOURCES msg/validate_test.cpp LIBS cobsp_msg)
 cobsp_add_test(geometry_so3_test SOURCES geometry/so3_test.cpp LIBS cobsp_geometry)
 cobsp_add_test(imu_preintegration_test SOURCES imu/preintegration_test.cpp LIBS cobsp_imu)
+cobsp_add_test(graph_factors_test SOURCES graph/factors_test.cpp LIBS cobsp_graph)
 
 if(COBSP_WITH_DDS)
   add_subdirectory(transport)

@@ -1,0 +1,80 @@
+#include "graph/factor.hpp"
+
+#include <Eigen/Cholesky>
+#include <cmath>
+
+namespace cobsp::graph {
+
+Result<NoiseModel> NoiseModel::from_covariance(const Eigen::MatrixXd& covariance) {
+  if (covariance.rows() != covariance.cols() || covariance.rows() == 0) {
+    return invalid_argument("noise covariance must be square and non-empty");
+  }
+  if (!covariance.allFinite()) return invalid_argument("noise covariance is not finite");
+  // Sigma^-1 = R^T R with R upper triangular: R = chol(Sigma^-1)^T.
+  const Eigen::LLT<Eigen::MatrixXd> llt(covariance);
+  if (llt.info() != Eigen::Success) {
+    return invalid_argument("noise covariance is not positive definite");
+  }
+  const Eigen::MatrixXd information =
+      llt.solve(Eigen::MatrixXd::Identity(covariance.rows(), covariance.cols()));
+  const Eigen::LLT<Eigen::MatrixXd> info_llt(0.5 * (information + information.transpose()));
+  if (info_llt.info() != Eigen::Success) {
+    return invalid_argument("noise information is not positive definite");
+  }
+  NoiseModel n;
+  n.sqrt_information_ = info_llt.matrixU();
+  return n;
+}
+
+NoiseModel NoiseModel::from_sigmas(const Eigen::VectorXd& sigmas) {
+  COBSP_CHECK((sigmas.array() > 0.0).all() && sigmas.allFinite(),
+              "noise sigmas must be finite and > 0");
+  NoiseModel n;
+  n.sqrt_information_ = sigmas.cwiseInverse().asDiagonal();
+  return n;
+}
+
+NoiseModel NoiseModel::isotropic(int dim, double sigma) {
+  return from_sigmas(Eigen::VectorXd::Constant(dim, sigma));
+}
+
+NoiseModel NoiseModel::with_robust_loss(RobustLoss loss, double threshold) const {
+  COBSP_CHECK(loss == RobustLoss::kNone || (std::isfinite(threshold) && threshold > 0.0),
+              "robust loss threshold must be finite and > 0");
+  NoiseModel n = *this;
+  n.loss_ = loss;
+  n.threshold_ = threshold;
+  return n;
+}
+
+double NoiseModel::robust_sqrt_weight(double e) const {
+  switch (loss_) {
+    case RobustLoss::kNone: return 1.0;
+    case RobustLoss::kHuber: return e <= threshold_ ? 1.0 : std::sqrt(threshold_ / e);
+    case RobustLoss::kCauchy: {
+      const double r = e / threshold_;
+      return 1.0 / std::sqrt(1.0 + r * r);
+    }
+  }
+  return 1.0;
+}
+
+double NoiseModel::loss_value(double e) const {
+  switch (loss_) {
+    case RobustLoss::kNone: return 0.5 * e * e;
+    case RobustLoss::kHuber:
+      return e <= threshold_ ? 0.5 * e * e : threshold_ * (e - 0.5 * threshold_);
+    case RobustLoss::kCauchy: {
+      const double c2 = threshold_ * threshold_;
+      return 0.5 * c2 * std::log1p(e * e / c2);
+    }
+  }
+  return 0.5 * e * e;
+}
+
+double Factor::cost(const Values& values) const {
+  const Eigen::VectorXd e = evaluate_error(values, nullptr);
+  return noise_.loss_value((noise_.sqrt_information() * e).norm());
+}
+
+}  // namespace cobsp::graph

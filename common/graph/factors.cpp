@@ -1,0 +1,254 @@
+#include "graph/factors.hpp"
+
+#include "geometry/se3.hpp"
+
+namespace cobsp::graph {
+
+namespace so3 = geometry::so3;
+namespace se3 = geometry::se3;
+
+namespace {
+// Column offsets of the NavState tangent [dp, dv, dtheta].
+constexpr int kP = 0, kV = 3, kTh = 6;
+
+void resize(std::vector<Eigen::MatrixXd>* J, const std::vector<Key>& keys, int rows) {
+  J->resize(keys.size());
+  for (std::size_t i = 0; i < keys.size(); ++i) {
+    (*J)[i].setZero(rows, dim_of(keys[i].kind()));
+  }
+}
+}  // namespace
+
+PosePriorFactor::PosePriorFactor(Key x, const Matrix3& R_WB, const Vector3& p_WB,
+                                 NoiseModel noise)
+    : Factor({x}, std::move(noise)), R0_(R_WB), p0_(p_WB) {}
+
+Eigen::VectorXd PosePriorFactor::evaluate_error(const Values& v,
+                                                std::vector<Eigen::MatrixXd>* J) const {
+  const NavState& x = v.get<NavState>(keys()[0]);
+  const Matrix3 dR = R0_.transpose() * x.R_WB;
+  const Vector3 dt = R0_.transpose() * (x.p_WB - p0_);
+  const se3::Vector6 e = se3::log(dR, dt);
+  if (J) {
+    resize(J, keys(), 6);
+    // T Exp(xi) with xi = [dtheta, R^T dp]: de/dxi = Jr_SE3(e)^-1.
+    const se3::Matrix6 Jinv = se3::right_jacobian(e).inverse();
+    (*J)[0].block<6, 3>(0, kTh) = Jinv.leftCols<3>();
+    (*J)[0].block<6, 3>(0, kP) = Jinv.rightCols<3>() * x.R_WB.transpose();
+  }
+  return e;
+}
+
+VelocityPriorFactor::VelocityPriorFactor(Key x, const Vector3& v_WB, NoiseModel noise)
+    : Factor({x}, std::move(noise)), v0_(v_WB) {}
+
+Eigen::VectorXd VelocityPriorFactor::evaluate_error(
+    const Values& v, std::vector<Eigen::MatrixXd>* J) const {
+  if (J) {
+    resize(J, keys(), 3);
+    (*J)[0].block<3, 3>(0, kV).setIdentity();
+  }
+  return v.get<NavState>(keys()[0]).v_WB - v0_;
+}
+
+CalibrationPriorFactor::CalibrationPriorFactor(Key c, const ImuCalibration& c0,
+                                               NoiseModel noise)
+    : Factor({c}, std::move(noise)), c0_(c0) {}
+
+Eigen::VectorXd CalibrationPriorFactor::evaluate_error(
+    const Values& v, std::vector<Eigen::MatrixXd>* J) const {
+  if (J) {
+    resize(J, keys(), 6);
+    (*J)[0].setIdentity();
+  }
+  return v.get<ImuCalibration>(keys()[0]).vector() - c0_.vector();
+}
+
+LandmarkPriorFactor::LandmarkPriorFactor(Key l, const Vector3& p_W, NoiseModel noise)
+    : Factor({l}, std::move(noise)), l0_(p_W) {}
+
+Eigen::VectorXd LandmarkPriorFactor::evaluate_error(
+    const Values& v, std::vector<Eigen::MatrixXd>* J) const {
+  if (J) {
+    resize(J, keys(), 3);
+    (*J)[0].setIdentity();
+  }
+  return v.get<Point3>(keys()[0]).p_W - l0_;
+}
+
+CalibrationBetweenFactor::CalibrationBetweenFactor(Key c_i, Key c_j, NoiseModel noise)
+    : Factor({c_i, c_j}, std::move(noise)) {}
+
+Eigen::VectorXd CalibrationBetweenFactor::evaluate_error(
+    const Values& v, std::vector<Eigen::MatrixXd>* J) const {
+  if (J) {
+    resize(J, keys(), 6);
+    (*J)[0] = -Eigen::MatrixXd::Identity(6, 6);
+    (*J)[1].setIdentity();
+  }
+  return v.get<ImuCalibration>(keys()[1]).vector() -
+         v.get<ImuCalibration>(keys()[0]).vector();
+}
+
+namespace {
+NoiseModel imu_noise(const Eigen::MatrixXd& cov) {
+  auto n = NoiseModel::from_covariance(cov);
+  COBSP_CHECK(n.is_ok(), "pre-integration covariance: " + n.status().message());
+  return n.value();
+}
+}  // namespace
+
+ImuFactor::ImuFactor(Key x_i, Key x_j, Key c_i, const imu::PreintegratedImu& pim)
+    : Factor({x_i, x_j, c_i}, imu_noise(pim.covariance())), pim_(pim) {}
+
+ImuFactor::ImuFactor(std::vector<Key> keys, NoiseModel noise,
+                     const imu::PreintegratedImu& pim)
+    : Factor(std::move(keys), std::move(noise)), pim_(pim) {}
+
+Eigen::Matrix<double, 9, 1> ImuFactor::navigation_error(
+    const NavState& xi, const NavState& xj, const ImuCalibration& ci,
+    Eigen::MatrixXd* J_xi, Eigen::MatrixXd* J_xj, Eigen::MatrixXd* J_ci) const {
+  const imu::Vector9 d = pim_.corrected_delta(ci);
+  const Vector3 theta_c = d.head<3>(), dp_c = d.segment<3>(3), dv_c = d.tail<3>();
+  const double T = pim_.delta_t();
+  const Vector3& g = pim_.noise().gravity_W;
+  const Matrix3 Exp_c = so3::exp(theta_c);
+  const Matrix3 RjT = xj.R_WB.transpose();
+
+  const Vector3 e_R = so3::log(RjT * xi.R_WB * Exp_c);
+  const Vector3 p_hat = xi.p_WB + xi.v_WB * T + 0.5 * g * T * T + xi.R_WB * dp_c;
+  const Vector3 v_hat = xi.v_WB + g * T + xi.R_WB * dv_c;
+  const Vector3 e_p = RjT * (p_hat - xj.p_WB);
+  const Vector3 e_v = RjT * (v_hat - xj.v_WB);
+  Eigen::Matrix<double, 9, 1> e;
+  e << e_R, e_p, e_v;
+  if (J_xi || J_xj || J_ci) {
+    const Matrix3 Jr_inv_e = so3::right_jacobian_inverse(e_R);
+    if (J_xi) {
+      J_xi->setZero(9, 9);
+      J_xi->block<3, 3>(0, kTh) = Jr_inv_e * Exp_c.transpose();
+      J_xi->block<3, 3>(3, kP) = RjT;
+      J_xi->block<3, 3>(3, kV) = RjT * T;
+      J_xi->block<3, 3>(3, kTh) = -RjT * xi.R_WB * so3::hat(dp_c);
+      J_xi->block<3, 3>(6, kV) = RjT;
+      J_xi->block<3, 3>(6, kTh) = -RjT * xi.R_WB * so3::hat(dv_c);
+    }
+    if (J_xj) {
+      J_xj->setZero(9, 9);
+      J_xj->block<3, 3>(0, kTh) = -Jr_inv_e * so3::exp(e_R).transpose();
+      J_xj->block<3, 3>(3, kP) = -RjT;
+      J_xj->block<3, 3>(3, kTh) = so3::hat(e_p);
+      J_xj->block<3, 3>(6, kV) = -RjT;
+      J_xj->block<3, 3>(6, kTh) = so3::hat(e_v);
+    }
+    if (J_ci) {
+      const imu::Matrix9x6& H = pim_.bias_jacobian();
+      const Matrix3 RjT_Ri = RjT * xi.R_WB;
+      J_ci->resize(9, 6);
+      J_ci->topRows<3>() = Jr_inv_e * so3::right_jacobian(theta_c) * H.topRows<3>();
+      J_ci->middleRows<3>(3) = RjT_Ri * H.middleRows<3>(3);
+      J_ci->bottomRows<3>() = RjT_Ri * H.bottomRows<3>();
+    }
+  }
+  return e;
+}
+
+Eigen::VectorXd ImuFactor::evaluate_error(const Values& v,
+                                          std::vector<Eigen::MatrixXd>* J) const {
+  const auto& xi = v.get<NavState>(keys()[0]);
+  const auto& xj = v.get<NavState>(keys()[1]);
+  const auto& ci = v.get<ImuCalibration>(keys()[2]);
+  if (!J) return navigation_error(xi, xj, ci, nullptr, nullptr, nullptr);
+  J->resize(3);
+  return navigation_error(xi, xj, ci, &(*J)[0], &(*J)[1], &(*J)[2]);
+}
+
+CombinedImuFactor::CombinedImuFactor(Key x_i, Key x_j, Key c_i, Key c_j,
+                                     const imu::PreintegratedImu& pim)
+    : ImuFactor({x_i, x_j, c_i, c_j}, imu_noise(pim.combined_covariance()), pim) {}
+
+Eigen::VectorXd CombinedImuFactor::evaluate_error(
+    const Values& v, std::vector<Eigen::MatrixXd>* J) const {
+  const auto& xi = v.get<NavState>(keys()[0]);
+  const auto& xj = v.get<NavState>(keys()[1]);
+  const auto& ci = v.get<ImuCalibration>(keys()[2]);
+  const auto& cj = v.get<ImuCalibration>(keys()[3]);
+  Eigen::VectorXd e(15);
+  if (!J) {
+    e << navigation_error(xi, xj, ci, nullptr, nullptr, nullptr),
+        ci.vector() - cj.vector();
+    return e;
+  }
+  Eigen::MatrixXd Jxi, Jxj, Jci;
+  e << navigation_error(xi, xj, ci, &Jxi, &Jxj, &Jci), ci.vector() - cj.vector();
+  J->resize(4);
+  (*J)[0].setZero(15, 9);
+  (*J)[0].topRows<9>() = Jxi;
+  (*J)[1].setZero(15, 9);
+  (*J)[1].topRows<9>() = Jxj;
+  (*J)[2].setZero(15, 6);
+  (*J)[2].topRows<9>() = Jci;
+  (*J)[2].bottomRows<6>().setIdentity();
+  (*J)[3].setZero(15, 6);
+  (*J)[3].bottomRows<6>() = -Eigen::MatrixXd::Identity(6, 6);
+  return e;
+}
+
+ProjectionFactor::ProjectionFactor(Key x, Key l, const Eigen::Vector2d& uv,
+                                   const PinholeCamera& camera, NoiseModel noise)
+    : Factor({x, l}, std::move(noise)), uv_(uv), camera_(camera) {}
+
+Eigen::VectorXd ProjectionFactor::evaluate_error(
+    const Values& v, std::vector<Eigen::MatrixXd>* J) const {
+  const auto& x = v.get<NavState>(keys()[0]);
+  const auto& l = v.get<Point3>(keys()[1]);
+  const Vector3 P_B = x.R_WB.transpose() * (l.p_W - x.p_WB);
+  const Vector3 P_C = camera_.R_BC.transpose() * (P_B - camera_.p_BC);
+  if (!(P_C.z() > 0.0)) {
+    if (J) resize(J, keys(), 2);
+    return Eigen::Vector2d::Zero();
+  }
+  const double iz = 1.0 / P_C.z();
+  const Eigen::Vector2d uv(camera_.fx * P_C.x() * iz + camera_.cx,
+                           camera_.fy * P_C.y() * iz + camera_.cy);
+  if (J) {
+    resize(J, keys(), 2);
+    Eigen::Matrix<double, 2, 3> D;  // d uv / d P_C
+    D << camera_.fx * iz, 0.0, -camera_.fx * P_C.x() * iz * iz,  //
+        0.0, camera_.fy * iz, -camera_.fy * P_C.y() * iz * iz;
+    const Eigen::Matrix<double, 2, 3> D_B = D * camera_.R_BC.transpose();
+    const Matrix3 RT = x.R_WB.transpose();
+    (*J)[0].block<2, 3>(0, kP) = -D_B * RT;
+    (*J)[0].block<2, 3>(0, kTh) = D_B * so3::hat(P_B);
+    (*J)[1] = D_B * RT;
+  }
+  return uv - uv_;
+}
+
+RelativePoseFactor::RelativePoseFactor(Key x_a, Key x_b, const Vector3& p_AB,
+                                       const Matrix3& R_AB, NoiseModel noise)
+    : Factor({x_a, x_b}, std::move(noise)), p_AB_(p_AB), R_AB_(R_AB) {}
+
+Eigen::VectorXd RelativePoseFactor::evaluate_error(
+    const Values& v, std::vector<Eigen::MatrixXd>* J) const {
+  const auto& a = v.get<NavState>(keys()[0]);
+  const auto& b = v.get<NavState>(keys()[1]);
+  const Matrix3 RaT = a.R_WB.transpose();
+  const Vector3 d = RaT * (b.p_WB - a.p_WB);
+  const Vector3 e_R = so3::log(R_AB_.transpose() * RaT * b.R_WB);
+  Eigen::VectorXd e(6);
+  e << d - p_AB_, e_R;
+  if (J) {
+    resize(J, keys(), 6);
+    const Matrix3 Jr_inv = so3::right_jacobian_inverse(e_R);
+    (*J)[0].block<3, 3>(0, kP) = -RaT;
+    (*J)[0].block<3, 3>(0, kTh) = so3::hat(d);
+    // R_AB^T Exp(-da) R_a^T R_b = E Exp(-(R_a^T R_b)^T da)
+    (*J)[0].block<3, 3>(3, kTh) = -Jr_inv * (RaT * b.R_WB).transpose();
+    (*J)[1].block<3, 3>(0, kP) = RaT;
+    (*J)[1].block<3, 3>(3, kTh) = Jr_inv;
+  }
+  return e;
+}
+
+}  // namespace cobsp::graph

@@ -1,0 +1,140 @@
+// The factors of a cobsp belief. Each documents its error; Jacobians are
+// analytic and checked against central differences in
+// tests/graph/factors_test.cpp. Tangent layouts: geometry/nav_state.hpp.
+#pragma once
+
+#include "graph/factor.hpp"
+#include "imu/preintegrated_imu.hpp"
+
+namespace cobsp::graph {
+
+using geometry::Matrix3;
+using geometry::Vector3;
+
+// Pose prior as GTSAM's PriorFactor<Pose3> (full SE(3) Expmap): error =
+// Log_SE3(T0^-1 T), [omega, nu] with nu in the body frame.
+class PosePriorFactor final : public Factor {
+ public:
+  PosePriorFactor(Key x, const Matrix3& R_WB, const Vector3& p_WB, NoiseModel noise);
+  Eigen::VectorXd evaluate_error(const Values& v,
+                                 std::vector<Eigen::MatrixXd>* J) const override;
+
+ private:
+  Matrix3 R0_;
+  Vector3 p0_;
+};
+
+// Velocity prior: error = v - v0 (world frame).
+class VelocityPriorFactor final : public Factor {
+ public:
+  VelocityPriorFactor(Key x, const Vector3& v_WB, NoiseModel noise);
+  Eigen::VectorXd evaluate_error(const Values& v,
+                                 std::vector<Eigen::MatrixXd>* J) const override;
+
+ private:
+  Vector3 v0_;
+};
+
+// Calibration prior: error = c - c0, [drift, bias].
+class CalibrationPriorFactor final : public Factor {
+ public:
+  CalibrationPriorFactor(Key c, const ImuCalibration& c0, NoiseModel noise);
+  Eigen::VectorXd evaluate_error(const Values& v,
+                                 std::vector<Eigen::MatrixXd>* J) const override;
+
+ private:
+  ImuCalibration c0_;
+};
+
+// Landmark prior (a priori known regions): error = l - l0.
+class LandmarkPriorFactor final : public Factor {
+ public:
+  LandmarkPriorFactor(Key l, const Vector3& p_W, NoiseModel noise);
+  Eigen::VectorXd evaluate_error(const Values& v,
+                                 std::vector<Eigen::MatrixXd>* J) const override;
+
+ private:
+  Vector3 l0_;
+};
+
+// Calibration random constant (thesis 3.13-3.14): c_j = c_i + e,
+// e ~ N(0, Sigma_e); error = c_j - c_i.
+class CalibrationBetweenFactor final : public Factor {
+ public:
+  CalibrationBetweenFactor(Key c_i, Key c_j, NoiseModel noise);
+  Eigen::VectorXd evaluate_error(const Values& v,
+                                 std::vector<Eigen::MatrixXd>* J) const override;
+};
+
+// Pre-integrated IMU between keyframes i and j. With the bias-corrected
+// delta [theta_c, dp_c, dv_c] = delta + H (c_i - c_hat) and T = delta_t:
+//   e_R = Log(R_j^T R_i Exp(theta_c))
+//   e_p = R_j^T (p_i + v_i T + g T^2/2 + R_i dp_c - p_j)
+//   e_v = R_j^T (v_i + g T + R_i dv_c - v_j)
+// Keys (x_i, x_j, c_i), noise: the 9x9 pre-integration covariance.
+class ImuFactor : public Factor {
+ public:
+  ImuFactor(Key x_i, Key x_j, Key c_i, const imu::PreintegratedImu& pim);
+  Eigen::VectorXd evaluate_error(const Values& v,
+                                 std::vector<Eigen::MatrixXd>* J) const override;
+  const imu::PreintegratedImu& preintegrated() const { return pim_; }
+
+ protected:
+  ImuFactor(std::vector<Key> keys, NoiseModel noise, const imu::PreintegratedImu& pim);
+  // The 9-residual and its Jacobians w.r.t. x_i, x_j, c_i.
+  Eigen::Matrix<double, 9, 1> navigation_error(const NavState& xi, const NavState& xj,
+                                               const ImuCalibration& ci,
+                                               Eigen::MatrixXd* J_xi,
+                                               Eigen::MatrixXd* J_xj,
+                                               Eigen::MatrixXd* J_ci) const;
+  imu::PreintegratedImu pim_;
+};
+
+// ImuFactor plus the calibration change, as GTSAM's CombinedImuFactor:
+// keys (x_i, x_j, c_i, c_j), error [e_R, e_p, e_v, c_i - c_j], noise: the
+// 15x15 combined covariance (calibration random walk included).
+class CombinedImuFactor final : public ImuFactor {
+ public:
+  CombinedImuFactor(Key x_i, Key x_j, Key c_i, Key c_j,
+                    const imu::PreintegratedImu& pim);
+  Eigen::VectorXd evaluate_error(const Values& v,
+                                 std::vector<Eigen::MatrixXd>* J) const override;
+};
+
+struct PinholeCamera {
+  double fx = 400, fy = 400, cx = 320, cy = 240;  // pixels
+  Matrix3 R_BC = Matrix3::Identity();             // camera to body
+  Vector3 p_BC = Vector3::Zero();                 // m
+};
+
+// Projection of landmark l into the camera of x: with P_C = R_BC^T
+// (R_WB^T (l - p_WB) - p_BC), error = [fx X/Z + cx, fy Y/Z + cy] - uv.
+// A point behind the camera gives a zero error and zero Jacobians (the
+// observation carries no information there), as GTSAM does by default.
+class ProjectionFactor final : public Factor {
+ public:
+  ProjectionFactor(Key x, Key l, const Eigen::Vector2d& uv,
+                   const PinholeCamera& camera, NoiseModel noise);
+  Eigen::VectorXd evaluate_error(const Values& v,
+                                 std::vector<Eigen::MatrixXd>* J) const override;
+
+ private:
+  Eigen::Vector2d uv_;
+  PinholeCamera camera_;
+};
+
+// Relative pose of robot B's state seen from robot A's (thesis 4.22):
+// error = [R_A^T (p_B - p_A) - p_AB, Log(R_AB^T R_A^T R_B)].
+class RelativePoseFactor final : public Factor {
+ public:
+  RelativePoseFactor(Key x_a, Key x_b, const Vector3& p_AB, const Matrix3& R_AB,
+                     NoiseModel noise);
+  Eigen::VectorXd evaluate_error(const Values& v,
+                                 std::vector<Eigen::MatrixXd>* J) const override;
+
+ private:
+  Vector3 p_AB_;
+  Matrix3 R_AB_;
+};
+
+}  // namespace cobsp::graph

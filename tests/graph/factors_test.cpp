@@ -1,0 +1,147 @@
+// Every factor's Jacobians against central differences (the shared
+// checker), at generic, non-trivial linearisation points.
+#include "graph/factors.hpp"
+
+#include <gtest/gtest.h>
+
+#include "factor_testing.hpp"
+#include "geometry/se3.hpp"
+
+namespace cobsp::graph {
+namespace {
+
+using geometry::so3::exp;
+using testing::factor_jacobians_match;
+
+NavState nav(double s) {
+  return {exp(Vector3(0.1 * s, -0.3, 0.7 + s)), Vector3(10 * s, -4, 100 + s),
+          Vector3(15, 1.5 * s, -0.2)};
+}
+
+Values values_for(const std::vector<Key>& keys) {
+  Values v;
+  double s = 0.3;
+  for (Key k : keys) {
+    switch (k.kind()) {
+      case VariableKind::kNavState: v.insert_or_assign(k, nav(s)); break;
+      case VariableKind::kCalibration:
+        v.insert_or_assign(k, ImuCalibration{Vector3(2e-3 * s, -1e-3, 3e-3),
+                                             Vector3(0.1, -0.2 * s, 0.05)});
+        break;
+      case VariableKind::kLandmark:
+        v.insert_or_assign(k, Point3{Vector3(12 * s, -8, 1)});
+        break;
+    }
+    s += 0.45;
+  }
+  return v;
+}
+
+imu::PreintegratedImu tumbling_preintegration() {
+  imu::PreintegratedImu pim(imu::ImuNoise{},
+                            ImuCalibration{Vector3(1e-3, -2e-3, 5e-4),
+                                           Vector3(0.05, -0.03, 0.08)});
+  for (int k = 0; k < 100; ++k) {
+    const double t = 0.01 * k;
+    (void)pim.integrate(Vector3(0.3 * std::cos(3 * t), -0.4 * std::sin(2 * t), 9.81),
+                        Vector3(0.8 * std::sin(3 * t), 0.5 * std::cos(2 * t), 0.3 + 0.2 * t),
+                        0.01);
+  }
+  return pim;
+}
+
+const Key x0 = Key::nav_state(1, 0), x1 = Key::nav_state(1, 1);
+const Key c0 = Key::calibration(1, 0), c1 = Key::calibration(1, 1);
+const Key l0 = Key::landmark(7), xb = Key::nav_state(2, 3);
+
+TEST(Factors, PosePrior) {
+  const PosePriorFactor f(x0, exp(Vector3(0.12, -0.25, 0.6)), Vector3(4, -3, 99),
+                          NoiseModel::isotropic(6, 0.1));
+  EXPECT_TRUE(factor_jacobians_match(f, values_for(f.keys())));
+}
+
+TEST(Factors, PosePriorErrorIsTheSe3LogOfTheRelativePose) {
+  const Matrix3 R0 = exp(Vector3(0.1, 0.2, -0.3));
+  const Vector3 p0(1, 2, 3);
+  const PosePriorFactor f(x0, R0, p0, NoiseModel::isotropic(6, 1.0));
+  geometry::se3::Vector6 xi;
+  xi << 0.05, -0.02, 0.3, 1.0, -2.0, 0.5;
+  Matrix3 dR;
+  Vector3 dt;
+  geometry::se3::exp(xi, &dR, &dt);
+  Values v;
+  v.insert_or_assign(x0, NavState{R0 * dR, p0 + R0 * dt, Vector3::Zero()});
+  EXPECT_LT((f.evaluate_error(v, nullptr) - xi).norm(), 1e-12);
+}
+
+TEST(Factors, Priors) {
+  const VelocityPriorFactor v(x0, Vector3(15, 0, 0), NoiseModel::isotropic(3, 0.1));
+  EXPECT_TRUE(factor_jacobians_match(v, values_for(v.keys())));
+  const CalibrationPriorFactor c(c0, ImuCalibration{}, NoiseModel::isotropic(6, 0.2));
+  EXPECT_TRUE(factor_jacobians_match(c, values_for(c.keys())));
+  const LandmarkPriorFactor l(l0, Vector3(1, 2, 0), NoiseModel::isotropic(3, 1e-5));
+  EXPECT_TRUE(factor_jacobians_match(l, values_for(l.keys())));
+  const CalibrationBetweenFactor b(c0, c1, NoiseModel::isotropic(6, 1e-4));
+  EXPECT_TRUE(factor_jacobians_match(b, values_for(b.keys())));
+}
+
+TEST(Factors, Imu) {
+  const ImuFactor f(x0, x1, c0, tumbling_preintegration());
+  EXPECT_TRUE(factor_jacobians_match(f, values_for(f.keys()), 1e-6));
+}
+
+TEST(Factors, CombinedImu) {
+  const CombinedImuFactor f(x0, x1, c0, c1, tumbling_preintegration());
+  EXPECT_TRUE(factor_jacobians_match(f, values_for(f.keys()), 1e-6));
+}
+
+TEST(Factors, ImuErrorIsZeroOnTheMotionItIntegrated) {
+  const imu::PreintegratedImu pim = tumbling_preintegration();
+  const ImuCalibration c = pim.bias_hat();
+  const NavState xi = nav(0.2);
+  const double T = pim.delta_t();
+  const Vector3 g = pim.noise().gravity_W;
+  const NavState xj{xi.R_WB * pim.delta_R(),
+                    xi.p_WB + xi.v_WB * T + 0.5 * g * T * T + xi.R_WB * pim.delta_p(),
+                    xi.v_WB + g * T + xi.R_WB * pim.delta_v()};
+  Values v;
+  v.insert_or_assign(x0, xi);
+  v.insert_or_assign(x1, xj);
+  v.insert_or_assign(c0, c);
+  const ImuFactor f(x0, x1, c0, pim);
+  EXPECT_LT(f.evaluate_error(v, nullptr).norm(), 1e-12);
+}
+
+TEST(Factors, Projection) {
+  PinholeCamera cam;
+  cam.R_BC << 0, -1, 0, -1, 0, 0, 0, 0, -1;  // downward, as the reference
+  cam.p_BC = Vector3(0.1, 0.0, -0.05);
+  Values v = values_for({x0});
+  const NavState& x = v.get<NavState>(x0);
+  // A landmark 100 m below the camera, off-centre.
+  v.insert_or_assign(l0, Point3{x.p_WB + Vector3(7, -5, -100)});
+  const ProjectionFactor f(x0, l0, Eigen::Vector2d(300, 250), cam,
+                           NoiseModel::isotropic(2, 0.5));
+  ASSERT_GT(f.evaluate_error(v, nullptr).norm(), 0.0);
+  EXPECT_TRUE(factor_jacobians_match(f, v, 1e-6));
+}
+
+TEST(Factors, RelativePose) {
+  const RelativePoseFactor f(x0, xb, Vector3(5, -2, 1), exp(Vector3(0.1, 0.2, -0.4)),
+                             NoiseModel::isotropic(6, 0.1));
+  EXPECT_TRUE(factor_jacobians_match(f, values_for(f.keys())));
+}
+
+TEST(NoiseModel, RobustLossesDownWeightOutliers) {
+  const NoiseModel huber = NoiseModel::isotropic(2, 1.0).with_robust_loss(RobustLoss::kHuber, 1.345);
+  EXPECT_DOUBLE_EQ(huber.robust_sqrt_weight(1.0), 1.0);
+  EXPECT_NEAR(huber.robust_sqrt_weight(10.0), std::sqrt(0.1345), 1e-12);
+  EXPECT_NEAR(huber.loss_value(10.0), 1.345 * (10.0 - 0.5 * 1.345), 1e-12);
+  const NoiseModel cauchy = NoiseModel::isotropic(2, 1.0).with_robust_loss(RobustLoss::kCauchy, 2.0);
+  EXPECT_NEAR(cauchy.robust_sqrt_weight(2.0), 1.0 / std::sqrt(2.0), 1e-12);
+  auto bad = NoiseModel::from_covariance(Eigen::Matrix2d::Zero());
+  EXPECT_FALSE(bad);
+}
+
+}  // namespace
+}  // namespace cobsp::graph
