@@ -18,6 +18,8 @@ include(CobspTargets)
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(Threads REQUIRED)
+find_package(CHOLMOD REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
 
 if(COBSP_WITH_DDS)
   find_package(fastcdr REQUIRED)

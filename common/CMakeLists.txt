@@ -16,9 +16,16 @@ add_library(cobsp_imu imu/preintegrated_imu.cpp)
 target_link_libraries(cobsp_imu PUBLIC cobsp_geometry)
 cobsp_configure_target(cobsp_imu)
 
-add_library(cobsp_graph graph/values.cpp graph/factor.cpp graph/factors.cpp)
-target_link_libraries(cobsp_graph PUBLIC cobsp_imu)
+add_library(cobsp_graph
+  graph/values.cpp graph/factor.cpp graph/factors.cpp graph/factor_graph.cpp
+  graph/sparse_cholesky.cpp graph/batch_solver.cpp)
+target_link_libraries(cobsp_graph PUBLIC cobsp_imu PRIVATE CHOLMOD::CHOLMOD)
 cobsp_configure_target(cobsp_graph)
+
+# Loaders live apart from the math they feed.
+add_library(cobsp_io io/reference_case.cpp)
+target_link_libraries(cobsp_io PUBLIC cobsp_graph nlohmann_json::nlohmann_json)
+cobsp_configure_target(cobsp_io)
 
 if(COBSP_WITH_DDS)
   add_library(cobsp_transport_fastdds STATIC

@@ -9,8 +9,8 @@ packages=(
   # DDS: Fast DDS 2.9 (C++) and Cyclone DDS 0.10 (C), their IDL compilers
   # and tools (fastdds shm clean, ddsperf)
   libfastrtps-dev fastddsgen fastdds-tools cyclonedds-dev cyclonedds-tools
-  # math
-  libeigen3-dev
+  # math: Eigen, CHOLMOD (SuiteSparse); JSON for reference data and results
+  libeigen3-dev libsuitesparse-dev nlohmann-json3-dev
   # tests and benchmarks
   libgtest-dev libbenchmark-dev
   # network tests: namespaces and veth (ip), packet capture (tcpdump)

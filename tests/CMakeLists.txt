@@ -14,7 +14,6 @@ function(cobsp_add_test name)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
 endfunction()
 
-find_package(nlohmann_json 3 REQUIRED)
 set(COBSP_REFERENCE_DIR "${PROJECT_SOURCE_DIR}/../shared/reference/gtsam" CACHE PATH
     "GTSAM reference data (../shared/reference/gtsam)")
 target_link_libraries(cobsp_test_support PUBLIC nlohmann_json::nlohmann_json)
@@ -24,6 +23,7 @@ cobsp_add_test(msg_validate_test SOURCES msg/validate_test.cpp LIBS cobsp_msg)
 cobsp_add_test(geometry_so3_test SOURCES geometry/so3_test.cpp LIBS cobsp_geometry)
 cobsp_add_test(imu_preintegration_test SOURCES imu/preintegration_test.cpp LIBS cobsp_imu)
 cobsp_add_test(graph_factors_test SOURCES graph/factors_test.cpp LIBS cobsp_graph)
+cobsp_add_test(graph_reference_test SOURCES graph/reference_test.cpp LIBS cobsp_io)
 
 if(COBSP_WITH_DDS)
   add_subdirectory(transport)

@@ -233,20 +233,29 @@ Eigen::VectorXd RelativePoseFactor::evaluate_error(
     const Values& v, std::vector<Eigen::MatrixXd>* J) const {
   const auto& a = v.get<NavState>(keys()[0]);
   const auto& b = v.get<NavState>(keys()[1]);
-  const Matrix3 RaT = a.R_WB.transpose();
-  const Vector3 d = RaT * (b.p_WB - a.p_WB);
-  const Vector3 e_R = so3::log(R_AB_.transpose() * RaT * b.R_WB);
-  Eigen::VectorXd e(6);
-  e << d - p_AB_, e_R;
+  // T_A^-1 T_B = (R_ab, t_ab); E = T_AB^-1 (R_ab, t_ab).
+  const Matrix3 R_ab = a.R_WB.transpose() * b.R_WB;
+  const Vector3 t_ab = a.R_WB.transpose() * (b.p_WB - a.p_WB);
+  const Matrix3 R_e = R_AB_.transpose() * R_ab;
+  const Vector3 t_e = R_AB_.transpose() * (t_ab - p_AB_);
+  const se3::Vector6 e = se3::log(R_e, t_e);
   if (J) {
     resize(J, keys(), 6);
-    const Matrix3 Jr_inv = so3::right_jacobian_inverse(e_R);
-    (*J)[0].block<3, 3>(0, kP) = -RaT;
-    (*J)[0].block<3, 3>(0, kTh) = so3::hat(d);
-    // R_AB^T Exp(-da) R_a^T R_b = E Exp(-(R_a^T R_b)^T da)
-    (*J)[0].block<3, 3>(3, kTh) = -Jr_inv * (RaT * b.R_WB).transpose();
-    (*J)[1].block<3, 3>(0, kP) = RaT;
-    (*J)[1].block<3, 3>(3, kTh) = Jr_inv;
+    const se3::Matrix6 Jinv = se3::right_jacobian(e).inverse();
+    // A's right perturbation enters as Exp(-Ad(T_BA) xi_A), T_BA = (R_ab, t_ab)^-1:
+    // Ad(R, t) = [[R, 0], [hat(t) R, R]] in [omega, nu] order.
+    const Matrix3 R_ba = R_ab.transpose();
+    const Vector3 t_ba = -R_ba * t_ab;
+    se3::Matrix6 Ad = se3::Matrix6::Zero();
+    Ad.block<3, 3>(0, 0) = R_ba;
+    Ad.block<3, 3>(3, 3) = R_ba;
+    Ad.block<3, 3>(3, 0) = so3::hat(t_ba) * R_ba;
+    const se3::Matrix6 Ja = -Jinv * Ad;
+    // Our tangent: omega = dtheta, nu = R^T dp_W.
+    (*J)[0].block<6, 3>(0, kTh) = Ja.leftCols<3>();
+    (*J)[0].block<6, 3>(0, kP) = Ja.rightCols<3>() * a.R_WB.transpose();
+    (*J)[1].block<6, 3>(0, kTh) = Jinv.leftCols<3>();
+    (*J)[1].block<6, 3>(0, kP) = Jinv.rightCols<3>() * b.R_WB.transpose();
   }
   return e;
 }

@@ -123,8 +123,9 @@ class ProjectionFactor final : public Factor {
   PinholeCamera camera_;
 };
 
-// Relative pose of robot B's state seen from robot A's (thesis 4.22):
-// error = [R_A^T (p_B - p_A) - p_AB, Log(R_AB^T R_A^T R_B)].
+// Relative pose of robot B's state seen from robot A's (thesis 4.22), as
+// GTSAM's BetweenFactor<Pose3>: with the measured T_AB,
+// error = Log_SE3(T_AB^-1 T_A^-1 T_B), [omega, nu] in B's body frame.
 class RelativePoseFactor final : public Factor {
  public:
   RelativePoseFactor(Key x_a, Key x_b, const Vector3& p_AB, const Matrix3& R_AB,

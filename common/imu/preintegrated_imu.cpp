@@ -29,6 +29,19 @@ PreintegratedImu::PreintegratedImu(const ImuNoise& noise,
                                    const ImuCalibration& bias_hat)
     : noise_(noise), bias_hat_(bias_hat) {}
 
+PreintegratedImu PreintegratedImu::from_measurement(
+    const ImuNoise& noise, const ImuCalibration& bias_hat, double delta_t,
+    const Vector9& delta, const Matrix9x6& bias_jacobian, const Matrix9& covariance,
+    const Matrix15& combined_covariance) {
+  PreintegratedImu p(noise, bias_hat);
+  p.delta_t_ = delta_t;
+  p.delta_ = delta;
+  p.H_bias_ = bias_jacobian;
+  p.cov9_ = covariance;
+  p.cov15_ = combined_covariance;
+  return p;
+}
+
 Matrix3 PreintegratedImu::delta_R() const { return so3::exp(theta()); }
 
 Status PreintegratedImu::integrate(const Vector3& specific_force_B,

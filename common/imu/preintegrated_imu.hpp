@@ -42,6 +42,15 @@ class PreintegratedImu {
   // estimate at keyframe i).
   PreintegratedImu(const ImuNoise& noise, const ImuCalibration& bias_hat);
 
+  // A pre-integrated measurement computed elsewhere (another estimator's
+  // MeasurementBatch, a reference file); not integrated further.
+  static PreintegratedImu from_measurement(const ImuNoise& noise,
+                                           const ImuCalibration& bias_hat,
+                                           double delta_t, const Vector9& delta,
+                                           const Matrix9x6& bias_jacobian,
+                                           const Matrix9& covariance,
+                                           const Matrix15& combined_covariance);
+
   // One sample applied over [t, t + dt): specific force (m/s^2) and angular
   // rate (rad/s), measured, body frame. Refuses non-finite input or dt <= 0.
   Status integrate(const Vector3& specific_force_B,

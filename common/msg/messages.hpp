@@ -80,7 +80,7 @@ struct RelativePose {
   std::uint32_t other_keyframe = 0;
   Eigen::Vector3d p_AB = Eigen::Vector3d::Zero();  // m
   Eigen::Quaterniond q_AB = Eigen::Quaterniond::Identity();
-  Matrix6 covariance = Matrix6::Identity();  // [dp_A, dtheta]
+  Matrix6 covariance = Matrix6::Identity();  // [dtheta, dp], SE(3) log
   bool operator==(const RelativePose& other) const;
 };
 

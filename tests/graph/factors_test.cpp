@@ -57,7 +57,7 @@ const Key l0 = Key::landmark(7), xb = Key::nav_state(2, 3);
 TEST(Factors, PosePrior) {
   const PosePriorFactor f(x0, exp(Vector3(0.12, -0.25, 0.6)), Vector3(4, -3, 99),
                           NoiseModel::isotropic(6, 0.1));
-  EXPECT_TRUE(factor_jacobians_match(f, values_for(f.keys())));
+  EXPECT_TRUE(factor_jacobians_match(f, values_for(f.keys()), 1e-9, 1e-5));
 }
 
 TEST(Factors, PosePriorErrorIsTheSe3LogOfTheRelativePose) {
@@ -76,23 +76,23 @@ TEST(Factors, PosePriorErrorIsTheSe3LogOfTheRelativePose) {
 
 TEST(Factors, Priors) {
   const VelocityPriorFactor v(x0, Vector3(15, 0, 0), NoiseModel::isotropic(3, 0.1));
-  EXPECT_TRUE(factor_jacobians_match(v, values_for(v.keys())));
+  EXPECT_TRUE(factor_jacobians_match(v, values_for(v.keys()), 1e-9, 1e-5));
   const CalibrationPriorFactor c(c0, ImuCalibration{}, NoiseModel::isotropic(6, 0.2));
-  EXPECT_TRUE(factor_jacobians_match(c, values_for(c.keys())));
+  EXPECT_TRUE(factor_jacobians_match(c, values_for(c.keys()), 1e-9, 1e-5));
   const LandmarkPriorFactor l(l0, Vector3(1, 2, 0), NoiseModel::isotropic(3, 1e-5));
-  EXPECT_TRUE(factor_jacobians_match(l, values_for(l.keys())));
+  EXPECT_TRUE(factor_jacobians_match(l, values_for(l.keys()), 1e-9, 1e-5));
   const CalibrationBetweenFactor b(c0, c1, NoiseModel::isotropic(6, 1e-4));
-  EXPECT_TRUE(factor_jacobians_match(b, values_for(b.keys())));
+  EXPECT_TRUE(factor_jacobians_match(b, values_for(b.keys()), 1e-9, 1e-5));
 }
 
 TEST(Factors, Imu) {
   const ImuFactor f(x0, x1, c0, tumbling_preintegration());
-  EXPECT_TRUE(factor_jacobians_match(f, values_for(f.keys()), 1e-6));
+  EXPECT_TRUE(factor_jacobians_match(f, values_for(f.keys()), 1e-9, 1e-5));
 }
 
 TEST(Factors, CombinedImu) {
   const CombinedImuFactor f(x0, x1, c0, c1, tumbling_preintegration());
-  EXPECT_TRUE(factor_jacobians_match(f, values_for(f.keys()), 1e-6));
+  EXPECT_TRUE(factor_jacobians_match(f, values_for(f.keys()), 1e-9, 1e-5));
 }
 
 TEST(Factors, ImuErrorIsZeroOnTheMotionItIntegrated) {
@@ -123,13 +123,13 @@ TEST(Factors, Projection) {
   const ProjectionFactor f(x0, l0, Eigen::Vector2d(300, 250), cam,
                            NoiseModel::isotropic(2, 0.5));
   ASSERT_GT(f.evaluate_error(v, nullptr).norm(), 0.0);
-  EXPECT_TRUE(factor_jacobians_match(f, v, 1e-6));
+  EXPECT_TRUE(factor_jacobians_match(f, v, 1e-9, 1e-5));
 }
 
 TEST(Factors, RelativePose) {
   const RelativePoseFactor f(x0, xb, Vector3(5, -2, 1), exp(Vector3(0.1, 0.2, -0.4)),
                              NoiseModel::isotropic(6, 0.1));
-  EXPECT_TRUE(factor_jacobians_match(f, values_for(f.keys())));
+  EXPECT_TRUE(factor_jacobians_match(f, values_for(f.keys()), 1e-9, 1e-5));
 }
 
 TEST(NoiseModel, RobustLossesDownWeightOutliers) {
