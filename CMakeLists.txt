@@ -41,7 +41,7 @@ if(COBSP_BUILD_TESTS)
   add_subdirectory(tests)
 endif()
 
-if(COBSP_BUILD_BENCHMARKS AND COBSP_WITH_DDS)
+if(COBSP_BUILD_BENCHMARKS)
   find_package(benchmark REQUIRED)
   add_subdirectory(bench)
 endif()

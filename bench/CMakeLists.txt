@@ -1,5 +1,6 @@
 # Benchmarks (Google Benchmark). Speed is claimed here, as ratios against a
 # baseline measured in the same run, and recorded in docs/performance.md.
+if(COBSP_WITH_DDS)
 # Each raw baseline sees only its own vendor's generated header (both are
 # named cobsp_messages.h).
 add_library(cobsp_bench_raw_cyclone STATIC pingpong_cyclone.cpp)
@@ -31,3 +32,11 @@ add_executable(cobsp_message_bench message_bench.cpp)
 target_link_libraries(cobsp_message_bench PRIVATE
   cobsp_bench_pingpong cobsp_transport_fastdds cobsp_idl_fastdds benchmark::benchmark)
 cobsp_configure_target(cobsp_message_bench)
+
+endif()
+
+add_executable(cobsp_estimation_bench estimation_bench.cpp)
+target_link_libraries(cobsp_estimation_bench PRIVATE cobsp_io benchmark::benchmark)
+target_compile_definitions(cobsp_estimation_bench PRIVATE
+  COBSP_REFERENCE_DIR="${PROJECT_SOURCE_DIR}/../shared/reference/gtsam")
+cobsp_configure_target(cobsp_estimation_bench)

@@ -118,6 +118,31 @@ Matrix3 right_jacobian_times_derivative(const Vector3& w, const Vector3& v) {
          wxwxv * (db_t * w.transpose());
 }
 
+ExpAndJacobians exp_and_jacobians(const Vector3& w) {
+  const double t2 = w.squaredNorm();
+  const Matrix3 W = hat(w);
+  const Matrix3 W2 = W * W;
+  double s_t, a, b, c;  // sin(t)/t, (1-cos t)/t^2, (t-sin t)/t^3, Jr^-1's
+  if (t2 < kSmallAngle * kSmallAngle) {
+    s_t = 1.0 - t2 / 6.0;
+    a = 0.5 - t2 / 24.0;
+    b = 1.0 / 6.0 - t2 / 120.0;
+    c = 1.0 / 12.0 + t2 / 720.0;
+  } else {
+    const double t = std::sqrt(t2);
+    const double sn = std::sin(t), cs = std::cos(t);
+    s_t = sn / t;
+    a = (1.0 - cs) / t2;
+    b = (t - sn) / (t2 * t);
+    c = 1.0 / t2 - (1.0 + cs) / (2.0 * t * sn);
+  }
+  ExpAndJacobians out;
+  out.R = Matrix3::Identity() + s_t * W + a * W2;
+  out.Jr = Matrix3::Identity() - a * W + b * W2;
+  out.Jr_inv = Matrix3::Identity() + 0.5 * W + c * W2;
+  return out;
+}
+
 Matrix3 normalized(const Matrix3& R) {
   const Eigen::JacobiSVD<Matrix3> svd(R, Eigen::ComputeFullU | Eigen::ComputeFullV);
   Matrix3 out = svd.matrixU() * svd.matrixV().transpose();

@@ -25,6 +25,12 @@ Matrix3 right_jacobian(const Vector3& w);
 Matrix3 right_jacobian_inverse(const Vector3& w);
 // d/dw [Jr(w) v], with v held fixed.
 Matrix3 right_jacobian_times_derivative(const Vector3& w, const Vector3& v);
+// Exp(w), Jr(w), Jr(w)^-1 and d/dw [Jr(w) v] at once, sharing one
+// sin/cos (the pre-integration hot path).
+struct ExpAndJacobians {
+  Matrix3 R, Jr, Jr_inv;
+};
+ExpAndJacobians exp_and_jacobians(const Vector3& w);
 // Orthonormalises a nearly orthonormal matrix (accumulated round-off).
 Matrix3 normalized(const Matrix3& R);
 

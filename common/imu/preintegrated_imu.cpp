@@ -26,8 +26,15 @@ Status ImuNoise::validate() const {
 }
 
 PreintegratedImu::PreintegratedImu(const ImuNoise& noise,
-                                   const ImuCalibration& bias_hat)
-    : noise_(noise), bias_hat_(bias_hat) {}
+                                   const ImuCalibration& bias_hat, Covariance covariance)
+    : noise_(noise), bias_hat_(bias_hat), mode_(covariance) {}
+
+const Matrix15& PreintegratedImu::combined_covariance() const {
+  COBSP_CHECK(has_combined_covariance(),
+              "combined covariance requested from a PreintegratedImu built with "
+              "Covariance::kDelta");
+  return cov15_;
+}
 
 PreintegratedImu PreintegratedImu::from_measurement(
     const ImuNoise& noise, const ImuCalibration& bias_hat, double delta_t,
@@ -59,9 +66,10 @@ Status PreintegratedImu::integrate(const Vector3& specific_force_B,
   const Vector3 p = delta_.segment<3>(3);
   const Vector3 v = delta_.tail<3>();
 
-  const Matrix3 R = so3::exp(theta);
-  const Matrix3 Jr = so3::right_jacobian(theta);
-  const Matrix3 Jr_inv = so3::right_jacobian_inverse(theta);
+  const so3::ExpAndJacobians ej = so3::exp_and_jacobians(theta);
+  const Matrix3& R = ej.R;
+  const Matrix3& Jr = ej.Jr;
+  const Matrix3& Jr_inv = ej.Jr_inv;
   const Vector3 w_tangent = Jr_inv * w;
   const Vector3 a_nav = R * a;
   const double dt22 = 0.5 * dt * dt;
@@ -83,21 +91,18 @@ Status PreintegratedImu::integrate(const Vector3& specific_force_B,
 
   // Covariance, 9x9: P <- A P A^T + B Qa/dt B^T + C Qg/dt C^T (+ Qint dt).
   // A is applied as a structured update instead of a dense product.
-  auto apply_A = [&](auto& P, int cols) {
-    // Row blocks of A P (P is 9 x cols, only the first 9 rows updated).
-    const auto Pt = P.topRows(3).eval();
-    const auto Pp = P.middleRows(3, 3).eval();
-    const auto Pv = P.middleRows(6, 3).eval();
-    P.topRows(3) = A_tt * Pt;
-    P.middleRows(3, 3) = A_pt * Pt + Pp + dt * Pv;
-    P.middleRows(6, 3) = A_vt * Pt + Pv;
-    (void)cols;
+  // P <- A P for a 9 x N matrix P (N fixed at compile time), by row blocks.
+  auto apply_A = [&](auto& P) {
+    const auto Pt = P.template topRows<3>().eval();
+    P.template middleRows<3>(3) += A_pt * Pt + dt * P.template bottomRows<3>();
+    P.template bottomRows<3>() += A_vt * Pt;
+    P.template topRows<3>() = A_tt * Pt;
   };
   {
     Matrix9 P = cov9_;
-    apply_A(P, 9);
+    apply_A(P);
     Matrix9 Pt = P.transpose();
-    apply_A(Pt, 9);
+    apply_A(Pt);
     cov9_ = Pt.transpose();
     const double qa = noise_.accel_cov / dt;
     const double qg = noise_.gyro_cov / dt;
@@ -108,27 +113,49 @@ Status PreintegratedImu::integrate(const Vector3& specific_force_B,
     cov9_.block<3, 3>(6, 3) += qa * B_v * B_p.transpose();
     cov9_.block<3, 3>(6, 6) += qa * B_v * B_v.transpose();
   }
-  {
-    // Combined 15x15 with F = [[A, F_db], [0, I]]: the delta rows couple to
+  if (mode_ == Covariance::kDeltaAndCombined) {
+    // Combined 15x15 with F = [[A, G], [0, I]]: the delta rows couple to
     // the calibration columns by +C (drift) and +B (bias), as GTSAM's
-    // CombinedImuFactor; plus the calibration random walk.
-    Matrix15 F = Matrix15::Identity();
-    F.block<3, 3>(0, 0) = A_tt;
-    F.block<3, 3>(3, 0) = A_pt;
-    F.block<3, 3>(3, 6) = dt * Matrix3::Identity();
-    F.block<3, 3>(6, 0) = A_vt;
-    F.block<3, 3>(0, 9) = C_t;
-    F.block<3, 3>(3, 12) = B_p;
-    F.block<3, 3>(6, 12) = B_v;
-    cov15_ = (F * cov15_ * F.transpose()).eval();
+    // CombinedImuFactor; plus the calibration random walk. With
+    // P = [[P11, P12], [P21, P22]]:
+    //   P11 <- A P11 A^T + A P12 G^T + G P21 A^T + G P22 G^T
+    //   P12 <- A P12 + G P22,   P22 unchanged (+ random walk).
+    // G has C_t in rows 0..2 / cols 0..2 and B_p, B_v in rows 3..8 / cols 3..5.
+    Eigen::Matrix<double, 9, 9> P11 = cov15_.topLeftCorner<9, 9>();
+    Eigen::Matrix<double, 9, 6> P12 = cov15_.topRightCorner<9, 6>();
+    const Eigen::Matrix<double, 6, 6> P22 = cov15_.bottomRightCorner<6, 6>();
+    apply_A(P11);
+    Eigen::Matrix<double, 9, 9> P11t = P11.transpose();
+    apply_A(P11t);
+    P11 = P11t.transpose();  // A P11 A^T
+    apply_A(P12);         // A P12
+    // G P22 (9x6) and its products.
+    Eigen::Matrix<double, 9, 6> GP22;
+    GP22.topRows<3>() = C_t * P22.topRows<3>();
+    GP22.middleRows<3>(3) = B_p * P22.bottomRows<3>();
+    GP22.bottomRows<3>() = B_v * P22.bottomRows<3>();
+    // A P12 G^T: columns through G^T's blocks.
+    Eigen::Matrix<double, 9, 9> AP12Gt;
+    AP12Gt.leftCols<3>() = P12.leftCols<3>() * C_t.transpose();
+    AP12Gt.middleCols<3>(3) = P12.rightCols<3>() * B_p.transpose();
+    AP12Gt.rightCols<3>() = P12.rightCols<3>() * B_v.transpose();
+    Eigen::Matrix<double, 9, 9> GP22Gt;
+    GP22Gt.leftCols<3>() = GP22.leftCols<3>() * C_t.transpose();
+    GP22Gt.middleCols<3>(3) = GP22.rightCols<3>() * B_p.transpose();
+    GP22Gt.rightCols<3>() = GP22.rightCols<3>() * B_v.transpose();
+    P11 += AP12Gt + AP12Gt.transpose() + GP22Gt;
+    P12 += GP22;
     const double qa = noise_.accel_cov / dt;
     const double qg = noise_.gyro_cov / dt;
-    cov15_.block<3, 3>(0, 0) += qg * C_t * C_t.transpose();
-    cov15_.block<3, 3>(3, 3) += qa * B_p * B_p.transpose() +
-                               noise_.integration_cov * dt * Matrix3::Identity();
-    cov15_.block<3, 3>(3, 6) += qa * B_p * B_v.transpose();
-    cov15_.block<3, 3>(6, 3) += qa * B_v * B_p.transpose();
-    cov15_.block<3, 3>(6, 6) += qa * B_v * B_v.transpose();
+    P11.block<3, 3>(0, 0) += qg * C_t * C_t.transpose();
+    P11.block<3, 3>(3, 3) += qa * B_p * B_p.transpose() +
+                             noise_.integration_cov * dt * Matrix3::Identity();
+    P11.block<3, 3>(3, 6) += qa * B_p * B_v.transpose();
+    P11.block<3, 3>(6, 3) += qa * B_v * B_p.transpose();
+    P11.block<3, 3>(6, 6) += qa * B_v * B_v.transpose();
+    cov15_.topLeftCorner<9, 9>() = P11;
+    cov15_.topRightCorner<9, 6>() = P12;
+    cov15_.bottomLeftCorner<6, 9>() = P12.transpose();
     cov15_.block<3, 3>(9, 9) += noise_.gyro_drift_rw_cov * dt * Matrix3::Identity();
     cov15_.block<3, 3>(12, 12) += noise_.accel_bias_rw_cov * dt * Matrix3::Identity();
   }
@@ -137,7 +164,7 @@ Status PreintegratedImu::integrate(const Vector3& specific_force_B,
   // calibration), columns [drift, bias].
   {
     Matrix9x6 H = H_bias_;
-    apply_A(H, 6);
+    apply_A(H);
     H.block<3, 3>(0, 0) -= C_t;
     H.block<3, 3>(3, 3) -= B_p;
     H.block<3, 3>(6, 3) -= B_v;

@@ -10,6 +10,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <cstdint>
 
 #include "core/status.hpp"
 #include "geometry/nav_state.hpp"
@@ -38,9 +39,15 @@ struct ImuNoise {
 
 class PreintegratedImu {
  public:
+  // What covariance to propagate: the 9x9 of the delta (ImuFactor, with the
+  // calibration's own between factor), or also the 15x15 combined one
+  // (CombinedImuFactor), which costs ~3x as much per sample.
+  enum class Covariance : std::uint8_t { kDelta, kDeltaAndCombined };
+
   // bias_hat: the calibration the samples are corrected with (the current
   // estimate at keyframe i).
-  PreintegratedImu(const ImuNoise& noise, const ImuCalibration& bias_hat);
+  PreintegratedImu(const ImuNoise& noise, const ImuCalibration& bias_hat,
+                   Covariance covariance = Covariance::kDeltaAndCombined);
 
   // A pre-integrated measurement computed elsewhere (another estimator's
   // MeasurementBatch, a reference file); not integrated further.
@@ -67,8 +74,10 @@ class PreintegratedImu {
   const Matrix9x6& bias_jacobian() const { return H_bias_; }
   // Covariance of the 9-delta (what GTSAM's ImuFactor uses).
   const Matrix9& covariance() const { return cov9_; }
-  // Covariance of [delta, calibration change] (GTSAM's CombinedImuFactor).
-  const Matrix15& combined_covariance() const { return cov15_; }
+  // Covariance of [delta, calibration change] (GTSAM's CombinedImuFactor);
+  // only with Covariance::kDeltaAndCombined.
+  const Matrix15& combined_covariance() const;
+  bool has_combined_covariance() const { return mode_ == Covariance::kDeltaAndCombined; }
   const ImuNoise& noise() const { return noise_; }
 
   // The delta corrected to first order for another calibration.
@@ -77,6 +86,7 @@ class PreintegratedImu {
  private:
   ImuNoise noise_;
   ImuCalibration bias_hat_;
+  Covariance mode_ = Covariance::kDeltaAndCombined;
   double delta_t_ = 0.0;
   Vector9 delta_ = Vector9::Zero();
   Matrix9x6 H_bias_ = Matrix9x6::Zero();

@@ -1,0 +1,114 @@
+// Estimation core speed, each against a baseline measured in the same run:
+// - pre-integration (9x9 and 15x15 covariance, bias Jacobians) per sample,
+//   against a plain dense 9x9 propagation P = A P A^T + ... written
+//   without exploiting A's structure;
+// - batch LM solve and marginals on the reference graphs.
+#include <benchmark/benchmark.h>
+
+#include <random>
+
+#include "geometry/so3.hpp"
+#include "graph/batch_solver.hpp"
+#include "imu/preintegrated_imu.hpp"
+#include "io/reference_case.hpp"
+
+namespace cobsp::bench {
+namespace {
+
+using geometry::Vector3;
+
+std::vector<Eigen::Matrix<double, 6, 1>> samples(int n) {
+  std::mt19937 g(3);
+  std::normal_distribution<double> d(0.0, 1.0);
+  std::vector<Eigen::Matrix<double, 6, 1>> s(n);
+  for (auto& x : s) {
+    x << 0.3 * d(g), 0.3 * d(g), 9.81 + 0.1 * d(g), 0.05 * d(g), 0.05 * d(g), 0.1 * d(g);
+  }
+  return s;
+}
+
+void BM_Preintegrate(benchmark::State& state, imu::PreintegratedImu::Covariance mode) {
+  const auto s = samples(100);  // one keyframe at 100 Hz
+  for (auto _ : state) {
+    imu::PreintegratedImu pim(imu::ImuNoise{}, geometry::ImuCalibration{}, mode);
+    for (const auto& x : s) (void)pim.integrate(x.head<3>(), x.tail<3>(), 0.01);
+    benchmark::DoNotOptimize(pim.covariance());
+  }
+  state.SetItemsProcessed(state.iterations() * static_cast<long>(s.size()));
+}
+BENCHMARK_CAPTURE(BM_Preintegrate, delta_9x9, imu::PreintegratedImu::Covariance::kDelta);
+BENCHMARK_CAPTURE(BM_Preintegrate, delta_and_combined_15x15,
+                  imu::PreintegratedImu::Covariance::kDeltaAndCombined);
+
+// Baseline: the textbook dense propagation of the 9x9 only (no 15x15, no
+// bias Jacobians): what "pre-integration with covariance" costs naively.
+void BM_PreintegrateDenseBaseline(benchmark::State& state) {
+  namespace so3 = geometry::so3;
+  const auto s = samples(100);
+  for (auto _ : state) {
+    Eigen::Matrix<double, 9, 1> d = Eigen::Matrix<double, 9, 1>::Zero();
+    Eigen::Matrix<double, 9, 9> P = Eigen::Matrix<double, 9, 9>::Zero();
+    for (const auto& x : s) {
+      const double dt = 0.01;
+      const Vector3 th = d.head<3>();
+      const Eigen::Matrix3d R = so3::exp(th), Jr_inv = so3::right_jacobian_inverse(th);
+      Eigen::Matrix<double, 9, 9> A = Eigen::Matrix<double, 9, 9>::Identity();
+      Eigen::Matrix<double, 9, 3> B = Eigen::Matrix<double, 9, 3>::Zero(), C = B;
+      const Eigen::Matrix3d da = R * so3::hat(-x.head<3>()) * so3::right_jacobian(th);
+      A.block<3, 3>(0, 0) -= Jr_inv * so3::right_jacobian_times_derivative(th, Jr_inv * x.tail<3>()) * dt;
+      A.block<3, 3>(3, 0) = da * 0.5 * dt * dt;
+      A.block<3, 3>(3, 6) = Eigen::Matrix3d::Identity() * dt;
+      A.block<3, 3>(6, 0) = da * dt;
+      B.block<3, 3>(3, 0) = R * 0.5 * dt * dt;
+      B.block<3, 3>(6, 0) = R * dt;
+      C.block<3, 3>(0, 0) = Jr_inv * dt;
+      P = A * P * A.transpose() + B * (1e-6 / dt) * B.transpose() + C * (1e-8 / dt) * C.transpose();
+      d.head<3>() += Jr_inv * x.tail<3>() * dt;
+      d.segment<3>(3) += d.tail<3>() * dt + R * x.head<3>() * 0.5 * dt * dt;
+      d.tail<3>() += R * x.head<3>() * dt;
+    }
+    benchmark::DoNotOptimize(P);
+  }
+  state.SetItemsProcessed(state.iterations() * static_cast<long>(s.size()));
+}
+BENCHMARK(BM_PreintegrateDenseBaseline);
+
+const io::ReferenceCase& reference(const std::string& name) {
+  static std::map<std::string, io::ReferenceCase> cache;
+  auto it = cache.find(name);
+  if (it == cache.end()) {
+    auto rc = io::load_reference_case(std::string(COBSP_REFERENCE_DIR) + "/" + name);
+    if (!rc) {
+      std::fprintf(stderr, "%s\n", rc.status().to_string().c_str());
+      std::abort();
+    }
+    it = cache.emplace(name, std::move(rc).value()).first;
+  }
+  return it->second;
+}
+
+void BM_BatchSolve(benchmark::State& state, const char* name) {
+  const io::ReferenceCase& rc = reference(name);
+  for (auto _ : state) {
+    graph::Values v = rc.initial;
+    benchmark::DoNotOptimize(graph::solve(rc.graph, v));
+  }
+}
+BENCHMARK_CAPTURE(BM_BatchSolve, small_case, "small_case")->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_BatchSolve, two_robot_case, "two_robot_case")->Unit(benchmark::kMillisecond);
+
+void BM_JointMarginalTwoRobots(benchmark::State& state) {
+  const io::ReferenceCase& rc = reference("two_robot_case");
+  graph::Values v = rc.initial;
+  (void)graph::solve(rc.graph, v);
+  auto m = graph::Marginals::compute(rc.graph, v);
+  const std::vector<graph::Key> keys = {graph::Key::nav_state(1, 29), graph::Key::calibration(1, 29),
+                                        graph::Key::nav_state(2, 29), graph::Key::calibration(2, 29)};
+  for (auto _ : state) benchmark::DoNotOptimize(m->joint(keys));
+}
+BENCHMARK(BM_JointMarginalTwoRobots)->Unit(benchmark::kMicrosecond);
+
+}  // namespace
+}  // namespace cobsp::bench
+
+BENCHMARK_MAIN();
