@@ -23,7 +23,7 @@ target_link_libraries(cobsp_graph PUBLIC cobsp_imu PRIVATE CHOLMOD::CHOLMOD)
 cobsp_configure_target(cobsp_graph)
 
 # Loaders live apart from the math they feed.
-add_library(cobsp_io io/reference_case.cpp)
+add_library(cobsp_io io/reference_case.cpp io/reference_comparison.cpp)
 target_link_libraries(cobsp_io PUBLIC cobsp_graph nlohmann_json::nlohmann_json)
 cobsp_configure_target(cobsp_io)
 

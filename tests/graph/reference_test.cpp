@@ -8,6 +8,7 @@
 #include "graph/batch_solver.hpp"
 #include "graph/factors.hpp"
 #include "io/reference_case.hpp"
+#include "io/reference_comparison.hpp"
 #include "reference_data.hpp"
 
 namespace cobsp::graph {
@@ -28,8 +29,8 @@ SolverOptions tight() {
 struct Solved {
   io::ReferenceCase rc;
   Values map;
-  Values at_gtsam;  // GTSAM's MAP estimate
   SolveSummary summary;
+  io::ReferenceComparison cmp;
 };
 
 Solved solve_case(const std::string& name) {
@@ -38,19 +39,14 @@ Solved solve_case(const std::string& name) {
   Solved s{std::move(rc).value(), {}, {}, {}};
   s.map = s.rc.initial;
   s.summary = solve(s.rc.graph, s.map, tight());
-  s.at_gtsam = s.rc.initial;
-  for (const auto& [k, v] : s.rc.gtsam_map) {
-    if (s.at_gtsam.contains(k)) s.at_gtsam.insert_or_assign(k, v);
-  }
+  auto cmp = io::compare_with_gtsam(s.rc, s.map);
+  EXPECT_TRUE(cmp) << cmp.status().to_string();
+  if (cmp) s.cmp = std::move(cmp).value();
+  std::printf("%s: %d iterations, cost %.17g (GTSAM %.17g), whitened distance to GTSAM's MAP "
+              "%.2e, max position difference %.2e m\n",
+              s.rc.dir.c_str(), s.summary.iterations, s.cmp.cost, s.cmp.gtsam_cost,
+              s.cmp.whitened_distance, s.cmp.max_position_diff);
   return s;
-}
-
-// Newton decrement 0.5 g^T H^-1 g: how much the cost can still fall.
-double newton_decrement(const FactorGraph& g, const Values& v) {
-  const LinearSystem sys = linearize(g, v, Ordering::of(v));
-  SparseCholesky c;
-  EXPECT_TRUE(c.factorize(sys.H));
-  return 0.5 * sys.g.dot(c.solve(sys.g));
 }
 
 // The same cost function, and a MAP at least as good as GTSAM's.
@@ -64,41 +60,21 @@ double newton_decrement(const FactorGraph& g, const Values& v) {
 // metric that matters: the difference from GTSAM's estimate, whitened by
 // the information matrix, is a tiny fraction of one sigma.
 void expect_same_problem_and_map(const Solved& s) {
-  const double gtsam_final = s.rc.summary["final_error"].get<double>();
-  const double cost_at_gtsam = s.rc.graph.cost(s.at_gtsam);
-  EXPECT_LT(std::abs(cost_at_gtsam - gtsam_final) / gtsam_final, 1e-12)
-      << "our cost at GTSAM's MAP " << cost_at_gtsam << " vs GTSAM's " << gtsam_final;
-  EXPECT_LT(std::abs(s.summary.final_cost - gtsam_final) / gtsam_final, 1e-6);
-  EXPECT_LE(s.summary.final_cost, cost_at_gtsam);
-  EXPECT_LT(newton_decrement(s.rc.graph, s.map), 1e-12) << "our MAP is not a minimum";
-  // Whitened distance between the two estimates: sqrt(d^T H d).
-  const Ordering o = Ordering::of(s.map);
-  Eigen::VectorXd d(o.dim());
-  for (Key k : o.keys()) {
-    std::visit(
-        [&](const auto& a) {
-          using T = std::decay_t<decltype(a)>;
-          d.segment(o.offset(k), T::kDim) = a.local(std::get<T>(s.at_gtsam.at(k)));
-        },
-        s.map.at(k));
-  }
-  const LinearSystem sys = linearize(s.rc.graph, s.map, o);
-  const double whitened = std::sqrt(d.dot(sys.H.selfadjointView<Eigen::Upper>() * d));
-  EXPECT_LT(whitened, 1e-4) << "sigma-scaled distance to GTSAM's MAP";
-  double max_p = 0;
-  for (Key k : o.keys()) {
-    if (k.kind() == VariableKind::kNavState) max_p = std::max(max_p, d.segment<3>(o.offset(k)).norm());
-  }
-  std::printf("%s: %d iterations, cost %.17g (GTSAM %.17g), whitened distance to GTSAM's MAP "
-              "%.2e, max position difference %.2e m\n",
-              s.rc.dir.c_str(), s.summary.iterations, s.summary.final_cost, gtsam_final,
-              whitened, max_p);
+  const io::ReferenceComparison& c = s.cmp;
+  EXPECT_LT(std::abs(c.cost_at_gtsam_map - c.gtsam_cost) / c.gtsam_cost, 1e-12)
+      << "our cost at GTSAM's MAP " << c.cost_at_gtsam_map << " vs GTSAM's " << c.gtsam_cost;
+  EXPECT_LT(std::abs(c.cost - c.gtsam_cost) / c.gtsam_cost, 1e-6);
+  EXPECT_LE(c.cost, c.cost_at_gtsam_map);
+  EXPECT_LT(c.newton_decrement, 1e-12) << "our MAP is not a minimum";
+  EXPECT_LT(c.whitened_distance, 1e-4) << "sigma-scaled distance to GTSAM's MAP";
 }
 
-// Our covariance of (x, c) of one robot at kf from GTSAM's 15x15 joint.
-Eigen::MatrixXd from_gtsam_joint(const nlohmann::json& j, const NavState& x) {
-  const auto M = io::gtsam_to_cobsp_state(x.R_WB);
-  return M * to_matrix(j) * M.transpose();
+double marginal_error(const io::ReferenceComparison& c, const std::string& name) {
+  for (const auto& m : c.marginals) {
+    if (m.name == name) return m.relative_error;
+  }
+  ADD_FAILURE() << "no marginal " << name;
+  return 1.0;
 }
 
 TEST(Reference, SmallCaseMapAndMarginalsMatchGtsam) {
@@ -108,26 +84,24 @@ TEST(Reference, SmallCaseMapAndMarginalsMatchGtsam) {
   EXPECT_NEAR(s.summary.initial_cost, s.rc.summary["initial_error"].get<double>(),
               1e-9 * s.rc.summary["initial_error"].get<double>());
   expect_same_problem_and_map(s);
-
-  // Marginals at GTSAM's linearisation point, to the README's 1e-6.
-  auto marginals = Marginals::compute(s.rc.graph, s.at_gtsam);
-  ASSERT_TRUE(marginals) << marginals.status().to_string();
-  const Key x = Key::nav_state(1, 29), c = Key::calibration(1, 29);
-  const NavState& x29 = s.at_gtsam.get<NavState>(x);
-  const Eigen::MatrixXd ours = marginals->joint({x, c});
-  const Eigen::MatrixXd ref = from_gtsam_joint(s.rc.summary["joint_cov_15x15_pose_vel_bias"], x29);
-  EXPECT_LT(relative_error(ours, ref), 1e-6);
-  const Eigen::MatrixXd vel = to_matrix(s.rc.summary["cov_last_vel_3x3_nav"]);
-  EXPECT_LT(relative_error(ours.block<3, 3>(3, 3), vel), 1e-6);
-  Eigen::MatrixXd T = Eigen::MatrixXd::Zero(6, 15);  // [rot, trans_B] from ours
-  T.block<3, 3>(0, 6).setIdentity();
-  T.block<3, 3>(3, 0) = x29.R_WB.transpose();
-  const Eigen::MatrixXd pose = to_matrix(s.rc.summary["cov_last_pose_6x6_rot_trans_body"]);
-  EXPECT_LT(relative_error(T * ours * T.transpose(), pose), 1e-6);
-  // And at our own MAP the marginal is the same to the same tolerance.
+  EXPECT_LT(s.cmp.max_position_diff, 1e-6);  // the README's position tolerance
+  // Marginals at GTSAM's linearisation point, to the README's 1e-6...
+  for (const char* name : {"joint_cov_15x15_pose_vel_bias", "cov_last_vel_3x3_nav",
+                           "cov_last_pose_6x6_rot_trans_body"}) {
+    EXPECT_LT(marginal_error(s.cmp, name), 1e-6) << name;
+  }
+  // ...except the calibration block, which differs by 6.3e-6. Not yet
+  // explained (docs/estimation.md, open questions): our Jacobians match
+  // central differences to 1e-9 and our H inverted in long double agrees
+  // with our marginals to 3e-10, while GTSAM's joint and marginal agree
+  // with each other to 5e-10. The bound records what is measured.
+  EXPECT_LT(marginal_error(s.cmp, "cov_last_bias_6x6_acc_gyro"), 1e-5);
+  // At our own MAP the marginal is the same to that tolerance.
   auto at_ours = Marginals::compute(s.rc.graph, s.map);
   ASSERT_TRUE(at_ours);
-  EXPECT_LT(relative_error(at_ours->joint({x, c}), ours), 1e-6);
+  const Eigen::MatrixXd mine =
+      at_ours->joint({Key::nav_state(1, 29), Key::calibration(1, 29)});
+  EXPECT_LT(relative_error(mine, s.cmp.joint_last), 1e-6);
 }
 
 TEST(Reference, TwoRobotCaseMapAndJointMarginalMatchGtsam) {
@@ -135,30 +109,21 @@ TEST(Reference, TwoRobotCaseMapAndJointMarginalMatchGtsam) {
   ASSERT_TRUE(s.summary.ok()) << s.summary.message;
   EXPECT_EQ(s.rc.graph.size(), s.rc.summary["n_factors"].get<std::size_t>());
   expect_same_problem_and_map(s);
-
-  auto marginals = Marginals::compute(s.rc.graph, s.at_gtsam);
-  ASSERT_TRUE(marginals) << marginals.status().to_string();
-  const std::vector<Key> keys = {Key::nav_state(1, 29), Key::calibration(1, 29),
-                                 Key::nav_state(2, 29), Key::calibration(2, 29)};
-  const Eigen::MatrixXd ours = marginals->joint(keys);
-  Eigen::MatrixXd M = Eigen::MatrixXd::Zero(30, 30);
-  M.block<15, 15>(0, 0) = io::gtsam_to_cobsp_state(s.at_gtsam.get<NavState>(keys[0]).R_WB);
-  M.block<15, 15>(15, 15) = io::gtsam_to_cobsp_state(s.at_gtsam.get<NavState>(keys[2]).R_WB);
-  const Eigen::MatrixXd ref =
-      M * to_matrix(s.rc.summary["joint_cov_30x30_x1_29_v1_29_b1_29_x2_29_v2_29_b2_29"]) *
-      M.transpose();
   // This graph is stiff (1e-5 m priors next to a robot 21 s without
   // vision): inverting our own H in long double agrees with our result to
   // 4.7e-7 and with GTSAM's to 2.3e-6, so 5e-6 is the honest bound here.
-  EXPECT_LT(relative_error(ours, ref), 5e-6);
-  // The cross-covariance between the robots, as correlation coefficients.
-  const Eigen::VectorXd sigma = ours.diagonal().cwiseSqrt();
-  const Eigen::MatrixXd scale = sigma * sigma.transpose();
-  const double max_corr_diff =
-      ((ours - ref).cwiseQuotient(scale)).block<15, 15>(0, 15).cwiseAbs().maxCoeff();
-  EXPECT_LT(max_corr_diff, 1e-4);  // measured 2.9e-5 (conditioning, as above)
+  EXPECT_LT(marginal_error(s.cmp, "joint_cov_30x30_x1_29_v1_29_b1_29_x2_29_v2_29_b2_29"), 5e-6);
+  EXPECT_LT(marginal_error(s.cmp, "r1.cov_last_pose_6x6_rot_trans_body"), 5e-6);
+  // Measured 1.2e-5 (r2 pose), 2.6e-5 and 1.9e-5 (calibrations): see the
+  // small case's calibration block.
+  for (const char* name : {"r2.cov_last_pose_6x6_rot_trans_body",
+                           "r1.cov_last_bias_6x6_acc_gyro", "r2.cov_last_bias_6x6_acc_gyro"}) {
+    EXPECT_LT(marginal_error(s.cmp, name), 5e-5) << name;
+  }
+  // The robots' cross-correlation (what indirect updates travel on).
+  EXPECT_LT(s.cmp.max_cross_correlation_diff, 1e-4);  // measured 2.9e-5
   // r1's kf-29 position trace, README-two-robot variant a: 181.810 m^2.
-  EXPECT_NEAR((ours.block<3, 3>(0, 0).trace()), 181.810, 5e-3);
+  EXPECT_NEAR((s.cmp.joint_last.block<3, 3>(0, 0).trace()), 181.810, 5e-3);
 }
 
 TEST(Reference, UnconstrainedVariableIsNamedNotANaN) {

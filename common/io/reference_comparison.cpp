@@ -1,0 +1,140 @@
+#include "io/reference_comparison.hpp"
+
+#include <cmath>
+
+namespace cobsp::io {
+namespace {
+
+using graph::Key;
+using graph::NavState;
+
+Eigen::MatrixXd matrix(const nlohmann::json& j) {
+  Eigen::MatrixXd m(j.size(), j[0].size());
+  for (std::size_t r = 0; r < j.size(); ++r)
+    for (std::size_t c = 0; c < j[r].size(); ++c) m(r, c) = j[r][c].get<double>();
+  return m;
+}
+
+double relative_error(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b) {
+  return (a - b).norm() / std::max(b.norm(), 1e-300);
+}
+
+Result<double> newton_decrement(const graph::FactorGraph& g, const graph::Values& v) {
+  const graph::LinearSystem sys = graph::linearize(g, v, graph::Ordering::of(v));
+  graph::SparseCholesky c;
+  if (Status s = c.factorize(sys.H); !s) return s;
+  return 0.5 * sys.g.dot(c.solve(sys.g));
+}
+
+}  // namespace
+
+graph::Values gtsam_map_values(const ReferenceCase& rc) {
+  graph::Values at = rc.initial;
+  for (const auto& [k, v] : rc.gtsam_map) {
+    if (at.contains(k)) at.insert_or_assign(k, v);
+  }
+  return at;
+}
+
+Result<ReferenceComparison> compare_with_gtsam(const ReferenceCase& rc,
+                                               const graph::Values& map) {
+  ReferenceComparison out;
+  if (rc.gtsam_map.size() == 0 || rc.summary.is_null()) {
+    return invalid_argument(rc.dir + " has no GTSAM MAP estimate or map_summary.json");
+  }
+  const graph::Values at = gtsam_map_values(rc);
+  out.cost = rc.graph.cost(map);
+  out.gtsam_cost = rc.summary.value("final_error", 0.0);
+  out.cost_at_gtsam_map = rc.graph.cost(at);
+  auto nd = newton_decrement(rc.graph, map);
+  if (!nd) return nd.status().with_context("at our MAP");
+  out.newton_decrement = *nd;
+  auto ndg = newton_decrement(rc.graph, at);
+  if (!ndg) return ndg.status().with_context("at GTSAM's MAP");
+  out.newton_decrement_at_gtsam_map = *ndg;
+
+  const graph::Ordering o = graph::Ordering::of(map);
+  Eigen::VectorXd d(o.dim());
+  for (Key k : o.keys()) {
+    std::visit(
+        [&](const auto& a) {
+          using T = std::decay_t<decltype(a)>;
+          const auto diff = a.local(std::get<T>(at.at(k)));
+          d.segment(o.offset(k), T::kDim) = diff;
+          if constexpr (std::is_same_v<T, NavState>) {
+            out.max_position_diff = std::max(out.max_position_diff, diff.template head<3>().norm());
+            out.max_velocity_diff = std::max(out.max_velocity_diff, diff.template segment<3>(3).norm());
+            out.max_rotation_diff = std::max(out.max_rotation_diff, diff.template tail<3>().norm());
+          } else if constexpr (std::is_same_v<T, graph::ImuCalibration>) {
+            out.max_calibration_diff = std::max(out.max_calibration_diff, diff.cwiseAbs().maxCoeff());
+          } else {
+            out.max_landmark_diff = std::max(out.max_landmark_diff, diff.norm());
+          }
+        },
+        map.at(k));
+  }
+  const graph::LinearSystem sys = graph::linearize(rc.graph, map, o);
+  out.whitened_distance = std::sqrt(d.dot(sys.H.selfadjointView<Eigen::Upper>() * d));
+
+  auto marginals = graph::Marginals::compute(rc.graph, at);
+  if (!marginals) return marginals.status();
+  const bool multi = rc.robots.size() > 1;
+  std::vector<Key> keys;
+  for (std::uint32_t r : rc.robots) {
+    keys.push_back(Key::nav_state(r, rc.last_keyframe));
+    keys.push_back(Key::calibration(r, rc.last_keyframe));
+  }
+  out.joint_last = marginals->joint(keys);
+  const int n = static_cast<int>(out.joint_last.rows());
+  Eigen::MatrixXd M = Eigen::MatrixXd::Zero(n, n);
+  for (std::size_t i = 0; i < rc.robots.size(); ++i) {
+    M.block<15, 15>(15 * i, 15 * i) = gtsam_to_cobsp_state(at.get<NavState>(keys[2 * i]).R_WB);
+  }
+  const char* joint_name =
+      multi ? "joint_cov_30x30_x1_29_v1_29_b1_29_x2_29_v2_29_b2_29" : "joint_cov_15x15_pose_vel_bias";
+  if (rc.summary.contains(joint_name)) {
+    out.joint_last_gtsam = M * matrix(rc.summary[joint_name]) * M.transpose();
+    out.marginals.push_back({joint_name, relative_error(out.joint_last, out.joint_last_gtsam),
+                             out.joint_last.trace(), out.joint_last_gtsam.trace()});
+    if (multi) {
+      const Eigen::VectorXd s = out.joint_last.diagonal().cwiseSqrt();
+      const Eigen::MatrixXd corr =
+          (out.joint_last - out.joint_last_gtsam).cwiseQuotient(s * s.transpose());
+      out.max_cross_correlation_diff = corr.block<15, 15>(0, 15).cwiseAbs().maxCoeff();
+    }
+  }
+  // Per-robot marginals in GTSAM's own frames.
+  for (std::size_t i = 0; i < rc.robots.size(); ++i) {
+    const nlohmann::json& js = multi ? rc.summary["r" + std::to_string(rc.robots[i])] : rc.summary;
+    const Eigen::MatrixXd ours = out.joint_last.block<15, 15>(15 * i, 15 * i);
+    const Eigen::Matrix3d R = at.get<NavState>(keys[2 * i]).R_WB;
+    const std::string prefix = multi ? "r" + std::to_string(rc.robots[i]) + "." : "";
+    if (js.contains("cov_last_vel_3x3_nav")) {
+      const Eigen::MatrixXd ref = matrix(js["cov_last_vel_3x3_nav"]);
+      out.marginals.push_back({prefix + "cov_last_vel_3x3_nav",
+                               relative_error(ours.block<3, 3>(3, 3), ref),
+                               ours.block<3, 3>(3, 3).trace(), ref.trace()});
+    }
+    if (js.contains("cov_last_pose_6x6_rot_trans_body")) {
+      Eigen::MatrixXd T = Eigen::MatrixXd::Zero(6, 15);
+      T.block<3, 3>(0, 6).setIdentity();
+      T.block<3, 3>(3, 0) = R.transpose();
+      const Eigen::MatrixXd mine = T * ours * T.transpose();
+      const Eigen::MatrixXd ref = matrix(js["cov_last_pose_6x6_rot_trans_body"]);
+      out.marginals.push_back({prefix + "cov_last_pose_6x6_rot_trans_body",
+                               relative_error(mine, ref), mine.trace(), ref.trace()});
+    }
+    if (js.contains("cov_last_bias_6x6_acc_gyro")) {
+      Eigen::MatrixXd T = Eigen::MatrixXd::Zero(6, 15);  // [acc, gyro] from [.., d, b]
+      T.block<3, 3>(0, 12).setIdentity();
+      T.block<3, 3>(3, 9).setIdentity();
+      const Eigen::MatrixXd mine = T * ours * T.transpose();
+      const Eigen::MatrixXd ref = matrix(js["cov_last_bias_6x6_acc_gyro"]);
+      out.marginals.push_back({prefix + "cov_last_bias_6x6_acc_gyro",
+                               relative_error(mine, ref), mine.trace(), ref.trace()});
+    }
+  }
+  return out;
+}
+
+}  // namespace cobsp::io
