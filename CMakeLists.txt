@@ -30,6 +30,7 @@ if(COBSP_WITH_DDS)
 endif()
 
 add_subdirectory(common)
+add_subdirectory(tools)
 
 if(COBSP_WITH_DDS)
   add_subdirectory(services)

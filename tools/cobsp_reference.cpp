@@ -1,0 +1,123 @@
+// cobsp-reference DIR: runs cobsp's estimator on a folder in the reference
+// format of ../shared/reference/gtsam (small_case and two_robot_case
+// layouts) and prints, as JSON: the MAP estimate summary, the marginals the
+// folder's map_summary.json lists, the differences from GTSAM's values, and
+// timings. Exit code 0 on success, 1 when the case cannot be run.
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <nlohmann/json.hpp>
+
+#include "graph/batch_solver.hpp"
+#include "io/reference_case.hpp"
+#include "io/reference_comparison.hpp"
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+using nlohmann::json;
+using namespace cobsp;
+
+double seconds_since(Clock::time_point t) {
+  return std::chrono::duration<double>(Clock::now() - t).count();
+}
+
+json to_json(const Eigen::MatrixXd& m) {
+  json rows = json::array();
+  for (Eigen::Index r = 0; r < m.rows(); ++r) {
+    json row = json::array();
+    for (Eigen::Index c = 0; c < m.cols(); ++c) row.push_back(m(r, c));
+    rows.push_back(row);
+  }
+  return rows;
+}
+
+int fail(const std::string& dir, const std::string& why) {
+  std::printf("%s\n", json{{"dir", dir}, {"ok", false}, {"error", why}}.dump(2).c_str());
+  return 1;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc != 2) {
+    std::fprintf(stderr, "usage: cobsp-reference DIR\n");
+    return 2;
+  }
+  const std::string dir = argv[1];
+  if (!std::filesystem::exists(dir + "/factors.txt") &&
+      std::filesystem::exists(dir + "/imu.txt")) {
+    return fail(dir,
+                "raw-measurement layout (imu.txt, pixels.txt, like scenario_full) is not "
+                "supported yet: it needs the keyframe-by-keyframe estimator");
+  }
+  const auto t_load = Clock::now();
+  auto rc = io::load_reference_case(dir);
+  if (!rc) return fail(dir, rc.status().to_string());
+  const double load_s = seconds_since(t_load);
+
+  graph::SolverOptions options;
+  options.relative_tolerance = options.absolute_tolerance = 1e-16;
+  options.max_iterations = 200;
+  graph::Values map = rc->initial;
+  const graph::SolveSummary summary = graph::solve(rc->graph, map, options);
+  if (!summary.ok()) return fail(dir, summary.message);
+
+  json out;
+  out["dir"] = dir;
+  out["ok"] = true;
+  out["factors"] = rc->factor_counts;
+  out["variables"] = map.size();
+  out["solve"] = {{"status", graph::to_string(summary.status)},
+                  {"message", summary.message},
+                  {"iterations", summary.iterations},
+                  {"initial_cost", summary.initial_cost},
+                  {"final_cost", summary.final_cost},
+                  {"seconds", summary.seconds}};
+  json robots = json::array();
+  for (std::uint32_t r : rc->robots) {
+    const auto& x = map.get<graph::NavState>(graph::Key::nav_state(r, rc->last_keyframe));
+    const auto& c = map.get<graph::ImuCalibration>(graph::Key::calibration(r, rc->last_keyframe));
+    robots.push_back({{"robot", r},
+                      {"keyframe", rc->last_keyframe},
+                      {"p_WB", {x.p_WB.x(), x.p_WB.y(), x.p_WB.z()}},
+                      {"v_WB", {x.v_WB.x(), x.v_WB.y(), x.v_WB.z()}},
+                      {"gyro_drift", {c.gyro_drift.x(), c.gyro_drift.y(), c.gyro_drift.z()}},
+                      {"accel_bias", {c.accel_bias.x(), c.accel_bias.y(), c.accel_bias.z()}}});
+  }
+  out["last_states"] = robots;
+
+  if (!rc->gtsam_map.size() || rc->summary.is_null()) {
+    out["gtsam"] = nullptr;
+  } else {
+    const auto t_cmp = Clock::now();
+    auto cmp = io::compare_with_gtsam(*rc, map);
+    if (!cmp) return fail(dir, cmp.status().to_string());
+    json marginals = json::array();
+    for (const auto& m : cmp->marginals) {
+      marginals.push_back({{"name", m.name},
+                           {"relative_error", m.relative_error},
+                           {"trace", m.trace_ours},
+                           {"trace_gtsam", m.trace_gtsam}});
+    }
+    out["gtsam"] = {{"final_error", cmp->gtsam_cost},
+                    {"our_cost_at_gtsam_map", cmp->cost_at_gtsam_map},
+                    {"newton_decrement_at_our_map", cmp->newton_decrement},
+                    {"newton_decrement_at_gtsam_map", cmp->newton_decrement_at_gtsam_map},
+                    {"whitened_distance_between_maps", cmp->whitened_distance},
+                    {"max_position_diff_m", cmp->max_position_diff},
+                    {"max_rotation_diff_rad", cmp->max_rotation_diff},
+                    {"max_velocity_diff_m_s", cmp->max_velocity_diff},
+                    {"max_calibration_diff", cmp->max_calibration_diff},
+                    {"max_landmark_diff_m", cmp->max_landmark_diff},
+                    {"max_cross_correlation_diff", cmp->max_cross_correlation_diff},
+                    {"marginals_at_gtsam_map", marginals},
+                    {"seconds", seconds_since(t_cmp)}};
+    out["joint_last_covariance"] = {
+        {"layout", "per robot [dp_W, dv_W, dtheta_B, gyro drift, accel bias]"},
+        {"matrix", to_json(cmp->joint_last)}};
+  }
+  out["timings_s"] = {{"load", load_s}, {"solve", summary.seconds}};
+  std::printf("%s\n", out.dump(2).c_str());
+  return 0;
+}
