@@ -22,9 +22,13 @@ add_library(cobsp_graph
 target_link_libraries(cobsp_graph PUBLIC cobsp_imu PRIVATE CHOLMOD::CHOLMOD)
 cobsp_configure_target(cobsp_graph)
 
+add_library(cobsp_estimation estimation/visual_inertial_estimator.cpp)
+target_link_libraries(cobsp_estimation PUBLIC cobsp_graph)
+cobsp_configure_target(cobsp_estimation)
+
 # Loaders live apart from the math they feed.
-add_library(cobsp_io io/reference_case.cpp io/reference_comparison.cpp)
-target_link_libraries(cobsp_io PUBLIC cobsp_graph nlohmann_json::nlohmann_json)
+add_library(cobsp_io io/reference_case.cpp io/reference_comparison.cpp io/raw_case.cpp)
+target_link_libraries(cobsp_io PUBLIC cobsp_graph cobsp_estimation nlohmann_json::nlohmann_json)
 cobsp_configure_target(cobsp_io)
 
 if(COBSP_WITH_DDS)

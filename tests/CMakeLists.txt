@@ -25,6 +25,7 @@ cobsp_add_test(imu_preintegration_test SOURCES imu/preintegration_test.cpp LIBS 
 cobsp_add_test(graph_factors_test SOURCES graph/factors_test.cpp LIBS cobsp_graph)
 cobsp_add_test(graph_reference_test SOURCES graph/reference_test.cpp LIBS cobsp_io)
 cobsp_add_test(graph_indirect_update_test SOURCES graph/indirect_update_test.cpp LIBS cobsp_graph)
+cobsp_add_test(estimation_raw_case_test SOURCES estimation/raw_case_test.cpp LIBS cobsp_io)
 
 if(COBSP_WITH_DDS)
   add_subdirectory(transport)

@@ -6,10 +6,12 @@
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
 #include <nlohmann/json.hpp>
 
 #include "graph/batch_solver.hpp"
 #include "io/reference_case.hpp"
+#include "io/raw_case.hpp"
 #include "io/reference_comparison.hpp"
 
 namespace {
@@ -39,17 +41,64 @@ int fail(const std::string& dir, const std::string& why) {
 
 }  // namespace
 
+// The raw layout: the estimator keyframe by keyframe, compared with
+// GTSAM's iSAM2 runs on the same scenario in ../benchmarks where the
+// keyframe count matches (100, 300, 1000).
+int run_raw(const std::string& dir, int keyframes) {
+  const auto t_load = Clock::now();
+  auto rc = io::load_raw_case(dir);
+  if (!rc) return fail(dir, rc.status().to_string());
+  const double load_s = seconds_since(t_load);
+  auto run = io::run_raw_case(*rc, keyframes);
+  if (!run) return fail(dir, run.status().to_string());
+  json out;
+  out["dir"] = dir;
+  out["ok"] = true;
+  out["layout"] = "raw measurements (scenario_full)";
+  out["keyframes"] = run->keyframes;
+  out["factors"] = run->factors;
+  out["landmarks"] = run->landmarks;
+  out["final_cost"] = run->final_solve.final_cost;
+  out["reintegrated_intervals"] = run->reintegrated_intervals;
+  const auto& x = run->estimate.get<graph::NavState>(graph::Key::nav_state(1, run->keyframes - 1));
+  out["last_state"] = {{"keyframe", run->keyframes - 1},
+                       {"p_WB", {x.p_WB.x(), x.p_WB.y(), x.p_WB.z()}}};
+  out["timings_s"] = {{"load", load_s}, {"run", run->total_seconds}};
+  for (const char* kind : {"res_N", "res_default_N"}) {
+    const std::string path = dir + "/../benchmarks/" + kind + std::to_string(run->keyframes) + ".json";
+    std::ifstream in(path);
+    if (!in) continue;
+    const json b = json::parse(in);
+    out["gtsam_isam2"][kind] = {{"graph_error_at_isam_estimate", b.value("graph_error_at_isam_estimate", 0.0)},
+                                {"n_factors", b.value("n_factors", 0)},
+                                {"n_landmarks", b.value("n_landmarks", 0)},
+                                {"isam2_params", b.value("isam2_params", "")}};
+  }
+  std::printf("%s\n", out.dump(2).c_str());
+  return 0;
+}
+
 int main(int argc, char** argv) {
-  if (argc != 2) {
-    std::fprintf(stderr, "usage: cobsp-reference DIR\n");
+  int keyframes = 0;
+  std::string dir;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "--keyframes" && i + 1 < argc) {
+      keyframes = std::atoi(argv[++i]);
+    } else if (dir.empty()) {
+      dir = a;
+    } else {
+      dir.clear();
+      break;
+    }
+  }
+  if (dir.empty()) {
+    std::fprintf(stderr, "usage: cobsp-reference DIR [--keyframes N]\n");
     return 2;
   }
-  const std::string dir = argv[1];
   if (!std::filesystem::exists(dir + "/factors.txt") &&
       std::filesystem::exists(dir + "/imu.txt")) {
-    return fail(dir,
-                "raw-measurement layout (imu.txt, pixels.txt, like scenario_full) is not "
-                "supported yet: it needs the keyframe-by-keyframe estimator");
+    return run_raw(dir, keyframes);
   }
   const auto t_load = Clock::now();
   auto rc = io::load_reference_case(dir);

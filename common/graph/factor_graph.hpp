@@ -18,6 +18,11 @@ class FactorGraph {
   void emplace(Args&&... args) {
     factors_.push_back(std::make_shared<const F>(std::forward<Args>(args)...));
   }
+  // Replaces factor i (e.g. an IMU factor re-integrated with a new bias).
+  void replace(std::size_t i, FactorPtr factor) {
+    COBSP_CHECK(i < factors_.size(), "factor index in range");
+    factors_[i] = std::move(factor);
+  }
   const std::vector<FactorPtr>& factors() const { return factors_; }
   std::size_t size() const { return factors_.size(); }
   // 0.5 sum |R e|^2 (or the robust losses): GTSAM's graph error.

@@ -178,6 +178,16 @@ Status PreintegratedImu::integrate(const Vector3& specific_force_B,
   return Status::ok();
 }
 
+geometry::NavState PreintegratedImu::predict(const geometry::NavState& x,
+                                            const ImuCalibration& calibration) const {
+  const Vector9 d = corrected_delta(calibration);
+  const double T = delta_t_;
+  const Vector3& g = noise_.gravity_W;
+  return {x.R_WB * so3::exp(d.head<3>()),
+          x.p_WB + x.v_WB * T + 0.5 * g * T * T + x.R_WB * d.segment<3>(3),
+          x.v_WB + g * T + x.R_WB * d.tail<3>()};
+}
+
 Vector9 PreintegratedImu::corrected_delta(const ImuCalibration& bias) const {
   return delta_ + H_bias_ * (bias.vector() - bias_hat_.vector());
 }

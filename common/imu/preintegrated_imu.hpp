@@ -80,6 +80,11 @@ class PreintegratedImu {
   bool has_combined_covariance() const { return mode_ == Covariance::kDeltaAndCombined; }
   const ImuNoise& noise() const { return noise_; }
 
+  // The state at keyframe j predicted from the state at i and the
+  // calibration (bias-corrected delta; GTSAM's predict).
+  geometry::NavState predict(const geometry::NavState& x_i,
+                             const ImuCalibration& calibration) const;
+
   // The delta corrected to first order for another calibration.
   Vector9 corrected_delta(const ImuCalibration& bias) const;
 

@@ -1,0 +1,146 @@
+#include "estimation/visual_inertial_estimator.hpp"
+
+#include <cmath>
+
+namespace cobsp::estimation {
+
+using graph::Key;
+using graph::NoiseModel;
+
+Status EstimatorOptions::validate() const {
+  if (Status s = imu.validate(); !s) return s.with_context("EstimatorOptions.imu");
+  if (!(pixel_sigma > 0) || !(known_landmark_sigma > 0)) {
+    return invalid_argument("EstimatorOptions: pixel and landmark sigmas must be > 0");
+  }
+  if (solve_every < 1) return invalid_argument("EstimatorOptions.solve_every must be >= 1");
+  if (!(pose_prior_sigmas.array() > 0).all() || !(velocity_prior_sigma > 0) ||
+      !(calibration_prior_sigmas.array() > 0).all()) {
+    return invalid_argument("EstimatorOptions: prior sigmas must be > 0");
+  }
+  return solver.validate();
+}
+
+VisualInertialEstimator::VisualInertialEstimator(
+    EstimatorOptions options, std::map<std::uint64_t, KnownOrInitialLandmark> landmarks)
+    : options_(std::move(options)), landmarks_(std::move(landmarks)) {}
+
+Status VisualInertialEstimator::initialize(const NavState& x0,
+                                           const std::vector<Observation>& observations) {
+  if (Status s = options_.validate(); !s) return s;
+  if (keyframe_ >= 0) return invalid_argument("estimator already initialised");
+  keyframe_ = 0;
+  graph_.emplace<graph::PosePriorFactor>(nav_key(0), x0.R_WB, x0.p_WB,
+                                         NoiseModel::from_sigmas(options_.pose_prior_sigmas));
+  graph_.emplace<graph::VelocityPriorFactor>(
+      nav_key(0), x0.v_WB, NoiseModel::isotropic(3, options_.velocity_prior_sigma));
+  graph_.emplace<graph::CalibrationPriorFactor>(
+      calibration_key(0), ImuCalibration{},
+      NoiseModel::from_sigmas(options_.calibration_prior_sigmas));
+  values_.insert_or_assign(nav_key(0), x0);
+  values_.insert_or_assign(calibration_key(0), ImuCalibration{});
+  add_observations(observations);
+  return Status::ok();
+}
+
+Status VisualInertialEstimator::feed_imu(const Vector3& f, const Vector3& w, double dt) {
+  if (keyframe_ < 0) return invalid_argument("feed_imu before initialize");
+  if (!f.allFinite() || !w.allFinite() || !(std::isfinite(dt) && dt > 0)) {
+    return invalid_argument("IMU sample is not finite or dt <= 0");
+  }
+  Eigen::Matrix<double, 7, 1> s;
+  s << f, w, dt;
+  pending_samples_.push_back(s);
+  return Status::ok();
+}
+
+Result<imu::PreintegratedImu> VisualInertialEstimator::integrate(const Interval& interval) const {
+  imu::PreintegratedImu pim(options_.imu, interval.bias_hat);
+  for (const auto& s : interval.samples) {
+    if (Status st = pim.integrate(s.head<3>(), s.segment<3>(3), s(6)); !st) return st;
+  }
+  return pim;
+}
+
+Status VisualInertialEstimator::add_keyframe(const std::vector<Observation>& observations) {
+  if (keyframe_ < 0) return invalid_argument("add_keyframe before initialize");
+  if (pending_samples_.empty()) {
+    return invalid_argument("keyframe " + std::to_string(keyframe_ + 1) +
+                            " has no IMU samples since the previous one");
+  }
+  const int i = keyframe_, j = keyframe_ + 1;
+  Interval interval;
+  interval.samples = std::move(pending_samples_);
+  pending_samples_.clear();
+  interval.bias_hat = values_.get<ImuCalibration>(calibration_key(i));
+  auto pim = integrate(interval);
+  if (!pim) return pim.status();
+  interval.factor_index = graph_.size();
+  graph_.emplace<graph::CombinedImuFactor>(nav_key(i), nav_key(j), calibration_key(i),
+                                           calibration_key(j), *pim);
+  values_.insert_or_assign(nav_key(j),
+                           pim->predict(values_.get<NavState>(nav_key(i)), interval.bias_hat));
+  intervals_.push_back(std::move(interval));
+  values_.insert_or_assign(calibration_key(j), values_.get<ImuCalibration>(calibration_key(i)));
+  keyframe_ = j;
+  add_observations(observations);
+  if (keyframe_ % options_.solve_every == 0) (void)solve();
+  return Status::ok();
+}
+
+void VisualInertialEstimator::add_observations(const std::vector<Observation>& observations) {
+  const NoiseModel pixel = NoiseModel::isotropic(2, options_.pixel_sigma);
+  for (const Observation& o : observations) {
+    auto lm = landmarks_.find(o.landmark_id);
+    if (lm == landmarks_.end()) continue;  // not in the map: cannot be used
+    const Key l = Key::landmark(o.landmark_id);
+    const auto add = [&](int kf, const Eigen::Vector2d& uv) {
+      graph_.emplace<graph::ProjectionFactor>(nav_key(kf), l, uv, options_.camera, pixel);
+    };
+    if (in_graph_.count(o.landmark_id)) {
+      add(keyframe_, o.uv);
+    } else if (lm->second.known) {
+      values_.insert_or_assign(l, graph::Point3{lm->second.p_W});
+      graph_.emplace<graph::LandmarkPriorFactor>(
+          l, lm->second.p_W, NoiseModel::isotropic(3, options_.known_landmark_sigma));
+      add(keyframe_, o.uv);
+      in_graph_.insert(o.landmark_id);
+    } else {
+      auto& seen = waiting_[o.landmark_id];
+      seen.emplace_back(keyframe_, o.uv);
+      if (seen.size() >= 2) {
+        values_.insert_or_assign(l, graph::Point3{lm->second.p_W});
+        for (const auto& [kf, uv] : seen) add(kf, uv);
+        waiting_.erase(o.landmark_id);
+        in_graph_.insert(o.landmark_id);
+      }
+    }
+  }
+}
+
+graph::SolveSummary VisualInertialEstimator::solve() {
+  return graph::solve(graph_, values_, options_.solver);
+}
+
+int VisualInertialEstimator::refine() {
+  int reintegrated = 0;
+  const Eigen::Matrix<double, 6, 1> scale = options_.calibration_prior_sigmas.cwiseInverse();
+  for (std::size_t k = 0; k < intervals_.size(); ++k) {
+    Interval& interval = intervals_[k];
+    const ImuCalibration now = values_.get<ImuCalibration>(calibration_key(static_cast<int>(k)));
+    const double moved = (now.vector() - interval.bias_hat.vector()).cwiseProduct(scale).norm();
+    if (moved <= options_.reintegrate_threshold) continue;
+    interval.bias_hat = now;
+    auto pim = integrate(interval);
+    if (!pim) continue;
+    graph_.replace(interval.factor_index,
+                   std::make_shared<const graph::CombinedImuFactor>(
+                       nav_key(static_cast<int>(k)), nav_key(static_cast<int>(k) + 1),
+                       calibration_key(static_cast<int>(k)),
+                       calibration_key(static_cast<int>(k) + 1), *pim));
+    ++reintegrated;
+  }
+  if (reintegrated > 0) (void)solve();
+  return reintegrated;
+}
+
+}  // namespace cobsp::estimation

@@ -1,0 +1,152 @@
+#include "io/raw_case.hpp"
+
+#include <chrono>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+namespace cobsp::io {
+namespace {
+using json = nlohmann::json;
+
+Status bad(const std::string& path, int line, const std::string& what) {
+  return invalid_argument(path + ":" + std::to_string(line) + ": " + what);
+}
+}  // namespace
+
+Result<RawCase> load_raw_case(const std::string& dir) {
+  RawCase rc;
+  rc.dir = dir;
+  std::ifstream pin(dir + "/params.json");
+  if (!pin) return invalid_argument("cannot read " + dir + "/params.json");
+  json p;
+  try {
+    p = json::parse(pin);
+    auto& o = rc.options;
+    o.imu.accel_cov = p.at("gtsam_accelerometerCovariance").get<double>();
+    o.imu.gyro_cov = p.at("gtsam_gyroscopeCovariance").get<double>();
+    o.imu.integration_cov = p.at("gtsam_integrationCovariance").get<double>();
+    o.imu.accel_bias_rw_cov = p.at("gtsam_biasAccCovariance").get<double>();
+    o.imu.gyro_drift_rw_cov = p.at("gtsam_biasOmegaCovariance").get<double>();
+    const json& cam = p.at("camera");
+    o.camera.fx = cam.at("fx").get<double>();
+    o.camera.fy = cam.at("fy").get<double>();
+    o.camera.cx = cam.at("cx").get<double>();
+    o.camera.cy = cam.at("cy").get<double>();
+    const json& R = cam.at("body_P_cam").at("R");
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c) o.camera.R_BC(r, c) = R[r][c].get<double>();
+    const json& t = cam.at("body_P_cam").at("t");
+    o.camera.p_BC = {t[0].get<double>(), t[1].get<double>(), t[2].get<double>()};
+    o.pixel_sigma = p.at("pixel_sigma").get<double>();
+    o.known_landmark_sigma = p.at("known_landmark_prior_sigma_m").get<double>();
+    const json& ps = p.at("prior_pose_sigmas_rot_rad_then_pos_m");
+    for (int i = 0; i < 6; ++i) o.pose_prior_sigmas(i) = ps[i].get<double>();
+    o.velocity_prior_sigma = p.at("prior_vel_sigma_m_s").get<double>();
+    const json& bs = p.at("prior_bias_sigmas_acc_then_gyro");
+    for (int i = 0; i < 3; ++i) {
+      o.calibration_prior_sigmas(i) = bs[3 + i].get<double>();      // drift = gyro
+      o.calibration_prior_sigmas(3 + i) = bs[i].get<double>();      // bias = acc
+    }
+    rc.imu_dt = p.at("imu_dt_s").get<double>();
+    rc.imu_per_keyframe = p.at("imu_per_keyframe").get<int>();
+    const double speed = p.at("speed_m_s").get<double>();
+    const double altitude = p.at("altitude_m").get<double>();
+    // README section 2: p(0) = (0, 0, altitude), heading 0, v = speed along x.
+    rc.x0.p_WB = {0, 0, altitude};
+    rc.x0.v_WB = {speed, 0, 0};
+  } catch (const std::exception& e) {
+    return invalid_argument(dir + "/params.json: " + e.what());
+  }
+  {
+    const std::string path = dir + "/imu.txt";
+    std::ifstream in(path);
+    if (!in) return invalid_argument("cannot read " + path);
+    int n = 0;
+    for (std::string line; std::getline(in, line);) {
+      ++n;
+      if (line.empty() || line[0] == '#') continue;
+      std::istringstream ls(line);
+      double k, t;
+      Eigen::Matrix<double, 6, 1> s;
+      if (!(ls >> k >> t >> s(0) >> s(1) >> s(2) >> s(3) >> s(4) >> s(5))) {
+        return bad(path, n, "expected k t fx fy fz wx wy wz");
+      }
+      rc.imu.push_back(s);
+    }
+  }
+  {
+    const std::string path = dir + "/pixels.txt";
+    std::ifstream in(path);
+    if (!in) return invalid_argument("cannot read " + path);
+    int n = 0;
+    for (std::string line; std::getline(in, line);) {
+      ++n;
+      if (line.empty() || line[0] == '#') continue;
+      std::istringstream ls(line);
+      int kf;
+      estimation::Observation o;
+      if (!(ls >> kf >> o.landmark_id >> o.uv(0) >> o.uv(1)) || kf < 0) {
+        return bad(path, n, "expected kf lm_id u v");
+      }
+      if (static_cast<std::size_t>(kf) >= rc.pixels.size()) rc.pixels.resize(kf + 1);
+      rc.pixels[kf].push_back(o);
+    }
+  }
+  {
+    const std::string path = dir + "/landmarks.txt";
+    std::ifstream in(path);
+    if (!in) return invalid_argument("cannot read " + path);
+    int n = 0;
+    for (std::string line; std::getline(in, line);) {
+      ++n;
+      if (line.empty() || line[0] == '#') continue;
+      std::istringstream ls(line);
+      double id, x, y, z, known, ix, iy, iz;
+      if (!(ls >> id >> x >> y >> z >> known >> ix >> iy >> iz)) {
+        return bad(path, n, "expected id x y z known init_x init_y init_z");
+      }
+      estimation::KnownOrInitialLandmark l;
+      l.known = known != 0;
+      l.p_W = l.known ? Eigen::Vector3d(x, y, z) : Eigen::Vector3d(ix, iy, iz);
+      rc.landmarks[static_cast<std::uint64_t>(id)] = l;
+    }
+  }
+  const std::size_t keyframes = rc.imu.size() / rc.imu_per_keyframe + 1;
+  if (rc.pixels.size() < keyframes) rc.pixels.resize(keyframes);
+  return rc;
+}
+
+Result<RawCaseRun> run_raw_case(const RawCase& rc, int max_keyframes) {
+  const auto start = std::chrono::steady_clock::now();
+  const int available = static_cast<int>(rc.imu.size()) / rc.imu_per_keyframe + 1;
+  const int n = max_keyframes > 0 ? std::min(max_keyframes, available) : available;
+  estimation::VisualInertialEstimator est(rc.options, rc.landmarks);
+  if (Status s = est.initialize(rc.x0, rc.pixels[0]); !s) return s;
+  for (int kf = 1; kf < n; ++kf) {
+    for (int k = rc.imu_per_keyframe * (kf - 1); k < rc.imu_per_keyframe * kf; ++k) {
+      if (Status s = est.feed_imu(rc.imu[k].head<3>(), rc.imu[k].tail<3>(), rc.imu_dt); !s) {
+        return s.with_context("IMU sample " + std::to_string(k));
+      }
+    }
+    if (Status s = est.add_keyframe(rc.pixels[kf]); !s) {
+      return s.with_context("keyframe " + std::to_string(kf));
+    }
+  }
+  RawCaseRun run;
+  run.final_solve = est.solve();
+  if (!run.final_solve.ok()) return invalid_argument("final solve: " + run.final_solve.message);
+  run.reintegrated_intervals = est.refine();
+  run.final_solve.final_cost = est.graph().cost(est.estimate());
+  run.keyframes = est.keyframes();
+  run.estimate = est.estimate();
+  run.factors = est.graph().size();
+  for (const auto& [k, v] : run.estimate) {
+    if (k.kind() == graph::VariableKind::kLandmark) ++run.landmarks;
+  }
+  run.total_seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return run;
+}
+
+}  // namespace cobsp::io

@@ -1,0 +1,40 @@
+// Loader for the raw-measurement reference layout (scenario_full of
+// ../shared/reference/gtsam: params.json, imu.txt, pixels.txt,
+// landmarks.txt), and a run of the visual-inertial estimator over it,
+// keyframe by keyframe, as the reference README's estimator flow.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "estimation/visual_inertial_estimator.hpp"
+
+namespace cobsp::io {
+
+struct RawCase {
+  std::string dir;
+  estimation::EstimatorOptions options;  // noise, camera, priors from params.json
+  geometry::NavState x0;                 // prior mean at keyframe 0
+  int imu_per_keyframe = 100;
+  double imu_dt = 0.01;  // s
+  std::vector<Eigen::Matrix<double, 6, 1>> imu;  // measured f, w per sample
+  std::vector<std::vector<estimation::Observation>> pixels;  // per keyframe
+  std::map<std::uint64_t, estimation::KnownOrInitialLandmark> landmarks;
+};
+
+Result<RawCase> load_raw_case(const std::string& dir);
+
+struct RawCaseRun {
+  int keyframes = 0;
+  graph::Values estimate;
+  graph::SolveSummary final_solve;
+  int reintegrated_intervals = 0;
+  double total_seconds = 0;
+  std::size_t factors = 0, landmarks = 0;
+};
+
+// Runs keyframes 0 .. max_keyframes - 1 (all when <= 0), then a final
+// solve and one refine pass.
+Result<RawCaseRun> run_raw_case(const RawCase& rc, int max_keyframes);
+
+}  // namespace cobsp::io
