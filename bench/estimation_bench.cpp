@@ -10,6 +10,7 @@
 #include "geometry/so3.hpp"
 #include "graph/batch_solver.hpp"
 #include "imu/preintegrated_imu.hpp"
+#include "io/raw_case.hpp"
 #include "io/reference_case.hpp"
 
 namespace cobsp::bench {
@@ -96,6 +97,50 @@ void BM_BatchSolve(benchmark::State& state, const char* name) {
 }
 BENCHMARK_CAPTURE(BM_BatchSolve, small_case, "small_case")->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_BatchSolve, two_robot_case, "two_robot_case")->Unit(benchmark::kMillisecond);
+
+// Linearisation of the 300-keyframe scenario_full graph (13719 factors):
+// building H's pattern each time against reusing it (what LM iterations do).
+const estimation::VisualInertialEstimator& scenario_300() {
+  static std::unique_ptr<estimation::VisualInertialEstimator> est;
+  if (!est) {
+    auto rc = io::load_raw_case(std::string(COBSP_REFERENCE_DIR) + "/scenario_full");
+    if (!rc) std::abort();
+    est = std::make_unique<estimation::VisualInertialEstimator>(rc->options, rc->landmarks);
+    (void)est->initialize(rc->x0, rc->pixels[0]);
+    for (int kf = 1; kf < 300; ++kf) {
+      for (int k = 100 * (kf - 1); k < 100 * kf; ++k) {
+        (void)est->feed_imu(rc->imu[k].head<3>(), rc->imu[k].tail<3>(), 0.01);
+      }
+      (void)est->add_keyframe(rc->pixels[kf]);
+    }
+  }
+  return *est;
+}
+
+void BM_LinearizeBuildingPattern(benchmark::State& state) {
+  const auto& est = scenario_300();
+  const graph::Ordering o = graph::Ordering::of(est.estimate());
+  for (auto _ : state) benchmark::DoNotOptimize(graph::linearize(est.graph(), est.estimate(), o));
+}
+BENCHMARK(BM_LinearizeBuildingPattern)->Unit(benchmark::kMillisecond);
+
+void BM_LinearizeReusingPattern(benchmark::State& state) {
+  const auto& est = scenario_300();
+  const graph::Ordering o = graph::Ordering::of(est.estimate());
+  const graph::Linearizer lin(est.graph(), o);
+  for (auto _ : state) benchmark::DoNotOptimize(lin.linearize(est.estimate()));
+}
+BENCHMARK(BM_LinearizeReusingPattern)->Unit(benchmark::kMillisecond);
+
+void BM_Factorize300(benchmark::State& state) {
+  const auto& est = scenario_300();
+  const graph::Ordering o = graph::Ordering::of(est.estimate());
+  const graph::LinearSystem sys = graph::linearize(est.graph(), est.estimate(), o);
+  graph::SparseCholesky c;
+  (void)c.factorize(sys.H);  // symbolic analysis once
+  for (auto _ : state) benchmark::DoNotOptimize(c.factorize(sys.H));
+}
+BENCHMARK(BM_Factorize300)->Unit(benchmark::kMillisecond);
 
 void BM_JointMarginalTwoRobots(benchmark::State& state) {
   const io::ReferenceCase& rc = reference("two_robot_case");

@@ -59,7 +59,8 @@ SolveSummary solve(const FactorGraph& graph, Values& values, const SolverOptions
   SparseCholesky cholesky;
   const bool lm = options.method == SolverOptions::Method::kLevenbergMarquardt;
   double lambda = options.initial_lambda;
-  LinearSystem sys = linearize(graph, values, ordering);
+  const Linearizer linearizer(graph, ordering);
+  LinearSystem sys = linearizer.linearize(values);
   summary.initial_cost = summary.final_cost = sys.cost;
 
   for (summary.iterations = 0; summary.iterations < options.max_iterations;) {
@@ -67,9 +68,7 @@ SolveSummary solve(const FactorGraph& graph, Values& values, const SolverOptions
     bool accepted = false;
     while (!accepted) {
       SparseMatrix A = sys.H;
-      if (lm) {
-        for (int i = 0; i < A.cols(); ++i) A.coeffRef(i, i) += lambda;
-      }
+      if (lm) linearizer.add_to_diagonal(A, lambda);
       Status fs = cholesky.factorize(A);
       ++summary.linear_solves;
       if (!fs) {
@@ -112,7 +111,7 @@ SolveSummary solve(const FactorGraph& graph, Values& values, const SolverOptions
         }
       }
     }
-    sys = linearize(graph, values, ordering);
+    sys = linearizer.linearize(values);
   }
   return finish(SolveStatus::kMaxIterations, "reached max_iterations");
 }

@@ -31,6 +31,7 @@ NoiseModel NoiseModel::from_sigmas(const Eigen::VectorXd& sigmas) {
               "noise sigmas must be finite and > 0");
   NoiseModel n;
   n.sqrt_information_ = sigmas.cwiseInverse().asDiagonal();
+  n.diagonal_ = sigmas.cwiseInverse();
   return n;
 }
 
@@ -45,6 +46,14 @@ NoiseModel NoiseModel::with_robust_loss(RobustLoss loss, double threshold) const
   n.loss_ = loss;
   n.threshold_ = threshold;
   return n;
+}
+
+void NoiseModel::whiten(Eigen::Ref<Eigen::MatrixXd> x) const {
+  if (diagonal_.size() > 0) {
+    x = diagonal_.asDiagonal() * x;
+  } else {
+    x = (sqrt_information_ * x).eval();
+  }
 }
 
 double NoiseModel::robust_sqrt_weight(double e) const {

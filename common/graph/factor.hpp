@@ -27,6 +27,9 @@ class NoiseModel {
   const Eigen::MatrixXd& sqrt_information() const { return sqrt_information_; }
   RobustLoss loss() const { return loss_; }
   double loss_threshold() const { return threshold_; }
+  // In-place R * x for a residual or a Jacobian block (rows scaled when R is
+  // diagonal).
+  void whiten(Eigen::Ref<Eigen::MatrixXd> x) const;
   // IRLS weight sqrt(w(|e_w|)) that scales whitened residual and Jacobian.
   double robust_sqrt_weight(double whitened_norm) const;
   // The loss rho(|e_w|) (0.5 |e_w|^2 without a robust loss).
@@ -34,6 +37,7 @@ class NoiseModel {
 
  private:
   Eigen::MatrixXd sqrt_information_;
+  Eigen::VectorXd diagonal_;  // R's diagonal when R is diagonal, else empty
   RobustLoss loss_ = RobustLoss::kNone;
   double threshold_ = 0.0;
 };

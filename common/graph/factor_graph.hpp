@@ -39,6 +39,8 @@ class Ordering {
  public:
   static Ordering of(const Values& values);
   int offset(Key key) const;  // COBSP_CHECK: present
+  int index(Key key) const;   // position of the key in keys()
+  int offset_at(int index) const { return offsets_[index]; }
   int dim() const { return dim_; }
   const std::vector<Key>& keys() const { return keys_; }
   // The key whose block holds scalar index i.
@@ -55,6 +57,25 @@ struct LinearSystem {
   SparseMatrix H;       // upper triangle, compressed
   Eigen::VectorXd g;    // J^T r
   double cost = 0.0;    // at the linearisation point
+};
+
+// Linearises one graph in one ordering repeatedly: the sparsity pattern of
+// H, and where each factor's blocks land in it, are computed once.
+class Linearizer {
+ public:
+  Linearizer(const FactorGraph& graph, const Ordering& ordering);
+  LinearSystem linearize(const Values& values) const;
+  // H + lambda I in place (the diagonal is always in the pattern).
+  void add_to_diagonal(SparseMatrix& H, double lambda) const;
+
+ private:
+  const FactorGraph& graph_;
+  const Ordering& ordering_;
+  SparseMatrix pattern_;
+  std::vector<int> diagonal_;              // value index of (i, i)
+  std::vector<std::size_t> factor_begin_;  // into positions_, per factor
+  std::vector<int> positions_;             // value index per upper-block entry
+  std::vector<std::vector<int>> offsets_;  // per factor, per key
 };
 
 LinearSystem linearize(const FactorGraph& graph, const Values& values,
