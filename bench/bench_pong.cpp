@@ -17,8 +17,7 @@ int main(int argc, char** argv) {
     return 2;
   }
   cobsp::bench::PingPongConfig c;
-  c.impl = std::string(argv[1]) == "api" ? cobsp::bench::Impl::kApi
-                                         : cobsp::bench::Impl::kRaw;
+  c.impl = std::string(argv[1]) == "api" ? cobsp::bench::Impl::kApi : cobsp::bench::Impl::kRaw;
   auto backend = cobsp::transport::parse_backend(argv[2]);
   if (!backend) {
     std::fprintf(stderr, "%s\n", backend.status().to_string().c_str());

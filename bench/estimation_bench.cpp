@@ -56,7 +56,8 @@ void BM_PreintegrateDenseBaseline(benchmark::State& state) {
       Eigen::Matrix<double, 9, 9> A = Eigen::Matrix<double, 9, 9>::Identity();
       Eigen::Matrix<double, 9, 3> B = Eigen::Matrix<double, 9, 3>::Zero(), C = B;
       const Eigen::Matrix3d da = R * so3::hat(-x.head<3>()) * so3::right_jacobian(th);
-      A.block<3, 3>(0, 0) -= Jr_inv * so3::right_jacobian_times_derivative(th, Jr_inv * x.tail<3>()) * dt;
+      A.block<3, 3>(0, 0) -=
+          Jr_inv * so3::right_jacobian_times_derivative(th, Jr_inv * x.tail<3>()) * dt;
       A.block<3, 3>(3, 0) = da * 0.5 * dt * dt;
       A.block<3, 3>(3, 6) = Eigen::Matrix3d::Identity() * dt;
       A.block<3, 3>(6, 0) = da * dt;
@@ -147,8 +148,9 @@ void BM_JointMarginalTwoRobots(benchmark::State& state) {
   graph::Values v = rc.initial;
   (void)graph::solve(rc.graph, v);
   auto m = graph::Marginals::compute(rc.graph, v);
-  const std::vector<graph::Key> keys = {graph::Key::nav_state(1, 29), graph::Key::calibration(1, 29),
-                                        graph::Key::nav_state(2, 29), graph::Key::calibration(2, 29)};
+  const std::vector<graph::Key> keys = {
+      graph::Key::nav_state(1, 29), graph::Key::calibration(1, 29), graph::Key::nav_state(2, 29),
+      graph::Key::calibration(2, 29)};
   for (auto _ : state) benchmark::DoNotOptimize(m->joint(keys));
 }
 BENCHMARK(BM_JointMarginalTwoRobots)->Unit(benchmark::kMicrosecond);

@@ -1,5 +1,4 @@
 #include "pingpong.hpp"
-#include "pingpong_detail.hpp"
 
 #include <condition_variable>
 #include <fastdds/dds/domain/DomainParticipant.hpp>
@@ -15,10 +14,10 @@
 #include <mutex>
 
 #include "cobsp_messagesPubSubTypes.h"
+#include "pingpong_detail.hpp"
 #include "transport/fastdds/fastdds_config.hpp"
 #include "transport/fastdds/fastdds_convert.hpp"
 #include "transport/qos.hpp"
-
 
 namespace cobsp::bench {
 namespace {
@@ -29,27 +28,23 @@ using detail::options;
 using detail::SeqLatch;
 using transport::QosProfile;
 
-
-
 // ---- through cobsp's API -------------------------------------------------
 
 class ApiPinger final : public Pinger {
  public:
   explicit ApiPinger(const PingPongConfig& c) {
     participant_ = transport::Participant::create(options(c)).value();
-    pong_.emplace(participant_
-                      ->create_subscriber<msg::Belief>(
-                          c.prefix + "/pong", QosProfile::kBeliefState,
-                          [this](const msg::Belief& b) { latch_.set(b.seq); })
-                      .value());
-    ping_.emplace(participant_
-                      ->create_publisher<msg::Belief>(c.prefix + "/ping",
-                                                      QosProfile::kBeliefState)
-                      .value());
+    pong_.emplace(
+        participant_
+            ->create_subscriber<msg::Belief>(c.prefix + "/pong", QosProfile::kBeliefState,
+                                             [this](const msg::Belief& b) { latch_.set(b.seq); })
+            .value());
+    ping_.emplace(
+        participant_->create_publisher<msg::Belief>(c.prefix + "/ping", QosProfile::kBeliefState)
+            .value());
   }
   bool wait_ready(std::chrono::milliseconds timeout) override {
-    return ping_->wait_for_subscribers(1, timeout) &&
-           pong_->wait_for_publishers(1, timeout);
+    return ping_->wait_for_subscribers(1, timeout) && pong_->wait_for_publishers(1, timeout);
   }
   bool round_trip(std::chrono::milliseconds timeout) override {
     belief_.seq = ++seq_;
@@ -70,10 +65,9 @@ class ApiPonger final : public Ponger {
  public:
   explicit ApiPonger(const PingPongConfig& c) {
     participant_ = transport::Participant::create(options(c)).value();
-    pong_.emplace(participant_
-                      ->create_publisher<msg::Belief>(c.prefix + "/pong",
-                                                      QosProfile::kBeliefState)
-                      .value());
+    pong_.emplace(
+        participant_->create_publisher<msg::Belief>(c.prefix + "/pong", QosProfile::kBeliefState)
+            .value());
     ping_.emplace(participant_
                       ->create_subscriber<msg::Belief>(
                           c.prefix + "/ping", QosProfile::kBeliefState,
@@ -91,35 +85,31 @@ class ApiPonger final : public Ponger {
 
 class RawFast : public dds::DataReaderListener {
  public:
-  RawFast(const PingPongConfig& c, const std::string& out_topic,
-          const std::string& in_topic, bool echo)
+  RawFast(const PingPongConfig& c, const std::string& out_topic, const std::string& in_topic,
+          bool echo)
       : echo_(echo) {
     transport::fastdds::configure_library_once();
     auto qos = transport::fastdds::participant_qos(options(c)).value();
-    participant_ = dds::DomainParticipantFactory::get_instance()
-                       ->create_participant(c.domain_id, qos);
+    participant_ =
+        dds::DomainParticipantFactory::get_instance()->create_participant(c.domain_id, qos);
     dds::TypeSupport type(new idl::BeliefPubSubType());
     (void)type.register_type(participant_);
-    auto* out = participant_->create_topic(out_topic, type.get_type_name(),
-                                           dds::TOPIC_QOS_DEFAULT);
-    auto* in = participant_->create_topic(in_topic, type.get_type_name(),
-                                          dds::TOPIC_QOS_DEFAULT);
+    auto* out = participant_->create_topic(out_topic, type.get_type_name(), dds::TOPIC_QOS_DEFAULT);
+    auto* in = participant_->create_topic(in_topic, type.get_type_name(), dds::TOPIC_QOS_DEFAULT);
     dds::DataWriterQos wq = dds::DATAWRITER_QOS_DEFAULT;
     transport::fastdds::apply_qos(kQos, wq);
-    wq.reliable_writer_qos().times.heartbeatPeriod =
-        eprosima::fastrtps::Duration_t(0, 100000000);
+    wq.reliable_writer_qos().times.heartbeatPeriod = eprosima::fastrtps::Duration_t(0, 100000000);
     dds::DataReaderQos rq = dds::DATAREADER_QOS_DEFAULT;
     transport::fastdds::apply_qos(kQos, rq);
-    writer_ = participant_->create_publisher(dds::PUBLISHER_QOS_DEFAULT)
-                  ->create_datawriter(out, wq);
+    writer_ =
+        participant_->create_publisher(dds::PUBLISHER_QOS_DEFAULT)->create_datawriter(out, wq);
     reader_ = participant_->create_subscriber(dds::SUBSCRIBER_QOS_DEFAULT)
                   ->create_datareader(in, rq, this);
   }
   ~RawFast() override {
     (void)reader_->set_listener(nullptr);
     (void)participant_->delete_contained_entities();
-    (void)dds::DomainParticipantFactory::get_instance()->delete_participant(
-        participant_);
+    (void)dds::DomainParticipantFactory::get_instance()->delete_participant(participant_);
   }
   void on_data_available(dds::DataReader* r) override {
     dds::SampleInfo info;

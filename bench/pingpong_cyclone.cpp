@@ -15,16 +15,16 @@ using detail::SeqLatch;
 
 class RawCyclone {
  public:
-  RawCyclone(const PingPongConfig& c, const std::string& out_topic,
-             const std::string& in_topic, bool echo)
+  RawCyclone(const PingPongConfig& c, const std::string& out_topic, const std::string& in_topic,
+             bool echo)
       : echo_(echo) {
     const std::string config = transport::cyclone::domain_config(options(c));
     domain_ = dds_create_domain(c.domain_id, config.c_str());
     participant_ = dds_create_participant(c.domain_id, nullptr, nullptr);
-    const dds_entity_t out = dds_create_topic(
-        participant_, &cobsp_idl_Belief_desc, out_topic.c_str(), nullptr, nullptr);
-    const dds_entity_t in = dds_create_topic(
-        participant_, &cobsp_idl_Belief_desc, in_topic.c_str(), nullptr, nullptr);
+    const dds_entity_t out =
+        dds_create_topic(participant_, &cobsp_idl_Belief_desc, out_topic.c_str(), nullptr, nullptr);
+    const dds_entity_t in =
+        dds_create_topic(participant_, &cobsp_idl_Belief_desc, in_topic.c_str(), nullptr, nullptr);
     auto wq = transport::cyclone::endpoint_qos(kQos, true);
     auto rq = transport::cyclone::endpoint_qos(kQos, false);
     writer_ = dds_create_writer(participant_, out, wq.get(), nullptr);
@@ -64,8 +64,7 @@ class RawCyclone {
         },
         timeout);
   }
-  bool write_and_wait(const cobsp_idl_Belief& b,
-                      std::chrono::milliseconds timeout) {
+  bool write_and_wait(const cobsp_idl_Belief& b, std::chrono::milliseconds timeout) {
     dds_write(writer_, &b);
     return latch_.wait_for(b.seq, timeout);
   }
@@ -79,8 +78,7 @@ class RawCyclone {
 class RawCyclonePinger final : public Pinger {
  public:
   explicit RawCyclonePinger(const PingPongConfig& c)
-      : dds_(c, c.prefix + "/ping", c.prefix + "/pong", false),
-        belief_(bench_belief(0)) {
+      : dds_(c, c.prefix + "/ping", c.prefix + "/pong", false), belief_(bench_belief(0)) {
     sample_ = {};
     sample_.robot_id = belief_.robot_id;
     sample_.q_WB[0] = 1.0;

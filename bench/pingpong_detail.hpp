@@ -41,5 +41,4 @@ class SeqLatch {
   std::uint64_t seq_ = 0;
 };
 
-
 }  // namespace cobsp::bench::detail

@@ -20,8 +20,7 @@ constexpr std::uint32_t kDomain = 31;
 
 enum class Where { kInProcess, kCrossProcess };
 
-void round_trip(benchmark::State& state, Impl impl, Backend backend,
-                Where where) {
+void round_trip(benchmark::State& state, Impl impl, Backend backend, Where where) {
   static int run = 0;
   PingPongConfig c;
   c.impl = impl;
@@ -35,8 +34,8 @@ void round_trip(benchmark::State& state, Impl impl, Backend backend,
     ponger = make_ponger(c);
   } else {
     pong_process = std::make_unique<testing::ChildProcess>(std::vector<std::string>{
-        COBSP_BENCH_PONG, impl == Impl::kApi ? "api" : "raw",
-        std::string(to_string(backend)), std::to_string(kDomain), c.prefix});
+        COBSP_BENCH_PONG, impl == Impl::kApi ? "api" : "raw", std::string(to_string(backend)),
+        std::to_string(kDomain), c.prefix});
     if (!pong_process->wait_for_line("READY", 20s)) {
       state.SkipWithError("pong process did not start");
       return;
@@ -60,11 +59,10 @@ void register_all() {
   for (Where where : {Where::kInProcess, Where::kCrossProcess}) {
     for (Backend backend : {Backend::kFastDds, Backend::kCycloneDds}) {
       for (Impl impl : {Impl::kRaw, Impl::kApi}) {
-        const std::string name =
-            std::string("RoundTrip2KB/") +
-            (where == Where::kInProcess ? "in_process/" : "cross_process/") +
-            std::string(to_string(backend)) +
-            (impl == Impl::kApi ? "/cobsp_api" : "/raw_vendor");
+        const std::string name = std::string("RoundTrip2KB/") +
+                                 (where == Where::kInProcess ? "in_process/" : "cross_process/") +
+                                 std::string(to_string(backend)) +
+                                 (impl == Impl::kApi ? "/cobsp_api" : "/raw_vendor");
         benchmark::RegisterBenchmark(name.c_str(), round_trip, impl, backend, where)
             ->Unit(benchmark::kMicrosecond)
             ->UseRealTime()

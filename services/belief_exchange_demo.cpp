@@ -73,35 +73,30 @@ int run(const Options& o) {
     }
     r.participant = std::move(p).value();
     auto sub = r.participant->create_subscriber<msg::Belief>(
-        topic, transport::Topic<msg::Belief>::kProfile,
-        [&r](const msg::Belief& b) {
+        topic, transport::Topic<msg::Belief>::kProfile, [&r](const msg::Belief& b) {
           if (b.robot_id == r.robot_id) return;  // our own, looped back
           std::printf(
               "[%-10s robot %u] received Belief robot %u seq %llu keyframe %u"
               " t=%.1f s p_WB=(%.1f, %.1f, %.1f) m sigma_p=%.2f m\n",
-              std::string(to_string(r.backend)).c_str(), r.robot_id,
-              b.robot_id, static_cast<unsigned long long>(b.seq), b.keyframe,
-              b.stamp, b.p_WB.x(), b.p_WB.y(), b.p_WB.z(),
-              std::sqrt(b.covariance.block<3, 3>(0, 0).trace()));
+              std::string(to_string(r.backend)).c_str(), r.robot_id, b.robot_id,
+              static_cast<unsigned long long>(b.seq), b.keyframe, b.stamp, b.p_WB.x(), b.p_WB.y(),
+              b.p_WB.z(), std::sqrt(b.covariance.block<3, 3>(0, 0).trace()));
           std::lock_guard lock(r.mutex);
           r.received.push_back(b);
         });
     auto pub = r.participant->create_publisher<msg::Belief>(
         topic, transport::Topic<msg::Belief>::kProfile);
     if (!sub || !pub) {
-      std::fprintf(stderr, "error: %s\n",
-                   (!sub ? sub.status() : pub.status()).to_string().c_str());
+      std::fprintf(stderr, "error: %s\n", (!sub ? sub.status() : pub.status()).to_string().c_str());
       return 1;
     }
     r.subscriber.emplace(std::move(sub).value());
     r.publisher.emplace(std::move(pub).value());
   }
-  std::printf("cobsp: waiting for discovery (fastdds <-> cyclonedds on %s)\n",
-              "localhost");
+  std::printf("cobsp: waiting for discovery (fastdds <-> cyclonedds on %s)\n", "localhost");
   for (Robot& r : robots) {
     if (!r.publisher->wait_for_subscribers(2, std::chrono::seconds(15))) {
-      std::fprintf(stderr, "error: robot %u found no peer within 15 s\n",
-                   r.robot_id);
+      std::fprintf(stderr, "error: robot %u found no peer within 15 s\n", r.robot_id);
       return 1;
     }
   }
@@ -127,22 +122,18 @@ int run(const Options& o) {
     std::lock_guard lock(r.mutex);
     bool equal = static_cast<int>(r.received.size()) == o.keyframes;
     for (std::size_t k = 0; equal && k < r.received.size(); ++k) {
-      equal = r.received[k] ==
-              belief_at(other.robot_id, static_cast<int>(k));
+      equal = r.received[k] == belief_at(other.robot_id, static_cast<int>(k));
     }
     all_ok = all_ok && equal;
     const auto stats = r.subscriber->stats();
-    json << "    {\"robot_id\": " << r.robot_id << ", \"backend\": \""
-         << to_string(r.backend) << "\", \"received_from_peer\": "
-         << r.received.size() << ", \"all_equal_to_sent\": "
-         << (equal ? "true" : "false")
+    json << "    {\"robot_id\": " << r.robot_id << ", \"backend\": \"" << to_string(r.backend)
+         << "\", \"received_from_peer\": " << r.received.size()
+         << ", \"all_equal_to_sent\": " << (equal ? "true" : "false")
          << ", \"rejected_malformed\": " << stats.rejected_malformed
-         << ", \"rejected_replay\": " << stats.rejected_replay << "}"
-         << (i == 0 ? ",\n" : "\n");
-    std::printf("cobsp: robot %u (%s) received %zu of %d beliefs of robot %u%s\n",
-                r.robot_id, std::string(to_string(r.backend)).c_str(),
-                r.received.size(), o.keyframes, other.robot_id,
-                equal ? ", all equal to what was sent" : ", MISMATCH");
+         << ", \"rejected_replay\": " << stats.rejected_replay << "}" << (i == 0 ? ",\n" : "\n");
+    std::printf("cobsp: robot %u (%s) received %zu of %d beliefs of robot %u%s\n", r.robot_id,
+                std::string(to_string(r.backend)).c_str(), r.received.size(), o.keyframes,
+                other.robot_id, equal ? ", all equal to what was sent" : ", MISMATCH");
   }
   json << "  ]\n}\n";
   std::printf("cobsp: summary written to %s\n", path.c_str());

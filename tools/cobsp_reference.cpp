@@ -10,8 +10,8 @@
 #include <nlohmann/json.hpp>
 
 #include "graph/batch_solver.hpp"
-#include "io/reference_case.hpp"
 #include "io/raw_case.hpp"
+#include "io/reference_case.hpp"
 #include "io/reference_comparison.hpp"
 
 namespace {
@@ -65,14 +65,16 @@ int run_raw(const std::string& dir, int keyframes) {
                        {"p_WB", {x.p_WB.x(), x.p_WB.y(), x.p_WB.z()}}};
   out["timings_s"] = {{"load", load_s}, {"run", run->total_seconds}};
   for (const char* kind : {"res_N", "res_default_N"}) {
-    const std::string path = dir + "/../benchmarks/" + kind + std::to_string(run->keyframes) + ".json";
+    const std::string path =
+        dir + "/../benchmarks/" + kind + std::to_string(run->keyframes) + ".json";
     std::ifstream in(path);
     if (!in) continue;
     const json b = json::parse(in);
-    out["gtsam_isam2"][kind] = {{"graph_error_at_isam_estimate", b.value("graph_error_at_isam_estimate", 0.0)},
-                                {"n_factors", b.value("n_factors", 0)},
-                                {"n_landmarks", b.value("n_landmarks", 0)},
-                                {"isam2_params", b.value("isam2_params", "")}};
+    out["gtsam_isam2"][kind] = {
+        {"graph_error_at_isam_estimate", b.value("graph_error_at_isam_estimate", 0.0)},
+        {"n_factors", b.value("n_factors", 0)},
+        {"n_landmarks", b.value("n_landmarks", 0)},
+        {"isam2_params", b.value("isam2_params", "")}};
   }
   std::printf("%s\n", out.dump(2).c_str());
   return 0;
@@ -96,8 +98,7 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "usage: cobsp-reference DIR [--keyframes N]\n");
     return 2;
   }
-  if (!std::filesystem::exists(dir + "/factors.txt") &&
-      std::filesystem::exists(dir + "/imu.txt")) {
+  if (!std::filesystem::exists(dir + "/factors.txt") && std::filesystem::exists(dir + "/imu.txt")) {
     return run_raw(dir, keyframes);
   }
   const auto t_load = Clock::now();
@@ -117,12 +118,10 @@ int main(int argc, char** argv) {
   out["ok"] = true;
   out["factors"] = rc->factor_counts;
   out["variables"] = map.size();
-  out["solve"] = {{"status", graph::to_string(summary.status)},
-                  {"message", summary.message},
-                  {"iterations", summary.iterations},
-                  {"initial_cost", summary.initial_cost},
-                  {"final_cost", summary.final_cost},
-                  {"seconds", summary.seconds}};
+  out["solve"] = {
+      {"status", graph::to_string(summary.status)}, {"message", summary.message},
+      {"iterations", summary.iterations},           {"initial_cost", summary.initial_cost},
+      {"final_cost", summary.final_cost},           {"seconds", summary.seconds}};
   json robots = json::array();
   for (std::uint32_t r : rc->robots) {
     const auto& x = map.get<graph::NavState>(graph::Key::nav_state(r, rc->last_keyframe));

@@ -18,7 +18,7 @@ enum class StatusCode {
   kOutOfRange,       // a value beyond its declared bound
   kNotFound,
   kTimeout,
-  kUnavailable,      // a dependency (middleware, solver) failed
+  kUnavailable,  // a dependency (middleware, solver) failed
   kInternal,
 };
 
@@ -27,8 +27,7 @@ const char* to_string(StatusCode code);
 class [[nodiscard]] Status {
  public:
   Status() = default;
-  Status(StatusCode code, std::string message)
-      : code_(code), message_(std::move(message)) {}
+  Status(StatusCode code, std::string message) : code_(code), message_(std::move(message)) {}
 
   static Status ok() { return {}; }
   bool is_ok() const { return code_ == StatusCode::kOk; }
@@ -56,7 +55,7 @@ inline Status out_of_range(std::string message) {
 template <class T>
 class [[nodiscard]] Result {
  public:
-  Result(T value) : state_(std::move(value)) {}  // NOLINT: implicit by design
+  Result(T value) : state_(std::move(value)) {}      // NOLINT: implicit by design
   Result(Status error) : state_(std::move(error)) {  // NOLINT
     if (std::get<Status>(state_).is_ok()) {
       state_ = Status(StatusCode::kInternal, "Result built from an ok Status");
@@ -94,7 +93,7 @@ class [[nodiscard]] Result {
 
 }  // namespace cobsp
 
-#define COBSP_CHECK(cond, message)                                   \
-  do {                                                               \
+#define COBSP_CHECK(cond, message)                                            \
+  do {                                                                        \
     if (!(cond)) ::cobsp::check_failed(__FILE__, __LINE__, #cond, (message)); \
   } while (false)

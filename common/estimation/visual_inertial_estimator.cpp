@@ -132,11 +132,11 @@ int VisualInertialEstimator::refine() {
     interval.bias_hat = now;
     auto pim = integrate(interval);
     if (!pim) continue;
-    graph_.replace(interval.factor_index,
-                   std::make_shared<const graph::CombinedImuFactor>(
-                       nav_key(static_cast<int>(k)), nav_key(static_cast<int>(k) + 1),
-                       calibration_key(static_cast<int>(k)),
-                       calibration_key(static_cast<int>(k) + 1), *pim));
+    graph_.replace(
+        interval.factor_index,
+        std::make_shared<const graph::CombinedImuFactor>(
+            nav_key(static_cast<int>(k)), nav_key(static_cast<int>(k) + 1),
+            calibration_key(static_cast<int>(k)), calibration_key(static_cast<int>(k) + 1), *pim));
     ++reintegrated;
   }
   if (reintegrated > 0) (void)solve();

@@ -26,7 +26,7 @@ using geometry::NavState;
 using geometry::Vector3;
 
 struct KnownOrInitialLandmark {
-  Vector3 p_W;      // prior mean (known) or initial value (unknown)
+  Vector3 p_W;  // prior mean (known) or initial value (unknown)
   bool known = false;
 };
 
@@ -34,9 +34,9 @@ struct EstimatorOptions {
   std::uint32_t robot = 1;
   imu::ImuNoise imu;
   graph::PinholeCamera camera;
-  double pixel_sigma = 0.5;             // pixels
-  double known_landmark_sigma = 1e-5;   // m
-  int solve_every = 25;                 // keyframes between batch solves
+  double pixel_sigma = 0.5;            // pixels
+  double known_landmark_sigma = 1e-5;  // m
+  int solve_every = 25;                // keyframes between batch solves
   // Re-integrate an interval from its raw samples when the calibration
   // estimate at its start moved more than this from the one used
   // (whitened by the calibration prior sigmas below; 0.1 = a tenth of one).

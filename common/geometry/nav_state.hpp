@@ -25,13 +25,11 @@ struct NavState {
   Vector3 v_WB = Vector3::Zero();
 
   NavState retract(const Vector9& d) const {
-    return {R_WB * so3::exp(d.tail<3>()), p_WB + d.head<3>(),
-            v_WB + d.segment<3>(3)};
+    return {R_WB * so3::exp(d.tail<3>()), p_WB + d.head<3>(), v_WB + d.segment<3>(3)};
   }
   Vector9 local(const NavState& other) const {
     Vector9 d;
-    d << other.p_WB - p_WB, other.v_WB - v_WB,
-        so3::log(R_WB.transpose() * other.R_WB);
+    d << other.p_WB - p_WB, other.v_WB - v_WB, so3::log(R_WB.transpose() * other.R_WB);
     return d;
   }
 };
@@ -48,15 +46,9 @@ struct ImuCalibration {
     v << gyro_drift, accel_bias;
     return v;
   }
-  static ImuCalibration from_vector(const Vector6& v) {
-    return {v.head<3>(), v.tail<3>()};
-  }
-  ImuCalibration retract(const Vector6& d) const {
-    return from_vector(vector() + d);
-  }
-  Vector6 local(const ImuCalibration& other) const {
-    return other.vector() - vector();
-  }
+  static ImuCalibration from_vector(const Vector6& v) { return {v.head<3>(), v.tail<3>()}; }
+  ImuCalibration retract(const Vector6& d) const { return from_vector(vector() + d); }
+  Vector6 local(const ImuCalibration& other) const { return other.vector() - vector(); }
 };
 
 // A landmark position in W, additive.

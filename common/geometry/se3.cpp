@@ -23,8 +23,7 @@ Matrix3 q_left(const Vector3& rho, const Vector3& phi) {
     c3 = (2.0 * t - 3.0 * s + t * c) / (2.0 * t2 * t2 * t);
   }
   return 0.5 * Rh + c1 * (P * Rh + Rh * P + P * Rh * P) +
-         c2 * (P * P * Rh + Rh * P * P - 3.0 * P * Rh * P) +
-         c3 * (P * Rh * P * P + P * P * Rh * P);
+         c2 * (P * P * Rh + Rh * P * P - 3.0 * P * Rh * P) + c3 * (P * Rh * P * P + P * P * Rh * P);
 }
 
 }  // namespace

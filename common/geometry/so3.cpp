@@ -50,8 +50,7 @@ Vector3 log(const Matrix3& R) {
   if (cos_t < -1.0 + 1e-6) {
     // Near pi, vee = 2 sin(t) a is too small to give the axis a; the
     // symmetric part does: (R + R^T)/2 - cos(t) I = (1 - cos(t)) a a^T.
-    const Matrix3 aaT = (0.5 * (R + R.transpose()) - cos_t * Matrix3::Identity()) /
-                        (1.0 - cos_t);
+    const Matrix3 aaT = (0.5 * (R + R.transpose()) - cos_t * Matrix3::Identity()) / (1.0 - cos_t);
     int k;
     aaT.diagonal().maxCoeff(&k);
     Vector3 axis = aaT.col(k) / std::sqrt(aaT(k, k));
@@ -113,8 +112,7 @@ Matrix3 right_jacobian_times_derivative(const Vector3& w, const Vector3& v) {
   const Vector3 wxv = w.cross(v);
   const Vector3 wxwxv = w.cross(wxv);
   return -wxv * (da_t * w.transpose()) + a * hat(v) +
-         b * (w.dot(v) * Matrix3::Identity() + w * v.transpose() -
-              2.0 * v * w.transpose()) +
+         b * (w.dot(v) * Matrix3::Identity() + w * v.transpose() - 2.0 * v * w.transpose()) +
          wxwxv * (db_t * w.transpose());
 }
 

@@ -54,9 +54,7 @@ class Rot3 {
 
   // Right perturbation: this * Exp(d), and its inverse.
   Rot3 retract(const Vector3& d) const { return Rot3(R_ * so3::exp(d)); }
-  Vector3 local(const Rot3& other) const {
-    return so3::log(R_.transpose() * other.R_);
-  }
+  Vector3 local(const Rot3& other) const { return so3::log(R_.transpose() * other.R_); }
 
  private:
   Matrix3 R_ = Matrix3::Identity();

@@ -7,10 +7,14 @@ namespace cobsp::graph {
 
 const char* to_string(SolveStatus status) {
   switch (status) {
-    case SolveStatus::kConverged: return "converged";
-    case SolveStatus::kMaxIterations: return "max iterations";
-    case SolveStatus::kNoProgress: return "no progress";
-    case SolveStatus::kFailed: return "failed";
+    case SolveStatus::kConverged:
+      return "converged";
+    case SolveStatus::kMaxIterations:
+      return "max iterations";
+    case SolveStatus::kNoProgress:
+      return "no progress";
+    case SolveStatus::kFailed:
+      return "failed";
   }
   return "unknown";
 }
@@ -37,8 +41,8 @@ std::string singular_message(const Ordering& ordering, int column, const Status&
   if (column < 0) return s.message();
   const Key k = ordering.key_at(column);
   return "the system is singular or ill-posed at variable " + k.str() + " (component " +
-         std::to_string(column - ordering.offset(k)) +
-         "): it is not constrained by its factors (" + s.message() + ")";
+         std::to_string(column - ordering.offset(k)) + "): it is not constrained by its factors (" +
+         s.message() + ")";
 }
 
 }  // namespace
@@ -49,7 +53,8 @@ SolveSummary solve(const FactorGraph& graph, Values& values, const SolverOptions
   auto finish = [&](SolveStatus status, std::string message) {
     summary.status = status;
     summary.message = std::move(message);
-    summary.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    summary.seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     return summary;
   };
   if (Status s = options.validate(); !s) return finish(SolveStatus::kFailed, s.message());
@@ -83,8 +88,8 @@ SolveSummary solve(const FactorGraph& graph, Values& values, const SolverOptions
       // Decrease the local quadratic model predicts for this step.
       const double predicted =
           -sys.g.dot(delta) - 0.5 * delta.dot(sys.H.selfadjointView<Eigen::Upper>() * delta);
-      const double tolerance = std::max(options.absolute_tolerance,
-                                        options.relative_tolerance * summary.final_cost);
+      const double tolerance =
+          std::max(options.absolute_tolerance, options.relative_tolerance * summary.final_cost);
       Values candidate = values;
       retract_all(candidate, ordering, delta);
       const double new_cost = graph.cost(candidate);

@@ -39,8 +39,7 @@ struct SolveSummary {
 };
 
 // Optimises values in place.
-SolveSummary solve(const FactorGraph& graph, Values& values,
-                   const SolverOptions& options = {});
+SolveSummary solve(const FactorGraph& graph, Values& values, const SolverOptions& options = {});
 
 // Marginal covariances at values (the Laplace approximation): blocks of
 // H^-1 from the Cholesky factor, never by inverting H.

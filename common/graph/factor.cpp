@@ -58,8 +58,10 @@ void NoiseModel::whiten(Eigen::Ref<Eigen::MatrixXd> x) const {
 
 double NoiseModel::robust_sqrt_weight(double e) const {
   switch (loss_) {
-    case RobustLoss::kNone: return 1.0;
-    case RobustLoss::kHuber: return e <= threshold_ ? 1.0 : std::sqrt(threshold_ / e);
+    case RobustLoss::kNone:
+      return 1.0;
+    case RobustLoss::kHuber:
+      return e <= threshold_ ? 1.0 : std::sqrt(threshold_ / e);
     case RobustLoss::kCauchy: {
       const double r = e / threshold_;
       return 1.0 / std::sqrt(1.0 + r * r);
@@ -70,7 +72,8 @@ double NoiseModel::robust_sqrt_weight(double e) const {
 
 double NoiseModel::loss_value(double e) const {
   switch (loss_) {
-    case RobustLoss::kNone: return 0.5 * e * e;
+    case RobustLoss::kNone:
+      return 0.5 * e * e;
     case RobustLoss::kHuber:
       return e <= threshold_ ? 0.5 * e * e : threshold_ * (e - 0.5 * threshold_);
     case RobustLoss::kCauchy: {

@@ -54,8 +54,8 @@ class Factor {
 
   // Unwhitened residual; with jacobians, one block per key (residual_dim x
   // dim of the key), resized by the factor.
-  virtual Eigen::VectorXd evaluate_error(
-      const Values& values, std::vector<Eigen::MatrixXd>* jacobians) const = 0;
+  virtual Eigen::VectorXd evaluate_error(const Values& values,
+                                         std::vector<Eigen::MatrixXd>* jacobians) const = 0;
 
   // The factor's contribution to the cost: rho(|R e|), 0.5 |R e|^2 when
   // not robust.

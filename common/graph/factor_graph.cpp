@@ -113,9 +113,9 @@ Linearizer::Linearizer(const FactorGraph& graph, const Ordering& ordering)
     }
   }
   const std::vector<double> zeros(inner.size(), 0.0);
-  pattern_ = Eigen::Map<const SparseMatrix>(ordering.dim(), ordering.dim(),
-                                            static_cast<int>(inner.size()), outer.data(),
-                                            inner.data(), zeros.data());
+  pattern_ =
+      Eigen::Map<const SparseMatrix>(ordering.dim(), ordering.dim(), static_cast<int>(inner.size()),
+                                     outer.data(), inner.data(), zeros.data());
   pattern_.makeCompressed();
   diagonal_.resize(ordering.dim());
   for (int b = 0; b < nvars; ++b) {
@@ -140,8 +140,7 @@ Linearizer::Linearizer(const FactorGraph& graph, const Ordering& ordering)
         const int a = vars[ka], b = vars[kb];
         if (a > b) continue;
         const auto& rb = block_rows[b];
-        const int start =
-            block_start[b][std::lower_bound(rb.begin(), rb.end(), a) - rb.begin()];
+        const int start = block_start[b][std::lower_bound(rb.begin(), rb.end(), a) - rb.begin()];
         const int ob = ordering.offset_at(b);
         for (int c = 0; c < dims[b]; ++c) {
           const int rows = a == b ? c + 1 : dims[a];
@@ -196,8 +195,7 @@ void Linearizer::add_to_diagonal(SparseMatrix& H, double lambda) const {
   for (int p : diagonal_) h[p] += lambda;
 }
 
-LinearSystem linearize(const FactorGraph& graph, const Values& values,
-                       const Ordering& ordering) {
+LinearSystem linearize(const FactorGraph& graph, const Values& values, const Ordering& ordering) {
   return Linearizer(graph, ordering).linearize(values);
 }
 

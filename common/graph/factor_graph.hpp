@@ -54,9 +54,9 @@ class Ordering {
 };
 
 struct LinearSystem {
-  SparseMatrix H;       // upper triangle, compressed
-  Eigen::VectorXd g;    // J^T r
-  double cost = 0.0;    // at the linearisation point
+  SparseMatrix H;     // upper triangle, compressed
+  Eigen::VectorXd g;  // J^T r
+  double cost = 0.0;  // at the linearisation point
 };
 
 // Linearises one graph in one ordering repeatedly: the sparsity pattern of
@@ -78,7 +78,6 @@ class Linearizer {
   std::vector<std::vector<int>> offsets_;  // per factor, per key
 };
 
-LinearSystem linearize(const FactorGraph& graph, const Values& values,
-                       const Ordering& ordering);
+LinearSystem linearize(const FactorGraph& graph, const Values& values, const Ordering& ordering);
 
 }  // namespace cobsp::graph

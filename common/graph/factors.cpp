@@ -19,8 +19,7 @@ void resize(std::vector<Eigen::MatrixXd>* J, const std::vector<Key>& keys, int r
 }
 }  // namespace
 
-PosePriorFactor::PosePriorFactor(Key x, const Matrix3& R_WB, const Vector3& p_WB,
-                                 NoiseModel noise)
+PosePriorFactor::PosePriorFactor(Key x, const Matrix3& R_WB, const Vector3& p_WB, NoiseModel noise)
     : Factor({x}, std::move(noise)), R0_(R_WB), p0_(p_WB) {}
 
 Eigen::VectorXd PosePriorFactor::evaluate_error(const Values& v,
@@ -42,8 +41,8 @@ Eigen::VectorXd PosePriorFactor::evaluate_error(const Values& v,
 VelocityPriorFactor::VelocityPriorFactor(Key x, const Vector3& v_WB, NoiseModel noise)
     : Factor({x}, std::move(noise)), v0_(v_WB) {}
 
-Eigen::VectorXd VelocityPriorFactor::evaluate_error(
-    const Values& v, std::vector<Eigen::MatrixXd>* J) const {
+Eigen::VectorXd VelocityPriorFactor::evaluate_error(const Values& v,
+                                                    std::vector<Eigen::MatrixXd>* J) const {
   if (J) {
     resize(J, keys(), 3);
     (*J)[0].block<3, 3>(0, kV).setIdentity();
@@ -51,12 +50,11 @@ Eigen::VectorXd VelocityPriorFactor::evaluate_error(
   return v.get<NavState>(keys()[0]).v_WB - v0_;
 }
 
-CalibrationPriorFactor::CalibrationPriorFactor(Key c, const ImuCalibration& c0,
-                                               NoiseModel noise)
+CalibrationPriorFactor::CalibrationPriorFactor(Key c, const ImuCalibration& c0, NoiseModel noise)
     : Factor({c}, std::move(noise)), c0_(c0) {}
 
-Eigen::VectorXd CalibrationPriorFactor::evaluate_error(
-    const Values& v, std::vector<Eigen::MatrixXd>* J) const {
+Eigen::VectorXd CalibrationPriorFactor::evaluate_error(const Values& v,
+                                                       std::vector<Eigen::MatrixXd>* J) const {
   if (J) {
     resize(J, keys(), 6);
     (*J)[0].setIdentity();
@@ -67,8 +65,8 @@ Eigen::VectorXd CalibrationPriorFactor::evaluate_error(
 LandmarkPriorFactor::LandmarkPriorFactor(Key l, const Vector3& p_W, NoiseModel noise)
     : Factor({l}, std::move(noise)), l0_(p_W) {}
 
-Eigen::VectorXd LandmarkPriorFactor::evaluate_error(
-    const Values& v, std::vector<Eigen::MatrixXd>* J) const {
+Eigen::VectorXd LandmarkPriorFactor::evaluate_error(const Values& v,
+                                                    std::vector<Eigen::MatrixXd>* J) const {
   if (J) {
     resize(J, keys(), 3);
     (*J)[0].setIdentity();
@@ -79,15 +77,14 @@ Eigen::VectorXd LandmarkPriorFactor::evaluate_error(
 CalibrationBetweenFactor::CalibrationBetweenFactor(Key c_i, Key c_j, NoiseModel noise)
     : Factor({c_i, c_j}, std::move(noise)) {}
 
-Eigen::VectorXd CalibrationBetweenFactor::evaluate_error(
-    const Values& v, std::vector<Eigen::MatrixXd>* J) const {
+Eigen::VectorXd CalibrationBetweenFactor::evaluate_error(const Values& v,
+                                                         std::vector<Eigen::MatrixXd>* J) const {
   if (J) {
     resize(J, keys(), 6);
     (*J)[0] = -Eigen::MatrixXd::Identity(6, 6);
     (*J)[1].setIdentity();
   }
-  return v.get<ImuCalibration>(keys()[1]).vector() -
-         v.get<ImuCalibration>(keys()[0]).vector();
+  return v.get<ImuCalibration>(keys()[1]).vector() - v.get<ImuCalibration>(keys()[0]).vector();
 }
 
 namespace {
@@ -101,13 +98,14 @@ NoiseModel imu_noise(const Eigen::MatrixXd& cov) {
 ImuFactor::ImuFactor(Key x_i, Key x_j, Key c_i, const imu::PreintegratedImu& pim)
     : Factor({x_i, x_j, c_i}, imu_noise(pim.covariance())), pim_(pim) {}
 
-ImuFactor::ImuFactor(std::vector<Key> keys, NoiseModel noise,
-                     const imu::PreintegratedImu& pim)
+ImuFactor::ImuFactor(std::vector<Key> keys, NoiseModel noise, const imu::PreintegratedImu& pim)
     : Factor(std::move(keys), std::move(noise)), pim_(pim) {}
 
-Eigen::Matrix<double, 9, 1> ImuFactor::navigation_error(
-    const NavState& xi, const NavState& xj, const ImuCalibration& ci,
-    Eigen::MatrixXd* J_xi, Eigen::MatrixXd* J_xj, Eigen::MatrixXd* J_ci) const {
+Eigen::Matrix<double, 9, 1> ImuFactor::navigation_error(const NavState& xi, const NavState& xj,
+                                                        const ImuCalibration& ci,
+                                                        Eigen::MatrixXd* J_xi,
+                                                        Eigen::MatrixXd* J_xj,
+                                                        Eigen::MatrixXd* J_ci) const {
   const imu::Vector9 d = pim_.corrected_delta(ci);
   const Vector3 theta_c = d.head<3>(), dp_c = d.segment<3>(3), dv_c = d.tail<3>();
   const double T = pim_.delta_t();
@@ -153,8 +151,7 @@ Eigen::Matrix<double, 9, 1> ImuFactor::navigation_error(
   return e;
 }
 
-Eigen::VectorXd ImuFactor::evaluate_error(const Values& v,
-                                          std::vector<Eigen::MatrixXd>* J) const {
+Eigen::VectorXd ImuFactor::evaluate_error(const Values& v, std::vector<Eigen::MatrixXd>* J) const {
   const auto& xi = v.get<NavState>(keys()[0]);
   const auto& xj = v.get<NavState>(keys()[1]);
   const auto& ci = v.get<ImuCalibration>(keys()[2]);
@@ -167,16 +164,15 @@ CombinedImuFactor::CombinedImuFactor(Key x_i, Key x_j, Key c_i, Key c_j,
                                      const imu::PreintegratedImu& pim)
     : ImuFactor({x_i, x_j, c_i, c_j}, imu_noise(pim.combined_covariance()), pim) {}
 
-Eigen::VectorXd CombinedImuFactor::evaluate_error(
-    const Values& v, std::vector<Eigen::MatrixXd>* J) const {
+Eigen::VectorXd CombinedImuFactor::evaluate_error(const Values& v,
+                                                  std::vector<Eigen::MatrixXd>* J) const {
   const auto& xi = v.get<NavState>(keys()[0]);
   const auto& xj = v.get<NavState>(keys()[1]);
   const auto& ci = v.get<ImuCalibration>(keys()[2]);
   const auto& cj = v.get<ImuCalibration>(keys()[3]);
   Eigen::VectorXd e(15);
   if (!J) {
-    e << navigation_error(xi, xj, ci, nullptr, nullptr, nullptr),
-        ci.vector() - cj.vector();
+    e << navigation_error(xi, xj, ci, nullptr, nullptr, nullptr), ci.vector() - cj.vector();
     return e;
   }
   Eigen::MatrixXd Jxi, Jxj, Jci;
@@ -198,8 +194,8 @@ ProjectionFactor::ProjectionFactor(Key x, Key l, const Eigen::Vector2d& uv,
                                    const PinholeCamera& camera, NoiseModel noise)
     : Factor({x, l}, std::move(noise)), uv_(uv), camera_(camera) {}
 
-Eigen::VectorXd ProjectionFactor::evaluate_error(
-    const Values& v, std::vector<Eigen::MatrixXd>* J) const {
+Eigen::VectorXd ProjectionFactor::evaluate_error(const Values& v,
+                                                 std::vector<Eigen::MatrixXd>* J) const {
   const auto& x = v.get<NavState>(keys()[0]);
   const auto& l = v.get<Point3>(keys()[1]);
   const Vector3 P_B = x.R_WB.transpose() * (l.p_W - x.p_WB);
@@ -213,7 +209,7 @@ Eigen::VectorXd ProjectionFactor::evaluate_error(
                            camera_.fy * P_C.y() * iz + camera_.cy);
   if (J) {
     resize(J, keys(), 2);
-    Eigen::Matrix<double, 2, 3> D;  // d uv / d P_C
+    Eigen::Matrix<double, 2, 3> D;                               // d uv / d P_C
     D << camera_.fx * iz, 0.0, -camera_.fx * P_C.x() * iz * iz,  //
         0.0, camera_.fy * iz, -camera_.fy * P_C.y() * iz * iz;
     const Eigen::Matrix<double, 2, 3> D_B = D * camera_.R_BC.transpose();
@@ -225,12 +221,12 @@ Eigen::VectorXd ProjectionFactor::evaluate_error(
   return uv - uv_;
 }
 
-RelativePoseFactor::RelativePoseFactor(Key x_a, Key x_b, const Vector3& p_AB,
-                                       const Matrix3& R_AB, NoiseModel noise)
+RelativePoseFactor::RelativePoseFactor(Key x_a, Key x_b, const Vector3& p_AB, const Matrix3& R_AB,
+                                       NoiseModel noise)
     : Factor({x_a, x_b}, std::move(noise)), p_AB_(p_AB), R_AB_(R_AB) {}
 
-Eigen::VectorXd RelativePoseFactor::evaluate_error(
-    const Values& v, std::vector<Eigen::MatrixXd>* J) const {
+Eigen::VectorXd RelativePoseFactor::evaluate_error(const Values& v,
+                                                   std::vector<Eigen::MatrixXd>* J) const {
   const auto& a = v.get<NavState>(keys()[0]);
   const auto& b = v.get<NavState>(keys()[1]);
   // T_A^-1 T_B = (R_ab, t_ab); E = T_AB^-1 (R_ab, t_ab).

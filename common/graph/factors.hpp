@@ -16,8 +16,7 @@ using geometry::Vector3;
 class PosePriorFactor final : public Factor {
  public:
   PosePriorFactor(Key x, const Matrix3& R_WB, const Vector3& p_WB, NoiseModel noise);
-  Eigen::VectorXd evaluate_error(const Values& v,
-                                 std::vector<Eigen::MatrixXd>* J) const override;
+  Eigen::VectorXd evaluate_error(const Values& v, std::vector<Eigen::MatrixXd>* J) const override;
 
  private:
   Matrix3 R0_;
@@ -28,8 +27,7 @@ class PosePriorFactor final : public Factor {
 class VelocityPriorFactor final : public Factor {
  public:
   VelocityPriorFactor(Key x, const Vector3& v_WB, NoiseModel noise);
-  Eigen::VectorXd evaluate_error(const Values& v,
-                                 std::vector<Eigen::MatrixXd>* J) const override;
+  Eigen::VectorXd evaluate_error(const Values& v, std::vector<Eigen::MatrixXd>* J) const override;
 
  private:
   Vector3 v0_;
@@ -39,8 +37,7 @@ class VelocityPriorFactor final : public Factor {
 class CalibrationPriorFactor final : public Factor {
  public:
   CalibrationPriorFactor(Key c, const ImuCalibration& c0, NoiseModel noise);
-  Eigen::VectorXd evaluate_error(const Values& v,
-                                 std::vector<Eigen::MatrixXd>* J) const override;
+  Eigen::VectorXd evaluate_error(const Values& v, std::vector<Eigen::MatrixXd>* J) const override;
 
  private:
   ImuCalibration c0_;
@@ -50,8 +47,7 @@ class CalibrationPriorFactor final : public Factor {
 class LandmarkPriorFactor final : public Factor {
  public:
   LandmarkPriorFactor(Key l, const Vector3& p_W, NoiseModel noise);
-  Eigen::VectorXd evaluate_error(const Values& v,
-                                 std::vector<Eigen::MatrixXd>* J) const override;
+  Eigen::VectorXd evaluate_error(const Values& v, std::vector<Eigen::MatrixXd>* J) const override;
 
  private:
   Vector3 l0_;
@@ -62,8 +58,7 @@ class LandmarkPriorFactor final : public Factor {
 class CalibrationBetweenFactor final : public Factor {
  public:
   CalibrationBetweenFactor(Key c_i, Key c_j, NoiseModel noise);
-  Eigen::VectorXd evaluate_error(const Values& v,
-                                 std::vector<Eigen::MatrixXd>* J) const override;
+  Eigen::VectorXd evaluate_error(const Values& v, std::vector<Eigen::MatrixXd>* J) const override;
 };
 
 // Pre-integrated IMU between keyframes i and j. With the bias-corrected
@@ -75,18 +70,15 @@ class CalibrationBetweenFactor final : public Factor {
 class ImuFactor : public Factor {
  public:
   ImuFactor(Key x_i, Key x_j, Key c_i, const imu::PreintegratedImu& pim);
-  Eigen::VectorXd evaluate_error(const Values& v,
-                                 std::vector<Eigen::MatrixXd>* J) const override;
+  Eigen::VectorXd evaluate_error(const Values& v, std::vector<Eigen::MatrixXd>* J) const override;
   const imu::PreintegratedImu& preintegrated() const { return pim_; }
 
  protected:
   ImuFactor(std::vector<Key> keys, NoiseModel noise, const imu::PreintegratedImu& pim);
   // The 9-residual and its Jacobians w.r.t. x_i, x_j, c_i.
   Eigen::Matrix<double, 9, 1> navigation_error(const NavState& xi, const NavState& xj,
-                                               const ImuCalibration& ci,
-                                               Eigen::MatrixXd* J_xi,
-                                               Eigen::MatrixXd* J_xj,
-                                               Eigen::MatrixXd* J_ci) const;
+                                               const ImuCalibration& ci, Eigen::MatrixXd* J_xi,
+                                               Eigen::MatrixXd* J_xj, Eigen::MatrixXd* J_ci) const;
   imu::PreintegratedImu pim_;
 };
 
@@ -95,10 +87,8 @@ class ImuFactor : public Factor {
 // 15x15 combined covariance (calibration random walk included).
 class CombinedImuFactor final : public ImuFactor {
  public:
-  CombinedImuFactor(Key x_i, Key x_j, Key c_i, Key c_j,
-                    const imu::PreintegratedImu& pim);
-  Eigen::VectorXd evaluate_error(const Values& v,
-                                 std::vector<Eigen::MatrixXd>* J) const override;
+  CombinedImuFactor(Key x_i, Key x_j, Key c_i, Key c_j, const imu::PreintegratedImu& pim);
+  Eigen::VectorXd evaluate_error(const Values& v, std::vector<Eigen::MatrixXd>* J) const override;
 };
 
 struct PinholeCamera {
@@ -113,10 +103,9 @@ struct PinholeCamera {
 // observation carries no information there), as GTSAM does by default.
 class ProjectionFactor final : public Factor {
  public:
-  ProjectionFactor(Key x, Key l, const Eigen::Vector2d& uv,
-                   const PinholeCamera& camera, NoiseModel noise);
-  Eigen::VectorXd evaluate_error(const Values& v,
-                                 std::vector<Eigen::MatrixXd>* J) const override;
+  ProjectionFactor(Key x, Key l, const Eigen::Vector2d& uv, const PinholeCamera& camera,
+                   NoiseModel noise);
+  Eigen::VectorXd evaluate_error(const Values& v, std::vector<Eigen::MatrixXd>* J) const override;
 
  private:
   Eigen::Vector2d uv_;
@@ -128,10 +117,8 @@ class ProjectionFactor final : public Factor {
 // error = Log_SE3(T_AB^-1 T_A^-1 T_B), [omega, nu] in B's body frame.
 class RelativePoseFactor final : public Factor {
  public:
-  RelativePoseFactor(Key x_a, Key x_b, const Vector3& p_AB, const Matrix3& R_AB,
-                     NoiseModel noise);
-  Eigen::VectorXd evaluate_error(const Values& v,
-                                 std::vector<Eigen::MatrixXd>* J) const override;
+  RelativePoseFactor(Key x_a, Key x_b, const Vector3& p_AB, const Matrix3& R_AB, NoiseModel noise);
+  Eigen::VectorXd evaluate_error(const Values& v, std::vector<Eigen::MatrixXd>* J) const override;
 
  private:
   Vector3 p_AB_;

@@ -67,8 +67,7 @@ Status SparseCholesky::factorize(const SparseMatrix& A) {
   failed_column_ = -1;
   cholmod_sparse s = impl_->view(A);
   const bool same_pattern =
-      impl_->factor != nullptr &&
-      impl_->outer.size() == static_cast<std::size_t>(A.cols() + 1) &&
+      impl_->factor != nullptr && impl_->outer.size() == static_cast<std::size_t>(A.cols() + 1) &&
       std::equal(impl_->outer.begin(), impl_->outer.end(), A.outerIndexPtr()) &&
       impl_->inner.size() == static_cast<std::size_t>(A.nonZeros()) &&
       std::equal(impl_->inner.begin(), impl_->inner.end(), A.innerIndexPtr());
@@ -84,13 +83,12 @@ Status SparseCholesky::factorize(const SparseMatrix& A) {
     ++analyses_;
   }
   cholmod_factorize(&s, impl_->factor, &impl_->common);
-  if (impl_->common.status == CHOLMOD_NOT_POSDEF ||
-      impl_->factor->minor < impl_->factor->n) {
+  if (impl_->common.status == CHOLMOD_NOT_POSDEF || impl_->factor->minor < impl_->factor->n) {
     const auto k = impl_->factor->minor;
     const int* perm = static_cast<const int*>(impl_->factor->Perm);
     failed_column_ = perm != nullptr && k < impl_->factor->n ? perm[k] : static_cast<int>(k);
-    return invalid_argument("matrix is not positive definite (pivot " + std::to_string(k) +
-                            " of " + std::to_string(impl_->factor->n) + ")");
+    return invalid_argument("matrix is not positive definite (pivot " + std::to_string(k) + " of " +
+                            std::to_string(impl_->factor->n) + ")");
   }
   if (impl_->common.status < CHOLMOD_OK) {
     return {StatusCode::kUnavailable,

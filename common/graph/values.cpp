@@ -6,9 +6,15 @@ std::string Key::str() const {
   // Built by appending: GCC 12's -Wrestrict misfires on "x" + to_string().
   std::string s;
   switch (kind()) {
-    case VariableKind::kNavState: s = "x"; break;
-    case VariableKind::kCalibration: s = "c"; break;
-    case VariableKind::kLandmark: s = "l"; break;
+    case VariableKind::kNavState:
+      s = "x";
+      break;
+    case VariableKind::kCalibration:
+      s = "c";
+      break;
+    case VariableKind::kLandmark:
+      s = "l";
+      break;
   }
   if (kind() != VariableKind::kLandmark) {
     s.append(std::to_string(robot()));
@@ -20,9 +26,12 @@ std::string Key::str() const {
 
 int dim_of(VariableKind kind) {
   switch (kind) {
-    case VariableKind::kNavState: return NavState::kDim;
-    case VariableKind::kCalibration: return ImuCalibration::kDim;
-    case VariableKind::kLandmark: return Point3::kDim;
+    case VariableKind::kNavState:
+      return NavState::kDim;
+    case VariableKind::kCalibration:
+      return ImuCalibration::kDim;
+    case VariableKind::kLandmark:
+      return Point3::kDim;
   }
   return 0;
 }

@@ -32,9 +32,7 @@ class Key {
   static constexpr Key calibration(std::uint32_t robot, std::uint64_t keyframe) {
     return Key(VariableKind::kCalibration, robot, keyframe);
   }
-  static constexpr Key landmark(std::uint64_t id) {
-    return Key(VariableKind::kLandmark, 0, id);
-  }
+  static constexpr Key landmark(std::uint64_t id) { return Key(VariableKind::kLandmark, 0, id); }
   constexpr VariableKind kind() const { return static_cast<VariableKind>(raw_ >> 56); }
   constexpr std::uint32_t robot() const { return (raw_ >> 40) & 0xFFFF; }
   constexpr std::uint64_t index() const { return raw_ & ((1ull << 40) - 1); }
@@ -47,8 +45,7 @@ class Key {
  private:
   constexpr Key(VariableKind kind, std::uint32_t robot, std::uint64_t index)
       : raw_((static_cast<std::uint64_t>(kind) << 56) |
-             (static_cast<std::uint64_t>(robot & 0xFFFF) << 40) |
-             (index & ((1ull << 40) - 1))) {}
+             (static_cast<std::uint64_t>(robot & 0xFFFF) << 40) | (index & ((1ull << 40) - 1))) {}
   std::uint64_t raw_ = 0;
 };
 

@@ -14,8 +14,7 @@ Status ImuNoise::validate() const {
         std::pair{accel_bias_rw_cov, "accel_bias_rw_cov"},
         std::pair{gyro_drift_rw_cov, "gyro_drift_rw_cov"}}) {
     if (!(std::isfinite(value) && value >= 0.0)) {
-      return invalid_argument(std::string("ImuNoise.") + name +
-                              " must be finite and >= 0, got " +
+      return invalid_argument(std::string("ImuNoise.") + name + " must be finite and >= 0, got " +
                               std::to_string(value));
     }
   }
@@ -25,8 +24,8 @@ Status ImuNoise::validate() const {
   return Status::ok();
 }
 
-PreintegratedImu::PreintegratedImu(const ImuNoise& noise,
-                                   const ImuCalibration& bias_hat, Covariance covariance)
+PreintegratedImu::PreintegratedImu(const ImuNoise& noise, const ImuCalibration& bias_hat,
+                                   Covariance covariance)
     : noise_(noise), bias_hat_(bias_hat), mode_(covariance) {}
 
 const Matrix15& PreintegratedImu::combined_covariance() const {
@@ -36,10 +35,12 @@ const Matrix15& PreintegratedImu::combined_covariance() const {
   return cov15_;
 }
 
-PreintegratedImu PreintegratedImu::from_measurement(
-    const ImuNoise& noise, const ImuCalibration& bias_hat, double delta_t,
-    const Vector9& delta, const Matrix9x6& bias_jacobian, const Matrix9& covariance,
-    const Matrix15& combined_covariance) {
+PreintegratedImu PreintegratedImu::from_measurement(const ImuNoise& noise,
+                                                    const ImuCalibration& bias_hat, double delta_t,
+                                                    const Vector9& delta,
+                                                    const Matrix9x6& bias_jacobian,
+                                                    const Matrix9& covariance,
+                                                    const Matrix15& combined_covariance) {
   PreintegratedImu p(noise, bias_hat);
   p.delta_t_ = delta_t;
   p.delta_ = delta;
@@ -51,8 +52,8 @@ PreintegratedImu PreintegratedImu::from_measurement(
 
 Matrix3 PreintegratedImu::delta_R() const { return so3::exp(theta()); }
 
-Status PreintegratedImu::integrate(const Vector3& specific_force_B,
-                                   const Vector3& angular_rate_B, double dt) {
+Status PreintegratedImu::integrate(const Vector3& specific_force_B, const Vector3& angular_rate_B,
+                                   double dt) {
   if (!(std::isfinite(dt) && dt > 0.0)) {
     return invalid_argument("IMU sample interval dt must be finite and > 0, got " +
                             std::to_string(dt));
@@ -98,21 +99,23 @@ Status PreintegratedImu::integrate(const Vector3& specific_force_B,
     P.template bottomRows<3>() += A_vt * Pt;
     P.template topRows<3>() = A_tt * Pt;
   };
-  {
-    Matrix9 P = cov9_;
+  // P <- A P A^T + B Qa/dt B^T + C Qg/dt C^T + Qint dt on dp, for the 9x9
+  // delta covariance and the delta block of the combined one.
+  const double qa = noise_.accel_cov / dt;
+  const double qg = noise_.gyro_cov / dt;
+  auto propagate_delta_block = [&](Matrix9& P) {
     apply_A(P);
     Matrix9 Pt = P.transpose();
     apply_A(Pt);
-    cov9_ = Pt.transpose();
-    const double qa = noise_.accel_cov / dt;
-    const double qg = noise_.gyro_cov / dt;
-    cov9_.block<3, 3>(0, 0) += qg * C_t * C_t.transpose();
-    cov9_.block<3, 3>(3, 3) += qa * B_p * B_p.transpose() +
-                              noise_.integration_cov * dt * Matrix3::Identity();
-    cov9_.block<3, 3>(3, 6) += qa * B_p * B_v.transpose();
-    cov9_.block<3, 3>(6, 3) += qa * B_v * B_p.transpose();
-    cov9_.block<3, 3>(6, 6) += qa * B_v * B_v.transpose();
-  }
+    P = Pt.transpose();
+    P.block<3, 3>(0, 0) += qg * C_t * C_t.transpose();
+    P.block<3, 3>(3, 3) +=
+        qa * B_p * B_p.transpose() + noise_.integration_cov * dt * Matrix3::Identity();
+    P.block<3, 3>(3, 6) += qa * B_p * B_v.transpose();
+    P.block<3, 3>(6, 3) += qa * B_v * B_p.transpose();
+    P.block<3, 3>(6, 6) += qa * B_v * B_v.transpose();
+  };
+  propagate_delta_block(cov9_);
   if (mode_ == Covariance::kDeltaAndCombined) {
     // Combined 15x15 with F = [[A, G], [0, I]]: the delta rows couple to
     // the calibration columns by +C (drift) and +B (bias), as GTSAM's
@@ -121,14 +124,11 @@ Status PreintegratedImu::integrate(const Vector3& specific_force_B,
     //   P11 <- A P11 A^T + A P12 G^T + G P21 A^T + G P22 G^T
     //   P12 <- A P12 + G P22,   P22 unchanged (+ random walk).
     // G has C_t in rows 0..2 / cols 0..2 and B_p, B_v in rows 3..8 / cols 3..5.
-    Eigen::Matrix<double, 9, 9> P11 = cov15_.topLeftCorner<9, 9>();
+    Matrix9 P11 = cov15_.topLeftCorner<9, 9>();
     Eigen::Matrix<double, 9, 6> P12 = cov15_.topRightCorner<9, 6>();
     const Eigen::Matrix<double, 6, 6> P22 = cov15_.bottomRightCorner<6, 6>();
-    apply_A(P11);
-    Eigen::Matrix<double, 9, 9> P11t = P11.transpose();
-    apply_A(P11t);
-    P11 = P11t.transpose();  // A P11 A^T
-    apply_A(P12);         // A P12
+    propagate_delta_block(P11);  // A P11 A^T + sample noise
+    apply_A(P12);                // A P12
     // G P22 (9x6) and its products.
     Eigen::Matrix<double, 9, 6> GP22;
     GP22.topRows<3>() = C_t * P22.topRows<3>();
@@ -145,14 +145,6 @@ Status PreintegratedImu::integrate(const Vector3& specific_force_B,
     GP22Gt.rightCols<3>() = GP22.rightCols<3>() * B_v.transpose();
     P11 += AP12Gt + AP12Gt.transpose() + GP22Gt;
     P12 += GP22;
-    const double qa = noise_.accel_cov / dt;
-    const double qg = noise_.gyro_cov / dt;
-    P11.block<3, 3>(0, 0) += qg * C_t * C_t.transpose();
-    P11.block<3, 3>(3, 3) += qa * B_p * B_p.transpose() +
-                             noise_.integration_cov * dt * Matrix3::Identity();
-    P11.block<3, 3>(3, 6) += qa * B_p * B_v.transpose();
-    P11.block<3, 3>(6, 3) += qa * B_v * B_p.transpose();
-    P11.block<3, 3>(6, 6) += qa * B_v * B_v.transpose();
     cov15_.topLeftCorner<9, 9>() = P11;
     cov15_.topRightCorner<9, 6>() = P12;
     cov15_.bottomLeftCorner<6, 9>() = P12.transpose();
@@ -179,7 +171,7 @@ Status PreintegratedImu::integrate(const Vector3& specific_force_B,
 }
 
 geometry::NavState PreintegratedImu::predict(const geometry::NavState& x,
-                                            const ImuCalibration& calibration) const {
+                                             const ImuCalibration& calibration) const {
   const Vector9 d = corrected_delta(calibration);
   const double T = delta_t_;
   const Vector3& g = noise_.gravity_W;

@@ -27,12 +27,12 @@ using Vector9 = Eigen::Matrix<double, 9, 1>;
 
 struct ImuNoise {
   // Continuous-time white-noise covariances (the squared densities).
-  double accel_cov = 1e-6;            // (m/s^2)^2 / Hz
-  double gyro_cov = 1e-8;             // (rad/s)^2 / Hz
-  double integration_cov = 0.0;       // m^2 / s, on dp (discretisation error)
+  double accel_cov = 1e-6;       // (m/s^2)^2 / Hz
+  double gyro_cov = 1e-8;        // (rad/s)^2 / Hz
+  double integration_cov = 0.0;  // m^2 / s, on dp (discretisation error)
   // Calibration random walk, per second (feeds the combined covariance).
-  double accel_bias_rw_cov = 1e-10;   // (m/s^2)^2 / s
-  double gyro_drift_rw_cov = 1e-14;   // (rad/s)^2 / s
+  double accel_bias_rw_cov = 1e-10;    // (m/s^2)^2 / s
+  double gyro_drift_rw_cov = 1e-14;    // (rad/s)^2 / s
   Vector3 gravity_W{0.0, 0.0, -9.81};  // m/s^2
   Status validate() const;
 };
@@ -51,8 +51,7 @@ class PreintegratedImu {
 
   // A pre-integrated measurement computed elsewhere (another estimator's
   // MeasurementBatch, a reference file); not integrated further.
-  static PreintegratedImu from_measurement(const ImuNoise& noise,
-                                           const ImuCalibration& bias_hat,
+  static PreintegratedImu from_measurement(const ImuNoise& noise, const ImuCalibration& bias_hat,
                                            double delta_t, const Vector9& delta,
                                            const Matrix9x6& bias_jacobian,
                                            const Matrix9& covariance,
@@ -60,8 +59,7 @@ class PreintegratedImu {
 
   // One sample applied over [t, t + dt): specific force (m/s^2) and angular
   // rate (rad/s), measured, body frame. Refuses non-finite input or dt <= 0.
-  Status integrate(const Vector3& specific_force_B,
-                   const Vector3& angular_rate_B, double dt);
+  Status integrate(const Vector3& specific_force_B, const Vector3& angular_rate_B, double dt);
 
   double delta_t() const { return delta_t_; }
   const Vector9& delta() const { return delta_; }  // [theta, dp, dv]

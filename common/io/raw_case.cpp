@@ -12,6 +12,21 @@ using json = nlohmann::json;
 Status bad(const std::string& path, int line, const std::string& what) {
   return invalid_argument(path + ":" + std::to_string(line) + ": " + what);
 }
+
+// Calls parse(stream, line number) for every non-comment line of a table.
+template <class Parse>
+Status for_each_row(const std::string& path, Parse&& parse) {
+  std::ifstream in(path);
+  if (!in) return invalid_argument("cannot read " + path);
+  int n = 0;
+  for (std::string line; std::getline(in, line);) {
+    ++n;
+    if (line.empty() || line[0] == '#') continue;
+    std::istringstream ls(line);
+    if (Status s = parse(ls, n); !s) return s;
+  }
+  return Status::ok();
+}
 }  // namespace
 
 Result<RawCase> load_raw_case(const std::string& dir) {
@@ -45,8 +60,8 @@ Result<RawCase> load_raw_case(const std::string& dir) {
     o.velocity_prior_sigma = p.at("prior_vel_sigma_m_s").get<double>();
     const json& bs = p.at("prior_bias_sigmas_acc_then_gyro");
     for (int i = 0; i < 3; ++i) {
-      o.calibration_prior_sigmas(i) = bs[3 + i].get<double>();      // drift = gyro
-      o.calibration_prior_sigmas(3 + i) = bs[i].get<double>();      // bias = acc
+      o.calibration_prior_sigmas(i) = bs[3 + i].get<double>();  // drift = gyro
+      o.calibration_prior_sigmas(3 + i) = bs[i].get<double>();  // bias = acc
     }
     rc.imu_dt = p.at("imu_dt_s").get<double>();
     rc.imu_per_keyframe = p.at("imu_per_keyframe").get<int>();
@@ -58,59 +73,53 @@ Result<RawCase> load_raw_case(const std::string& dir) {
   } catch (const std::exception& e) {
     return invalid_argument(dir + "/params.json: " + e.what());
   }
-  {
-    const std::string path = dir + "/imu.txt";
-    std::ifstream in(path);
-    if (!in) return invalid_argument("cannot read " + path);
-    int n = 0;
-    for (std::string line; std::getline(in, line);) {
-      ++n;
-      if (line.empty() || line[0] == '#') continue;
-      std::istringstream ls(line);
-      double k, t;
-      Eigen::Matrix<double, 6, 1> s;
-      if (!(ls >> k >> t >> s(0) >> s(1) >> s(2) >> s(3) >> s(4) >> s(5))) {
-        return bad(path, n, "expected k t fx fy fz wx wy wz");
-      }
-      rc.imu.push_back(s);
-    }
+  const std::string imu_path = dir + "/imu.txt";
+  if (Status s =
+          for_each_row(imu_path,
+                       [&](std::istringstream& ls, int n) {
+                         double k, t;
+                         Eigen::Matrix<double, 6, 1> x;
+                         if (!(ls >> k >> t >> x(0) >> x(1) >> x(2) >> x(3) >> x(4) >> x(5))) {
+                           return bad(imu_path, n, "expected k t fx fy fz wx wy wz");
+                         }
+                         rc.imu.push_back(x);
+                         return Status::ok();
+                       });
+      !s) {
+    return s;
   }
-  {
-    const std::string path = dir + "/pixels.txt";
-    std::ifstream in(path);
-    if (!in) return invalid_argument("cannot read " + path);
-    int n = 0;
-    for (std::string line; std::getline(in, line);) {
-      ++n;
-      if (line.empty() || line[0] == '#') continue;
-      std::istringstream ls(line);
-      int kf;
-      estimation::Observation o;
-      if (!(ls >> kf >> o.landmark_id >> o.uv(0) >> o.uv(1)) || kf < 0) {
-        return bad(path, n, "expected kf lm_id u v");
-      }
-      if (static_cast<std::size_t>(kf) >= rc.pixels.size()) rc.pixels.resize(kf + 1);
-      rc.pixels[kf].push_back(o);
-    }
+  const std::string pixels_path = dir + "/pixels.txt";
+  if (Status s = for_each_row(pixels_path,
+                              [&](std::istringstream& ls, int n) {
+                                int kf;
+                                estimation::Observation o;
+                                if (!(ls >> kf >> o.landmark_id >> o.uv(0) >> o.uv(1)) || kf < 0) {
+                                  return bad(pixels_path, n, "expected kf lm_id u v");
+                                }
+                                if (static_cast<std::size_t>(kf) >= rc.pixels.size())
+                                  rc.pixels.resize(kf + 1);
+                                rc.pixels[kf].push_back(o);
+                                return Status::ok();
+                              });
+      !s) {
+    return s;
   }
-  {
-    const std::string path = dir + "/landmarks.txt";
-    std::ifstream in(path);
-    if (!in) return invalid_argument("cannot read " + path);
-    int n = 0;
-    for (std::string line; std::getline(in, line);) {
-      ++n;
-      if (line.empty() || line[0] == '#') continue;
-      std::istringstream ls(line);
-      double id, x, y, z, known, ix, iy, iz;
-      if (!(ls >> id >> x >> y >> z >> known >> ix >> iy >> iz)) {
-        return bad(path, n, "expected id x y z known init_x init_y init_z");
-      }
-      estimation::KnownOrInitialLandmark l;
-      l.known = known != 0;
-      l.p_W = l.known ? Eigen::Vector3d(x, y, z) : Eigen::Vector3d(ix, iy, iz);
-      rc.landmarks[static_cast<std::uint64_t>(id)] = l;
-    }
+  const std::string landmarks_path = dir + "/landmarks.txt";
+  if (Status s = for_each_row(
+          landmarks_path,
+          [&](std::istringstream& ls, int n) {
+            double id, x, y, z, known, ix, iy, iz;
+            if (!(ls >> id >> x >> y >> z >> known >> ix >> iy >> iz)) {
+              return bad(landmarks_path, n, "expected id x y z known init_x init_y init_z");
+            }
+            estimation::KnownOrInitialLandmark l;
+            l.known = known != 0;
+            l.p_W = l.known ? Eigen::Vector3d(x, y, z) : Eigen::Vector3d(ix, iy, iz);
+            rc.landmarks[static_cast<std::uint64_t>(id)] = l;
+            return Status::ok();
+          });
+      !s) {
+    return s;
   }
   const std::size_t keyframes = rc.imu.size() / rc.imu_per_keyframe + 1;
   if (rc.pixels.size() < keyframes) rc.pixels.resize(keyframes);

@@ -16,8 +16,8 @@ struct RawCase {
   estimation::EstimatorOptions options;  // noise, camera, priors from params.json
   geometry::NavState x0;                 // prior mean at keyframe 0
   int imu_per_keyframe = 100;
-  double imu_dt = 0.01;  // s
-  std::vector<Eigen::Matrix<double, 6, 1>> imu;  // measured f, w per sample
+  double imu_dt = 0.01;                                      // s
+  std::vector<Eigen::Matrix<double, 6, 1>> imu;              // measured f, w per sample
   std::vector<std::vector<estimation::Observation>> pixels;  // per keyframe
   std::map<std::uint64_t, estimation::KnownOrInitialLandmark> landmarks;
 };

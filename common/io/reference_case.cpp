@@ -147,9 +147,12 @@ Result<ParsedKey> parse_key(const std::string& s) {
 Key to_key(const ParsedKey& k) {
   switch (k.kind) {
     case 'x':
-    case 'v': return Key::nav_state(k.robot, k.index);
-    case 'b': return Key::calibration(k.robot, k.index);
-    default: return Key::landmark(k.index);
+    case 'v':
+      return Key::nav_state(k.robot, k.index);
+    case 'b':
+      return Key::calibration(k.robot, k.index);
+    default:
+      return Key::landmark(k.index);
   }
 }
 
@@ -177,11 +180,11 @@ std::string robot_suffix(bool multi, std::uint32_t r) {
 
 Eigen::Matrix<double, 15, 15> gtsam_to_cobsp_state(const Eigen::Matrix3d& R_WB) {
   Eigen::Matrix<double, 15, 15> M = Eigen::Matrix<double, 15, 15>::Zero();
-  M.block<3, 3>(0, 3) = R_WB;                         // dp_W = R dt_B
-  M.block<3, 3>(3, 6).setIdentity();                  // dv
-  M.block<3, 3>(6, 0).setIdentity();                  // dtheta
-  M.block<3, 3>(9, 12).setIdentity();                 // drift = gyro
-  M.block<3, 3>(12, 9).setIdentity();                 // bias = acc
+  M.block<3, 3>(0, 3) = R_WB;          // dp_W = R dt_B
+  M.block<3, 3>(3, 6).setIdentity();   // dv
+  M.block<3, 3>(6, 0).setIdentity();   // dtheta
+  M.block<3, 3>(9, 12).setIdentity();  // drift = gyro
+  M.block<3, 3>(12, 9).setIdentity();  // bias = acc
   return M;
 }
 
@@ -275,8 +278,9 @@ Result<ReferenceCase> load_reference_case(const std::string& dir) {
         const StateRow& t = truth.at(k->robot).at(static_cast<int>(k->index));
         if (type == "prior_pose") {
           const auto s = numbers(a.at("sigmas"));
-          rc.graph.emplace<graph::PosePriorFactor>(to_key(*k), t.x.R_WB, t.x.p_WB,
-                                                   NoiseModel::from_sigmas(Eigen::Map<const Eigen::VectorXd>(s.data(), 6)));
+          rc.graph.emplace<graph::PosePriorFactor>(
+              to_key(*k), t.x.R_WB, t.x.p_WB,
+              NoiseModel::from_sigmas(Eigen::Map<const Eigen::VectorXd>(s.data(), 6)));
         } else if (type == "prior_vel") {
           rc.graph.emplace<graph::VelocityPriorFactor>(
               to_key(*k), t.x.v_WB, NoiseModel::isotropic(3, std::stod(a.at("sigma"))));
@@ -318,9 +322,9 @@ Result<ReferenceCase> load_reference_case(const std::string& dir) {
         double u, v;
         ls >> u >> v;
         const auto a = attributes(ls);
-        rc.graph.emplace<graph::ProjectionFactor>(to_key(*kx), to_key(*kl),
-                                                  Eigen::Vector2d(u, v), camera,
-                                                  NoiseModel::isotropic(2, std::stod(a.at("sigma"))));
+        rc.graph.emplace<graph::ProjectionFactor>(
+            to_key(*kx), to_key(*kl), Eigen::Vector2d(u, v), camera,
+            NoiseModel::isotropic(2, std::stod(a.at("sigma"))));
       } else if (type == "between_pose") {
         auto ka = key_arg();
         auto kb = key_arg();

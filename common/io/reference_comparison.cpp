@@ -36,8 +36,7 @@ graph::Values gtsam_map_values(const ReferenceCase& rc) {
   return at;
 }
 
-Result<ReferenceComparison> compare_with_gtsam(const ReferenceCase& rc,
-                                               const graph::Values& map) {
+Result<ReferenceComparison> compare_with_gtsam(const ReferenceCase& rc, const graph::Values& map) {
   ReferenceComparison out;
   if (rc.gtsam_map.size() == 0 || rc.summary.is_null()) {
     return invalid_argument(rc.dir + " has no GTSAM MAP estimate or map_summary.json");
@@ -63,10 +62,12 @@ Result<ReferenceComparison> compare_with_gtsam(const ReferenceCase& rc,
           d.segment(o.offset(k), T::kDim) = diff;
           if constexpr (std::is_same_v<T, NavState>) {
             out.max_position_diff = std::max(out.max_position_diff, diff.template head<3>().norm());
-            out.max_velocity_diff = std::max(out.max_velocity_diff, diff.template segment<3>(3).norm());
+            out.max_velocity_diff =
+                std::max(out.max_velocity_diff, diff.template segment<3>(3).norm());
             out.max_rotation_diff = std::max(out.max_rotation_diff, diff.template tail<3>().norm());
           } else if constexpr (std::is_same_v<T, graph::ImuCalibration>) {
-            out.max_calibration_diff = std::max(out.max_calibration_diff, diff.cwiseAbs().maxCoeff());
+            out.max_calibration_diff =
+                std::max(out.max_calibration_diff, diff.cwiseAbs().maxCoeff());
           } else {
             out.max_landmark_diff = std::max(out.max_landmark_diff, diff.norm());
           }
@@ -90,8 +91,8 @@ Result<ReferenceComparison> compare_with_gtsam(const ReferenceCase& rc,
   for (std::size_t i = 0; i < rc.robots.size(); ++i) {
     M.block<15, 15>(15 * i, 15 * i) = gtsam_to_cobsp_state(at.get<NavState>(keys[2 * i]).R_WB);
   }
-  const char* joint_name =
-      multi ? "joint_cov_30x30_x1_29_v1_29_b1_29_x2_29_v2_29_b2_29" : "joint_cov_15x15_pose_vel_bias";
+  const char* joint_name = multi ? "joint_cov_30x30_x1_29_v1_29_b1_29_x2_29_v2_29_b2_29"
+                                 : "joint_cov_15x15_pose_vel_bias";
   if (rc.summary.contains(joint_name)) {
     out.joint_last_gtsam = M * matrix(rc.summary[joint_name]) * M.transpose();
     out.marginals.push_back({joint_name, relative_error(out.joint_last, out.joint_last_gtsam),
@@ -130,8 +131,8 @@ Result<ReferenceComparison> compare_with_gtsam(const ReferenceCase& rc,
       T.block<3, 3>(3, 9).setIdentity();
       const Eigen::MatrixXd mine = T * ours * T.transpose();
       const Eigen::MatrixXd ref = matrix(js["cov_last_bias_6x6_acc_gyro"]);
-      out.marginals.push_back({prefix + "cov_last_bias_6x6_acc_gyro",
-                               relative_error(mine, ref), mine.trace(), ref.trace()});
+      out.marginals.push_back({prefix + "cov_last_bias_6x6_acc_gyro", relative_error(mine, ref),
+                               mine.trace(), ref.trace()});
     }
   }
   return out;

@@ -10,57 +10,63 @@ bool same(const Eigen::Quaterniond& a, const Eigen::Quaterniond& b) {
 
 const char* to_string(EstimatorHealth health) {
   switch (health) {
-    case EstimatorHealth::kOk: return "ok";
-    case EstimatorHealth::kDegraded: return "degraded";
-    case EstimatorHealth::kLost: return "lost";
+    case EstimatorHealth::kOk:
+      return "ok";
+    case EstimatorHealth::kDegraded:
+      return "degraded";
+    case EstimatorHealth::kLost:
+      return "lost";
   }
   return "unknown";
 }
 
 const char* to_string(PlanMethod method) {
   switch (method) {
-    case PlanMethod::kBsp: return "BSP";
-    case PlanMethod::kBspCalib: return "BSP-Calib";
-    case PlanMethod::kShortestPath: return "Shortest-Path";
-    case PlanMethod::kExpendableMr: return "Expendable-MR";
-    case PlanMethod::kBspMr: return "BSP-MR";
+    case PlanMethod::kBsp:
+      return "BSP";
+    case PlanMethod::kBspCalib:
+      return "BSP-Calib";
+    case PlanMethod::kShortestPath:
+      return "Shortest-Path";
+    case PlanMethod::kExpendableMr:
+      return "Expendable-MR";
+    case PlanMethod::kBspMr:
+      return "BSP-MR";
   }
   return "unknown";
 }
 
 const char* to_string(RobotRole role) {
   switch (role) {
-    case RobotRole::kStrategic: return "strategic";
-    case RobotRole::kExpendable: return "expendable";
+    case RobotRole::kStrategic:
+      return "strategic";
+    case RobotRole::kExpendable:
+      return "expendable";
   }
   return "unknown";
 }
 
 bool Belief::operator==(const Belief& o) const {
-  return robot_id == o.robot_id && seq == o.seq && stamp == o.stamp &&
-         keyframe == o.keyframe && p_WB == o.p_WB && v_WB == o.v_WB &&
-         same(q_WB, o.q_WB) && gyro_drift == o.gyro_drift &&
-         accel_bias == o.accel_bias && covariance == o.covariance &&
-         cross == o.cross && health == o.health;
+  return robot_id == o.robot_id && seq == o.seq && stamp == o.stamp && keyframe == o.keyframe &&
+         p_WB == o.p_WB && v_WB == o.v_WB && same(q_WB, o.q_WB) && gyro_drift == o.gyro_drift &&
+         accel_bias == o.accel_bias && covariance == o.covariance && cross == o.cross &&
+         health == o.health;
 }
 
 bool PreintegratedImu::operator==(const PreintegratedImu& o) const {
-  return delta_t == o.delta_t && same(delta_q, o.delta_q) &&
-         delta_p == o.delta_p && delta_v == o.delta_v &&
-         covariance == o.covariance && lin_gyro_drift == o.lin_gyro_drift &&
+  return delta_t == o.delta_t && same(delta_q, o.delta_q) && delta_p == o.delta_p &&
+         delta_v == o.delta_v && covariance == o.covariance && lin_gyro_drift == o.lin_gyro_drift &&
          lin_accel_bias == o.lin_accel_bias && bias_jacobian == o.bias_jacobian;
 }
 
 bool RelativePose::operator==(const RelativePose& o) const {
-  return other_robot_id == o.other_robot_id &&
-         other_keyframe == o.other_keyframe && p_AB == o.p_AB &&
-         same(q_AB, o.q_AB) && covariance == o.covariance;
+  return other_robot_id == o.other_robot_id && other_keyframe == o.other_keyframe &&
+         p_AB == o.p_AB && same(q_AB, o.q_AB) && covariance == o.covariance;
 }
 
 bool CameraModel::operator==(const CameraModel& o) const {
-  return fx == o.fx && fy == o.fy && cx == o.cx && cy == o.cy &&
-         width == o.width && height == o.height &&
-         pixel_sigma == o.pixel_sigma && same(q_BC, o.q_BC) && p_BC == o.p_BC;
+  return fx == o.fx && fy == o.fy && cx == o.cx && cy == o.cy && width == o.width &&
+         height == o.height && pixel_sigma == o.pixel_sigma && same(q_BC, o.q_BC) && p_BC == o.p_BC;
 }
 
 }  // namespace cobsp::msg

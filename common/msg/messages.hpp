@@ -60,12 +60,12 @@ struct Belief {
 struct PreintegratedImu {
   double delta_t = 0.0;  // s
   Eigen::Quaterniond delta_q = Eigen::Quaterniond::Identity();
-  Eigen::Vector3d delta_p = Eigen::Vector3d::Zero();  // m
-  Eigen::Vector3d delta_v = Eigen::Vector3d::Zero();  // m/s
-  Matrix9 covariance = Matrix9::Zero();  // [dtheta, dp, dv]
+  Eigen::Vector3d delta_p = Eigen::Vector3d::Zero();         // m
+  Eigen::Vector3d delta_v = Eigen::Vector3d::Zero();         // m/s
+  Matrix9 covariance = Matrix9::Zero();                      // [dtheta, dp, dv]
   Eigen::Vector3d lin_gyro_drift = Eigen::Vector3d::Zero();  // rad/s
   Eigen::Vector3d lin_accel_bias = Eigen::Vector3d::Zero();  // m/s^2
-  Matrix9x6 bias_jacobian = Matrix9x6::Zero();  // d delta / d[drift, bias]
+  Matrix9x6 bias_jacobian = Matrix9x6::Zero();               // d delta / d[drift, bias]
   bool operator==(const PreintegratedImu& other) const;
 };
 
@@ -117,8 +117,8 @@ struct Plan {
 };
 
 struct CameraModel {
-  double fx = 400.0, fy = 400.0;  // pixels
-  double cx = 320.0, cy = 240.0;  // pixels
+  double fx = 400.0, fy = 400.0;            // pixels
+  double cx = 320.0, cy = 240.0;            // pixels
   std::uint32_t width = 640, height = 480;  // pixels
   double pixel_sigma = 0.5;                 // pixels
   Eigen::Quaterniond q_BC = Eigen::Quaterniond::Identity();
@@ -127,11 +127,11 @@ struct CameraModel {
 };
 
 struct ImuModel {
-  double rate = 200.0;                    // Hz
-  double accel_noise_density = 1e-3;      // m/s^2/sqrt(Hz)
-  double gyro_noise_density = 1e-4;       // rad/s/sqrt(Hz)
-  double accel_bias_random_walk = 1e-5;   // m/s^2/sqrt(s)
-  double gyro_drift_random_walk = 1e-7;   // rad/s/sqrt(s)
+  double rate = 200.0;                   // Hz
+  double accel_noise_density = 1e-3;     // m/s^2/sqrt(Hz)
+  double gyro_noise_density = 1e-4;      // rad/s/sqrt(Hz)
+  double accel_bias_random_walk = 1e-5;  // m/s^2/sqrt(s)
+  double gyro_drift_random_walk = 1e-7;  // rad/s/sqrt(s)
   bool operator==(const ImuModel&) const = default;
 };
 

@@ -25,8 +25,7 @@ class Field {
   std::string str() const {
     if (parent_ == nullptr) {
       if (message_ == nullptr) return what_;
-      return std::string(message_) + "(" + key_kind_ + " " +
-             std::to_string(key_) + ")";
+      return std::string(message_) + "(" + key_kind_ + " " + std::to_string(key_) + ")";
     }
     if (name_ != nullptr) return parent_->str() + "." + name_;
     return parent_->str() + "[" + std::to_string(index_) + "]";
@@ -64,8 +63,7 @@ Status finite(const Eigen::DenseBase<Derived>& m, const Field& f) {
     for (Eigen::Index c = 0; c < m.cols(); ++c) {
       if (!std::isfinite(m(r, c))) {
         std::ostringstream os;
-        os << f.str() << "(" << r << "," << c << ") is not finite (" << m(r, c)
-           << ")";
+        os << f.str() << "(" << r << "," << c << ") is not finite (" << m(r, c) << ")";
         return invalid_argument(os.str());
       }
     }
@@ -77,8 +75,8 @@ Status unit_quaternion(const Eigen::Quaterniond& q, const Field& f) {
   if (Status s = finite(q.coeffs(), f); !s) return s;
   const double norm = q.norm();
   if (std::abs(norm - 1.0) > kQuaternionNormTolerance) {
-    return invalid_argument(f.str() + " is not a unit quaternion (norm " +
-                            std::to_string(norm) + ")");
+    return invalid_argument(f.str() + " is not a unit quaternion (norm " + std::to_string(norm) +
+                            ")");
   }
   return Status::ok();
 }
@@ -98,22 +96,21 @@ Status covariance(const Eigen::MatrixBase<Derived>& cov, const Field& f) {
   }
   if (asymmetry > kSymmetryTolerance * scale) {
     std::ostringstream os;
-    os << f.str() << " is not symmetric (max |C - C^T| = " << asymmetry
-       << ", max |C| = " << scale << ")";
+    os << f.str() << " is not symmetric (max |C - C^T| = " << asymmetry << ", max |C| = " << scale
+       << ")";
     return invalid_argument(os.str());
   }
-  using Plain = Eigen::Matrix<double, Derived::RowsAtCompileTime,
-                              Derived::ColsAtCompileTime, Eigen::ColMajor,
-                              Derived::MaxRowsAtCompileTime,
-                              Derived::MaxColsAtCompileTime>;
+  using Plain =
+      Eigen::Matrix<double, Derived::RowsAtCompileTime, Derived::ColsAtCompileTime, Eigen::ColMajor,
+                    Derived::MaxRowsAtCompileTime, Derived::MaxColsAtCompileTime>;
   const double max_diagonal = cov.diagonal().maxCoeff();
   const Eigen::LDLT<Plain> ldlt{Plain(cov)};
   const double min_pivot = ldlt.vectorD().minCoeff();
   if (ldlt.info() != Eigen::Success || max_diagonal < 0.0 ||
       min_pivot < -kPsdTolerance * max_diagonal) {
     std::ostringstream os;
-    os << f.str() << " is not positive semi-definite (smallest LDLT pivot "
-       << min_pivot << ", largest diagonal " << max_diagonal << ")";
+    os << f.str() << " is not positive semi-definite (smallest LDLT pivot " << min_pivot
+       << ", largest diagonal " << max_diagonal << ")";
     return invalid_argument(os.str());
   }
   return Status::ok();
@@ -121,24 +118,21 @@ Status covariance(const Eigen::MatrixBase<Derived>& cov, const Field& f) {
 
 Status bound(std::size_t size, std::size_t limit, const Field& f) {
   if (size <= limit) return Status::ok();
-  return out_of_range(f.str() + " has " + std::to_string(size) +
-                      " elements, more than its bound " + std::to_string(limit));
+  return out_of_range(f.str() + " has " + std::to_string(size) + " elements, more than its bound " +
+                      std::to_string(limit));
 }
 
 Status positive(double x, const Field& f) {
   if (std::isfinite(x) && x > 0.0) return Status::ok();
-  return invalid_argument(f.str() + " must be finite and > 0, got " +
-                          std::to_string(x));
+  return invalid_argument(f.str() + " must be finite and > 0, got " + std::to_string(x));
 }
 
 Status non_negative(double x, const Field& f) {
   if (std::isfinite(x) && x >= 0.0) return Status::ok();
-  return invalid_argument(f.str() + " must be finite and >= 0, got " +
-                          std::to_string(x));
+  return invalid_argument(f.str() + " must be finite and >= 0, got " + std::to_string(x));
 }
 
-Status observations(const std::vector<LandmarkObservation>& obs,
-                    const Field& f) {
+Status observations(const std::vector<LandmarkObservation>& obs, const Field& f) {
   for (std::size_t i = 0; i < obs.size(); ++i) {
     if (Status s = finite(obs[i].uv, f[i] / "uv"); !s) return s;
   }
@@ -146,9 +140,7 @@ Status observations(const std::vector<LandmarkObservation>& obs,
 }
 
 // The IDL bound is string<64>: 64 characters, no terminator counted.
-Status name(const std::string& n, const Field& f) {
-  return bound(n.size(), kMaxNameLength, f);
-}
+Status name(const std::string& n, const Field& f) { return bound(n.size(), kMaxNameLength, f); }
 
 // Runs checks in order and stops at the first failure.
 template <class... Checks>
@@ -160,32 +152,28 @@ Status first_failure(Checks&&... checks) {
 
 }  // namespace
 
-Status check_finite(const Eigen::Ref<const Eigen::MatrixXd>& m,
-                    const std::string& what) {
+Status check_finite(const Eigen::Ref<const Eigen::MatrixXd>& m, const std::string& what) {
   return finite(m, Field::named(what));
 }
 
-Status check_unit_quaternion(const Eigen::Quaterniond& q,
-                             const std::string& what) {
+Status check_unit_quaternion(const Eigen::Quaterniond& q, const std::string& what) {
   return unit_quaternion(q, Field::named(what));
 }
 
-Status check_covariance(const Eigen::Ref<const Eigen::MatrixXd>& cov,
-                        const std::string& what) {
+Status check_covariance(const Eigen::Ref<const Eigen::MatrixXd>& cov, const std::string& what) {
   return covariance(cov, Field::named(what));
 }
 
 Status validate(const Belief& b) {
   const Field w("Belief", b.robot_id);
-  if (Status s = first_failure(
-          [&] { return finite(b.stamp, w / "stamp"); },
-          [&] { return finite(b.p_WB, w / "p_WB"); },
-          [&] { return finite(b.v_WB, w / "v_WB"); },
-          [&] { return unit_quaternion(b.q_WB, w / "q_WB"); },
-          [&] { return finite(b.gyro_drift, w / "gyro_drift"); },
-          [&] { return finite(b.accel_bias, w / "accel_bias"); },
-          [&] { return covariance(b.covariance, w / "covariance"); },
-          [&] { return bound(b.cross.size(), kMaxOtherRobots, w / "cross"); });
+  if (Status s = first_failure([&] { return finite(b.stamp, w / "stamp"); },
+                               [&] { return finite(b.p_WB, w / "p_WB"); },
+                               [&] { return finite(b.v_WB, w / "v_WB"); },
+                               [&] { return unit_quaternion(b.q_WB, w / "q_WB"); },
+                               [&] { return finite(b.gyro_drift, w / "gyro_drift"); },
+                               [&] { return finite(b.accel_bias, w / "accel_bias"); },
+                               [&] { return covariance(b.covariance, w / "covariance"); },
+                               [&] { return bound(b.cross.size(), kMaxOtherRobots, w / "cross"); });
       !s) {
     return s;
   }
@@ -212,29 +200,22 @@ Status validate(const MeasurementBatch& m) {
   if (m.has_imu) {
     const PreintegratedImu& imu = m.imu;
     const Field f = w / "imu";
-    if (Status s = first_failure(
-            [&] { return positive(imu.delta_t, f / "delta_t"); },
-            [&] { return unit_quaternion(imu.delta_q, f / "delta_q"); },
-            [&] { return finite(imu.delta_p, f / "delta_p"); },
-            [&] { return finite(imu.delta_v, f / "delta_v"); },
-            [&] { return covariance(imu.covariance, f / "covariance"); },
-            [&] { return finite(imu.lin_gyro_drift, f / "lin_gyro_drift"); },
-            [&] { return finite(imu.lin_accel_bias, f / "lin_accel_bias"); },
-            [&] { return finite(imu.bias_jacobian, f / "bias_jacobian"); });
+    if (Status s = first_failure([&] { return positive(imu.delta_t, f / "delta_t"); },
+                                 [&] { return unit_quaternion(imu.delta_q, f / "delta_q"); },
+                                 [&] { return finite(imu.delta_p, f / "delta_p"); },
+                                 [&] { return finite(imu.delta_v, f / "delta_v"); },
+                                 [&] { return covariance(imu.covariance, f / "covariance"); },
+                                 [&] { return finite(imu.lin_gyro_drift, f / "lin_gyro_drift"); },
+                                 [&] { return finite(imu.lin_accel_bias, f / "lin_accel_bias"); },
+                                 [&] { return finite(imu.bias_jacobian, f / "bias_jacobian"); });
         !s) {
       return s;
     }
   }
   if (Status s = first_failure(
-          [&] {
-            return bound(m.observations.size(), kMaxObservations,
-                         w / "observations");
-          },
+          [&] { return bound(m.observations.size(), kMaxObservations, w / "observations"); },
           [&] { return observations(m.observations, w / "observations"); },
-          [&] {
-            return bound(m.relative_poses.size(), kMaxRelativePoses,
-                         w / "relative_poses");
-          });
+          [&] { return bound(m.relative_poses.size(), kMaxRelativePoses, w / "relative_poses"); });
       !s) {
     return s;
   }
@@ -244,10 +225,9 @@ Status validate(const MeasurementBatch& m) {
     if (r.other_robot_id == m.robot_id) {
       return invalid_argument(rel[i].str() + " names the batch's own robot");
     }
-    if (Status s = first_failure(
-            [&] { return finite(r.p_AB, rel[i] / "p_AB"); },
-            [&] { return unit_quaternion(r.q_AB, rel[i] / "q_AB"); },
-            [&] { return covariance(r.covariance, rel[i] / "covariance"); });
+    if (Status s = first_failure([&] { return finite(r.p_AB, rel[i] / "p_AB"); },
+                                 [&] { return unit_quaternion(r.q_AB, rel[i] / "q_AB"); },
+                                 [&] { return covariance(r.covariance, rel[i] / "covariance"); });
         !s) {
       return s;
     }
@@ -257,17 +237,16 @@ Status validate(const MeasurementBatch& m) {
 
 Status validate(const Plan& p) {
   const Field w("Plan", p.robot_id);
-  if (Status s = first_failure(
-          [&] { return finite(p.stamp, w / "stamp"); },
-          [&] { return bound(p.waypoints.size(), kMaxWaypoints, w / "waypoints"); });
+  if (Status s =
+          first_failure([&] { return finite(p.stamp, w / "stamp"); },
+                        [&] { return bound(p.waypoints.size(), kMaxWaypoints, w / "waypoints"); });
       !s) {
     return s;
   }
   const Field wp = w / "waypoints";
   for (std::size_t i = 0; i < p.waypoints.size(); ++i) {
-    if (Status s = first_failure(
-            [&] { return finite(p.waypoints[i].p_W, wp[i] / "p_W"); },
-            [&] { return finite(p.waypoints[i].stamp, wp[i] / "stamp"); });
+    if (Status s = first_failure([&] { return finite(p.waypoints[i].p_W, wp[i] / "p_W"); },
+                                 [&] { return finite(p.waypoints[i].stamp, wp[i] / "stamp"); });
         !s) {
       return s;
     }
@@ -278,12 +257,10 @@ Status validate(const Plan& p) {
   return first_failure(
       [&] { return finite(p.expected_cost, w / "expected_cost"); },
       [&] {
-        return non_negative(p.expected_position_cov_trace,
-                            w / "expected_position_cov_trace");
+        return non_negative(p.expected_position_cov_trace, w / "expected_position_cov_trace");
       },
       [&] {
-        return non_negative(p.expected_calibration_cov_trace,
-                            w / "expected_calibration_cov_trace");
+        return non_negative(p.expected_calibration_cov_trace, w / "expected_calibration_cov_trace");
       });
 }
 
@@ -293,12 +270,9 @@ Status validate(const TeamMember& t) {
   const Field imu = w / "imu";
   const CameraModel& c = t.camera;
   return first_failure(
-      [&] { return name(t.name, w / "name"); },
-      [&] { return finite(t.goal_W, w / "goal_W"); },
-      [&] { return positive(t.speed, w / "speed"); },
-      [&] { return positive(c.fx, cam / "fx"); },
-      [&] { return positive(c.fy, cam / "fy"); },
-      [&] { return finite(c.cx, cam / "cx"); },
+      [&] { return name(t.name, w / "name"); }, [&] { return finite(t.goal_W, w / "goal_W"); },
+      [&] { return positive(t.speed, w / "speed"); }, [&] { return positive(c.fx, cam / "fx"); },
+      [&] { return positive(c.fy, cam / "fy"); }, [&] { return finite(c.cx, cam / "cx"); },
       [&] { return finite(c.cy, cam / "cy"); },
       [&] {
         return c.width > 0 && c.height > 0
@@ -309,21 +283,10 @@ Status validate(const TeamMember& t) {
       [&] { return unit_quaternion(c.q_BC, cam / "q_BC"); },
       [&] { return finite(c.p_BC, cam / "p_BC"); },
       [&] { return positive(t.imu.rate, imu / "rate"); },
-      [&] {
-        return non_negative(t.imu.accel_noise_density,
-                            imu / "accel_noise_density");
-      },
-      [&] {
-        return non_negative(t.imu.gyro_noise_density, imu / "gyro_noise_density");
-      },
-      [&] {
-        return non_negative(t.imu.accel_bias_random_walk,
-                            imu / "accel_bias_random_walk");
-      },
-      [&] {
-        return non_negative(t.imu.gyro_drift_random_walk,
-                            imu / "gyro_drift_random_walk");
-      });
+      [&] { return non_negative(t.imu.accel_noise_density, imu / "accel_noise_density"); },
+      [&] { return non_negative(t.imu.gyro_noise_density, imu / "gyro_noise_density"); },
+      [&] { return non_negative(t.imu.accel_bias_random_walk, imu / "accel_bias_random_walk"); },
+      [&] { return non_negative(t.imu.gyro_drift_random_walk, imu / "gyro_drift_random_walk"); });
 }
 
 Status validate(const KnownRegion& r) {
@@ -331,9 +294,7 @@ Status validate(const KnownRegion& r) {
   if (Status s = first_failure(
           [&] { return name(r.name, w / "name"); },
           [&] { return positive(r.prior_sigma, w / "prior_sigma"); },
-          [&] {
-            return bound(r.landmarks.size(), kMaxKnownLandmarks, w / "landmarks");
-          });
+          [&] { return bound(r.landmarks.size(), kMaxKnownLandmarks, w / "landmarks"); });
       !s) {
     return s;
   }
@@ -353,16 +314,15 @@ Status validate(const ImuSamples& m) {
   for (std::size_t i = 0; i < m.samples.size(); ++i) {
     const ImuSample& s = m.samples[i];
     const Field f = samples[i];
-    if (Status st = first_failure(
-            [&] { return finite(s.stamp, f / "stamp"); },
-            [&] { return finite(s.specific_force_B, f / "specific_force_B"); },
-            [&] { return finite(s.angular_rate_B, f / "angular_rate_B"); });
+    if (Status st =
+            first_failure([&] { return finite(s.stamp, f / "stamp"); },
+                          [&] { return finite(s.specific_force_B, f / "specific_force_B"); },
+                          [&] { return finite(s.angular_rate_B, f / "angular_rate_B"); });
         !st) {
       return st;
     }
     if (i > 0 && !(s.stamp > m.samples[i - 1].stamp)) {
-      return invalid_argument((f / "stamp").str() +
-                              " is not after the previous one");
+      return invalid_argument((f / "stamp").str() + " is not after the previous one");
     }
   }
   return Status::ok();
@@ -370,10 +330,9 @@ Status validate(const ImuSamples& m) {
 
 Status validate(const CameraFrame& f) {
   const Field w("CameraFrame", f.robot_id);
-  return first_failure(
-      [&] { return finite(f.stamp, w / "stamp"); },
-      [&] { return bound(f.features.size(), kMaxFeatures, w / "features"); },
-      [&] { return observations(f.features, w / "features"); });
+  return first_failure([&] { return finite(f.stamp, w / "stamp"); },
+                       [&] { return bound(f.features.size(), kMaxFeatures, w / "features"); },
+                       [&] { return observations(f.features, w / "features"); });
 }
 
 }  // namespace cobsp::msg

@@ -19,12 +19,9 @@ Status validate(const CameraFrame& frame);
 
 // Building blocks, exposed for the estimator's own inputs.
 // `what` names the field in the message, e.g. "Belief.covariance".
-Status check_finite(const Eigen::Ref<const Eigen::MatrixXd>& m,
-                    const std::string& what);
-Status check_unit_quaternion(const Eigen::Quaterniond& q,
-                             const std::string& what);
+Status check_finite(const Eigen::Ref<const Eigen::MatrixXd>& m, const std::string& what);
+Status check_unit_quaternion(const Eigen::Quaterniond& q, const std::string& what);
 // Symmetric to 1e-9 relative and positive semi-definite to 1e-9 relative.
-Status check_covariance(const Eigen::Ref<const Eigen::MatrixXd>& cov,
-                        const std::string& what);
+Status check_covariance(const Eigen::Ref<const Eigen::MatrixXd>& cov, const std::string& what);
 
 }  // namespace cobsp::msg

@@ -7,9 +7,7 @@
 
 namespace cobsp::transport {
 
-Result<std::unique_ptr<Participant>> make_fastdds_participant(
-    const ParticipantOptions& options);
-Result<std::unique_ptr<Participant>> make_cyclone_participant(
-    const ParticipantOptions& options);
+Result<std::unique_ptr<Participant>> make_fastdds_participant(const ParticipantOptions& options);
+Result<std::unique_ptr<Participant>> make_cyclone_participant(const ParticipantOptions& options);
 
 }  // namespace cobsp::transport

@@ -28,14 +28,13 @@ void copy_in(const double* src, Eigen::DenseBase<Derived>& m) {
 
 // Copies a sequence that must have exactly m.size() elements.
 template <class Derived>
-Status copy_in_exact(const double* src, std::size_t length,
-                     Eigen::DenseBase<Derived>& m, const char* what) {
+Status copy_in_exact(const double* src, std::size_t length, Eigen::DenseBase<Derived>& m,
+                     const char* what) {
   if (length != static_cast<std::size_t>(m.size())) {
-    return invalid_argument(std::string(what) + " has " +
-                            std::to_string(length) + " elements, expected " +
-                            std::to_string(m.size()) + " (" +
-                            std::to_string(m.rows()) + "x" +
-                            std::to_string(m.cols()) + " row-major)");
+    return invalid_argument(std::string(what) + " has " + std::to_string(length) +
+                            " elements, expected " + std::to_string(m.size()) + " (" +
+                            std::to_string(m.rows()) + "x" + std::to_string(m.cols()) +
+                            " row-major)");
   }
   copy_in(src, m);
   return Status::ok();
@@ -54,12 +53,10 @@ inline Eigen::Quaterniond quaternion_in(const double* wxyz) {
 
 // An IDL enum received as an integer must name one of its `count` values.
 template <class DomainEnum>
-Result<DomainEnum> enum_in(std::uint32_t value, std::uint32_t count,
-                           const char* what) {
+Result<DomainEnum> enum_in(std::uint32_t value, std::uint32_t count, const char* what) {
   if (value >= count) {
-    return invalid_argument(std::string(what) + " has unknown value " +
-                            std::to_string(value) + " (known: 0.." +
-                            std::to_string(count - 1) + ")");
+    return invalid_argument(std::string(what) + " has unknown value " + std::to_string(value) +
+                            " (known: 0.." + std::to_string(count - 1) + ")");
   }
   return static_cast<DomainEnum>(value);
 }

@@ -10,14 +10,12 @@
 #include <variant>
 
 #include "core/status.hpp"
-
 #include "msg/messages.hpp"
 
 namespace cobsp::transport {
 
-using AnyMessage =
-    std::variant<msg::Belief, msg::MeasurementBatch, msg::Plan, msg::TeamMember,
-                 msg::KnownRegion, msg::ImuSamples, msg::CameraFrame>;
+using AnyMessage = std::variant<msg::Belief, msg::MeasurementBatch, msg::Plan, msg::TeamMember,
+                                msg::KnownRegion, msg::ImuSamples, msg::CameraFrame>;
 
 namespace detail {
 template <class T, class V>
@@ -61,13 +59,13 @@ auto visit_message_type(std::size_t type_index, F&& f) {
   return [&]<std::size_t... I>(std::index_sequence<I...>) {
     std::optional<R> result;
     ((type_index == I
-          ? (void)result.emplace(
-                f.template operator()<std::variant_alternative_t<I, AnyMessage>>())
+          ? (void)result.emplace(f.template operator()<std::variant_alternative_t<I, AnyMessage>>())
           : (void)0),
      ...);
     COBSP_CHECK(result.has_value(), "message type index out of range");
     return std::move(*result);
-  }(std::make_index_sequence<kMessageTypeCount>());
+  }
+  (std::make_index_sequence<kMessageTypeCount>());
 }
 
 // Name of the message type (the IDL struct name).

@@ -11,8 +11,10 @@ namespace cobsp::transport {
 
 std::string_view to_string(Backend backend) {
   switch (backend) {
-    case Backend::kFastDds: return "fastdds";
-    case Backend::kCycloneDds: return "cyclonedds";
+    case Backend::kFastDds:
+      return "fastdds";
+    case Backend::kCycloneDds:
+      return "cyclonedds";
   }
   return "unknown";
 }
@@ -37,17 +39,17 @@ Status NetworkOptions::validate() const {
       return Status::ok();
     case Scope::kUnicastPeers:
       if (!is_ipv4(interface_address)) {
-        return invalid_argument("network.interface_address '" +
-                                interface_address + "' is not an IPv4 address");
+        return invalid_argument("network.interface_address '" + interface_address +
+                                "' is not an IPv4 address");
       }
       if (peers.empty()) {
-        return invalid_argument("network.peers is empty: unicast discovery "
-                                "needs at least one peer address");
+        return invalid_argument(
+            "network.peers is empty: unicast discovery "
+            "needs at least one peer address");
       }
       for (const std::string& peer : peers) {
         if (!is_ipv4(peer)) {
-          return invalid_argument("network.peers entry '" + peer +
-                                  "' is not an IPv4 address");
+          return invalid_argument("network.peers entry '" + peer + "' is not an IPv4 address");
         }
       }
       return Status::ok();
@@ -59,8 +61,7 @@ Status NetworkOptions::validate() const {
         std::fclose(f);
         return Status::ok();
       }
-      return invalid_argument("network.vendor_profile '" + vendor_profile +
-                              "' cannot be read");
+      return invalid_argument("network.vendor_profile '" + vendor_profile + "' cannot be read");
   }
   return invalid_argument("network.scope has an unknown value");
 }
@@ -76,22 +77,22 @@ Status ParticipantOptions::validate() const {
   return network.validate();
 }
 
-Result<std::unique_ptr<Participant>> Participant::create(
-    const ParticipantOptions& options) {
+Result<std::unique_ptr<Participant>> Participant::create(const ParticipantOptions& options) {
   if (Status s = options.validate(); !s) {
     return s.with_context("participant options");
   }
   switch (options.backend) {
-    case Backend::kFastDds: return make_fastdds_participant(options);
-    case Backend::kCycloneDds: return make_cyclone_participant(options);
+    case Backend::kFastDds:
+      return make_fastdds_participant(options);
+    case Backend::kCycloneDds:
+      return make_cyclone_participant(options);
   }
   return invalid_argument("unknown backend");
 }
 
 namespace detail {
 
-bool wait_until(const std::function<bool()>& condition,
-                std::chrono::milliseconds timeout) {
+bool wait_until(const std::function<bool()>& condition, std::chrono::milliseconds timeout) {
   const auto deadline = std::chrono::steady_clock::now() + timeout;
   while (!condition()) {
     if (std::chrono::steady_clock::now() >= deadline) return false;
@@ -100,14 +101,10 @@ bool wait_until(const std::function<bool()>& condition,
   return true;
 }
 
-ReaderCore::ReaderCore(std::size_t type_index, std::string topic,
-                       Callback callback)
-    : type_index_(type_index),
-      topic_(std::move(topic)),
-      callback_(std::move(callback)) {}
+ReaderCore::ReaderCore(std::size_t type_index, std::string topic, Callback callback)
+    : type_index_(type_index), topic_(std::move(topic)), callback_(std::move(callback)) {}
 
-void ReaderCore::reject(std::uint64_t SubscriberStats::*counter,
-                        const Status& why) {
+void ReaderCore::reject(std::uint64_t SubscriberStats::*counter, const Status& why) {
   std::uint64_t count = 0;
   {
     std::lock_guard lock(mutex_);
@@ -118,8 +115,7 @@ void ReaderCore::reject(std::uint64_t SubscriberStats::*counter,
   if (count <= 10 || count % 1000 == 0) {
     std::fprintf(stderr, "cobsp: refused %s sample on '%s' (#%llu): %s\n",
                  std::string(message_name(type_index_)).c_str(), topic_.c_str(),
-                 static_cast<unsigned long long>(count),
-                 why.to_string().c_str());
+                 static_cast<unsigned long long>(count), why.to_string().c_str());
   }
 }
 
@@ -133,8 +129,7 @@ void ReaderCore::on_sample(Result<AnyMessage> sample) {
     return;
   }
   AnyMessage& message = sample.value();
-  const Status valid =
-      std::visit([](const auto& m) { return msg::validate(m); }, message);
+  const Status valid = std::visit([](const auto& m) { return msg::validate(m); }, message);
   if (!valid) {
     reject(&SubscriberStats::rejected_malformed, valid);
     return;
@@ -153,8 +148,7 @@ void ReaderCore::on_sample(Result<AnyMessage> sample) {
     }
     if (replayed_after) {
       reject(&SubscriberStats::rejected_replay,
-             invalid_argument("key " + std::to_string(key) + " seq " +
-                              std::to_string(*seq) +
+             invalid_argument("key " + std::to_string(key) + " seq " + std::to_string(*seq) +
                               " is not after the last accepted seq " +
                               std::to_string(*replayed_after) + " (replay)"));
       return;
@@ -171,8 +165,8 @@ void ReaderCore::on_sample(Result<AnyMessage> sample) {
     std::lock_guard lock(mutex_);
     if (queue_.size() >= kMaxQueued) {
       ++stats_.dropped_queue_full;
-      stats_.last_error = "queue full (" + std::to_string(kMaxQueued) +
-                          " samples): call take() more often";
+      stats_.last_error =
+          "queue full (" + std::to_string(kMaxQueued) + " samples): call take() more often";
       return;
     }
     queue_.push_back(std::move(message));
@@ -194,11 +188,9 @@ std::vector<AnyMessage> ReaderCore::take() {
   return out;
 }
 
-bool ReaderCore::wait_for_queued(std::size_t count,
-                                 std::chrono::milliseconds timeout) {
+bool ReaderCore::wait_for_queued(std::size_t count, std::chrono::milliseconds timeout) {
   std::unique_lock lock(mutex_);
-  return queued_cv_.wait_for(lock, timeout,
-                             [&] { return queue_.size() >= count; });
+  return queued_cv_.wait_for(lock, timeout, [&] { return queue_.size() >= count; });
 }
 
 SubscriberStats ReaderCore::stats() const {

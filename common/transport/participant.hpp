@@ -38,9 +38,9 @@ Result<Backend> parse_backend(std::string_view name);
 // Where DDS traffic may go. The default keeps everything on this host.
 struct NetworkOptions {
   enum class Scope : std::uint8_t {
-    kLocalhost,     // loopback (and Fast DDS shared memory) only
-    kUnicastPeers,  // one interface, discovery by unicast to listed peers
-    kVendorProfile, // a vendor XML file from deploy/dds (explicit cross-host)
+    kLocalhost,      // loopback (and Fast DDS shared memory) only
+    kUnicastPeers,   // one interface, discovery by unicast to listed peers
+    kVendorProfile,  // a vendor XML file from deploy/dds (explicit cross-host)
   };
   Scope scope = Scope::kLocalhost;
   std::string interface_address;   // kUnicastPeers: IPv4 of the interface
@@ -121,8 +121,7 @@ class ReaderCore final : public SampleSink {
   SubscriberStats stats_;
 };
 
-bool wait_until(const std::function<bool()>& condition,
-                std::chrono::milliseconds timeout);
+bool wait_until(const std::function<bool()>& condition, std::chrono::milliseconds timeout);
 
 }  // namespace detail
 
@@ -138,8 +137,7 @@ class Publisher {
   }
   int matched_subscribers() const { return port_->matched_readers(); }
   bool wait_for_subscribers(int count, std::chrono::milliseconds timeout) const {
-    return detail::wait_until(
-        [&] { return port_->matched_readers() >= count; }, timeout);
+    return detail::wait_until([&] { return port_->matched_readers() >= count; }, timeout);
   }
   const std::string& topic() const { return topic_; }
 
@@ -171,14 +169,12 @@ class Subscriber {
   SubscriberStats stats() const { return core_->stats(); }
   int matched_publishers() const { return port_->matched_writers(); }
   bool wait_for_publishers(int count, std::chrono::milliseconds timeout) const {
-    return detail::wait_until(
-        [&] { return port_->matched_writers() >= count; }, timeout);
+    return detail::wait_until([&] { return port_->matched_writers() >= count; }, timeout);
   }
 
  private:
   friend class Participant;
-  Subscriber(std::unique_ptr<detail::ReaderCore> core)
-      : core_(std::move(core)) {}
+  Subscriber(std::unique_ptr<detail::ReaderCore> core) : core_(std::move(core)) {}
   // Declared in this order so the port (and its callbacks) goes first.
   std::unique_ptr<detail::ReaderCore> core_;
   std::unique_ptr<detail::ReaderPort> port_;
@@ -186,34 +182,26 @@ class Subscriber {
 
 class Participant {
  public:
-  static Result<std::unique_ptr<Participant>> create(
-      const ParticipantOptions& options);
+  static Result<std::unique_ptr<Participant>> create(const ParticipantOptions& options);
   virtual ~Participant() = default;
   virtual Backend backend() const = 0;
 
   template <Message T>
-  Result<Publisher<T>> create_publisher(const std::string& topic,
-                                        QosProfile profile) {
+  Result<Publisher<T>> create_publisher(const std::string& topic, QosProfile profile) {
     auto port = open_writer(kMessageIndex<T>, topic, qos_settings(profile));
     if (!port) return port.status();
     return Publisher<T>(topic, std::move(port).value());
   }
 
   template <Message T>
-  Result<Subscriber<T>> create_subscriber(const std::string& topic,
-                                          QosProfile profile,
-                                          typename Subscriber<T>::Callback
-                                              callback = {}) {
+  Result<Subscriber<T>> create_subscriber(const std::string& topic, QosProfile profile,
+                                          typename Subscriber<T>::Callback callback = {}) {
     detail::ReaderCore::Callback erased;
     if (callback) {
-      erased = [cb = std::move(callback)](const AnyMessage& m) {
-        cb(std::get<T>(m));
-      };
+      erased = [cb = std::move(callback)](const AnyMessage& m) { cb(std::get<T>(m)); };
     }
-    auto core = std::make_unique<detail::ReaderCore>(kMessageIndex<T>, topic,
-                                                     std::move(erased));
-    auto port =
-        open_reader(kMessageIndex<T>, topic, qos_settings(profile), core.get());
+    auto core = std::make_unique<detail::ReaderCore>(kMessageIndex<T>, topic, std::move(erased));
+    auto port = open_reader(kMessageIndex<T>, topic, qos_settings(profile), core.get());
     if (!port) return port.status();
     Subscriber<T> sub(std::move(core));
     sub.port_ = std::move(port).value();
@@ -221,12 +209,13 @@ class Participant {
   }
 
  protected:
-  virtual Result<std::unique_ptr<detail::WriterPort>> open_writer(
-      std::size_t type_index, const std::string& topic,
-      const QosSettings& qos) = 0;
-  virtual Result<std::unique_ptr<detail::ReaderPort>> open_reader(
-      std::size_t type_index, const std::string& topic, const QosSettings& qos,
-      detail::SampleSink* sink) = 0;
+  virtual Result<std::unique_ptr<detail::WriterPort>> open_writer(std::size_t type_index,
+                                                                  const std::string& topic,
+                                                                  const QosSettings& qos) = 0;
+  virtual Result<std::unique_ptr<detail::ReaderPort>> open_reader(std::size_t type_index,
+                                                                  const std::string& topic,
+                                                                  const QosSettings& qos,
+                                                                  detail::SampleSink* sink) = 0;
 };
 
 }  // namespace cobsp::transport

@@ -54,12 +54,18 @@ QosSettings qos_settings(QosProfile profile) {
 
 std::string_view to_string(QosProfile profile) {
   switch (profile) {
-    case QosProfile::kSensorStream: return "sensor_stream";
-    case QosProfile::kMeasurementLog: return "measurement_log";
-    case QosProfile::kBeliefState: return "belief_state";
-    case QosProfile::kPlanCommand: return "plan_command";
-    case QosProfile::kConfiguration: return "configuration";
-    case QosProfile::kGroundTruth: return "ground_truth";
+    case QosProfile::kSensorStream:
+      return "sensor_stream";
+    case QosProfile::kMeasurementLog:
+      return "measurement_log";
+    case QosProfile::kBeliefState:
+      return "belief_state";
+    case QosProfile::kPlanCommand:
+      return "plan_command";
+    case QosProfile::kConfiguration:
+      return "configuration";
+    case QosProfile::kGroundTruth:
+      return "ground_truth";
   }
   return "unknown";
 }

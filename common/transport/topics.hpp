@@ -10,32 +10,40 @@
 
 namespace cobsp::transport {
 
-template <Message T> struct Topic;
-template <> struct Topic<msg::Belief> {
+template <Message T>
+struct Topic;
+template <>
+struct Topic<msg::Belief> {
   static constexpr std::string_view kName = "cobsp/belief";
   static constexpr QosProfile kProfile = QosProfile::kBeliefState;
 };
-template <> struct Topic<msg::MeasurementBatch> {
+template <>
+struct Topic<msg::MeasurementBatch> {
   static constexpr std::string_view kName = "cobsp/measurements";
   static constexpr QosProfile kProfile = QosProfile::kMeasurementLog;
 };
-template <> struct Topic<msg::Plan> {
+template <>
+struct Topic<msg::Plan> {
   static constexpr std::string_view kName = "cobsp/plan";
   static constexpr QosProfile kProfile = QosProfile::kPlanCommand;
 };
-template <> struct Topic<msg::TeamMember> {
+template <>
+struct Topic<msg::TeamMember> {
   static constexpr std::string_view kName = "cobsp/team";
   static constexpr QosProfile kProfile = QosProfile::kConfiguration;
 };
-template <> struct Topic<msg::KnownRegion> {
+template <>
+struct Topic<msg::KnownRegion> {
   static constexpr std::string_view kName = "cobsp/known_regions";
   static constexpr QosProfile kProfile = QosProfile::kConfiguration;
 };
-template <> struct Topic<msg::ImuSamples> {
+template <>
+struct Topic<msg::ImuSamples> {
   static constexpr std::string_view kName = "cobsp/imu";
   static constexpr QosProfile kProfile = QosProfile::kSensorStream;
 };
-template <> struct Topic<msg::CameraFrame> {
+template <>
+struct Topic<msg::CameraFrame> {
   static constexpr std::string_view kName = "cobsp/camera";
   static constexpr QosProfile kProfile = QosProfile::kSensorStream;
 };

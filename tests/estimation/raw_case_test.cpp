@@ -4,9 +4,10 @@
 // landmark counts by the insertion rule) and a final graph error at least as
 // low as GTSAM's iSAM2 with tight relinearisation (benchmarks/res_N*.json),
 // and within 0.2% of it.
+#include "io/raw_case.hpp"
+
 #include <gtest/gtest.h>
 
-#include "io/raw_case.hpp"
 #include "reference_data.hpp"
 
 namespace cobsp::io {

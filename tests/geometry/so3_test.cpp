@@ -13,9 +13,9 @@ namespace {
 std::vector<Vector3> test_vectors() {
   std::mt19937 g(7);
   std::normal_distribution<double> n(0.0, 1.0);
-  std::vector<Vector3> v = {Vector3::Zero(), Vector3(1e-9, -2e-9, 3e-9),
-                            Vector3(2e-5, 1e-5, -3e-5), Vector3(0.3, -0.2, 0.1),
-                            Vector3(0, 0, 3.14159), Vector3(1.0, 2.0, -0.5)};
+  std::vector<Vector3> v = {
+      Vector3::Zero(),         Vector3(1e-9, -2e-9, 3e-9), Vector3(2e-5, 1e-5, -3e-5),
+      Vector3(0.3, -0.2, 0.1), Vector3(0, 0, 3.14159),     Vector3(1.0, 2.0, -0.5)};
   for (int i = 0; i < 20; ++i) v.emplace_back(n(g), n(g), n(g));
   for (Vector3& w : v) {
     if (w.norm() > 3.1) w *= 3.1 / w.norm();  // inside the Log's range
@@ -28,8 +28,7 @@ TEST(So3, ExpIsARotationAndLogInvertsIt) {
     const Matrix3 R = so3::exp(w);
     EXPECT_LT((R.transpose() * R - Matrix3::Identity()).norm(), 1e-14);
     EXPECT_NEAR(R.determinant(), 1.0, 1e-14);
-    EXPECT_LT((so3::log(R) - w).norm(), 1e-10 * std::max(1.0, w.norm()))
-        << w.transpose();
+    EXPECT_LT((so3::log(R) - w).norm(), 1e-10 * std::max(1.0, w.norm())) << w.transpose();
   }
 }
 
@@ -49,13 +48,11 @@ TEST(So3, RightJacobianMatchesNumericalDerivative) {
       return so3::log(so3::exp(w).transpose() * so3::exp(w + Vector3(d)));
     };
     EXPECT_TRUE(testing::jacobians_match(
-        so3::right_jacobian(w), testing::numerical_jacobian_vector(f, Vector3::Zero()),
-        1e-8))
+        so3::right_jacobian(w), testing::numerical_jacobian_vector(f, Vector3::Zero()), 1e-8))
         << w.transpose();
-    EXPECT_LT((so3::right_jacobian(w) * so3::right_jacobian_inverse(w) -
-               Matrix3::Identity())
-                  .norm(),
-              1e-12);
+    EXPECT_LT(
+        (so3::right_jacobian(w) * so3::right_jacobian_inverse(w) - Matrix3::Identity()).norm(),
+        1e-12);
   }
 }
 
@@ -66,8 +63,7 @@ TEST(So3, RightJacobianTimesVectorDerivative) {
       return so3::right_jacobian(Vector3(x)) * v;
     };
     EXPECT_TRUE(testing::jacobians_match(so3::right_jacobian_times_derivative(w, v),
-                                         testing::numerical_jacobian_vector(f, w),
-                                         1e-8))
+                                         testing::numerical_jacobian_vector(f, w), 1e-8))
         << w.transpose();
   }
 }
@@ -118,9 +114,8 @@ TYPED_TEST(Manifold, LocalJacobianAtZeroIsIdentity) {
   using M = TypeParam;
   const M x = sample_element<M>(2);
   const auto f = [&](const M& y) -> Eigen::VectorXd { return x.local(y); };
-  EXPECT_TRUE(testing::jacobians_match(
-      Eigen::MatrixXd::Identity(M::kDim, M::kDim),
-      testing::numerical_jacobian(f, x), 1e-8));
+  EXPECT_TRUE(testing::jacobians_match(Eigen::MatrixXd::Identity(M::kDim, M::kDim),
+                                       testing::numerical_jacobian(f, x), 1e-8));
 }
 
 }  // namespace

@@ -23,10 +23,12 @@ Values values_for(const std::vector<Key>& keys) {
   double s = 0.3;
   for (Key k : keys) {
     switch (k.kind()) {
-      case VariableKind::kNavState: v.insert_or_assign(k, nav(s)); break;
+      case VariableKind::kNavState:
+        v.insert_or_assign(k, nav(s));
+        break;
       case VariableKind::kCalibration:
-        v.insert_or_assign(k, ImuCalibration{Vector3(2e-3 * s, -1e-3, 3e-3),
-                                             Vector3(0.1, -0.2 * s, 0.05)});
+        v.insert_or_assign(
+            k, ImuCalibration{Vector3(2e-3 * s, -1e-3, 3e-3), Vector3(0.1, -0.2 * s, 0.05)});
         break;
       case VariableKind::kLandmark:
         v.insert_or_assign(k, Point3{Vector3(12 * s, -8, 1)});
@@ -39,13 +41,11 @@ Values values_for(const std::vector<Key>& keys) {
 
 imu::PreintegratedImu tumbling_preintegration() {
   imu::PreintegratedImu pim(imu::ImuNoise{},
-                            ImuCalibration{Vector3(1e-3, -2e-3, 5e-4),
-                                           Vector3(0.05, -0.03, 0.08)});
+                            ImuCalibration{Vector3(1e-3, -2e-3, 5e-4), Vector3(0.05, -0.03, 0.08)});
   for (int k = 0; k < 100; ++k) {
     const double t = 0.01 * k;
     (void)pim.integrate(Vector3(0.3 * std::cos(3 * t), -0.4 * std::sin(2 * t), 9.81),
-                        Vector3(0.8 * std::sin(3 * t), 0.5 * std::cos(2 * t), 0.3 + 0.2 * t),
-                        0.01);
+                        Vector3(0.8 * std::sin(3 * t), 0.5 * std::cos(2 * t), 0.3 + 0.2 * t), 0.01);
   }
   return pim;
 }
@@ -120,8 +120,7 @@ TEST(Factors, Projection) {
   const NavState& x = v.get<NavState>(x0);
   // A landmark 100 m below the camera, off-centre.
   v.insert_or_assign(l0, Point3{x.p_WB + Vector3(7, -5, -100)});
-  const ProjectionFactor f(x0, l0, Eigen::Vector2d(300, 250), cam,
-                           NoiseModel::isotropic(2, 0.5));
+  const ProjectionFactor f(x0, l0, Eigen::Vector2d(300, 250), cam, NoiseModel::isotropic(2, 0.5));
   ASSERT_GT(f.evaluate_error(v, nullptr).norm(), 0.0);
   EXPECT_TRUE(factor_jacobians_match(f, v, 1e-9, 1e-5));
 }
@@ -133,11 +132,13 @@ TEST(Factors, RelativePose) {
 }
 
 TEST(NoiseModel, RobustLossesDownWeightOutliers) {
-  const NoiseModel huber = NoiseModel::isotropic(2, 1.0).with_robust_loss(RobustLoss::kHuber, 1.345);
+  const NoiseModel huber =
+      NoiseModel::isotropic(2, 1.0).with_robust_loss(RobustLoss::kHuber, 1.345);
   EXPECT_DOUBLE_EQ(huber.robust_sqrt_weight(1.0), 1.0);
   EXPECT_NEAR(huber.robust_sqrt_weight(10.0), std::sqrt(0.1345), 1e-12);
   EXPECT_NEAR(huber.loss_value(10.0), 1.345 * (10.0 - 0.5 * 1.345), 1e-12);
-  const NoiseModel cauchy = NoiseModel::isotropic(2, 1.0).with_robust_loss(RobustLoss::kCauchy, 2.0);
+  const NoiseModel cauchy =
+      NoiseModel::isotropic(2, 1.0).with_robust_loss(RobustLoss::kCauchy, 2.0);
   EXPECT_NEAR(cauchy.robust_sqrt_weight(2.0), 1.0 / std::sqrt(2.0), 1e-12);
   auto bad = NoiseModel::from_covariance(Eigen::Matrix2d::Zero());
   EXPECT_FALSE(bad);

@@ -20,7 +20,8 @@ const Key x1 = Key::nav_state(1, 0), x2 = Key::nav_state(2, 0);
 Values two_robots() {
   Values v;
   v.insert_or_assign(x1, NavState{exp(Vector3(0, 0, 0.3)), Vector3(0, 0, 100), Vector3(15, 0, 0)});
-  v.insert_or_assign(x2, NavState{exp(Vector3(0, 0, -0.2)), Vector3(5, -30, 100), Vector3(14, 2, 0)});
+  v.insert_or_assign(x2,
+                     NavState{exp(Vector3(0, 0, -0.2)), Vector3(5, -30, 100), Vector3(14, 2, 0)});
   return v;
 }
 
@@ -28,17 +29,19 @@ FactorGraph priors(const Values& v, bool correlated) {
   FactorGraph g;
   for (Key k : {x1, x2}) {
     const NavState& s = v.get<NavState>(k);
-    g.emplace<PosePriorFactor>(k, s.R_WB, s.p_WB + Vector3(0.3, -0.2, 0.1),
-                               NoiseModel::from_sigmas((Eigen::VectorXd(6) << 0.05, 0.05, 0.1, 10, 10, 5).finished()));
+    g.emplace<PosePriorFactor>(
+        k, s.R_WB, s.p_WB + Vector3(0.3, -0.2, 0.1),
+        NoiseModel::from_sigmas((Eigen::VectorXd(6) << 0.05, 0.05, 0.1, 10, 10, 5).finished()));
     g.emplace<VelocityPriorFactor>(k, s.v_WB, NoiseModel::isotropic(3, 1.0));
   }
   if (correlated) {
     // A mutual observation (thesis 4.22) correlates the robots.
     const NavState& a = v.get<NavState>(x1);
     const NavState& b = v.get<NavState>(x2);
-    g.emplace<RelativePoseFactor>(x1, x2, a.R_WB.transpose() * (b.p_WB - a.p_WB),
-                                  a.R_WB.transpose() * b.R_WB,
-                                  NoiseModel::from_sigmas((Eigen::VectorXd(6) << 0.01, 0.01, 0.01, 0.5, 0.5, 0.5).finished()));
+    g.emplace<RelativePoseFactor>(
+        x1, x2, a.R_WB.transpose() * (b.p_WB - a.p_WB), a.R_WB.transpose() * b.R_WB,
+        NoiseModel::from_sigmas(
+            (Eigen::VectorXd(6) << 0.01, 0.01, 0.01, 0.5, 0.5, 0.5).finished()));
   }
   return g;
 }
@@ -50,7 +53,8 @@ void add_observation(FactorGraph& g, Values& v, std::vector<std::pair<FactorPtr,
   const Key l = Key::landmark(1);
   const NavState& a = v.get<NavState>(x1);
   v.insert_or_assign(l, Point3{a.p_WB + Vector3(8, 3, -100)});
-  auto prior = std::make_shared<LandmarkPriorFactor>(l, v.get<Point3>(l).p_W, NoiseModel::isotropic(3, 1e-5));
+  auto prior = std::make_shared<LandmarkPriorFactor>(l, v.get<Point3>(l).p_W,
+                                                     NoiseModel::isotropic(3, 1e-5));
   // Measurement equal to the prediction: the linearisation point stays put.
   std::vector<Eigen::MatrixXd> J;
   ProjectionFactor probe(x1, l, Eigen::Vector2d::Zero(), cam, NoiseModel::isotropic(2, 0.5));

@@ -14,8 +14,8 @@
 namespace cobsp::graph {
 namespace {
 
-using testing::relative_error;
 using geometry::Vector3;
+using testing::relative_error;
 using testing::to_matrix;
 
 SolverOptions tight() {
@@ -42,10 +42,11 @@ Solved solve_case(const std::string& name) {
   auto cmp = io::compare_with_gtsam(s.rc, s.map);
   EXPECT_TRUE(cmp) << cmp.status().to_string();
   if (cmp) s.cmp = std::move(cmp).value();
-  std::printf("%s: %d iterations, cost %.17g (GTSAM %.17g), whitened distance to GTSAM's MAP "
-              "%.2e, max position difference %.2e m\n",
-              s.rc.dir.c_str(), s.summary.iterations, s.cmp.cost, s.cmp.gtsam_cost,
-              s.cmp.whitened_distance, s.cmp.max_position_diff);
+  std::printf(
+      "%s: %d iterations, cost %.17g (GTSAM %.17g), whitened distance to GTSAM's MAP "
+      "%.2e, max position difference %.2e m\n",
+      s.rc.dir.c_str(), s.summary.iterations, s.cmp.cost, s.cmp.gtsam_cost, s.cmp.whitened_distance,
+      s.cmp.max_position_diff);
   return s;
 }
 
@@ -99,8 +100,7 @@ TEST(Reference, SmallCaseMapAndMarginalsMatchGtsam) {
   // At our own MAP the marginal is the same to that tolerance.
   auto at_ours = Marginals::compute(s.rc.graph, s.map);
   ASSERT_TRUE(at_ours);
-  const Eigen::MatrixXd mine =
-      at_ours->joint({Key::nav_state(1, 29), Key::calibration(1, 29)});
+  const Eigen::MatrixXd mine = at_ours->joint({Key::nav_state(1, 29), Key::calibration(1, 29)});
   EXPECT_LT(relative_error(mine, s.cmp.joint_last), 1e-6);
 }
 
@@ -116,8 +116,8 @@ TEST(Reference, TwoRobotCaseMapAndJointMarginalMatchGtsam) {
   EXPECT_LT(marginal_error(s.cmp, "r1.cov_last_pose_6x6_rot_trans_body"), 5e-6);
   // Measured 1.2e-5 (r2 pose), 2.6e-5 and 1.9e-5 (calibrations): see the
   // small case's calibration block.
-  for (const char* name : {"r2.cov_last_pose_6x6_rot_trans_body",
-                           "r1.cov_last_bias_6x6_acc_gyro", "r2.cov_last_bias_6x6_acc_gyro"}) {
+  for (const char* name : {"r2.cov_last_pose_6x6_rot_trans_body", "r1.cov_last_bias_6x6_acc_gyro",
+                           "r2.cov_last_bias_6x6_acc_gyro"}) {
     EXPECT_LT(marginal_error(s.cmp, name), 5e-5) << name;
   }
   // The robots' cross-correlation (what indirect updates travel on).

@@ -4,10 +4,9 @@
 // combined covariance's calibration blocks are swapped accordingly. Scheme:
 // GTSAM's tangent-space integration (theta += Jr^-1 w dt), so the bound is
 // the README's 1e-9 relative for every case.
-#include "imu/preintegrated_imu.hpp"
-
 #include <gtest/gtest.h>
 
+#include "imu/preintegrated_imu.hpp"
 #include "reference_data.hpp"
 
 namespace cobsp::imu {
@@ -36,8 +35,8 @@ Eigen::MatrixXd swap_calibration_blocks(const Eigen::MatrixXd& cov15) {
   return out;
 }
 
-void expect_matches(const PreintegratedImu& pim, const nlohmann::json& ref,
-                    double tol, const std::string& name) {
+void expect_matches(const PreintegratedImu& pim, const nlohmann::json& ref, double tol,
+                    const std::string& name) {
   SCOPED_TRACE(name);
   EXPECT_NEAR(pim.delta_t(), ref["deltaTij"].get<double>(), 1e-12);
   EXPECT_LT(relative_error(pim.theta(), to_matrix(ref["theta"])), tol);
@@ -51,8 +50,7 @@ void expect_matches(const PreintegratedImu& pim, const nlohmann::json& ref,
   EXPECT_LT(relative_error(pim.covariance(), to_matrix(ref["cov9_ImuFactor"])), tol);
   if (ref.contains("cov15_CombinedImuFactor")) {
     EXPECT_LT(relative_error(pim.combined_covariance(),
-                             swap_calibration_blocks(
-                                 to_matrix(ref["cov15_CombinedImuFactor"]))),
+                             swap_calibration_blocks(to_matrix(ref["cov15_CombinedImuFactor"]))),
               tol);
   }
 }
@@ -69,8 +67,7 @@ ImuNoise noise_from(const nlohmann::json& c) {
 }
 
 TEST(Preintegration, MatchesGtsamUnitCases) {
-  const auto cases =
-      testing::load_jsonl(testing::reference_dir() + "/unit_preintegration.jsonl");
+  const auto cases = testing::load_jsonl(testing::reference_dir() + "/unit_preintegration.jsonl");
   ASSERT_EQ(cases.size(), 4u);
   for (const auto& c : cases) {
     const std::string name = c["name"];

@@ -19,8 +19,7 @@ void expect_refused(const Status& s, const std::string& fragment) {
 }
 
 TEST(Validate, GeneratedSamplesOfEverySizeAreValid) {
-  for (SampleSize size :
-       {SampleSize::kEmpty, SampleSize::kTypical, SampleSize::kMaximal}) {
+  for (SampleSize size : {SampleSize::kEmpty, SampleSize::kTypical, SampleSize::kMaximal}) {
     EXPECT_TRUE(validate(testing::make_belief(1, 1, size)));
     EXPECT_TRUE(validate(testing::make_batch(1, 1, size)));
     EXPECT_TRUE(validate(testing::make_plan(1, 1, size)));

@@ -45,8 +45,7 @@ bool ChildProcess::read_some(std::chrono::milliseconds timeout) {
   return true;
 }
 
-bool ChildProcess::wait_for_line(const std::string& line,
-                                 std::chrono::milliseconds timeout) {
+bool ChildProcess::wait_for_line(const std::string& line, std::chrono::milliseconds timeout) {
   const auto deadline = std::chrono::steady_clock::now() + timeout;
   for (;;) {
     for (std::size_t end; (end = output_.find('\n', scanned_)) != std::string::npos;) {

@@ -8,9 +8,9 @@
 namespace cobsp::testing {
 
 inline ::testing::AssertionResult factor_jacobians_match(const graph::Factor& factor,
-                                                        const graph::Values& values,
-                                                        double tolerance = 1e-6,
-                                                        double step = 1e-6) {
+                                                         const graph::Values& values,
+                                                         double tolerance = 1e-6,
+                                                         double step = 1e-6) {
   std::vector<Eigen::MatrixXd> analytic;
   const Eigen::VectorXd e = factor.evaluate_error(values, &analytic);
   if (analytic.size() != factor.keys().size()) {
@@ -30,8 +30,7 @@ inline ::testing::AssertionResult factor_jacobians_match(const graph::Factor& fa
         },
         values.at(key));
     if (auto r = jacobians_match(analytic[k], numerical, tolerance); !r) {
-      return r << "\n(Jacobian w.r.t. " << key.str() << ", residual " << e.transpose()
-               << ")";
+      return r << "\n(Jacobian w.r.t. " << key.str() << ", residual " << e.transpose() << ")";
     }
   }
   return ::testing::AssertionSuccess();

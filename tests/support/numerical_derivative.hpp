@@ -31,8 +31,7 @@ Eigen::MatrixXd numerical_jacobian(const F& f, const X& x, double h = 1e-6) {
 
 // For f : R^n -> R^m on plain vectors.
 template <class F>
-Eigen::MatrixXd numerical_jacobian_vector(const F& f, const Eigen::VectorXd& x,
-                                          double h = 1e-6) {
+Eigen::MatrixXd numerical_jacobian_vector(const F& f, const Eigen::VectorXd& x, double h = 1e-6) {
   const Eigen::VectorXd f0 = f(x);
   Eigen::MatrixXd J(f0.size(), x.size());
   for (Eigen::Index i = 0; i < x.size(); ++i) {
@@ -46,19 +45,20 @@ Eigen::MatrixXd numerical_jacobian_vector(const F& f, const Eigen::VectorXd& x,
 
 // Max |analytic - numerical| relative to max(1, max |numerical|).
 inline ::testing::AssertionResult jacobians_match(const Eigen::MatrixXd& analytic,
-                                                 const Eigen::MatrixXd& numerical,
-                                                 double tolerance = 1e-6) {
+                                                  const Eigen::MatrixXd& numerical,
+                                                  double tolerance = 1e-6) {
   if (analytic.rows() != numerical.rows() || analytic.cols() != numerical.cols()) {
     return ::testing::AssertionFailure()
-           << "size " << analytic.rows() << "x" << analytic.cols()
-           << " vs numerical " << numerical.rows() << "x" << numerical.cols();
+           << "size " << analytic.rows() << "x" << analytic.cols() << " vs numerical "
+           << numerical.rows() << "x" << numerical.cols();
   }
   const double scale = std::max(1.0, numerical.cwiseAbs().maxCoeff());
   const double err = (analytic - numerical).cwiseAbs().maxCoeff() / scale;
   if (err <= tolerance) return ::testing::AssertionSuccess();
   return ::testing::AssertionFailure()
-         << "max relative difference " << err << " > " << tolerance
-         << "\nanalytic:\n" << analytic << "\nnumerical:\n" << numerical;
+         << "max relative difference " << err << " > " << tolerance << "\nanalytic:\n"
+         << analytic << "\nnumerical:\n"
+         << numerical;
 }
 
 }  // namespace cobsp::testing

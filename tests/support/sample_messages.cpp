@@ -9,8 +9,7 @@ namespace {
 
 // A fixed generator per (type, key, seq) keeps samples reproducible
 // across processes and vendors.
-std::mt19937_64 generator(std::uint64_t type_tag, std::uint64_t key,
-                          std::uint64_t seq) {
+std::mt19937_64 generator(std::uint64_t type_tag, std::uint64_t key, std::uint64_t seq) {
   std::seed_seq s{type_tag, key, seq};
   return std::mt19937_64(s);
 }
@@ -43,9 +42,12 @@ Eigen::Quaterniond random_rotation(std::mt19937_64& g) {
 
 std::size_t pick(SampleSize size, std::size_t typical, std::size_t maximal) {
   switch (size) {
-    case SampleSize::kEmpty: return 0;
-    case SampleSize::kTypical: return typical;
-    case SampleSize::kMaximal: return maximal;
+    case SampleSize::kEmpty:
+      return 0;
+    case SampleSize::kTypical:
+      return typical;
+    case SampleSize::kMaximal:
+      return maximal;
   }
   return 0;
 }
@@ -59,8 +61,7 @@ msg::LandmarkObservation random_observation(std::mt19937_64& g) {
 
 }  // namespace
 
-msg::Belief make_belief(std::uint32_t robot, std::uint64_t seq,
-                        SampleSize size) {
+msg::Belief make_belief(std::uint32_t robot, std::uint64_t seq, SampleSize size) {
   auto g = generator(1, robot, seq);
   msg::Belief b;
   b.robot_id = robot;
@@ -85,8 +86,7 @@ msg::Belief make_belief(std::uint32_t robot, std::uint64_t seq,
   return b;
 }
 
-msg::MeasurementBatch make_batch(std::uint32_t robot, std::uint64_t seq,
-                                 SampleSize size) {
+msg::MeasurementBatch make_batch(std::uint32_t robot, std::uint64_t seq, SampleSize size) {
   auto g = generator(2, robot, seq);
   msg::MeasurementBatch m;
   m.robot_id = robot;
@@ -161,8 +161,7 @@ msg::KnownRegion make_known_region(std::uint32_t region, SampleSize size) {
   return make_known_region_of_bytes(region, n * 32);
 }
 
-msg::KnownRegion make_known_region_of_bytes(std::uint32_t region,
-                                            std::size_t bytes) {
+msg::KnownRegion make_known_region_of_bytes(std::uint32_t region, std::size_t bytes) {
   auto g = generator(5, region, bytes);
   msg::KnownRegion r;
   r.region_id = region;
@@ -177,8 +176,7 @@ msg::KnownRegion make_known_region_of_bytes(std::uint32_t region,
   return r;
 }
 
-msg::ImuSamples make_imu_samples(std::uint32_t robot, std::uint64_t seq,
-                                 SampleSize size) {
+msg::ImuSamples make_imu_samples(std::uint32_t robot, std::uint64_t seq, SampleSize size) {
   auto g = generator(6, robot, seq);
   msg::ImuSamples s;
   s.robot_id = robot;
@@ -195,8 +193,7 @@ msg::ImuSamples make_imu_samples(std::uint32_t robot, std::uint64_t seq,
   return s;
 }
 
-msg::CameraFrame make_camera_frame(std::uint32_t robot, std::uint64_t seq,
-                                   SampleSize size) {
+msg::CameraFrame make_camera_frame(std::uint32_t robot, std::uint64_t seq, SampleSize size) {
   auto g = generator(7, robot, seq);
   msg::CameraFrame f;
   f.robot_id = robot;
@@ -212,8 +209,7 @@ msg::Belief make_sample(std::uint32_t key, std::uint64_t seq, SampleSize size) {
   return make_belief(key, seq, size);
 }
 template <>
-msg::MeasurementBatch make_sample(std::uint32_t key, std::uint64_t seq,
-                                  SampleSize size) {
+msg::MeasurementBatch make_sample(std::uint32_t key, std::uint64_t seq, SampleSize size) {
   return make_batch(key, seq, size);
 }
 template <>
@@ -229,13 +225,11 @@ msg::KnownRegion make_sample(std::uint32_t key, std::uint64_t, SampleSize size) 
   return make_known_region(key, size);
 }
 template <>
-msg::ImuSamples make_sample(std::uint32_t key, std::uint64_t seq,
-                            SampleSize size) {
+msg::ImuSamples make_sample(std::uint32_t key, std::uint64_t seq, SampleSize size) {
   return make_imu_samples(key, seq, size);
 }
 template <>
-msg::CameraFrame make_sample(std::uint32_t key, std::uint64_t seq,
-                             SampleSize size) {
+msg::CameraFrame make_sample(std::uint32_t key, std::uint64_t seq, SampleSize size) {
   return make_camera_frame(key, seq, size);
 }
 

@@ -13,18 +13,14 @@ namespace cobsp::testing {
 enum class SampleSize : std::uint8_t { kEmpty, kTypical, kMaximal };
 
 msg::Belief make_belief(std::uint32_t robot, std::uint64_t seq, SampleSize size);
-msg::MeasurementBatch make_batch(std::uint32_t robot, std::uint64_t seq,
-                                 SampleSize size);
+msg::MeasurementBatch make_batch(std::uint32_t robot, std::uint64_t seq, SampleSize size);
 msg::Plan make_plan(std::uint32_t robot, std::uint64_t seq, SampleSize size);
 msg::TeamMember make_team_member(std::uint32_t robot, SampleSize size);
 msg::KnownRegion make_known_region(std::uint32_t region, SampleSize size);
 // A known region of about `bytes` on the wire (32 bytes a landmark).
-msg::KnownRegion make_known_region_of_bytes(std::uint32_t region,
-                                            std::size_t bytes);
-msg::ImuSamples make_imu_samples(std::uint32_t robot, std::uint64_t seq,
-                                 SampleSize size);
-msg::CameraFrame make_camera_frame(std::uint32_t robot, std::uint64_t seq,
-                                   SampleSize size);
+msg::KnownRegion make_known_region_of_bytes(std::uint32_t region, std::size_t bytes);
+msg::ImuSamples make_imu_samples(std::uint32_t robot, std::uint64_t seq, SampleSize size);
+msg::CameraFrame make_camera_frame(std::uint32_t robot, std::uint64_t seq, SampleSize size);
 
 // The one of the above for T; `key` is the robot (or region) id.
 template <class T>

@@ -25,8 +25,8 @@ inline transport::ParticipantOptions local_options(transport::Backend backend,
   return o;
 }
 
-inline constexpr transport::Backend kBackends[] = {
-    transport::Backend::kFastDds, transport::Backend::kCycloneDds};
+inline constexpr transport::Backend kBackends[] = {transport::Backend::kFastDds,
+                                                   transport::Backend::kCycloneDds};
 
 }  // namespace cobsp::testing
 

@@ -27,11 +27,19 @@ std::string name(const ::testing::TestParamInfo<Pair>& info) {
 
 class CrossProcess : public ::testing::TestWithParam<Pair> {
  protected:
-  std::vector<std::string> peer(const std::string& role, const std::string& mode,
-                                Backend backend, const std::string& prefix) {
-    return {COBSP_TRANSPORT_PEER, "--role", role, "--mode", mode,
-            "--backend", std::string(to_string(backend)), "--domain", "23",
-            "--prefix", prefix};
+  std::vector<std::string> peer(const std::string& role, const std::string& mode, Backend backend,
+                                const std::string& prefix) {
+    return {COBSP_TRANSPORT_PEER,
+            "--role",
+            role,
+            "--mode",
+            mode,
+            "--backend",
+            std::string(to_string(backend)),
+            "--domain",
+            "23",
+            "--prefix",
+            prefix};
   }
   std::string prefix(const std::string& what) {
     return "cobsp_xproc_" + std::to_string(getpid()) + "_" + what + "_" +
@@ -48,8 +56,7 @@ TEST_P(CrossProcess, EveryMessageTypeArrivesEqual) {
   const auto code = reader.wait_exit(90s);
   ASSERT_TRUE(code.has_value()) << "reader did not finish";
   EXPECT_EQ(*code, 0) << reader.output();
-  EXPECT_NE(reader.output().find("OK KnownRegion: 4 of 4"), std::string::npos)
-      << reader.output();
+  EXPECT_NE(reader.output().find("OK KnownRegion: 4 of 4"), std::string::npos) << reader.output();
 }
 
 TEST_P(CrossProcess, LateJoinerReceivesTheDurableHistory) {
@@ -62,13 +69,12 @@ TEST_P(CrossProcess, LateJoinerReceivesTheDurableHistory) {
   EXPECT_EQ(*code, 0) << reader.output();
 }
 
-INSTANTIATE_TEST_SUITE_P(
-    BackendPairs, CrossProcess,
-    ::testing::Values(Pair{Backend::kFastDds, Backend::kFastDds},
-                      Pair{Backend::kFastDds, Backend::kCycloneDds},
-                      Pair{Backend::kCycloneDds, Backend::kFastDds},
-                      Pair{Backend::kCycloneDds, Backend::kCycloneDds}),
-    name);
+INSTANTIATE_TEST_SUITE_P(BackendPairs, CrossProcess,
+                         ::testing::Values(Pair{Backend::kFastDds, Backend::kFastDds},
+                                           Pair{Backend::kFastDds, Backend::kCycloneDds},
+                                           Pair{Backend::kCycloneDds, Backend::kFastDds},
+                                           Pair{Backend::kCycloneDds, Backend::kCycloneDds}),
+                         name);
 
 }  // namespace
 }  // namespace cobsp::transport

@@ -34,14 +34,12 @@ class HostileWriter {
  public:
   explicit HostileWriter(const std::string& topic) {
     fastdds::configure_library_once();
-    auto qos = fastdds::participant_qos(
-        testing::local_options(Backend::kFastDds, kDomain));
-    participant_ = dds::DomainParticipantFactory::get_instance()
-                       ->create_participant(kDomain, qos.value());
+    auto qos = fastdds::participant_qos(testing::local_options(Backend::kFastDds, kDomain));
+    participant_ =
+        dds::DomainParticipantFactory::get_instance()->create_participant(kDomain, qos.value());
     dds::TypeSupport type(new idl::BeliefPubSubType());
     (void)type.register_type(participant_);
-    topic_ = participant_->create_topic(topic, type.get_type_name(),
-                                        dds::TOPIC_QOS_DEFAULT);
+    topic_ = participant_->create_topic(topic, type.get_type_name(), dds::TOPIC_QOS_DEFAULT);
     publisher_ = participant_->create_publisher(dds::PUBLISHER_QOS_DEFAULT);
     dds::DataWriterQos wqos = dds::DATAWRITER_QOS_DEFAULT;
     fastdds::apply_qos(qos_settings(QosProfile::kBeliefState), wqos);
@@ -49,8 +47,7 @@ class HostileWriter {
   }
   ~HostileWriter() {
     (void)participant_->delete_contained_entities();
-    (void)dds::DomainParticipantFactory::get_instance()->delete_participant(
-        participant_);
+    (void)dds::DomainParticipantFactory::get_instance()->delete_participant(participant_);
   }
   bool ready() const { return writer_ != nullptr; }
   bool matched(std::chrono::milliseconds timeout) {
@@ -82,10 +79,8 @@ class MalformedInput : public ::testing::TestWithParam<Backend> {};
 TEST_P(MalformedInput, IsRefusedCountedAndGoodSamplesKeepFlowing) {
   auto p = Participant::create(testing::local_options(GetParam(), kDomain));
   ASSERT_TRUE(p) << p.status().to_string();
-  const std::string topic = testing::unique_topic(
-      "hostile_" + std::string(to_string(GetParam())));
-  auto sub = p.value()->create_subscriber<msg::Belief>(topic,
-                                                       QosProfile::kBeliefState);
+  const std::string topic = testing::unique_topic("hostile_" + std::string(to_string(GetParam())));
+  auto sub = p.value()->create_subscriber<msg::Belief>(topic, QosProfile::kBeliefState);
   ASSERT_TRUE(sub) << sub.status().to_string();
   HostileWriter hostile(topic);
   ASSERT_TRUE(hostile.ready());
@@ -97,8 +92,8 @@ TEST_P(MalformedInput, IsRefusedCountedAndGoodSamplesKeepFlowing) {
   const auto send = [&](idl::Belief sample, bool reaches_us = true) {
     const std::uint64_t before = sub->stats().received;
     hostile.write(sample);
-    const bool handled = detail::wait_until(
-        [&] { return sub->stats().received > before; }, reaches_us ? 10s : 1s);
+    const bool handled =
+        detail::wait_until([&] { return sub->stats().received > before; }, reaches_us ? 10s : 1s);
     EXPECT_EQ(handled, reaches_us) << "seq " << sample.seq();
   };
 
@@ -109,23 +104,20 @@ TEST_P(MalformedInput, IsRefusedCountedAndGoodSamplesKeepFlowing) {
   idl::Belief short_cov = wire_belief(2);
   short_cov.covariance().pop_back();
   send(short_cov);
-  EXPECT_NE(sub->stats().last_error.find(
-                "Belief.covariance has 224 elements, expected 225"),
+  EXPECT_NE(sub->stats().last_error.find("Belief.covariance has 224 elements, expected 225"),
             std::string::npos)
       << sub->stats().last_error;
 
   idl::Belief nan_cov = wire_belief(3);
   nan_cov.covariance()[16] = std::numeric_limits<double>::quiet_NaN();
   send(nan_cov);
-  EXPECT_NE(sub->stats().last_error.find("covariance(1,1) is not finite"),
-            std::string::npos)
+  EXPECT_NE(sub->stats().last_error.find("covariance(1,1) is not finite"), std::string::npos)
       << sub->stats().last_error;
 
   idl::Belief asymmetric = wire_belief(4);
   asymmetric.covariance()[1] += 1.0;
   send(asymmetric);
-  EXPECT_NE(sub->stats().last_error.find("covariance is not symmetric"),
-            std::string::npos)
+  EXPECT_NE(sub->stats().last_error.find("covariance is not symmetric"), std::string::npos)
       << sub->stats().last_error;
 
   // Cyclone's deserializer drops an out-of-range enum itself, before the
@@ -135,14 +127,12 @@ TEST_P(MalformedInput, IsRefusedCountedAndGoodSamplesKeepFlowing) {
   const bool enum_reaches_us = GetParam() == Backend::kFastDds;
   send(bad_enum, enum_reaches_us);
   if (enum_reaches_us) {
-    EXPECT_NE(sub->stats().last_error.find("Belief.health has unknown value 7"),
-              std::string::npos)
+    EXPECT_NE(sub->stats().last_error.find("Belief.health has unknown value 7"), std::string::npos)
         << sub->stats().last_error;
   }
 
   send(wire_belief(1));  // a replay of an accepted sample
-  EXPECT_NE(sub->stats().last_error.find("(replay)"), std::string::npos)
-      << sub->stats().last_error;
+  EXPECT_NE(sub->stats().last_error.find("(replay)"), std::string::npos) << sub->stats().last_error;
 
   send(wire_belief(6));
   ASSERT_TRUE(sub->wait_for_samples(1, 5s));
@@ -157,11 +147,8 @@ TEST_P(MalformedInput, IsRefusedCountedAndGoodSamplesKeepFlowing) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Backends, MalformedInput,
-                         ::testing::Values(Backend::kFastDds,
-                                           Backend::kCycloneDds),
-                         [](const auto& info) {
-                           return std::string(to_string(info.param));
-                         });
+                         ::testing::Values(Backend::kFastDds, Backend::kCycloneDds),
+                         [](const auto& info) { return std::string(to_string(info.param)); });
 
 }  // namespace
 }  // namespace cobsp::transport

@@ -23,9 +23,8 @@ template <class T>
 class RoundTrip : public ::testing::Test {};
 
 using MessageTypes =
-    ::testing::Types<msg::Belief, msg::MeasurementBatch, msg::Plan,
-                     msg::TeamMember, msg::KnownRegion, msg::ImuSamples,
-                     msg::CameraFrame>;
+    ::testing::Types<msg::Belief, msg::MeasurementBatch, msg::Plan, msg::TeamMember,
+                     msg::KnownRegion, msg::ImuSamples, msg::CameraFrame>;
 TYPED_TEST_SUITE(RoundTrip, MessageTypes);
 
 std::uint32_t key_of_sample(const auto& m) {
@@ -40,30 +39,24 @@ TYPED_TEST(RoundTrip, EveryBackendPairDeliversEqualSamples) {
   using T = TypeParam;
   // One key per size: the belief, plan and configuration profiles keep
   // only the last sample of each key.
-  const std::vector<T> sent = {
-      testing::make_sample<T>(1, 1, SampleSize::kEmpty),
-      testing::make_sample<T>(2, 1, SampleSize::kTypical),
-      testing::make_sample<T>(3, 1, SampleSize::kMaximal)};
+  const std::vector<T> sent = {testing::make_sample<T>(1, 1, SampleSize::kEmpty),
+                               testing::make_sample<T>(2, 1, SampleSize::kTypical),
+                               testing::make_sample<T>(3, 1, SampleSize::kMaximal)};
   for (Backend writer_backend : testing::kBackends) {
     for (Backend reader_backend : testing::kBackends) {
       SCOPED_TRACE(std::string(to_string(writer_backend)) + " -> " +
                    std::string(to_string(reader_backend)));
-      auto writer_side =
-          Participant::create(testing::local_options(writer_backend, kDomain));
+      auto writer_side = Participant::create(testing::local_options(writer_backend, kDomain));
       ASSERT_TRUE(writer_side) << writer_side.status().to_string();
-      auto reader_side =
-          Participant::create(testing::local_options(reader_backend, kDomain));
+      auto reader_side = Participant::create(testing::local_options(reader_backend, kDomain));
       ASSERT_TRUE(reader_side) << reader_side.status().to_string();
 
       const std::string topic = testing::unique_topic(
-          std::string(Topic<T>::kName) + "/" +
-          std::string(to_string(writer_backend)) + "_to_" +
+          std::string(Topic<T>::kName) + "/" + std::string(to_string(writer_backend)) + "_to_" +
           std::string(to_string(reader_backend)));
-      auto sub = reader_side.value()->template create_subscriber<T>(
-          topic, Topic<T>::kProfile);
+      auto sub = reader_side.value()->template create_subscriber<T>(topic, Topic<T>::kProfile);
       ASSERT_TRUE(sub) << sub.status().to_string();
-      auto pub = writer_side.value()->template create_publisher<T>(
-          topic, Topic<T>::kProfile);
+      auto pub = writer_side.value()->template create_publisher<T>(topic, Topic<T>::kProfile);
       ASSERT_TRUE(pub) << pub.status().to_string();
       ASSERT_TRUE(pub->wait_for_subscribers(1, kMatchTimeout));
       ASSERT_TRUE(sub->wait_for_publishers(1, kMatchTimeout));
@@ -76,9 +69,8 @@ TYPED_TEST(RoundTrip, EveryBackendPairDeliversEqualSamples) {
           << "received " << sub->stats().delivered << " of " << sent.size();
       std::vector<T> got = sub->take();
       ASSERT_EQ(got.size(), sent.size());
-      std::sort(got.begin(), got.end(), [](const T& a, const T& b) {
-        return key_of_sample(a) < key_of_sample(b);
-      });
+      std::sort(got.begin(), got.end(),
+                [](const T& a, const T& b) { return key_of_sample(a) < key_of_sample(b); });
       for (std::size_t i = 0; i < sent.size(); ++i) {
         EXPECT_TRUE(got[i] == sent[i]) << "sample " << i << " differs";
       }
@@ -95,10 +87,8 @@ TEST(Publisher, RefusesAnInvalidMessageWithoutSending) {
     auto p = Participant::create(testing::local_options(backend, kDomain));
     ASSERT_TRUE(p) << p.status().to_string();
     const std::string topic = testing::unique_topic("refuse");
-    auto sub = p.value()->create_subscriber<msg::Belief>(
-        topic, QosProfile::kBeliefState);
-    auto pub = p.value()->create_publisher<msg::Belief>(
-        topic, QosProfile::kBeliefState);
+    auto sub = p.value()->create_subscriber<msg::Belief>(topic, QosProfile::kBeliefState);
+    auto pub = p.value()->create_publisher<msg::Belief>(topic, QosProfile::kBeliefState);
     ASSERT_TRUE(sub && pub);
     ASSERT_TRUE(pub->wait_for_subscribers(1, kMatchTimeout));
 
@@ -106,8 +96,7 @@ TEST(Publisher, RefusesAnInvalidMessageWithoutSending) {
     bad.covariance(3, 4) += 1.0;  // no longer symmetric
     const Status s = pub->write(bad);
     EXPECT_EQ(s.code(), StatusCode::kInvalidArgument);
-    EXPECT_NE(s.message().find("Belief(robot 1).covariance is not symmetric"),
-              std::string::npos)
+    EXPECT_NE(s.message().find("Belief(robot 1).covariance is not symmetric"), std::string::npos)
         << s.message();
 
     msg::Belief good = testing::make_belief(1, 2, SampleSize::kTypical);
@@ -128,20 +117,17 @@ TEST(Subscriber, CallbackMayPublishInTheSameProcess) {
     ASSERT_TRUE(p) << p.status().to_string();
     const std::string in_topic = testing::unique_topic("relay_in");
     const std::string out_topic = testing::unique_topic("relay_out");
-    auto relay_pub = p.value()->create_publisher<msg::Plan>(
-        out_topic, QosProfile::kPlanCommand);
+    auto relay_pub = p.value()->create_publisher<msg::Plan>(out_topic, QosProfile::kPlanCommand);
     ASSERT_TRUE(relay_pub);
-    auto out_sub = p.value()->create_subscriber<msg::Plan>(
-        out_topic, QosProfile::kPlanCommand);
+    auto out_sub = p.value()->create_subscriber<msg::Plan>(out_topic, QosProfile::kPlanCommand);
     ASSERT_TRUE(out_sub);
-    auto relay = p.value()->create_subscriber<msg::Plan>(
-        in_topic, QosProfile::kPlanCommand, [&](const msg::Plan& plan) {
-          msg::Plan copy = plan;
-          copy.robot_id += 100;
-          (void)relay_pub->write(copy);
-        });
-    auto in_pub = p.value()->create_publisher<msg::Plan>(
-        in_topic, QosProfile::kPlanCommand);
+    auto relay = p.value()->create_subscriber<msg::Plan>(in_topic, QosProfile::kPlanCommand,
+                                                         [&](const msg::Plan& plan) {
+                                                           msg::Plan copy = plan;
+                                                           copy.robot_id += 100;
+                                                           (void)relay_pub->write(copy);
+                                                         });
+    auto in_pub = p.value()->create_publisher<msg::Plan>(in_topic, QosProfile::kPlanCommand);
     ASSERT_TRUE(relay && in_pub);
     ASSERT_TRUE(in_pub->wait_for_subscribers(1, kMatchTimeout));
     ASSERT_TRUE(relay_pub->wait_for_subscribers(1, kMatchTimeout));
@@ -166,8 +152,7 @@ TEST(ParticipantOptions, BadOptionsAreRefusedWithAReason) {
   o.network.peers = {"not-an-address"};
   p = Participant::create(o);
   ASSERT_FALSE(p);
-  EXPECT_NE(p.status().message().find("'not-an-address' is not an IPv4"),
-            std::string::npos);
+  EXPECT_NE(p.status().message().find("'not-an-address' is not an IPv4"), std::string::npos);
 
   EXPECT_FALSE(parse_backend("opendds"));
   EXPECT_EQ(parse_backend("cyclonedds").value(), Backend::kCycloneDds);
@@ -190,8 +175,7 @@ TEST(VendorProfile, LocalhostProfilesInteroperate) {
   };
   auto fast = Participant::create(options(Backend::kFastDds, "fastdds-localhost.xml"));
   ASSERT_TRUE(fast) << fast.status().to_string();
-  auto cyclone =
-      Participant::create(options(Backend::kCycloneDds, "cyclonedds-localhost.xml"));
+  auto cyclone = Participant::create(options(Backend::kCycloneDds, "cyclonedds-localhost.xml"));
   ASSERT_TRUE(cyclone) << cyclone.status().to_string();
   const std::string topic = testing::unique_topic("vendor_profile");
   auto sub = cyclone.value()->create_subscriber<msg::Plan>(topic, QosProfile::kPlanCommand);

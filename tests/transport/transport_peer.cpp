@@ -56,8 +56,7 @@ std::vector<T> expected_exchange() {
                       testing::make_sample<T>(2, 1, SampleSize::kTypical),
                       testing::make_sample<T>(3, 1, SampleSize::kMaximal)};
   if constexpr (std::is_same_v<T, msg::KnownRegion>) {
-    v.push_back(testing::make_known_region_of_bytes(kLargeRegionKey,
-                                                    kLargeRegionBytes));
+    v.push_back(testing::make_known_region_of_bytes(kLargeRegionKey, kLargeRegionBytes));
   }
   return v;
 }
@@ -115,19 +114,16 @@ bool read_exchange(Participant& p, const Args& a) {
     auto it = got.find(sample_key(e));
     if (it == got.end()) {
       std::fprintf(stderr, "%s: key %u not received\n",
-                   std::string(message_name(kMessageIndex<T>)).c_str(),
-                   sample_key(e));
+                   std::string(message_name(kMessageIndex<T>)).c_str(), sample_key(e));
       ok = false;
     } else if (!(it->second == e)) {
       std::fprintf(stderr, "%s: key %u differs from what was sent\n",
-                   std::string(message_name(kMessageIndex<T>)).c_str(),
-                   sample_key(e));
+                   std::string(message_name(kMessageIndex<T>)).c_str(), sample_key(e));
       ok = false;
     }
   }
   std::printf("%s %s: %zu of %zu samples equal\n", ok ? "OK" : "FAIL",
-              std::string(message_name(kMessageIndex<T>)).c_str(), got.size(),
-              expected.size());
+              std::string(message_name(kMessageIndex<T>)).c_str(), got.size(), expected.size());
   return ok;
 }
 
@@ -137,10 +133,10 @@ constexpr std::uint64_t kDurableBatches = 5;
 constexpr std::uint32_t kDurableRobots = 3;
 
 int run_durable_writer(Participant& p, const Args& a) {
-  auto batches = p.create_publisher<msg::MeasurementBatch>(
-      topic_name<msg::MeasurementBatch>(a), QosProfile::kMeasurementLog);
-  auto beliefs = p.create_publisher<msg::Belief>(topic_name<msg::Belief>(a),
-                                                 QosProfile::kBeliefState);
+  auto batches = p.create_publisher<msg::MeasurementBatch>(topic_name<msg::MeasurementBatch>(a),
+                                                           QosProfile::kMeasurementLog);
+  auto beliefs =
+      p.create_publisher<msg::Belief>(topic_name<msg::Belief>(a), QosProfile::kBeliefState);
   if (!batches || !beliefs) return usage("cannot create publishers");
   for (std::uint64_t s = 1; s <= kDurableBatches; ++s) {
     if (!batches->write(testing::make_batch(1, s, SampleSize::kTypical))) return 1;
@@ -160,10 +156,10 @@ int run_durable_writer(Participant& p, const Args& a) {
 }
 
 int run_durable_reader(Participant& p, const Args& a) {
-  auto batches = p.create_subscriber<msg::MeasurementBatch>(
-      topic_name<msg::MeasurementBatch>(a), QosProfile::kMeasurementLog);
-  auto beliefs = p.create_subscriber<msg::Belief>(topic_name<msg::Belief>(a),
-                                                  QosProfile::kBeliefState);
+  auto batches = p.create_subscriber<msg::MeasurementBatch>(topic_name<msg::MeasurementBatch>(a),
+                                                            QosProfile::kMeasurementLog);
+  auto beliefs =
+      p.create_subscriber<msg::Belief>(topic_name<msg::Belief>(a), QosProfile::kBeliefState);
   if (!batches || !beliefs) return usage("cannot create subscribers");
   std::vector<msg::MeasurementBatch> got_batches;
   std::vector<msg::Belief> got_beliefs;
@@ -172,8 +168,7 @@ int run_durable_reader(Participant& p, const Args& a) {
     for (auto& b : beliefs->take()) got_beliefs.push_back(std::move(b));
   };
   const auto deadline = Clock::now() + kTimeout;
-  while ((got_batches.size() < kDurableBatches ||
-          got_beliefs.size() < kDurableRobots) &&
+  while ((got_batches.size() < kDurableBatches || got_beliefs.size() < kDurableRobots) &&
          Clock::now() < deadline) {
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
     collect();
@@ -181,8 +176,7 @@ int run_durable_reader(Participant& p, const Args& a) {
   // Anything beyond the promise would arrive now.
   std::this_thread::sleep_for(std::chrono::seconds(1));
   collect();
-  bool ok = got_batches.size() == kDurableBatches &&
-            got_beliefs.size() == kDurableRobots;
+  bool ok = got_batches.size() == kDurableBatches && got_beliefs.size() == kDurableRobots;
   for (std::size_t i = 0; ok && i < got_batches.size(); ++i) {
     ok = got_batches[i] == testing::make_batch(1, i + 1, SampleSize::kTypical);
   }
@@ -192,11 +186,11 @@ int run_durable_reader(Participant& p, const Args& a) {
     robots.insert(b.robot_id);
   }
   ok = ok && robots.size() == kDurableRobots;
-  std::printf("%s durable: %zu of %llu batches in order, %zu beliefs (want %u, "
-              "each the last of its robot)\n",
-              ok ? "OK" : "FAIL", got_batches.size(),
-              static_cast<unsigned long long>(kDurableBatches),
-              got_beliefs.size(), kDurableRobots);
+  std::printf(
+      "%s durable: %zu of %llu batches in order, %zu beliefs (want %u, "
+      "each the last of its robot)\n",
+      ok ? "OK" : "FAIL", got_batches.size(), static_cast<unsigned long long>(kDurableBatches),
+      got_beliefs.size(), kDurableRobots);
   return ok ? 0 : 1;
 }
 
@@ -242,7 +236,8 @@ int run(int argc, char** argv) {
     if (a.role == "writer") {
       [&]<std::size_t... I>(std::index_sequence<I...>) {
         ((ok = ok && write_exchange<std::variant_alternative_t<I, AnyMessage>>(p, a)), ...);
-      }(std::make_index_sequence<kMessageTypeCount>());
+      }
+      (std::make_index_sequence<kMessageTypeCount>());
       if (!ok) return 1;
       std::printf("WRITTEN\n");
       std::fflush(stdout);
@@ -259,11 +254,13 @@ int run(int argc, char** argv) {
         std::vector<std::thread> readers;
         std::vector<int> results(sizeof...(I), 0);
         (readers.emplace_back([&, idx = I] {
-           results[idx] = read_exchange<std::variant_alternative_t<I, AnyMessage>>(p, a);
-         }), ...);
+          results[idx] = read_exchange<std::variant_alternative_t<I, AnyMessage>>(p, a);
+        }),
+         ...);
         for (auto& t : readers) t.join();
         for (int r : results) ok = ok && r != 0;
-      }(std::make_index_sequence<kMessageTypeCount>());
+      }
+      (std::make_index_sequence<kMessageTypeCount>());
       return ok ? 0 : 1;
     }
   }

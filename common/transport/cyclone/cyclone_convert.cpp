@@ -27,15 +27,12 @@ void borrow(Seq& seq, Elem* data, std::size_t length) {
 
 // dds_write only reads the sample; the const_cast lends it the matrix.
 template <class Derived>
-void borrow_matrix(dds_sequence_double& seq,
-                   const Eigen::DenseBase<Derived>& m) {
-  borrow(seq, const_cast<double*>(m.derived().data()),
-         static_cast<std::size_t>(m.size()));
+void borrow_matrix(dds_sequence_double& seq, const Eigen::DenseBase<Derived>& m) {
+  borrow(seq, const_cast<double*>(m.derived().data()), static_cast<std::size_t>(m.size()));
 }
 
 template <class Derived>
-Status matrix_in(const dds_sequence_double& seq, Eigen::DenseBase<Derived>& m,
-                 const char* what) {
+Status matrix_in(const dds_sequence_double& seq, Eigen::DenseBase<Derived>& m, const char* what) {
   return copy_in_exact(seq._buffer, seq._length, m, what);
 }
 
@@ -51,8 +48,7 @@ std::string name_in(const char (&in)[N]) {
   return std::string(in, strnlen(in, N));
 }
 
-void observation_out(const msg::LandmarkObservation& in,
-                     cobsp_idl_LandmarkObservation& out) {
+void observation_out(const msg::LandmarkObservation& in, cobsp_idl_LandmarkObservation& out) {
   out.landmark_id = in.landmark_id;
   out.u = in.uv.x();
   out.v = in.uv.y();
@@ -102,8 +98,7 @@ Result<msg::Belief> from_idl(const cobsp_idl_Belief& in) {
   out.q_WB = quaternion_in(in.q_WB);
   copy_in(in.gyro_drift, out.gyro_drift);
   copy_in(in.accel_bias, out.accel_bias);
-  if (Status s = matrix_in(in.covariance, out.covariance, "Belief.covariance");
-      !s) {
+  if (Status s = matrix_in(in.covariance, out.covariance, "Belief.covariance"); !s) {
     return s;
   }
   out.cross.resize(in.cross._length);
@@ -111,21 +106,18 @@ Result<msg::Belief> from_idl(const cobsp_idl_Belief& in) {
     const cobsp_idl_CrossCovariance& c = in.cross._buffer[i];
     out.cross[i].other_robot_id = c.other_robot_id;
     out.cross[i].other_keyframe = c.other_keyframe;
-    if (Status s = matrix_in(c.block, out.cross[i].block, "Belief.cross.block");
-        !s) {
+    if (Status s = matrix_in(c.block, out.cross[i].block, "Belief.cross.block"); !s) {
       return s.with_context("Belief.cross[" + std::to_string(i) + "]");
     }
   }
-  auto health = convert::enum_in<msg::EstimatorHealth>(
-      static_cast<std::uint32_t>(in.health), msg::kEstimatorHealthCount,
-      "Belief.health");
+  auto health = convert::enum_in<msg::EstimatorHealth>(static_cast<std::uint32_t>(in.health),
+                                                       msg::kEstimatorHealthCount, "Belief.health");
   if (!health) return health.status();
   out.health = *health;
   return out;
 }
 
-void to_idl(const msg::MeasurementBatch& in, cobsp_idl_MeasurementBatch& out,
-            Scratch& scratch) {
+void to_idl(const msg::MeasurementBatch& in, cobsp_idl_MeasurementBatch& out, Scratch& scratch) {
   out.robot_id = in.robot_id;
   out.seq = in.seq;
   out.keyframe = in.keyframe;
@@ -144,8 +136,7 @@ void to_idl(const msg::MeasurementBatch& in, cobsp_idl_MeasurementBatch& out,
   for (std::size_t i = 0; i < in.observations.size(); ++i) {
     observation_out(in.observations[i], scratch.observations[i]);
   }
-  borrow(out.observations, scratch.observations.data(),
-         scratch.observations.size());
+  borrow(out.observations, scratch.observations.data(), scratch.observations.size());
   scratch.relative_poses.resize(in.relative_poses.size());
   for (std::size_t i = 0; i < in.relative_poses.size(); ++i) {
     const msg::RelativePose& r = in.relative_poses[i];
@@ -156,8 +147,7 @@ void to_idl(const msg::MeasurementBatch& in, cobsp_idl_MeasurementBatch& out,
     quaternion_out(r.q_AB, o.q_AB);
     borrow_matrix(o.covariance, r.covariance);
   }
-  borrow(out.relative_poses, scratch.relative_poses.data(),
-         scratch.relative_poses.size());
+  borrow(out.relative_poses, scratch.relative_poses.data(), scratch.relative_poses.size());
 }
 
 Result<msg::MeasurementBatch> from_idl(const cobsp_idl_MeasurementBatch& in) {
@@ -172,15 +162,14 @@ Result<msg::MeasurementBatch> from_idl(const cobsp_idl_MeasurementBatch& in) {
   out.imu.delta_q = quaternion_in(imu.delta_q);
   copy_in(imu.delta_p, out.imu.delta_p);
   copy_in(imu.delta_v, out.imu.delta_v);
-  if (Status s = matrix_in(imu.covariance, out.imu.covariance,
-                           "MeasurementBatch.imu.covariance");
+  if (Status s = matrix_in(imu.covariance, out.imu.covariance, "MeasurementBatch.imu.covariance");
       !s) {
     return s;
   }
   copy_in(imu.lin_gyro_drift, out.imu.lin_gyro_drift);
   copy_in(imu.lin_accel_bias, out.imu.lin_accel_bias);
-  if (Status s = matrix_in(imu.bias_jacobian, out.imu.bias_jacobian,
-                           "MeasurementBatch.imu.bias_jacobian");
+  if (Status s =
+          matrix_in(imu.bias_jacobian, out.imu.bias_jacobian, "MeasurementBatch.imu.bias_jacobian");
       !s) {
     return s;
   }
@@ -193,8 +182,8 @@ Result<msg::MeasurementBatch> from_idl(const cobsp_idl_MeasurementBatch& in) {
     o.other_keyframe = r.other_keyframe;
     copy_in(r.p_AB, o.p_AB);
     o.q_AB = quaternion_in(r.q_AB);
-    if (Status s = matrix_in(r.covariance, o.covariance,
-                             "MeasurementBatch.relative_poses.covariance");
+    if (Status s =
+            matrix_in(r.covariance, o.covariance, "MeasurementBatch.relative_poses.covariance");
         !s) {
       return s;
     }
@@ -226,13 +215,12 @@ Result<msg::Plan> from_idl(const cobsp_idl_Plan& in) {
   out.seq = in.seq;
   out.stamp = in.stamp;
   out.based_on_keyframe = in.based_on_keyframe;
-  auto method = convert::enum_in<msg::PlanMethod>(
-      static_cast<std::uint32_t>(in.method), msg::kPlanMethodCount,
-      "Plan.method");
+  auto method = convert::enum_in<msg::PlanMethod>(static_cast<std::uint32_t>(in.method),
+                                                  msg::kPlanMethodCount, "Plan.method");
   if (!method) return method.status();
   out.method = *method;
-  auto role = convert::enum_in<msg::RobotRole>(
-      static_cast<std::uint32_t>(in.role), msg::kRobotRoleCount, "Plan.role");
+  auto role = convert::enum_in<msg::RobotRole>(static_cast<std::uint32_t>(in.role),
+                                               msg::kRobotRoleCount, "Plan.role");
   if (!role) return role.status();
   out.role = *role;
   out.waypoints.resize(in.waypoints._length);
@@ -274,9 +262,8 @@ Result<msg::TeamMember> from_idl(const cobsp_idl_TeamMember& in) {
   msg::TeamMember out;
   out.robot_id = in.robot_id;
   out.name = name_in(in.name);
-  auto role = convert::enum_in<msg::RobotRole>(
-      static_cast<std::uint32_t>(in.role), msg::kRobotRoleCount,
-      "TeamMember.role");
+  auto role = convert::enum_in<msg::RobotRole>(static_cast<std::uint32_t>(in.role),
+                                               msg::kRobotRoleCount, "TeamMember.role");
   if (!role) return role.status();
   out.role = *role;
   copy_in(in.goal_W, out.goal_W);
@@ -300,8 +287,7 @@ Result<msg::TeamMember> from_idl(const cobsp_idl_TeamMember& in) {
   return out;
 }
 
-void to_idl(const msg::KnownRegion& in, cobsp_idl_KnownRegion& out,
-            Scratch& scratch) {
+void to_idl(const msg::KnownRegion& in, cobsp_idl_KnownRegion& out, Scratch& scratch) {
   out.region_id = in.region_id;
   name_out(in.name, out.name);
   out.prior_sigma = in.prior_sigma;
@@ -326,8 +312,7 @@ Result<msg::KnownRegion> from_idl(const cobsp_idl_KnownRegion& in) {
   return out;
 }
 
-void to_idl(const msg::ImuSamples& in, cobsp_idl_ImuSamples& out,
-            Scratch& scratch) {
+void to_idl(const msg::ImuSamples& in, cobsp_idl_ImuSamples& out, Scratch& scratch) {
   out.robot_id = in.robot_id;
   out.seq = in.seq;
   scratch.imu_samples.resize(in.samples.size());
@@ -354,8 +339,7 @@ Result<msg::ImuSamples> from_idl(const cobsp_idl_ImuSamples& in) {
   return out;
 }
 
-void to_idl(const msg::CameraFrame& in, cobsp_idl_CameraFrame& out,
-            Scratch& scratch) {
+void to_idl(const msg::CameraFrame& in, cobsp_idl_CameraFrame& out, Scratch& scratch) {
   out.robot_id = in.robot_id;
   out.seq = in.seq;
   out.stamp = in.stamp;
@@ -363,8 +347,7 @@ void to_idl(const msg::CameraFrame& in, cobsp_idl_CameraFrame& out,
   for (std::size_t i = 0; i < in.features.size(); ++i) {
     observation_out(in.features[i], scratch.observations[i]);
   }
-  borrow(out.features, scratch.observations.data(),
-         scratch.observations.size());
+  borrow(out.features, scratch.observations.data(), scratch.observations.size());
 }
 
 Result<msg::CameraFrame> from_idl(const cobsp_idl_CameraFrame& in) {

@@ -21,16 +21,12 @@ struct Scratch {
 };
 
 void to_idl(const msg::Belief& in, cobsp_idl_Belief& out, Scratch& scratch);
-void to_idl(const msg::MeasurementBatch& in, cobsp_idl_MeasurementBatch& out,
-            Scratch& scratch);
+void to_idl(const msg::MeasurementBatch& in, cobsp_idl_MeasurementBatch& out, Scratch& scratch);
 void to_idl(const msg::Plan& in, cobsp_idl_Plan& out, Scratch& scratch);
 void to_idl(const msg::TeamMember& in, cobsp_idl_TeamMember& out, Scratch&);
-void to_idl(const msg::KnownRegion& in, cobsp_idl_KnownRegion& out,
-            Scratch& scratch);
-void to_idl(const msg::ImuSamples& in, cobsp_idl_ImuSamples& out,
-            Scratch& scratch);
-void to_idl(const msg::CameraFrame& in, cobsp_idl_CameraFrame& out,
-            Scratch& scratch);
+void to_idl(const msg::KnownRegion& in, cobsp_idl_KnownRegion& out, Scratch& scratch);
+void to_idl(const msg::ImuSamples& in, cobsp_idl_ImuSamples& out, Scratch& scratch);
+void to_idl(const msg::CameraFrame& in, cobsp_idl_CameraFrame& out, Scratch& scratch);
 
 Result<msg::Belief> from_idl(const cobsp_idl_Belief& in);
 Result<msg::MeasurementBatch> from_idl(const cobsp_idl_MeasurementBatch& in);

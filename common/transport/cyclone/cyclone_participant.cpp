@@ -20,43 +20,52 @@ constexpr int kMaxParticipantsPerHost = 32;
 
 Status from_cyclone(dds_return_t rc, const std::string& what) {
   if (rc >= 0) return Status::ok();  // entity handles are positive
-  const std::string where =
-      "Cyclone DDS: " + what + ": " + dds_strretcode(rc);
+  const std::string where = "Cyclone DDS: " + what + ": " + dds_strretcode(rc);
   switch (rc) {
-    case DDS_RETCODE_TIMEOUT: return {StatusCode::kTimeout, where};
+    case DDS_RETCODE_TIMEOUT:
+      return {StatusCode::kTimeout, where};
     case DDS_RETCODE_BAD_PARAMETER:
     case DDS_RETCODE_INCONSISTENT_POLICY:
       return invalid_argument(where);
-    default: return {StatusCode::kUnavailable, where};
+    default:
+      return {StatusCode::kUnavailable, where};
   }
 }
 
-template <class T> struct CycloneTypes;
-template <> struct CycloneTypes<msg::Belief> {
+template <class T>
+struct CycloneTypes;
+template <>
+struct CycloneTypes<msg::Belief> {
   using Idl = cobsp_idl_Belief;
   static const dds_topic_descriptor_t* desc() { return &cobsp_idl_Belief_desc; }
 };
-template <> struct CycloneTypes<msg::MeasurementBatch> {
+template <>
+struct CycloneTypes<msg::MeasurementBatch> {
   using Idl = cobsp_idl_MeasurementBatch;
   static const dds_topic_descriptor_t* desc() { return &cobsp_idl_MeasurementBatch_desc; }
 };
-template <> struct CycloneTypes<msg::Plan> {
+template <>
+struct CycloneTypes<msg::Plan> {
   using Idl = cobsp_idl_Plan;
   static const dds_topic_descriptor_t* desc() { return &cobsp_idl_Plan_desc; }
 };
-template <> struct CycloneTypes<msg::TeamMember> {
+template <>
+struct CycloneTypes<msg::TeamMember> {
   using Idl = cobsp_idl_TeamMember;
   static const dds_topic_descriptor_t* desc() { return &cobsp_idl_TeamMember_desc; }
 };
-template <> struct CycloneTypes<msg::KnownRegion> {
+template <>
+struct CycloneTypes<msg::KnownRegion> {
   using Idl = cobsp_idl_KnownRegion;
   static const dds_topic_descriptor_t* desc() { return &cobsp_idl_KnownRegion_desc; }
 };
-template <> struct CycloneTypes<msg::ImuSamples> {
+template <>
+struct CycloneTypes<msg::ImuSamples> {
   using Idl = cobsp_idl_ImuSamples;
   static const dds_topic_descriptor_t* desc() { return &cobsp_idl_ImuSamples_desc; }
 };
-template <> struct CycloneTypes<msg::CameraFrame> {
+template <>
+struct CycloneTypes<msg::CameraFrame> {
   using Idl = cobsp_idl_CameraFrame;
   static const dds_topic_descriptor_t* desc() { return &cobsp_idl_CameraFrame_desc; }
 };
@@ -75,18 +84,15 @@ class DomainRegistry {
     auto it = domains_.find(domain_id);
     if (it != domains_.end()) {
       if (it->second.config != config) {
-        return invalid_argument(
-            "Cyclone DDS domain " + std::to_string(domain_id) +
-            " is already in use in this process with a different network "
-            "configuration");
+        return invalid_argument("Cyclone DDS domain " + std::to_string(domain_id) +
+                                " is already in use in this process with a different network "
+                                "configuration");
       }
       ++it->second.users;
       return Status::ok();
     }
     const dds_entity_t handle = dds_create_domain(domain_id, config.c_str());
-    if (Status s = from_cyclone(handle, "create domain " +
-                                            std::to_string(domain_id));
-        !s) {
+    if (Status s = from_cyclone(handle, "create domain " + std::to_string(domain_id)); !s) {
       return s;
     }
     domains_.emplace(domain_id, Entry{handle, config, 1});
@@ -126,8 +132,7 @@ struct CycloneDomain {
 template <Message T>
 class CycloneWriterPort final : public detail::WriterPort {
  public:
-  CycloneWriterPort(std::shared_ptr<CycloneDomain> domain, dds_entity_t writer,
-                    std::string topic)
+  CycloneWriterPort(std::shared_ptr<CycloneDomain> domain, dds_entity_t writer, std::string topic)
       : domain_(std::move(domain)), writer_(writer), topic_(std::move(topic)) {}
   ~CycloneWriterPort() override { (void)dds_delete(writer_); }
 
@@ -142,8 +147,7 @@ class CycloneWriterPort final : public detail::WriterPort {
 
   int matched_readers() const override {
     dds_publication_matched_status_t status{};
-    if (!from_cyclone(dds_get_publication_matched_status(writer_, &status),
-                      "matched status"))
+    if (!from_cyclone(dds_get_publication_matched_status(writer_, &status), "matched status"))
       return 0;
     return static_cast<int>(status.current_count);
   }
@@ -157,20 +161,17 @@ class CycloneWriterPort final : public detail::WriterPort {
 template <Message T>
 class CycloneReaderPort final : public detail::ReaderPort {
  public:
-  CycloneReaderPort(std::shared_ptr<CycloneDomain> domain,
-                    detail::SampleSink* sink)
+  CycloneReaderPort(std::shared_ptr<CycloneDomain> domain, detail::SampleSink* sink)
       : domain_(std::move(domain)), sink_(sink) {}
   // dds_delete waits for a listener callback that is running.
   ~CycloneReaderPort() override {
     if (reader_ > 0) (void)dds_delete(reader_);
   }
 
-  Status open(dds_entity_t topic, const QosSettings& q,
-              const std::string& name) {
+  Status open(dds_entity_t topic, const QosSettings& q, const std::string& name) {
     dds_listener_t* listener = dds_create_listener(this);
     dds_lset_data_available(listener, &CycloneReaderPort::on_data_available);
-    dds_lset_requested_deadline_missed(listener,
-                                       &CycloneReaderPort::on_deadline_missed);
+    dds_lset_requested_deadline_missed(listener, &CycloneReaderPort::on_deadline_missed);
     cyclone::QosPtr qos = cyclone::endpoint_qos(q, /*writer=*/false);
     reader_ = dds_create_reader(domain_->participant, topic, qos.get(), listener);
     dds_delete_listener(listener);
@@ -179,8 +180,7 @@ class CycloneReaderPort final : public detail::ReaderPort {
 
   int matched_writers() const override {
     dds_subscription_matched_status_t status{};
-    if (!from_cyclone(dds_get_subscription_matched_status(reader_, &status),
-                      "matched status"))
+    if (!from_cyclone(dds_get_subscription_matched_status(reader_, &status), "matched status"))
       return 0;
     return static_cast<int>(status.current_count);
   }
@@ -196,8 +196,8 @@ class CycloneReaderPort final : public detail::ReaderPort {
       if (n <= 0) break;
       for (dds_return_t i = 0; i < n; ++i) {
         if (!infos[i].valid_data) continue;
-        auto converted = cyclone::from_idl(
-            *static_cast<const typename CycloneTypes<T>::Idl*>(samples[i]));
+        auto converted =
+            cyclone::from_idl(*static_cast<const typename CycloneTypes<T>::Idl*>(samples[i]));
         if (converted) {
           self->sink_->on_sample(AnyMessage(std::move(converted).value()));
         } else {
@@ -208,11 +208,9 @@ class CycloneReaderPort final : public detail::ReaderPort {
     }
   }
 
-  static void on_deadline_missed(dds_entity_t,
-                                 dds_requested_deadline_missed_status_t status,
+  static void on_deadline_missed(dds_entity_t, dds_requested_deadline_missed_status_t status,
                                  void* arg) {
-    static_cast<CycloneReaderPort*>(arg)->sink_->on_deadline_missed(
-        status.total_count);
+    static_cast<CycloneReaderPort*>(arg)->sink_->on_deadline_missed(status.total_count);
   }
 
   std::shared_ptr<CycloneDomain> domain_;
@@ -222,14 +220,13 @@ class CycloneReaderPort final : public detail::ReaderPort {
 
 class CycloneParticipant final : public Participant {
  public:
-  explicit CycloneParticipant(std::shared_ptr<CycloneDomain> domain)
-      : domain_(std::move(domain)) {}
+  explicit CycloneParticipant(std::shared_ptr<CycloneDomain> domain) : domain_(std::move(domain)) {}
   Backend backend() const override { return Backend::kCycloneDds; }
 
  protected:
-  Result<std::unique_ptr<detail::WriterPort>> open_writer(
-      std::size_t type_index, const std::string& topic,
-      const QosSettings& q) override {
+  Result<std::unique_ptr<detail::WriterPort>> open_writer(std::size_t type_index,
+                                                          const std::string& topic,
+                                                          const QosSettings& q) override {
     return visit_message_type(
         type_index, [&]<class T>() -> Result<std::unique_ptr<detail::WriterPort>> {
           auto t = topic_for<T>(topic);
@@ -237,8 +234,7 @@ class CycloneParticipant final : public Participant {
           cyclone::QosPtr qos = cyclone::endpoint_qos(q, /*writer=*/true);
           const dds_entity_t writer =
               dds_create_writer(domain_->participant, *t, qos.get(), nullptr);
-          if (Status s = from_cyclone(writer, "create writer on '" + topic + "'");
-              !s) {
+          if (Status s = from_cyclone(writer, "create writer on '" + topic + "'"); !s) {
             return s;
           }
           return std::unique_ptr<detail::WriterPort>(
@@ -246,25 +242,25 @@ class CycloneParticipant final : public Participant {
         });
   }
 
-  Result<std::unique_ptr<detail::ReaderPort>> open_reader(
-      std::size_t type_index, const std::string& topic, const QosSettings& q,
-      detail::SampleSink* sink) override {
-    return visit_message_type(
-        type_index, [&]<class T>() -> Result<std::unique_ptr<detail::ReaderPort>> {
-          auto t = topic_for<T>(topic);
-          if (!t) return t.status();
-          auto port = std::make_unique<CycloneReaderPort<T>>(domain_, sink);
-          if (Status s = port->open(*t, q, topic); !s) return s;
-          return std::unique_ptr<detail::ReaderPort>(std::move(port));
-        });
+  Result<std::unique_ptr<detail::ReaderPort>> open_reader(std::size_t type_index,
+                                                          const std::string& topic,
+                                                          const QosSettings& q,
+                                                          detail::SampleSink* sink) override {
+    return visit_message_type(type_index,
+                              [&]<class T>() -> Result<std::unique_ptr<detail::ReaderPort>> {
+                                auto t = topic_for<T>(topic);
+                                if (!t) return t.status();
+                                auto port = std::make_unique<CycloneReaderPort<T>>(domain_, sink);
+                                if (Status s = port->open(*t, q, topic); !s) return s;
+                                return std::unique_ptr<detail::ReaderPort>(std::move(port));
+                              });
   }
 
  private:
   template <Message T>
   Result<dds_entity_t> topic_for(const std::string& name) {
-    const dds_entity_t topic = dds_create_topic(
-        domain_->participant, CycloneTypes<T>::desc(), name.c_str(), nullptr,
-        nullptr);
+    const dds_entity_t topic = dds_create_topic(domain_->participant, CycloneTypes<T>::desc(),
+                                                name.c_str(), nullptr, nullptr);
     if (Status s = from_cyclone(topic, "create topic '" + name + "'"); !s) {
       return s;
     }
@@ -289,9 +285,8 @@ namespace cyclone {
 QosPtr endpoint_qos(const QosSettings& q, bool writer) {
   QosPtr qos(dds_create_qos());
   dds_qset_reliability(qos.get(),
-                       q.reliability == Reliability::kReliable
-                           ? DDS_RELIABILITY_RELIABLE
-                           : DDS_RELIABILITY_BEST_EFFORT,
+                       q.reliability == Reliability::kReliable ? DDS_RELIABILITY_RELIABLE
+                                                               : DDS_RELIABILITY_BEST_EFFORT,
                        DDS_MSECS(100));
   dds_qset_durability(qos.get(), q.durability == Durability::kTransientLocal
                                      ? DDS_DURABILITY_TRANSIENT_LOCAL
@@ -300,14 +295,12 @@ QosPtr endpoint_qos(const QosSettings& q, bool writer) {
   if (writer && q.durability == Durability::kTransientLocal) {
     // Cyclone keeps transient-local history per durability_service, not
     // per history; its default (keep-last 1) would lose all but one.
-    dds_qset_durability_service(qos.get(), 0, DDS_HISTORY_KEEP_LAST, q.depth,
-                                DDS_LENGTH_UNLIMITED, DDS_LENGTH_UNLIMITED,
-                                DDS_LENGTH_UNLIMITED);
+    dds_qset_durability_service(qos.get(), 0, DDS_HISTORY_KEEP_LAST, q.depth, DDS_LENGTH_UNLIMITED,
+                                DDS_LENGTH_UNLIMITED, DDS_LENGTH_UNLIMITED);
   }
   if (q.deadline) dds_qset_deadline(qos.get(), q.deadline->count());
   if (q.liveliness_lease) {
-    dds_qset_liveliness(qos.get(), DDS_LIVELINESS_AUTOMATIC,
-                        q.liveliness_lease->count());
+    dds_qset_liveliness(qos.get(), DDS_LIVELINESS_AUTOMATIC, q.liveliness_lease->count());
   }
   // Fast DDS 2.9 understands XCDR1 only.
   const dds_data_representation_id_t xcdr1 = DDS_DATA_REPRESENTATION_XCDR1;
@@ -321,8 +314,8 @@ std::string domain_config(const ParticipantOptions& o) {
   const bool localhost = o.network.scope == NetworkOptions::Scope::kLocalhost;
   std::ostringstream xml;
   xml << "<CycloneDDS><Domain Id=\"any\"><General><Interfaces>"
-      << "<NetworkInterface address=\""
-      << (localhost ? "127.0.0.1" : o.network.interface_address) << "\"/>"
+      << "<NetworkInterface address=\"" << (localhost ? "127.0.0.1" : o.network.interface_address)
+      << "\"/>"
       << "</Interfaces><AllowMulticast>false</AllowMulticast></General>"
       << "<Discovery><ParticipantIndex>auto</ParticipantIndex>"
       << "<MaxAutoParticipantIndex>" << (kMaxParticipantsPerHost - 1)
@@ -340,8 +333,7 @@ std::string domain_config(const ParticipantOptions& o) {
 
 }  // namespace cyclone
 
-Result<std::unique_ptr<Participant>> make_cyclone_participant(
-    const ParticipantOptions& options) {
+Result<std::unique_ptr<Participant>> make_cyclone_participant(const ParticipantOptions& options) {
   std::string config;
   if (options.network.scope == NetworkOptions::Scope::kVendorProfile) {
     auto text = read_file(options.network.vendor_profile);
@@ -350,8 +342,7 @@ Result<std::unique_ptr<Participant>> make_cyclone_participant(
   } else {
     config = cyclone::domain_config(options);
   }
-  if (Status s = DomainRegistry::instance().acquire(options.domain_id, config);
-      !s) {
+  if (Status s = DomainRegistry::instance().acquire(options.domain_id, config); !s) {
     return s;
   }
   auto domain = std::make_shared<CycloneDomain>();
@@ -361,8 +352,7 @@ Result<std::unique_ptr<Participant>> make_cyclone_participant(
   domain->participant = dds_create_participant(options.domain_id, qos, nullptr);
   dds_delete_qos(qos);
   if (Status s = from_cyclone(domain->participant,
-                              "create participant on domain " +
-                                  std::to_string(options.domain_id));
+                              "create participant on domain " + std::to_string(options.domain_id));
       !s) {
     return s;
   }

@@ -16,10 +16,8 @@ namespace cobsp::transport::fastdds {
 Result<eprosima::fastdds::dds::DomainParticipantQos> participant_qos(
     const ParticipantOptions& options);
 
-void apply_qos(const QosSettings& settings,
-               eprosima::fastdds::dds::DataWriterQos& qos);
-void apply_qos(const QosSettings& settings,
-               eprosima::fastdds::dds::DataReaderQos& qos);
+void apply_qos(const QosSettings& settings, eprosima::fastdds::dds::DataWriterQos& qos);
+void apply_qos(const QosSettings& settings, eprosima::fastdds::dds::DataReaderQos& qos);
 
 // Process-wide library settings; called before the first participant.
 void configure_library_once();

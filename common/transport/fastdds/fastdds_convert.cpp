@@ -19,13 +19,11 @@ void matrix_out(const Eigen::DenseBase<Derived>& m, std::vector<double>& seq) {
 }
 
 template <class Derived>
-Status matrix_in(const std::vector<double>& seq, Eigen::DenseBase<Derived>& m,
-                 const char* what) {
+Status matrix_in(const std::vector<double>& seq, Eigen::DenseBase<Derived>& m, const char* what) {
   return copy_in_exact(seq.data(), seq.size(), m, what);
 }
 
-void observation_out(const msg::LandmarkObservation& in,
-                     idl::LandmarkObservation& out) {
+void observation_out(const msg::LandmarkObservation& in, idl::LandmarkObservation& out) {
   out.landmark_id(in.landmark_id);
   out.u(in.uv.x());
   out.v(in.uv.y());
@@ -72,8 +70,7 @@ Result<msg::Belief> from_idl(const idl::Belief& in) {
   out.q_WB = quaternion_in(in.q_WB().data());
   copy_in(in.gyro_drift().data(), out.gyro_drift);
   copy_in(in.accel_bias().data(), out.accel_bias);
-  if (Status s = matrix_in(in.covariance(), out.covariance, "Belief.covariance");
-      !s) {
+  if (Status s = matrix_in(in.covariance(), out.covariance, "Belief.covariance"); !s) {
     return s;
   }
   out.cross.resize(in.cross().size());
@@ -81,15 +78,12 @@ Result<msg::Belief> from_idl(const idl::Belief& in) {
     const idl::CrossCovariance& c = in.cross()[i];
     out.cross[i].other_robot_id = c.other_robot_id();
     out.cross[i].other_keyframe = c.other_keyframe();
-    if (Status s = matrix_in(c.block(), out.cross[i].block,
-                             "Belief.cross.block");
-        !s) {
+    if (Status s = matrix_in(c.block(), out.cross[i].block, "Belief.cross.block"); !s) {
       return s.with_context("Belief.cross[" + std::to_string(i) + "]");
     }
   }
-  auto health = convert::enum_in<msg::EstimatorHealth>(
-      static_cast<std::uint32_t>(in.health()), msg::kEstimatorHealthCount,
-      "Belief.health");
+  auto health = convert::enum_in<msg::EstimatorHealth>(static_cast<std::uint32_t>(in.health()),
+                                                       msg::kEstimatorHealthCount, "Belief.health");
   if (!health) return health.status();
   out.health = *health;
   return out;
@@ -138,8 +132,7 @@ Result<msg::MeasurementBatch> from_idl(const idl::MeasurementBatch& in) {
   out.imu.delta_q = quaternion_in(imu.delta_q().data());
   copy_in(imu.delta_p().data(), out.imu.delta_p);
   copy_in(imu.delta_v().data(), out.imu.delta_v);
-  if (Status s = matrix_in(imu.covariance(), out.imu.covariance,
-                           "MeasurementBatch.imu.covariance");
+  if (Status s = matrix_in(imu.covariance(), out.imu.covariance, "MeasurementBatch.imu.covariance");
       !s) {
     return s;
   }
@@ -162,8 +155,8 @@ Result<msg::MeasurementBatch> from_idl(const idl::MeasurementBatch& in) {
     o.other_keyframe = r.other_keyframe();
     copy_in(r.p_AB().data(), o.p_AB);
     o.q_AB = quaternion_in(r.q_AB().data());
-    if (Status s = matrix_in(r.covariance(), o.covariance,
-                             "MeasurementBatch.relative_poses.covariance");
+    if (Status s =
+            matrix_in(r.covariance(), o.covariance, "MeasurementBatch.relative_poses.covariance");
         !s) {
       return s;
     }
@@ -194,13 +187,12 @@ Result<msg::Plan> from_idl(const idl::Plan& in) {
   out.seq = in.seq();
   out.stamp = in.stamp();
   out.based_on_keyframe = in.based_on_keyframe();
-  auto method = convert::enum_in<msg::PlanMethod>(
-      static_cast<std::uint32_t>(in.method()), msg::kPlanMethodCount,
-      "Plan.method");
+  auto method = convert::enum_in<msg::PlanMethod>(static_cast<std::uint32_t>(in.method()),
+                                                  msg::kPlanMethodCount, "Plan.method");
   if (!method) return method.status();
   out.method = *method;
-  auto role = convert::enum_in<msg::RobotRole>(
-      static_cast<std::uint32_t>(in.role()), msg::kRobotRoleCount, "Plan.role");
+  auto role = convert::enum_in<msg::RobotRole>(static_cast<std::uint32_t>(in.role()),
+                                               msg::kRobotRoleCount, "Plan.role");
   if (!role) return role.status();
   out.role = *role;
   out.waypoints.resize(in.waypoints().size());
@@ -242,9 +234,8 @@ Result<msg::TeamMember> from_idl(const idl::TeamMember& in) {
   msg::TeamMember out;
   out.robot_id = in.robot_id();
   out.name = in.name().to_string();
-  auto role = convert::enum_in<msg::RobotRole>(
-      static_cast<std::uint32_t>(in.role()), msg::kRobotRoleCount,
-      "TeamMember.role");
+  auto role = convert::enum_in<msg::RobotRole>(static_cast<std::uint32_t>(in.role()),
+                                               msg::kRobotRoleCount, "TeamMember.role");
   if (!role) return role.status();
   out.role = *role;
   copy_in(in.goal_W().data(), out.goal_W);

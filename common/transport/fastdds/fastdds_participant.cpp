@@ -1,5 +1,11 @@
 // Fast DDS (C++ API) backend. Vendor return codes become our Status in
 // exactly one function, from_fastdds().
+#include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
+#include <fastdds/rtps/transport/shared_mem/SharedMemTransportDescriptor.h>
+#include <fastrtps/utils/IPLocator.h>
+#include <fastrtps/xmlparser/XMLProfileManager.h>
+
+#include <array>
 #include <fastdds/dds/domain/DomainParticipant.hpp>
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
 #include <fastdds/dds/publisher/DataWriter.hpp>
@@ -11,12 +17,6 @@
 #include <fastdds/dds/subscriber/Subscriber.hpp>
 #include <fastdds/dds/topic/Topic.hpp>
 #include <fastdds/dds/topic/TypeSupport.hpp>
-#include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
-#include <fastdds/rtps/transport/shared_mem/SharedMemTransportDescriptor.h>
-#include <fastrtps/utils/IPLocator.h>
-#include <fastrtps/xmlparser/XMLProfileManager.h>
-
-#include <array>
 #include <map>
 #include <mutex>
 #include <shared_mutex>
@@ -62,31 +62,52 @@ Status from_fastdds(const ReturnCode_t& rc, const std::string& what) {
 
 // Fast DDS creation calls return nullptr instead of a code.
 Status created(const void* entity, const std::string& what) {
-  return from_fastdds(entity != nullptr ? ReturnCode_t::RETCODE_OK
-                                        : ReturnCode_t::RETCODE_ERROR,
+  return from_fastdds(entity != nullptr ? ReturnCode_t::RETCODE_OK : ReturnCode_t::RETCODE_ERROR,
                       what);
 }
 
-template <class T> struct FastTypes;
-template <> struct FastTypes<msg::Belief> {
-  using Idl = idl::Belief; using PubSub = idl::BeliefPubSubType; };
-template <> struct FastTypes<msg::MeasurementBatch> {
-  using Idl = idl::MeasurementBatch; using PubSub = idl::MeasurementBatchPubSubType; };
-template <> struct FastTypes<msg::Plan> {
-  using Idl = idl::Plan; using PubSub = idl::PlanPubSubType; };
-template <> struct FastTypes<msg::TeamMember> {
-  using Idl = idl::TeamMember; using PubSub = idl::TeamMemberPubSubType; };
-template <> struct FastTypes<msg::KnownRegion> {
-  using Idl = idl::KnownRegion; using PubSub = idl::KnownRegionPubSubType; };
-template <> struct FastTypes<msg::ImuSamples> {
-  using Idl = idl::ImuSamples; using PubSub = idl::ImuSamplesPubSubType; };
-template <> struct FastTypes<msg::CameraFrame> {
-  using Idl = idl::CameraFrame; using PubSub = idl::CameraFramePubSubType; };
+template <class T>
+struct FastTypes;
+template <>
+struct FastTypes<msg::Belief> {
+  using Idl = idl::Belief;
+  using PubSub = idl::BeliefPubSubType;
+};
+template <>
+struct FastTypes<msg::MeasurementBatch> {
+  using Idl = idl::MeasurementBatch;
+  using PubSub = idl::MeasurementBatchPubSubType;
+};
+template <>
+struct FastTypes<msg::Plan> {
+  using Idl = idl::Plan;
+  using PubSub = idl::PlanPubSubType;
+};
+template <>
+struct FastTypes<msg::TeamMember> {
+  using Idl = idl::TeamMember;
+  using PubSub = idl::TeamMemberPubSubType;
+};
+template <>
+struct FastTypes<msg::KnownRegion> {
+  using Idl = idl::KnownRegion;
+  using PubSub = idl::KnownRegionPubSubType;
+};
+template <>
+struct FastTypes<msg::ImuSamples> {
+  using Idl = idl::ImuSamples;
+  using PubSub = idl::ImuSamplesPubSubType;
+};
+template <>
+struct FastTypes<msg::CameraFrame> {
+  using Idl = idl::CameraFrame;
+  using PubSub = idl::CameraFramePubSubType;
+};
 
 eprosima::fastrtps::Duration_t to_duration(std::chrono::nanoseconds ns) {
   const auto count = ns.count();
   return eprosima::fastrtps::Duration_t(static_cast<std::int32_t>(count / 1000000000),
-                         static_cast<std::uint32_t>(count % 1000000000));
+                                        static_cast<std::uint32_t>(count % 1000000000));
 }
 
 // Entities of one participant, shared by its ports so that a publisher or
@@ -101,8 +122,7 @@ struct FastDomain {
   ~FastDomain() {
     if (participant == nullptr) return;
     (void)participant->delete_contained_entities();
-    (void)dds::DomainParticipantFactory::get_instance()->delete_participant(
-        participant);
+    (void)dds::DomainParticipantFactory::get_instance()->delete_participant(participant);
   }
 
   template <class T>
@@ -117,13 +137,12 @@ struct FastDomain {
       return it->second;
     }
     dds::TypeSupport type(new PubSub());
-    if (Status s = from_fastdds(type.register_type(participant),
-                                "register type " + type.get_type_name());
+    if (Status s =
+            from_fastdds(type.register_type(participant), "register type " + type.get_type_name());
         !s) {
       return s;
     }
-    dds::Topic* t = participant->create_topic(name, type.get_type_name(),
-                                              dds::TOPIC_QOS_DEFAULT);
+    dds::Topic* t = participant->create_topic(name, type.get_type_name(), dds::TOPIC_QOS_DEFAULT);
     if (Status s = created(t, "create topic '" + name + "'"); !s) return s;
     topics.emplace(name, t);
     return t;
@@ -133,8 +152,7 @@ struct FastDomain {
 template <Message T>
 class FastWriterPort final : public detail::WriterPort {
  public:
-  FastWriterPort(std::shared_ptr<FastDomain> domain, dds::DataWriter* writer,
-                 std::string topic)
+  FastWriterPort(std::shared_ptr<FastDomain> domain, dds::DataWriter* writer, std::string topic)
       : domain_(std::move(domain)), writer_(writer), topic_(std::move(topic)) {}
   ~FastWriterPort() override { (void)domain_->publisher->delete_datawriter(writer_); }
 
@@ -143,17 +161,14 @@ class FastWriterPort final : public detail::WriterPort {
     // capacity; the mutex makes concurrent writers safe.
     std::lock_guard lock(mutex_);
     fastdds::to_idl(*std::get<const T*>(message), sample_);
-    const ReturnCode_t rc =
-        writer_->write(&sample_, rtps_legacy::c_InstanceHandle_Unknown);
+    const ReturnCode_t rc = writer_->write(&sample_, rtps_legacy::c_InstanceHandle_Unknown);
     if (rc == ReturnCode_t::RETCODE_OK) return Status::ok();
     return from_fastdds(rc, "write on '" + topic_ + "'");
   }
 
   int matched_readers() const override {
     dds::PublicationMatchedStatus status;
-    if (!from_fastdds(writer_->get_publication_matched_status(status),
-                      "matched status"))
-      return 0;
+    if (!from_fastdds(writer_->get_publication_matched_status(status), "matched status")) return 0;
     return status.current_count;
   }
 
@@ -166,8 +181,7 @@ class FastWriterPort final : public detail::WriterPort {
 };
 
 template <Message T>
-class FastReaderPort final : public detail::ReaderPort,
-                             public dds::DataReaderListener {
+class FastReaderPort final : public detail::ReaderPort, public dds::DataReaderListener {
  public:
   FastReaderPort(std::shared_ptr<FastDomain> domain, detail::SampleSink* sink)
       : domain_(std::move(domain)), sink_(sink) {}
@@ -191,8 +205,7 @@ class FastReaderPort final : public detail::ReaderPort,
     if (closing_) return;
     std::lock_guard take_lock(take_mutex_);
     dds::SampleInfo info;
-    while (reader->take_next_sample(&sample_, &info) ==
-           ReturnCode_t::RETCODE_OK) {
+    while (reader->take_next_sample(&sample_, &info) == ReturnCode_t::RETCODE_OK) {
       if (!info.valid_data) continue;
       auto converted = fastdds::from_idl(sample_);
       if (converted) {
@@ -203,17 +216,15 @@ class FastReaderPort final : public detail::ReaderPort,
     }
   }
 
-  void on_requested_deadline_missed(
-      dds::DataReader*, const dds::RequestedDeadlineMissedStatus& s) override {
+  void on_requested_deadline_missed(dds::DataReader*,
+                                    const dds::RequestedDeadlineMissedStatus& s) override {
     std::shared_lock lock(callback_mutex_);
     if (!closing_) sink_->on_deadline_missed(s.total_count);
   }
 
   int matched_writers() const override {
     dds::SubscriptionMatchedStatus status;
-    if (!from_fastdds(reader_->get_subscription_matched_status(status),
-                      "matched status"))
-      return 0;
+    if (!from_fastdds(reader_->get_subscription_matched_status(status), "matched status")) return 0;
     return status.current_count;
   }
 
@@ -229,31 +240,28 @@ class FastReaderPort final : public detail::ReaderPort,
 
 class FastDdsParticipant final : public Participant {
  public:
-  explicit FastDdsParticipant(std::shared_ptr<FastDomain> domain)
-      : domain_(std::move(domain)) {}
+  explicit FastDdsParticipant(std::shared_ptr<FastDomain> domain) : domain_(std::move(domain)) {}
   Backend backend() const override { return Backend::kFastDds; }
 
  protected:
-  Result<std::unique_ptr<detail::WriterPort>> open_writer(
-      std::size_t type_index, const std::string& topic,
-      const QosSettings& qos) override {
-    return visit_message_type(type_index, [&]<class T>() {
-      return make_writer<T>(topic, qos);
-    });
+  Result<std::unique_ptr<detail::WriterPort>> open_writer(std::size_t type_index,
+                                                          const std::string& topic,
+                                                          const QosSettings& qos) override {
+    return visit_message_type(type_index, [&]<class T>() { return make_writer<T>(topic, qos); });
   }
 
-  Result<std::unique_ptr<detail::ReaderPort>> open_reader(
-      std::size_t type_index, const std::string& topic, const QosSettings& qos,
-      detail::SampleSink* sink) override {
-    return visit_message_type(type_index, [&]<class T>() {
-      return make_reader<T>(topic, qos, sink);
-    });
+  Result<std::unique_ptr<detail::ReaderPort>> open_reader(std::size_t type_index,
+                                                          const std::string& topic,
+                                                          const QosSettings& qos,
+                                                          detail::SampleSink* sink) override {
+    return visit_message_type(type_index,
+                              [&]<class T>() { return make_reader<T>(topic, qos, sink); });
   }
 
  private:
   template <Message T>
-  Result<std::unique_ptr<detail::WriterPort>> make_writer(
-      const std::string& topic, const QosSettings& q) {
+  Result<std::unique_ptr<detail::WriterPort>> make_writer(const std::string& topic,
+                                                          const QosSettings& q) {
     auto t = domain_->topic<T>(topic);
     if (!t) return t.status();
     dds::DataWriterQos qos = dds::DATAWRITER_QOS_DEFAULT;
@@ -261,26 +269,25 @@ class FastDdsParticipant final : public Participant {
     qos.publish_mode().kind = dds::SYNCHRONOUS_PUBLISH_MODE;
     // A Cyclone reader that missed the first heartbeat waits for the next
     // one before it asks for data; Fast DDS's default period is 3 s.
-    qos.reliable_writer_qos().times.heartbeatPeriod =
-        eprosima::fastrtps::Duration_t(0, 100000000);
+    qos.reliable_writer_qos().times.heartbeatPeriod = eprosima::fastrtps::Duration_t(0, 100000000);
     dds::DataWriter* writer = domain_->publisher->create_datawriter(*t, qos);
     if (Status s = created(writer, "create writer on '" + topic + "'"); !s) {
       return s;
     }
-    return std::unique_ptr<detail::WriterPort>(
-        new FastWriterPort<T>(domain_, writer, topic));
+    return std::unique_ptr<detail::WriterPort>(new FastWriterPort<T>(domain_, writer, topic));
   }
 
   template <Message T>
-  Result<std::unique_ptr<detail::ReaderPort>> make_reader(
-      const std::string& topic, const QosSettings& q, detail::SampleSink* sink) {
+  Result<std::unique_ptr<detail::ReaderPort>> make_reader(const std::string& topic,
+                                                          const QosSettings& q,
+                                                          detail::SampleSink* sink) {
     auto t = domain_->topic<T>(topic);
     if (!t) return t.status();
     dds::DataReaderQos qos = dds::DATAREADER_QOS_DEFAULT;
     fastdds::apply_qos(q, qos);
     auto port = std::make_unique<FastReaderPort<T>>(domain_, sink);
-    dds::DataReader* reader = domain_->subscriber->create_datareader(
-        *t, qos, port.get(), dds::StatusMask::all());
+    dds::DataReader* reader =
+        domain_->subscriber->create_datareader(*t, qos, port.get(), dds::StatusMask::all());
     if (Status s = created(reader, "create reader on '" + topic + "'"); !s) {
       return s;
     }
@@ -312,14 +319,11 @@ void apply_endpoint_qos(const QosSettings& q, Qos& qos) {
   if (q.liveliness_lease) {
     qos.liveliness().kind = dds::AUTOMATIC_LIVELINESS_QOS;
     qos.liveliness().lease_duration = to_duration(*q.liveliness_lease);
-    qos.liveliness().announcement_period =
-        to_duration(*q.liveliness_lease / 3);
+    qos.liveliness().announcement_period = to_duration(*q.liveliness_lease / 3);
   }
 }
 
-
-Result<rtps_legacy::Locator_t> ipv4_locator(const std::string& address,
-                                            std::uint32_t port) {
+Result<rtps_legacy::Locator_t> ipv4_locator(const std::string& address, std::uint32_t port) {
   rtps_legacy::Locator_t locator;
   locator.kind = LOCATOR_KIND_UDPv4;
   if (!eprosima::fastrtps::rtps::IPLocator::setIPv4(locator, address)) {
@@ -330,12 +334,8 @@ Result<rtps_legacy::Locator_t> ipv4_locator(const std::string& address,
 }
 }  // namespace
 
-void apply_qos(const QosSettings& q, dds::DataWriterQos& qos) {
-  apply_endpoint_qos(q, qos);
-}
-void apply_qos(const QosSettings& q, dds::DataReaderQos& qos) {
-  apply_endpoint_qos(q, qos);
-}
+void apply_qos(const QosSettings& q, dds::DataWriterQos& qos) { apply_endpoint_qos(q, qos); }
+void apply_qos(const QosSettings& q, dds::DataReaderQos& qos) { apply_endpoint_qos(q, qos); }
 
 // Localhost or unicast-peer scope: only the named interface, no multicast,
 // discovery by unicast to the peers (participant ids 0..31 on each).
@@ -343,8 +343,7 @@ Result<dds::DomainParticipantQos> participant_qos(const ParticipantOptions& o) {
   dds::DomainParticipantQos qos = dds::PARTICIPANT_QOS_DEFAULT;
   qos.name(o.name);
   const bool localhost = o.network.scope == NetworkOptions::Scope::kLocalhost;
-  const std::string interface =
-      localhost ? "127.0.0.1" : o.network.interface_address;
+  const std::string interface = localhost ? "127.0.0.1" : o.network.interface_address;
   const std::vector<std::string> peers =
       localhost ? std::vector<std::string>{"127.0.0.1"} : o.network.peers;
 
@@ -356,8 +355,7 @@ Result<dds::DomainParticipantQos> participant_qos(const ParticipantOptions& o) {
   if (localhost) {
     // Shared memory between processes of this host. Not in the peer scope,
     // where every byte is to cross the named interface.
-    transport.user_transports.push_back(
-        std::make_shared<rtps::SharedMemTransportDescriptor>());
+    transport.user_transports.push_back(std::make_shared<rtps::SharedMemTransportDescriptor>());
   }
   transport.user_transports.push_back(udp);
 
@@ -392,22 +390,19 @@ void configure_library_once() {
 
 }  // namespace fastdds
 
-Result<std::unique_ptr<Participant>> make_fastdds_participant(
-    const ParticipantOptions& options) {
+Result<std::unique_ptr<Participant>> make_fastdds_participant(const ParticipantOptions& options) {
   fastdds::configure_library_once();
   auto* factory = dds::DomainParticipantFactory::get_instance();
   dds::DomainParticipantQos qos;
   if (options.network.scope == NetworkOptions::Scope::kVendorProfile) {
-    if (Status s = from_fastdds(
-            factory->load_XML_profiles_file(options.network.vendor_profile),
-            "load XML profiles '" + options.network.vendor_profile + "'");
+    if (Status s = from_fastdds(factory->load_XML_profiles_file(options.network.vendor_profile),
+                                "load XML profiles '" + options.network.vendor_profile + "'");
         !s) {
       return s;
     }
-    if (Status s = from_fastdds(
-            factory->get_participant_qos_from_profile("cobsp", qos),
-            "participant profile 'cobsp' in '" +
-                options.network.vendor_profile + "'");
+    if (Status s =
+            from_fastdds(factory->get_participant_qos_from_profile("cobsp", qos),
+                         "participant profile 'cobsp' in '" + options.network.vendor_profile + "'");
         !s) {
       return s;
     }
@@ -418,19 +413,16 @@ Result<std::unique_ptr<Participant>> make_fastdds_participant(
     qos = std::move(built).value();
   }
   auto domain = std::make_shared<FastDomain>();
-  domain->participant = factory->create_participant(
-      static_cast<dds::DomainId_t>(options.domain_id), qos);
+  domain->participant =
+      factory->create_participant(static_cast<dds::DomainId_t>(options.domain_id), qos);
   if (Status s = created(domain->participant,
-                         "create participant on domain " +
-                             std::to_string(options.domain_id));
+                         "create participant on domain " + std::to_string(options.domain_id));
       !s) {
     return s;
   }
-  domain->publisher =
-      domain->participant->create_publisher(dds::PUBLISHER_QOS_DEFAULT);
+  domain->publisher = domain->participant->create_publisher(dds::PUBLISHER_QOS_DEFAULT);
   if (Status s = created(domain->publisher, "create publisher"); !s) return s;
-  domain->subscriber =
-      domain->participant->create_subscriber(dds::SUBSCRIBER_QOS_DEFAULT);
+  domain->subscriber = domain->participant->create_subscriber(dds::SUBSCRIBER_QOS_DEFAULT);
   if (Status s = created(domain->subscriber, "create subscriber"); !s) return s;
   return std::unique_ptr<Participant>(new FastDdsParticipant(std::move(domain)));
 }
