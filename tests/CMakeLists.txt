@@ -24,6 +24,7 @@ cobsp_add_test(geometry_so3_test SOURCES geometry/so3_test.cpp LIBS cobsp_geomet
 cobsp_add_test(imu_preintegration_test SOURCES imu/preintegration_test.cpp LIBS cobsp_imu)
 cobsp_add_test(graph_factors_test SOURCES graph/factors_test.cpp LIBS cobsp_graph)
 cobsp_add_test(graph_reference_test SOURCES graph/reference_test.cpp LIBS cobsp_io)
+cobsp_add_test(graph_marginalization_test SOURCES graph/marginalization_test.cpp LIBS cobsp_io)
 cobsp_add_test(graph_indirect_update_test SOURCES graph/indirect_update_test.cpp LIBS cobsp_graph)
 cobsp_add_test(estimation_raw_case_test SOURCES estimation/raw_case_test.cpp LIBS cobsp_io)
 
