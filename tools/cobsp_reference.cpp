@@ -3,6 +3,7 @@
 // layouts) and prints, as JSON: the MAP estimate summary, the marginals the
 // folder's map_summary.json lists, the differences from GTSAM's values, and
 // timings. Exit code 0 on success, 1 when the case cannot be run.
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -44,12 +45,12 @@ int fail(const std::string& dir, const std::string& why) {
 // The raw layout: the estimator keyframe by keyframe, compared with
 // GTSAM's iSAM2 runs on the same scenario in ../benchmarks where the
 // keyframe count matches (100, 300, 1000).
-int run_raw(const std::string& dir, int keyframes) {
+int run_raw(const std::string& dir, const io::RawRunOptions& options) {
   const auto t_load = Clock::now();
   auto rc = io::load_raw_case(dir);
   if (!rc) return fail(dir, rc.status().to_string());
   const double load_s = seconds_since(t_load);
-  auto run = io::run_raw_case(*rc, keyframes);
+  auto run = io::run_raw_case(*rc, options);
   if (!run) return fail(dir, run.status().to_string());
   json out;
   out["dir"] = dir;
@@ -63,7 +64,19 @@ int run_raw(const std::string& dir, int keyframes) {
   const auto& x = run->estimate.get<graph::NavState>(graph::Key::nav_state(1, run->keyframes - 1));
   out["last_state"] = {{"keyframe", run->keyframes - 1},
                        {"p_WB", {x.p_WB.x(), x.p_WB.y(), x.p_WB.z()}}};
-  out["timings_s"] = {{"load", load_s}, {"run", run->total_seconds}};
+  std::vector<double> t = run->keyframe_seconds;
+  std::sort(t.begin(), t.end());
+  const auto pct = [&](double q) { return t.empty() ? 0.0 : t[static_cast<std::size_t>(q * (t.size() - 1))]; };
+  out["timings_s"] = {{"load", load_s},
+                      {"run", run->total_seconds},
+                      {"per_keyframe_median", pct(0.5)},
+                      {"per_keyframe_p95", pct(0.95)},
+                      {"per_keyframe_max", t.empty() ? 0.0 : t.back()}};
+  out["solve_every"] = options.solve_every;
+  out["lag_keyframes"] = options.lag_keyframes;
+  if (run->last_covariance.size() > 0) {
+    out["last_position_covariance_trace_m2"] = run->last_covariance.block(0, 0, 3, 3).trace();
+  }
   for (const char* kind : {"res_N", "res_default_N"}) {
     const std::string path =
         dir + "/../benchmarks/" + kind + std::to_string(run->keyframes) + ".json";
@@ -81,12 +94,16 @@ int run_raw(const std::string& dir, int keyframes) {
 }
 
 int main(int argc, char** argv) {
-  int keyframes = 0;
+  io::RawRunOptions raw;
   std::string dir;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--keyframes" && i + 1 < argc) {
-      keyframes = std::atoi(argv[++i]);
+      raw.max_keyframes = std::atoi(argv[++i]);
+    } else if (a == "--lag" && i + 1 < argc) {
+      raw.lag_keyframes = std::atoi(argv[++i]);
+    } else if (a == "--solve-every" && i + 1 < argc) {
+      raw.solve_every = std::atoi(argv[++i]);
     } else if (dir.empty()) {
       dir = a;
     } else {
@@ -95,11 +112,12 @@ int main(int argc, char** argv) {
     }
   }
   if (dir.empty()) {
-    std::fprintf(stderr, "usage: cobsp-reference DIR [--keyframes N]\n");
+    std::fprintf(stderr,
+                 "usage: cobsp-reference DIR [--keyframes N] [--solve-every N] [--lag N]\n");
     return 2;
   }
   if (!std::filesystem::exists(dir + "/factors.txt") && std::filesystem::exists(dir + "/imu.txt")) {
-    return run_raw(dir, keyframes);
+    return run_raw(dir, raw);
   }
   const auto t_load = Clock::now();
   auto rc = io::load_reference_case(dir);

@@ -13,6 +13,7 @@ Status EstimatorOptions::validate() const {
     return invalid_argument("EstimatorOptions: pixel and landmark sigmas must be > 0");
   }
   if (solve_every < 1) return invalid_argument("EstimatorOptions.solve_every must be >= 1");
+  if (lag_keyframes < 0) return invalid_argument("EstimatorOptions.lag_keyframes must be >= 0");
   if (!(pose_prior_sigmas.array() > 0).all() || !(velocity_prior_sigma > 0) ||
       !(calibration_prior_sigmas.array() > 0).all()) {
     return invalid_argument("EstimatorOptions: prior sigmas must be > 0");
@@ -74,9 +75,9 @@ Status VisualInertialEstimator::add_keyframe(const std::vector<Observation>& obs
   interval.bias_hat = values_.get<ImuCalibration>(calibration_key(i));
   auto pim = integrate(interval);
   if (!pim) return pim.status();
-  interval.factor_index = graph_.size();
-  graph_.emplace<graph::CombinedImuFactor>(nav_key(i), nav_key(j), calibration_key(i),
-                                           calibration_key(j), *pim);
+  interval.factor = std::make_shared<const graph::CombinedImuFactor>(
+      nav_key(i), nav_key(j), calibration_key(i), calibration_key(j), *pim);
+  graph_.add(interval.factor);
   values_.insert_or_assign(nav_key(j),
                            pim->predict(values_.get<NavState>(nav_key(i)), interval.bias_hat));
   intervals_.push_back(std::move(interval));
@@ -84,7 +85,48 @@ Status VisualInertialEstimator::add_keyframe(const std::vector<Observation>& obs
   keyframe_ = j;
   add_observations(observations);
   if (keyframe_ % options_.solve_every == 0) (void)solve();
+  if (options_.lag_keyframes > 0) marginalize_old_keyframes();
   return Status::ok();
+}
+
+void VisualInertialEstimator::marginalize_old_keyframes() {
+  const int first_kept = keyframe_ - options_.lag_keyframes;
+  if (first_kept <= oldest_) return;
+  std::set<Key> remove;
+  for (int k = oldest_; k < first_kept; ++k) {
+    remove.insert(nav_key(k));
+    remove.insert(calibration_key(k));
+  }
+  // Landmarks observed only by removed keyframes go with them.
+  std::map<std::uint64_t, bool> seen_by_kept;
+  for (const graph::FactorPtr& f : graph_.factors()) {
+    if (f->keys().size() != 2 || f->keys()[1].kind() != graph::VariableKind::kLandmark ||
+        f->keys()[0].kind() != graph::VariableKind::kNavState) {
+      continue;
+    }
+    auto& kept = seen_by_kept[f->keys()[1].index()];
+    kept = kept || !remove.count(f->keys()[0]);
+  }
+  for (const auto& [id, kept] : seen_by_kept) {
+    if (!kept) remove.insert(Key::landmark(id));
+  }
+  auto m = graph::marginalize(graph_, values_, remove);
+  if (!m) return;  // keep the full window rather than lose information
+  graph_ = std::move(m->graph);
+  values_ = std::move(m->values);
+  for (const auto& [id, kept] : seen_by_kept) {
+    if (!kept) {
+      in_graph_.erase(id);
+      retired_.insert(id);
+    }
+  }
+  for (auto it = waiting_.begin(); it != waiting_.end();) {
+    auto& seen = it->second;
+    std::erase_if(seen, [&](const auto& o) { return o.first < first_kept; });
+    it = seen.empty() ? waiting_.erase(it) : std::next(it);
+  }
+  intervals_.erase(intervals_.begin(), intervals_.begin() + (first_kept - oldest_));
+  oldest_ = first_kept;
 }
 
 void VisualInertialEstimator::add_observations(const std::vector<Observation>& observations) {
@@ -92,6 +134,7 @@ void VisualInertialEstimator::add_observations(const std::vector<Observation>& o
   for (const Observation& o : observations) {
     auto lm = landmarks_.find(o.landmark_id);
     if (lm == landmarks_.end()) continue;  // not in the map: cannot be used
+    if (retired_.count(o.landmark_id)) continue;
     const Key l = Key::landmark(o.landmark_id);
     const auto add = [&](int kf, const Eigen::Vector2d& uv) {
       graph_.emplace<graph::ProjectionFactor>(nav_key(kf), l, uv, options_.camera, pixel);
@@ -124,19 +167,19 @@ graph::SolveSummary VisualInertialEstimator::solve() {
 int VisualInertialEstimator::refine() {
   int reintegrated = 0;
   const Eigen::Matrix<double, 6, 1> scale = options_.calibration_prior_sigmas.cwiseInverse();
-  for (std::size_t k = 0; k < intervals_.size(); ++k) {
-    Interval& interval = intervals_[k];
-    const ImuCalibration now = values_.get<ImuCalibration>(calibration_key(static_cast<int>(k)));
+  for (std::size_t n = 0; n < intervals_.size(); ++n) {
+    Interval& interval = intervals_[n];
+    const int k = oldest_ + static_cast<int>(n);
+    const ImuCalibration now = values_.get<ImuCalibration>(calibration_key(k));
     const double moved = (now.vector() - interval.bias_hat.vector()).cwiseProduct(scale).norm();
     if (moved <= options_.reintegrate_threshold) continue;
     interval.bias_hat = now;
     auto pim = integrate(interval);
     if (!pim) continue;
-    graph_.replace(
-        interval.factor_index,
-        std::make_shared<const graph::CombinedImuFactor>(
-            nav_key(static_cast<int>(k)), nav_key(static_cast<int>(k) + 1),
-            calibration_key(static_cast<int>(k)), calibration_key(static_cast<int>(k) + 1), *pim));
+    auto factor = std::make_shared<const graph::CombinedImuFactor>(
+        nav_key(k), nav_key(k + 1), calibration_key(k), calibration_key(k + 1), *pim);
+    if (!graph_.replace(interval.factor, factor)) continue;
+    interval.factor = factor;
     ++reintegrated;
   }
   if (reintegrated > 0) (void)solve();

@@ -18,6 +18,7 @@
 
 #include "graph/batch_solver.hpp"
 #include "graph/factors.hpp"
+#include "graph/marginalization.hpp"
 
 namespace cobsp::estimation {
 
@@ -37,6 +38,11 @@ struct EstimatorOptions {
   double pixel_sigma = 0.5;            // pixels
   double known_landmark_sigma = 1e-5;  // m
   int solve_every = 25;                // keyframes between batch solves
+  // Fixed-lag smoothing: when > 0, keyframes older than this many are
+  // marginalised out (exactly, graph/marginalization.hpp) together with the
+  // landmarks only they observed; later observations of such a landmark are
+  // ignored. 0 keeps the full history.
+  int lag_keyframes = 0;
   // Re-integrate an interval from its raw samples when the calibration
   // estimate at its start moved more than this from the one used
   // (whitened by the calibration prior sigmas below; 0.1 = a tenth of one).
@@ -79,7 +85,7 @@ class VisualInertialEstimator {
 
  private:
   struct Interval {
-    std::size_t factor_index;
+    graph::FactorPtr factor;  // the IMU factor in the graph
     std::vector<Eigen::Matrix<double, 7, 1>> samples;  // f, w, dt
     ImuCalibration bias_hat;
   };
@@ -95,6 +101,9 @@ class VisualInertialEstimator {
   std::vector<Interval> intervals_;  // interval k: keyframe k -> k + 1
   std::map<std::uint64_t, std::vector<std::pair<int, Eigen::Vector2d>>> waiting_;  // seen once
   std::set<std::uint64_t> in_graph_;
+  std::set<std::uint64_t> retired_;  // marginalised landmarks
+  int oldest_ = 0;                   // oldest keyframe still in the graph
+  void marginalize_old_keyframes();
 };
 
 }  // namespace cobsp::estimation

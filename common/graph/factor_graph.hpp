@@ -23,6 +23,16 @@ class FactorGraph {
     COBSP_CHECK(i < factors_.size(), "factor index in range");
     factors_[i] = std::move(factor);
   }
+  // Replaces the factor `old` (by identity); false if it is not in the graph.
+  bool replace(const FactorPtr& old, FactorPtr factor) {
+    for (FactorPtr& f : factors_) {
+      if (f == old) {
+        f = std::move(factor);
+        return true;
+      }
+    }
+    return false;
+  }
   const std::vector<FactorPtr>& factors() const { return factors_; }
   std::size_t size() const { return factors_.size(); }
   // 0.5 sum |R e|^2 (or the robust losses): GTSAM's graph error.

@@ -126,13 +126,18 @@ Result<RawCase> load_raw_case(const std::string& dir) {
   return rc;
 }
 
-Result<RawCaseRun> run_raw_case(const RawCase& rc, int max_keyframes) {
+Result<RawCaseRun> run_raw_case(const RawCase& rc, const RawRunOptions& ro) {
   const auto start = std::chrono::steady_clock::now();
   const int available = static_cast<int>(rc.imu.size()) / rc.imu_per_keyframe + 1;
-  const int n = max_keyframes > 0 ? std::min(max_keyframes, available) : available;
-  estimation::VisualInertialEstimator est(rc.options, rc.landmarks);
+  const int n = ro.max_keyframes > 0 ? std::min(ro.max_keyframes, available) : available;
+  estimation::EstimatorOptions options = rc.options;
+  options.solve_every = ro.solve_every;
+  options.lag_keyframes = ro.lag_keyframes;
+  estimation::VisualInertialEstimator est(options, rc.landmarks);
+  RawCaseRun run;
   if (Status s = est.initialize(rc.x0, rc.pixels[0]); !s) return s;
   for (int kf = 1; kf < n; ++kf) {
+    const auto t_kf = std::chrono::steady_clock::now();
     for (int k = rc.imu_per_keyframe * (kf - 1); k < rc.imu_per_keyframe * kf; ++k) {
       if (Status s = est.feed_imu(rc.imu[k].head<3>(), rc.imu[k].tail<3>(), rc.imu_dt); !s) {
         return s.with_context("IMU sample " + std::to_string(k));
@@ -141,8 +146,9 @@ Result<RawCaseRun> run_raw_case(const RawCase& rc, int max_keyframes) {
     if (Status s = est.add_keyframe(rc.pixels[kf]); !s) {
       return s.with_context("keyframe " + std::to_string(kf));
     }
+    run.keyframe_seconds.push_back(
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t_kf).count());
   }
-  RawCaseRun run;
   run.final_solve = est.solve();
   if (!run.final_solve.ok()) return invalid_argument("final solve: " + run.final_solve.message);
   run.reintegrated_intervals = est.refine();
@@ -152,6 +158,10 @@ Result<RawCaseRun> run_raw_case(const RawCase& rc, int max_keyframes) {
   run.factors = est.graph().size();
   for (const auto& [k, v] : run.estimate) {
     if (k.kind() == graph::VariableKind::kLandmark) ++run.landmarks;
+  }
+  auto marginals = graph::Marginals::compute(est.graph(), est.estimate());
+  if (marginals) {
+    run.last_covariance = marginals->joint({est.nav_key(n - 1), est.calibration_key(n - 1)});
   }
   run.total_seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

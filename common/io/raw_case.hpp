@@ -31,10 +31,24 @@ struct RawCaseRun {
   int reintegrated_intervals = 0;
   double total_seconds = 0;
   std::size_t factors = 0, landmarks = 0;
+  std::vector<double> keyframe_seconds;
+  // Marginal covariance of the last state and calibration (15x15, cobsp layout).
+  Eigen::MatrixXd last_covariance;
 };
 
-// Runs keyframes 0 .. max_keyframes - 1 (all when <= 0), then a final
-// solve and one refine pass.
-Result<RawCaseRun> run_raw_case(const RawCase& rc, int max_keyframes);
+struct RawRunOptions {
+  int max_keyframes = 0;  // 0: all
+  int solve_every = 25;   // keyframes between solves
+  int lag_keyframes = 0;  // > 0: fixed-lag smoothing with this window
+};
+
+// Runs the keyframes, then a final solve and one refine pass. Also records
+// per-keyframe processing times (feed + add_keyframe, solves included).
+Result<RawCaseRun> run_raw_case(const RawCase& rc, const RawRunOptions& options);
+inline Result<RawCaseRun> run_raw_case(const RawCase& rc, int max_keyframes) {
+  RawRunOptions o;
+  o.max_keyframes = max_keyframes;
+  return run_raw_case(rc, o);
+}
 
 }  // namespace cobsp::io
