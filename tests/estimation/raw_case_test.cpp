@@ -35,6 +35,32 @@ void expect_matches_gtsam(int keyframes) {
 TEST(RawCase, HundredKeyframesMatchGtsam) { expect_matches_gtsam(100); }
 TEST(RawCase, ThreeHundredKeyframesMatchGtsam) { expect_matches_gtsam(300); }
 
+// Fixed-lag smoothing (a 20-keyframe window, solved every keyframe) on a
+// stretch without revisits agrees with full smoothing on the newest state:
+// marginalisation is exact at its linearisation point, so only the frozen
+// linearisation of the marginalised part differs (measured: 1.9 cm at
+// sigma ~2 m, covariance trace 0.08% lower).
+TEST(RawCase, FixedLagMatchesFullSmoothingOnTheNewestState) {
+  auto rc = load_raw_case(testing::reference_dir() + "/scenario_full");
+  ASSERT_TRUE(rc) << rc.status().to_string();
+  RawRunOptions full;
+  full.max_keyframes = 100;
+  RawRunOptions lag = full;
+  lag.solve_every = 1;
+  lag.lag_keyframes = 20;
+  auto a = run_raw_case(*rc, full);
+  auto b = run_raw_case(*rc, lag);
+  ASSERT_TRUE(a && b);
+  const auto key = graph::Key::nav_state(1, 99);
+  const double sigma = std::sqrt(a->last_covariance.block(0, 0, 3, 3).trace() / 3.0);
+  const double diff = (a->estimate.get<graph::NavState>(key).p_WB -
+                       b->estimate.get<graph::NavState>(key).p_WB).norm();
+  EXPECT_LT(diff, 0.05 * sigma) << diff << " m at sigma " << sigma << " m";
+  const double ta = a->last_covariance.trace(), tb = b->last_covariance.trace();
+  EXPECT_LT(std::abs(ta - tb) / ta, 1e-2);
+  EXPECT_LT(b->factors, a->factors / 3) << "the window must stay bounded";
+}
+
 TEST(RawCase, MissingFolderIsAClearError) {
   auto rc = load_raw_case("/nonexistent/cobsp");
   ASSERT_FALSE(rc);
