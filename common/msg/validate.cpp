@@ -104,16 +104,18 @@ Status covariance(const Eigen::MatrixBase<Derived>& cov, const Field& f) {
       Eigen::Matrix<double, Derived::RowsAtCompileTime, Derived::ColsAtCompileTime, Eigen::ColMajor,
                     Derived::MaxRowsAtCompileTime, Derived::MaxColsAtCompileTime>;
   const double max_diagonal = cov.diagonal().maxCoeff();
+  if (max_diagonal == 0.0 && scale == 0.0) return Status::ok();  // the zero matrix
+  // PSD to the tolerance <=> C + tol I is positive definite: one Cholesky
+  // (the hot path); the pivoted LDLT only to explain a refusal.
+  Plain shifted(cov);
+  shifted.diagonal().array() += kPsdTolerance * std::max(max_diagonal, 0.0);
+  const Eigen::LLT<Plain> llt(shifted);
+  if (max_diagonal > 0.0 && llt.info() == Eigen::Success) return Status::ok();
   const Eigen::LDLT<Plain> ldlt{Plain(cov)};
-  const double min_pivot = ldlt.vectorD().minCoeff();
-  if (ldlt.info() != Eigen::Success || max_diagonal < 0.0 ||
-      min_pivot < -kPsdTolerance * max_diagonal) {
-    std::ostringstream os;
-    os << f.str() << " is not positive semi-definite (smallest LDLT pivot " << min_pivot
-       << ", largest diagonal " << max_diagonal << ")";
-    return invalid_argument(os.str());
-  }
-  return Status::ok();
+  std::ostringstream os;
+  os << f.str() << " is not positive semi-definite (smallest LDLT pivot "
+     << ldlt.vectorD().minCoeff() << ", largest diagonal " << max_diagonal << ")";
+  return invalid_argument(os.str());
 }
 
 Status bound(std::size_t size, std::size_t limit, const Field& f) {
