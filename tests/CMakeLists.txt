@@ -27,6 +27,7 @@ cobsp_add_test(graph_reference_test SOURCES graph/reference_test.cpp LIBS cobsp_
 cobsp_add_test(graph_marginalization_test SOURCES graph/marginalization_test.cpp LIBS cobsp_io)
 cobsp_add_test(graph_indirect_update_test SOURCES graph/indirect_update_test.cpp LIBS cobsp_graph)
 cobsp_add_test(estimation_raw_case_test SOURCES estimation/raw_case_test.cpp LIBS cobsp_io)
+cobsp_add_test(estimation_input_test SOURCES estimation/estimator_input_test.cpp LIBS cobsp_estimation)
 
 if(COBSP_WITH_DDS)
   add_subdirectory(transport)
