@@ -143,6 +143,25 @@ void BM_Factorize300(benchmark::State& state) {
 }
 BENCHMARK(BM_Factorize300)->Unit(benchmark::kMillisecond);
 
+// The newest state's 15x15 marginal on the 300-keyframe graph: sparse
+// elimination-tree solves against dense solves A X = E, same factor.
+void BM_NewestMarginal300(benchmark::State& state, bool dense) {
+  const auto& est = scenario_300();
+  const graph::Ordering o = graph::Ordering::of(est.estimate());
+  const graph::LinearSystem sys = graph::linearize(est.graph(), est.estimate(), o);
+  graph::SparseCholesky c;
+  (void)c.factorize(sys.H);
+  std::vector<int> idx;
+  for (graph::Key k : {est.nav_key(299), est.calibration_key(299)}) {
+    for (int i = 0; i < graph::dim_of(k.kind()); ++i) idx.push_back(o.offset(k) + i);
+  }
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(dense ? c.inverse_block_dense(idx) : c.inverse_block(idx));
+  }
+}
+BENCHMARK_CAPTURE(BM_NewestMarginal300, etree_paths, false)->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_NewestMarginal300, dense_solves, true)->Unit(benchmark::kMicrosecond);
+
 void BM_JointMarginalTwoRobots(benchmark::State& state) {
   const io::ReferenceCase& rc = reference("two_robot_case");
   graph::Values v = rc.initial;

@@ -139,14 +139,7 @@ Eigen::MatrixXd Marginals::joint(const std::vector<Key>& keys) const {
     const int o = ordering_.offset(k);
     for (int i = 0; i < dim_of(k.kind()); ++i) rows.push_back(o + i);
   }
-  const int n = static_cast<int>(rows.size());
-  Eigen::MatrixXd E = Eigen::MatrixXd::Zero(ordering_.dim(), n);
-  for (int j = 0; j < n; ++j) E(rows[j], j) = 1.0;
-  const Eigen::MatrixXd X = cholesky_->solve(E);
-  Eigen::MatrixXd out(n, n);
-  for (int i = 0; i < n; ++i) {
-    for (int j = 0; j < n; ++j) out(i, j) = X(rows[i], j);
-  }
+  const Eigen::MatrixXd out = cholesky_->inverse_block(rows);
   return 0.5 * (out + out.transpose());
 }
 

@@ -2,6 +2,7 @@
 
 #include <suitesparse/cholmod.h>
 
+#include <algorithm>
 #include <vector>
 
 namespace cobsp::graph {
@@ -109,6 +110,64 @@ Eigen::MatrixXd SparseCholesky::solve(const Eigen::MatrixXd& B) const {
 
 Eigen::VectorXd SparseCholesky::solve(const Eigen::VectorXd& b) const {
   return solve(Eigen::MatrixXd(b));
+}
+
+Eigen::MatrixXd SparseCholesky::inverse_block_dense(const std::vector<int>& indices) const {
+  const int n = rows(), k = static_cast<int>(indices.size());
+  Eigen::MatrixXd E = Eigen::MatrixXd::Zero(n, k);
+  for (int j = 0; j < k; ++j) E(indices[j], j) = 1.0;
+  const Eigen::MatrixXd X = solve(E);
+  Eigen::MatrixXd out(k, k);
+  for (int i = 0; i < k; ++i)
+    for (int j = 0; j < k; ++j) out(i, j) = X(indices[i], j);
+  return out;
+}
+
+Eigen::MatrixXd SparseCholesky::inverse_block(const std::vector<int>& indices) const {
+  const cholmod_factor* L = impl_->factor;
+  COBSP_CHECK(L != nullptr, "inverse_block before factorize");
+  COBSP_CHECK(!L->is_super && L->is_ll, "a simplicial LL' factor");
+  const int n = static_cast<int>(L->n), k = static_cast<int>(indices.size());
+  const int* perm = static_cast<const int*>(L->Perm);
+  const int* Lp = static_cast<const int*>(L->p);
+  const int* Li = static_cast<const int*>(L->i);
+  const int* Lnz = static_cast<const int*>(L->nz);
+  const double* Lx = static_cast<const double*>(L->x);
+  std::vector<int> iperm(n);
+  for (int i = 0; i < n; ++i) iperm[perm != nullptr ? perm[i] : i] = i;
+  // Union of the elimination-tree paths from the permuted indices to the
+  // root: the only rows of y = L^-1 P e that can be non-zero.
+  std::vector<char> on_path(n, 0);
+  std::vector<int> path;
+  for (int idx : indices) {
+    for (int j = iperm[idx]; j >= 0 && !on_path[j];) {
+      on_path[j] = 1;
+      path.push_back(j);
+      int parent = -1;  // the smallest off-diagonal row of column j
+      for (int p = Lp[j] + 1; p < Lp[j] + Lnz[j]; ++p) {
+        if (parent < 0 || Li[p] < parent) parent = Li[p];
+      }
+      j = parent;
+    }
+  }
+  std::sort(path.begin(), path.end());
+  // Forward solve on the path only; Y is |path| x k, dense per column of
+  // the union (rows addressed through `row`).
+  std::vector<int> row(n, -1);
+  for (std::size_t r = 0; r < path.size(); ++r) row[path[r]] = static_cast<int>(r);
+  Eigen::MatrixXd Y = Eigen::MatrixXd::Zero(static_cast<Eigen::Index>(path.size()), k);
+  for (int m = 0; m < k; ++m) Y(row[iperm[indices[m]]], m) = 1.0;
+  for (int j : path) {
+    const int rj = row[j];
+    const double diag = Lx[Lp[j]];  // the diagonal comes first in a column
+    Y.row(rj) /= diag;
+    for (int p = Lp[j] + 1; p < Lp[j] + Lnz[j]; ++p) {
+      const int ri = row[Li[p]];
+      if (ri >= 0) Y.row(ri) -= Lx[p] * Y.row(rj);
+    }
+  }
+  // (A^-1)(s, t) = (L^-1 P e_s) . (L^-1 P e_t)
+  return Y.transpose() * Y;
 }
 
 int SparseCholesky::rows() const {

@@ -30,6 +30,13 @@ class SparseCholesky {
   Eigen::VectorXd solve(const Eigen::VectorXd& b) const;
   Eigen::MatrixXd solve(const Eigen::MatrixXd& B) const;
 
+  // Block (A^-1)(idx, idx) for the given (unpermuted) indices, from sparse
+  // forward solves L y = P e_i that visit only the elimination-tree paths
+  // from those indices to the root: never the whole inverse.
+  Eigen::MatrixXd inverse_block(const std::vector<int>& indices) const;
+  // The same block by dense solves A X = E (reference for tests, benchmarks).
+  Eigen::MatrixXd inverse_block_dense(const std::vector<int>& indices) const;
+
   int rows() const;
   // Non-zeros of the factor L, and how many times the pattern was analysed.
   long factor_nonzeros() const;
