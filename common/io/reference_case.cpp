@@ -63,18 +63,6 @@ Result<std::map<int, StateRow>> read_states(const std::string& path) {
   return out;
 }
 
-Eigen::MatrixXd matrix(const json& j) {
-  Eigen::MatrixXd m(j.size(), j[0].is_array() ? j[0].size() : 1);
-  for (std::size_t r = 0; r < j.size(); ++r) {
-    if (j[r].is_array()) {
-      for (std::size_t c = 0; c < j[r].size(); ++c) m(r, c) = j[r][c].get<double>();
-    } else {
-      m(r, 0) = j[r].get<double>();
-    }
-  }
-  return m;
-}
-
 // Swaps GTSAM's [acc, gyro] blocks (or indices) into [drift, bias].
 Eigen::VectorXd bias_sigmas(const std::vector<double>& s) {
   Eigen::VectorXd out(6);
@@ -103,15 +91,15 @@ Result<std::vector<imu::PreintegratedImu>> read_preintegrated(const std::string&
   for (std::string line; std::getline(in, line);) {
     if (line.empty()) continue;
     const json j = json::parse(line);
-    const Eigen::VectorXd b = matrix(j["biasHat_acc_gyro"]);
+    const Eigen::VectorXd b = json_matrix(j["biasHat_acc_gyro"]);
     const geometry::ImuCalibration bias_hat{b.segment<3>(3), b.head<3>()};
     imu::Vector9 delta;
-    delta << matrix(j["theta"]), matrix(j["deltaP"]), matrix(j["deltaV"]);
+    delta << json_matrix(j["theta"]), json_matrix(j["deltaP"]), json_matrix(j["deltaV"]);
     imu::Matrix9x6 H;
-    H << matrix(j["H_biasOmega_9x3"]), matrix(j["H_biasAcc_9x3"]);
+    H << json_matrix(j["H_biasOmega_9x3"]), json_matrix(j["H_biasAcc_9x3"]);
     out.push_back(imu::PreintegratedImu::from_measurement(
-        noise, bias_hat, j["deltaTij"].get<double>(), delta, H, matrix(j["cov9_ImuFactor"]),
-        swap_bias_blocks15(matrix(j["cov15_CombinedImuFactor"]))));
+        noise, bias_hat, j["deltaTij"].get<double>(), delta, H, json_matrix(j["cov9_ImuFactor"]),
+        swap_bias_blocks15(json_matrix(j["cov15_CombinedImuFactor"]))));
   }
   return out;
 }
@@ -178,6 +166,18 @@ std::string robot_suffix(bool multi, std::uint32_t r) {
 
 }  // namespace
 
+Eigen::MatrixXd json_matrix(const json& j) {
+  Eigen::MatrixXd m(j.size(), j[0].is_array() ? j[0].size() : 1);
+  for (std::size_t r = 0; r < j.size(); ++r) {
+    if (j[r].is_array()) {
+      for (std::size_t c = 0; c < j[r].size(); ++c) m(r, c) = j[r][c].get<double>();
+    } else {
+      m(r, 0) = j[r].get<double>();
+    }
+  }
+  return m;
+}
+
 Eigen::Matrix<double, 15, 15> gtsam_to_cobsp_state(const Eigen::Matrix3d& R_WB) {
   Eigen::Matrix<double, 15, 15> M = Eigen::Matrix<double, 15, 15>::Zero();
   M.block<3, 3>(0, 3) = R_WB;          // dp_W = R dt_B
@@ -215,8 +215,8 @@ Result<ReferenceCase> load_reference_case(const std::string& dir) {
     camera.fy = cam["fy"].get<double>();
     camera.cx = cam["cx"].get<double>();
     camera.cy = cam["cy"].get<double>();
-    camera.R_BC = matrix(cam["body_P_cam"]["R"]);
-    camera.p_BC = matrix(cam["body_P_cam"]["t"]);
+    camera.R_BC = json_matrix(cam["body_P_cam"]["R"]);
+    camera.p_BC = json_matrix(cam["body_P_cam"]["t"]);
     auto p = read_preintegrated(dir + "/preintegrated" + sfx + ".jsonl", noise);
     if (!p) return p.status();
     pims[r] = std::move(p).value();

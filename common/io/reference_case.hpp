@@ -31,6 +31,10 @@ struct ReferenceCase {
 
 Result<ReferenceCase> load_reference_case(const std::string& dir);
 
+// A JSON vector, or row-major nested array, as a matrix (the reference
+// files' format).
+Eigen::MatrixXd json_matrix(const nlohmann::json& j);
+
 // GTSAM's tangent [rot, trans (body), vel, b_acc, b_gyro] of a robot state
 // to cobsp's [dp_W, dv_W, dtheta, d, b]: x_cobsp = M x_gtsam at rotation
 // R_WB. Covariances convert as M C M^T.

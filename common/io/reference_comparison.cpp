@@ -8,13 +8,6 @@ namespace {
 using graph::Key;
 using graph::NavState;
 
-Eigen::MatrixXd matrix(const nlohmann::json& j) {
-  Eigen::MatrixXd m(j.size(), j[0].size());
-  for (std::size_t r = 0; r < j.size(); ++r)
-    for (std::size_t c = 0; c < j[r].size(); ++c) m(r, c) = j[r][c].get<double>();
-  return m;
-}
-
 double relative_error(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b) {
   return (a - b).norm() / std::max(b.norm(), 1e-300);
 }
@@ -94,7 +87,7 @@ Result<ReferenceComparison> compare_with_gtsam(const ReferenceCase& rc, const gr
   const char* joint_name = multi ? "joint_cov_30x30_x1_29_v1_29_b1_29_x2_29_v2_29_b2_29"
                                  : "joint_cov_15x15_pose_vel_bias";
   if (rc.summary.contains(joint_name)) {
-    out.joint_last_gtsam = M * matrix(rc.summary[joint_name]) * M.transpose();
+    out.joint_last_gtsam = M * json_matrix(rc.summary[joint_name]) * M.transpose();
     out.marginals.push_back({joint_name, relative_error(out.joint_last, out.joint_last_gtsam),
                              out.joint_last.trace(), out.joint_last_gtsam.trace()});
     if (multi) {
@@ -111,7 +104,7 @@ Result<ReferenceComparison> compare_with_gtsam(const ReferenceCase& rc, const gr
     const Eigen::Matrix3d R = at.get<NavState>(keys[2 * i]).R_WB;
     const std::string prefix = multi ? "r" + std::to_string(rc.robots[i]) + "." : "";
     if (js.contains("cov_last_vel_3x3_nav")) {
-      const Eigen::MatrixXd ref = matrix(js["cov_last_vel_3x3_nav"]);
+      const Eigen::MatrixXd ref = json_matrix(js["cov_last_vel_3x3_nav"]);
       out.marginals.push_back({prefix + "cov_last_vel_3x3_nav",
                                relative_error(ours.block<3, 3>(3, 3), ref),
                                ours.block<3, 3>(3, 3).trace(), ref.trace()});
@@ -121,7 +114,7 @@ Result<ReferenceComparison> compare_with_gtsam(const ReferenceCase& rc, const gr
       T.block<3, 3>(0, 6).setIdentity();
       T.block<3, 3>(3, 0) = R.transpose();
       const Eigen::MatrixXd mine = T * ours * T.transpose();
-      const Eigen::MatrixXd ref = matrix(js["cov_last_pose_6x6_rot_trans_body"]);
+      const Eigen::MatrixXd ref = json_matrix(js["cov_last_pose_6x6_rot_trans_body"]);
       out.marginals.push_back({prefix + "cov_last_pose_6x6_rot_trans_body",
                                relative_error(mine, ref), mine.trace(), ref.trace()});
     }
@@ -130,7 +123,7 @@ Result<ReferenceComparison> compare_with_gtsam(const ReferenceCase& rc, const gr
       T.block<3, 3>(0, 12).setIdentity();
       T.block<3, 3>(3, 9).setIdentity();
       const Eigen::MatrixXd mine = T * ours * T.transpose();
-      const Eigen::MatrixXd ref = matrix(js["cov_last_bias_6x6_acc_gyro"]);
+      const Eigen::MatrixXd ref = json_matrix(js["cov_last_bias_6x6_acc_gyro"]);
       out.marginals.push_back({prefix + "cov_last_bias_6x6_acc_gyro", relative_error(mine, ref),
                                mine.trace(), ref.trace()});
     }
