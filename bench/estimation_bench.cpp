@@ -2,13 +2,20 @@
 // - pre-integration (9x9 and 15x15 covariance, bias Jacobians) per sample,
 //   against a plain dense 9x9 propagation P = A P A^T + ... written
 //   without exploiting A's structure;
-// - batch LM solve and marginals on the reference graphs.
+// - batch LM solve and marginals on the reference graphs;
+// - the per-keyframe update of the incremental smoother against a
+//   warm-started batch re-solve of the same graph, at 100, 300 and 1000
+//   keyframes, for one robot and two.
 #include <benchmark/benchmark.h>
 
+#include <chrono>
+#include <map>
 #include <random>
 
 #include "geometry/so3.hpp"
 #include "graph/batch_solver.hpp"
+#include "graph/incremental_smoother.hpp"
+#include "graph/keyframe_updates.hpp"
 #include "imu/preintegrated_imu.hpp"
 #include "io/raw_case.hpp"
 #include "io/reference_case.hpp"
@@ -120,16 +127,18 @@ const estimation::VisualInertialEstimator& scenario_300() {
 
 void BM_LinearizeBuildingPattern(benchmark::State& state) {
   const auto& est = scenario_300();
-  const graph::Ordering o = graph::Ordering::of(est.estimate());
-  for (auto _ : state) benchmark::DoNotOptimize(graph::linearize(est.graph(), est.estimate(), o));
+  const graph::Values values = est.estimate();
+  const graph::Ordering o = graph::Ordering::of(values);
+  for (auto _ : state) benchmark::DoNotOptimize(graph::linearize(est.graph(), values, o));
 }
 BENCHMARK(BM_LinearizeBuildingPattern)->Unit(benchmark::kMillisecond);
 
 void BM_LinearizeReusingPattern(benchmark::State& state) {
   const auto& est = scenario_300();
-  const graph::Ordering o = graph::Ordering::of(est.estimate());
+  const graph::Values values = est.estimate();
+  const graph::Ordering o = graph::Ordering::of(values);
   const graph::Linearizer lin(est.graph(), o);
-  for (auto _ : state) benchmark::DoNotOptimize(lin.linearize(est.estimate()));
+  for (auto _ : state) benchmark::DoNotOptimize(lin.linearize(values));
 }
 BENCHMARK(BM_LinearizeReusingPattern)->Unit(benchmark::kMillisecond);
 
@@ -173,6 +182,114 @@ void BM_JointMarginalTwoRobots(benchmark::State& state) {
   for (auto _ : state) benchmark::DoNotOptimize(m->joint(keys));
 }
 BENCHMARK(BM_JointMarginalTwoRobots)->Unit(benchmark::kMicrosecond);
+
+// scenario_full flown by `robots` robots (robot r > 1 replays robot 1's
+// measurements under its own keys, sharing the landmarks: the structure of
+// a team graph, correlated through common landmarks), up to `keyframes`,
+// with the estimators' solutions as values: the replay below starts every
+// new variable there, for the incremental and the batch path alike.
+struct TeamGraph {
+  graph::FactorGraph graph;
+  graph::Values values;
+  std::vector<graph::KeyframeUpdate> updates;
+};
+
+const TeamGraph& team_graph(int robots, int keyframes) {
+  static std::map<std::pair<int, int>, std::unique_ptr<TeamGraph>> cache;
+  auto& slot = cache[{robots, keyframes}];
+  if (slot) return *slot;
+  auto rc = io::load_raw_case(std::string(COBSP_REFERENCE_DIR) + "/scenario_full");
+  if (!rc) std::abort();
+  slot = std::make_unique<TeamGraph>();
+  for (int r = 1; r <= robots; ++r) {
+    estimation::EstimatorOptions options = rc->options;
+    options.robot = static_cast<std::uint32_t>(r);
+    options.solve_every = 50;
+    estimation::VisualInertialEstimator est(options, rc->landmarks);
+    (void)est.initialize(rc->x0, rc->pixels[0]);
+    for (int kf = 1; kf < keyframes; ++kf) {
+      for (int k = 100 * (kf - 1); k < 100 * kf; ++k) {
+        (void)est.feed_imu(rc->imu[k].head<3>(), rc->imu[k].tail<3>(), 0.01);
+      }
+      (void)est.add_keyframe(rc->pixels[kf]);
+    }
+    (void)est.solve();
+    for (const graph::FactorPtr& f : est.graph().factors()) {
+      const bool landmark_only =
+          f->keys().size() == 1 && f->keys()[0].kind() == graph::VariableKind::kLandmark;
+      if (r == 1 || !landmark_only) slot->graph.add(f);  // one prior per known landmark
+    }
+    for (const auto& [k, v] : est.estimate()) slot->values.insert_or_assign(k, v);
+  }
+  slot->updates = graph::keyframe_updates(slot->graph, slot->values);
+  return *slot;
+}
+
+constexpr int kTimedKeyframes = 10;
+
+// Mean time of the updates for keyframes n .. n + 9 (one of them checks for
+// re-linearisation, as every 10th update does), after 0 .. n - 1 untimed.
+void BM_IncrementalUpdate(benchmark::State& state, int robots, int n) {
+  const TeamGraph& team = team_graph(robots, n + kTimedKeyframes);
+  for (auto _ : state) {
+    graph::IncrementalSmoother smoother;
+    for (int k = 0; k < n; ++k)
+      (void)smoother.update(team.updates[k].factors, team.updates[k].values);
+    double total = 0.0;
+    for (int k = n; k < n + kTimedKeyframes; ++k) {
+      const auto start = std::chrono::steady_clock::now();
+      auto u = smoother.update(team.updates[k].factors, team.updates[k].values);
+      total += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+      if (!u) state.SkipWithError(u.status().message().c_str());
+    }
+    state.SetIterationTime(total / kTimedKeyframes);
+    state.counters["factor_nnz"] = static_cast<double>(smoother.factor_nonzeros());
+  }
+}
+
+// Baseline: add keyframe n's factors and re-solve the whole graph with LM,
+// warm-started at the previous solution (mean over keyframes n .. n + 2).
+void BM_BatchResolve(benchmark::State& state, int robots, int n) {
+  const TeamGraph& team = team_graph(robots, n + kTimedKeyframes);
+  for (auto _ : state) {
+    graph::FactorGraph g;
+    graph::Values v;
+    for (int k = 0; k < n; ++k) {
+      for (const auto& f : team.updates[k].factors) g.add(f);
+      for (const auto& [key, x] : team.updates[k].values) v.insert_or_assign(key, x);
+    }
+    (void)graph::solve(g, v);
+    double total = 0.0;
+    const int timed = 3;
+    for (int k = n; k < n + timed; ++k) {
+      for (const auto& f : team.updates[k].factors) g.add(f);
+      for (const auto& [key, x] : team.updates[k].values) v.insert_or_assign(key, x);
+      const auto start = std::chrono::steady_clock::now();
+      const graph::SolveSummary s = graph::solve(g, v);
+      total += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+      if (!s.ok()) state.SkipWithError(s.message.c_str());
+    }
+    state.SetIterationTime(total / timed);
+  }
+}
+
+const bool keyframe_benchmarks_registered = [] {
+  for (int robots : {1, 2}) {
+    for (const auto& [n, label] : {std::pair{100, "100kf"}, {300, "300kf"}, {990, "1000kf"}}) {
+      const std::string suffix = "/" + std::to_string(robots) + "_robot/" + label;
+      benchmark::RegisterBenchmark(("BM_IncrementalUpdate" + suffix).c_str(), BM_IncrementalUpdate,
+                                   robots, n)
+          ->UseManualTime()
+          ->Iterations(1)
+          ->Unit(benchmark::kMillisecond);
+      benchmark::RegisterBenchmark(("BM_BatchResolve" + suffix).c_str(), BM_BatchResolve, robots, n)
+          ->UseManualTime()
+          ->Iterations(1)
+          ->Unit(benchmark::kMillisecond);
+    }
+  }
+  return true;
+}();
 
 }  // namespace
 }  // namespace cobsp::bench

@@ -26,6 +26,8 @@ cobsp_add_test(graph_factors_test SOURCES graph/factors_test.cpp LIBS cobsp_grap
 cobsp_add_test(graph_sparse_cholesky_test SOURCES graph/sparse_cholesky_test.cpp LIBS cobsp_graph)
 cobsp_add_test(graph_reference_test SOURCES graph/reference_test.cpp LIBS cobsp_io)
 cobsp_add_test(graph_marginalization_test SOURCES graph/marginalization_test.cpp LIBS cobsp_io)
+cobsp_add_test(graph_incremental_smoother_test SOURCES graph/incremental_smoother_test.cpp
+  LIBS cobsp_io)
 cobsp_add_test(graph_indirect_update_test SOURCES graph/indirect_update_test.cpp LIBS cobsp_graph)
 cobsp_add_test(estimation_raw_case_test SOURCES estimation/raw_case_test.cpp LIBS cobsp_io)
 cobsp_add_test(estimation_input_test SOURCES estimation/estimator_input_test.cpp LIBS cobsp_estimation)

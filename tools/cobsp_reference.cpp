@@ -66,7 +66,9 @@ int run_raw(const std::string& dir, const io::RawRunOptions& options) {
                        {"p_WB", {x.p_WB.x(), x.p_WB.y(), x.p_WB.z()}}};
   std::vector<double> t = run->keyframe_seconds;
   std::sort(t.begin(), t.end());
-  const auto pct = [&](double q) { return t.empty() ? 0.0 : t[static_cast<std::size_t>(q * (t.size() - 1))]; };
+  const auto pct = [&](double q) {
+    return t.empty() ? 0.0 : t[static_cast<std::size_t>(q * (t.size() - 1))];
+  };
   out["timings_s"] = {{"load", load_s},
                       {"run", run->total_seconds},
                       {"per_keyframe_median", pct(0.5)},
@@ -74,6 +76,11 @@ int run_raw(const std::string& dir, const io::RawRunOptions& options) {
                       {"per_keyframe_max", t.empty() ? 0.0 : t.back()}};
   out["solve_every"] = options.solve_every;
   out["lag_keyframes"] = options.lag_keyframes;
+  out["incremental"] = options.incremental;
+  if (options.incremental) {
+    out["incremental_keyframes"] = run->incremental_keyframes;
+    out["swapped_factors"] = run->swapped_factors;
+  }
   if (run->last_covariance.size() > 0) {
     out["last_position_covariance_trace_m2"] = run->last_covariance.block(0, 0, 3, 3).trace();
   }
@@ -100,6 +107,17 @@ int main(int argc, char** argv) {
     const std::string a = argv[i];
     if (a == "--keyframes" && i + 1 < argc) {
       raw.max_keyframes = std::atoi(argv[++i]);
+    } else if (a == "--incremental") {
+      raw.incremental = true;
+    } else if (a == "--relinearize-scale" && i + 1 < argc) {
+      // Multiplies every default re-linearisation threshold.
+      const double f = std::atof(argv[++i]);
+      auto& t = raw.incremental_options.thresholds;
+      for (double* v : {&t.position, &t.velocity, &t.rotation, &t.drift, &t.bias, &t.landmark}) {
+        *v *= f;
+      }
+    } else if (a == "--batch-fraction" && i + 1 < argc) {
+      raw.incremental_options.batch_fraction = std::atof(argv[++i]);
     } else if (a == "--lag" && i + 1 < argc) {
       raw.lag_keyframes = std::atoi(argv[++i]);
     } else if (a == "--solve-every" && i + 1 < argc) {
@@ -113,7 +131,8 @@ int main(int argc, char** argv) {
   }
   if (dir.empty()) {
     std::fprintf(stderr,
-                 "usage: cobsp-reference DIR [--keyframes N] [--solve-every N] [--lag N]\n");
+                 "usage: cobsp-reference DIR [--keyframes N] [--solve-every N] [--lag N]\n       "
+                 "[--incremental [--relinearize-scale F] [--batch-fraction F]]\n");
     return 2;
   }
   if (!std::filesystem::exists(dir + "/factors.txt") && std::filesystem::exists(dir + "/imu.txt")) {

@@ -14,6 +14,14 @@ Status EstimatorOptions::validate() const {
   }
   if (solve_every < 1) return invalid_argument("EstimatorOptions.solve_every must be >= 1");
   if (lag_keyframes < 0) return invalid_argument("EstimatorOptions.lag_keyframes must be >= 0");
+  if (incremental && lag_keyframes > 0) {
+    return invalid_argument(
+        "EstimatorOptions: fixed-lag smoothing (lag_keyframes > 0) uses batch solves; set "
+        "incremental = false");
+  }
+  if (Status s = incremental_options.validate(); !s) {
+    return s.with_context("EstimatorOptions.incremental_options");
+  }
   if (!(pose_prior_sigmas.array() > 0).all() || !(velocity_prior_sigma > 0) ||
       !(calibration_prior_sigmas.array() > 0).all()) {
     return invalid_argument("EstimatorOptions: prior sigmas must be > 0");
@@ -23,7 +31,27 @@ Status EstimatorOptions::validate() const {
 
 VisualInertialEstimator::VisualInertialEstimator(
     EstimatorOptions options, std::map<std::uint64_t, KnownOrInitialLandmark> landmarks)
-    : options_(std::move(options)), landmarks_(std::move(landmarks)) {}
+    : options_(std::move(options)),
+      landmarks_(std::move(landmarks)),
+      smoother_(options_.incremental_options) {}
+
+void VisualInertialEstimator::add_value(Key key, graph::Variable value) {
+  if (options_.incremental) pending_values_.insert_or_assign(key, value);
+  values_.insert_or_assign(key, std::move(value));
+}
+
+Status VisualInertialEstimator::flush(
+    const std::vector<std::pair<graph::FactorPtr, graph::FactorPtr>>& replaced) {
+  if (!options_.incremental) return Status::ok();
+  std::vector<graph::FactorPtr> factors(graph_.factors().begin() + flushed_factors_,
+                                        graph_.factors().end());
+  auto u = smoother_.update(factors, pending_values_, replaced);
+  if (!u) return u.status();
+  last_update_ = *u;
+  flushed_factors_ = graph_.size();
+  pending_values_ = graph::Values();
+  return Status::ok();
+}
 
 Status VisualInertialEstimator::initialize(const NavState& x0,
                                            const std::vector<Observation>& observations) {
@@ -37,10 +65,10 @@ Status VisualInertialEstimator::initialize(const NavState& x0,
   graph_.emplace<graph::CalibrationPriorFactor>(
       calibration_key(0), ImuCalibration{},
       NoiseModel::from_sigmas(options_.calibration_prior_sigmas));
-  values_.insert_or_assign(nav_key(0), x0);
-  values_.insert_or_assign(calibration_key(0), ImuCalibration{});
+  add_value(nav_key(0), x0);
+  add_value(calibration_key(0), ImuCalibration{});
   add_observations(observations);
-  return Status::ok();
+  return flush();
 }
 
 Status VisualInertialEstimator::feed_imu(const Vector3& f, const Vector3& w, double dt) {
@@ -72,18 +100,18 @@ Status VisualInertialEstimator::add_keyframe(const std::vector<Observation>& obs
   Interval interval;
   interval.samples = std::move(pending_samples_);
   pending_samples_.clear();
-  interval.bias_hat = values_.get<ImuCalibration>(calibration_key(i));
+  interval.bias_hat = current<ImuCalibration>(calibration_key(i));
   auto pim = integrate(interval);
   if (!pim) return pim.status();
   interval.factor = std::make_shared<const graph::CombinedImuFactor>(
       nav_key(i), nav_key(j), calibration_key(i), calibration_key(j), *pim);
   graph_.add(interval.factor);
-  values_.insert_or_assign(nav_key(j),
-                           pim->predict(values_.get<NavState>(nav_key(i)), interval.bias_hat));
+  add_value(nav_key(j), pim->predict(current<NavState>(nav_key(i)), interval.bias_hat));
   intervals_.push_back(std::move(interval));
-  values_.insert_or_assign(calibration_key(j), values_.get<ImuCalibration>(calibration_key(i)));
+  add_value(calibration_key(j), current<ImuCalibration>(calibration_key(i)));
   keyframe_ = j;
   add_observations(observations);
+  if (options_.incremental) return flush();
   if (keyframe_ % options_.solve_every == 0) (void)solve();
   if (options_.lag_keyframes > 0) marginalize_old_keyframes();
   return Status::ok();
@@ -142,7 +170,7 @@ void VisualInertialEstimator::add_observations(const std::vector<Observation>& o
     if (in_graph_.count(o.landmark_id)) {
       add(keyframe_, o.uv);
     } else if (lm->second.known) {
-      values_.insert_or_assign(l, graph::Point3{lm->second.p_W});
+      add_value(l, graph::Point3{lm->second.p_W});
       graph_.emplace<graph::LandmarkPriorFactor>(
           l, lm->second.p_W, NoiseModel::isotropic(3, options_.known_landmark_sigma));
       add(keyframe_, o.uv);
@@ -151,7 +179,7 @@ void VisualInertialEstimator::add_observations(const std::vector<Observation>& o
       auto& seen = waiting_[o.landmark_id];
       seen.emplace_back(keyframe_, o.uv);
       if (seen.size() >= 2) {
-        values_.insert_or_assign(l, graph::Point3{lm->second.p_W});
+        add_value(l, graph::Point3{lm->second.p_W});
         for (const auto& [kf, uv] : seen) add(kf, uv);
         waiting_.erase(o.landmark_id);
         in_graph_.insert(o.landmark_id);
@@ -161,16 +189,31 @@ void VisualInertialEstimator::add_observations(const std::vector<Observation>& o
 }
 
 graph::SolveSummary VisualInertialEstimator::solve() {
-  return graph::solve(graph_, values_, options_.solver);
+  if (!options_.incremental) return graph::solve(graph_, values_, options_.solver);
+  graph::SolveSummary summary;
+  summary.initial_cost = graph_.cost(smoother_.estimate());
+  const int steps_before = smoother_.batch_steps();
+  auto c = smoother_.converge(options_.solver.max_iterations);
+  summary.iterations = summary.linear_solves = smoother_.batch_steps() - steps_before;
+  if (!c) {
+    summary.message = c.status().message();
+    return summary;
+  }
+  summary.final_cost = graph_.cost(smoother_.estimate());
+  summary.seconds = c->seconds;
+  summary.status = graph::SolveStatus::kConverged;
+  summary.message = "Gauss-Newton step below tolerance";
+  return summary;
 }
 
 int VisualInertialEstimator::refine() {
   int reintegrated = 0;
+  std::vector<std::pair<graph::FactorPtr, graph::FactorPtr>> replaced;
   const Eigen::Matrix<double, 6, 1> scale = options_.calibration_prior_sigmas.cwiseInverse();
   for (std::size_t n = 0; n < intervals_.size(); ++n) {
     Interval& interval = intervals_[n];
     const int k = oldest_ + static_cast<int>(n);
-    const ImuCalibration now = values_.get<ImuCalibration>(calibration_key(k));
+    const ImuCalibration now = current<ImuCalibration>(calibration_key(k));
     const double moved = (now.vector() - interval.bias_hat.vector()).cwiseProduct(scale).norm();
     if (moved <= options_.reintegrate_threshold) continue;
     interval.bias_hat = now;
@@ -179,9 +222,11 @@ int VisualInertialEstimator::refine() {
     auto factor = std::make_shared<const graph::CombinedImuFactor>(
         nav_key(k), nav_key(k + 1), calibration_key(k), calibration_key(k + 1), *pim);
     if (!graph_.replace(interval.factor, factor)) continue;
+    replaced.emplace_back(interval.factor, factor);
     interval.factor = factor;
     ++reintegrated;
   }
+  if (options_.incremental && !replaced.empty()) (void)flush(replaced);
   if (reintegrated > 0) (void)solve();
   return reintegrated;
 }

@@ -6,10 +6,11 @@
 // first observation, with its prior; an unknown one once two keyframes saw
 // it), and predicts the new state.
 //
-// Solving is batch Levenberg-Marquardt over the whole graph, every
-// `solve_every` keyframes, warm-started; refine() re-integrates intervals
-// whose calibration estimate moved beyond a threshold. The incremental
-// smoother of issue 3 will replace the periodic batch solve.
+// Solving is either incremental (graph/incremental_smoother.hpp: every
+// keyframe updates the factor in place) or batch Levenberg-Marquardt over
+// the whole graph every `solve_every` keyframes, warm-started. refine()
+// re-integrates intervals whose calibration estimate moved beyond a
+// threshold.
 #pragma once
 
 #include <map>
@@ -18,6 +19,7 @@
 
 #include "graph/batch_solver.hpp"
 #include "graph/factors.hpp"
+#include "graph/incremental_smoother.hpp"
 #include "graph/marginalization.hpp"
 
 namespace cobsp::estimation {
@@ -37,7 +39,11 @@ struct EstimatorOptions {
   graph::PinholeCamera camera;
   double pixel_sigma = 0.5;            // pixels
   double known_landmark_sigma = 1e-5;  // m
-  int solve_every = 25;                // keyframes between batch solves
+  // Incremental smoothing every keyframe; false: batch solves every
+  // `solve_every` keyframes.
+  bool incremental = false;
+  graph::IncrementalOptions incremental_options;
+  int solve_every = 25;  // keyframes between batch solves
   // Fixed-lag smoothing: when > 0, keyframes older than this many are
   // marginalised out (exactly, graph/marginalization.hpp) together with the
   // landmarks only they observed; later observations of such a landmark are
@@ -72,30 +78,49 @@ class VisualInertialEstimator {
   Status feed_imu(const Vector3& specific_force_B, const Vector3& angular_rate_B, double dt);
   Status add_keyframe(const std::vector<Observation>& observations);
 
+  // Batch: a solve of the whole graph. Incremental: Gauss-Newton steps on
+  // the whole graph until converged (the batch solution).
   graph::SolveSummary solve();
   // Re-integrates intervals whose calibration moved, then solves; returns
   // how many intervals were re-integrated.
   int refine();
 
   int keyframes() const { return keyframe_ + 1; }
-  const graph::Values& estimate() const { return values_; }
+  graph::Values estimate() const { return options_.incremental ? smoother_.estimate() : values_; }
+  // The last incremental update (zeros in batch mode).
+  const graph::UpdateSummary& last_update() const { return last_update_; }
   const graph::FactorGraph& graph() const { return graph_; }
   graph::Key nav_key(int k) const { return graph::Key::nav_state(options_.robot, k); }
   graph::Key calibration_key(int k) const { return graph::Key::calibration(options_.robot, k); }
 
  private:
   struct Interval {
-    graph::FactorPtr factor;  // the IMU factor in the graph
+    graph::FactorPtr factor;                           // the IMU factor in the graph
     std::vector<Eigen::Matrix<double, 7, 1>> samples;  // f, w, dt
     ImuCalibration bias_hat;
   };
   void add_observations(const std::vector<Observation>& observations);
   Result<imu::PreintegratedImu> integrate(const Interval& interval) const;
+  template <class T>
+  T current(graph::Key key) const {
+    if (options_.incremental && smoother_.linearization_point().contains(key)) {
+      return std::get<T>(smoother_.estimate(key));
+    }
+    return values_.get<T>(key);
+  }
+  void add_value(graph::Key key, graph::Variable value);
+  // Incremental mode: hands the factors and values added since the last
+  // call to the smoother.
+  Status flush(const std::vector<std::pair<graph::FactorPtr, graph::FactorPtr>>& replaced = {});
 
   EstimatorOptions options_;
   std::map<std::uint64_t, KnownOrInitialLandmark> landmarks_;
   graph::FactorGraph graph_;
-  graph::Values values_;
+  graph::Values values_;  // batch: the estimate; incremental: initial values
+  graph::IncrementalSmoother smoother_;
+  graph::UpdateSummary last_update_;
+  std::size_t flushed_factors_ = 0;
+  graph::Values pending_values_;
   int keyframe_ = -1;
   std::vector<Eigen::Matrix<double, 7, 1>> pending_samples_;
   std::vector<Interval> intervals_;  // interval k: keyframe k -> k + 1

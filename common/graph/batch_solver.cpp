@@ -21,7 +21,7 @@ const char* to_string(SolveStatus status) {
 
 Status SolverOptions::validate() const {
   if (max_iterations < 1) return invalid_argument("SolverOptions.max_iterations must be >= 1");
-  if (!(relative_tolerance >= 0.0) || !(absolute_tolerance >= 0.0)) {
+  if (!(relative_tolerance >= 0.0) || !(absolute_tolerance >= 0.0) || !(step_tolerance >= 0.0)) {
     return invalid_argument("SolverOptions tolerances must be >= 0");
   }
   if (!(initial_lambda > 0.0) || !(lambda_factor > 1.0) || !(max_lambda > initial_lambda)) {
@@ -103,12 +103,16 @@ SolveSummary solve(const FactorGraph& graph, Values& values, const SolverOptions
             std::abs(decrease) <= options.absolute_tolerance ||
             std::abs(decrease) <= options.relative_tolerance * std::max(new_cost, 1e-300);
         if (converged) return finish(SolveStatus::kConverged, "cost change below tolerance");
+        if (delta.cwiseAbs().maxCoeff() <= options.step_tolerance) {
+          return finish(SolveStatus::kConverged, "step below step_tolerance");
+        }
       } else {
         // Rejected, but the model promises less than the tolerance: the
         // minimum is reached and rounding decides the sign of the change.
         if (predicted <= tolerance || new_cost - summary.final_cost <= tolerance) {
           return finish(SolveStatus::kConverged, "predicted cost decrease below tolerance");
         }
+
         lambda *= options.lambda_factor;
         if (lambda > options.max_lambda) {
           return finish(SolveStatus::kNoProgress,

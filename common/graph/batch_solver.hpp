@@ -16,7 +16,11 @@ struct SolverOptions {
   int max_iterations = 100;
   double relative_tolerance = 1e-12;  // stop: relative cost decrease below
   double absolute_tolerance = 1e-12;  // stop: cost decrease below
-  double initial_lambda = 1e-5;       // LM damping, H + lambda I
+  // Stop: an accepted step's largest component below this (tangent units);
+  // resolves flat directions that the cost cannot (with Gauss-Newton: LM's
+  // damped steps are small for other reasons). 0: off.
+  double step_tolerance = 0.0;
+  double initial_lambda = 1e-5;  // LM damping, H + lambda I
   double lambda_factor = 10.0;
   double max_lambda = 1e10;
   Status validate() const;

@@ -3,6 +3,7 @@
 #include <suitesparse/cholmod.h>
 
 #include <algorithm>
+#include <cmath>
 #include <vector>
 
 namespace cobsp::graph {
@@ -30,7 +31,7 @@ struct SparseCholesky::Impl {
   }
 
   // A cholmod_sparse view of Eigen's arrays (no copy).
-  cholmod_sparse view(const SparseMatrix& A) {
+  cholmod_sparse view(const SparseMatrix& A, int stype = 1) {
     cholmod_sparse s{};
     s.nrow = static_cast<size_t>(A.rows());
     s.ncol = static_cast<size_t>(A.cols());
@@ -38,13 +39,36 @@ struct SparseCholesky::Impl {
     s.p = const_cast<int*>(A.outerIndexPtr());
     s.i = const_cast<int*>(A.innerIndexPtr());
     s.x = const_cast<double*>(A.valuePtr());
-    s.stype = 1;  // upper triangle stored
+    s.stype = stype;  // 1: upper triangle of a symmetric matrix; 0: unsymmetric
     s.itype = CHOLMOD_INT;
     s.xtype = CHOLMOD_REAL;
     s.dtype = CHOLMOD_DOUBLE;
     s.sorted = 1;
     s.packed = 1;
     return s;
+  }
+
+  // The factor's inverse permutation: position in L of each row of A.
+  std::vector<int> iperm;
+  void set_iperm() {
+    const int n = static_cast<int>(factor->n);
+    const int* perm = static_cast<const int*>(factor->Perm);
+    iperm.resize(static_cast<std::size_t>(n));
+    for (int i = 0; i < n; ++i) iperm[perm != nullptr ? perm[i] : i] = i;
+  }
+  // Rows of C moved to the factor's (permuted) ordering.
+  SparseMatrix permute_rows(const SparseMatrix& C) const {
+    std::vector<Eigen::Triplet<double, int>> t;
+    t.reserve(static_cast<std::size_t>(C.nonZeros()));
+    for (int j = 0; j < C.outerSize(); ++j) {
+      for (SparseMatrix::InnerIterator it(C, j); it; ++it) {
+        t.emplace_back(iperm[static_cast<std::size_t>(it.row())], j, it.value());
+      }
+    }
+    SparseMatrix P(C.rows(), C.cols());
+    P.setFromTriplets(t.begin(), t.end());
+    P.makeCompressed();
+    return P;
   }
 
   cholmod_dense view(const Eigen::MatrixXd& B) {
@@ -84,18 +108,113 @@ Status SparseCholesky::factorize(const SparseMatrix& A) {
     ++analyses_;
   }
   cholmod_factorize(&s, impl_->factor, &impl_->common);
+  impl_->set_iperm();
+  return check_factor("factorisation");
+}
+
+Status SparseCholesky::check_factor(const char* what) {
+  cholmod_factor* L = impl_->factor;
+  if (!L->is_super && !L->is_ll && L->minor == L->n) {
+    // CHOLMOD's modifications do not report a downdate that loses
+    // definiteness: D must stay positive (a scan of n values).
+    const int* Lp = static_cast<const int*>(L->p);
+    const double* Lx = static_cast<const double*>(L->x);
+    for (size_t j = 0; j < L->n; ++j) {
+      if (!(Lx[Lp[j]] > 0.0)) {
+        L->minor = j;
+        break;
+      }
+    }
+  }
   if (impl_->common.status == CHOLMOD_NOT_POSDEF || impl_->factor->minor < impl_->factor->n) {
     const auto k = impl_->factor->minor;
     const int* perm = static_cast<const int*>(impl_->factor->Perm);
     failed_column_ = perm != nullptr && k < impl_->factor->n ? perm[k] : static_cast<int>(k);
-    return invalid_argument("matrix is not positive definite (pivot " + std::to_string(k) + " of " +
-                            std::to_string(impl_->factor->n) + ")");
+    return invalid_argument(std::string(what) + ": matrix is not positive definite (pivot " +
+                            std::to_string(k) + " of " + std::to_string(impl_->factor->n) + ")");
   }
   if (impl_->common.status < CHOLMOD_OK) {
-    return {StatusCode::kUnavailable,
-            "CHOLMOD factorisation failed (status " + std::to_string(impl_->common.status) + ")"};
+    return {StatusCode::kUnavailable, std::string("CHOLMOD ") + what + " failed (status " +
+                                          std::to_string(impl_->common.status) + ")"};
   }
   return Status::ok();
+}
+
+std::vector<int> SparseCholesky::amd_ordering_of_product(const SparseMatrix& C, int rows) {
+  COBSP_CHECK(C.isCompressed() && rows >= 0 && rows <= C.rows(), "compressed C, rows in range");
+  std::vector<int> perm(static_cast<std::size_t>(C.rows()));
+  for (int i = rows; i < C.rows(); ++i) perm[static_cast<std::size_t>(i)] = i;
+  if (rows == 0) return perm;
+  SparseMatrix top = C;
+  top.prune([rows](int r, int, double) { return r < rows; });
+  top.conservativeResize(rows, top.cols());
+  top.makeCompressed();
+  Impl impl;
+  cholmod_sparse s = impl.view(top, 0);
+  const int ok = cholmod_amd(&s, nullptr, 0, perm.data(), &impl.common);
+  COBSP_CHECK(ok == 1, "CHOLMOD AMD ordering (status " + std::to_string(impl.common.status) + ")");
+  return perm;
+}
+
+Status SparseCholesky::factorize_product(const SparseMatrix& C,
+                                         const std::vector<int>& permutation) {
+  COBSP_CHECK(C.isCompressed() && permutation.size() == static_cast<std::size_t>(C.rows()),
+              "compressed C and a permutation of its rows");
+  failed_column_ = -1;
+  if (impl_->factor != nullptr) cholmod_free_factor(&impl_->factor, &impl_->common);
+  impl_->outer.clear();  // factorize() must analyse again
+  impl_->inner.clear();
+  cholmod_sparse s = impl_->view(C, 0);
+  cholmod_common& c = impl_->common;
+  c.method[0].ordering = CHOLMOD_GIVEN;
+  c.postorder = 0;
+  c.final_ll = 0;
+  c.final_pack = 0;  // room to grow columns in place when modified
+  impl_->factor = cholmod_analyze_p(&s, const_cast<int*>(permutation.data()), nullptr, 0, &c);
+  if (impl_->factor != nullptr) cholmod_factorize(&s, impl_->factor, &c);
+  c.method[0].ordering = CHOLMOD_AMD;
+  c.postorder = 1;
+  c.final_ll = 1;
+  c.final_pack = 1;
+  if (impl_->factor == nullptr) {
+    return {StatusCode::kUnavailable,
+            "CHOLMOD symbolic analysis failed (status " + std::to_string(c.status) + ")"};
+  }
+  ++analyses_;
+  impl_->set_iperm();
+  return check_factor("factorisation of C C'");
+}
+
+Status SparseCholesky::update(const SparseMatrix& C, bool downdate) {
+  COBSP_CHECK(impl_->factor != nullptr && C.rows() == rows(), "update of an existing factor");
+  if (C.nonZeros() == 0) return Status::ok();
+  SparseMatrix P = impl_->permute_rows(C);
+  cholmod_sparse s = impl_->view(P, 0);
+  cholmod_updown(downdate ? 0 : 1, &s, impl_->factor, &impl_->common);
+  return check_factor(downdate ? "downdate" : "update");
+}
+
+Status SparseCholesky::add_row(int k, const SparseMatrix& column) {
+  COBSP_CHECK(impl_->factor != nullptr && column.rows() == rows() && column.cols() == 1 && k >= 0 &&
+                  k < rows(),
+              "add_row on an existing factor");
+  SparseMatrix P = impl_->permute_rows(column);
+  const int kp = impl_->iperm[static_cast<std::size_t>(k)];
+  for (SparseMatrix::InnerIterator it(P, 0); it; ++it) {
+    COBSP_CHECK(it.row() <= kp, "add_row: entries only at rows ordered before the new one");
+  }
+  double diagonal = 0.0;
+  for (SparseMatrix::InnerIterator it(P, 0); it; ++it) {
+    if (it.row() == kp) diagonal = it.value();
+  }
+  cholmod_sparse s = impl_->view(P, 0);
+  cholmod_rowadd(static_cast<size_t>(kp), &s, impl_->factor, &impl_->common);
+  // A pivot that is rounding noise next to its diagonal means the new row
+  // is (numerically) dependent on the rows before it: a singular matrix.
+  cholmod_factor* L = impl_->factor;
+  const double pivot = static_cast<const double*>(L->x)[static_cast<const int*>(L->p)[kp]];
+  if (L->minor == L->n && !(pivot > 1e-12 * std::abs(diagonal))) L->minor = static_cast<size_t>(kp);
+  return check_factor("row addition");
 }
 
 Eigen::MatrixXd SparseCholesky::solve(const Eigen::MatrixXd& B) const {
@@ -126,15 +245,14 @@ Eigen::MatrixXd SparseCholesky::inverse_block_dense(const std::vector<int>& indi
 Eigen::MatrixXd SparseCholesky::inverse_block(const std::vector<int>& indices) const {
   const cholmod_factor* L = impl_->factor;
   COBSP_CHECK(L != nullptr, "inverse_block before factorize");
-  COBSP_CHECK(!L->is_super && L->is_ll, "a simplicial LL' factor");
+  COBSP_CHECK(!L->is_super, "a simplicial factor");
+  const bool ldl = L->is_ll == 0;  // unit diagonal, D where L's diagonal is stored
   const int n = static_cast<int>(L->n), k = static_cast<int>(indices.size());
-  const int* perm = static_cast<const int*>(L->Perm);
   const int* Lp = static_cast<const int*>(L->p);
   const int* Li = static_cast<const int*>(L->i);
   const int* Lnz = static_cast<const int*>(L->nz);
   const double* Lx = static_cast<const double*>(L->x);
-  std::vector<int> iperm(n);
-  for (int i = 0; i < n; ++i) iperm[perm != nullptr ? perm[i] : i] = i;
+  const std::vector<int>& iperm = impl_->iperm;
   // Union of the elimination-tree paths from the permuted indices to the
   // root: the only rows of y = L^-1 P e that can be non-zero.
   std::vector<char> on_path(n, 0);
@@ -157,17 +275,22 @@ Eigen::MatrixXd SparseCholesky::inverse_block(const std::vector<int>& indices) c
   for (std::size_t r = 0; r < path.size(); ++r) row[path[r]] = static_cast<int>(r);
   Eigen::MatrixXd Y = Eigen::MatrixXd::Zero(static_cast<Eigen::Index>(path.size()), k);
   for (int m = 0; m < k; ++m) Y(row[iperm[indices[m]]], m) = 1.0;
+  Eigen::VectorXd inv_d = Eigen::VectorXd::Ones(Y.rows());
   for (int j : path) {
     const int rj = row[j];
     const double diag = Lx[Lp[j]];  // the diagonal comes first in a column
-    Y.row(rj) /= diag;
+    if (ldl) {
+      inv_d(rj) = 1.0 / diag;
+    } else {
+      Y.row(rj) /= diag;
+    }
     for (int p = Lp[j] + 1; p < Lp[j] + Lnz[j]; ++p) {
       const int ri = row[Li[p]];
       if (ri >= 0) Y.row(ri) -= Lx[p] * Y.row(rj);
     }
   }
-  // (A^-1)(s, t) = (L^-1 P e_s) . (L^-1 P e_t)
-  return Y.transpose() * Y;
+  // (A^-1)(s, t) = (L^-1 P e_s)' D^-1 (L^-1 P e_t), D = I for LL'
+  return Y.transpose() * inv_d.asDiagonal() * Y;
 }
 
 int SparseCholesky::rows() const {
@@ -176,9 +299,11 @@ int SparseCholesky::rows() const {
 
 long SparseCholesky::factor_nonzeros() const {
   if (impl_->factor == nullptr) return 0;
-  const int* colcount = static_cast<const int*>(impl_->factor->ColCount);
+  const cholmod_factor* L = impl_->factor;
+  // Modified simplicial factors keep their column counts in nz.
+  const int* count = static_cast<const int*>(L->is_super ? L->ColCount : L->nz);
   long nnz = 0;
-  for (size_t j = 0; j < impl_->factor->n; ++j) nnz += colcount[j];
+  for (size_t j = 0; j < L->n; ++j) nnz += count[j];
   return nnz;
 }
 

@@ -133,6 +133,8 @@ Result<RawCaseRun> run_raw_case(const RawCase& rc, const RawRunOptions& ro) {
   estimation::EstimatorOptions options = rc.options;
   options.solve_every = ro.solve_every;
   options.lag_keyframes = ro.lag_keyframes;
+  options.incremental = ro.incremental;
+  options.incremental_options = ro.incremental_options;
   estimation::VisualInertialEstimator est(options, rc.landmarks);
   RawCaseRun run;
   if (Status s = est.initialize(rc.x0, rc.pixels[0]); !s) return s;
@@ -148,6 +150,8 @@ Result<RawCaseRun> run_raw_case(const RawCase& rc, const RawRunOptions& ro) {
     }
     run.keyframe_seconds.push_back(
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t_kf).count());
+    if (ro.incremental && !est.last_update().batch_step) ++run.incremental_keyframes;
+    run.swapped_factors += est.last_update().swapped_factors;
   }
   run.final_solve = est.solve();
   if (!run.final_solve.ok()) return invalid_argument("final solve: " + run.final_solve.message);
@@ -156,6 +160,7 @@ Result<RawCaseRun> run_raw_case(const RawCase& rc, const RawRunOptions& ro) {
   run.keyframes = est.keyframes();
   run.estimate = est.estimate();
   run.factors = est.graph().size();
+  run.graph = est.graph();
   for (const auto& [k, v] : run.estimate) {
     if (k.kind() == graph::VariableKind::kLandmark) ++run.landmarks;
   }

@@ -27,19 +27,25 @@ Result<RawCase> load_raw_case(const std::string& dir);
 struct RawCaseRun {
   int keyframes = 0;
   graph::Values estimate;
+  graph::FactorGraph graph;  // the final graph (factors shared, not copied)
   graph::SolveSummary final_solve;
   int reintegrated_intervals = 0;
   double total_seconds = 0;
   std::size_t factors = 0, landmarks = 0;
   std::vector<double> keyframe_seconds;
+  // Incremental runs: keyframes absorbed without a batch step.
+  int incremental_keyframes = 0;
+  long swapped_factors = 0;
   // Marginal covariance of the last state and calibration (15x15, cobsp layout).
   Eigen::MatrixXd last_covariance;
 };
 
 struct RawRunOptions {
-  int max_keyframes = 0;  // 0: all
-  int solve_every = 25;   // keyframes between solves
-  int lag_keyframes = 0;  // > 0: fixed-lag smoothing with this window
+  int max_keyframes = 0;     // 0: all
+  int solve_every = 25;      // keyframes between solves
+  int lag_keyframes = 0;     // > 0: fixed-lag smoothing with this window
+  bool incremental = false;  // incremental smoother every keyframe instead of batch solves
+  graph::IncrementalOptions incremental_options;
 };
 
 // Runs the keyframes, then a final solve and one refine pass. Also records

@@ -53,12 +53,69 @@ TEST(RawCase, FixedLagMatchesFullSmoothingOnTheNewestState) {
   ASSERT_TRUE(a && b);
   const auto key = graph::Key::nav_state(1, 99);
   const double sigma = std::sqrt(a->last_covariance.block(0, 0, 3, 3).trace() / 3.0);
-  const double diff = (a->estimate.get<graph::NavState>(key).p_WB -
-                       b->estimate.get<graph::NavState>(key).p_WB).norm();
+  const double diff =
+      (a->estimate.get<graph::NavState>(key).p_WB - b->estimate.get<graph::NavState>(key).p_WB)
+          .norm();
   EXPECT_LT(diff, 0.05 * sigma) << diff << " m at sigma " << sigma << " m";
   const double ta = a->last_covariance.trace(), tb = b->last_covariance.trace();
   EXPECT_LT(std::abs(ta - tb) / ta, 1e-2);
   EXPECT_LT(b->factors, a->factors / 3) << "the window must stay bounded";
+}
+
+// The incremental smoother through the estimator: most keyframes are
+// absorbed without re-factoring, and after the final converge() the
+// estimate is the batch solution of the same graph to 1e-6. (Its graph is
+// not the batch run's: re-integration follows the estimates each run saw,
+// so IMU factors differ in their bias_hat; the cost of each run's own
+// optimum agrees to 1e-8.)
+TEST(RawCase, IncrementalRunEndsAtTheBatchSolution) {
+  auto rc = load_raw_case(testing::reference_dir() + "/scenario_full");
+  ASSERT_TRUE(rc) << rc.status().to_string();
+  RawRunOptions options;
+  options.max_keyframes = 150;
+  auto batch_run = run_raw_case(*rc, options);
+  options.incremental = true;
+  auto run = run_raw_case(*rc, options);
+  ASSERT_TRUE(run && batch_run) << (run ? batch_run.status() : run.status()).to_string();
+  EXPECT_EQ(run->factors, batch_run->factors);
+  EXPECT_GT(run->incremental_keyframes, 149 * 8 / 10) << "most keyframes incremental";
+  // Batch-solve the incremental run's graph from the other run's optimum.
+  graph::Values batch = batch_run->estimate;
+  graph::SolverOptions tight;  // Gauss-Newton, stopping on the step, not on the cost
+  tight.method = graph::SolverOptions::Method::kGaussNewton;
+  tight.relative_tolerance = tight.absolute_tolerance = 0.0;
+  tight.step_tolerance = 1e-10;
+  tight.max_iterations = 50;
+  const graph::SolveSummary s = graph::solve(run->graph, batch, tight);
+  ASSERT_TRUE(s.ok()) << s.message;
+  double worst = 0.0, worst_landmark = 0.0;
+  graph::Key worst_key;
+  for (const auto& [key, value] : batch) {
+    std::visit(
+        [&](const auto& x) {
+          using T = std::decay_t<decltype(x)>;
+          const double d = x.local(run->estimate.get<T>(key)).cwiseAbs().maxCoeff();
+          if (key.kind() == graph::VariableKind::kLandmark) {
+            worst_landmark = std::max(worst_landmark, d);
+          } else if (d > worst) {
+            worst = d;
+            worst_key = key;
+          }
+        },
+        value);
+  }
+  EXPECT_LT(worst, 1e-6) << "largest difference from the batch solution (tangent units), at "
+                         << worst_key.str() << "; costs " << run->final_solve.final_cost << " vs "
+                         << s.final_cost;
+  EXPECT_LT(worst_landmark, 1e-6);
+  EXPECT_GT(s.iterations, 1) << "the batch solve must have had work to do";
+  std::printf("batch: %s\n", s.message.c_str());
+  EXPECT_NEAR(run->final_solve.final_cost, s.final_cost, 1e-9 * s.final_cost);
+  EXPECT_NEAR(run->final_solve.final_cost, batch_run->final_solve.final_cost, 1e-8 * s.final_cost);
+  std::printf(
+      "incremental: %d of 149 keyframes without a batch step; differs from batch by %.2e "
+      "(states), %.2e m (landmarks); batch: %d iterations\n",
+      run->incremental_keyframes, worst, worst_landmark, s.iterations);
 }
 
 TEST(RawCase, MissingFolderIsAClearError) {

@@ -54,5 +54,101 @@ TEST(SparseCholesky, NotPositiveDefiniteNamesTheColumn) {
   EXPECT_EQ(c.failed_column(), 1);
 }
 
+// A random sparse "Jacobian transpose" C (n x m): each column a residual
+// row touching a few neighbouring variables among the first `active` rows.
+SparseMatrix random_jacobian_t(int n, int active, int m, unsigned seed) {
+  std::mt19937 g(seed);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  std::uniform_int_distribution<int> pick(0, active - 1);
+  std::vector<Eigen::Triplet<double, int>> t;
+  for (int j = 0; j < m; ++j) {
+    const int r = pick(g);
+    t.emplace_back(r, j, 2.0 + u(g));
+    t.emplace_back((r + 1) % active, j, u(g));
+    t.emplace_back((r * 7 + 3) % active, j, 0.5 * u(g));
+  }
+  SparseMatrix C(n, m);
+  C.setFromTriplets(t.begin(), t.end());
+  C.makeCompressed();
+  return C;
+}
+
+Eigen::MatrixXd dense_inverse_block(const Eigen::MatrixXd& A, const std::vector<int>& idx) {
+  const Eigen::MatrixXd inv = A.inverse();
+  Eigen::MatrixXd out(idx.size(), idx.size());
+  for (std::size_t i = 0; i < idx.size(); ++i)
+    for (std::size_t j = 0; j < idx.size(); ++j) out(i, j) = inv(idx[i], idx[j]);
+  return out;
+}
+
+// The modifiable LDL' factor follows its matrix exactly through a product
+// factorisation with reserved identity rows last, a rank-k update, row
+// additions into the reserved rows and a downdate: solves and inverse
+// blocks equal those of the dense matrix at every step.
+TEST(SparseCholesky, ModifiedFactorFollowsItsMatrix) {
+  const int n = 50, active = 40;  // rows 40..49 are reserved (identity)
+  SparseMatrix C = random_jacobian_t(n, active, 3 * active, 7);
+  SparseMatrix reserved(n, n - active);
+  for (int i = active; i < n; ++i) reserved.insert(i, i - active) = 1.0;
+  SparseMatrix C_full(n, C.cols() + reserved.cols());
+  C_full.leftCols(C.cols()) = C;
+  C_full.rightCols(reserved.cols()) = reserved;
+  C_full.makeCompressed();
+  const std::vector<int> perm = SparseCholesky::amd_ordering_of_product(C_full, active);
+  for (int i = active; i < n; ++i) ASSERT_EQ(perm[i], i) << "reserved rows stay last";
+  SparseCholesky chol;
+  ASSERT_TRUE(chol.factorize_product(C_full, perm));
+  Eigen::MatrixXd A = Eigen::MatrixXd(C_full) * Eigen::MatrixXd(C_full).transpose();
+  const std::vector<int> idx = {0, 5, 39, 41, 49};
+  const Eigen::VectorXd b = Eigen::VectorXd::LinSpaced(n, -1.0, 2.0);
+  const auto expect_matches = [&](const char* step) {
+    const double scale = A.inverse().cwiseAbs().maxCoeff();
+    EXPECT_LT((chol.solve(b) - A.ldlt().solve(b)).norm(), 1e-10 * scale * b.norm()) << step;
+    EXPECT_LT((chol.inverse_block(idx) - dense_inverse_block(A, idx)).cwiseAbs().maxCoeff(),
+              1e-11 * scale)
+        << step;
+  };
+  expect_matches("factorisation");
+
+  const SparseMatrix U = random_jacobian_t(n, active, 6, 8);
+  ASSERT_TRUE(chol.update(U));
+  A += Eigen::MatrixXd(U) * Eigen::MatrixXd(U).transpose();
+  expect_matches("update");
+
+  // New variables 40 and 41: their columns couple to old rows and each other.
+  for (int k : {40, 41}) {
+    SparseMatrix col(n, 1);
+    col.insert(3, 0) = 0.3;
+    col.insert(17, 0) = -0.2;
+    if (k == 41) col.insert(40, 0) = 0.25;
+    col.insert(k, 0) = 2.0 + 0.1 * k;
+    col.makeCompressed();
+    ASSERT_TRUE(chol.add_row(k, col));
+    const Eigen::MatrixXd dense_col(col);
+    A.col(k) = dense_col.col(0);
+    A.row(k) = dense_col.col(0).transpose();
+  }
+  expect_matches("row addition");
+
+  ASSERT_TRUE(chol.update(U, /*downdate=*/true));
+  A -= Eigen::MatrixXd(U) * Eigen::MatrixXd(U).transpose();
+  expect_matches("downdate");
+}
+
+TEST(SparseCholesky, DowndateToIndefiniteIsAnError) {
+  SparseMatrix C(2, 2);
+  C.insert(0, 0) = 1.0;
+  C.insert(1, 1) = 1.0;
+  C.makeCompressed();
+  SparseCholesky chol;
+  ASSERT_TRUE(chol.factorize_product(C, {0, 1}));
+  SparseMatrix D(2, 1);
+  D.insert(1, 0) = 2.0;
+  D.makeCompressed();
+  const Status s = chol.update(D, /*downdate=*/true);
+  EXPECT_FALSE(s);
+  EXPECT_NE(s.message().find("not positive definite"), std::string::npos) << s.message();
+}
+
 }  // namespace
 }  // namespace cobsp::graph

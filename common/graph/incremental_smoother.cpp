@@ -1,0 +1,434 @@
+#include "graph/incremental_smoother.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <set>
+
+namespace cobsp::graph {
+
+namespace {
+
+// Whether a step on `key` exceeds its thresholds (tangent layouts of
+// geometry/nav_state.hpp: nav [dp, dv, dtheta], calibration [drift, bias]).
+bool exceeds(const RelinearizationThresholds& t, Key key, const double* d) {
+  const auto over = [d](int first, double limit) {
+    for (int i = first; i < first + 3; ++i) {
+      if (!(std::abs(d[i]) <= limit)) return true;
+    }
+    return false;
+  };
+  switch (key.kind()) {
+    case VariableKind::kNavState:
+      return over(0, t.position) || over(3, t.velocity) || over(6, t.rotation);
+    case VariableKind::kCalibration:
+      return over(0, t.drift) || over(3, t.bias);
+    case VariableKind::kLandmark:
+      return over(0, t.landmark);
+  }
+  return true;
+}
+
+}  // namespace
+
+Status RelinearizationThresholds::validate() const {
+  for (double v : {position, velocity, rotation, drift, bias, landmark}) {
+    if (!(v >= 0.0)) return invalid_argument("RelinearizationThresholds must all be >= 0");
+  }
+  return Status::ok();
+}
+
+RelinearizationThresholds RelinearizationThresholds::all(double value) {
+  return {value, value, value, value, value, value};
+}
+
+Status IncrementalOptions::validate() const {
+  if (Status s = thresholds.validate(); !s) return s;
+  if (reserve_dims < 1) return invalid_argument("IncrementalOptions.reserve_dims must be >= 1");
+  if (relinearize_every < 1) {
+    return invalid_argument("IncrementalOptions.relinearize_every must be >= 1");
+  }
+  if (!(batch_fraction >= 0.0 && batch_fraction <= 1.0)) {
+    return invalid_argument("IncrementalOptions.batch_fraction must be in [0, 1]");
+  }
+  if (!(refresh_after_swaps > 0.0)) {
+    return invalid_argument("IncrementalOptions.refresh_after_swaps must be > 0");
+  }
+  return Status::ok();
+}
+
+IncrementalSmoother::IncrementalSmoother(IncrementalOptions options)
+    : options_(std::move(options)) {}
+
+IncrementalSmoother::Term IncrementalSmoother::linearize(const FactorPtr& factor) const {
+  Term t;
+  t.factor = factor;
+  std::vector<Eigen::MatrixXd> J;
+  t.r = factor->evaluate_error(lin_, &J);
+  const NoiseModel& noise = factor->noise();
+  noise.whiten(t.r);
+  const double w = noise.robust_sqrt_weight(t.r.norm());
+  t.r *= w;
+  int cols = 0;
+  for (const auto& Jk : J) cols += static_cast<int>(Jk.cols());
+  t.J.resize(t.r.size(), cols);
+  int c = 0;
+  for (Eigen::MatrixXd& Jk : J) {
+    noise.whiten(Jk);
+    t.J.middleCols(c, Jk.cols()) = w * Jk;
+    c += static_cast<int>(Jk.cols());
+  }
+  return t;
+}
+
+SparseMatrix IncrementalSmoother::transposed_jacobian(const std::vector<const Term*>& terms,
+                                                      int below) const {
+  std::vector<Eigen::Triplet<double, int>> triplets;
+  int col = 0;
+  for (const Term* t : terms) {
+    int c = 0;
+    for (Key k : t->factor->keys()) {
+      const int row0 = row_.at(k), dim = dim_of(k.kind());
+      if (below < 0 || row0 < below) {
+        for (int i = 0; i < dim; ++i) {
+          for (Eigen::Index rho = 0; rho < t->J.rows(); ++rho) {
+            const double v = t->J(rho, c + i);
+            if (v != 0.0) triplets.emplace_back(row0 + i, col + static_cast<int>(rho), v);
+          }
+        }
+      }
+      c += dim;
+    }
+    col += static_cast<int>(t->J.rows());
+  }
+  SparseMatrix Ct(capacity_, col);
+  Ct.setFromTriplets(triplets.begin(), triplets.end());
+  Ct.makeCompressed();
+  return Ct;
+}
+
+void IncrementalSmoother::add_gradient(const Term& t, double sign) {
+  const Eigen::VectorXd Jtr = t.J.transpose() * t.r;
+  int c = 0;
+  for (Key k : t.factor->keys()) {
+    const int dim = dim_of(k.kind());
+    g_.segment(row_.at(k), dim) += sign * Jtr.segment(c, dim);
+    c += dim;
+  }
+}
+
+std::string IncrementalSmoother::variable_at(int row) const {
+  auto it = std::upper_bound(row_keys_.begin(), row_keys_.end(), std::make_pair(row, Key()),
+                             [](const auto& a, const auto& b) { return a.first < b.first; });
+  if (it == row_keys_.begin() || row >= used_) return "a reserved row";
+  --it;
+  return it->second.str() + " (component " + std::to_string(row - it->first) + ")";
+}
+
+Status IncrementalSmoother::solve_step() {
+  delta_ = cholesky_.solve(Eigen::VectorXd(-g_));
+  if (!delta_.allFinite()) return invalid_argument("the Gauss-Newton step is not finite");
+  return Status::ok();
+}
+
+Status IncrementalSmoother::batch_step() {
+  ++batch_steps_;
+  swaps_since_batch_ = 0;
+  // Move every variable to its current estimate, lay the rows out again
+  // (sorted keys), re-linearise all factors and factor with a fresh AMD
+  // ordering and a fresh reserve.
+  lin_ = estimate();
+  const Ordering ordering = Ordering::of(lin_);
+  row_.clear();
+  row_keys_.clear();
+  for (Key k : ordering.keys()) {
+    row_.emplace(k, ordering.offset(k));
+    row_keys_.emplace_back(ordering.offset(k), k);
+  }
+  used_ = ordering.dim();
+  capacity_ = used_ + options_.reserve_dims;
+  terms_.clear();
+  terms_.reserve(graph_.size());
+  term_index_.clear();
+  factors_of_.clear();
+  std::vector<const Term*> all;
+  for (std::size_t i = 0; i < graph_.size(); ++i) {
+    terms_.push_back(linearize(graph_.factors()[i]));
+    term_index_.emplace(graph_.factors()[i].get(), i);
+    for (Key k : graph_.factors()[i]->keys()) factors_of_[k].push_back(i);
+  }
+  for (const Term& t : terms_) all.push_back(&t);
+  SparseMatrix C = transposed_jacobian(all);
+  const std::vector<int> perm = SparseCholesky::amd_ordering_of_product(C, used_);
+  // The reserved rows: unit columns, so that A has the identity there.
+  SparseMatrix C_full(capacity_, C.cols() + options_.reserve_dims);
+  {
+    std::vector<Eigen::Triplet<double, int>> t;
+    t.reserve(static_cast<std::size_t>(C.nonZeros() + options_.reserve_dims));
+    for (int j = 0; j < C.outerSize(); ++j) {
+      for (SparseMatrix::InnerIterator it(C, j); it; ++it) t.emplace_back(it.row(), j, it.value());
+    }
+    for (int i = 0; i < options_.reserve_dims; ++i) {
+      t.emplace_back(used_ + i, static_cast<int>(C.cols()) + i, 1.0);
+    }
+    C_full.setFromTriplets(t.begin(), t.end());
+    C_full.makeCompressed();
+  }
+  factor_ok_ = false;
+  g_ = Eigen::VectorXd::Zero(capacity_);
+  delta_ = Eigen::VectorXd::Zero(capacity_);
+  if (Status s = cholesky_.factorize_product(C_full, perm); !s) {
+    const int col = cholesky_.failed_column();
+    if (col < 0) return s;
+    return invalid_argument("the system is singular or ill-posed at variable " + variable_at(col) +
+                            ": it is not constrained by its factors (" + s.message() + ")");
+  }
+  factor_ok_ = true;
+  for (const Term& t : terms_) add_gradient(t, 1.0);
+  return solve_step();
+}
+
+Status IncrementalSmoother::relinearize(UpdateSummary& summary) {
+  std::vector<Key> moved;
+  for (const auto& [row, key] : row_keys_) {
+    if (exceeds(options_.thresholds, key, delta_.data() + row)) moved.push_back(key);
+  }
+  if (moved.empty()) return Status::ok();
+  std::set<std::size_t> affected;
+  for (Key k : moved) {
+    const auto it = factors_of_.find(k);
+    if (it != factors_of_.end()) affected.insert(it->second.begin(), it->second.end());
+  }
+  summary.relinearized_variables = static_cast<int>(moved.size());
+  const double factors = static_cast<double>(terms_.size());
+  if (static_cast<double>(affected.size()) > options_.batch_fraction * factors ||
+      static_cast<double>(swaps_since_batch_ + affected.size()) >
+          options_.refresh_after_swaps * factors) {
+    summary.batch_step = true;
+    summary.relinearized_variables = static_cast<int>(row_keys_.size());
+    return batch_step();
+  }
+  for (Key k : moved) {
+    const int row = row_.at(k), dim = dim_of(k.kind());
+    lin_.retract_in_place(k, delta_.data() + row);
+    delta_.segment(row, dim).setZero();
+  }
+  std::vector<Term> fresh;
+  std::vector<const Term*> olds, news;
+  fresh.reserve(affected.size());
+  for (std::size_t i : affected) fresh.push_back(linearize(terms_[i].factor));
+  std::size_t n = 0;
+  for (std::size_t i : affected) {
+    const Term& now = fresh[n++];
+    add_gradient(terms_[i], -1.0);
+    add_gradient(now, 1.0);
+    if (now.J != terms_[i].J) {  // e.g. linear priors keep their Jacobian
+      olds.push_back(&terms_[i]);
+      news.push_back(&now);
+    }
+  }
+  summary.swapped_factors = static_cast<int>(news.size());
+  swaps_since_batch_ += news.size();
+  // Update before downdating keeps every intermediate matrix definite.
+  Status s = cholesky_.update(transposed_jacobian(news));
+  if (s) s = cholesky_.update(transposed_jacobian(olds), /*downdate=*/true);
+  n = 0;
+  for (std::size_t i : affected) terms_[i] = std::move(fresh[n++]);
+  if (!s) {  // rounding broke the factor: start it afresh
+    summary.batch_step = true;
+    return batch_step();
+  }
+  return solve_step();
+}
+
+Status IncrementalSmoother::apply(const std::vector<FactorPtr>& new_factors,
+                                  const Values& new_values,
+                                  const std::vector<std::pair<FactorPtr, FactorPtr>>& replaced,
+                                  UpdateSummary& summary) {
+  // Everything is checked before anything changes.
+  int new_dims = 0;
+  std::set<Key> unconstrained;
+  for (const auto& [key, value] : new_values) {
+    if (lin_.contains(key)) return invalid_argument(key.str() + " is already a variable");
+    new_dims += dim_of(key.kind());
+    unconstrained.insert(key);
+  }
+  for (std::size_t i = 0; i < new_factors.size(); ++i) {
+    if (new_factors[i] == nullptr)
+      return invalid_argument("new factor " + std::to_string(i) + " is null");
+    for (Key k : new_factors[i]->keys()) {
+      if (!lin_.contains(k) && !new_values.contains(k)) {
+        return invalid_argument("new factor " + std::to_string(i) + " uses " + k.str() +
+                                ", which has no value");
+      }
+      unconstrained.erase(k);
+    }
+  }
+  if (!unconstrained.empty()) {
+    return invalid_argument("new variable " + unconstrained.begin()->str() + " has no factor");
+  }
+  for (const auto& [old, now] : replaced) {
+    if (old == nullptr || now == nullptr || !term_index_.count(old.get())) {
+      return invalid_argument("a replaced factor is not in the graph");
+    }
+    if (old->keys() != now->keys()) {
+      return invalid_argument("a replacing factor must have the keys of the one it replaces");
+    }
+  }
+  summary.new_factors = static_cast<int>(new_factors.size());
+  summary.new_variables = static_cast<int>(new_values.size());
+
+  const std::size_t first_new = graph_.size();
+  for (const auto& [key, value] : new_values) lin_.insert_or_assign(key, value);
+  for (const FactorPtr& f : new_factors) graph_.add(f);
+  for (const auto& [old, now] : replaced) graph_.replace(old, now);
+  if (!factor_ok_ || used_ + new_dims > capacity_) {
+    summary.batch_step = true;
+    return batch_step();
+  }
+
+  // New variables take the next reserved rows.
+  const int first_row = used_;
+  const Ordering new_ordering = Ordering::of(new_values);
+  for (Key k : new_ordering.keys()) {
+    row_.emplace(k, used_);
+    row_keys_.emplace_back(used_, k);
+    used_ += dim_of(k.kind());
+  }
+  std::vector<const Term*> added;
+  for (std::size_t i = first_new; i < graph_.size(); ++i) {
+    terms_.push_back(linearize(graph_.factors()[i]));
+    term_index_.emplace(graph_.factors()[i].get(), i);
+    for (Key k : graph_.factors()[i]->keys()) factors_of_[k].push_back(i);
+  }
+  for (std::size_t i = first_new; i < terms_.size(); ++i) added.push_back(&terms_[i]);
+  // Their Jacobians on existing variables: a rank-k update.
+  Status s = cholesky_.update(transposed_jacobian(added, first_row));
+  // Rows and columns of the new variables: one row addition each, in order,
+  // with their couplings to every row before them.
+  if (s && used_ > first_row) {
+    const SparseMatrix Jt = transposed_jacobian(added);
+    SparseMatrix Jt_new = Jt;
+    Jt_new.prune([first_row](int r, int, double) { return r >= first_row; });
+    const SparseMatrix B = Jt * SparseMatrix(Jt_new.transpose());
+    for (int k = first_row; s && k < used_; ++k) {
+      SparseMatrix column = B.col(k);
+      column.prune([k](int r, int, double) { return r <= k; });
+      column.makeCompressed();
+      s = cholesky_.add_row(k, column);
+    }
+  }
+  // Replaced factors: update with the new linearisation, downdate the old.
+  std::vector<Term> replacing;
+  replacing.reserve(replaced.size());
+  std::vector<const Term*> olds, news;
+  for (const auto& [old, now] : replaced) {
+    replacing.push_back(linearize(now));
+    olds.push_back(&terms_[term_index_.at(old.get())]);
+    news.push_back(&replacing.back());
+  }
+  swaps_since_batch_ += replaced.size();
+  if (s && !replaced.empty()) {
+    s = cholesky_.update(transposed_jacobian(news));
+    if (s) s = cholesky_.update(transposed_jacobian(olds), /*downdate=*/true);
+  }
+  for (std::size_t n = 0; n < replaced.size(); ++n) {
+    const std::size_t i = term_index_.at(replaced[n].first.get());
+    add_gradient(terms_[i], -1.0);
+    add_gradient(replacing[n], 1.0);
+    terms_[i] = std::move(replacing[n]);
+    term_index_.erase(replaced[n].first.get());
+    term_index_.emplace(replaced[n].second.get(), i);
+  }
+  for (const Term* t : added) add_gradient(*t, 1.0);
+  if (!s) {  // rounding or an ill-posed addition: factor afresh, which names it
+    summary.batch_step = true;
+    return batch_step();
+  }
+  return solve_step();
+}
+
+Result<UpdateSummary> IncrementalSmoother::update(
+    const std::vector<FactorPtr>& new_factors, const Values& new_values,
+    const std::vector<std::pair<FactorPtr, FactorPtr>>& replaced) {
+  const auto start = std::chrono::steady_clock::now();
+  if (Status s = options_.validate(); !s) return s;
+  UpdateSummary summary;
+  const std::size_t factors_before = graph_.size();
+  Status s = apply(new_factors, new_values, replaced, summary);
+  ++updates_;
+  const bool check = updates_ % options_.relinearize_every == 0 || !replaced.empty();
+  if (s && check && !summary.batch_step) s = relinearize(summary);
+  if (!s && (graph_.size() != factors_before || !replaced.empty())) {
+    // Keep nothing of this update: back to the graph before it, linearised
+    // at the estimate before it.
+    FactorGraph kept;
+    for (std::size_t i = 0; i < factors_before; ++i) kept.add(graph_.factors()[i]);
+    for (const auto& [old, now] : replaced) kept.replace(now, old);
+    graph_ = std::move(kept);
+    std::erase_if(row_keys_, [&](const auto& rk) { return new_values.contains(rk.second); });
+    Values lin;
+    for (const auto& [key, value] : estimate()) {
+      if (!new_values.contains(key)) lin.insert_or_assign(key, value);
+    }
+    lin_ = std::move(lin);
+    delta_.resize(0);
+    row_keys_.clear();
+    if (Status again = batch_step(); !again) {
+      return Status(again.code(),
+                    s.message() + "; and the system before it failed too: " + again.message());
+    }
+  }
+  if (!s) return s;
+  summary.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return summary;
+}
+
+Result<UpdateSummary> IncrementalSmoother::converge(int max_iterations, double step_tolerance) {
+  const auto start = std::chrono::steady_clock::now();
+  UpdateSummary summary;
+  // Always from a fresh linearisation, factor and gradient: the gradient
+  // kept by updates accumulates rounding, which matters in flat directions.
+  for (int i = 0; i < max_iterations; ++i) {
+    if (Status s = batch_step(); !s) return s;
+    summary.batch_step = true;
+    summary.relinearized_variables = static_cast<int>(row_keys_.size());
+    if (delta_.head(used_).cwiseAbs().maxCoeff() <= step_tolerance) break;
+  }
+  summary.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return summary;
+}
+
+Values IncrementalSmoother::estimate() const {
+  Values out = lin_;
+  if (delta_.size() == 0) return out;
+  for (const auto& [row, key] : row_keys_) out.retract_in_place(key, delta_.data() + row);
+  return out;
+}
+
+Variable IncrementalSmoother::estimate(Key key) const {
+  Variable v = lin_.at(key);
+  const auto it = row_.find(key);
+  if (it == row_.end() || delta_.size() == 0) return v;
+  std::visit(
+      [&](auto& x) {
+        using T = std::decay_t<decltype(x)>;
+        x = x.retract(Eigen::Map<const typename T::Tangent>(delta_.data() + it->second));
+      },
+      v);
+  return v;
+}
+
+Result<Eigen::MatrixXd> IncrementalSmoother::joint_marginal(const std::vector<Key>& keys) const {
+  if (!factor_ok_) return invalid_argument("joint_marginal before a successful update");
+  std::vector<int> rows;
+  for (Key k : keys) {
+    const auto it = row_.find(k);
+    if (it == row_.end()) return invalid_argument(k.str() + " is not a variable of the smoother");
+    for (int i = 0; i < dim_of(k.kind()); ++i) rows.push_back(it->second + i);
+  }
+  const Eigen::MatrixXd out = cholesky_.inverse_block(rows);
+  return Eigen::MatrixXd(0.5 * (out + out.transpose()));
+}
+
+}  // namespace cobsp::graph

@@ -1,0 +1,134 @@
+// Incremental smoothing in the spirit of iSAM (Kaess et al.) on a sparse
+// LDL' factor that is modified in place rather than recomputed:
+//
+//  * The factor is of A = J^T J over all variables at their linearisation
+//    points, plus `reserve_dims` identity rows ordered last (AMD for the
+//    rest). New variables take reserved rows: their rows and columns enter
+//    by CHOLMOD row additions; new factors' Jacobians on existing variables
+//    by a rank-k update. No re-factorisation per keyframe.
+//  * After each update the Gauss-Newton step d = -A^-1 g is solved; variables
+//    whose step exceeds its threshold are re-linearised, and only the factors
+//    that touch them are swapped in the factor (update with the new
+//    Jacobians, downdate with the old).
+//  * When the reserve is used up, or too many factors would be swapped, the
+//    whole system is re-linearised and re-ordered (a batch Gauss-Newton
+//    step), which also bounds the fill that appending variables causes.
+//
+// converge() iterates such batch steps to the Gauss-Newton fixed point: the
+// batch solution.
+#pragma once
+
+#include <unordered_map>
+#include <utility>
+#include <vector>
+
+#include "graph/factor_graph.hpp"
+
+namespace cobsp::graph {
+
+// Re-linearise a variable when its step exceeds, in any component (near
+// GTSAM's ISAM2 default of 0.1 for poses, velocities and points; tighter for
+// the calibration, whose values are small):
+struct RelinearizationThresholds {
+  double position = 0.1;  // m
+  double velocity = 0.1;  // m/s
+  double rotation = 0.1;  // rad
+  double drift = 1e-4;    // rad/s (gyro drift)
+  double bias = 1e-2;     // m/s^2 (accelerometer bias)
+  double landmark = 0.1;  // m
+  Status validate() const;
+  static RelinearizationThresholds all(double value);
+};
+
+struct IncrementalOptions {
+  RelinearizationThresholds thresholds;
+  int reserve_dims = 1500;  // scalar rows for new variables between re-orderings
+  // Check for re-linearisation every this many updates (GTSAM's
+  // relinearizeSkip); in between, updates only add.
+  int relinearize_every = 10;
+  // Re-linearise everything (one batch step) instead of swapping factors when
+  // more than this fraction of them would be swapped.
+  double batch_fraction = 0.01;
+  // Re-factor afresh once this many swaps (times the number of factors)
+  // accumulated since the last batch step: downdates add rounding error.
+  double refresh_after_swaps = 1.0;
+  Status validate() const;
+};
+
+struct UpdateSummary {
+  int new_factors = 0;
+  int new_variables = 0;
+  int relinearized_variables = 0;
+  int swapped_factors = 0;  // re-linearised in place (update + downdate)
+  bool batch_step = false;  // re-linearised and re-ordered everything
+  double seconds = 0.0;
+};
+
+class IncrementalSmoother {
+ public:
+  explicit IncrementalSmoother(IncrementalOptions options = {});
+
+  // Adds variables (their values are initial estimates) and factors, and
+  // optionally replaces existing factors (e.g. an IMU factor re-integrated
+  // with a new bias estimate). On an error (bad keys, an unconstrained
+  // variable) nothing of this update is kept.
+  Result<UpdateSummary> update(const std::vector<FactorPtr>& new_factors, const Values& new_values,
+                               const std::vector<std::pair<FactorPtr, FactorPtr>>& replaced = {});
+
+  // Batch Gauss-Newton steps until the largest step component is below
+  // `step_tolerance` (in the tangent units of each variable).
+  Result<UpdateSummary> converge(int max_iterations = 20, double step_tolerance = 1e-9);
+
+  // The linearisation point retracted by the current step.
+  Values estimate() const;
+  Variable estimate(Key key) const;  // COBSP_CHECK: a variable
+  const Values& linearization_point() const { return lin_; }
+  const FactorGraph& graph() const { return graph_; }
+  // Joint covariance of keys (tangent layouts, in this order) of the system
+  // linearised at linearization_point(), from the factor.
+  Result<Eigen::MatrixXd> joint_marginal(const std::vector<Key>& keys) const;
+  long factor_nonzeros() const { return cholesky_.factor_nonzeros(); }
+  int batch_steps() const { return batch_steps_; }
+
+ private:
+  // One factor linearised: whitened (and robust-weighted) residual and
+  // Jacobian, columns in the order of the factor's keys.
+  struct Term {
+    FactorPtr factor;
+    Eigen::MatrixXd J;
+    Eigen::VectorXd r;
+  };
+  Term linearize(const FactorPtr& factor) const;
+  // J^T of the terms as an A-rows x residual-rows matrix; with `below` >= 0,
+  // only the entries of rows below it.
+  SparseMatrix transposed_jacobian(const std::vector<const Term*>& terms, int below = -1) const;
+  void add_gradient(const Term& term, double sign);
+  Status batch_step();
+  Status solve_step();
+  Status relinearize(UpdateSummary& summary);
+  Status apply(const std::vector<FactorPtr>& new_factors, const Values& new_values,
+               const std::vector<std::pair<FactorPtr, FactorPtr>>& replaced,
+               UpdateSummary& summary);
+  std::string variable_at(int row) const;
+  int dim_used() const { return used_; }
+
+  IncrementalOptions options_;
+  FactorGraph graph_;
+  std::vector<Term> terms_;  // parallel to graph_.factors()
+  std::unordered_map<const Factor*, std::size_t> term_index_;
+  Values lin_;
+  std::unordered_map<Key, int, KeyHash> row_;  // first row of each variable in A
+  std::vector<std::pair<int, Key>> row_keys_;  // (first row, key), by row
+  std::unordered_map<Key, std::vector<std::size_t>, KeyHash> factors_of_;
+  int used_ = 0;      // rows of A holding variables
+  int capacity_ = 0;  // rows of A
+  SparseCholesky cholesky_;
+  bool factor_ok_ = false;
+  Eigen::VectorXd g_;      // J^T r, A's rows
+  Eigen::VectorXd delta_;  // the Gauss-Newton step, A's rows
+  int batch_steps_ = 0;
+  std::size_t swaps_since_batch_ = 0;
+  int updates_ = 0;
+};
+
+}  // namespace cobsp::graph
