@@ -16,6 +16,7 @@
 #include "graph/keyframe_updates.hpp"
 #include "io/reference_case.hpp"
 #include "reference_data.hpp"
+#include "tight_solver.hpp"
 
 namespace cobsp::graph {
 namespace {
@@ -64,14 +65,6 @@ double max_difference(const Values& a, const Values& b) {
   return worst;
 }
 
-SolverOptions tight() {
-  SolverOptions o;
-  o.relative_tolerance = 1e-16;
-  o.absolute_tolerance = 1e-16;
-  o.max_iterations = 200;
-  return o;
-}
-
 io::ReferenceCase load(const std::string& name) {
   auto rc = io::load_reference_case(testing::reference_dir() + "/" + name);
   EXPECT_TRUE(rc) << rc.status().to_string();
@@ -108,7 +101,7 @@ class IncrementalSmootherOnReference : public ::testing::TestWithParam<const cha
 TEST_P(IncrementalSmootherOnReference, ConvergesToTheBatchSolution) {
   const io::ReferenceCase rc = load(GetParam());
   Values batch = rc.initial;
-  const SolveSummary summary = solve(rc.graph, batch, tight());
+  const SolveSummary summary = solve(rc.graph, batch, testing::tight_solver());
   ASSERT_TRUE(summary.ok()) << summary.message;
   // On these short cases every keyframe still moves the whole trajectory
   // beyond the thresholds, so most updates are batch steps; the incremental
@@ -135,7 +128,7 @@ TEST_P(IncrementalSmootherOnReference, ConvergesToTheBatchSolution) {
 TEST_P(IncrementalSmootherOnReference, FactorIsThatOfItsLinearizedSystem) {
   const io::ReferenceCase rc = load(GetParam());
   Values batch = rc.initial;
-  ASSERT_TRUE(solve(rc.graph, batch, tight()).ok());
+  ASSERT_TRUE(solve(rc.graph, batch, testing::tight_solver()).ok());
   IncrementalOptions options;
   options.thresholds = RelinearizationThresholds::all(1e-4);
   options.relinearize_every = 1;

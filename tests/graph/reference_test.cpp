@@ -10,6 +10,7 @@
 #include "io/reference_case.hpp"
 #include "io/reference_comparison.hpp"
 #include "reference_data.hpp"
+#include "tight_solver.hpp"
 
 namespace cobsp::graph {
 namespace {
@@ -17,14 +18,6 @@ namespace {
 using geometry::Vector3;
 using testing::relative_error;
 using testing::to_matrix;
-
-SolverOptions tight() {
-  SolverOptions o;
-  o.relative_tolerance = 1e-16;
-  o.absolute_tolerance = 1e-16;
-  o.max_iterations = 200;
-  return o;
-}
 
 struct Solved {
   io::ReferenceCase rc;
@@ -38,7 +31,7 @@ Solved solve_case(const std::string& name) {
   EXPECT_TRUE(rc) << rc.status().to_string();
   Solved s{std::move(rc).value(), {}, {}, {}};
   s.map = s.rc.initial;
-  s.summary = solve(s.rc.graph, s.map, tight());
+  s.summary = solve(s.rc.graph, s.map, testing::tight_solver());
   auto cmp = io::compare_with_gtsam(s.rc, s.map);
   EXPECT_TRUE(cmp) << cmp.status().to_string();
   if (cmp) s.cmp = std::move(cmp).value();
