@@ -23,7 +23,7 @@ add_library(cobsp_graph
 target_link_libraries(cobsp_graph PUBLIC cobsp_imu PRIVATE CHOLMOD::CHOLMOD)
 cobsp_configure_target(cobsp_graph)
 
-add_library(cobsp_estimation estimation/visual_inertial_estimator.cpp)
+add_library(cobsp_estimation estimation/team_estimator.cpp estimation/visual_inertial_estimator.cpp)
 target_link_libraries(cobsp_estimation PUBLIC cobsp_graph)
 cobsp_configure_target(cobsp_estimation)
 

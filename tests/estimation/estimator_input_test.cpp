@@ -17,7 +17,7 @@ TEST(VisualInertialEstimator, RefusesBadInputAndKeepsItsState) {
   ASSERT_TRUE(est.initialize(x0, {}));
   EXPECT_FALSE(est.initialize(x0, {}));
   const Status empty = est.add_keyframe({});
-  EXPECT_NE(empty.message().find("keyframe 1 has no IMU samples"), std::string::npos)
+  EXPECT_NE(empty.message().find("keyframe 1 of robot 1 has no IMU samples"), std::string::npos)
       << empty.message();
   EXPECT_FALSE(est.feed_imu(Vector3(0, 0, NAN), Vector3::Zero(), 0.01));
   EXPECT_FALSE(est.feed_imu(Vector3(0, 0, 9.81), Vector3::Zero(), -0.01));

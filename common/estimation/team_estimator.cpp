@@ -1,0 +1,301 @@
+#include "estimation/team_estimator.hpp"
+
+#include <cmath>
+
+#include "graph/marginalization.hpp"
+
+namespace cobsp::estimation {
+
+using graph::Key;
+using graph::NoiseModel;
+
+Status RobotOptions::validate() const {
+  if (robot == 0 || robot > 0xFFFF) return invalid_argument("RobotOptions.robot must be 1..65535");
+  if (Status s = imu.validate(); !s) return s.with_context("RobotOptions.imu");
+  if (!(pixel_sigma > 0) || !(known_landmark_sigma > 0)) {
+    return invalid_argument("RobotOptions: pixel and landmark sigmas must be > 0");
+  }
+  if (!(reintegrate_threshold >= 0)) {
+    return invalid_argument("RobotOptions.reintegrate_threshold must be >= 0");
+  }
+  if (!(pose_prior_sigmas.array() > 0).all() || !(velocity_prior_sigma > 0) ||
+      !(calibration_prior_sigmas.array() > 0).all()) {
+    return invalid_argument("RobotOptions: prior sigmas must be > 0");
+  }
+  return Status::ok();
+}
+
+Status SmootherOptions::validate() const {
+  if (Status s = incremental_options.validate(); !s) {
+    return s.with_context("SmootherOptions.incremental_options");
+  }
+  return solver.validate();
+}
+
+TeamEstimator::TeamEstimator(SmootherOptions options,
+                             std::map<std::uint64_t, KnownOrInitialLandmark> landmarks)
+    : options_(std::move(options)),
+      landmarks_(std::move(landmarks)),
+      smoother_(options_.incremental_options) {}
+
+Result<TeamEstimator::Track*> TeamEstimator::track(std::uint32_t robot) {
+  auto it = tracks_.find(robot);
+  if (it == tracks_.end()) {
+    return Status(StatusCode::kNotFound, "robot " + std::to_string(robot) + " is not in the team");
+  }
+  return &it->second;
+}
+
+int TeamEstimator::keyframes(std::uint32_t robot) const {
+  auto it = tracks_.find(robot);
+  return it == tracks_.end() ? 0 : it->second.keyframe + 1;
+}
+
+void TeamEstimator::add_value(Key key, graph::Variable value) {
+  if (options_.incremental) pending_values_.insert_or_assign(key, value);
+  values_.insert_or_assign(key, std::move(value));
+}
+
+Status TeamEstimator::flush(
+    const std::vector<std::pair<graph::FactorPtr, graph::FactorPtr>>& replaced) {
+  if (!options_.incremental) return Status::ok();
+  std::vector<graph::FactorPtr> factors(
+      graph_.factors().begin() + static_cast<std::ptrdiff_t>(flushed_factors_),
+      graph_.factors().end());
+  auto u = smoother_.update(factors, pending_values_, replaced);
+  if (!u) return u.status();
+  last_update_ = *u;
+  flushed_factors_ = graph_.size();
+  pending_values_ = graph::Values();
+  return Status::ok();
+}
+
+Status TeamEstimator::add_robot(const RobotOptions& robot, const NavState& x0,
+                                const std::vector<Observation>& observations) {
+  if (Status s = options_.validate(); !s) return s;
+  if (Status s = robot.validate(); !s) return s;
+  if (tracks_.count(robot.robot)) {
+    return invalid_argument("robot " + std::to_string(robot.robot) + " is already in the team");
+  }
+  Track& t = tracks_[robot.robot];
+  t.options = robot;
+  t.keyframe = 0;
+  const Key x = Key::nav_state(robot.robot, 0), c = Key::calibration(robot.robot, 0);
+  graph_.emplace<graph::PosePriorFactor>(x, x0.R_WB, x0.p_WB,
+                                         NoiseModel::from_sigmas(robot.pose_prior_sigmas));
+  graph_.emplace<graph::VelocityPriorFactor>(x, x0.v_WB,
+                                             NoiseModel::isotropic(3, robot.velocity_prior_sigma));
+  graph_.emplace<graph::CalibrationPriorFactor>(
+      c, ImuCalibration{}, NoiseModel::from_sigmas(robot.calibration_prior_sigmas));
+  add_value(x, x0);
+  add_value(c, ImuCalibration{});
+  add_observations(t, observations);
+  return flush();
+}
+
+Status TeamEstimator::feed_imu(std::uint32_t robot, const Vector3& f, const Vector3& w, double dt) {
+  auto t = track(robot);
+  if (!t) return t.status().with_context("feed_imu");
+  if (!f.allFinite() || !w.allFinite() || !(std::isfinite(dt) && dt > 0)) {
+    return invalid_argument("IMU sample of robot " + std::to_string(robot) +
+                            " is not finite or dt <= 0");
+  }
+  Eigen::Matrix<double, 7, 1> s;
+  s << f, w, dt;
+  (*t)->pending_samples.push_back(s);
+  return Status::ok();
+}
+
+Result<imu::PreintegratedImu> TeamEstimator::integrate(const Track& track,
+                                                       const Interval& interval) const {
+  imu::PreintegratedImu pim(track.options.imu, interval.bias_hat);
+  for (const auto& s : interval.samples) {
+    if (Status st = pim.integrate(s.head<3>(), s.segment<3>(3), s(6)); !st) return st;
+  }
+  return pim;
+}
+
+Status TeamEstimator::add_keyframe(std::uint32_t robot,
+                                   const std::vector<Observation>& observations) {
+  auto tr = track(robot);
+  if (!tr) return tr.status().with_context("add_keyframe");
+  Track& t = **tr;
+  if (t.pending_samples.empty()) {
+    return invalid_argument("keyframe " + std::to_string(t.keyframe + 1) + " of robot " +
+                            std::to_string(robot) + " has no IMU samples since the previous one");
+  }
+  const int i = t.keyframe, j = t.keyframe + 1;
+  const Key xi = Key::nav_state(robot, i), xj = Key::nav_state(robot, j);
+  const Key ci = Key::calibration(robot, i), cj = Key::calibration(robot, j);
+  Interval interval;
+  interval.samples = std::move(t.pending_samples);
+  t.pending_samples.clear();
+  interval.bias_hat = current<ImuCalibration>(ci);
+  auto pim = integrate(t, interval);
+  if (!pim) return pim.status();
+  interval.factor = std::make_shared<const graph::CombinedImuFactor>(xi, xj, ci, cj, *pim);
+  graph_.add(interval.factor);
+  add_value(xj, pim->predict(current<NavState>(xi), interval.bias_hat));
+  t.intervals.push_back(std::move(interval));
+  add_value(cj, current<ImuCalibration>(ci));
+  t.keyframe = j;
+  add_observations(t, observations);
+  return flush();
+}
+
+Status TeamEstimator::add_relative_pose(std::uint32_t robot_a, std::uint32_t robot_b,
+                                        const Vector3& p_AB, const geometry::Matrix3& R_AB,
+                                        const Eigen::Matrix<double, 6, 1>& sigmas) {
+  auto a = track(robot_a);
+  auto b = track(robot_b);
+  if (!a || !b) return (a ? b.status() : a.status()).with_context("add_relative_pose");
+  if (robot_a == robot_b) return invalid_argument("add_relative_pose: the same robot twice");
+  if (!p_AB.allFinite() || !R_AB.allFinite() || !(sigmas.array() > 0).all()) {
+    return invalid_argument("add_relative_pose: non-finite measurement or sigmas not > 0");
+  }
+  graph_.emplace<graph::RelativePoseFactor>(Key::nav_state(robot_a, (*a)->keyframe),
+                                            Key::nav_state(robot_b, (*b)->keyframe), p_AB, R_AB,
+                                            NoiseModel::from_sigmas(sigmas));
+  return flush();
+}
+
+void TeamEstimator::add_observations(const Track& t, const std::vector<Observation>& observations) {
+  const NoiseModel pixel = NoiseModel::isotropic(2, t.options.pixel_sigma);
+  const Key x = Key::nav_state(t.options.robot, t.keyframe);
+  for (const Observation& o : observations) {
+    auto lm = landmarks_.find(o.landmark_id);
+    if (lm == landmarks_.end()) continue;  // not in the map: cannot be used
+    if (retired_.count(o.landmark_id)) continue;
+    const Key l = Key::landmark(o.landmark_id);
+    if (in_graph_.count(o.landmark_id)) {
+      graph_.emplace<graph::ProjectionFactor>(x, l, o.uv, t.options.camera, pixel);
+    } else if (lm->second.known) {
+      const double sigma =
+          lm->second.prior_sigma > 0 ? lm->second.prior_sigma : t.options.known_landmark_sigma;
+      add_value(l, graph::Point3{lm->second.p_W});
+      graph_.emplace<graph::LandmarkPriorFactor>(l, lm->second.p_W,
+                                                 NoiseModel::isotropic(3, sigma));
+      graph_.emplace<graph::ProjectionFactor>(x, l, o.uv, t.options.camera, pixel);
+      in_graph_.insert(o.landmark_id);
+    } else {
+      auto& seen = waiting_[o.landmark_id];
+      seen.push_back({x, t.options.robot, o.uv});
+      if (seen.size() >= 2) {
+        add_value(l, graph::Point3{lm->second.p_W});
+        for (const Sighting& s : seen) {
+          graph_.emplace<graph::ProjectionFactor>(
+              s.state, l, s.uv, tracks_.at(s.robot).options.camera,
+              NoiseModel::isotropic(2, tracks_.at(s.robot).options.pixel_sigma));
+        }
+        waiting_.erase(o.landmark_id);
+        in_graph_.insert(o.landmark_id);
+      }
+    }
+  }
+}
+
+graph::SolveSummary TeamEstimator::solve() {
+  if (!options_.incremental) return graph::solve(graph_, values_, options_.solver);
+  graph::SolveSummary summary;
+  summary.initial_cost = graph_.cost(smoother_.estimate());
+  const int steps_before = smoother_.batch_steps();
+  auto c = smoother_.converge(options_.solver.max_iterations);
+  summary.iterations = summary.linear_solves = smoother_.batch_steps() - steps_before;
+  if (!c) {
+    summary.message = c.status().message();
+    return summary;
+  }
+  summary.final_cost = graph_.cost(smoother_.estimate());
+  summary.seconds = c->seconds;
+  summary.status = graph::SolveStatus::kConverged;
+  summary.message = "Gauss-Newton step below tolerance";
+  return summary;
+}
+
+int TeamEstimator::refine() {
+  int reintegrated = 0;
+  std::vector<std::pair<graph::FactorPtr, graph::FactorPtr>> replaced;
+  for (auto& [robot, t] : tracks_) {
+    const Eigen::Matrix<double, 6, 1> scale = t.options.calibration_prior_sigmas.cwiseInverse();
+    for (std::size_t n = 0; n < t.intervals.size(); ++n) {
+      Interval& interval = t.intervals[n];
+      const int k = t.oldest + static_cast<int>(n);
+      const ImuCalibration now = current<ImuCalibration>(Key::calibration(robot, k));
+      const double moved = (now.vector() - interval.bias_hat.vector()).cwiseProduct(scale).norm();
+      if (moved <= t.options.reintegrate_threshold) continue;
+      interval.bias_hat = now;
+      auto pim = integrate(t, interval);
+      if (!pim) continue;
+      auto factor = std::make_shared<const graph::CombinedImuFactor>(
+          Key::nav_state(robot, k), Key::nav_state(robot, k + 1), Key::calibration(robot, k),
+          Key::calibration(robot, k + 1), *pim);
+      if (!graph_.replace(interval.factor, factor)) continue;
+      replaced.emplace_back(interval.factor, factor);
+      interval.factor = factor;
+      ++reintegrated;
+    }
+  }
+  if (options_.incremental && !replaced.empty()) (void)flush(replaced);
+  if (reintegrated > 0) (void)solve();
+  return reintegrated;
+}
+
+Result<Eigen::MatrixXd> TeamEstimator::joint_marginal(const std::vector<Key>& keys) const {
+  if (options_.incremental) return smoother_.joint_marginal(keys);
+  auto m = graph::Marginals::compute(graph_, values_);
+  if (!m) return m.status();
+  for (Key k : keys) {
+    if (!values_.contains(k)) return invalid_argument(k.str() + " is not a variable");
+  }
+  return m->joint(keys);
+}
+
+Status TeamEstimator::marginalize_before(std::uint32_t robot, int first_kept) {
+  if (options_.incremental || tracks_.size() != 1) {
+    return invalid_argument("fixed-lag smoothing needs batch mode and a single robot");
+  }
+  auto tr = track(robot);
+  if (!tr) return tr.status();
+  Track& t = **tr;
+  if (first_kept <= t.oldest) return Status::ok();
+  std::set<Key> remove;
+  for (int k = t.oldest; k < first_kept; ++k) {
+    remove.insert(Key::nav_state(robot, k));
+    remove.insert(Key::calibration(robot, k));
+  }
+  // Landmarks observed only by removed keyframes go with them.
+  std::map<std::uint64_t, bool> seen_by_kept;
+  for (const graph::FactorPtr& f : graph_.factors()) {
+    if (f->keys().size() != 2 || f->keys()[1].kind() != graph::VariableKind::kLandmark ||
+        f->keys()[0].kind() != graph::VariableKind::kNavState) {
+      continue;
+    }
+    auto& kept = seen_by_kept[f->keys()[1].index()];
+    kept = kept || !remove.count(f->keys()[0]);
+  }
+  for (const auto& [id, kept] : seen_by_kept) {
+    if (!kept) remove.insert(Key::landmark(id));
+  }
+  auto m = graph::marginalize(graph_, values_, remove);
+  if (!m) return m.status();  // keep the full window rather than lose information
+  graph_ = std::move(m->graph);
+  values_ = std::move(m->values);
+  for (const auto& [id, kept] : seen_by_kept) {
+    if (!kept) {
+      in_graph_.erase(id);
+      retired_.insert(id);
+    }
+  }
+  for (auto it = waiting_.begin(); it != waiting_.end();) {
+    auto& seen = it->second;
+    std::erase_if(seen, [&](const Sighting& s) {
+      return s.robot == robot && static_cast<int>(s.state.index()) < first_kept;
+    });
+    it = seen.empty() ? waiting_.erase(it) : std::next(it);
+  }
+  t.intervals.erase(t.intervals.begin(), t.intervals.begin() + (first_kept - t.oldest));
+  t.oldest = first_kept;
+  return Status::ok();
+}
+
+}  // namespace cobsp::estimation

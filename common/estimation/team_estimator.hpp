@@ -1,0 +1,155 @@
+// The joint visual-inertial estimator of a team: every robot's states and
+// calibrations and the shared landmarks in one factor graph (thesis 3.2,
+// 4.20), so that cross-covariances between robots, and with them indirect
+// updates, are exact. Fed plain data per robot (OpenVINS-style):
+// feed_imu() for every sample, add_keyframe() with the camera's landmark
+// observations, add_relative_pose() for mutual observations (thesis 4.22).
+//
+// Per keyframe of a robot it pre-integrates the samples since its last
+// keyframe with its current calibration estimate, adds the combined IMU
+// factor (which carries the calibration's random walk) and the projection
+// factors by the insertion rule (a known landmark at its first observation, with its prior;
+// an unknown one once two states, of any robots, saw it), and predicts the
+// new state. Solving is incremental (graph/incremental_smoother.hpp, every
+// keyframe) or batch Levenberg-Marquardt when the caller asks (solve()).
+#pragma once
+
+#include <map>
+#include <set>
+#include <vector>
+
+#include "graph/batch_solver.hpp"
+#include "graph/factors.hpp"
+#include "graph/incremental_smoother.hpp"
+
+namespace cobsp::estimation {
+
+using geometry::ImuCalibration;
+using geometry::NavState;
+using geometry::Vector3;
+
+struct KnownOrInitialLandmark {
+  Vector3 p_W;  // prior mean (known) or initial value (unknown)
+  bool known = false;
+  double prior_sigma = 0.0;  // m, known landmarks; 0: the robot's known_landmark_sigma
+};
+
+// One robot's sensors and priors.
+struct RobotOptions {
+  std::uint32_t robot = 1;
+  imu::ImuNoise imu;
+  graph::PinholeCamera camera;
+  double pixel_sigma = 0.5;            // pixels
+  double known_landmark_sigma = 1e-5;  // m
+  // Re-integrate an interval from its raw samples when the calibration
+  // estimate at its start moved more than this from the one used
+  // (whitened by the calibration prior sigmas below; 0.1 = a tenth of one).
+  double reintegrate_threshold = 0.1;
+  Eigen::Matrix<double, 6, 1> pose_prior_sigmas =
+      (Eigen::Matrix<double, 6, 1>() << 0.01, 0.01, 0.01, 1, 1, 1).finished();  // rad, m
+  double velocity_prior_sigma = 0.1;                                            // m/s
+  Eigen::Matrix<double, 6, 1> calibration_prior_sigmas =
+      (Eigen::Matrix<double, 6, 1>() << 5e-4, 5e-4, 5e-4, 0.2, 0.2, 0.2).finished();  // [d, b]
+  Status validate() const;
+};
+
+struct SmootherOptions {
+  // Incremental smoothing every keyframe; false: batch solves on solve().
+  bool incremental = false;
+  graph::IncrementalOptions incremental_options;
+  graph::SolverOptions solver;
+  Status validate() const;
+};
+
+struct Observation {
+  std::uint64_t landmark_id = 0;
+  Eigen::Vector2d uv;  // pixels
+};
+
+class TeamEstimator {
+ public:
+  TeamEstimator(SmootherOptions options, std::map<std::uint64_t, KnownOrInitialLandmark> landmarks);
+
+  // Keyframe 0 of a robot: its prior state (mean of the priors) and its
+  // observations. A robot id may be added once.
+  Status add_robot(const RobotOptions& robot, const NavState& x0,
+                   const std::vector<Observation>& observations);
+  // Raw IMU, body frame, applied over [t, t + dt).
+  Status feed_imu(std::uint32_t robot, const Vector3& specific_force_B,
+                  const Vector3& angular_rate_B, double dt);
+  Status add_keyframe(std::uint32_t robot, const std::vector<Observation>& observations);
+  // Relative pose of robot b's current state seen from robot a's current
+  // state (T_AB = T_WA^-1 T_WB), with sigmas [rot (rad), trans (m)].
+  Status add_relative_pose(std::uint32_t robot_a, std::uint32_t robot_b, const Vector3& p_AB,
+                           const geometry::Matrix3& R_AB,
+                           const Eigen::Matrix<double, 6, 1>& sigmas);
+
+  // Batch: a solve of the whole graph. Incremental: Gauss-Newton steps on
+  // the whole graph until converged (the batch solution).
+  graph::SolveSummary solve();
+  // Re-integrates intervals whose calibration moved, then solves; returns
+  // how many intervals were re-integrated.
+  int refine();
+  // Joint covariance of keys (tangent layouts, in order) at the estimate.
+  Result<Eigen::MatrixXd> joint_marginal(const std::vector<graph::Key>& keys) const;
+
+  int keyframes(std::uint32_t robot) const;  // 0 for an unknown robot
+  bool has_robot(std::uint32_t robot) const { return tracks_.count(robot) != 0; }
+  graph::Values estimate() const { return options_.incremental ? smoother_.estimate() : values_; }
+  const graph::FactorGraph& graph() const { return graph_; }
+  // The last incremental update (zeros in batch mode).
+  const graph::UpdateSummary& last_update() const { return last_update_; }
+
+  // Fixed-lag smoothing (batch mode, one robot): marginalises that robot's
+  // keyframes before `first_kept`, with the landmarks only they observed;
+  // later observations of those landmarks are ignored.
+  Status marginalize_before(std::uint32_t robot, int first_kept);
+
+ private:
+  struct Interval {
+    graph::FactorPtr factor;                           // the IMU factor in the graph
+    std::vector<Eigen::Matrix<double, 7, 1>> samples;  // f, w, dt
+    ImuCalibration bias_hat;
+  };
+  struct Track {
+    RobotOptions options;
+    int keyframe = -1;
+    int oldest = 0;  // oldest keyframe still in the graph
+    std::vector<Eigen::Matrix<double, 7, 1>> pending_samples;
+    std::vector<Interval> intervals;  // interval n: keyframe oldest + n -> + 1
+  };
+  struct Sighting {
+    graph::Key state;
+    std::uint32_t robot;
+    Eigen::Vector2d uv;
+  };
+  Result<Track*> track(std::uint32_t robot);
+  void add_observations(const Track& track, const std::vector<Observation>& observations);
+  Result<imu::PreintegratedImu> integrate(const Track& track, const Interval& interval) const;
+  template <class T>
+  T current(graph::Key key) const {
+    if (options_.incremental && smoother_.linearization_point().contains(key)) {
+      return std::get<T>(smoother_.estimate(key));
+    }
+    return values_.get<T>(key);
+  }
+  void add_value(graph::Key key, graph::Variable value);
+  // Incremental mode: hands the factors and values added since the last
+  // call to the smoother.
+  Status flush(const std::vector<std::pair<graph::FactorPtr, graph::FactorPtr>>& replaced = {});
+
+  SmootherOptions options_;
+  std::map<std::uint64_t, KnownOrInitialLandmark> landmarks_;
+  std::map<std::uint32_t, Track> tracks_;
+  graph::FactorGraph graph_;
+  graph::Values values_;  // batch: the estimate; incremental: initial values
+  graph::IncrementalSmoother smoother_;
+  graph::UpdateSummary last_update_;
+  std::size_t flushed_factors_ = 0;
+  graph::Values pending_values_;
+  std::map<std::uint64_t, std::vector<Sighting>> waiting_;  // unknown landmarks seen once
+  std::set<std::uint64_t> in_graph_;
+  std::set<std::uint64_t> retired_;  // marginalised landmarks
+};
+
+}  // namespace cobsp::estimation
