@@ -34,6 +34,7 @@ if(COBSP_WITH_DDS)
 endif()
 
 add_subdirectory(common)
+add_subdirectory(sim)
 add_subdirectory(tools)
 
 if(COBSP_WITH_DDS)

@@ -3,6 +3,10 @@ add_executable(cobsp-reference cobsp_reference.cpp)
 target_link_libraries(cobsp-reference PRIVATE cobsp_io)
 cobsp_configure_target(cobsp-reference)
 
+add_executable(cobsp-sim cobsp_sim.cpp)
+target_link_libraries(cobsp-sim PRIVATE cobsp_sim)
+cobsp_configure_target(cobsp-sim)
+
 if(COBSP_BUILD_TESTS)
   # The tool on both factor-graph layouts; the test checks its JSON.
   foreach(case small_case two_robot_case)
@@ -10,5 +14,14 @@ if(COBSP_BUILD_TESTS)
       COMMAND cobsp-reference ${PROJECT_SOURCE_DIR}/../shared/reference/gtsam/${case})
     set_tests_properties(tools.cobsp_reference.${case} PROPERTIES
       PASS_REGULAR_EXPRESSION "\"whitened_distance_between_maps\"")
+  endforeach()
+  # Every scenario file, every variant, with its reduced CI run count.
+  foreach(scenario e1_known_region e2_goal_vs_calibration e3_bsp_vs_calib
+          e4_indirect_cooperation e5_expendable_vs_bsp_mr consistency_straight)
+    add_test(NAME tools.cobsp_sim.${scenario}
+      COMMAND cobsp-sim ${PROJECT_SOURCE_DIR}/sim/scenarios/${scenario}.json --all-variants --ci
+              --out ${CMAKE_BINARY_DIR}/sim_results/${scenario})
+    set_tests_properties(tools.cobsp_sim.${scenario} PROPERTIES
+      PASS_REGULAR_EXPRESSION "\"position_sigma_m\"" TIMEOUT 600)
   endforeach()
 endif()

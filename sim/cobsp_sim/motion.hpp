@@ -1,0 +1,55 @@
+// Aerial robots at constant speed and altitude with heading-only control
+// and a bounded turn rate (thesis §5.1), following waypoints.
+//
+// Ground truth is defined by the discrete strapdown model the estimator's
+// pre-integration uses (thesis 3.8, Euler with the rotation at the start of
+// each IMU sample): per sample k of length dt, with body rate w_k and
+// specific force f_k held constant,
+//   R_{k+1} = R_k Exp(w_k dt),  v_{k+1} = v_k + (R_k f_k + g) dt,
+//   p_{k+1} = p_k + v_k dt + (R_k f_k + g) dt^2 / 2,
+// and f_k chosen so that v_{k+1} is the commanded velocity (speed along
+// the new heading). So noise-free samples integrate back to the truth to
+// rounding. Body frame FLU, R_WB = Rz(heading): level flight.
+#pragma once
+
+#include <Eigen/Core>
+#include <vector>
+
+#include "core/status.hpp"
+#include "geometry/nav_state.hpp"
+
+namespace cobsp::sim {
+
+struct MotionSpec {
+  Eigen::Vector2d start_xy = Eigen::Vector2d::Zero();  // m
+  double start_heading = 0.0;                          // rad, from +x (east) towards +y
+  double speed = 15.0;                                 // m/s
+  double altitude = 100.0;                             // m above the ground (z = 0)
+  double max_turn_rate = 0.1;                          // rad/s
+  double heading_gain = 1.0;                           // 1/s, turn rate per rad of heading error
+  double waypoint_radius = 15.0;                       // m: a waypoint is reached within it
+  std::vector<Eigen::Vector2d> waypoints;              // m; after the last, straight on
+  Status validate() const;
+};
+
+struct TruthSample {
+  double t = 0.0;  // s, start of the sample
+  geometry::NavState x;
+  Eigen::Vector3d f_B = Eigen::Vector3d::Zero();  // specific force over [t, t + dt), m/s^2
+  Eigen::Vector3d w_B = Eigen::Vector3d::Zero();  // body rate over [t, t + dt), rad/s
+};
+
+struct Trajectory {
+  double dt = 0.005;                 // s, IMU period
+  std::vector<TruthSample> samples;  // samples[k].x at t = k dt
+  int waypoints_reached = 0;
+  // Path length flown (m), ground truth.
+  double length() const;
+};
+
+// `duration` seconds of flight (rounded to whole samples), plus the state
+// at its end as the last sample (with zero f_B, w_B).
+Result<Trajectory> fly(const MotionSpec& spec, double duration, double dt,
+                       const Eigen::Vector3d& gravity_W = Eigen::Vector3d(0, 0, -9.81));
+
+}  // namespace cobsp::sim

@@ -1,0 +1,181 @@
+#include "cobsp_sim/passive_run.hpp"
+
+#include <chrono>
+#include <set>
+
+#include "geometry/so3.hpp"
+
+namespace cobsp::sim {
+
+using graph::Key;
+
+std::uint64_t run_seed(const Scenario& scenario, int run) {
+  return mix_seed(scenario.seed * 1000003ull + static_cast<std::uint64_t>(run));
+}
+
+namespace {
+
+double nees(const Eigen::Vector3d& e, const Eigen::Matrix3d& P) { return e.dot(P.ldlt().solve(e)); }
+
+}  // namespace
+
+Result<RunResult> run_passive(const Scenario& scenario, const World& world, std::uint64_t seed,
+                              const Progress& progress) {
+  const auto start = std::chrono::steady_clock::now();
+  const double dt = 1.0 / scenario.imu.rate_hz;
+  const int per_keyframe = scenario.imu_per_keyframe();
+  const int keyframes = scenario.keyframes();
+  const double duration = (keyframes - 1) * per_keyframe * dt;
+
+  struct RobotRun {
+    const RobotScenario* spec;
+    Trajectory truth;
+    ImuRun imu;
+    Rng camera_rng;
+  };
+  std::vector<RobotRun> robots;
+  for (const RobotScenario& r : scenario.robots) {
+    auto traj = fly(r.motion, duration, dt, scenario.imu.noise_model().gravity_W);
+    if (!traj) return traj.status().with_context("robot " + std::to_string(r.id));
+    Rng imu_rng(seed, Stream::kImuNoise, r.id);
+    ImuRun imu = measure_imu(scenario.imu, *traj, imu_rng);
+    robots.push_back({&r, std::move(*traj), std::move(imu), Rng(seed, Stream::kCamera, r.id)});
+  }
+  std::set<std::uint64_t> known_ids;
+  for (const Landmark& l : world.landmarks) {
+    if (l.known_region >= 0) known_ids.insert(l.id);
+  }
+
+  estimation::SmootherOptions smoother;
+  smoother.incremental = scenario.estimator.incremental;
+  smoother.incremental_options = scenario.estimator.incremental_options;
+  estimation::TeamEstimator team(smoother, world.estimator_map(seed));
+  Rng mutual_rng(seed, Stream::kRelativePose);
+  RunResult result;
+  result.seed = seed;
+  for (const RobotRun& r : robots) {
+    result.paths.push_back({r.spec->id, {}, {}, r.truth.length()});
+  }
+
+  for (int k = 0; k < keyframes; ++k) {
+    const std::size_t sample = static_cast<std::size_t>(k) * static_cast<std::size_t>(per_keyframe);
+    std::vector<int> observed(robots.size()), observed_known(robots.size());
+    for (std::size_t i = 0; i < robots.size(); ++i) {
+      RobotRun& r = robots[i];
+      const geometry::NavState& truth = r.truth.samples[sample].x;
+      const auto obs = observe(scenario.camera, world, truth, r.camera_rng);
+      observed[i] = static_cast<int>(obs.size());
+      for (const auto& o : obs) observed_known[i] += known_ids.count(o.landmark_id) ? 1 : 0;
+      Status s;
+      if (k == 0) {
+        estimation::RobotOptions o;
+        o.robot = r.spec->id;
+        o.imu = scenario.imu.noise_model();
+        o.camera = scenario.camera.intrinsics_extrinsics;
+        o.pixel_sigma = scenario.camera.pixel_sigma;
+        o.pose_prior_sigmas = r.spec->pose_prior_sigmas;
+        o.velocity_prior_sigma = r.spec->velocity_prior_sigma;
+        const double sd = std::max(scenario.imu.gyro_drift_sigma, 1e-12);
+        const double sb = std::max(scenario.imu.accel_bias_sigma, 1e-12);
+        o.calibration_prior_sigmas << sd, sd, sd, sb, sb, sb;
+        // The prior's mean: the truth perturbed by the prior (drawn).
+        Rng prior_rng(seed, Stream::kPrior, r.spec->id);
+        Eigen::Matrix<double, 9, 1> e;
+        for (int n = 0; n < 9; ++n) e(n) = prior_rng.normal();
+        geometry::NavState x0 = truth;
+        x0.R_WB = truth.R_WB *
+                  geometry::so3::exp(e.head<3>().cwiseProduct(o.pose_prior_sigmas.head<3>()));
+        x0.p_WB = truth.p_WB + e.segment<3>(3).cwiseProduct(o.pose_prior_sigmas.tail<3>());
+        x0.v_WB = truth.v_WB + o.velocity_prior_sigma * e.tail<3>();
+        s = team.add_robot(o, x0, obs);
+      } else {
+        for (std::size_t n = sample - static_cast<std::size_t>(per_keyframe); n < sample; ++n) {
+          const ImuSample& m = r.imu.samples[n];
+          if (s = team.feed_imu(r.spec->id, m.f_B, m.w_B, m.dt); !s) break;
+        }
+        if (s) s = team.add_keyframe(r.spec->id, obs);
+      }
+      if (!s) {
+        return s.with_context("robot " + std::to_string(r.spec->id) + ", keyframe " +
+                              std::to_string(k));
+      }
+    }
+    if (scenario.mutual.max_distance > 0) {
+      for (std::size_t a = 0; a < robots.size(); ++a) {
+        for (std::size_t b = a + 1; b < robots.size(); ++b) {
+          const auto& xa = robots[a].truth.samples[sample].x;
+          const auto& xb = robots[b].truth.samples[sample].x;
+          if ((xa.p_WB - xb.p_WB).norm() > scenario.mutual.max_distance) continue;
+          const RelativePose m = measure_relative_pose(scenario.mutual, xa, xb, mutual_rng);
+          if (Status s = team.add_relative_pose(robots[a].spec->id, robots[b].spec->id, m.p_AB,
+                                                m.R_AB, scenario.mutual.sigmas);
+              !s) {
+            return s.with_context("mutual observation at keyframe " + std::to_string(k));
+          }
+        }
+      }
+    }
+    if (!smoother.incremental) {
+      const graph::SolveSummary solved = team.solve();
+      if (!solved.ok()) {
+        return invalid_argument("keyframe " + std::to_string(k) +
+                                ": solve failed: " + solved.message);
+      }
+      (void)team.refine();
+    }
+    // Record the online estimate and the joint marginal of every robot's
+    // current state and calibration.
+    std::vector<Key> keys;
+    for (const RobotRun& r : robots) {
+      keys.push_back(Key::nav_state(r.spec->id, k));
+      keys.push_back(Key::calibration(r.spec->id, k));
+    }
+    auto joint = team.joint_marginal(keys);
+    if (!joint) return joint.status().with_context("marginal at keyframe " + std::to_string(k));
+    const graph::Values estimate = team.estimate();
+    for (std::size_t i = 0; i < robots.size(); ++i) {
+      const RobotRun& r = robots[i];
+      const geometry::NavState& truth = r.truth.samples[sample].x;
+      const auto& x = estimate.get<geometry::NavState>(keys[2 * i]);
+      const auto& c = estimate.get<geometry::ImuCalibration>(keys[2 * i + 1]);
+      const geometry::ImuCalibration true_c =
+          r.imu.truth_per_sample.empty()
+              ? r.imu.truth
+              : r.imu.truth_per_sample[std::min(sample, r.imu.truth_per_sample.size() - 1)];
+      const int o = static_cast<int>(15 * i);
+      KeyframeRecord rec;
+      rec.robot = r.spec->id;
+      rec.keyframe = k;
+      rec.t = static_cast<double>(sample) * dt;
+      rec.p_true = truth.p_WB;
+      rec.p_est = x.p_WB;
+      rec.v_true = truth.v_WB;
+      rec.v_est = x.v_WB;
+      rec.rotation_error = geometry::so3::log(truth.R_WB.transpose() * x.R_WB).norm();
+      rec.P_position = joint->block<3, 3>(o, o);
+      rec.drift_true = true_c.gyro_drift;
+      rec.drift_est = c.gyro_drift;
+      rec.bias_true = true_c.accel_bias;
+      rec.bias_est = c.accel_bias;
+      rec.P_drift = joint->block<3, 3>(o + 9, o + 9);
+      rec.P_bias = joint->block<3, 3>(o + 12, o + 12);
+      rec.nees_position = nees(rec.p_est - rec.p_true, rec.P_position);
+      rec.nees_bias = nees(rec.bias_est - rec.bias_true, rec.P_bias);
+      rec.nees_drift = nees(rec.drift_est - rec.drift_true, rec.P_drift);
+      if (robots.size() > 1) {
+        const int other = i == 0 ? 15 : 0;
+        rec.cross_position = joint->block<3, 3>(o, other).norm();
+      }
+      rec.observations = observed[i];
+      rec.known_observations = observed_known[i];
+      result.records.push_back(rec);
+      result.paths[i].truth.push_back(rec.p_true);
+      result.paths[i].estimate.push_back(rec.p_est);
+    }
+    if (progress) progress(k + 1, keyframes);
+  }
+  result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return result;
+}
+
+}  // namespace cobsp::sim

@@ -1,0 +1,54 @@
+// A passive run: every robot flies its fixed waypoint path (no planning),
+// the synthetic IMU and camera data go to the team estimator keyframe by
+// keyframe, and each keyframe's online estimate is recorded against the
+// truth: error, marginal covariance, NEES, calibration and its covariance,
+// and the cross-covariance between robots.
+#pragma once
+
+#include <functional>
+#include <vector>
+
+#include "cobsp_sim/scenario.hpp"
+
+namespace cobsp::sim {
+
+struct KeyframeRecord {
+  std::uint32_t robot = 0;
+  int keyframe = 0;
+  double t = 0.0;  // s
+  Eigen::Vector3d p_true, p_est, v_true, v_est;
+  double rotation_error = 0.0;  // rad, |Log(R_true^T R_est)|
+  Eigen::Matrix3d P_position;   // m^2
+  Eigen::Vector3d bias_true, bias_est, drift_true, drift_est;
+  Eigen::Matrix3d P_bias, P_drift;
+  double nees_position = 0.0, nees_bias = 0.0, nees_drift = 0.0;  // each chi-square(3)
+  // Frobenius norm of the position cross-covariance with the first other
+  // robot (m^2), 0 for a single robot.
+  double cross_position = 0.0;
+  int observations = 0, known_observations = 0;
+};
+
+struct RobotPath {
+  std::uint32_t robot = 0;
+  std::vector<Eigen::Vector3d> truth;     // per keyframe
+  std::vector<Eigen::Vector3d> estimate;  // per keyframe (online)
+  double length = 0.0;                    // m, true path flown
+};
+
+struct RunResult {
+  std::uint64_t seed = 0;
+  std::vector<KeyframeRecord> records;  // by keyframe, then robot
+  std::vector<RobotPath> paths;
+  double seconds = 0.0;
+};
+
+// Progress: (keyframes done, total).
+using Progress = std::function<void(int, int)>;
+
+Result<RunResult> run_passive(const Scenario& scenario, const World& world, std::uint64_t seed,
+                              const Progress& progress = {});
+
+// The run seed of Monte Carlo run i.
+std::uint64_t run_seed(const Scenario& scenario, int run);
+
+}  // namespace cobsp::sim

@@ -1,0 +1,22 @@
+// What a scenario run leaves behind: CSV per run and across runs, a JSON
+// summary, and SVG plots (the world with landmarks, regions, trajectories
+// and covariance ellipses, as the thesis's figures 5.1 and 5.8; sigma and
+// error over time, figures 5.2, 5.3 and 5.9; NEES with its 95% band).
+#pragma once
+
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "cobsp_sim/monte_carlo.hpp"
+
+namespace cobsp::sim {
+
+// Per robot, at the last keyframe and over the run (for docs and tests).
+nlohmann::json summarize(const Scenario& scenario, const MonteCarloResult& mc);
+
+// Writes summary.json, stats.csv, runs/run_NNN.csv, map.svg,
+// position_sigma.svg, calibration_sigma.svg and nees.svg into dir.
+Status write_outputs(const Scenario& scenario, const World& world, const MonteCarloResult& mc,
+                     const std::string& dir);
+
+}  // namespace cobsp::sim

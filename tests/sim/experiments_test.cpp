@@ -1,0 +1,171 @@
+// The simulator's evidence (issue 4), on the scenario files of
+// sim/scenarios with fixed seeds: estimator consistency over 50 Monte Carlo
+// runs, the known-region study (E1) and indirect cooperation (E4).
+#include <gtest/gtest.h>
+
+#include "cobsp_sim/monte_carlo.hpp"
+
+namespace cobsp::sim {
+namespace {
+
+const std::string kDir = COBSP_SCENARIO_DIR;
+
+Scenario scenario(const std::string& file, const std::string& variant = "") {
+  auto s = load_scenario(kDir + "/" + file);
+  EXPECT_TRUE(s) << s.status().to_string();
+  if (variant.empty()) return *s;
+  auto v = with_variant(*s, variant);
+  EXPECT_TRUE(v) << v.status().to_string();
+  return *v;
+}
+
+RunResult run_once(const Scenario& s) {
+  auto world = generate_world(s.world, s.seed);
+  EXPECT_TRUE(world);
+  auto run = run_passive(s, *world, run_seed(s, 0));
+  EXPECT_TRUE(run) << run.status().to_string();
+  return *run;
+}
+
+std::vector<const KeyframeRecord*> of_robot(const RunResult& r, std::uint32_t robot) {
+  std::vector<const KeyframeRecord*> out;
+  for (const auto& rec : r.records) {
+    if (rec.robot == robot) out.push_back(&rec);
+  }
+  return out;
+}
+
+double sigma(const KeyframeRecord& r) { return std::sqrt(r.P_position.trace() / 3); }
+double bias_sigma(const KeyframeRecord& r) { return std::sqrt(r.P_bias.trace() / 3); }
+double drift_sigma(const KeyframeRecord& r) { return std::sqrt(r.P_drift.trace() / 3); }
+
+TEST(Simulation, SameSeedSameNumbers) {
+  const Scenario s = scenario("e1_known_region.json");
+  const RunResult a = run_once(s), b = run_once(s);
+  ASSERT_EQ(a.records.size(), b.records.size());
+  for (std::size_t i = 0; i < a.records.size(); ++i) {
+    ASSERT_EQ(a.records[i].p_est, b.records[i].p_est);
+    ASSERT_EQ(a.records[i].P_bias, b.records[i].P_bias);
+  }
+}
+
+// Over 50 runs of a landmark-rich straight flight the average NEES of the
+// position and of the accelerometer bias stays inside the two-sided 95%
+// chi-square band at (nearly) every keyframe.
+TEST(Simulation, EstimatorIsConsistentOverFiftyRuns) {
+  const Scenario s = scenario("consistency_straight.json");
+  auto world = generate_world(s.world, s.seed);
+  ASSERT_TRUE(world);
+  ASSERT_EQ(s.monte_carlo_runs, 50);
+  auto mc = run_monte_carlo(s, *world, s.monte_carlo_runs);
+  ASSERT_TRUE(mc) << mc.status().to_string();
+  int inside_p = 0, inside_b = 0;
+  double mean_p = 0, mean_b = 0;
+  for (const KeyframeStats& k : mc->stats) {
+    inside_p +=
+        k.mean_nees_position >= mc->nees_band_low && k.mean_nees_position <= mc->nees_band_high;
+    inside_b += k.mean_nees_bias >= mc->nees_band_low && k.mean_nees_bias <= mc->nees_band_high;
+    mean_p += k.mean_nees_position / static_cast<double>(mc->stats.size());
+    mean_b += k.mean_nees_bias / static_cast<double>(mc->stats.size());
+  }
+  const double n = static_cast<double>(mc->stats.size());
+  EXPECT_GE(inside_p / n, 0.9) << "keyframes with the average position NEES in the band";
+  EXPECT_GE(inside_b / n, 0.9) << "keyframes with the average accel-bias NEES in the band";
+  EXPECT_GT(mean_p, mc->nees_band_low);
+  EXPECT_LT(mean_p, mc->nees_band_high);
+  EXPECT_GT(mean_b, mc->nees_band_low);
+  EXPECT_LT(mean_b, mc->nees_band_high);
+  std::printf(
+      "50 runs: band [%.2f, %.2f]; average NEES position %.2f (%.0f%% of keyframes in band), "
+      "accel bias %.2f (%.0f%%)\n",
+      mc->nees_band_low, mc->nees_band_high, mean_p, 100 * inside_p / n, mean_b,
+      100 * inside_b / n);
+}
+
+TEST(Simulation, ChiSquareQuantilesMatchTables) {
+  EXPECT_NEAR(chi_square_quantile(0.025, 150), 117.98, 0.05);
+  EXPECT_NEAR(chi_square_quantile(0.975, 150), 185.80, 0.05);
+  EXPECT_NEAR(chi_square_quantile(0.5, 30), 29.336, 0.01);
+}
+
+// E1: after the flight, an accurately known region (1e-5 m) has calibrated
+// the accelerometers by a large factor; a coarse one (10 m) has not; the
+// gyro drift is not calibrated by either.
+TEST(Simulation, E1OnlyAnAccurateRegionCalibratesTheAccelerometers) {
+  const auto last = [](const RunResult& r) { return *of_robot(r, 1).back(); };
+  const KeyframeRecord none = last(run_once(scenario("e1_known_region.json", "no_region")));
+  const KeyframeRecord accurate = last(run_once(scenario("e1_known_region.json", "sigma_1e-5")));
+  const KeyframeRecord coarse = last(run_once(scenario("e1_known_region.json", "sigma_10")));
+  const double accurate_factor = bias_sigma(none) / bias_sigma(accurate);
+  const double coarse_factor = bias_sigma(none) / bias_sigma(coarse);
+  EXPECT_GT(accurate_factor, 10.0);
+  EXPECT_LT(coarse_factor, 1.5);
+  EXPECT_LT(drift_sigma(none) / drift_sigma(accurate), 1.5) << "gyro drift not calibrated";
+  EXPECT_GT(sigma(none) / sigma(coarse), 1.5) << "a coarse region still updates position";
+  std::printf(
+      "E1: accel-bias sigma %.4f (no region), %.4f (1e-5 m: %.1fx smaller), %.4f (10 m: "
+      "%.2fx); gyro drift sigma %.2e vs %.2e; position sigma %.2f / %.2f / %.2f m\n",
+      bias_sigma(none), bias_sigma(accurate), accurate_factor, bias_sigma(coarse), coarse_factor,
+      drift_sigma(none), drift_sigma(accurate), sigma(none), sigma(accurate), sigma(coarse));
+}
+
+// First keyframe at which robot 1's position sigma falls by 20% from one
+// keyframe to the next: an update from elsewhere (its own sigma only grows
+// along a straight flight over unknown landmarks).
+int drop_keyframe(const RunResult& r) {
+  const auto rec = of_robot(r, 1);
+  for (std::size_t k = 1; k < rec.size(); ++k) {
+    if (sigma(*rec[k]) < 0.8 * sigma(*rec[k - 1])) return static_cast<int>(k);
+  }
+  return -1;
+}
+
+int first_known_observation(const RunResult& r, std::uint32_t robot) {
+  for (const KeyframeRecord* rec : of_robot(r, robot)) {
+    if (rec->known_observations > 0) return rec->keyframe;
+  }
+  return -1;
+}
+
+// E4: robot 1 never sees the known region. Its position covariance drops
+// when robot 2, elsewhere, observes it, only if the two were correlated
+// before, and earlier than through a common scene.
+TEST(Simulation, E4IndirectUpdateComesOnlyThroughCorrelationAndEarlier) {
+  const RunResult alone = run_once(scenario("e4_indirect_cooperation.json", "robot1_alone"));
+  const RunResult hc = run_once(scenario("e4_indirect_cooperation.json", "highest_correlation"));
+  const RunResult cc = run_once(scenario("e4_indirect_cooperation.json", "common_cooperation"));
+  const RunResult un = run_once(scenario("e4_indirect_cooperation.json", "uncorrelated"));
+  for (const RunResult* r : {&alone, &hc, &cc, &un}) {
+    for (const KeyframeRecord* rec : of_robot(*r, 1)) ASSERT_EQ(rec->known_observations, 0);
+  }
+  // Uncorrelated: robot 2 crosses the known region, robot 1 is unchanged.
+  const auto a = of_robot(alone, 1), u = of_robot(un, 1);
+  ASSERT_EQ(a.size(), u.size());
+  double worst = 0;
+  for (std::size_t k = 0; k < a.size(); ++k) {
+    worst = std::max(worst, std::abs(sigma(*u[k]) / sigma(*a[k]) - 1));
+  }
+  EXPECT_LT(worst, 1e-3) << "robot 1 without correlation: same covariance as alone";
+  EXPECT_GE(first_known_observation(un, 2), 0);
+  EXPECT_EQ(drop_keyframe(un), -1);
+  // Correlated: the drop comes when robot 2 first sees the known region.
+  const int seen = first_known_observation(hc, 2), drop_hc = drop_keyframe(hc);
+  ASSERT_GE(seen, 0);
+  EXPECT_GE(drop_hc, seen);
+  EXPECT_LE(drop_hc, seen + 2);
+  const double before = sigma(*of_robot(hc, 1)[static_cast<std::size_t>(drop_hc - 1)]);
+  const double after = sigma(*of_robot(hc, 1)[static_cast<std::size_t>(drop_hc)]);
+  // Common scene: robot 2 saw the region earlier, robot 1 gains only later.
+  const int drop_cc = drop_keyframe(cc);
+  EXPECT_LT(first_known_observation(cc, 2), seen);
+  EXPECT_GT(drop_cc, first_known_observation(cc, 2) + 10);
+  EXPECT_LT(drop_hc, drop_cc) << "the indirect update comes earlier than the common scene";
+  std::printf(
+      "E4: robot 2 sees the region at keyframe %d, robot 1's sigma drops there %.2f -> "
+      "%.2f m (highest correlation); common cooperation: region at %d, robot 1 drops at "
+      "%d; uncorrelated: largest relative change %.1e\n",
+      seen, before, after, first_known_observation(cc, 2), drop_cc, worst);
+}
+
+}  // namespace
+}  // namespace cobsp::sim
