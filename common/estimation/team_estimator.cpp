@@ -15,6 +15,10 @@ Status RobotOptions::validate() const {
   if (!(pixel_sigma > 0) || !(known_landmark_sigma > 0)) {
     return invalid_argument("RobotOptions: pixel and landmark sigmas must be > 0");
   }
+  if (pixel_loss != graph::RobustLoss::kNone && !(pixel_loss_threshold > 0)) {
+    return invalid_argument("RobotOptions.pixel_loss_threshold must be > 0");
+  }
+  if (!(outlier_gate_px >= 0)) return invalid_argument("RobotOptions.outlier_gate_px must be >= 0");
   if (!(reintegrate_threshold >= 0)) {
     return invalid_argument("RobotOptions.reintegrate_threshold must be >= 0");
   }
@@ -44,6 +48,13 @@ Result<TeamEstimator::Track*> TeamEstimator::track(std::uint32_t robot) {
     return Status(StatusCode::kNotFound, "robot " + std::to_string(robot) + " is not in the team");
   }
   return &it->second;
+}
+
+graph::NoiseModel TeamEstimator::pixel_noise(const RobotOptions& o) {
+  NoiseModel n = NoiseModel::isotropic(2, o.pixel_sigma);
+  return o.pixel_loss == graph::RobustLoss::kNone
+             ? n
+             : n.with_robust_loss(o.pixel_loss, o.pixel_loss_threshold);
 }
 
 int TeamEstimator::keyframes(std::uint32_t robot) const {
@@ -160,13 +171,28 @@ Status TeamEstimator::add_relative_pose(std::uint32_t robot_a, std::uint32_t rob
 }
 
 void TeamEstimator::add_observations(const Track& t, const std::vector<Observation>& observations) {
-  const NoiseModel pixel = NoiseModel::isotropic(2, t.options.pixel_sigma);
+  const NoiseModel pixel = pixel_noise(t.options);
   const Key x = Key::nav_state(t.options.robot, t.keyframe);
+  const double gate = t.options.outlier_gate_px;
+  const NavState x_now = gate > 0 ? current<NavState>(x) : NavState{};
   for (const Observation& o : observations) {
     auto lm = landmarks_.find(o.landmark_id);
     if (lm == landmarks_.end()) continue;  // not in the map: cannot be used
     if (retired_.count(o.landmark_id)) continue;
     const Key l = Key::landmark(o.landmark_id);
+    if (gate > 0) {
+      const Vector3 p_W =
+          in_graph_.count(o.landmark_id) ? current<graph::Point3>(l).p_W : lm->second.p_W;
+      const auto& c = t.options.camera;
+      const Vector3 p_C =
+          c.R_BC.transpose() * (x_now.R_WB.transpose() * (p_W - x_now.p_WB) - c.p_BC);
+      const Eigen::Vector2d predicted(c.fx * p_C.x() / p_C.z() + c.cx,
+                                      c.fy * p_C.y() / p_C.z() + c.cy);
+      if (!(p_C.z() > 0) || !((predicted - o.uv).norm() <= gate)) {
+        ++rejected_observations_;
+        continue;
+      }
+    }
     if (in_graph_.count(o.landmark_id)) {
       graph_.emplace<graph::ProjectionFactor>(x, l, o.uv, t.options.camera, pixel);
     } else if (lm->second.known) {
@@ -183,9 +209,9 @@ void TeamEstimator::add_observations(const Track& t, const std::vector<Observati
       if (seen.size() >= 2) {
         add_value(l, graph::Point3{lm->second.p_W});
         for (const Sighting& s : seen) {
-          graph_.emplace<graph::ProjectionFactor>(
-              s.state, l, s.uv, tracks_.at(s.robot).options.camera,
-              NoiseModel::isotropic(2, tracks_.at(s.robot).options.pixel_sigma));
+          const RobotOptions& seen_by = tracks_.at(s.robot).options;
+          graph_.emplace<graph::ProjectionFactor>(s.state, l, s.uv, seen_by.camera,
+                                                  pixel_noise(seen_by));
         }
         waiting_.erase(o.landmark_id);
         in_graph_.insert(o.landmark_id);

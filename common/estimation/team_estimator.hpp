@@ -39,7 +39,16 @@ struct RobotOptions {
   std::uint32_t robot = 1;
   imu::ImuNoise imu;
   graph::PinholeCamera camera;
-  double pixel_sigma = 0.5;            // pixels
+  double pixel_sigma = 0.5;  // pixels
+  // Optional robust loss on projection factors (outlier observations), its
+  // threshold on the whitened error (1.345: Huber's 95% efficiency).
+  graph::RobustLoss pixel_loss = graph::RobustLoss::kNone;
+  double pixel_loss_threshold = 1.345;
+  // Gate: an observation further than this (pixels) from the landmark's
+  // projection at the current estimate is refused as an outlier (counted);
+  // 0 accepts all. Needed before a landmark enters: two observations alone
+  // cannot tell an outlier, and a landmark triangulated from one diverges.
+  double outlier_gate_px = 0.0;
   double known_landmark_sigma = 1e-5;  // m
   // Re-integrate an interval from its raw samples when the calibration
   // estimate at its start moved more than this from the one used
@@ -99,6 +108,8 @@ class TeamEstimator {
   const graph::FactorGraph& graph() const { return graph_; }
   // The last incremental update (zeros in batch mode).
   const graph::UpdateSummary& last_update() const { return last_update_; }
+  // Observations refused by the outlier gate, all robots.
+  long rejected_observations() const { return rejected_observations_; }
 
   // Fixed-lag smoothing (batch mode, one robot): marginalises that robot's
   // keyframes before `first_kept`, with the landmarks only they observed;
@@ -124,6 +135,7 @@ class TeamEstimator {
     Eigen::Vector2d uv;
   };
   Result<Track*> track(std::uint32_t robot);
+  static graph::NoiseModel pixel_noise(const RobotOptions& o);
   void add_observations(const Track& track, const std::vector<Observation>& observations);
   Result<imu::PreintegratedImu> integrate(const Track& track, const Interval& interval) const;
   template <class T>
@@ -150,6 +162,7 @@ class TeamEstimator {
   std::map<std::uint64_t, std::vector<Sighting>> waiting_;  // unknown landmarks seen once
   std::set<std::uint64_t> in_graph_;
   std::set<std::uint64_t> retired_;  // marginalised landmarks
+  long rejected_observations_ = 0;
 };
 
 }  // namespace cobsp::estimation

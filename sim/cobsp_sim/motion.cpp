@@ -52,6 +52,19 @@ double Trajectory::length() const {
   return len;
 }
 
+geometry::NavState Trajectory::state_at(double t) const {
+  COBSP_CHECK(!samples.empty() && t >= 0 && t <= samples.back().t + 1e-9, "state_at: t in range");
+  const auto k = std::min(static_cast<std::size_t>(t / dt), samples.size() - 1);
+  const TruthSample& s = samples[k];
+  const double tau = t - s.t;
+  geometry::NavState x = s.x;
+  const Eigen::Vector3d acc = s.x.R_WB * s.f_B + gravity_W;
+  x.p_WB += s.x.v_WB * tau + 0.5 * acc * tau * tau;
+  x.v_WB += acc * tau;
+  x.R_WB = s.x.R_WB * geometry::so3::exp(s.w_B * tau);
+  return x;
+}
+
 Result<Trajectory> fly(const MotionSpec& spec, double duration, double dt,
                        const Eigen::Vector3d& gravity_W) {
   if (Status s = spec.validate(); !s) return s;
@@ -61,6 +74,7 @@ Result<Trajectory> fly(const MotionSpec& spec, double duration, double dt,
   const long n = std::lround(duration / dt);
   Trajectory traj;
   traj.dt = dt;
+  traj.gravity_W = gravity_W;
   traj.samples.reserve(static_cast<std::size_t>(n + 1));
   double heading = spec.start_heading;
   geometry::NavState x;

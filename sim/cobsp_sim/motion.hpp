@@ -40,9 +40,13 @@ struct TruthSample {
 };
 
 struct Trajectory {
-  double dt = 0.005;                 // s, IMU period
+  double dt = 0.005;  // s, IMU period
+  Eigen::Vector3d gravity_W = Eigen::Vector3d(0, 0, -9.81);
   std::vector<TruthSample> samples;  // samples[k].x at t = k dt
   int waypoints_reached = 0;
+  // The true state at any t in [0, end], by the same discrete model within
+  // the sample holding t.
+  geometry::NavState state_at(double t) const;
   // Path length flown (m), ground truth.
   double length() const;
 };

@@ -38,7 +38,7 @@ Result<RunResult> run_passive(const Scenario& scenario, const World& world, std:
     auto traj = fly(r.motion, duration, dt, scenario.imu.noise_model().gravity_W);
     if (!traj) return traj.status().with_context("robot " + std::to_string(r.id));
     Rng imu_rng(seed, Stream::kImuNoise, r.id);
-    ImuRun imu = measure_imu(scenario.imu, *traj, imu_rng);
+    ImuRun imu = measure_imu(r.imu, *traj, imu_rng);
     robots.push_back({&r, std::move(*traj), std::move(imu), Rng(seed, Stream::kCamera, r.id)});
   }
   std::set<std::uint64_t> known_ids;
@@ -63,20 +63,23 @@ Result<RunResult> run_passive(const Scenario& scenario, const World& world, std:
     for (std::size_t i = 0; i < robots.size(); ++i) {
       RobotRun& r = robots[i];
       const geometry::NavState& truth = r.truth.samples[sample].x;
-      const auto obs = observe(scenario.camera, world, truth, r.camera_rng);
+      const auto obs = observe(r.spec->camera, world, truth, r.camera_rng);
       observed[i] = static_cast<int>(obs.size());
       for (const auto& o : obs) observed_known[i] += known_ids.count(o.landmark_id) ? 1 : 0;
       Status s;
       if (k == 0) {
         estimation::RobotOptions o;
         o.robot = r.spec->id;
-        o.imu = scenario.imu.noise_model();
-        o.camera = scenario.camera.intrinsics_extrinsics;
-        o.pixel_sigma = scenario.camera.pixel_sigma;
+        o.imu = r.spec->imu.noise_model();
+        o.camera = r.spec->camera.intrinsics_extrinsics;
+        o.pixel_sigma = r.spec->camera.pixel_sigma;
+        o.pixel_loss = scenario.estimator.pixel_loss;
+        o.pixel_loss_threshold = scenario.estimator.pixel_loss_threshold;
+        o.outlier_gate_px = scenario.estimator.outlier_gate_px;
         o.pose_prior_sigmas = r.spec->pose_prior_sigmas;
         o.velocity_prior_sigma = r.spec->velocity_prior_sigma;
-        const double sd = std::max(scenario.imu.gyro_drift_sigma, 1e-12);
-        const double sb = std::max(scenario.imu.accel_bias_sigma, 1e-12);
+        const double sd = std::max(r.spec->imu.gyro_drift_sigma, 1e-12);
+        const double sb = std::max(r.spec->imu.accel_bias_sigma, 1e-12);
         o.calibration_prior_sigmas << sd, sd, sd, sb, sb, sb;
         // The prior's mean: the truth perturbed by the prior (drawn).
         Rng prior_rng(seed, Stream::kPrior, r.spec->id);

@@ -157,10 +157,10 @@ WorldSpec read_world(const json& j) {
   return w;
 }
 
-ImuSpec read_imu(const json* j) {
-  ImuSpec s;
+ImuSpec read_imu(const json* j, const ImuSpec& defaults, const std::string& path) {
+  ImuSpec s = defaults;
   if (j == nullptr) return s;
-  Reader r(*j, "imu");
+  Reader r(*j, path);
   s.rate_hz = r.number("rate_hz", s.rate_hz);
   s.accel_bias_sigma = r.number("accel_bias_sigma_mg", s.accel_bias_sigma / kMilliG) * kMilliG;
   s.gyro_drift_sigma =
@@ -172,15 +172,14 @@ ImuSpec read_imu(const json* j) {
   s.gyro_drift_random_walk =
       r.number("gyro_drift_random_walk_rad_s_sqrt_s", s.gyro_drift_random_walk);
   r.done();
-  check(s.validate(), "imu");
+  check(s.validate(), path);
   return s;
 }
 
-CameraSpec read_camera(const json* j) {
-  CameraSpec s;
-  s.intrinsics_extrinsics.R_BC = CameraSpec::downward();
+CameraSpec read_camera(const json* j, const CameraSpec& defaults, const std::string& path) {
+  CameraSpec s = defaults;
   if (j == nullptr) return s;
-  Reader r(*j, "camera");
+  Reader r(*j, path);
   auto& c = s.intrinsics_extrinsics;
   c.fx = r.number("fx_px", c.fx);
   c.fy = r.number("fy_px", c.fy);
@@ -193,7 +192,7 @@ CameraSpec read_camera(const json* j) {
   s.pixel_sigma = r.number("pixel_sigma_px", s.pixel_sigma);
   s.outlier_fraction = r.number("outlier_fraction", s.outlier_fraction);
   r.done();
-  check(s.validate(), "camera");
+  check(s.validate(), path);
   return s;
 }
 
@@ -208,10 +207,20 @@ MutualObservationSpec read_mutual(const json* j) {
   return s;
 }
 
-RobotScenario read_robot(const json& j, std::size_t i) {
+RobotScenario read_robot(const json& j, std::size_t i, const ImuSpec& imu,
+                         const CameraSpec& camera) {
   const std::string path = "robots[" + std::to_string(i) + "]";
   Reader r(j, path);
   RobotScenario robot;
+  robot.imu = read_imu(r.find("imu"), imu, path + ".imu");
+  robot.camera = read_camera(r.find("camera"), camera, path + ".camera");
+  if (robot.imu.rate_hz != imu.rate_hz) {
+    throw FieldError{path + ".imu.rate_hz", "must be the team's (keyframes are in lockstep)"};
+  }
+  if (robot.camera.keyframe_rate_hz != camera.keyframe_rate_hz) {
+    throw FieldError{path + ".camera.keyframe_rate_hz",
+                     "must be the team's (keyframes are in lockstep)"};
+  }
   const std::int64_t id = r.integer("id");
   if (id < 1 || id > 0xFFFF) throw FieldError{r.field("id"), "must be in 1..65535"};
   robot.id = static_cast<std::uint32_t>(id);
@@ -262,12 +271,33 @@ Scenario read_scenario(const json& j) {
   if (!(s.duration > 0 && s.duration <= 36000))
     throw FieldError{"duration_s", "must be in (0, 36000]"};
   s.world = read_world(r.need("world"));
-  s.imu = read_imu(r.find("imu"));
-  s.camera = read_camera(r.find("camera"));
+  s.imu = read_imu(r.find("imu"), ImuSpec{}, "imu");
+  CameraSpec camera;
+  camera.intrinsics_extrinsics.R_BC = CameraSpec::downward();
+  s.camera = read_camera(r.find("camera"), camera, "camera");
   s.mutual = read_mutual(r.find("mutual_observation"));
   if (const json* e = r.find("estimator")) {
     Reader er(*e, "estimator");
     s.estimator.incremental = er.boolean("incremental", s.estimator.incremental);
+    const std::string loss = er.string("pixel_loss", "none");
+    if (loss == "none") {
+      s.estimator.pixel_loss = graph::RobustLoss::kNone;
+    } else if (loss == "huber") {
+      s.estimator.pixel_loss = graph::RobustLoss::kHuber;
+    } else if (loss == "cauchy") {
+      s.estimator.pixel_loss = graph::RobustLoss::kCauchy;
+    } else {
+      throw FieldError{"estimator.pixel_loss", "must be none, huber or cauchy (is '" + loss + "')"};
+    }
+    s.estimator.pixel_loss_threshold =
+        er.number("pixel_loss_threshold", s.estimator.pixel_loss_threshold);
+    if (!(s.estimator.pixel_loss_threshold > 0)) {
+      throw FieldError{"estimator.pixel_loss_threshold", "must be > 0"};
+    }
+    s.estimator.outlier_gate_px = er.number("outlier_gate_px", s.estimator.outlier_gate_px);
+    if (!(s.estimator.outlier_gate_px >= 0)) {
+      throw FieldError{"estimator.outlier_gate_px", "must be >= 0"};
+    }
     auto& io = s.estimator.incremental_options;
     io.relinearize_every = static_cast<int>(er.integer("relinearize_every", io.relinearize_every));
     io.reserve_dims = static_cast<int>(er.integer("reserve_dims", io.reserve_dims));
@@ -277,7 +307,7 @@ Scenario read_scenario(const json& j) {
   const json& robots = r.need("robots");
   if (!robots.is_array() || robots.empty()) throw FieldError{"robots", "must be a non-empty array"};
   for (std::size_t i = 0; i < robots.size(); ++i) {
-    s.robots.push_back(read_robot(robots[i], i));
+    s.robots.push_back(read_robot(robots[i], i, s.imu, s.camera));
     for (std::size_t k = 0; k < i; ++k) {
       if (s.robots[k].id == s.robots[i].id) {
         throw FieldError{"robots[" + std::to_string(i) + "].id", "is used twice"};

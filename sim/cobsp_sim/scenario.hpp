@@ -23,6 +23,10 @@ struct RobotScenario {
   RobotRole role = RobotRole::kStrategic;
   std::string goal;  // a goal region's name, or empty
   MotionSpec motion;
+  // Its sensors: the scenario's, with the robot's own overrides (the rates
+  // are the team's: keyframes are taken in lockstep).
+  ImuSpec imu;
+  CameraSpec camera;
   // Prior of the estimator at keyframe 0 (its mean is the truth perturbed
   // by these sigmas, drawn per run).
   Eigen::Matrix<double, 6, 1> pose_prior_sigmas =
@@ -32,6 +36,9 @@ struct RobotScenario {
 
 struct EstimatorScenario {
   bool incremental = true;  // false: a batch solve at every keyframe (slower)
+  graph::RobustLoss pixel_loss = graph::RobustLoss::kNone;  // on projection factors
+  double pixel_loss_threshold = 1.345;                      // whitened
+  double outlier_gate_px = 0.0;                             // 0: off
   // Re-linearisation checked at every keyframe: the online estimates and
   // covariances are what is evaluated, and with the library's default (every
   // 10th) they lag (docs/results.md).

@@ -82,6 +82,38 @@ TEST(Simulation, EstimatorIsConsistentOverFiftyRuns) {
       100 * inside_b / n);
 }
 
+// 5% of the observations replaced by uniform pixels. Without defences the
+// estimator breaks: a landmark triangulated from an outlier lands behind
+// the camera and the system turns singular (or, if it survives, the
+// estimate is pulled far off). With the 30 px gate and a Huber loss the
+// error stays that of clean data.
+TEST(Simulation, OutlierGateAndHuberLossContainOutliers) {
+  const auto rms = [](const RunResult& r) {
+    double sum = 0;
+    for (const auto& rec : r.records) sum += (rec.p_est - rec.p_true).squaredNorm();
+    return std::sqrt(sum / static_cast<double>(r.records.size()));
+  };
+  const double clean = rms(run_once(scenario("consistency_straight.json")));
+  const double defended =
+      rms(run_once(scenario("consistency_straight.json", "outliers_5pct_gate_huber")));
+  EXPECT_LT(defended, 1.5 * clean);
+  const Scenario plain_scenario = scenario("consistency_straight.json", "outliers_5pct_plain");
+  auto world = generate_world(plain_scenario.world, plain_scenario.seed);
+  ASSERT_TRUE(world);
+  auto plain = run_passive(plain_scenario, *world, run_seed(plain_scenario, 0));
+  if (plain) {
+    EXPECT_GT(rms(*plain), 2 * clean);
+  } else {
+    EXPECT_NE(plain.status().message().find("singular"), std::string::npos)
+        << plain.status().message();
+  }
+  std::printf(
+      "RMS position error: clean %.2f m; 5%% outliers with gate and Huber %.2f m; without: "
+      "%s\n",
+      clean, defended,
+      plain ? std::to_string(rms(*plain)).c_str() : plain.status().message().c_str());
+}
+
 TEST(Simulation, ChiSquareQuantilesMatchTables) {
   EXPECT_NEAR(chi_square_quantile(0.025, 150), 117.98, 0.05);
   EXPECT_NEAR(chi_square_quantile(0.975, 150), 185.80, 0.05);

@@ -53,6 +53,20 @@ TEST(Motion, NoiseFreeImuReproducesTheTrajectoryOver60s) {
   }
 }
 
+TEST(Motion, StateAtAnyTimeFollowsTheModel) {
+  auto traj = fly(turning_flight(), 20.0, 0.005);
+  ASSERT_TRUE(traj);
+  // At sample instants it is the sample; between, continuous with both ends.
+  for (std::size_t k : {0u, 1000u, 3999u}) {
+    const auto& s = traj->samples[k];
+    EXPECT_LT((traj->state_at(s.t).p_WB - s.x.p_WB).norm(), 1e-12);
+    const double t_end = traj->samples[k + 1].t;
+    EXPECT_LT((traj->state_at(t_end - 1e-12).p_WB - traj->samples[k + 1].x.p_WB).norm(), 1e-9);
+    const auto mid = traj->state_at(s.t + 0.0025);
+    EXPECT_NEAR(mid.v_WB.norm(), 15.0, 1e-3);
+  }
+}
+
 TEST(Motion, TurnRateIsBounded) {
   MotionSpec m = turning_flight();
   m.max_turn_rate = 0.05;
