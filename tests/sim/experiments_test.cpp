@@ -97,7 +97,14 @@ TEST(Simulation, OutlierGateAndHuberLossContainOutliers) {
   const double defended =
       rms(run_once(scenario("consistency_straight.json", "outliers_5pct_gate_huber")));
   EXPECT_LT(defended, 1.5 * clean);
-  const Scenario plain_scenario = scenario("consistency_straight.json", "outliers_5pct_plain");
+  // The same outliers without gate and robust loss.
+  const Scenario base = scenario("consistency_straight.json");
+  nlohmann::json patched = base.source;
+  patched.erase("variants");
+  patched["camera"] = {{"outlier_fraction", 0.05}};
+  auto parsed = parse_scenario(patched, "consistency_straight.json + 5% outliers");
+  ASSERT_TRUE(parsed) << parsed.status().to_string();
+  const Scenario& plain_scenario = *parsed;
   auto world = generate_world(plain_scenario.world, plain_scenario.seed);
   ASSERT_TRUE(world);
   auto plain = run_passive(plain_scenario, *world, run_seed(plain_scenario, 0));
