@@ -27,6 +27,10 @@ add_library(cobsp_estimation estimation/team_estimator.cpp estimation/visual_ine
 target_link_libraries(cobsp_estimation PUBLIC cobsp_graph)
 cobsp_configure_target(cobsp_estimation)
 
+add_library(cobsp_planning planning/future_belief.cpp)
+target_link_libraries(cobsp_planning PUBLIC cobsp_estimation)
+cobsp_configure_target(cobsp_planning)
+
 # Loaders live apart from the math they feed.
 add_library(cobsp_io io/reference_case.cpp io/reference_comparison.cpp io/raw_case.cpp)
 target_link_libraries(cobsp_io PUBLIC cobsp_graph cobsp_estimation nlohmann_json::nlohmann_json)

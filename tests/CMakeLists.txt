@@ -36,6 +36,8 @@ cobsp_add_test(sim_experiments_test SOURCES sim/experiments_test.cpp LIBS cobsp_
 foreach(t sim_scenario_test sim_experiments_test)
   target_compile_definitions(${t} PRIVATE COBSP_SCENARIO_DIR="${PROJECT_SOURCE_DIR}/sim/scenarios")
 endforeach()
+cobsp_add_test(planning_future_belief_test SOURCES planning/future_belief_test.cpp
+  LIBS cobsp_planning cobsp_sim)
 cobsp_add_test(estimation_input_test SOURCES estimation/estimator_input_test.cpp LIBS cobsp_estimation)
 
 if(COBSP_WITH_DDS)

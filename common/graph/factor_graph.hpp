@@ -52,7 +52,9 @@ class Ordering {
   int index(Key key) const;   // position of the key in keys()
   int offset_at(int index) const { return offsets_[index]; }
   int dim() const { return dim_; }
-  const std::vector<Key>& keys() const { return keys_; }
+  const std::vector<Key>& keys() const& { return keys_; }
+  // From a temporary (Ordering::of(v).keys()): a copy, not a dangling view.
+  std::vector<Key> keys() && { return std::move(keys_); }
   // The key whose block holds scalar index i.
   Key key_at(int i) const;
 

@@ -24,10 +24,14 @@ imu::ImuNoise ImuSpec::noise_model() const {
   imu::ImuNoise n;
   n.accel_cov = accel_noise_density * accel_noise_density;
   n.gyro_cov = gyro_noise_density * gyro_noise_density;
-  // A random constant still gets a tiny process noise: the estimator's
-  // calibration chain needs a proper between factor.
-  n.accel_bias_rw_cov = std::max(accel_bias_random_walk * accel_bias_random_walk, 1e-14);
-  n.gyro_drift_rw_cov = std::max(gyro_drift_random_walk * gyro_drift_random_walk, 1e-18);
+  // A random constant still gets the library's small process noise (the
+  // reference's values): a proper between factor, without making the
+  // calibration chain so stiff that covariances lose digits.
+  const imu::ImuNoise defaults;
+  n.accel_bias_rw_cov =
+      std::max(accel_bias_random_walk * accel_bias_random_walk, defaults.accel_bias_rw_cov);
+  n.gyro_drift_rw_cov =
+      std::max(gyro_drift_random_walk * gyro_drift_random_walk, defaults.gyro_drift_rw_cov);
   return n;
 }
 

@@ -1,0 +1,195 @@
+#include "planning/future_belief.hpp"
+
+#include <Eigen/Cholesky>
+#include <set>
+
+namespace cobsp::planning {
+
+using graph::Key;
+using graph::NoiseModel;
+
+double CandidatePath::length() const {
+  double len = 0;
+  for (std::size_t k = 1; k < keyframes.size(); ++k) {
+    len += (keyframes[k].x.p_WB - keyframes[k - 1].x.p_WB).norm();
+  }
+  return len;
+}
+
+FutureFactors future_factors(const std::vector<const CandidatePath*>& paths,
+                             const std::map<std::uint32_t, estimation::RobotOptions>& robots,
+                             const graph::Values& current, const FutureBeliefOptions& options) {
+  FutureFactors out;
+  std::set<Key> touched;
+  std::set<std::uint64_t> new_known;
+  for (const CandidatePath* path : paths) {
+    const estimation::RobotOptions& o = robots.at(path->robot);
+    const std::uint32_t r = path->robot;
+    const int k0 = path->first_keyframe;
+    const Key c0 = Key::calibration(r, static_cast<std::uint64_t>(k0));
+    const auto calibration = current.get<geometry::ImuCalibration>(c0);
+    touched.insert(Key::nav_state(r, static_cast<std::uint64_t>(k0)));
+    touched.insert(c0);
+    const NoiseModel pixel = NoiseModel::isotropic(2, o.pixel_sigma);
+    for (std::size_t k = 1; k < path->keyframes.size(); ++k) {
+      const auto i = static_cast<std::uint64_t>(k0) + k - 1, j = i + 1;
+      const Key xi = Key::nav_state(r, i), xj = Key::nav_state(r, j);
+      const Key ci = Key::calibration(r, i), cj = Key::calibration(r, j);
+      imu::PreintegratedImu pim(o.imu, calibration);
+      for (const auto& s : path->keyframes[k].imu)
+        (void)pim.integrate(s.head<3>(), s.segment<3>(3), s(6));
+      out.factors.push_back(std::make_shared<const graph::CombinedImuFactor>(xi, xj, ci, cj, pim));
+      const NavState& x = path->keyframes[k].x;
+      out.nominal.insert_or_assign(xj, x);
+      out.nominal.insert_or_assign(cj, calibration);
+      // Expected observations: every planning landmark in view.
+      const auto& cam = o.camera;
+      for (const auto& [id, lm] : options.landmarks) {
+        const Eigen::Vector3d p_C =
+            cam.R_BC.transpose() * (x.R_WB.transpose() * (lm.p_W - x.p_WB) - cam.p_BC);
+        if (p_C.z() <= 0) continue;
+        const Eigen::Vector2d uv(cam.fx * p_C.x() / p_C.z() + cam.cx,
+                                 cam.fy * p_C.y() / p_C.z() + cam.cy);
+        if (uv.x() < 0 || uv.x() >= options.image_width || uv.y() < 0 ||
+            uv.y() >= options.image_height) {
+          continue;
+        }
+        const Key l = Key::landmark(id);
+        if (lm.prior_sigma > 0 && !current.contains(l)) {
+          if (new_known.insert(id).second) {
+            out.nominal.insert_or_assign(l, graph::Point3{lm.p_W});
+            out.factors.push_back(std::make_shared<const graph::LandmarkPriorFactor>(
+                l, lm.p_W, NoiseModel::isotropic(3, lm.prior_sigma)));
+          }
+        } else {
+          touched.insert(l);
+        }
+        out.factors.push_back(
+            std::make_shared<const graph::ProjectionFactor>(xj, l, uv, cam, pixel));
+      }
+    }
+  }
+  // Future relative poses between robots at the same keyframe index.
+  if (options.relative_pose_distance > 0) {
+    for (std::size_t a = 0; a < paths.size(); ++a) {
+      for (std::size_t b = a + 1; b < paths.size(); ++b) {
+        const CandidatePath& pa = *paths[a];
+        const CandidatePath& pb = *paths[b];
+        for (std::size_t k = 1; k < pa.keyframes.size(); ++k) {
+          const long kb =
+              static_cast<long>(pa.first_keyframe) + static_cast<long>(k) - pb.first_keyframe;
+          if (kb < 1 || kb >= static_cast<long>(pb.keyframes.size())) continue;
+          const NavState& xa = pa.keyframes[k].x;
+          const NavState& xb = pb.keyframes[static_cast<std::size_t>(kb)].x;
+          if ((xa.p_WB - xb.p_WB).norm() > options.relative_pose_distance) continue;
+          out.factors.push_back(std::make_shared<const graph::RelativePoseFactor>(
+              Key::nav_state(pa.robot, static_cast<std::uint64_t>(pa.first_keyframe) + k),
+              Key::nav_state(pb.robot, static_cast<std::uint64_t>(pb.first_keyframe + kb)),
+              xa.R_WB.transpose() * (xb.p_WB - xa.p_WB), xa.R_WB.transpose() * xb.R_WB,
+              NoiseModel::from_sigmas(options.relative_pose_sigmas)));
+        }
+      }
+    }
+  }
+  out.touched_current.assign(touched.begin(), touched.end());
+  return out;
+}
+
+Result<CondensedBelief> CondensedBelief::from_marginal(std::vector<Key> keys,
+                                                       const Eigen::MatrixXd& covariance,
+                                                       const graph::Values& values) {
+  int dim = 0;
+  CondensedBelief b;
+  for (Key k : keys) {
+    if (!values.contains(k)) return invalid_argument(k.str() + " has no value");
+    dim += graph::dim_of(k.kind());
+    b.values.insert_or_assign(k, values.at(k));
+  }
+  if (covariance.rows() != dim || covariance.cols() != dim) {
+    return invalid_argument("condensed belief: covariance is " + std::to_string(covariance.rows()) +
+                            "x" + std::to_string(covariance.cols()) + ", keys need " +
+                            std::to_string(dim));
+  }
+  // Inverted as a correlation matrix (Jacobi scaling): the variables' units
+  // span ten orders of magnitude (rad/s of drift to m of position).
+  const Eigen::VectorXd d = covariance.diagonal();
+  if (!(d.array() > 0).all()) {
+    return invalid_argument(
+        "condensed belief: the marginal covariance has a non-positive variance");
+  }
+  const Eigen::VectorXd s = d.cwiseSqrt().cwiseInverse();
+  const Eigen::MatrixXd correlation = s.asDiagonal() * covariance * s.asDiagonal();
+  const Eigen::LLT<Eigen::MatrixXd> llt(correlation);
+  if (llt.info() != Eigen::Success) {
+    return invalid_argument("condensed belief: the marginal covariance is not positive definite");
+  }
+  b.keys = std::move(keys);
+  b.information = s.asDiagonal() * llt.solve(Eigen::MatrixXd::Identity(dim, dim)) * s.asDiagonal();
+  b.information = 0.5 * (b.information + b.information.transpose()).eval();
+  return b;
+}
+
+Result<Eigen::MatrixXd> future_covariance(const CondensedBelief& prior, const FutureFactors& future,
+                                          const std::vector<Key>& targets) {
+  std::map<Key, int> offset;
+  int dim = 0;
+  for (Key k : prior.keys) {
+    offset[k] = dim;
+    dim += graph::dim_of(k.kind());
+  }
+  const int prior_dim = dim;
+  graph::Values values = prior.values;
+  for (const auto& [k, v] : future.nominal) {
+    if (offset.count(k)) return invalid_argument(k.str() + " is both current and future");
+    values.insert_or_assign(k, v);
+  }
+  for (const graph::Key k : graph::Ordering::of(future.nominal).keys()) {
+    offset[k] = dim;
+    dim += graph::dim_of(k.kind());
+  }
+  Eigen::MatrixXd L = Eigen::MatrixXd::Zero(dim, dim);
+  L.topLeftCorner(prior_dim, prior_dim) = prior.information;
+  std::vector<Eigen::MatrixXd> J;
+  for (const graph::FactorPtr& f : future.factors) {
+    for (Key k : f->keys()) {
+      if (!offset.count(k)) {
+        return invalid_argument("future factor uses " + k.str() +
+                                ", which is neither in the condensed belief nor future");
+      }
+    }
+    (void)f->evaluate_error(values, &J);
+    for (auto& Jk : J) f->noise().whiten(Jk);
+    for (std::size_t a = 0; a < J.size(); ++a) {
+      for (std::size_t b = 0; b < J.size(); ++b) {
+        const Key ka = f->keys()[a], kb = f->keys()[b];
+        L.block(offset[ka], offset[kb], J[a].cols(), J[b].cols()).noalias() +=
+            J[a].transpose() * J[b];
+      }
+    }
+  }
+  // Jacobi scaling, as above.
+  const Eigen::VectorXd sc = L.diagonal().cwiseMax(1e-300).cwiseSqrt().cwiseInverse();
+  const Eigen::LLT<Eigen::MatrixXd> llt(sc.asDiagonal() * L * sc.asDiagonal());
+  if (llt.info() != Eigen::Success) {
+    return invalid_argument("future information matrix is not positive definite");
+  }
+  std::vector<int> rows;
+  for (Key k : targets) {
+    const auto it = offset.find(k);
+    if (it == offset.end())
+      return invalid_argument(k.str() + " is not a variable of the future belief");
+    for (int i = 0; i < graph::dim_of(k.kind()); ++i) rows.push_back(it->second + i);
+  }
+  // (S A S)^-1 = S^-1 A^-1 S^-1, so A^-1 = S (S A S)^-1 S.
+  Eigen::MatrixXd E = Eigen::MatrixXd::Zero(dim, static_cast<Eigen::Index>(rows.size()));
+  for (std::size_t i = 0; i < rows.size(); ++i)
+    E(rows[i], static_cast<Eigen::Index>(i)) = sc(rows[i]);
+  const Eigen::MatrixXd X = llt.solve(E);
+  Eigen::MatrixXd out(rows.size(), rows.size());
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    out.row(static_cast<Eigen::Index>(i)) = sc(rows[i]) * X.row(rows[i]);
+  }
+  return Eigen::MatrixXd(0.5 * (out + out.transpose()));
+}
+
+}  // namespace cobsp::planning

@@ -1,0 +1,86 @@
+// Future beliefs along candidate paths (thesis 4.5, 4.21-4.22): from the
+// current joint belief, add the factors a path would produce — pre-integrated
+// IMU from the nominal motion (with the calibration random walk), expected
+// observations of mapped and a priori known landmarks visible from each
+// future keyframe, relative poses where robots pass within a distance — at
+// their nominal values (the maximum-likelihood observation assumption: no
+// measurement values are needed, only where the factors are linearised).
+//
+// The current belief enters condensed onto the variables the future factors
+// touch, in information form: Lambda_0 = (joint marginal)^-1 of the robots'
+// current states and calibrations and of the landmarks the paths may see.
+// That is exact: those variables separate the rest of the graph from the
+// future ones (Schur complement). Planning code never needs the full graph.
+#pragma once
+
+#include <map>
+#include <vector>
+
+#include "estimation/team_estimator.hpp"
+
+namespace cobsp::planning {
+
+using geometry::NavState;
+
+// One future keyframe of a robot: its nominal state and the nominal IMU
+// samples [f_B, w_B, dt] since the previous keyframe.
+struct NominalKeyframe {
+  NavState x;
+  std::vector<Eigen::Matrix<double, 7, 1>> imu;
+};
+
+// A robot's candidate path, discretised into keyframes at the camera rate.
+// keyframes[0] is the robot's current keyframe (no IMU samples).
+struct CandidatePath {
+  std::uint32_t robot = 0;
+  int first_keyframe = 0;  // the current keyframe's index
+  std::vector<NominalKeyframe> keyframes;
+  double length() const;  // m, along the nominal positions
+};
+
+// A landmark the robots can be expected to observe: a mapped one (a current
+// variable, at its estimate) or an a priori known one not mapped yet (it
+// enters with its prior).
+struct PlanningLandmark {
+  Eigen::Vector3d p_W;
+  double prior_sigma = 0.0;  // m; 0: mapped (a current variable)
+};
+
+struct FutureBeliefOptions {
+  std::map<std::uint64_t, PlanningLandmark> landmarks;
+  int image_width = 640, image_height = 480;  // pixels, for visibility
+  double relative_pose_distance = 0.0;        // m; 0: no future relative poses
+  Eigen::Matrix<double, 6, 1> relative_pose_sigmas =
+      (Eigen::Matrix<double, 6, 1>() << 1e-3, 1e-3, 1e-3, 0.1, 0.1, 0.1).finished();
+};
+
+// The future factors of a set of candidates (one per robot, or fewer), with
+// the nominal values of the new variables.
+struct FutureFactors {
+  std::vector<graph::FactorPtr> factors;
+  graph::Values nominal;                    // future states, calibrations (landmarks are current)
+  std::vector<graph::Key> touched_current;  // current variables the factors touch
+};
+
+// Robot options give the IMU noise, camera and pixel noise of each robot.
+FutureFactors future_factors(const std::vector<const CandidatePath*>& paths,
+                             const std::map<std::uint32_t, estimation::RobotOptions>& robots,
+                             const graph::Values& current, const FutureBeliefOptions& options);
+
+// The current belief condensed onto `keys`: information matrix of their
+// joint marginal, and the linearisation point.
+struct CondensedBelief {
+  std::vector<graph::Key> keys;
+  Eigen::MatrixXd information;  // tangent layouts, in key order
+  graph::Values values;
+  static Result<CondensedBelief> from_marginal(std::vector<graph::Key> keys,
+                                               const Eigen::MatrixXd& covariance,
+                                               const graph::Values& values);
+};
+
+// Joint covariance of `targets` after adding `future` to `prior` (dense
+// Cholesky of the condensed information matrix: the reference evaluator).
+Result<Eigen::MatrixXd> future_covariance(const CondensedBelief& prior, const FutureFactors& future,
+                                          const std::vector<graph::Key>& targets);
+
+}  // namespace cobsp::planning

@@ -1,0 +1,199 @@
+// The future belief along candidate paths equals what the smoother computes
+// for the same factors: the current belief condensed onto the variables the
+// future factors touch, plus those factors, gives the joint covariance the
+// full graph with the future factors gives (thesis 4.5, 4.21).
+#include "planning/future_belief.hpp"
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Dense>
+
+#include "cobsp_sim/sensors.hpp"
+#include "graph/batch_solver.hpp"
+
+namespace cobsp::planning {
+namespace {
+
+using graph::Key;
+
+// Two robots flown for `keyframes` keyframes through a small world with a
+// coarse known region, batch-solved; then nominal candidate paths onward.
+struct TeamFlight {
+  sim::World world;
+  std::map<std::uint32_t, estimation::RobotOptions> robots;
+  std::unique_ptr<estimation::TeamEstimator> team;
+  std::map<std::uint32_t, sim::Trajectory> truth;
+  int keyframes = 8;
+};
+
+TeamFlight make_setup() {
+  TeamFlight s;
+  sim::WorldSpec spec;
+  spec.area = {-100, -300, 900, 300};
+  spec.regions.push_back({"known", sim::RegionKind::kKnown, {400, -300, 600, -150}, 0.5});
+  s.world = *sim::generate_world(spec, 3);
+  sim::ImuSpec imu;
+  sim::CameraSpec camera;
+  camera.intrinsics_extrinsics.R_BC = sim::CameraSpec::downward();
+  estimation::SmootherOptions smoother;  // batch: marginals at the estimate
+  s.team = std::make_unique<estimation::TeamEstimator>(smoother, s.world.estimator_map(9));
+  for (std::uint32_t r : {1u, 2u}) {
+    sim::MotionSpec m;
+    m.start_xy = Eigen::Vector2d(0, r == 1 ? 0 : -40);
+    m.waypoints = {{800, r == 1 ? 0.0 : -250.0}};
+    s.truth[r] = *sim::fly(m, 40.0, 0.005);
+    estimation::RobotOptions o;
+    o.robot = r;
+    o.imu = imu.noise_model();
+    o.camera = camera.intrinsics_extrinsics;
+    o.calibration_prior_sigmas << 5e-5, 5e-5, 5e-5, 0.1, 0.1, 0.1;
+    s.robots[r] = o;
+  }
+  std::map<std::uint32_t, sim::ImuRun> imu_runs;
+  std::map<std::uint32_t, sim::Rng> cam;
+  for (auto& [r, t] : s.truth) {
+    sim::Rng rng(5, sim::Stream::kImuNoise, r);
+    imu_runs[r] = sim::measure_imu(imu, t, rng);
+    cam.emplace(r, sim::Rng(5, sim::Stream::kCamera, r));
+  }
+  for (int k = 0; k < s.keyframes; ++k) {
+    for (auto& [r, t] : s.truth) {
+      const auto& x = t.samples[static_cast<std::size_t>(k * 200)].x;
+      const auto obs = sim::observe(camera, s.world, x, cam.at(r));
+      if (k == 0) {
+        EXPECT_TRUE(s.team->add_robot(s.robots[r], x, obs));
+      } else {
+        for (int n = (k - 1) * 200; n < k * 200; ++n) {
+          const auto& m = imu_runs[r].samples[static_cast<std::size_t>(n)];
+          EXPECT_TRUE(s.team->feed_imu(r, m.f_B, m.w_B, m.dt));
+        }
+        EXPECT_TRUE(s.team->add_keyframe(r, obs));
+      }
+    }
+  }
+  EXPECT_TRUE(s.team->solve().ok());
+  return s;
+}
+
+// The nominal path of robot r from its current estimate along its truth's
+// motion for `steps` keyframes.
+CandidatePath nominal_path(const TeamFlight& s, std::uint32_t r, int steps) {
+  CandidatePath p;
+  p.robot = r;
+  p.first_keyframe = s.keyframes - 1;
+  const auto est = s.team->estimate();
+  const sim::Trajectory& t = s.truth.at(r);
+  NominalKeyframe k0;
+  k0.x = est.get<NavState>(Key::nav_state(r, static_cast<std::uint64_t>(p.first_keyframe)));
+  p.keyframes.push_back(k0);
+  for (int k = 1; k <= steps; ++k) {
+    NominalKeyframe kf;
+    const int end = (p.first_keyframe + k) * 200;
+    kf.x = t.samples[static_cast<std::size_t>(end)].x;
+    for (int n = end - 200; n < end; ++n) {
+      const auto& s_n = t.samples[static_cast<std::size_t>(n)];
+      Eigen::Matrix<double, 7, 1> sample;
+      sample << s_n.f_B, s_n.w_B, t.dt;
+      kf.imu.push_back(sample);
+    }
+    p.keyframes.push_back(kf);
+  }
+  return p;
+}
+
+TEST(FutureBelief, EqualsTheSmootherOnTheSameFactors) {
+  TeamFlight s = make_setup();
+  const graph::Values current = s.team->estimate();
+  FutureBeliefOptions options;
+  // Mapped landmarks at their estimates, known-region ones not yet mapped
+  // with their prior.
+  for (const sim::Landmark& l : s.world.landmarks) {
+    const Key k = Key::landmark(l.id);
+    if (current.contains(k)) {
+      options.landmarks[l.id] = {current.get<graph::Point3>(k).p_W, 0.0};
+    } else if (l.known_region >= 0) {
+      options.landmarks[l.id] = {l.p_W, 0.5};
+    }
+  }
+  options.relative_pose_distance = 80;
+  const CandidatePath p1 = nominal_path(s, 1, 25), p2 = nominal_path(s, 2, 25);
+  const FutureFactors future = future_factors({&p1, &p2}, s.robots, current, options);
+  ASSERT_GT(future.factors.size(), 100u);
+  int known_priors = 0, relative = 0;
+  for (const auto& f : future.factors) {
+    known_priors += dynamic_cast<const graph::LandmarkPriorFactor*>(f.get()) != nullptr;
+    relative += dynamic_cast<const graph::RelativePoseFactor*>(f.get()) != nullptr;
+  }
+  EXPECT_GT(known_priors, 0) << "the candidates must reach the known region";
+  EXPECT_GT(relative, 0) << "the robots pass within the relative-pose distance";
+
+  auto joint = s.team->joint_marginal(future.touched_current);
+  ASSERT_TRUE(joint) << joint.status().to_string();
+  auto condensed = CondensedBelief::from_marginal(future.touched_current, *joint, current);
+  ASSERT_TRUE(condensed) << condensed.status().to_string();
+  const std::uint64_t last = static_cast<std::uint64_t>(p1.first_keyframe + 25);
+  const std::vector<Key> targets = {Key::nav_state(1, last), Key::calibration(1, last),
+                                    Key::nav_state(2, last), Key::calibration(2, last)};
+  {  // Without future factors the condensed belief gives back the marginal.
+    const std::vector<Key> two = {future.touched_current[0], future.touched_current[1]};
+    auto round_trip = future_covariance(*condensed, FutureFactors{}, two);
+    auto direct = s.team->joint_marginal(two);
+    ASSERT_TRUE(round_trip && direct);
+    EXPECT_LT((*round_trip - *direct).norm() / direct->norm(), 1e-10);
+  }
+  auto planned = future_covariance(*condensed, future, targets);
+  ASSERT_TRUE(planned) << planned.status().to_string();
+
+  // The smoother: the whole graph plus the same future factors.
+  graph::FactorGraph full = s.team->graph();
+  for (const auto& f : future.factors) full.add(f);
+  graph::Values values = current;
+  for (const auto& [k, v] : future.nominal) values.insert_or_assign(k, v);
+  auto marginals = graph::Marginals::compute(full, values);
+  ASSERT_TRUE(marginals) << marginals.status().to_string();
+  const Eigen::MatrixXd smoother = marginals->joint(targets);
+  const double rel = (*planned - smoother).norm() / smoother.norm();
+  // A third way, dense inversion of the whole H: all three agree to what
+  // double precision allows for normal equations of this conditioning
+  // (~1e8-1e9: gyro noise 1e-4 rad/sqrt(s) against metre-level positions).
+  const graph::Ordering o = graph::Ordering::of(values);
+  const graph::LinearSystem sys = graph::linearize(full, values, o);
+  const Eigen::MatrixXd H = Eigen::MatrixXd(sys.H).selfadjointView<Eigen::Upper>();
+  const Eigen::MatrixXd inverse = H.ldlt().solve(Eigen::MatrixXd::Identity(H.rows(), H.cols()));
+  std::vector<int> rows;
+  for (Key k : targets) {
+    for (int i = 0; i < graph::dim_of(k.kind()); ++i) rows.push_back(o.offset(k) + i);
+  }
+  Eigen::MatrixXd dense(rows.size(), rows.size());
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    for (std::size_t j = 0; j < rows.size(); ++j) dense(i, j) = inverse(rows[i], rows[j]);
+  }
+  const double dense_vs_smoother = (dense - smoother).norm() / dense.norm();
+  EXPECT_LT(rel, 10 * std::max(dense_vs_smoother, 1e-9));
+  EXPECT_LT(rel, 1e-7);
+  std::printf(
+      "future belief vs smoother: relative difference %.2e (dense inverse vs smoother "
+      "%.2e) over %zu future factors (%d known-landmark priors, %d relative poses)\n",
+      rel, dense_vs_smoother, future.factors.size(), known_priors, relative);
+}
+
+TEST(FutureBelief, RefusesFactorsOutsideTheCondensedBelief) {
+  TeamFlight s = make_setup();
+  const graph::Values current = s.team->estimate();
+  const CandidatePath p1 = nominal_path(s, 1, 3);
+  const FutureFactors future = future_factors({&p1}, s.robots, current, {});
+  // Condense onto too few keys: the calibration is missing.
+  const std::vector<Key> keys = {future.touched_current.front()};
+  auto joint = s.team->joint_marginal(keys);
+  ASSERT_TRUE(joint);
+  auto condensed = CondensedBelief::from_marginal(keys, *joint, current);
+  ASSERT_TRUE(condensed);
+  auto planned = future_covariance(*condensed, future, {Key::nav_state(1, 10)});
+  ASSERT_FALSE(planned);
+  EXPECT_NE(planned.status().message().find("neither in the condensed belief nor future"),
+            std::string::npos)
+      << planned.status().message();
+}
+
+}  // namespace
+}  // namespace cobsp::planning
