@@ -27,7 +27,7 @@ add_library(cobsp_estimation estimation/team_estimator.cpp estimation/visual_ine
 target_link_libraries(cobsp_estimation PUBLIC cobsp_graph)
 cobsp_configure_target(cobsp_estimation)
 
-add_library(cobsp_planning planning/future_belief.cpp)
+add_library(cobsp_planning planning/future_belief.cpp planning/objectives.cpp)
 target_link_libraries(cobsp_planning PUBLIC cobsp_estimation)
 cobsp_configure_target(cobsp_planning)
 

@@ -38,6 +38,7 @@ foreach(t sim_scenario_test sim_experiments_test)
 endforeach()
 cobsp_add_test(planning_future_belief_test SOURCES planning/future_belief_test.cpp
   LIBS cobsp_planning cobsp_sim)
+cobsp_add_test(planning_objectives_test SOURCES planning/objectives_test.cpp LIBS cobsp_planning)
 cobsp_add_test(estimation_input_test SOURCES estimation/estimator_input_test.cpp LIBS cobsp_estimation)
 
 if(COBSP_WITH_DDS)

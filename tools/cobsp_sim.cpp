@@ -1,8 +1,9 @@
 // cobsp-sim SCENARIO.json [--variant NAME | --all-variants] [--runs N | --ci]
 //           [--out DIR]
 // Runs a scenario file's passive Monte Carlo (fixed paths, no planning) and
-// writes CSV, JSON and SVG plots per variant into DIR/<variant>; prints the
-// summaries as JSON. --ci uses the file's reduced ci_runs count.
+// writes CSV, JSON and SVG plots per variant into DIR/<variant>, and the
+// variants side by side into DIR/compare_*.svg; prints the summaries as
+// JSON. --ci uses the file's reduced ci_runs count.
 #include <cstdio>
 #include <cstdlib>
 #include <string>
@@ -55,6 +56,9 @@ int main(int argc, char** argv) {
   if (all) variants = base->variants;
   if (variants.empty()) variants.emplace_back("");
   nlohmann::json summaries = nlohmann::json::array();
+  std::vector<sim::MonteCarloResult> results;
+  std::vector<std::string> labels;
+  results.reserve(variants.size());
   for (const std::string& v : variants) {
     auto scenario = v.empty() ? base : sim::with_variant(*base, v);
     if (!scenario) {
@@ -85,6 +89,17 @@ int main(int argc, char** argv) {
     nlohmann::json summary = sim::summarize(*scenario, *mc);
     summary["output"] = dir;
     summaries.push_back(summary);
+    results.push_back(std::move(*mc));
+    labels.push_back(label);
+  }
+  if (results.size() > 1) {
+    std::vector<sim::VariantResult> compared;
+    for (std::size_t i = 0; i < results.size(); ++i) compared.push_back({labels[i], &results[i]});
+    // Robots of the base scenario; a variant may lack one (it is skipped).
+    if (Status s = sim::write_variant_comparison(*base, compared, out); !s) {
+      std::fprintf(stderr, "cobsp-sim: %s\n", s.to_string().c_str());
+      return 1;
+    }
   }
   std::printf("%s\n", summaries.dump(2).c_str());
   return 0;

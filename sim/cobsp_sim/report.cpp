@@ -263,4 +263,51 @@ Status write_outputs(const Scenario& scenario, const World& world, const MonteCa
   return Status::ok();
 }
 
+Status write_variant_comparison(const Scenario& scenario,
+                                const std::vector<VariantResult>& variants,
+                                const std::string& dir) {
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec) return Status(StatusCode::kUnavailable, "cannot create " + dir + ": " + ec.message());
+  const auto plot = [&](std::uint32_t robot, const std::string& file, const std::string& what,
+                        const std::string& unit, auto value) -> Status {
+    double lo = 1e300, hi = 0, t_max = 0;
+    for (const VariantResult& v : variants) {
+      for (const KeyframeStats* s : stats_of(*v.result, robot)) {
+        const double x = value(*s);
+        if (x > 0) lo = std::min(lo, x);
+        hi = std::max(hi, x);
+        t_max = std::max(t_max, s->t);
+      }
+    }
+    if (hi <= 0) return Status::ok();
+    SvgPlot p(scenario.name + ": robot " + std::to_string(robot) + " " + what);
+    p.x_axis(0, t_max, "time, s");
+    p.y_axis(lo / 2, hi * 2, what + ", " + unit, true);
+    for (std::size_t i = 0; i < variants.size(); ++i) {
+      std::vector<Eigen::Vector2d> pts;
+      for (const KeyframeStats* s : stats_of(*variants[i].result, robot)) {
+        pts.emplace_back(s->t, value(*s));
+      }
+      p.line(pts, color(i), 2.0, false, variants[i].name);
+    }
+    return p.save(dir + "/" + file);
+  };
+  for (std::uint32_t id : robot_ids(scenario)) {
+    const std::string r = "_r" + std::to_string(id) + ".svg";
+    if (Status s = plot(id, "compare_position_sigma" + r, "position sigma (mean, per axis)", "m",
+                        [](const KeyframeStats& s) { return s.mean_position_sigma; });
+        !s) {
+      return s;
+    }
+    if (Status s =
+            plot(id, "compare_accel_bias_sigma" + r, "accelerometer bias sigma (mean, per axis)",
+                 "m/s^2", [](const KeyframeStats& s) { return s.mean_bias_sigma; });
+        !s) {
+      return s;
+    }
+  }
+  return Status::ok();
+}
+
 }  // namespace cobsp::sim

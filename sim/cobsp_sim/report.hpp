@@ -19,4 +19,13 @@ nlohmann::json summarize(const Scenario& scenario, const MonteCarloResult& mc);
 Status write_outputs(const Scenario& scenario, const World& world, const MonteCarloResult& mc,
                      const std::string& dir);
 
+// Variants side by side, per robot: position and accelerometer-bias sigma
+// over time (compare_position_sigma_r<N>.svg, compare_accel_bias_sigma_r<N>.svg).
+struct VariantResult {
+  std::string name;
+  const MonteCarloResult* result;
+};
+Status write_variant_comparison(const Scenario& scenario,
+                                const std::vector<VariantResult>& variants, const std::string& dir);
+
 }  // namespace cobsp::sim

@@ -1,0 +1,91 @@
+#include "planning/objectives.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace cobsp::planning {
+
+const char* to_string(SingleRobotMethod method) {
+  switch (method) {
+    case SingleRobotMethod::kShortestPath:
+      return "Shortest-Path";
+    case SingleRobotMethod::kBsp:
+      return "BSP";
+    case SingleRobotMethod::kBspCalib:
+      return "BSP-Calib";
+  }
+  return "unknown";
+}
+
+Status ObjectiveOptions::validate() const {
+  for (double v : {beta_x, beta_c, distance_scale}) {
+    if (!(v > 0 && std::isfinite(v))) {
+      return invalid_argument("ObjectiveOptions: beta_x, beta_c and distance_scale must be > 0");
+    }
+  }
+  if (!(control_weight >= 0 && std::isfinite(control_weight))) {
+    return invalid_argument("ObjectiveOptions.control_weight must be >= 0");
+  }
+  return Status::ok();
+}
+
+double adaptive_alpha(double trace, double beta) {
+  return std::clamp(1.0 - trace / beta, 0.0, 1.0);
+}
+
+CostTerms single_robot_cost(SingleRobotMethod method, const CandidateOutcome& o,
+                            const ObjectiveOptions& options) {
+  CostTerms c;
+  c.alpha_x = adaptive_alpha(o.position_trace, options.beta_x);
+  c.alpha_c = adaptive_alpha(o.accel_bias_trace, options.beta_c);
+  const double path = o.goal_distance / options.distance_scale;
+  const double position = o.position_trace / options.beta_x;
+  const double calibration = o.accel_bias_trace / options.beta_c;
+  c.control = options.control_weight * o.heading_change;
+  switch (method) {
+    case SingleRobotMethod::kShortestPath:
+      c.goal = path;
+      break;
+    case SingleRobotMethod::kBsp:
+      c.goal = c.alpha_x * path;
+      c.position = (1 - c.alpha_x) * position;
+      break;
+    case SingleRobotMethod::kBspCalib:
+      c.goal = std::min(c.alpha_x, c.alpha_c) * path;
+      c.position = c.alpha_c * (1 - c.alpha_x) * position;
+      c.calibration = (1 - c.alpha_c) * calibration;
+      break;
+  }
+  return c;
+}
+
+double bsp_mr_cost(const std::vector<TeamMemberOutcome>& team, const ObjectiveOptions& options) {
+  double total = 0;
+  for (const TeamMemberOutcome& m : team) {
+    const CandidateOutcome& o = m.outcome;
+    const double alpha = adaptive_alpha(o.position_trace, options.beta_x);
+    total += alpha * (o.path_length + o.goal_distance) / options.distance_scale +
+             (1 - alpha) * o.position_trace / options.beta_x +
+             options.control_weight * o.heading_change;
+  }
+  return total;
+}
+
+double expendable_mr_cost(const std::vector<TeamMemberOutcome>& team,
+                          const ObjectiveOptions& options) {
+  double total = 0;
+  for (const TeamMemberOutcome& m : team) {
+    if (!m.strategic) continue;
+    const auto& o = m.outcome;
+    total += (o.path_length + o.goal_distance) / options.distance_scale +
+             options.control_weight * o.heading_change;
+    // The expendable robots' share: the strategic robot's uncertainty.
+    const double alpha = adaptive_alpha(o.position_trace, options.beta_x);
+    bool any_expendable = false;
+    for (const TeamMemberOutcome& e : team) any_expendable = any_expendable || !e.strategic;
+    if (any_expendable) total += (1 - alpha) * o.position_trace / options.beta_x;
+  }
+  return total;
+}
+
+}  // namespace cobsp::planning

@@ -1,0 +1,69 @@
+// Planning objectives (thesis 4.7, 4.8, §5.1.3, 5.1, 5.2) over what a
+// candidate's future belief predicts. Where the thesis leaves units open,
+// the choices are ours (docs/planning.md):
+//  - the soft bounds are on traces of covariances: beta_x = 150^2 m^2 on the
+//    position, beta_c = (2 mg)^2 on the accelerometer bias;
+//  - alpha = 1 - trace / beta, saturated to [0, 1] as the thesis defines it;
+//  - terms are made unitless before they are added: distances by
+//    distance_scale (m), traces by their bound.
+#pragma once
+
+#include <vector>
+
+#include "core/status.hpp"
+
+namespace cobsp::planning {
+
+enum class SingleRobotMethod : std::uint8_t { kShortestPath, kBsp, kBspCalib };
+const char* to_string(SingleRobotMethod method);
+
+struct ObjectiveOptions {
+  double beta_x = 150.0 * 150.0;                        // m^2, position covariance trace bound
+  double beta_c = (2 * 9.80665e-3) * (2 * 9.80665e-3);  // (m/s^2)^2, accel-bias trace bound
+  double distance_scale = 1000.0;                       // m, makes path terms unitless
+  double control_weight = 0.0;                          // M_u, per rad of heading change
+  Status validate() const;
+};
+
+// What a candidate leads to, from its future belief.
+struct CandidateOutcome {
+  double path_length = 0.0;       // m
+  double goal_distance = 0.0;     // m, from the final nominal position to the goal
+  double heading_change = 0.0;    // rad, sum of |heading changes| (control effort)
+  double position_trace = 0.0;    // m^2, final position covariance trace
+  double accel_bias_trace = 0.0;  // (m/s^2)^2, final accelerometer-bias covariance trace
+};
+
+struct CostTerms {
+  double alpha_x = 0.0, alpha_c = 0.0;
+  double goal = 0.0, control = 0.0, position = 0.0, calibration = 0.0;
+  double total() const { return goal + control + position + calibration; }
+};
+
+// 1 - trace / beta in [0, 1].
+double adaptive_alpha(double trace, double beta);
+
+// (4.7) with the weights of §5.1.3: Shortest-Path (M_Theta = 1, the rest 0);
+// BSP (M_Theta = alpha_x, M_Sigma_x^2 = 1 - alpha_x; calibration not in the
+// belief); BSP-Calib (M_Theta = min(alpha_x, alpha_c), M_Sigma_x^2 =
+// alpha_c (1 - alpha_x), M_Sigma_c^2 = 1 - alpha_c). The goal term is the
+// distance from the candidate's expected final position to the goal
+// (||E Theta* - Theta^G||): over a receding horizon, candidates end at
+// different distances.
+CostTerms single_robot_cost(SingleRobotMethod method, const CandidateOutcome& outcome,
+                            const ObjectiveOptions& options);
+
+// Teams. BSP-MR (4.13)/(5.2): every robot for itself, M_Theta pathlen^r +
+// M_Sigma_x tr(Sigma^r) with its own alpha_x. Expendable-MR (4.14)/(5.1):
+// strategic robots count their path (and remaining distance); expendable
+// robots count the strategic robots' position uncertainty, weighted by
+// (1 - alpha_x) of each strategic robot.
+struct TeamMemberOutcome {
+  bool strategic = true;
+  CandidateOutcome outcome;
+};
+double bsp_mr_cost(const std::vector<TeamMemberOutcome>& team, const ObjectiveOptions& options);
+double expendable_mr_cost(const std::vector<TeamMemberOutcome>& team,
+                          const ObjectiveOptions& options);
+
+}  // namespace cobsp::planning
