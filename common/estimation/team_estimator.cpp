@@ -170,6 +170,32 @@ Status TeamEstimator::add_relative_pose(std::uint32_t robot_a, std::uint32_t rob
   return flush();
 }
 
+std::optional<Vector3> TeamEstimator::triangulate(const Sighting& a, const Sighting& b) const {
+  // Midpoint of the two viewing rays at the current state estimates: the
+  // map's initial guess lives in the true frame, while the estimate may
+  // have drifted by tens of metres, and one Gauss-Newton step from there can
+  // throw the landmark behind its cameras.
+  const auto ray = [&](const Sighting& s, Vector3& origin) {
+    const auto& c = tracks_.at(s.robot).options.camera;
+    const NavState x = current<NavState>(s.state);
+    origin = x.p_WB + x.R_WB * c.p_BC;
+    const Vector3 d_C((s.uv.x() - c.cx) / c.fx, (s.uv.y() - c.cy) / c.fy, 1.0);
+    return Vector3(x.R_WB * c.R_BC * d_C.normalized());
+  };
+  Vector3 o1, o2;
+  const Vector3 d1 = ray(a, o1), d2 = ray(b, o2);
+  const double cos_angle = d1.dot(d2);
+  if (cos_angle > std::cos(0.5 * 3.14159265358979 / 180))
+    return std::nullopt;  // < 0.5 deg parallax
+  // Minimise |o1 + t1 d1 - o2 - t2 d2|^2 over t1, t2.
+  const Vector3 w = o1 - o2;
+  const double denom = 1 - cos_angle * cos_angle;
+  const double t1 = (cos_angle * d2.dot(w) - d1.dot(w)) / denom;
+  const double t2 = (d2.dot(w) - cos_angle * d1.dot(w)) / denom;
+  if (!(t1 > 0 && t2 > 0)) return std::nullopt;
+  return Vector3(0.5 * (o1 + t1 * d1 + o2 + t2 * d2));
+}
+
 void TeamEstimator::add_observations(const Track& t, const std::vector<Observation>& observations) {
   const NoiseModel pixel = pixel_noise(t.options);
   const Key x = Key::nav_state(t.options.robot, t.keyframe);
@@ -207,7 +233,8 @@ void TeamEstimator::add_observations(const Track& t, const std::vector<Observati
       auto& seen = waiting_[o.landmark_id];
       seen.push_back({x, t.options.robot, o.uv});
       if (seen.size() >= 2) {
-        add_value(l, graph::Point3{lm->second.p_W});
+        add_value(l,
+                  graph::Point3{triangulate(seen.front(), seen.back()).value_or(lm->second.p_W)});
         for (const Sighting& s : seen) {
           const RobotOptions& seen_by = tracks_.at(s.robot).options;
           graph_.emplace<graph::ProjectionFactor>(s.state, l, s.uv, seen_by.camera,

@@ -15,6 +15,7 @@
 #pragma once
 
 #include <map>
+#include <optional>
 #include <set>
 #include <vector>
 
@@ -137,6 +138,7 @@ class TeamEstimator {
   Result<Track*> track(std::uint32_t robot);
   static graph::NoiseModel pixel_noise(const RobotOptions& o);
   void add_observations(const Track& track, const std::vector<Observation>& observations);
+  std::optional<Vector3> triangulate(const Sighting& a, const Sighting& b) const;
   Result<imu::PreintegratedImu> integrate(const Track& track, const Interval& interval) const;
   template <class T>
   T current(graph::Key key) const {

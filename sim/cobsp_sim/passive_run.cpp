@@ -54,7 +54,10 @@ Result<RunResult> run_passive(const Scenario& scenario, const World& world, std:
   RunResult result;
   result.seed = seed;
   for (const RobotRun& r : robots) {
-    result.paths.push_back({r.spec->id, {}, {}, r.truth.length()});
+    RobotPath path;
+    path.robot = r.spec->id;
+    path.length = r.truth.length();
+    result.paths.push_back(path);
   }
 
   for (int k = 0; k < keyframes; ++k) {
@@ -172,8 +175,18 @@ Result<RunResult> run_passive(const Scenario& scenario, const World& world, std:
       rec.observations = observed[i];
       rec.known_observations = observed_known[i];
       result.records.push_back(rec);
-      result.paths[i].truth.push_back(rec.p_true);
-      result.paths[i].estimate.push_back(rec.p_est);
+      RobotPath& path = result.paths[i];
+      path.truth.push_back(rec.p_true);
+      path.estimate.push_back(rec.p_est);
+      if (const Region* goal = world.spec.region(r.spec->goal);
+          goal != nullptr && path.goal_keyframe < 0 &&
+          goal->area.contains(truth.p_WB.x(), truth.p_WB.y())) {
+        path.goal_keyframe = k;
+        path.length_to_goal = 0;
+        for (std::size_t n = 1; n <= sample; ++n) {
+          path.length_to_goal += (r.truth.samples[n].x.p_WB - r.truth.samples[n - 1].x.p_WB).norm();
+        }
+      }
     }
     if (progress) progress(k + 1, keyframes);
   }

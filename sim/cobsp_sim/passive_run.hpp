@@ -33,6 +33,10 @@ struct RobotPath {
   std::vector<Eigen::Vector3d> truth;     // per keyframe
   std::vector<Eigen::Vector3d> estimate;  // per keyframe (online)
   double length = 0.0;                    // m, true path flown
+  // For a robot with a goal: the first keyframe inside the goal region and
+  // the path flown until then (-1 if never reached).
+  int goal_keyframe = -1;
+  double length_to_goal = -1.0;
 };
 
 struct RunResult {

@@ -60,10 +60,21 @@ nlohmann::json summarize(const Scenario& scenario, const MonteCarloResult& mc) {
           s->mean_nees_position >= mc.nees_band_low && s->mean_nees_position <= mc.nees_band_high;
       inside_b += s->mean_nees_bias >= mc.nees_band_low && s->mean_nees_bias <= mc.nees_band_high;
     }
-    double length = 0;
+    double length = 0, to_goal = 0, sigma_at_goal = 0, error_at_goal = 0;
+    int reached = 0;
     for (const RunResult& r : mc.runs) {
       for (const RobotPath& p : r.paths) {
-        if (p.robot == id) length += p.length;
+        if (p.robot != id) continue;
+        length += p.length;
+        if (p.goal_keyframe < 0) continue;
+        ++reached;
+        to_goal += p.length_to_goal;
+        for (const KeyframeRecord& rec : r.records) {
+          if (rec.robot == id && rec.keyframe == p.goal_keyframe) {
+            sigma_at_goal += std::sqrt(rec.P_position.trace() / 3);
+            error_at_goal += (rec.p_est - rec.p_true).squaredNorm() / 3;
+          }
+        }
       }
     }
     const double n = static_cast<double>(st.size());
@@ -83,6 +94,12 @@ nlohmann::json summarize(const Scenario& scenario, const MonteCarloResult& mc) {
     r["keyframes_nees_position_in_band"] = inside_p / n;
     r["keyframes_nees_accel_bias_in_band"] = inside_b / n;
     r["path_length_m"] = length / static_cast<double>(mc.runs.size());
+    if (reached > 0) {
+      r["goal"] = {{"runs_reached", reached},
+                   {"length_to_goal_m", to_goal / reached},
+                   {"position_sigma_at_goal_m", sigma_at_goal / reached},
+                   {"position_rms_error_at_goal_m", std::sqrt(error_at_goal / reached)}};
+    }
     j["robots"].push_back(r);
   }
   return j;
