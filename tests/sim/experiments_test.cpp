@@ -121,6 +121,30 @@ TEST(Simulation, OutlierGateAndHuberLossContainOutliers) {
       plain ? std::to_string(rms(*plain)).c_str() : plain.status().message().c_str());
 }
 
+// Run 7 of E2's reaching-goal flight drifts ~13 m in 100 s. With unknown
+// landmarks initialised at the map's guesses (true frame) the incremental
+// smoother's undamped Gauss-Newton put one behind every camera and the run
+// failed; triangulated from the current estimates, the incremental run
+// ends where the batch (LM) one does.
+TEST(Simulation, LongDriftingFlightIncrementalEqualsBatch) {
+  Scenario s = scenario("e2_goal_vs_calibration.json", "reaching_goal");
+  auto world = generate_world(s.world, s.seed);
+  ASSERT_TRUE(world);
+  auto incremental = run_passive(s, *world, run_seed(s, 7));
+  ASSERT_TRUE(incremental) << incremental.status().to_string();
+  s.estimator.incremental = false;
+  auto batch = run_passive(s, *world, run_seed(s, 7));
+  ASSERT_TRUE(batch) << batch.status().to_string();
+  const KeyframeRecord& a = incremental->records.back();
+  const KeyframeRecord& b = batch->records.back();
+  EXPECT_NEAR(sigma(a), sigma(b), 1e-3 * sigma(b));
+  EXPECT_LT((a.p_est - b.p_est).norm(), 0.01 * sigma(b));
+  std::printf(
+      "E2 run 7: final sigma %.3f m (incremental) vs %.3f m (batch), estimates %.3f m "
+      "apart, error %.2f m\n",
+      sigma(a), sigma(b), (a.p_est - b.p_est).norm(), (b.p_est - b.p_true).norm());
+}
+
 TEST(Simulation, ChiSquareQuantilesMatchTables) {
   EXPECT_NEAR(chi_square_quantile(0.025, 150), 117.98, 0.05);
   EXPECT_NEAR(chi_square_quantile(0.975, 150), 185.80, 0.05);
