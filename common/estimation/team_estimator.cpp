@@ -40,7 +40,7 @@ TeamEstimator::TeamEstimator(SmootherOptions options,
                              std::map<std::uint64_t, KnownOrInitialLandmark> landmarks)
     : options_(std::move(options)),
       landmarks_(std::move(landmarks)),
-      smoother_(std::make_unique<graph::IncrementalSmoother>(options_.incremental_options)) {}
+      smoother_(options_.incremental_options) {}
 
 Result<TeamEstimator::Track*> TeamEstimator::track(std::uint32_t robot) {
   auto it = tracks_.find(robot);
@@ -73,30 +73,7 @@ Status TeamEstimator::flush(
   std::vector<graph::FactorPtr> factors(
       graph_.factors().begin() + static_cast<std::ptrdiff_t>(flushed_factors_),
       graph_.factors().end());
-  auto u = smoother_->update(factors, pending_values_, replaced);
-  if (!u && replaced.empty() && u.status().message().find("singular") != std::string::npos) {
-    // A numerical breakdown of the undamped Gauss-Newton step (a landmark
-    // pushed where its projections carry no information): recover by a
-    // damped batch solve (Levenberg-Marquardt) from the estimate before
-    // this update plus its new values, and restart the smoother there.
-    graph::Values start = smoother_->estimate();
-    for (const auto& [key, value] : pending_values_) start.insert_or_assign(key, value);
-    const graph::SolveSummary lm = graph::solve(graph_, start, options_.solver);
-    if (!lm.ok()) {
-      return Status(u.status().code(),
-                    u.status().message() + "; and the batch recovery failed: " + lm.message);
-    }
-    auto fresh = std::make_unique<graph::IncrementalSmoother>(options_.incremental_options);
-    auto restarted = fresh->update(graph_.factors(), start);
-    if (!restarted) {
-      return Status(u.status().code(), u.status().message() +
-                                           "; and the restart after a batch recovery failed: " +
-                                           restarted.status().message());
-    }
-    smoother_ = std::move(fresh);
-    u = std::move(restarted);
-    ++recoveries_;
-  }
+  auto u = smoother_.update(factors, pending_values_, replaced);
   if (!u) return u.status();
   last_update_ = *u;
   flushed_factors_ = graph_.size();
@@ -273,15 +250,15 @@ void TeamEstimator::add_observations(const Track& t, const std::vector<Observati
 graph::SolveSummary TeamEstimator::solve() {
   if (!options_.incremental) return graph::solve(graph_, values_, options_.solver);
   graph::SolveSummary summary;
-  summary.initial_cost = graph_.cost(smoother_->estimate());
-  const int steps_before = smoother_->batch_steps();
-  auto c = smoother_->converge(options_.solver.max_iterations);
-  summary.iterations = summary.linear_solves = smoother_->batch_steps() - steps_before;
+  summary.initial_cost = graph_.cost(smoother_.estimate());
+  const int steps_before = smoother_.batch_steps();
+  auto c = smoother_.converge(options_.solver.max_iterations);
+  summary.iterations = summary.linear_solves = smoother_.batch_steps() - steps_before;
   if (!c) {
     summary.message = c.status().message();
     return summary;
   }
-  summary.final_cost = graph_.cost(smoother_->estimate());
+  summary.final_cost = graph_.cost(smoother_.estimate());
   summary.seconds = c->seconds;
   summary.status = graph::SolveStatus::kConverged;
   summary.message = "Gauss-Newton step below tolerance";
@@ -317,7 +294,7 @@ int TeamEstimator::refine() {
 }
 
 Result<Eigen::MatrixXd> TeamEstimator::joint_marginal(const std::vector<Key>& keys) const {
-  if (options_.incremental) return smoother_->joint_marginal(keys);
+  if (options_.incremental) return smoother_.joint_marginal(keys);
   auto m = graph::Marginals::compute(graph_, values_);
   if (!m) return m.status();
   for (Key k : keys) {

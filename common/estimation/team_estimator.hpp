@@ -15,7 +15,6 @@
 #pragma once
 
 #include <map>
-#include <memory>
 #include <optional>
 #include <set>
 #include <vector>
@@ -106,14 +105,12 @@ class TeamEstimator {
 
   int keyframes(std::uint32_t robot) const;  // 0 for an unknown robot
   bool has_robot(std::uint32_t robot) const { return tracks_.count(robot) != 0; }
-  graph::Values estimate() const { return options_.incremental ? smoother_->estimate() : values_; }
+  graph::Values estimate() const { return options_.incremental ? smoother_.estimate() : values_; }
   const graph::FactorGraph& graph() const { return graph_; }
   // The last incremental update (zeros in batch mode).
   const graph::UpdateSummary& last_update() const { return last_update_; }
   // Observations refused by the outlier gate, all robots.
   long rejected_observations() const { return rejected_observations_; }
-  // Incremental mode: numerical breakdowns recovered by a batch LM solve.
-  int recoveries() const { return recoveries_; }
 
   // Fixed-lag smoothing (batch mode, one robot): marginalises that robot's
   // keyframes before `first_kept`, with the landmarks only they observed;
@@ -145,8 +142,8 @@ class TeamEstimator {
   Result<imu::PreintegratedImu> integrate(const Track& track, const Interval& interval) const;
   template <class T>
   T current(graph::Key key) const {
-    if (options_.incremental && smoother_->linearization_point().contains(key)) {
-      return std::get<T>(smoother_->estimate(key));
+    if (options_.incremental && smoother_.linearization_point().contains(key)) {
+      return std::get<T>(smoother_.estimate(key));
     }
     return values_.get<T>(key);
   }
@@ -160,7 +157,7 @@ class TeamEstimator {
   std::map<std::uint32_t, Track> tracks_;
   graph::FactorGraph graph_;
   graph::Values values_;  // batch: the estimate; incremental: initial values
-  std::unique_ptr<graph::IncrementalSmoother> smoother_;
+  graph::IncrementalSmoother smoother_;
   graph::UpdateSummary last_update_;
   std::size_t flushed_factors_ = 0;
   graph::Values pending_values_;
@@ -168,7 +165,6 @@ class TeamEstimator {
   std::set<std::uint64_t> in_graph_;
   std::set<std::uint64_t> retired_;  // marginalised landmarks
   long rejected_observations_ = 0;
-  int recoveries_ = 0;
 };
 
 }  // namespace cobsp::estimation

@@ -43,7 +43,6 @@ struct RunResult {
   std::uint64_t seed = 0;
   std::vector<KeyframeRecord> records;  // by keyframe, then robot
   std::vector<RobotPath> paths;
-  int estimator_recoveries = 0;  // incremental breakdowns recovered by a batch solve
   double seconds = 0.0;
 };
 

@@ -47,9 +47,6 @@ nlohmann::json summarize(const Scenario& scenario, const MonteCarloResult& mc) {
   j["runs"] = mc.runs.size();
   j["seconds"] = mc.seconds;
   j["nees_band_95"] = {mc.nees_band_low, mc.nees_band_high};
-  int recoveries = 0;
-  for (const RunResult& r : mc.runs) recoveries += r.estimator_recoveries;
-  j["estimator_recoveries"] = recoveries;
   for (std::uint32_t id : robot_ids(scenario)) {
     const auto st = stats_of(mc, id);
     if (st.empty()) continue;
