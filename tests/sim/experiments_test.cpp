@@ -125,11 +125,13 @@ TEST(Simulation, OutlierGateAndHuberLossContainOutliers) {
 // landmarks initialised at the map's guesses (true frame) the incremental
 // smoother's undamped Gauss-Newton put one behind every camera and the run
 // failed; triangulated from the current estimates, the incremental run
-// ends where the batch (LM) one does.
+// ends where the batch (LM) one does. (Run 6 still breaks down
+// incrementally: an open defect, docs/results.md.)
 TEST(Simulation, LongDriftingFlightIncrementalEqualsBatch) {
   Scenario s = scenario("e2_goal_vs_calibration.json", "reaching_goal");
   auto world = generate_world(s.world, s.seed);
   ASSERT_TRUE(world);
+  s.estimator.incremental = true;  // the file itself solves in batch (see its description)
   auto incremental = run_passive(s, *world, run_seed(s, 7));
   ASSERT_TRUE(incremental) << incremental.status().to_string();
   s.estimator.incremental = false;
