@@ -196,10 +196,17 @@ int first_known_observation(const RunResult& r, std::uint32_t robot) {
 // when robot 2, elsewhere, observes it, only if the two were correlated
 // before, and earlier than through a common scene.
 TEST(Simulation, E4IndirectUpdateComesOnlyThroughCorrelationAndEarlier) {
-  const RunResult alone = run_once(scenario("e4_indirect_cooperation.json", "robot1_alone"));
-  const RunResult hc = run_once(scenario("e4_indirect_cooperation.json", "highest_correlation"));
-  const RunResult cc = run_once(scenario("e4_indirect_cooperation.json", "common_cooperation"));
-  const RunResult un = run_once(scenario("e4_indirect_cooperation.json", "uncorrelated"));
+  // Incremental here (the file solves in batch for its Monte Carlo; run 0
+  // runs incrementally and keeps CI fast).
+  const auto e4 = [](const std::string& variant) {
+    Scenario s = scenario("e4_indirect_cooperation.json", variant);
+    s.estimator.incremental = true;
+    return run_once(s);
+  };
+  const RunResult alone = e4("robot1_alone");
+  const RunResult hc = e4("highest_correlation");
+  const RunResult cc = e4("common_cooperation");
+  const RunResult un = e4("uncorrelated");
   for (const RunResult* r : {&alone, &hc, &cc, &un}) {
     for (const KeyframeRecord* rec : of_robot(*r, 1)) ASSERT_EQ(rec->known_observations, 0);
   }
