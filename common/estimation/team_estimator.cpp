@@ -210,10 +210,8 @@ void TeamEstimator::add_observations(const Track& t, const std::vector<Observati
       const Vector3 p_W =
           in_graph_.count(o.landmark_id) ? current<graph::Point3>(l).p_W : lm->second.p_W;
       const auto& c = t.options.camera;
-      const Vector3 p_C =
-          c.R_BC.transpose() * (x_now.R_WB.transpose() * (p_W - x_now.p_WB) - c.p_BC);
-      const Eigen::Vector2d predicted(c.fx * p_C.x() / p_C.z() + c.cx,
-                                      c.fy * p_C.y() / p_C.z() + c.cy);
+      const Vector3 p_C = c.point_in_camera(x_now.R_WB, x_now.p_WB, p_W);
+      const Eigen::Vector2d predicted = c.pixel(p_C);
       if (!(p_C.z() > 0) || !((predicted - o.uv).norm() <= gate)) {
         ++rejected_observations_;
         continue;

@@ -95,6 +95,15 @@ struct PinholeCamera {
   double fx = 400, fy = 400, cx = 320, cy = 240;  // pixels
   Matrix3 R_BC = Matrix3::Identity();             // camera to body
   Vector3 p_BC = Vector3::Zero();                 // m
+
+  // A world point in the camera frame of a body at (R_WB, p_WB).
+  Vector3 point_in_camera(const Matrix3& R_WB, const Vector3& p_WB, const Vector3& p_W) const {
+    return R_BC.transpose() * (R_WB.transpose() * (p_W - p_WB) - p_BC);
+  }
+  // Its pixel (meaningful for p_C.z() > 0).
+  Eigen::Vector2d pixel(const Vector3& p_C) const {
+    return {fx * p_C.x() / p_C.z() + cx, fy * p_C.y() / p_C.z() + cy};
+  }
 };
 
 // Projection of landmark l into the camera of x: with P_C = R_BC^T

@@ -45,11 +45,9 @@ FutureFactors future_factors(const std::vector<const CandidatePath*>& paths,
       // Expected observations: every planning landmark in view.
       const auto& cam = o.camera;
       for (const auto& [id, lm] : options.landmarks) {
-        const Eigen::Vector3d p_C =
-            cam.R_BC.transpose() * (x.R_WB.transpose() * (lm.p_W - x.p_WB) - cam.p_BC);
+        const Eigen::Vector3d p_C = cam.point_in_camera(x.R_WB, x.p_WB, lm.p_W);
         if (p_C.z() <= 0) continue;
-        const Eigen::Vector2d uv(cam.fx * p_C.x() / p_C.z() + cam.cx,
-                                 cam.fy * p_C.y() / p_C.z() + cam.cy);
+        const Eigen::Vector2d uv = cam.pixel(p_C);
         if (uv.x() < 0 || uv.x() >= options.image_width || uv.y() < 0 ||
             uv.y() >= options.image_height) {
           continue;

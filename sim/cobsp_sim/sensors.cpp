@@ -95,10 +95,10 @@ std::vector<estimation::Observation> observe(const CameraSpec& camera, const Wor
   const auto& c = camera.intrinsics_extrinsics;
   std::vector<estimation::Observation> out;
   for (const Landmark& l : world.landmarks) {
-    const Eigen::Vector3d p_C =
-        c.R_BC.transpose() * (x.R_WB.transpose() * (l.p_W - x.p_WB) - c.p_BC);
+    const Eigen::Vector3d p_C = c.point_in_camera(x.R_WB, x.p_WB, l.p_W);
     if (p_C.z() <= 0) continue;
-    const double u = c.fx * p_C.x() / p_C.z() + c.cx, v = c.fy * p_C.y() / p_C.z() + c.cy;
+    const Eigen::Vector2d uv = c.pixel(p_C);
+    const double u = uv.x(), v = uv.y();
     if (u < 0 || u >= camera.width || v < 0 || v >= camera.height) continue;
     estimation::Observation o;
     o.landmark_id = l.id;
