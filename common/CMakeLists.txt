@@ -27,6 +27,12 @@ add_library(cobsp_estimation estimation/team_estimator.cpp estimation/visual_ine
 target_link_libraries(cobsp_estimation PUBLIC cobsp_graph)
 cobsp_configure_target(cobsp_estimation)
 
+# Robot motion model: constant speed and altitude, heading-only control with
+# a bounded turn rate. The simulator's truth and the planner's nominal paths.
+add_library(cobsp_motion motion/heading_motion.cpp)
+target_link_libraries(cobsp_motion PUBLIC cobsp_geometry)
+cobsp_configure_target(cobsp_motion)
+
 add_library(cobsp_planning planning/future_belief.cpp planning/objectives.cpp)
 target_link_libraries(cobsp_planning PUBLIC cobsp_estimation)
 cobsp_configure_target(cobsp_planning)

@@ -30,7 +30,7 @@ cobsp_add_test(graph_incremental_smoother_test SOURCES graph/incremental_smoothe
   LIBS cobsp_io)
 cobsp_add_test(graph_indirect_update_test SOURCES graph/indirect_update_test.cpp LIBS cobsp_graph)
 cobsp_add_test(estimation_raw_case_test SOURCES estimation/raw_case_test.cpp LIBS cobsp_io)
-cobsp_add_test(sim_motion_test SOURCES sim/motion_test.cpp LIBS cobsp_sim)
+cobsp_add_test(motion_heading_motion_test SOURCES motion/heading_motion_test.cpp LIBS cobsp_sim)
 cobsp_add_test(sim_scenario_test SOURCES sim/scenario_test.cpp LIBS cobsp_sim)
 cobsp_add_test(sim_experiments_test SOURCES sim/experiments_test.cpp LIBS cobsp_sim)
 foreach(t sim_scenario_test sim_experiments_test)

@@ -29,13 +29,13 @@ Result<RunResult> run_passive(const Scenario& scenario, const World& world, std:
 
   struct RobotRun {
     const RobotScenario* spec;
-    Trajectory truth;
+    motion::Trajectory truth;
     ImuRun imu;
     Rng camera_rng;
   };
   std::vector<RobotRun> robots;
   for (const RobotScenario& r : scenario.robots) {
-    auto traj = fly(r.motion, duration, dt, scenario.imu.noise_model().gravity_W);
+    auto traj = motion::fly(r.motion, duration, dt, scenario.imu.noise_model().gravity_W);
     if (!traj) return traj.status().with_context("robot " + std::to_string(r.id));
     Rng imu_rng(seed, Stream::kImuNoise, r.id);
     ImuRun imu = measure_imu(r.imu, *traj, imu_rng);

@@ -233,7 +233,7 @@ RobotScenario read_robot(const json& j, std::size_t i, const ImuSpec& imu,
     throw FieldError{r.field("role"), "must be strategic or expendable (is '" + role + "')"};
   }
   robot.goal = r.string("goal", "");
-  MotionSpec& m = robot.motion;
+  motion::MotionSpec& m = robot.motion;
   m.start_xy = r.vector("start_m", 2);
   m.start_heading = r.number("heading_deg", 0.0) * kDeg;
   m.speed = r.number("speed_m_s", m.speed);

@@ -10,7 +10,7 @@
 #include <string>
 #include <vector>
 
-#include "cobsp_sim/motion.hpp"
+#include "motion/heading_motion.hpp"
 #include "cobsp_sim/sensors.hpp"
 #include "cobsp_sim/world.hpp"
 
@@ -22,7 +22,7 @@ struct RobotScenario {
   std::uint32_t id = 1;
   RobotRole role = RobotRole::kStrategic;
   std::string goal;  // a goal region's name, or empty
-  MotionSpec motion;
+  motion::MotionSpec motion;
   // Its sensors: the scenario's, with the robot's own overrides (the rates
   // are the team's: keyframes are taken in lockstep).
   ImuSpec imu;

@@ -35,7 +35,7 @@ imu::ImuNoise ImuSpec::noise_model() const {
   return n;
 }
 
-ImuRun measure_imu(const ImuSpec& spec, const Trajectory& trajectory, Rng& rng) {
+ImuRun measure_imu(const ImuSpec& spec, const motion::Trajectory& trajectory, Rng& rng) {
   ImuRun run;
   for (int i = 0; i < 3; ++i) run.truth.gyro_drift(i) = spec.gyro_drift_sigma * rng.normal();
   for (int i = 0; i < 3; ++i) run.truth.accel_bias(i) = spec.accel_bias_sigma * rng.normal();
@@ -47,7 +47,7 @@ ImuRun measure_imu(const ImuSpec& spec, const Trajectory& trajectory, Rng& rng) 
   const std::size_t n = trajectory.samples.size() - 1;  // the last is the end state
   run.samples.reserve(n);
   for (std::size_t k = 0; k < n; ++k) {
-    const TruthSample& s = trajectory.samples[k];
+    const motion::TruthSample& s = trajectory.samples[k];
     ImuSample m;
     m.dt = dt;
     m.f_B = s.f_B + c.accel_bias + sa * Eigen::Vector3d(rng.normal(), rng.normal(), rng.normal());

@@ -10,7 +10,7 @@
 
 #include <vector>
 
-#include "cobsp_sim/motion.hpp"
+#include "motion/heading_motion.hpp"
 #include "cobsp_sim/random.hpp"
 #include "cobsp_sim/world.hpp"
 #include "estimation/team_estimator.hpp"
@@ -44,7 +44,7 @@ struct ImuRun {
   std::vector<geometry::ImuCalibration> truth_per_sample;  // empty without random walk
   std::vector<ImuSample> samples;
 };
-ImuRun measure_imu(const ImuSpec& spec, const Trajectory& trajectory, Rng& rng);
+ImuRun measure_imu(const ImuSpec& spec, const motion::Trajectory& trajectory, Rng& rng);
 
 struct CameraSpec {
   graph::PinholeCamera intrinsics_extrinsics;  // fx, fy, cx, cy, R_BC, p_BC

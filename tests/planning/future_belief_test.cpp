@@ -22,7 +22,7 @@ struct TeamFlight {
   sim::World world;
   std::map<std::uint32_t, estimation::RobotOptions> robots;
   std::unique_ptr<estimation::TeamEstimator> team;
-  std::map<std::uint32_t, sim::Trajectory> truth;
+  std::map<std::uint32_t, motion::Trajectory> truth;
   int keyframes = 8;
 };
 
@@ -38,10 +38,10 @@ TeamFlight make_setup() {
   estimation::SmootherOptions smoother;  // batch: marginals at the estimate
   s.team = std::make_unique<estimation::TeamEstimator>(smoother, s.world.estimator_map(9));
   for (std::uint32_t r : {1u, 2u}) {
-    sim::MotionSpec m;
+    motion::MotionSpec m;
     m.start_xy = Eigen::Vector2d(0, r == 1 ? 0 : -40);
     m.waypoints = {{800, r == 1 ? 0.0 : -250.0}};
-    s.truth[r] = *sim::fly(m, 40.0, 0.005);
+    s.truth[r] = *motion::fly(m, 40.0, 0.005);
     estimation::RobotOptions o;
     o.robot = r;
     o.imu = imu.noise_model();
@@ -82,7 +82,7 @@ CandidatePath nominal_path(const TeamFlight& s, std::uint32_t r, int steps) {
   p.robot = r;
   p.first_keyframe = s.keyframes - 1;
   const auto est = s.team->estimate();
-  const sim::Trajectory& t = s.truth.at(r);
+  const motion::Trajectory& t = s.truth.at(r);
   NominalKeyframe k0;
   k0.x = est.get<NavState>(Key::nav_state(r, static_cast<std::uint64_t>(p.first_keyframe)));
   p.keyframes.push_back(k0);

@@ -1,14 +1,14 @@
 // The simulator's ground truth is the discrete strapdown model: noise-free
 // IMU samples of a manoeuvring flight, pre-integrated keyframe by keyframe
 // and chained, reproduce the true trajectory over 60 s.
-#include "cobsp_sim/motion.hpp"
+#include "motion/heading_motion.hpp"
 
 #include <gtest/gtest.h>
 
 #include "cobsp_sim/sensors.hpp"
 #include "imu/preintegrated_imu.hpp"
 
-namespace cobsp::sim {
+namespace cobsp::motion {
 namespace {
 
 MotionSpec turning_flight() {
@@ -24,11 +24,11 @@ TEST(Motion, NoiseFreeImuReproducesTheTrajectoryOver60s) {
   auto traj = fly(turning_flight(), 60.0, 0.005);
   ASSERT_TRUE(traj) << traj.status().to_string();
   EXPECT_GE(traj->waypoints_reached, 2) << "the flight must manoeuvre";
-  ImuSpec spec;
+  sim::ImuSpec spec;
   spec.accel_bias_sigma = spec.gyro_drift_sigma = 0.0;
   spec.accel_noise_density = spec.gyro_noise_density = 1e-12;  // noise-free to rounding
-  Rng rng(1, Stream::kImuNoise);
-  const ImuRun imu = measure_imu(spec, *traj, rng);
+  sim::Rng rng(1, sim::Stream::kImuNoise);
+  const sim::ImuRun imu = sim::measure_imu(spec, *traj, rng);
   ASSERT_EQ(imu.samples.size() + 1, traj->samples.size());
   // Pre-integrate per 1 s keyframe (200 samples) and chain the predictions.
   geometry::NavState x = traj->samples.front().x;
@@ -84,4 +84,4 @@ TEST(Motion, BadSpecIsAClearError) {
 }
 
 }  // namespace
-}  // namespace cobsp::sim
+}  // namespace cobsp::motion

@@ -18,7 +18,7 @@
 #include "core/status.hpp"
 #include "geometry/nav_state.hpp"
 
-namespace cobsp::sim {
+namespace cobsp::motion {
 
 struct MotionSpec {
   Eigen::Vector2d start_xy = Eigen::Vector2d::Zero();  // m
@@ -56,4 +56,4 @@ struct Trajectory {
 Result<Trajectory> fly(const MotionSpec& spec, double duration, double dt,
                        const Eigen::Vector3d& gravity_W = Eigen::Vector3d(0, 0, -9.81));
 
-}  // namespace cobsp::sim
+}  // namespace cobsp::motion

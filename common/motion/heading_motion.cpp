@@ -1,11 +1,11 @@
-#include "cobsp_sim/motion.hpp"
+#include "motion/heading_motion.hpp"
 
 #include <cmath>
 #include <numbers>
 
 #include "geometry/so3.hpp"
 
-namespace cobsp::sim {
+namespace cobsp::motion {
 
 namespace {
 
@@ -118,4 +118,4 @@ Result<Trajectory> fly(const MotionSpec& spec, double duration, double dt,
   return traj;
 }
 
-}  // namespace cobsp::sim
+}  // namespace cobsp::motion
