@@ -24,6 +24,14 @@ find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(Threads REQUIRED)
 find_package(CHOLMOD REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
+# OMPL 1.5's config lists Boost libraries and ODE beside libompl; only
+# libompl is linked (its own runtime dependencies come with it), so their
+# -dev packages are not needed.
+find_package(ompl 1.5 REQUIRED)
+list(FILTER OMPL_LIBRARIES INCLUDE REGEX "libompl")
+add_library(cobsp_ompl INTERFACE IMPORTED)
+target_include_directories(cobsp_ompl SYSTEM INTERFACE ${OMPL_INCLUDE_DIRS})
+target_link_libraries(cobsp_ompl INTERFACE ${OMPL_LIBRARIES})
 
 if(COBSP_WITH_DDS)
   find_package(fastcdr REQUIRED)

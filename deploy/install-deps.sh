@@ -11,6 +11,8 @@ packages=(
   libfastrtps-dev fastddsgen fastdds-tools cyclonedds-dev cyclonedds-tools
   # math: Eigen, CHOLMOD (SuiteSparse); JSON for reference data and results
   libeigen3-dev libsuitesparse-dev nlohmann-json3-dev
+  # planning: OMPL (PRM roadmaps)
+  libompl-dev
   # tests and benchmarks
   libgtest-dev libbenchmark-dev
   # network tests: namespaces and veth (ip), packet capture (tcpdump)

@@ -1,6 +1,7 @@
 #include "planning/future_belief.hpp"
 
 #include <Eigen/Cholesky>
+#include <algorithm>
 #include <set>
 
 namespace cobsp::planning {
@@ -31,6 +32,7 @@ FutureFactors future_factors(const std::vector<const CandidatePath*>& paths,
     touched.insert(Key::nav_state(r, static_cast<std::uint64_t>(k0)));
     touched.insert(c0);
     const NoiseModel pixel = NoiseModel::isotropic(2, o.pixel_sigma);
+    std::set<std::uint64_t> tracked;
     for (std::size_t k = 1; k < path->keyframes.size(); ++k) {
       const auto i = static_cast<std::uint64_t>(k0) + k - 1, j = i + 1;
       const Key xi = Key::nav_state(r, i), xj = Key::nav_state(r, j);
@@ -42,8 +44,10 @@ FutureFactors future_factors(const std::vector<const CandidatePath*>& paths,
       const NavState& x = path->keyframes[k].x;
       out.nominal.insert_or_assign(xj, x);
       out.nominal.insert_or_assign(cj, calibration);
-      // Expected observations: every planning landmark in view.
+      // Expected observations: the planning landmarks in view, within the
+      // budget (tracked ones first).
       const auto& cam = o.camera;
+      std::vector<std::pair<std::uint64_t, Eigen::Vector2d>> in_view;
       for (const auto& [id, lm] : options.landmarks) {
         const Eigen::Vector3d p_C = cam.point_in_camera(x.R_WB, x.p_WB, lm.p_W);
         if (p_C.z() <= 0) continue;
@@ -52,6 +56,21 @@ FutureFactors future_factors(const std::vector<const CandidatePath*>& paths,
             uv.y() >= options.image_height) {
           continue;
         }
+        in_view.emplace_back(id, uv);
+      }
+      const std::size_t budget =
+          options.max_observations_per_keyframe > 0
+              ? static_cast<std::size_t>(options.max_observations_per_keyframe)
+              : in_view.size();
+      if (in_view.size() > budget) {
+        std::stable_partition(in_view.begin(), in_view.end(),
+                              [&](const auto& v) { return tracked.count(v.first) != 0; });
+        in_view.resize(budget);
+      }
+      tracked.clear();
+      for (const auto& [id, uv] : in_view) {
+        tracked.insert(id);
+        const PlanningLandmark& lm = options.landmarks.at(id);
         const Key l = Key::landmark(id);
         if (lm.prior_sigma > 0 && !current.contains(l)) {
           if (new_known.insert(id).second) {
@@ -67,29 +86,35 @@ FutureFactors future_factors(const std::vector<const CandidatePath*>& paths,
       }
     }
   }
-  // Future relative poses between robots at the same keyframe index.
-  if (options.relative_pose_distance > 0) {
-    for (std::size_t a = 0; a < paths.size(); ++a) {
-      for (std::size_t b = a + 1; b < paths.size(); ++b) {
-        const CandidatePath& pa = *paths[a];
-        const CandidatePath& pb = *paths[b];
-        for (std::size_t k = 1; k < pa.keyframes.size(); ++k) {
-          const long kb =
-              static_cast<long>(pa.first_keyframe) + static_cast<long>(k) - pb.first_keyframe;
-          if (kb < 1 || kb >= static_cast<long>(pb.keyframes.size())) continue;
-          const NavState& xa = pa.keyframes[k].x;
-          const NavState& xb = pb.keyframes[static_cast<std::size_t>(kb)].x;
-          if ((xa.p_WB - xb.p_WB).norm() > options.relative_pose_distance) continue;
-          out.factors.push_back(std::make_shared<const graph::RelativePoseFactor>(
-              Key::nav_state(pa.robot, static_cast<std::uint64_t>(pa.first_keyframe) + k),
-              Key::nav_state(pb.robot, static_cast<std::uint64_t>(pb.first_keyframe + kb)),
-              xa.R_WB.transpose() * (xb.p_WB - xa.p_WB), xa.R_WB.transpose() * xb.R_WB,
-              NoiseModel::from_sigmas(options.relative_pose_sigmas)));
-        }
+  const auto relative = future_relative_poses(paths, options);
+  out.factors.insert(out.factors.end(), relative.begin(), relative.end());
+  out.touched_current.assign(touched.begin(), touched.end());
+  return out;
+}
+
+std::vector<graph::FactorPtr> future_relative_poses(const std::vector<const CandidatePath*>& paths,
+                                                    const FutureBeliefOptions& options) {
+  std::vector<graph::FactorPtr> out;
+  if (options.relative_pose_distance <= 0) return out;
+  for (std::size_t a = 0; a < paths.size(); ++a) {
+    for (std::size_t b = a + 1; b < paths.size(); ++b) {
+      const CandidatePath& pa = *paths[a];
+      const CandidatePath& pb = *paths[b];
+      for (std::size_t k = 1; k < pa.keyframes.size(); ++k) {
+        const long kb =
+            static_cast<long>(pa.first_keyframe) + static_cast<long>(k) - pb.first_keyframe;
+        if (kb < 1 || kb >= static_cast<long>(pb.keyframes.size())) continue;
+        const NavState& xa = pa.keyframes[k].x;
+        const NavState& xb = pb.keyframes[static_cast<std::size_t>(kb)].x;
+        if ((xa.p_WB - xb.p_WB).norm() > options.relative_pose_distance) continue;
+        out.push_back(std::make_shared<const graph::RelativePoseFactor>(
+            Key::nav_state(pa.robot, static_cast<std::uint64_t>(pa.first_keyframe) + k),
+            Key::nav_state(pb.robot, static_cast<std::uint64_t>(pb.first_keyframe + kb)),
+            xa.R_WB.transpose() * (xb.p_WB - xa.p_WB), xa.R_WB.transpose() * xb.R_WB,
+            NoiseModel::from_sigmas(options.relative_pose_sigmas)));
       }
     }
   }
-  out.touched_current.assign(touched.begin(), touched.end());
   return out;
 }
 

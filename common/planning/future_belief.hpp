@@ -50,6 +50,11 @@ struct FutureBeliefOptions {
   std::map<std::uint64_t, PlanningLandmark> landmarks;
   int image_width = 640, image_height = 480;  // pixels, for visibility
   double relative_pose_distance = 0.0;        // m; 0: no future relative poses
+  // Expected observations per future keyframe, at most (0: every landmark in
+  // view). Landmarks observed at the previous keyframe are kept first (a
+  // tracker's feature budget), the rest taken in id order (ids are spread at
+  // random over the world). Keeps the future belief small.
+  int max_observations_per_keyframe = 0;
   Eigen::Matrix<double, 6, 1> relative_pose_sigmas =
       (Eigen::Matrix<double, 6, 1>() << 1e-3, 1e-3, 1e-3, 0.1, 0.1, 0.1).finished();
 };
@@ -63,9 +68,17 @@ struct FutureFactors {
 };
 
 // Robot options give the IMU noise, camera and pixel noise of each robot.
+// Known landmarks not mapped yet get their prior factor once, however many
+// paths see them.
 FutureFactors future_factors(const std::vector<const CandidatePath*>& paths,
                              const std::map<std::uint32_t, estimation::RobotOptions>& robots,
                              const graph::Values& current, const FutureBeliefOptions& options);
+
+// The relative poses alone (a subset of future_factors' output): between
+// robots at the same keyframe index, where their nominal positions are
+// within options.relative_pose_distance.
+std::vector<graph::FactorPtr> future_relative_poses(const std::vector<const CandidatePath*>& paths,
+                                                    const FutureBeliefOptions& options);
 
 // The current belief condensed onto `keys`: information matrix of their
 // joint marginal, and the linearisation point.

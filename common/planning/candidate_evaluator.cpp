@@ -1,0 +1,335 @@
+#include "planning/candidate_evaluator.hpp"
+
+#include <Eigen/Cholesky>
+#include <set>
+#include <unordered_map>
+
+#include "graph/batch_solver.hpp"
+
+namespace cobsp::planning {
+
+using graph::Key;
+
+std::vector<Key> final_keys(const std::vector<const CandidatePath*>& paths) {
+  std::vector<Key> keys;
+  for (const CandidatePath* p : paths) {
+    const auto last = static_cast<std::uint64_t>(p->first_keyframe) + p->keyframes.size() - 1;
+    keys.push_back(Key::nav_state(p->robot, last));
+    keys.push_back(Key::calibration(p->robot, last));
+  }
+  return keys;
+}
+
+Result<Eigen::MatrixXd> naive_final_covariance(
+    const graph::FactorGraph& graph, const graph::Values& current,
+    const std::vector<const CandidatePath*>& paths,
+    const std::map<std::uint32_t, estimation::RobotOptions>& robots,
+    const FutureBeliefOptions& options) {
+  const FutureFactors future = future_factors(paths, robots, current, options);
+  graph::FactorGraph full = graph;
+  for (const auto& f : future.factors) full.add(f);
+  graph::Values values = current;
+  for (const auto& [k, v] : future.nominal) values.insert_or_assign(k, v);
+  auto marginals = graph::Marginals::compute(full, values);
+  if (!marginals) return marginals.status().with_context("naive evaluation");
+  return marginals->joint(final_keys(paths));
+}
+
+namespace {
+
+// A dense information matrix over a growing and shrinking set of variables.
+class Frontier {
+ public:
+  int offset(Key k) const {
+    const auto it = offset_.find(k);
+    return it == offset_.end() ? -1 : it->second;
+  }
+  int add(Key k) {
+    if (const int o = offset(k); o >= 0) return o;
+    const int d = graph::dim_of(k.kind());
+    const int n = static_cast<int>(H_.rows());
+    H_.conservativeResize(n + d, n + d);
+    H_.bottomRows(d).setZero();
+    H_.rightCols(d).setZero();
+    keys_.push_back(k);
+    offset_[k] = n;
+    return n;
+  }
+  Status add_factor(const graph::Factor& f, const graph::Values& values) {
+    std::vector<Eigen::MatrixXd> J;
+    (void)f.evaluate_error(values, &J);
+    std::vector<int> at;
+    for (std::size_t a = 0; a < J.size(); ++a) {
+      f.noise().whiten(J[a]);
+      at.push_back(add(f.keys()[a]));
+    }
+    for (std::size_t a = 0; a < J.size(); ++a) {
+      if (!J[a].allFinite())
+        return invalid_argument("future factor on " + f.keys()[a].str() +
+                                " has a non-finite Jacobian");
+      for (std::size_t b = 0; b < J.size(); ++b) {
+        H_.block(at[a], at[b], J[a].cols(), J[b].cols()).noalias() += J[a].transpose() * J[b];
+      }
+    }
+    return Status::ok();
+  }
+  // Schur complement: eliminates `keys` from the matrix.
+  Status eliminate(const std::vector<Key>& keys) {
+    std::vector<int> out, keep;
+    std::set<int> drop;
+    for (Key k : keys) {
+      const int o = offset(k);
+      for (int i = 0; i < graph::dim_of(k.kind()); ++i) drop.insert(o + i);
+    }
+    out.assign(drop.begin(), drop.end());
+    std::vector<Key> kept_keys;
+    for (Key k : keys_) {
+      if (std::find(keys.begin(), keys.end(), k) != keys.end()) continue;
+      kept_keys.push_back(k);
+      for (int i = 0; i < graph::dim_of(k.kind()); ++i) keep.push_back(offset(k) + i);
+    }
+    const Eigen::MatrixXd Hbb = H_(out, out);
+    const Eigen::LLT<Eigen::MatrixXd> llt(Hbb);
+    if (llt.info() != Eigen::Success) {
+      return invalid_argument("future state " + keys.front().str() +
+                              " is not determined by its factors");
+    }
+    const Eigen::MatrixXd W = llt.matrixL().solve(Eigen::MatrixXd(H_(out, keep)));
+    Eigen::MatrixXd reduced = H_(keep, keep);
+    reduced.selfadjointView<Eigen::Lower>().rankUpdate(W.transpose(), -1.0);
+    H_ = reduced.selfadjointView<Eigen::Lower>();
+    keys_ = std::move(kept_keys);
+    offset_.clear();
+    int n = 0;
+    for (Key k : keys_) {
+      offset_[k] = n;
+      n += graph::dim_of(k.kind());
+    }
+    return Status::ok();
+  }
+  const std::vector<Key>& keys() const { return keys_; }
+  const Eigen::MatrixXd& information() const { return H_; }
+
+ private:
+  std::vector<Key> keys_;
+  std::unordered_map<Key, int, graph::KeyHash> offset_;
+  Eigen::MatrixXd H_;
+};
+
+std::vector<int> indices_of(const std::vector<Key>& keys,
+                            const std::unordered_map<Key, int, graph::KeyHash>& offset) {
+  std::vector<int> idx;
+  for (Key k : keys) {
+    const int o = offset.at(k);
+    for (int i = 0; i < graph::dim_of(k.kind()); ++i) idx.push_back(o + i);
+  }
+  return idx;
+}
+
+}  // namespace
+
+Result<CandidateEvaluator::Summary> CandidateEvaluator::summarise(
+    const CandidatePath& path, const std::vector<int>& kept) const {
+  FutureBeliefOptions own = options_;
+  own.relative_pose_distance = 0;  // pair-specific: added per combination
+  const FutureFactors future = future_factors({&path}, robots_, values_, own);
+  graph::Values values = values_;
+  for (const auto& [k, v] : future.nominal) values.insert_or_assign(k, v);
+  Summary s;
+  Frontier frontier;
+  frontier.add(Key::nav_state(path.robot, static_cast<std::uint64_t>(path.first_keyframe)));
+  frontier.add(Key::calibration(path.robot, static_cast<std::uint64_t>(path.first_keyframe)));
+  const std::set<int> keep(kept.begin(), kept.end());
+  const auto last = static_cast<std::uint64_t>(path.first_keyframe) + path.keyframes.size() - 1;
+  for (const auto& f : future.factors) {
+    if (const auto* prior = dynamic_cast<const graph::LandmarkPriorFactor*>(f.get())) {
+      s.new_known.push_back(prior->keys()[0].index());  // added once per combination
+      continue;
+    }
+    if (Status st = frontier.add_factor(*f, values); !st) return st;
+    // After the IMU factor i -> j, keyframe i has all its factors.
+    if (dynamic_cast<const graph::CombinedImuFactor*>(f.get()) != nullptr) {
+      const Key xi = f->keys()[0];
+      const auto k = static_cast<int>(xi.index()) - path.first_keyframe;
+      if (k >= 1 && xi.index() < last && keep.count(k) == 0) {
+        if (Status st = frontier.eliminate({xi, f->keys()[2]}); !st) return st;
+      }
+    }
+  }
+  s.boundary = frontier.keys();
+  s.information = frontier.information();
+  return s;
+}
+
+Result<CandidateEvaluator> CandidateEvaluator::create(
+    std::vector<std::vector<CandidatePath>> candidates,
+    std::map<std::uint32_t, estimation::RobotOptions> robots, const graph::Values& current,
+    FutureBeliefOptions options, const JointMarginal& joint_marginal) {
+  if (candidates.empty()) return invalid_argument("evaluator: no robots");
+  std::set<std::uint32_t> seen;
+  for (std::size_t r = 0; r < candidates.size(); ++r) {
+    if (candidates[r].empty()) {
+      return invalid_argument("evaluator: robot #" + std::to_string(r) + " has no candidates");
+    }
+    const std::uint32_t id = candidates[r].front().robot;
+    if (!seen.insert(id).second) {
+      return invalid_argument("evaluator: robot " + std::to_string(id) + " appears twice");
+    }
+    if (!robots.count(id)) {
+      return invalid_argument("evaluator: no options for robot " + std::to_string(id));
+    }
+    for (const CandidatePath& c : candidates[r]) {
+      if (c.robot != id || c.first_keyframe != candidates[r].front().first_keyframe ||
+          c.keyframes.size() < 2) {
+        return invalid_argument("evaluator: robot " + std::to_string(id) +
+                                "'s candidates must share its id and current keyframe and have "
+                                ">= 2 keyframes");
+      }
+      const Key x0 = Key::nav_state(id, static_cast<std::uint64_t>(c.first_keyframe));
+      if (!current.contains(x0) ||
+          !current.contains(Key::calibration(id, static_cast<std::uint64_t>(c.first_keyframe)))) {
+        return invalid_argument("evaluator: " + x0.str() + " is not in the current belief");
+      }
+    }
+  }
+  CandidateEvaluator e;
+  e.candidates_ = std::move(candidates);
+  e.robots_ = std::move(robots);
+  e.options_ = std::move(options);
+  // The condensed keys: current states and calibrations, and the mapped
+  // landmarks some candidate sees.
+  std::set<Key> touched;
+  FutureBeliefOptions own = e.options_;
+  own.relative_pose_distance = 0;
+  for (const auto& list : e.candidates_) {
+    for (const CandidatePath& c : list) {
+      for (Key k : future_factors({&c}, e.robots_, current, own).touched_current) touched.insert(k);
+    }
+  }
+  std::vector<Key> keys(touched.begin(), touched.end());
+  for (Key k : keys) e.values_.insert_or_assign(k, current.at(k));
+  auto joint = joint_marginal(keys);
+  if (!joint) return joint.status().with_context("evaluator: current joint marginal");
+  auto prior = CondensedBelief::from_marginal(keys, *joint, e.values_);
+  if (!prior) return prior.status().with_context("evaluator");
+  e.prior_ = std::move(*prior);
+  // Keyframes where a relative pose with another robot's candidate may arise.
+  const double d = e.options_.relative_pose_distance;
+  e.summaries_.resize(e.candidates_.size());
+  for (std::size_t a = 0; a < e.candidates_.size(); ++a) {
+    for (const CandidatePath& c : e.candidates_[a]) {
+      std::vector<int> kept;
+      for (std::size_t k = 1; d > 0 && k + 1 < c.keyframes.size(); ++k) {
+        bool near = false;
+        for (std::size_t b = 0; b < e.candidates_.size() && !near; ++b) {
+          if (b == a) continue;
+          for (const CandidatePath& o : e.candidates_[b]) {
+            const long kb = c.first_keyframe + static_cast<long>(k) - o.first_keyframe;
+            if (kb >= 1 && kb < static_cast<long>(o.keyframes.size()) &&
+                (c.keyframes[k].x.p_WB - o.keyframes[static_cast<std::size_t>(kb)].x.p_WB).norm() <=
+                    d) {
+              near = true;
+              break;
+            }
+          }
+        }
+        if (near) kept.push_back(static_cast<int>(k));
+      }
+      auto s = e.summarise(c, kept);
+      if (!s) return s.status().with_context("evaluator: robot " + std::to_string(c.robot));
+      e.summaries_[a].push_back(std::move(*s));
+    }
+  }
+  return e;
+}
+
+int CandidateEvaluator::largest_boundary() const {
+  long n = 0;
+  for (const auto& list : summaries_) {
+    for (const Summary& s : list) n = std::max(n, static_cast<long>(s.information.rows()));
+  }
+  return static_cast<int>(n);
+}
+
+Result<Eigen::MatrixXd> CandidateEvaluator::final_covariance(
+    const std::vector<std::size_t>& choice) const {
+  if (choice.size() != candidates_.size()) {
+    return invalid_argument("evaluator: a choice needs one candidate per robot (" +
+                            std::to_string(candidates_.size()) + "), got " +
+                            std::to_string(choice.size()));
+  }
+  std::unordered_map<Key, int, graph::KeyHash> offset;
+  int dim = 0;
+  auto place = [&](Key k) {
+    if (offset.emplace(k, dim).second) dim += graph::dim_of(k.kind());
+  };
+  for (Key k : prior_.keys) place(k);
+  std::vector<const CandidatePath*> paths;
+  std::set<std::uint64_t> new_known;
+  for (std::size_t r = 0; r < choice.size(); ++r) {
+    if (choice[r] >= candidates_[r].size()) {
+      return invalid_argument("evaluator: robot #" + std::to_string(r) + " has no candidate " +
+                              std::to_string(choice[r]));
+    }
+    const Summary& s = summaries_[r][choice[r]];
+    for (Key k : s.boundary) place(k);
+    new_known.insert(s.new_known.begin(), s.new_known.end());
+    paths.push_back(&candidates_[r][choice[r]]);
+  }
+  Eigen::MatrixXd H = Eigen::MatrixXd::Zero(dim, dim);
+  const std::vector<int> p = indices_of(prior_.keys, offset);
+  H(p, p) += prior_.information;
+  for (std::size_t r = 0; r < choice.size(); ++r) {
+    const Summary& s = summaries_[r][choice[r]];
+    const std::vector<int> idx = indices_of(s.boundary, offset);
+    H(idx, idx) += s.information;
+  }
+  for (std::uint64_t id : new_known) {
+    const int o = offset.at(Key::landmark(id));
+    const double sigma = options_.landmarks.at(id).prior_sigma;
+    H.block<3, 3>(o, o).diagonal().array() += 1.0 / (sigma * sigma);
+  }
+  const auto relative = future_relative_poses(paths, options_);
+  if (!relative.empty()) {
+    graph::Values nominal;
+    for (const CandidatePath* path : paths) {
+      for (std::size_t k = 1; k < path->keyframes.size(); ++k) {
+        nominal.insert_or_assign(
+            Key::nav_state(path->robot, static_cast<std::uint64_t>(path->first_keyframe) + k),
+            path->keyframes[k].x);
+      }
+    }
+    std::vector<Eigen::MatrixXd> J;
+    for (const auto& f : relative) {
+      (void)f->evaluate_error(nominal, &J);
+      std::vector<int> at;
+      for (std::size_t a = 0; a < J.size(); ++a) {
+        f->noise().whiten(J[a]);
+        const auto it = offset.find(f->keys()[a]);
+        COBSP_CHECK(it != offset.end(), "relative-pose keyframe kept on the boundary");
+        at.push_back(it->second);
+      }
+      for (std::size_t a = 0; a < J.size(); ++a) {
+        for (std::size_t b = 0; b < J.size(); ++b) {
+          H.block(at[a], at[b], J[a].cols(), J[b].cols()).noalias() += J[a].transpose() * J[b];
+        }
+      }
+    }
+  }
+  // Jacobi-scaled Cholesky, as future_covariance.
+  const Eigen::VectorXd sc = H.diagonal().cwiseMax(1e-300).cwiseSqrt().cwiseInverse();
+  const Eigen::LLT<Eigen::MatrixXd> llt(sc.asDiagonal() * H * sc.asDiagonal());
+  if (llt.info() != Eigen::Success) {
+    return invalid_argument("evaluator: the future information matrix is not positive definite");
+  }
+  const std::vector<int> t = indices_of(final_keys(paths), offset);
+  Eigen::MatrixXd E = Eigen::MatrixXd::Zero(dim, static_cast<Eigen::Index>(t.size()));
+  for (std::size_t i = 0; i < t.size(); ++i) E(t[i], static_cast<Eigen::Index>(i)) = sc(t[i]);
+  const Eigen::MatrixXd X = llt.solve(E);
+  Eigen::MatrixXd out(t.size(), t.size());
+  for (std::size_t i = 0; i < t.size(); ++i)
+    out.row(static_cast<Eigen::Index>(i)) = sc(t[i]) * X.row(t[i]);
+  return Eigen::MatrixXd(0.5 * (out + out.transpose()));
+}
+
+}  // namespace cobsp::planning

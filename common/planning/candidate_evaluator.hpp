@@ -1,0 +1,82 @@
+// Evaluating candidate paths: the joint covariance of every robot's final
+// state and calibration when each robot flies one of its candidates.
+//
+// Fast (CandidateEvaluator), exact for the same factors:
+//  1. the current belief is condensed once onto the variables any future
+//     factor touches (every robot's current state and calibration, the
+//     mapped landmarks in view of some candidate): one joint marginal;
+//  2. each candidate's own future factors (IMU, expected observations) are
+//     linearised once and its future states eliminated along the path
+//     (Schur complement, keyframe by keyframe) onto its boundary: the
+//     robot's current variables, the landmarks it observes, its final state
+//     and calibration, and the keyframes where a relative pose with another
+//     robot's candidate may arise;
+//  3. a combination adds the condensed prior, the chosen candidates'
+//     summaries, the priors of known landmarks that enter, and the relative
+//     poses between the chosen candidates, and solves a small dense system.
+// So the current graph is never re-factored, a candidate's factors are
+// linearised once however many combinations use it, and the work per
+// combination is dense algebra on its boundaries.
+//
+// Naive (naive_final_covariance): copy the current graph, add the future
+// factors, linearise and factor the whole graph, recover the marginal. The
+// reference the fast one is tested and benchmarked against.
+#pragma once
+
+#include <map>
+#include <vector>
+
+#include "planning/future_belief.hpp"
+
+namespace cobsp::planning {
+
+// The final keyframe's variables of each path, in order: [x (9), c (6)]
+// per path.
+std::vector<graph::Key> final_keys(const std::vector<const CandidatePath*>& paths);
+
+Result<Eigen::MatrixXd> naive_final_covariance(
+    const graph::FactorGraph& graph, const graph::Values& current,
+    const std::vector<const CandidatePath*>& paths,
+    const std::map<std::uint32_t, estimation::RobotOptions>& robots,
+    const FutureBeliefOptions& options);
+
+class CandidateEvaluator {
+ public:
+  // candidates[i]: robot i's candidates (all with that robot's id and its
+  // current keyframe as first_keyframe). `joint_marginal` gives the joint
+  // covariance of the current belief (e.g. the team estimator's).
+  using JointMarginal = std::function<Result<Eigen::MatrixXd>(const std::vector<graph::Key>&)>;
+  static Result<CandidateEvaluator> create(std::vector<std::vector<CandidatePath>> candidates,
+                                           std::map<std::uint32_t, estimation::RobotOptions> robots,
+                                           const graph::Values& current,
+                                           FutureBeliefOptions options,
+                                           const JointMarginal& joint_marginal);
+
+  std::size_t robot_count() const { return candidates_.size(); }
+  std::size_t candidate_count(std::size_t robot) const { return candidates_[robot].size(); }
+  const CandidatePath& candidate(std::size_t robot, std::size_t i) const {
+    return candidates_[robot][i];
+  }
+  // Joint covariance of the final keys of the chosen candidates (choice[i]
+  // for robot i), as final_keys orders them.
+  Result<Eigen::MatrixXd> final_covariance(const std::vector<std::size_t>& choice) const;
+  // Largest boundary of a candidate (tangent dimension), for the docs.
+  int largest_boundary() const;
+
+ private:
+  struct Summary {
+    std::vector<graph::Key> boundary;
+    Eigen::MatrixXd information;           // on boundary, tangent layouts
+    std::vector<std::uint64_t> new_known;  // known landmarks it brings in
+  };
+  Result<Summary> summarise(const CandidatePath& path, const std::vector<int>& kept) const;
+
+  std::vector<std::vector<CandidatePath>> candidates_;
+  std::map<std::uint32_t, estimation::RobotOptions> robots_;
+  FutureBeliefOptions options_;
+  graph::Values values_;  // current estimate of the condensed keys and known landmarks
+  CondensedBelief prior_;
+  std::vector<std::vector<Summary>> summaries_;
+};
+
+}  // namespace cobsp::planning

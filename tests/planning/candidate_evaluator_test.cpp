@@ -1,0 +1,187 @@
+// The fast candidate evaluator (condensed belief + per-candidate summaries)
+// gives the covariance and the costs the naive one (the whole graph with the
+// future factors, re-factored) gives, for every combination.
+#include "planning/candidate_evaluator.hpp"
+
+#include <gtest/gtest.h>
+
+#include "planning/candidates.hpp"
+#include "team_flight.hpp"
+
+namespace cobsp::planning {
+namespace {
+
+using graph::Key;
+
+struct Problem {
+  test::TeamFlight flight;
+  std::vector<std::vector<CandidatePath>> candidates;
+  FutureBeliefOptions future;
+};
+
+Problem make_problem(double relative_pose_distance) {
+  Problem p{test::make_setup(), {}, {}};
+  const graph::Values current = p.flight.team->estimate();
+  for (const sim::Landmark& l : p.flight.world.landmarks) {
+    const Key k = Key::landmark(l.id);
+    if (current.contains(k)) {
+      p.future.landmarks[l.id] = {current.get<graph::Point3>(k).p_W, 0.0};
+    } else if (l.known_region >= 0) {
+      p.future.landmarks[l.id] = {l.p_W, 0.5};
+    }
+  }
+  p.future.relative_pose_distance = relative_pose_distance;
+  p.future.max_observations_per_keyframe = 12;
+  RoadmapOptions ro;
+  ro.bounds = Eigen::AlignedBox2d(Eigen::Vector2d(-100, -300), Eigen::Vector2d(900, 300));
+  ro.milestones = 200;
+  auto map = *Roadmap::build(ro);
+  CandidateOptions co;
+  co.straight = 3;
+  co.per_via_region = 3;
+  co.straight_spacing = 40;
+  const ViaRegion known{
+      "known", Eigen::AlignedBox2d(Eigen::Vector2d(400, -300), Eigen::Vector2d(600, -150))};
+  const Eigen::AlignedBox2d goal(Eigen::Vector2d(560, -60), Eigen::Vector2d(660, 60));
+  const int k = p.flight.keyframes - 1;
+  for (std::uint32_t r : {1u, 2u}) {
+    const auto x = current.get<geometry::NavState>(Key::nav_state(r, k));
+    const auto c = current.get<geometry::ImuCalibration>(Key::calibration(r, k));
+    const Eigen::Vector2d xy = x.p_WB.head<2>();
+    auto routes = *candidate_routes(map, xy, goal.center(), {known}, co);
+    std::vector<CandidatePath> list;
+    motion::MotionSpec m;
+    m.max_turn_rate = 0.1;
+    for (const auto& route : routes) {
+      list.push_back(*discretise(route, {r, k, xy, std::atan2(x.v_WB.y(), x.v_WB.x())}, m, goal, c,
+                                 Eigen::Vector3d(0, 0, -9.81), co));
+    }
+    p.candidates.push_back(std::move(list));
+  }
+  return p;
+}
+
+// The same joint covariance from the whole graph's information matrix,
+// factored in extended precision (long double, Jacobi-scaled): the reference
+// both evaluators are measured against. H itself is formed in double, so
+// this is what double-precision normal equations can reach at best.
+Eigen::MatrixXd extended_precision_reference(const estimation::TeamEstimator& team,
+                                             const std::vector<const CandidatePath*>& paths,
+                                             const Problem& p) {
+  const graph::Values current = team.estimate();
+  const FutureFactors ff = future_factors(paths, p.flight.robots, current, p.future);
+  graph::FactorGraph full = team.graph();
+  for (const auto& f : ff.factors) full.add(f);
+  graph::Values values = current;
+  for (const auto& [k, v] : ff.nominal) values.insert_or_assign(k, v);
+  const graph::Ordering o = graph::Ordering::of(values);
+  const graph::LinearSystem sys = graph::linearize(full, values, o);
+  using MatrixL = Eigen::Matrix<long double, Eigen::Dynamic, Eigen::Dynamic>;
+  const MatrixL H =
+      Eigen::MatrixXd(Eigen::MatrixXd(sys.H).selfadjointView<Eigen::Upper>()).cast<long double>();
+  const Eigen::Matrix<long double, Eigen::Dynamic, 1> sc = H.diagonal().cwiseSqrt().cwiseInverse();
+  std::vector<int> rows;
+  for (Key k : final_keys(paths)) {
+    for (int i = 0; i < graph::dim_of(k.kind()); ++i) rows.push_back(o.offset(k) + i);
+  }
+  MatrixL E = MatrixL::Zero(H.rows(), static_cast<Eigen::Index>(rows.size()));
+  for (std::size_t i = 0; i < rows.size(); ++i)
+    E(rows[i], static_cast<Eigen::Index>(i)) = sc(rows[i]);
+  const MatrixL X = Eigen::LLT<MatrixL>(sc.asDiagonal() * H * sc.asDiagonal()).solve(E);
+  Eigen::MatrixXd ref(rows.size(), rows.size());
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    for (std::size_t j = 0; j < rows.size(); ++j) {
+      ref(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(j)) =
+          static_cast<double>(sc(rows[i]) * X(rows[i], static_cast<Eigen::Index>(j)));
+    }
+  }
+  return ref;
+}
+
+double position_trace(const Eigen::MatrixXd& P, int robot_slot) {
+  return P.block<3, 3>(15 * robot_slot, 15 * robot_slot).trace();
+}
+
+void expect_fast_equals_naive(double relative_pose_distance) {
+  Problem p = make_problem(relative_pose_distance);
+  const estimation::TeamEstimator& team = *p.flight.team;
+  const graph::Values current = team.estimate();
+  auto evaluator = CandidateEvaluator::create(
+      p.candidates, p.flight.robots, current, p.future,
+      [&](const std::vector<Key>& keys) { return team.joint_marginal(keys); });
+  ASSERT_TRUE(evaluator) << evaluator.status().to_string();
+  ASSERT_EQ(evaluator->candidate_count(0), 6u);
+  double worst_cov = 0, worst_cost = 0;
+  int relative_pairs = 0;
+  auto cost_error = [](const Eigen::MatrixXd& a, const Eigen::MatrixXd& b) {
+    double worst = 0;
+    for (int r = 0; r < 2; ++r) {
+      const double t = position_trace(b, r);
+      worst = std::max(worst, std::abs(position_trace(a, r) - t) / t);
+      const double bt = b.block<3, 3>(15 * r + 12, 15 * r + 12).trace();
+      worst = std::max(worst, std::abs(a.block<3, 3>(15 * r + 12, 15 * r + 12).trace() - bt) / bt);
+    }
+    return worst;
+  };
+  for (std::size_t a = 0; a < evaluator->candidate_count(0); ++a) {
+    for (std::size_t b = 0; b < evaluator->candidate_count(1); ++b) {
+      auto fast = evaluator->final_covariance({a, b});
+      ASSERT_TRUE(fast) << fast.status().to_string();
+      const std::vector<const CandidatePath*> paths = {&evaluator->candidate(0, a),
+                                                       &evaluator->candidate(1, b)};
+      relative_pairs += !future_relative_poses(paths, p.future).empty();
+      auto naive = naive_final_covariance(team.graph(), current, paths, p.flight.robots, p.future);
+      ASSERT_TRUE(naive) << naive.status().to_string();
+      worst_cov = std::max(worst_cov, (*fast - *naive).norm() / naive->norm());
+      worst_cost = std::max(worst_cost, cost_error(*fast, *naive));
+      if (a == b && a % 3 == 0) {  // two against the extended-precision reference
+        const Eigen::MatrixXd ref = extended_precision_reference(team, paths, p);
+        const double e_fast = cost_error(*fast, ref), e_naive = cost_error(*naive, ref);
+        std::printf(
+            "  combination (%zu, %zu): cost error vs extended precision: fast %.2e, naive %.2e\n",
+            a, b, e_fast, e_naive);
+        // Measured: fast 1.5e-8 ... 2.2e-7, naive 3e-9 ... 8e-8. Not the 1e-9
+        // the issue asks: H formed in double has condition ~1e9, and the
+        // fast one also inverts the condensed marginal (docs/planning.md).
+        EXPECT_LT(e_fast, 5e-7);
+        EXPECT_LT(e_naive, 5e-7);
+      }
+    }
+  }
+  if (relative_pose_distance > 0) {
+    EXPECT_GT(relative_pairs, 0);
+  }
+  std::printf(
+      "fast vs naive over 36 combinations (%d with relative poses): covariance %.2e, "
+      "position and bias traces %.2e relative; largest boundary %d\n",
+      relative_pairs, worst_cov, worst_cost, evaluator->largest_boundary());
+  // Both are double-precision normal equations of a problem of condition
+  // ~1e9: they agree to what that allows (docs/planning.md).
+  EXPECT_LT(worst_cost, 2e-6);
+  EXPECT_LT(worst_cov, 2e-6);
+}
+
+TEST(CandidateEvaluator, EqualsNaiveOnEveryCombination) { expect_fast_equals_naive(0.0); }
+
+TEST(CandidateEvaluator, EqualsNaiveWithFutureRelativePoses) { expect_fast_equals_naive(80.0); }
+
+TEST(CandidateEvaluator, BadChoicesAreErrors) {
+  Problem p = make_problem(0.0);
+  const estimation::TeamEstimator& team = *p.flight.team;
+  auto evaluator = CandidateEvaluator::create(
+      p.candidates, p.flight.robots, team.estimate(), p.future,
+      [&](const std::vector<Key>& keys) { return team.joint_marginal(keys); });
+  ASSERT_TRUE(evaluator);
+  EXPECT_FALSE(evaluator->final_covariance({0}));
+  EXPECT_FALSE(evaluator->final_covariance({0, 99}));
+  auto robots = p.flight.robots;
+  robots.erase(2);
+  auto missing = CandidateEvaluator::create(
+      p.candidates, robots, team.estimate(), p.future,
+      [&](const std::vector<Key>& keys) { return team.joint_marginal(keys); });
+  ASSERT_FALSE(missing);
+  EXPECT_NE(missing.status().message().find("no options for robot 2"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace cobsp::planning

@@ -1,0 +1,103 @@
+// Two robots flown through a small world with a coarse known region and
+// batch-solved: a current belief to plan from (planning tests).
+#pragma once
+
+#include <gtest/gtest.h>
+
+#include <map>
+#include <memory>
+
+#include "cobsp_sim/sensors.hpp"
+#include "planning/future_belief.hpp"
+
+namespace cobsp::test {
+
+using graph::Key;
+
+// Two robots flown for `keyframes` keyframes through a small world with a
+// coarse known region, batch-solved; then nominal candidate paths onward.
+struct TeamFlight {
+  sim::World world;
+  std::map<std::uint32_t, estimation::RobotOptions> robots;
+  std::unique_ptr<estimation::TeamEstimator> team;
+  std::map<std::uint32_t, motion::Trajectory> truth;
+  int keyframes = 8;
+};
+
+inline TeamFlight make_setup() {
+  TeamFlight s;
+  sim::WorldSpec spec;
+  spec.area = {-100, -300, 900, 300};
+  spec.regions.push_back({"known", sim::RegionKind::kKnown, {400, -300, 600, -150}, 0.5});
+  s.world = *sim::generate_world(spec, 3);
+  sim::ImuSpec imu;
+  sim::CameraSpec camera;
+  camera.intrinsics_extrinsics.R_BC = sim::CameraSpec::downward();
+  estimation::SmootherOptions smoother;  // batch: marginals at the estimate
+  s.team = std::make_unique<estimation::TeamEstimator>(smoother, s.world.estimator_map(9));
+  for (std::uint32_t r : {1u, 2u}) {
+    motion::MotionSpec m;
+    m.start_xy = Eigen::Vector2d(0, r == 1 ? 0 : -40);
+    m.waypoints = {{800, r == 1 ? 0.0 : -250.0}};
+    s.truth[r] = *motion::fly(m, 40.0, 0.005);
+    estimation::RobotOptions o;
+    o.robot = r;
+    o.imu = imu.noise_model();
+    o.camera = camera.intrinsics_extrinsics;
+    o.calibration_prior_sigmas << 5e-5, 5e-5, 5e-5, 0.1, 0.1, 0.1;
+    s.robots[r] = o;
+  }
+  std::map<std::uint32_t, sim::ImuRun> imu_runs;
+  std::map<std::uint32_t, sim::Rng> cam;
+  for (auto& [r, t] : s.truth) {
+    sim::Rng rng(5, sim::Stream::kImuNoise, r);
+    imu_runs[r] = sim::measure_imu(imu, t, rng);
+    cam.emplace(r, sim::Rng(5, sim::Stream::kCamera, r));
+  }
+  for (int k = 0; k < s.keyframes; ++k) {
+    for (auto& [r, t] : s.truth) {
+      const auto& x = t.samples[static_cast<std::size_t>(k * 200)].x;
+      const auto obs = sim::observe(camera, s.world, x, cam.at(r));
+      if (k == 0) {
+        EXPECT_TRUE(s.team->add_robot(s.robots[r], x, obs));
+      } else {
+        for (int n = (k - 1) * 200; n < k * 200; ++n) {
+          const auto& m = imu_runs[r].samples[static_cast<std::size_t>(n)];
+          EXPECT_TRUE(s.team->feed_imu(r, m.f_B, m.w_B, m.dt));
+        }
+        EXPECT_TRUE(s.team->add_keyframe(r, obs));
+      }
+    }
+  }
+  EXPECT_TRUE(s.team->solve().ok());
+  return s;
+}
+
+// The nominal path of robot r from its current estimate along its truth's
+// motion for `steps` keyframes.
+inline planning::CandidatePath nominal_path(const TeamFlight& s, std::uint32_t r, int steps) {
+  planning::CandidatePath p;
+  p.robot = r;
+  p.first_keyframe = s.keyframes - 1;
+  const auto est = s.team->estimate();
+  const motion::Trajectory& t = s.truth.at(r);
+  planning::NominalKeyframe k0;
+  k0.x =
+      est.get<geometry::NavState>(Key::nav_state(r, static_cast<std::uint64_t>(p.first_keyframe)));
+  p.keyframes.push_back(k0);
+  for (int k = 1; k <= steps; ++k) {
+    planning::NominalKeyframe kf;
+    const int end = (p.first_keyframe + k) * 200;
+    kf.x = t.samples[static_cast<std::size_t>(end)].x;
+    for (int n = end - 200; n < end; ++n) {
+      const auto& s_n = t.samples[static_cast<std::size_t>(n)];
+      Eigen::Matrix<double, 7, 1> sample;
+      sample << s_n.f_B, s_n.w_B, t.dt;
+      kf.imu.push_back(sample);
+    }
+    p.keyframes.push_back(kf);
+  }
+  return p;
+}
+
+}  // namespace cobsp::test
