@@ -1,0 +1,227 @@
+#include "planning/decision.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <limits>
+
+namespace cobsp::planning {
+
+const char* to_string(PlanStatus status) {
+  switch (status) {
+    case PlanStatus::kSolved:
+      return "solved";
+    case PlanStatus::kApproximate:
+      return "approximate";
+    case PlanStatus::kTimeout:
+      return "timeout";
+    case PlanStatus::kInvalidStart:
+      return "invalid start";
+  }
+  return "unknown";
+}
+
+const char* to_string(PlanningMethod method) {
+  switch (method) {
+    case PlanningMethod::kShortestPath:
+      return "Shortest-Path";
+    case PlanningMethod::kBsp:
+      return "BSP";
+    case PlanningMethod::kBspCalib:
+      return "BSP-Calib";
+    case PlanningMethod::kBspMr:
+      return "BSP-MR";
+    case PlanningMethod::kExpendableMr:
+      return "Expendable-MR";
+  }
+  return "unknown";
+}
+
+Result<PlanningMethod> planning_method_from_string(const std::string& name) {
+  for (PlanningMethod m :
+       {PlanningMethod::kShortestPath, PlanningMethod::kBsp, PlanningMethod::kBspCalib,
+        PlanningMethod::kBspMr, PlanningMethod::kExpendableMr}) {
+    if (name == to_string(m)) return m;
+  }
+  return invalid_argument("unknown planning method '" + name +
+                          "' (Shortest-Path, BSP, BSP-Calib, BSP-MR, Expendable-MR)");
+}
+
+Status DecisionOptions::validate() const {
+  if (Status s = objective.validate(); !s) return s;
+  if (!(time_limit >= 0 && std::isfinite(time_limit))) {
+    return invalid_argument("DecisionOptions.time_limit must be >= 0 s");
+  }
+  if (max_exhaustive < 1 || max_sweeps < 1) {
+    return invalid_argument("DecisionOptions: max_exhaustive and max_sweeps must be >= 1");
+  }
+  return Status::ok();
+}
+
+SearchResult search_combinations(const std::vector<std::size_t>& sizes, const CombinationCost& cost,
+                                 const DecisionOptions& options) {
+  SearchResult out;
+  if (Status s = options.validate(); !s) {
+    out.message = s.message();
+    return out;
+  }
+  long total = 1;
+  for (std::size_t n : sizes) {
+    if (n == 0) {
+      out.message = "a robot has no candidates";
+      return out;
+    }
+    total = total > options.max_exhaustive ? total : total * static_cast<long>(n);
+  }
+  const auto start = std::chrono::steady_clock::now();
+  auto out_of_time = [&] {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() >=
+           options.time_limit;
+  };
+  out.cost = std::numeric_limits<double>::infinity();
+  std::string failure;
+  auto try_choice = [&](const std::vector<std::size_t>& c) -> double {
+    auto v = cost(c);
+    ++out.evaluated;
+    if (!v) {
+      if (failure.empty()) failure = v.status().message();
+      return std::numeric_limits<double>::infinity();
+    }
+    if (*v < out.cost) {
+      out.cost = *v;
+      out.choice = c;
+    }
+    return *v;
+  };
+  bool complete = true;
+  if (total <= options.max_exhaustive) {
+    out.exhaustive = true;
+    std::vector<std::size_t> c(sizes.size(), 0);
+    for (long n = 0; n < total; ++n) {
+      if (out_of_time()) {
+        complete = false;
+        break;
+      }
+      (void)try_choice(c);
+      for (std::size_t r = 0; r < c.size(); ++r) {  // odometer
+        if (++c[r] < sizes[r]) break;
+        c[r] = 0;
+      }
+    }
+  } else {
+    out.exhaustive = false;
+    std::vector<std::size_t> c(sizes.size(), 0);
+    double current = try_choice(c);
+    bool changed = true;
+    for (int sweep = 0; sweep < options.max_sweeps && changed && complete; ++sweep) {
+      changed = false;
+      for (std::size_t r = 0; r < c.size() && complete; ++r) {
+        std::size_t best = c[r];
+        for (std::size_t i = 0; i < sizes[r]; ++i) {
+          if (i == best) continue;
+          if (out_of_time()) {
+            complete = false;
+            break;
+          }
+          std::vector<std::size_t> t = c;
+          t[r] = i;
+          const double v = try_choice(t);
+          if (v < current) {
+            current = v;
+            best = i;
+          }
+        }
+        if (best != c[r]) {
+          c[r] = best;
+          changed = true;
+        }
+      }
+    }
+  }
+  if (out.choice.empty()) {
+    out.status = PlanStatus::kTimeout;
+    out.message = failure.empty() ? "time limit reached before any evaluation"
+                                  : "no combination could be evaluated: " + failure;
+  } else {
+    out.status = complete ? PlanStatus::kSolved : PlanStatus::kApproximate;
+    out.message = complete ? "" : "time limit reached: best of the combinations evaluated";
+    if (!failure.empty())
+      out.message += (out.message.empty() ? "" : "; ") + ("some failed: " + failure);
+  }
+  return out;
+}
+
+CandidateOutcome outcome_of(const CandidatePath& path, const Eigen::MatrixXd& P, std::size_t slot,
+                            const Eigen::Vector2d& goal) {
+  const auto o = static_cast<Eigen::Index>(15 * slot);
+  CandidateOutcome out;
+  out.path_length = path.length();
+  out.goal_distance = (path.keyframes.back().x.p_WB.head<2>() - goal).norm();
+  out.heading_change = heading_change(path);
+  out.position_trace = P.block<3, 3>(o, o).trace();
+  out.accel_bias_trace = P.block<3, 3>(o + 12, o + 12).trace();
+  return out;
+}
+
+Result<TeamPlan> plan(const CandidateEvaluator& evaluator, const std::vector<TeamMember>& team,
+                      PlanningMethod method, const DecisionOptions& options) {
+  if (Status s = options.validate(); !s) return s;
+  if (team.size() != evaluator.robot_count()) {
+    return invalid_argument("plan: " + std::to_string(team.size()) + " team members for " +
+                            std::to_string(evaluator.robot_count()) + " robots");
+  }
+  const bool single = method == PlanningMethod::kShortestPath || method == PlanningMethod::kBsp ||
+                      method == PlanningMethod::kBspCalib;
+  if (single && team.size() != 1) {
+    return invalid_argument(std::string("plan: ") + to_string(method) + " plans a single robot");
+  }
+  const auto start = std::chrono::steady_clock::now();
+  std::vector<std::size_t> sizes;
+  for (std::size_t r = 0; r < team.size(); ++r) sizes.push_back(evaluator.candidate_count(r));
+  auto outcomes_of =
+      [&](const std::vector<std::size_t>& c) -> Result<std::vector<CandidateOutcome>> {
+    std::vector<CandidateOutcome> out;
+    if (method == PlanningMethod::kShortestPath) {  // no belief needed
+      out.push_back(
+          outcome_of(evaluator.candidate(0, c[0]), Eigen::MatrixXd::Zero(15, 15), 0, team[0].goal));
+      return out;
+    }
+    auto P = evaluator.final_covariance(c);
+    if (!P) return P.status();
+    for (std::size_t r = 0; r < c.size(); ++r) {
+      out.push_back(outcome_of(evaluator.candidate(r, c[r]), *P, r, team[r].goal));
+    }
+    return out;
+  };
+  auto cost = [&](const std::vector<std::size_t>& c) -> Result<double> {
+    auto o = outcomes_of(c);
+    if (!o) return o.status();
+    switch (method) {
+      case PlanningMethod::kShortestPath:
+        return single_robot_cost(SingleRobotMethod::kShortestPath, (*o)[0], options.objective)
+            .total();
+      case PlanningMethod::kBsp:
+        return single_robot_cost(SingleRobotMethod::kBsp, (*o)[0], options.objective).total();
+      case PlanningMethod::kBspCalib:
+        return single_robot_cost(SingleRobotMethod::kBspCalib, (*o)[0], options.objective).total();
+      case PlanningMethod::kBspMr:
+      case PlanningMethod::kExpendableMr: {
+        std::vector<TeamMemberOutcome> members;
+        for (std::size_t r = 0; r < o->size(); ++r) members.push_back({team[r].strategic, (*o)[r]});
+        return method == PlanningMethod::kBspMr ? bsp_mr_cost(members, options.objective)
+                                                : expendable_mr_cost(members, options.objective);
+      }
+    }
+    return invalid_argument("plan: unknown method");
+  };
+  TeamPlan out;
+  out.search = search_combinations(sizes, cost, options);
+  if (!out.search.choice.empty()) {
+    auto o = outcomes_of(out.search.choice);
+    if (!o) return o.status();
+    out.outcomes = std::move(*o);
+  }
+  out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return out;
+}
+
+}  // namespace cobsp::planning

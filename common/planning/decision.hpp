@@ -1,0 +1,73 @@
+// Choosing one candidate per robot. Two robots (20 x 20 by default) are
+// searched exhaustively; above `max_exhaustive` combinations, coordinate
+// descent: from every robot's first candidate (the direct route), sweep the
+// robots, each taking its best candidate with the others held, until a sweep
+// changes nothing (every step is an exact joint evaluation; the result is a
+// coordinate-wise minimum, not always the global one: tested against
+// exhaustive search on small cases). A planner never hangs: it stops at its
+// time limit with the best combination so far (kApproximate), or kTimeout
+// if none was evaluated.
+#pragma once
+
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "planning/candidate_evaluator.hpp"
+#include "planning/candidates.hpp"
+#include "planning/objectives.hpp"
+
+namespace cobsp::planning {
+
+enum class PlanStatus : std::uint8_t { kSolved, kApproximate, kTimeout, kInvalidStart };
+const char* to_string(PlanStatus status);
+
+// The planning methods of the thesis: single robot (§5.1.3) and teams (§5.2.3).
+enum class PlanningMethod : std::uint8_t { kShortestPath, kBsp, kBspCalib, kBspMr, kExpendableMr };
+const char* to_string(PlanningMethod method);
+Result<PlanningMethod> planning_method_from_string(const std::string& name);
+
+struct DecisionOptions {
+  ObjectiveOptions objective;
+  double time_limit = 30.0;     // s
+  long max_exhaustive = 10000;  // combinations searched exhaustively, at most
+  int max_sweeps = 20;          // coordinate descent
+  Status validate() const;
+};
+
+using CombinationCost = std::function<Result<double>(const std::vector<std::size_t>&)>;
+
+struct SearchResult {
+  PlanStatus status = PlanStatus::kTimeout;
+  std::string message;
+  std::vector<std::size_t> choice;
+  double cost = 0.0;
+  long evaluated = 0;
+  bool exhaustive = true;
+};
+
+// Minimises cost over one index per robot (sizes[i] candidates for robot i).
+SearchResult search_combinations(const std::vector<std::size_t>& sizes, const CombinationCost& cost,
+                                 const DecisionOptions& options);
+
+// A robot's part in the plan.
+struct TeamMember {
+  bool strategic = true;
+  Eigen::Vector2d goal = Eigen::Vector2d::Zero();  // m
+};
+
+struct TeamPlan {
+  SearchResult search;
+  std::vector<CandidateOutcome> outcomes;  // per robot, for the chosen combination
+  double seconds = 0.0;
+};
+
+// The outcome of robot slot r in a combination's joint final covariance.
+CandidateOutcome outcome_of(const CandidatePath& path, const Eigen::MatrixXd& final_covariance,
+                            std::size_t slot, const Eigen::Vector2d& goal);
+
+// Plans with the evaluator's candidates. Single-robot methods need one robot.
+Result<TeamPlan> plan(const CandidateEvaluator& evaluator, const std::vector<TeamMember>& team,
+                      PlanningMethod method, const DecisionOptions& options);
+
+}  // namespace cobsp::planning

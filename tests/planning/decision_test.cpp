@@ -1,0 +1,131 @@
+// The decision layer: exhaustive search and coordinate descent find the
+// same plans on small cases, statuses say what happened, nothing hangs.
+#include "planning/decision.hpp"
+
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "planning/candidates.hpp"
+#include "team_flight.hpp"
+
+namespace cobsp::planning {
+namespace {
+
+DecisionOptions descent() {
+  DecisionOptions o;
+  o.max_exhaustive = 1;  // forces coordinate descent
+  return o;
+}
+
+TEST(Search, CoordinateDescentFindsTheSeparableOptimum) {
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> u(0, 1);
+  std::vector<std::vector<double>> table(3, std::vector<double>(5));
+  for (auto& row : table) {
+    for (double& v : row) v = u(rng);
+  }
+  auto cost = [&](const std::vector<std::size_t>& c) -> Result<double> {
+    return table[0][c[0]] + table[1][c[1]] + table[2][c[2]];
+  };
+  const SearchResult all = search_combinations({5, 5, 5}, cost, {});
+  const SearchResult cd = search_combinations({5, 5, 5}, cost, descent());
+  EXPECT_EQ(all.status, PlanStatus::kSolved);
+  EXPECT_TRUE(all.exhaustive);
+  EXPECT_EQ(all.evaluated, 125);
+  EXPECT_EQ(cd.status, PlanStatus::kSolved);
+  EXPECT_FALSE(cd.exhaustive);
+  EXPECT_EQ(cd.choice, all.choice);
+  EXPECT_DOUBLE_EQ(cd.cost, all.cost);
+  EXPECT_LT(cd.evaluated, 40);
+}
+
+TEST(Search, TimeLimitAndFailuresAreStatuses) {
+  auto cost = [](const std::vector<std::size_t>& c) -> Result<double> {
+    return static_cast<double>(c[0]);
+  };
+  DecisionOptions now;
+  now.time_limit = 0;
+  const SearchResult t = search_combinations({4, 4}, cost, now);
+  EXPECT_EQ(t.status, PlanStatus::kTimeout);
+  EXPECT_EQ(t.evaluated, 0);
+  auto failing = [](const std::vector<std::size_t>&) -> Result<double> {
+    return invalid_argument("boom");
+  };
+  const SearchResult f = search_combinations({2, 2}, failing, {});
+  EXPECT_EQ(f.status, PlanStatus::kTimeout);
+  EXPECT_NE(f.message.find("boom"), std::string::npos);
+  const SearchResult empty = search_combinations({2, 0}, cost, {});
+  EXPECT_NE(empty.message.find("no candidates"), std::string::npos);
+  DecisionOptions bad;
+  bad.time_limit = -1;
+  EXPECT_NE(search_combinations({2}, cost, bad).message.find("time_limit"), std::string::npos);
+  EXPECT_FALSE(planning_method_from_string("BSP-Turbo"));
+  EXPECT_EQ(*planning_method_from_string("Expendable-MR"), PlanningMethod::kExpendableMr);
+}
+
+TEST(Plan, CoordinateDescentMatchesExhaustiveOnATeam) {
+  test::TeamFlight s = test::make_setup();
+  const graph::Values current = s.team->estimate();
+  FutureBeliefOptions future;
+  for (const sim::Landmark& l : s.world.landmarks) {
+    const graph::Key k = graph::Key::landmark(l.id);
+    if (current.contains(k)) {
+      future.landmarks[l.id] = {current.get<graph::Point3>(k).p_W, 0.0};
+    } else if (l.known_region >= 0) {
+      future.landmarks[l.id] = {l.p_W, 0.5};
+    }
+  }
+  future.max_observations_per_keyframe = 12;
+  RoadmapOptions ro;
+  ro.bounds = Eigen::AlignedBox2d(Eigen::Vector2d(-100, -300), Eigen::Vector2d(900, 300));
+  ro.milestones = 200;
+  const Roadmap map = *Roadmap::build(ro);
+  CandidateOptions co;
+  co.straight = 3;
+  co.per_via_region = 3;
+  co.straight_spacing = 40;
+  const ViaRegion known{
+      "known", Eigen::AlignedBox2d(Eigen::Vector2d(400, -300), Eigen::Vector2d(600, -150))};
+  const Eigen::AlignedBox2d goal(Eigen::Vector2d(560, -60), Eigen::Vector2d(660, 60));
+  std::vector<std::vector<CandidatePath>> candidates;
+  for (std::uint32_t r : {1u, 2u}) {
+    const int k = s.keyframes - 1;
+    const auto x = current.get<geometry::NavState>(graph::Key::nav_state(r, k));
+    const auto c = current.get<geometry::ImuCalibration>(graph::Key::calibration(r, k));
+    std::vector<CandidatePath> list;
+    auto routes = candidate_routes(map, x.p_WB.head<2>(), goal.center(), {known}, co);
+    ASSERT_TRUE(routes) << routes.status().to_string();
+    for (const auto& route : *routes) {
+      list.push_back(*discretise(route,
+                                 {r, k, x.p_WB.head<2>(), std::atan2(x.v_WB.y(), x.v_WB.x())},
+                                 motion::MotionSpec{}, goal, c, Eigen::Vector3d(0, 0, -9.81), co));
+    }
+    candidates.push_back(std::move(list));
+  }
+  auto evaluator = CandidateEvaluator::create(
+      candidates, s.robots, current, future,
+      [&](const std::vector<graph::Key>& keys) { return s.team->joint_marginal(keys); });
+  ASSERT_TRUE(evaluator) << evaluator.status().to_string();
+  const std::vector<TeamMember> team = {{true, goal.center()}, {false, goal.center()}};
+  for (PlanningMethod m : {PlanningMethod::kBspMr, PlanningMethod::kExpendableMr}) {
+    auto all = plan(*evaluator, team, m, {});
+    auto cd = plan(*evaluator, team, m, descent());
+    ASSERT_TRUE(all && cd);
+    EXPECT_EQ(all->search.status, PlanStatus::kSolved);
+    EXPECT_EQ(all->search.evaluated, 36);
+    EXPECT_EQ(cd->search.choice, all->search.choice) << to_string(m);
+    EXPECT_LE(cd->search.evaluated, 36);
+    ASSERT_EQ(all->outcomes.size(), 2u);
+    EXPECT_GT(all->outcomes[0].position_trace, 0);
+    std::printf("%s: choice (%zu, %zu), cost %.6f; coordinate descent %ld evaluations\n",
+                to_string(m), all->search.choice[0], all->search.choice[1], all->search.cost,
+                cd->search.evaluated);
+  }
+  auto wrong = plan(*evaluator, team, PlanningMethod::kBspCalib, {});
+  ASSERT_FALSE(wrong);
+  EXPECT_NE(wrong.status().message().find("single robot"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace cobsp::planning
