@@ -1,13 +1,19 @@
 // cobsp-sim SCENARIO.json [--variant NAME | --all-variants] [--runs N | --ci]
-//           [--out DIR]
-// Runs a scenario file's passive Monte Carlo (fixed paths, no planning) and
-// writes CSV, JSON and SVG plots per variant into DIR/<variant>, and the
-// variants side by side into DIR/compare_*.svg; prints the summaries as
-// JSON. --ci uses the file's reduced ci_runs count.
+//           [--plan METHOD]... [--duration S] [--replan S] [--out DIR]
+// Runs a scenario file's Monte Carlo and writes CSV, JSON and SVG plots per
+// variant into DIR/<variant>, and the variants side by side into
+// DIR/compare_*.svg; prints the summaries as JSON. Without --plan the runs
+// are passive (the file's fixed paths); with --plan they are closed loop
+// (sim/cobsp_sim/closed_loop.hpp), one set per method, into
+// DIR/<variant>/<method>, with each run's plans in plans_NNN.json, and a
+// table of the strategic robots' outcomes is printed last. --ci uses the
+// file's reduced ci_runs count.
 #include <cstdio>
 #include <cstdlib>
+#include <fstream>
 #include <string>
 
+#include "cobsp_sim/closed_loop.hpp"
 #include "cobsp_sim/report.hpp"
 
 namespace {
@@ -17,7 +23,8 @@ using namespace cobsp;
 int usage() {
   std::fprintf(stderr,
                "usage: cobsp-sim SCENARIO.json [--variant NAME | --all-variants] [--runs N | --ci] "
-               "[--out DIR]\n");
+               "[--plan METHOD]... [--duration S] [--replan S] [--out DIR]\n"
+               "  METHOD: Shortest-Path, BSP, BSP-Calib (one robot), BSP-MR, Expendable-MR\n");
   return 2;
 }
 
@@ -28,6 +35,8 @@ int main(int argc, char** argv) {
   std::vector<std::string> variants;
   bool all = false, ci = false;
   int runs = 0;
+  std::vector<planning::PlanningMethod> methods;
+  double duration = 0, replan = 0;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--variant" && i + 1 < argc) {
@@ -37,6 +46,19 @@ int main(int argc, char** argv) {
     } else if (a == "--runs" && i + 1 < argc) {
       runs = std::atoi(argv[++i]);
       if (runs < 1) return usage();
+    } else if (a == "--plan" && i + 1 < argc) {
+      auto m = planning::planning_method_from_string(argv[++i]);
+      if (!m) {
+        std::fprintf(stderr, "cobsp-sim: %s\n", m.status().message().c_str());
+        return 2;
+      }
+      methods.push_back(*m);
+    } else if (a == "--duration" && i + 1 < argc) {
+      duration = std::atof(argv[++i]);
+      if (!(duration > 0)) return usage();
+    } else if (a == "--replan" && i + 1 < argc) {
+      replan = std::atof(argv[++i]);
+      if (!(replan > 0)) return usage();
     } else if (a == "--ci") {
       ci = true;
     } else if (a == "--out" && i + 1 < argc) {
@@ -57,8 +79,8 @@ int main(int argc, char** argv) {
   if (variants.empty()) variants.emplace_back("");
   nlohmann::json summaries = nlohmann::json::array();
   std::vector<sim::MonteCarloResult> results;
-  std::vector<std::string> labels;
-  results.reserve(variants.size());
+  std::vector<std::string> labels, table;
+  results.reserve(variants.size() * std::max<std::size_t>(1, methods.size()));
   for (const std::string& v : variants) {
     auto scenario = v.empty() ? base : sim::with_variant(*base, v);
     if (!scenario) {
@@ -70,8 +92,96 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "cobsp-sim: %s: %s\n", path.c_str(), world.status().to_string().c_str());
       return 1;
     }
+    if (duration > 0) scenario->duration = duration;
     const int n = runs > 0 ? runs : (ci ? scenario->ci_runs : scenario->monte_carlo_runs);
     const std::string label = v.empty() ? "base" : v;
+    if (!methods.empty()) {
+      for (planning::PlanningMethod method : methods) {
+        sim::ClosedLoopOptions options;
+        options.method = method;
+        if (replan > 0) options.replan_period = replan;
+        const std::string name = label + "/" + planning::to_string(method);
+        std::vector<sim::RunResult> runs_done;
+        nlohmann::json plans = nlohmann::json::array();
+        const std::string dir = out + "/" + name;
+        for (int i = 0; i < n; ++i) {
+          auto run = sim::run_closed_loop(
+              *scenario, *world, sim::run_seed(*scenario, i), options, [&](int done, int total) {
+                std::fprintf(stderr, "\r%s / %s: run %d of %d, keyframe %d of %d   ",
+                             scenario->name.c_str(), name.c_str(), i + 1, n, done, total);
+              });
+          if (!run) {
+            std::fprintf(stderr, "\ncobsp-sim: %s run %d: %s\n", name.c_str(), i,
+                         run.status().to_string().c_str());
+            return 1;
+          }
+          nlohmann::json run_plans = nlohmann::json::array();
+          for (const sim::PlanRecord& p : run->plans) {
+            nlohmann::json j = {{"keyframe", p.keyframe},
+                                {"t_s", p.t},
+                                {"robots", p.robots},
+                                {"families", p.families},
+                                {"status", planning::to_string(p.status)},
+                                {"message", p.message},
+                                {"cost", p.cost},
+                                {"evaluated", p.evaluated},
+                                {"seconds", p.seconds}};
+            nlohmann::json predicted = nlohmann::json::array();
+            for (const auto& o : p.predicted) {
+              predicted.push_back(
+                  {{"path_length_m", o.path_length},
+                   {"goal_distance_m", o.goal_distance},
+                   {"position_sigma_m", std::sqrt(o.position_trace / 3)},
+                   {"accel_bias_sigma_mg", std::sqrt(o.accel_bias_trace / 3) / sim::kMilliG}});
+            }
+            j["predicted"] = predicted;
+            run_plans.push_back(j);
+          }
+          plans.push_back(run_plans);
+          runs_done.push_back(std::move(run->run));
+        }
+        std::fprintf(stderr, "\n");
+        sim::MonteCarloResult mc = sim::summarize_runs(std::move(runs_done));
+        if (Status s = sim::write_outputs(*scenario, *world, mc, dir); !s) {
+          std::fprintf(stderr, "cobsp-sim: %s\n", s.to_string().c_str());
+          return 1;
+        }
+        std::ofstream(dir + "/plans.json") << plans.dump(1) << "\n";
+        nlohmann::json summary = sim::summarize(*scenario, mc);
+        summary["output"] = dir;
+        summary["method"] = planning::to_string(method);
+        summaries.push_back(summary);
+        // The strategic robots at their goal: path flown, position sigma and error.
+        for (const sim::RobotScenario& r : scenario->robots) {
+          if (r.role != sim::RobotRole::kStrategic) continue;
+          double len = 0, sigma = 0, error = 0;
+          int arrived = 0;
+          for (const sim::RunResult& run : mc.runs) {
+            for (std::size_t pi = 0; pi < run.paths.size(); ++pi) {
+              const sim::RobotPath& path = run.paths[pi];
+              if (path.robot != r.id || path.goal_keyframe < 0) continue;
+              for (const sim::KeyframeRecord& rec : run.records) {
+                if (rec.robot == r.id && rec.keyframe == path.goal_keyframe) {
+                  sigma += std::sqrt(rec.P_position.trace() / 3);
+                  error += (rec.p_est - rec.p_true).norm();
+                }
+              }
+              len += path.length_to_goal;
+              ++arrived;
+            }
+          }
+          char line[256];
+          std::snprintf(line, sizeof line,
+                        "%-34s robot %u  arrived %d/%d  path %7.0f m  sigma %7.2f m  error %7.2f m",
+                        name.c_str(), r.id, arrived, n, arrived ? len / arrived : 0.0,
+                        arrived ? sigma / arrived : 0.0, arrived ? error / arrived : 0.0);
+          table.emplace_back(line);
+        }
+        results.push_back(std::move(mc));
+        labels.push_back(name);
+      }
+      continue;
+    }
     auto mc = sim::run_monte_carlo(*scenario, *world, n, [&](int done, int total) {
       std::fprintf(stderr, "\r%s / %s: keyframe %d of %d (%d runs)   ", scenario->name.c_str(),
                    label.c_str(), done, total, n);
@@ -102,5 +212,9 @@ int main(int argc, char** argv) {
     }
   }
   std::printf("%s\n", summaries.dump(2).c_str());
+  if (!table.empty()) {
+    std::printf("\nclosed loop, strategic robots at their goal (mean over runs that arrived):\n");
+    for (const std::string& line : table) std::printf("  %s\n", line.c_str());
+  }
   return 0;
 }

@@ -219,7 +219,8 @@ Result<CandidateEvaluator> CandidateEvaluator::create(
   for (std::size_t a = 0; a < e.candidates_.size(); ++a) {
     for (const CandidatePath& c : e.candidates_[a]) {
       std::vector<int> kept;
-      for (std::size_t k = 1; d > 0 && k + 1 < c.keyframes.size(); ++k) {
+      const auto horizon = static_cast<std::size_t>(std::max(0, e.options_.relative_pose_keyframes));
+      for (std::size_t k = 1; d > 0 && k + 1 < c.keyframes.size() && k <= horizon; ++k) {
         bool near = false;
         for (std::size_t b = 0; b < e.candidates_.size() && !near; ++b) {
           if (b == a) continue;

@@ -50,6 +50,10 @@ struct FutureBeliefOptions {
   std::map<std::uint64_t, PlanningLandmark> landmarks;
   int image_width = 640, image_height = 480;  // pixels, for visibility
   double relative_pose_distance = 0.0;        // m; 0: no future relative poses
+  // Future relative poses are predicted in the first this many future
+  // keyframes only (each one keeps a keyframe on the fast evaluator's
+  // boundary; robots flying side by side would keep hundreds).
+  int relative_pose_keyframes = 10;
   // Expected observations per future keyframe, at most (0: every landmark in
   // view). Landmarks observed at the previous keyframe are kept first (a
   // tracker's feature budget), the rest taken in id order (ids are spread at

@@ -50,6 +50,15 @@ Result<MonteCarloResult> run_monte_carlo(const Scenario& scenario, const World& 
     if (!run) return run.status().with_context("run " + std::to_string(i));
     mc.runs.push_back(std::move(*run));
   }
+  MonteCarloResult out = summarize_runs(std::move(mc.runs));
+  out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return out;
+}
+
+MonteCarloResult summarize_runs(std::vector<RunResult> runs_in) {
+  MonteCarloResult mc;
+  mc.runs = std::move(runs_in);
+  const int runs = static_cast<int>(mc.runs.size());
   const std::size_t per_run = mc.runs.front().records.size();
   for (std::size_t n = 0; n < per_run; ++n) {
     KeyframeStats s;
@@ -87,7 +96,6 @@ Result<MonteCarloResult> run_monte_carlo(const Scenario& scenario, const World& 
   const double dof = 3.0 * runs;
   mc.nees_band_low = chi_square_quantile(0.025, dof) / runs;
   mc.nees_band_high = chi_square_quantile(0.975, dof) / runs;
-  mc.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return mc;
 }
 

@@ -36,6 +36,9 @@ struct MonteCarloResult {
 // (Wilson-Hilferty; relative error below 1e-3 for k >= 10).
 double chi_square_quantile(double p, double k);
 
+// Statistics across runs (at least one; every run has the same records).
+MonteCarloResult summarize_runs(std::vector<RunResult> runs);
+
 Result<MonteCarloResult> run_monte_carlo(const Scenario& scenario, const World& world, int runs,
                                          const Progress& progress = {});
 

@@ -19,6 +19,67 @@ double nees(const Eigen::Vector3d& e, const Eigen::Matrix3d& P) { return e.dot(P
 
 }  // namespace
 
+estimation::RobotOptions robot_options(const Scenario& scenario, const RobotScenario& r) {
+  estimation::RobotOptions o;
+  o.robot = r.id;
+  o.imu = r.imu.noise_model();
+  o.camera = r.camera.intrinsics_extrinsics;
+  o.pixel_sigma = r.camera.pixel_sigma;
+  o.pixel_loss = scenario.estimator.pixel_loss;
+  o.pixel_loss_threshold = scenario.estimator.pixel_loss_threshold;
+  o.outlier_gate_px = scenario.estimator.outlier_gate_px;
+  o.pose_prior_sigmas = r.pose_prior_sigmas;
+  o.velocity_prior_sigma = r.velocity_prior_sigma;
+  const double sd = std::max(r.imu.gyro_drift_sigma, 1e-12);
+  const double sb = std::max(r.imu.accel_bias_sigma, 1e-12);
+  o.calibration_prior_sigmas << sd, sd, sd, sb, sb, sb;
+  return o;
+}
+
+geometry::NavState prior_mean(const estimation::RobotOptions& o, const geometry::NavState& truth,
+                              std::uint64_t seed) {
+  Rng prior_rng(seed, Stream::kPrior, o.robot);
+  Eigen::Matrix<double, 9, 1> e;
+  for (int n = 0; n < 9; ++n) e(n) = prior_rng.normal();
+  geometry::NavState x0 = truth;
+  x0.R_WB =
+      truth.R_WB * geometry::so3::exp(e.head<3>().cwiseProduct(o.pose_prior_sigmas.head<3>()));
+  x0.p_WB = truth.p_WB + e.segment<3>(3).cwiseProduct(o.pose_prior_sigmas.tail<3>());
+  x0.v_WB = truth.v_WB + o.velocity_prior_sigma * e.tail<3>();
+  return x0;
+}
+
+KeyframeRecord make_record(std::uint32_t robot, int k, double t, const geometry::NavState& truth,
+                           const geometry::ImuCalibration& true_c, const geometry::NavState& x,
+                           const geometry::ImuCalibration& c, const Eigen::MatrixXd& joint,
+                           std::size_t slot, std::size_t slots) {
+  const int o = static_cast<int>(15 * slot);
+  KeyframeRecord rec;
+  rec.robot = robot;
+  rec.keyframe = k;
+  rec.t = t;
+  rec.p_true = truth.p_WB;
+  rec.p_est = x.p_WB;
+  rec.v_true = truth.v_WB;
+  rec.v_est = x.v_WB;
+  rec.rotation_error = geometry::so3::log(truth.R_WB.transpose() * x.R_WB).norm();
+  rec.P_position = joint.block<3, 3>(o, o);
+  rec.drift_true = true_c.gyro_drift;
+  rec.drift_est = c.gyro_drift;
+  rec.bias_true = true_c.accel_bias;
+  rec.bias_est = c.accel_bias;
+  rec.P_drift = joint.block<3, 3>(o + 9, o + 9);
+  rec.P_bias = joint.block<3, 3>(o + 12, o + 12);
+  rec.nees_position = nees(rec.p_est - rec.p_true, rec.P_position);
+  rec.nees_bias = nees(rec.bias_est - rec.bias_true, rec.P_bias);
+  rec.nees_drift = nees(rec.drift_est - rec.drift_true, rec.P_drift);
+  if (slots > 1) {
+    const int other = slot == 0 ? 15 : 0;
+    rec.cross_position = joint.block<3, 3>(o, other).norm();
+  }
+  return rec;
+}
+
 Result<RunResult> run_passive(const Scenario& scenario, const World& world, std::uint64_t seed,
                               const Progress& progress) {
   const auto start = std::chrono::steady_clock::now();
@@ -71,29 +132,8 @@ Result<RunResult> run_passive(const Scenario& scenario, const World& world, std:
       for (const auto& o : obs) observed_known[i] += known_ids.count(o.landmark_id) ? 1 : 0;
       Status s;
       if (k == 0) {
-        estimation::RobotOptions o;
-        o.robot = r.spec->id;
-        o.imu = r.spec->imu.noise_model();
-        o.camera = r.spec->camera.intrinsics_extrinsics;
-        o.pixel_sigma = r.spec->camera.pixel_sigma;
-        o.pixel_loss = scenario.estimator.pixel_loss;
-        o.pixel_loss_threshold = scenario.estimator.pixel_loss_threshold;
-        o.outlier_gate_px = scenario.estimator.outlier_gate_px;
-        o.pose_prior_sigmas = r.spec->pose_prior_sigmas;
-        o.velocity_prior_sigma = r.spec->velocity_prior_sigma;
-        const double sd = std::max(r.spec->imu.gyro_drift_sigma, 1e-12);
-        const double sb = std::max(r.spec->imu.accel_bias_sigma, 1e-12);
-        o.calibration_prior_sigmas << sd, sd, sd, sb, sb, sb;
-        // The prior's mean: the truth perturbed by the prior (drawn).
-        Rng prior_rng(seed, Stream::kPrior, r.spec->id);
-        Eigen::Matrix<double, 9, 1> e;
-        for (int n = 0; n < 9; ++n) e(n) = prior_rng.normal();
-        geometry::NavState x0 = truth;
-        x0.R_WB = truth.R_WB *
-                  geometry::so3::exp(e.head<3>().cwiseProduct(o.pose_prior_sigmas.head<3>()));
-        x0.p_WB = truth.p_WB + e.segment<3>(3).cwiseProduct(o.pose_prior_sigmas.tail<3>());
-        x0.v_WB = truth.v_WB + o.velocity_prior_sigma * e.tail<3>();
-        s = team.add_robot(o, x0, obs);
+        const estimation::RobotOptions o = robot_options(scenario, *r.spec);
+        s = team.add_robot(o, prior_mean(o, truth, seed), obs);
       } else {
         for (std::size_t n = sample - static_cast<std::size_t>(per_keyframe); n < sample; ++n) {
           const ImuSample& m = r.imu.samples[n];
@@ -148,30 +188,8 @@ Result<RunResult> run_passive(const Scenario& scenario, const World& world, std:
           r.imu.truth_per_sample.empty()
               ? r.imu.truth
               : r.imu.truth_per_sample[std::min(sample, r.imu.truth_per_sample.size() - 1)];
-      const int o = static_cast<int>(15 * i);
-      KeyframeRecord rec;
-      rec.robot = r.spec->id;
-      rec.keyframe = k;
-      rec.t = static_cast<double>(sample) * dt;
-      rec.p_true = truth.p_WB;
-      rec.p_est = x.p_WB;
-      rec.v_true = truth.v_WB;
-      rec.v_est = x.v_WB;
-      rec.rotation_error = geometry::so3::log(truth.R_WB.transpose() * x.R_WB).norm();
-      rec.P_position = joint->block<3, 3>(o, o);
-      rec.drift_true = true_c.gyro_drift;
-      rec.drift_est = c.gyro_drift;
-      rec.bias_true = true_c.accel_bias;
-      rec.bias_est = c.accel_bias;
-      rec.P_drift = joint->block<3, 3>(o + 9, o + 9);
-      rec.P_bias = joint->block<3, 3>(o + 12, o + 12);
-      rec.nees_position = nees(rec.p_est - rec.p_true, rec.P_position);
-      rec.nees_bias = nees(rec.bias_est - rec.bias_true, rec.P_bias);
-      rec.nees_drift = nees(rec.drift_est - rec.drift_true, rec.P_drift);
-      if (robots.size() > 1) {
-        const int other = i == 0 ? 15 : 0;
-        rec.cross_position = joint->block<3, 3>(o, other).norm();
-      }
+      KeyframeRecord rec = make_record(r.spec->id, k, static_cast<double>(sample) * dt, truth,
+                                       true_c, x, c, *joint, i, robots.size());
       rec.observations = observed[i];
       rec.known_observations = observed_known[i];
       result.records.push_back(rec);

@@ -52,6 +52,19 @@ using Progress = std::function<void(int, int)>;
 Result<RunResult> run_passive(const Scenario& scenario, const World& world, std::uint64_t seed,
                               const Progress& progress = {});
 
+// Shared by passive and closed-loop runs: a robot's estimator options from
+// the scenario, its prior mean at keyframe 0 (the truth perturbed by the
+// prior, drawn from the seed), and its record at a keyframe (slot: its
+// place in the joint marginal of every robot's [x, c], 15 each).
+estimation::RobotOptions robot_options(const Scenario& scenario, const RobotScenario& robot);
+geometry::NavState prior_mean(const estimation::RobotOptions& options,
+                              const geometry::NavState& truth, std::uint64_t seed);
+KeyframeRecord make_record(std::uint32_t robot, int keyframe, double t,
+                           const geometry::NavState& truth, const geometry::ImuCalibration& true_c,
+                           const geometry::NavState& estimate,
+                           const geometry::ImuCalibration& calibration,
+                           const Eigen::MatrixXd& joint, std::size_t slot, std::size_t slots);
+
 // The run seed of Monte Carlo run i.
 std::uint64_t run_seed(const Scenario& scenario, int run);
 

@@ -36,9 +36,16 @@ imu::ImuNoise ImuSpec::noise_model() const {
 }
 
 ImuRun measure_imu(const ImuSpec& spec, const motion::Trajectory& trajectory, Rng& rng) {
+  geometry::ImuCalibration truth;
+  for (int i = 0; i < 3; ++i) truth.gyro_drift(i) = spec.gyro_drift_sigma * rng.normal();
+  for (int i = 0; i < 3; ++i) truth.accel_bias(i) = spec.accel_bias_sigma * rng.normal();
+  return measure_imu(spec, trajectory, truth, rng);
+}
+
+ImuRun measure_imu(const ImuSpec& spec, const motion::Trajectory& trajectory,
+                   const geometry::ImuCalibration& truth, Rng& rng) {
   ImuRun run;
-  for (int i = 0; i < 3; ++i) run.truth.gyro_drift(i) = spec.gyro_drift_sigma * rng.normal();
-  for (int i = 0; i < 3; ++i) run.truth.accel_bias(i) = spec.accel_bias_sigma * rng.normal();
+  run.truth = truth;
   const double dt = trajectory.dt;
   const double sa = spec.accel_noise_density / std::sqrt(dt);
   const double sg = spec.gyro_noise_density / std::sqrt(dt);

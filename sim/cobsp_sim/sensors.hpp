@@ -45,6 +45,10 @@ struct ImuRun {
   std::vector<ImuSample> samples;
 };
 ImuRun measure_imu(const ImuSpec& spec, const motion::Trajectory& trajectory, Rng& rng);
+// The same with a given true calibration at the trajectory's start (a flight
+// measured in segments, as the closed loop re-plans it).
+ImuRun measure_imu(const ImuSpec& spec, const motion::Trajectory& trajectory,
+                   const geometry::ImuCalibration& truth, Rng& rng);
 
 struct CameraSpec {
   graph::PinholeCamera intrinsics_extrinsics;  // fx, fy, cx, cy, R_BC, p_BC

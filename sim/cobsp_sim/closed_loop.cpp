@@ -1,0 +1,342 @@
+#include "cobsp_sim/closed_loop.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <set>
+
+namespace cobsp::sim {
+
+using graph::Key;
+
+Status ClosedLoopOptions::validate() const {
+  if (!(replan_period > 0 && std::isfinite(replan_period))) {
+    return invalid_argument("closed loop: replan_period must be > 0 s");
+  }
+  if (!(expendable_stop_sigma >= 0)) {
+    return invalid_argument("closed loop: expendable_stop_sigma must be >= 0 m");
+  }
+  if (roadmap_milestones < 2 || max_observations_per_keyframe < 0) {
+    return invalid_argument(
+        "closed loop: roadmap_milestones must be >= 2, max_observations_per_keyframe >= 0");
+  }
+  if (Status s = candidates.validate(); !s) return s;
+  return decision.validate();
+}
+
+namespace {
+
+Eigen::AlignedBox2d box(const Rect& r) {
+  return Eigen::AlignedBox2d(Eigen::Vector2d(r.x_min, r.y_min), Eigen::Vector2d(r.x_max, r.y_max));
+}
+
+double heading_of(const geometry::NavState& x) { return std::atan2(x.R_WB(1, 0), x.R_WB(0, 0)); }
+
+}  // namespace
+
+Result<ClosedLoopResult> run_closed_loop(const Scenario& scenario, const World& world,
+                                         std::uint64_t seed, const ClosedLoopOptions& options,
+                                         const Progress& progress) {
+  if (Status s = options.validate(); !s) return s;
+  const auto start_time = std::chrono::steady_clock::now();
+  const double dt = 1.0 / scenario.imu.rate_hz;
+  const int per_keyframe = scenario.imu_per_keyframe();
+  const int keyframes = scenario.keyframes();
+  const double keyframe_period = per_keyframe * dt;
+  const int replan_every =
+      std::max(1, static_cast<int>(std::lround(options.replan_period / keyframe_period)));
+  planning::CandidateOptions candidate_options = options.candidates;
+  candidate_options.keyframe_period = keyframe_period;
+  candidate_options.imu_period = dt;
+  const Eigen::Vector3d gravity = scenario.imu.noise_model().gravity_W;
+
+  // The roadmap over the world, with its obstacles; known regions as via regions.
+  planning::RoadmapOptions ro;
+  ro.bounds = box(world.spec.area);
+  ro.milestones = options.roadmap_milestones;
+  std::vector<planning::ViaRegion> via;
+  for (const Region& r : world.spec.regions) {
+    if (r.kind == RegionKind::kObstacle) ro.obstacles.push_back(box(r.area));
+    if (r.kind == RegionKind::kKnown) via.push_back({r.name, box(r.area)});
+  }
+  auto roadmap = planning::Roadmap::build(ro);
+  if (!roadmap) return roadmap.status().with_context("closed loop");
+
+  struct RobotRun {
+    const RobotScenario* spec;
+    const Region* goal;
+    std::vector<Eigen::Vector2d> route;
+    std::string family = "scenario";
+    motion::Trajectory truth;  // samples[k] at t = k dt, extended as planned
+    std::vector<ImuSample> imu;
+    geometry::ImuCalibration calibration;
+    Rng imu_rng, camera_rng;
+    bool planned = true;  // still planned (not arrived, not stopped)
+  };
+  const Region* team_goal = nullptr;
+  for (const RobotScenario& r : scenario.robots) {
+    if (r.role == RobotRole::kStrategic && !r.goal.empty()) {
+      team_goal = world.spec.region(r.goal);
+      break;
+    }
+  }
+  if (team_goal == nullptr) return invalid_argument("closed loop: no strategic robot has a goal");
+  std::vector<RobotRun> robots;
+  for (const RobotScenario& r : scenario.robots) {
+    RobotRun run{&r,
+                 r.goal.empty() ? team_goal : world.spec.region(r.goal),
+                 r.motion.waypoints,
+                 "scenario",
+                 {},
+                 {},
+                 {},
+                 Rng(seed, Stream::kImuNoise, r.id),
+                 Rng(seed, Stream::kCamera, r.id)};
+    for (int i = 0; i < 3; ++i)
+      run.calibration.gyro_drift(i) = r.imu.gyro_drift_sigma * run.imu_rng.normal();
+    for (int i = 0; i < 3; ++i)
+      run.calibration.accel_bias(i) = r.imu.accel_bias_sigma * run.imu_rng.normal();
+    run.truth.dt = dt;
+    run.truth.gravity_W = gravity;
+    robots.push_back(std::move(run));
+  }
+  // Flies robot r from sample `from` along its route for `seconds`,
+  // replacing what followed; measures the new segment.
+  auto extend = [&](RobotRun& r, std::size_t from, double seconds) -> Status {
+    motion::MotionSpec m = r.spec->motion;
+    if (from > 0 || !r.truth.samples.empty()) {
+      const geometry::NavState& x = r.truth.samples[from].x;
+      m.start_xy = x.p_WB.head<2>();
+      m.start_heading = heading_of(x);
+    }
+    m.waypoints = r.route;
+    auto seg = motion::fly(m, seconds, dt, gravity);
+    if (!seg) return seg.status();
+    const ImuRun imu = measure_imu(r.spec->imu, *seg, r.calibration, r.imu_rng);
+    r.truth.samples.resize(from);
+    r.imu.resize(from);
+    for (std::size_t n = 0; n < seg->samples.size(); ++n) {
+      motion::TruthSample s = seg->samples[n];
+      s.t = static_cast<double>(from + n) * dt;
+      r.truth.samples.push_back(s);
+    }
+    r.imu.insert(r.imu.end(), imu.samples.begin(), imu.samples.end());
+    return Status::ok();
+  };
+  const double segment = (replan_every + 2) * keyframe_period;
+  for (RobotRun& r : robots) {
+    if (Status s = extend(r, 0, segment); !s)
+      return s.with_context("robot " + std::to_string(r.spec->id));
+  }
+
+  std::set<std::uint64_t> known_ids;
+  for (const Landmark& l : world.landmarks) {
+    if (l.known_region >= 0) known_ids.insert(l.id);
+  }
+  estimation::SmootherOptions smoother;
+  smoother.incremental = scenario.estimator.incremental;
+  smoother.incremental_options = scenario.estimator.incremental_options;
+  estimation::TeamEstimator team(smoother, world.estimator_map(seed));
+  std::map<std::uint32_t, estimation::RobotOptions> robot_opts;
+  for (const RobotRun& r : robots) robot_opts[r.spec->id] = robot_options(scenario, *r.spec);
+  Rng mutual_rng(seed, Stream::kRelativePose);
+  ClosedLoopResult out;
+  out.run.seed = seed;
+  for (const RobotRun& r : robots) {
+    RobotPath path;
+    path.robot = r.spec->id;
+    out.run.paths.push_back(path);
+  }
+
+  for (int k = 0; k < keyframes; ++k) {
+    const std::size_t sample = static_cast<std::size_t>(k) * static_cast<std::size_t>(per_keyframe);
+    for (RobotRun& r : robots) {
+      if (r.truth.samples.size() <= sample + static_cast<std::size_t>(per_keyframe)) {
+        if (Status s = extend(r, sample, segment); !s) return s;
+      }
+    }
+    std::vector<int> observed(robots.size()), observed_known(robots.size());
+    for (std::size_t i = 0; i < robots.size(); ++i) {
+      RobotRun& r = robots[i];
+      const geometry::NavState& truth = r.truth.samples[sample].x;
+      const auto obs = observe(r.spec->camera, world, truth, r.camera_rng);
+      observed[i] = static_cast<int>(obs.size());
+      for (const auto& o : obs) observed_known[i] += known_ids.count(o.landmark_id) ? 1 : 0;
+      Status s;
+      if (k == 0) {
+        const estimation::RobotOptions& o = robot_opts.at(r.spec->id);
+        s = team.add_robot(o, prior_mean(o, truth, seed), obs);
+      } else {
+        for (std::size_t n = sample - static_cast<std::size_t>(per_keyframe); n < sample && s;
+             ++n) {
+          s = team.feed_imu(r.spec->id, r.imu[n].f_B, r.imu[n].w_B, r.imu[n].dt);
+        }
+        if (s) s = team.add_keyframe(r.spec->id, obs);
+      }
+      if (!s)
+        return s.with_context("robot " + std::to_string(r.spec->id) + ", keyframe " +
+                              std::to_string(k));
+    }
+    if (scenario.mutual.max_distance > 0) {
+      for (std::size_t a = 0; a < robots.size(); ++a) {
+        for (std::size_t b = a + 1; b < robots.size(); ++b) {
+          const auto& xa = robots[a].truth.samples[sample].x;
+          const auto& xb = robots[b].truth.samples[sample].x;
+          if ((xa.p_WB - xb.p_WB).norm() > scenario.mutual.max_distance) continue;
+          const RelativePose m = measure_relative_pose(scenario.mutual, xa, xb, mutual_rng);
+          if (Status s = team.add_relative_pose(robots[a].spec->id, robots[b].spec->id, m.p_AB,
+                                                m.R_AB, scenario.mutual.sigmas);
+              !s) {
+            return s.with_context("mutual observation at keyframe " + std::to_string(k));
+          }
+        }
+      }
+    }
+    if (!smoother.incremental) {
+      const graph::SolveSummary solved = team.solve();
+      if (!solved.ok())
+        return invalid_argument("keyframe " + std::to_string(k) +
+                                ": solve failed: " + solved.message);
+      (void)team.refine();
+    }
+    std::vector<Key> keys;
+    for (const RobotRun& r : robots) {
+      keys.push_back(Key::nav_state(r.spec->id, static_cast<std::uint64_t>(k)));
+      keys.push_back(Key::calibration(r.spec->id, static_cast<std::uint64_t>(k)));
+    }
+    auto joint = team.joint_marginal(keys);
+    if (!joint) return joint.status().with_context("marginal at keyframe " + std::to_string(k));
+    const graph::Values estimate = team.estimate();
+    bool strategic_settled = true;
+    for (std::size_t i = 0; i < robots.size(); ++i) {
+      RobotRun& r = robots[i];
+      const geometry::NavState& truth = r.truth.samples[sample].x;
+      const auto& x = estimate.get<geometry::NavState>(keys[2 * i]);
+      const auto& c = estimate.get<geometry::ImuCalibration>(keys[2 * i + 1]);
+      KeyframeRecord rec = make_record(r.spec->id, k, static_cast<double>(sample) * dt, truth,
+                                       r.calibration, x, c, *joint, i, robots.size());
+      rec.observations = observed[i];
+      rec.known_observations = observed_known[i];
+      out.run.records.push_back(rec);
+      RobotPath& path = out.run.paths[i];
+      path.truth.push_back(rec.p_true);
+      path.estimate.push_back(rec.p_est);
+      if (path.truth.size() > 1)
+        path.length += (path.truth.back() - path.truth[path.truth.size() - 2]).norm();
+      if (r.spec->role == RobotRole::kStrategic) {
+        if (path.goal_keyframe < 0 && r.goal != nullptr &&
+            r.goal->area.contains(x.p_WB.x(), x.p_WB.y())) {
+          path.goal_keyframe = k;  // it believes it has arrived
+          path.length_to_goal = path.length;
+          r.planned = false;
+        }
+        if (!(std::sqrt(rec.P_position.trace() / 3) < options.expendable_stop_sigma))
+          strategic_settled = false;
+      }
+    }
+    if (options.expendable_stop_sigma > 0 && strategic_settled) {
+      for (RobotRun& r : robots) {
+        if (r.spec->role == RobotRole::kExpendable) r.planned = false;
+      }
+    }
+    // Plan.
+    bool any_strategic_planned = false;
+    for (const RobotRun& r : robots)
+      any_strategic_planned |= r.planned && r.spec->role == RobotRole::kStrategic;
+    if (k % replan_every == 0 && any_strategic_planned && k + 1 < keyframes) {
+      const auto plan_start = std::chrono::steady_clock::now();
+      planning::FutureBeliefOptions future;
+      future.max_observations_per_keyframe = options.max_observations_per_keyframe;
+      future.relative_pose_distance = scenario.mutual.max_distance;
+      future.relative_pose_sigmas = scenario.mutual.sigmas;
+      future.image_width = scenario.camera.width;
+      future.image_height = scenario.camera.height;
+      for (const Landmark& l : world.landmarks) {
+        const Key key = Key::landmark(l.id);
+        if (estimate.contains(key)) {
+          future.landmarks[l.id] = {estimate.get<graph::Point3>(key).p_W, 0.0};
+        } else if (l.known_region >= 0) {
+          future.landmarks[l.id] = {
+              l.p_W, world.spec.regions[static_cast<std::size_t>(l.known_region)].prior_sigma};
+        }
+      }
+      std::vector<std::vector<planning::CandidatePath>> candidates;
+      std::vector<std::vector<planning::CandidateRoute>> routes;
+      std::vector<planning::TeamMember> members;
+      std::vector<std::size_t> slots;
+      PlanRecord record;
+      record.keyframe = k;
+      record.t = static_cast<double>(sample) * dt;
+      for (std::size_t i = 0; i < robots.size(); ++i) {
+        RobotRun& r = robots[i];
+        if (!r.planned) continue;
+        const auto& x = estimate.get<geometry::NavState>(keys[2 * i]);
+        const auto& c = estimate.get<geometry::ImuCalibration>(keys[2 * i + 1]);
+        const Eigen::Vector2d xy = x.p_WB.head<2>();
+        const Eigen::Vector2d goal = r.goal->area.center();
+        auto rs = planning::candidate_routes(*roadmap, xy, goal, via, candidate_options);
+        if (!rs) {
+          record.status = planning::PlanStatus::kInvalidStart;
+          record.message = "robot " + std::to_string(r.spec->id) + ": " + rs.status().message();
+          break;
+        }
+        std::vector<planning::CandidatePath> list;
+        for (const auto& route : *rs) {
+          auto p = planning::discretise(route, {r.spec->id, k, xy, heading_of(x)}, r.spec->motion,
+                                        box(r.goal->area), c, gravity, candidate_options);
+          if (!p) return p.status();
+          list.push_back(std::move(*p));
+        }
+        candidates.push_back(std::move(list));
+        routes.push_back(std::move(*rs));
+        members.push_back({r.spec->role == RobotRole::kStrategic, goal});
+        slots.push_back(i);
+        record.robots.push_back(r.spec->id);
+      }
+      if (record.status != planning::PlanStatus::kInvalidStart) {
+        const bool single = options.method == planning::PlanningMethod::kShortestPath ||
+                            options.method == planning::PlanningMethod::kBsp ||
+                            options.method == planning::PlanningMethod::kBspCalib;
+        if (single && candidates.size() != 1) {
+          return invalid_argument(std::string("closed loop: ") +
+                                  planning::to_string(options.method) +
+                                  " plans one robot; the scenario has " +
+                                  std::to_string(candidates.size()) + " to plan");
+        }
+        auto evaluator = planning::CandidateEvaluator::create(
+            candidates, robot_opts, estimate, future,
+            [&](const std::vector<Key>& ks) { return team.joint_marginal(ks); });
+        if (!evaluator)
+          return evaluator.status().with_context("plan at keyframe " + std::to_string(k));
+        auto plan = planning::plan(*evaluator, members, options.method, options.decision);
+        if (!plan) return plan.status().with_context("plan at keyframe " + std::to_string(k));
+        record.status = plan->search.status;
+        record.message = plan->search.message;
+        record.cost = plan->search.cost;
+        record.evaluated = plan->search.evaluated;
+        record.predicted = plan->outcomes;
+        for (std::size_t j = 0; j < plan->search.choice.size(); ++j) {
+          RobotRun& r = robots[slots[j]];
+          const planning::CandidateRoute& chosen = routes[j][plan->search.choice[j]];
+          record.families.push_back(chosen.family);
+          // Steering by the estimate: the true flight is the plan shifted
+          // by the current estimation error.
+          const auto& x = estimate.get<geometry::NavState>(keys[2 * slots[j]]);
+          const Eigen::Vector2d shift = (r.truth.samples[sample].x.p_WB - x.p_WB).head<2>();
+          r.route.clear();
+          for (const auto& w : chosen.waypoints) r.route.push_back(w + shift);
+          r.family = chosen.family;
+          if (Status s = extend(r, sample, segment); !s) return s;
+        }
+      }
+      record.seconds =
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - plan_start).count();
+      out.plans.push_back(record);
+    }
+    if (progress) progress(k + 1, keyframes);
+  }
+  out.run.seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start_time).count();
+  return out;
+}
+
+}  // namespace cobsp::sim
