@@ -40,3 +40,9 @@ target_link_libraries(cobsp_estimation_bench PRIVATE cobsp_io benchmark::benchma
 target_compile_definitions(cobsp_estimation_bench PRIVATE
   COBSP_REFERENCE_DIR="${PROJECT_SOURCE_DIR}/../shared/reference/gtsam")
 cobsp_configure_target(cobsp_estimation_bench)
+
+add_executable(cobsp_planning_bench planning_bench.cpp)
+target_link_libraries(cobsp_planning_bench PRIVATE cobsp_sim benchmark::benchmark)
+target_compile_definitions(cobsp_planning_bench PRIVATE
+  COBSP_SCENARIO_DIR="${PROJECT_SOURCE_DIR}/sim/scenarios")
+cobsp_configure_target(cobsp_planning_bench)

@@ -129,32 +129,50 @@ std::vector<int> indices_of(const std::vector<Key>& keys,
 }  // namespace
 
 Result<CandidateEvaluator::Summary> CandidateEvaluator::summarise(
-    const CandidatePath& path, const std::vector<int>& kept) const {
-  FutureBeliefOptions own = options_;
-  own.relative_pose_distance = 0;  // pair-specific: added per combination
-  const FutureFactors future = future_factors({&path}, robots_, values_, own);
+    const CandidatePath& path, const FutureFactors& future, const std::vector<int>& kept) const {
   graph::Values values = values_;
   for (const auto& [k, v] : future.nominal) values.insert_or_assign(k, v);
   Summary s;
-  Frontier frontier;
-  frontier.add(Key::nav_state(path.robot, static_cast<std::uint64_t>(path.first_keyframe)));
-  frontier.add(Key::calibration(path.robot, static_cast<std::uint64_t>(path.first_keyframe)));
-  const std::set<int> keep(kept.begin(), kept.end());
-  const auto last = static_cast<std::uint64_t>(path.first_keyframe) + path.keyframes.size() - 1;
+  // Factors by the newest future keyframe they touch (IMU i -> j and the
+  // projections at j both go with j).
+  const std::size_t K = path.keyframes.size() - 1;
+  std::vector<std::vector<const graph::Factor*>> at(K + 1);
   for (const auto& f : future.factors) {
     if (const auto* prior = dynamic_cast<const graph::LandmarkPriorFactor*>(f.get())) {
       s.new_known.push_back(prior->keys()[0].index());  // added once per combination
       continue;
     }
-    if (Status st = frontier.add_factor(*f, values); !st) return st;
-    // After the IMU factor i -> j, keyframe i has all its factors.
-    if (dynamic_cast<const graph::CombinedImuFactor*>(f.get()) != nullptr) {
-      const Key xi = f->keys()[0];
-      const auto k = static_cast<int>(xi.index()) - path.first_keyframe;
-      if (k >= 1 && xi.index() < last && keep.count(k) == 0) {
-        if (Status st = frontier.eliminate({xi, f->keys()[2]}); !st) return st;
-      }
+    const auto j = static_cast<std::size_t>(
+                       f->keys()[0].kind() == graph::VariableKind::kNavState &&
+                               dynamic_cast<const graph::CombinedImuFactor*>(f.get()) != nullptr
+                           ? f->keys()[1].index()
+                           : f->keys()[0].index()) -
+                   static_cast<std::size_t>(path.first_keyframe);
+    COBSP_CHECK(j >= 1 && j <= K, "a future factor belongs to a future keyframe");
+    at[j].push_back(f.get());
+  }
+  // Eliminated from the end backwards: keyframe k has all its factors once
+  // those of k and k + 1 are in. The frontier then stays small along the
+  // stretches without observations (only the final state, the newest chain
+  // state and the landmarks seen later), where forward elimination would
+  // carry every landmark seen near the start.
+  Frontier frontier;
+  frontier.add(Key::nav_state(
+      path.robot, static_cast<std::uint64_t>(path.first_keyframe + static_cast<int>(K))));
+  frontier.add(Key::calibration(
+      path.robot, static_cast<std::uint64_t>(path.first_keyframe + static_cast<int>(K))));
+  const std::set<int> keep(kept.begin(), kept.end());
+  for (std::size_t k = K; k >= 1; --k) {
+    for (const graph::Factor* f : at[k]) {
+      if (Status st = frontier.add_factor(*f, values); !st) return st;
     }
+    if (k == K) continue;
+    const auto index = static_cast<std::uint64_t>(path.first_keyframe) + k;
+    // A kept keyframe keeps its state only (relative poses do not touch
+    // the calibration).
+    std::vector<Key> gone = {Key::calibration(path.robot, index)};
+    if (keep.count(static_cast<int>(k)) == 0) gone.push_back(Key::nav_state(path.robot, index));
+    if (Status st = frontier.eliminate(gone); !st) return st;
   }
   s.boundary = frontier.keys();
   s.information = frontier.information();
@@ -200,26 +218,37 @@ Result<CandidateEvaluator> CandidateEvaluator::create(
   // landmarks some candidate sees.
   std::set<Key> touched;
   FutureBeliefOptions own = e.options_;
-  own.relative_pose_distance = 0;
-  for (const auto& list : e.candidates_) {
-    for (const CandidatePath& c : list) {
-      for (Key k : future_factors({&c}, e.robots_, current, own).touched_current) touched.insert(k);
+  own.relative_pose_distance = 0;  // pair-specific: added per combination
+  std::vector<std::vector<FutureFactors>> futures(e.candidates_.size());
+  for (std::size_t r = 0; r < e.candidates_.size(); ++r) {
+    for (const CandidatePath& c : e.candidates_[r]) {
+      futures[r].push_back(future_factors({&c}, e.robots_, current, own));
+      for (Key k : futures[r].back().touched_current) touched.insert(k);
     }
   }
-  std::vector<Key> keys(touched.begin(), touched.end());
-  for (Key k : keys) e.values_.insert_or_assign(k, current.at(k));
-  auto joint = joint_marginal(keys);
+  e.prior_keys_.assign(touched.begin(), touched.end());
+  int dim = 0;
+  for (Key k : e.prior_keys_) {
+    e.values_.insert_or_assign(k, current.at(k));
+    e.prior_offset_[k] = dim;
+    dim += graph::dim_of(k.kind());
+  }
+  auto joint = joint_marginal(e.prior_keys_);
   if (!joint) return joint.status().with_context("evaluator: current joint marginal");
-  auto prior = CondensedBelief::from_marginal(keys, *joint, e.values_);
-  if (!prior) return prior.status().with_context("evaluator");
-  e.prior_ = std::move(*prior);
+  if (joint->rows() != dim || joint->cols() != dim || !joint->allFinite()) {
+    return invalid_argument("evaluator: the current joint marginal is not a finite " +
+                            std::to_string(dim) + "x" + std::to_string(dim) + " matrix");
+  }
+  e.prior_covariance_ = std::move(*joint);
   // Keyframes where a relative pose with another robot's candidate may arise.
   const double d = e.options_.relative_pose_distance;
   e.summaries_.resize(e.candidates_.size());
   for (std::size_t a = 0; a < e.candidates_.size(); ++a) {
-    for (const CandidatePath& c : e.candidates_[a]) {
+    for (std::size_t ci = 0; ci < e.candidates_[a].size(); ++ci) {
+      const CandidatePath& c = e.candidates_[a][ci];
       std::vector<int> kept;
-      const auto horizon = static_cast<std::size_t>(std::max(0, e.options_.relative_pose_keyframes));
+      const auto horizon =
+          static_cast<std::size_t>(std::max(0, e.options_.relative_pose_keyframes));
       for (std::size_t k = 1; d > 0 && k + 1 < c.keyframes.size() && k <= horizon; ++k) {
         bool near = false;
         for (std::size_t b = 0; b < e.candidates_.size() && !near; ++b) {
@@ -236,7 +265,7 @@ Result<CandidateEvaluator> CandidateEvaluator::create(
         }
         if (near) kept.push_back(static_cast<int>(k));
       }
-      auto s = e.summarise(c, kept);
+      auto s = e.summarise(c, futures[a][ci], kept);
       if (!s) return s.status().with_context("evaluator: robot " + std::to_string(c.robot));
       e.summaries_[a].push_back(std::move(*s));
     }
@@ -264,7 +293,6 @@ Result<Eigen::MatrixXd> CandidateEvaluator::final_covariance(
   auto place = [&](Key k) {
     if (offset.emplace(k, dim).second) dim += graph::dim_of(k.kind());
   };
-  for (Key k : prior_.keys) place(k);
   std::vector<const CandidatePath*> paths;
   std::set<std::uint64_t> new_known;
   for (std::size_t r = 0; r < choice.size(); ++r) {
@@ -277,9 +305,20 @@ Result<Eigen::MatrixXd> CandidateEvaluator::final_covariance(
     new_known.insert(s.new_known.begin(), s.new_known.end());
     paths.push_back(&candidates_[r][choice[r]]);
   }
+  // The current belief on this combination's current keys: every robot's
+  // state and calibration (correlated through the past) and the mapped
+  // landmarks its candidates see.
+  std::vector<Key> current_keys;
+  for (Key k : prior_keys_) {
+    if (k.kind() != graph::VariableKind::kLandmark) place(k);
+    if (offset.count(k)) current_keys.push_back(k);
+  }
+  const std::vector<int> from = indices_of(current_keys, prior_offset_);
+  auto prior = CondensedBelief::from_marginal(current_keys, prior_covariance_(from, from), values_);
+  if (!prior) return prior.status().with_context("evaluator");
   Eigen::MatrixXd H = Eigen::MatrixXd::Zero(dim, dim);
-  const std::vector<int> p = indices_of(prior_.keys, offset);
-  H(p, p) += prior_.information;
+  const std::vector<int> p = indices_of(current_keys, offset);
+  H(p, p) += prior->information;
   for (std::size_t r = 0; r < choice.size(); ++r) {
     const Summary& s = summaries_[r][choice[r]];
     const std::vector<int> idx = indices_of(s.boundary, offset);

@@ -11,7 +11,8 @@
 //     robot's current variables, the landmarks it observes, its final state
 //     and calibration, and the keyframes where a relative pose with another
 //     robot's candidate may arise;
-//  3. a combination adds the condensed prior, the chosen candidates'
+//  3. a combination condenses that marginal further onto the keys its
+//     candidates touch (a sub-block of the covariance), adds the chosen candidates'
 //     summaries, the priors of known landmarks that enter, and the relative
 //     poses between the chosen candidates, and solves a small dense system.
 // So the current graph is never re-factored, a candidate's factors are
@@ -24,6 +25,7 @@
 #pragma once
 
 #include <map>
+#include <unordered_map>
 #include <vector>
 
 #include "planning/future_belief.hpp"
@@ -69,13 +71,19 @@ class CandidateEvaluator {
     Eigen::MatrixXd information;           // on boundary, tangent layouts
     std::vector<std::uint64_t> new_known;  // known landmarks it brings in
   };
-  Result<Summary> summarise(const CandidatePath& path, const std::vector<int>& kept) const;
+  Result<Summary> summarise(const CandidatePath& path, const FutureFactors& future,
+                            const std::vector<int>& kept) const;
 
   std::vector<std::vector<CandidatePath>> candidates_;
   std::map<std::uint32_t, estimation::RobotOptions> robots_;
   FutureBeliefOptions options_;
   graph::Values values_;  // current estimate of the condensed keys and known landmarks
-  CondensedBelief prior_;
+  // The current joint covariance of every key a candidate touches; a
+  // combination condenses it onto the keys its candidates touch (the
+  // marginal of a subset is a sub-block; its information, the inverse).
+  std::vector<graph::Key> prior_keys_;
+  std::unordered_map<graph::Key, int, graph::KeyHash> prior_offset_;
+  Eigen::MatrixXd prior_covariance_;
   std::vector<std::vector<Summary>> summaries_;
 };
 

@@ -33,6 +33,103 @@ double heading_of(const geometry::NavState& x) { return std::atan2(x.R_WB(1, 0),
 
 }  // namespace
 
+Result<ScenarioPlanner> ScenarioPlanner::create(const Scenario& scenario, const World& world,
+                                                const ClosedLoopOptions& options) {
+  if (Status s = options.validate(); !s) return s;
+  ScenarioPlanner p;
+  p.scenario_ = &scenario;
+  p.world_ = &world;
+  p.candidates_ = options.candidates;
+  p.candidates_.imu_period = options.nominal_imu_period;
+  p.candidates_.keyframe_period = scenario.imu_per_keyframe() / scenario.imu.rate_hz;
+  if (Status s = p.candidates_.validate(); !s) {
+    return s.with_context("closed loop: nominal_imu_period must divide the keyframe period");
+  }
+  p.max_observations_ = options.max_observations_per_keyframe;
+  // The roadmap over the world, with its obstacles; known regions as via regions.
+  planning::RoadmapOptions ro;
+  ro.bounds = box(world.spec.area);
+  ro.milestones = options.roadmap_milestones;
+  for (const Region& r : world.spec.regions) {
+    if (r.kind == RegionKind::kObstacle) ro.obstacles.push_back(box(r.area));
+    if (r.kind == RegionKind::kKnown) p.via_.push_back({r.name, box(r.area)});
+  }
+  auto roadmap = planning::Roadmap::build(ro);
+  if (!roadmap) return roadmap.status();
+  p.roadmap_ = std::make_shared<const planning::Roadmap>(std::move(*roadmap));
+  return p;
+}
+
+Result<PlanningProblem> ScenarioPlanner::problem(const graph::Values& estimate, int keyframe,
+                                                 const std::vector<PlannedRobot>& robots) const {
+  PlanningProblem out;
+  out.future.max_observations_per_keyframe = max_observations_;
+  out.future.relative_pose_distance = scenario_->mutual.max_distance;
+  out.future.relative_pose_sigmas = scenario_->mutual.sigmas;
+  out.future.image_width = scenario_->camera.width;
+  out.future.image_height = scenario_->camera.height;
+  for (const Landmark& l : world_->landmarks) {
+    const Key key = Key::landmark(l.id);
+    if (estimate.contains(key)) {
+      out.future.landmarks[l.id] = {estimate.get<graph::Point3>(key).p_W, 0.0};
+    } else if (l.known_region >= 0) {
+      out.future.landmarks[l.id] = {
+          l.p_W, world_->spec.regions[static_cast<std::size_t>(l.known_region)].prior_sigma};
+    }
+  }
+  const Eigen::Vector3d gravity = scenario_->imu.noise_model().gravity_W;
+  const auto k = static_cast<std::uint64_t>(keyframe);
+  for (const PlannedRobot& r : robots) {
+    const auto& x = estimate.get<geometry::NavState>(Key::nav_state(r.robot->id, k));
+    const auto& c = estimate.get<geometry::ImuCalibration>(Key::calibration(r.robot->id, k));
+    const Eigen::Vector2d xy = x.p_WB.head<2>();
+    const Eigen::Vector2d goal = r.goal->area.center();
+    auto rs = planning::candidate_routes(*roadmap_, xy, goal, via_, candidates_);
+    if (!rs) {
+      out.invalid_start = "robot " + std::to_string(r.robot->id) + ": " + rs.status().message();
+      return out;
+    }
+    std::vector<planning::CandidatePath> list;
+    for (const auto& route : *rs) {
+      auto p = planning::discretise(route, {r.robot->id, keyframe, xy, heading_of(x)},
+                                    r.robot->motion, box(r.goal->area), c, gravity, candidates_);
+      if (!p) return p.status();
+      list.push_back(std::move(*p));
+    }
+    out.candidates.push_back(std::move(list));
+    out.routes.push_back(std::move(*rs));
+    out.members.push_back({r.robot->role == RobotRole::kStrategic, goal});
+    out.slots.push_back(r.slot);
+  }
+  return out;
+}
+
+Result<std::unique_ptr<estimation::TeamEstimator>> team_at_start(const Scenario& scenario,
+                                                                 const World& world,
+                                                                 std::uint64_t seed) {
+  estimation::SmootherOptions smoother;
+  smoother.incremental = scenario.estimator.incremental;
+  smoother.incremental_options = scenario.estimator.incremental_options;
+  auto team = std::make_unique<estimation::TeamEstimator>(smoother, world.estimator_map(seed));
+  const double dt = 1.0 / scenario.imu.rate_hz;
+  for (const RobotScenario& r : scenario.robots) {
+    auto traj = motion::fly(r.motion, dt, dt, scenario.imu.noise_model().gravity_W);
+    if (!traj) return traj.status();
+    Rng camera_rng(seed, Stream::kCamera, r.id);
+    const geometry::NavState& truth = traj->samples.front().x;
+    const estimation::RobotOptions o = robot_options(scenario, r);
+    if (Status s = team->add_robot(o, prior_mean(o, truth, seed),
+                                   observe(r.camera, world, truth, camera_rng));
+        !s) {
+      return s;
+    }
+  }
+  if (!smoother.incremental && !team->solve().ok()) {
+    return invalid_argument("team at start: the first solve failed");
+  }
+  return team;
+}
+
 Result<ClosedLoopResult> run_closed_loop(const Scenario& scenario, const World& world,
                                          std::uint64_t seed, const ClosedLoopOptions& options,
                                          const Progress& progress) {
@@ -44,23 +141,10 @@ Result<ClosedLoopResult> run_closed_loop(const Scenario& scenario, const World& 
   const double keyframe_period = per_keyframe * dt;
   const int replan_every =
       std::max(1, static_cast<int>(std::lround(options.replan_period / keyframe_period)));
-  planning::CandidateOptions candidate_options = options.candidates;
-  candidate_options.keyframe_period = keyframe_period;
-  candidate_options.imu_period = dt;
   const Eigen::Vector3d gravity = scenario.imu.noise_model().gravity_W;
 
-  // The roadmap over the world, with its obstacles; known regions as via regions.
-  planning::RoadmapOptions ro;
-  ro.bounds = box(world.spec.area);
-  ro.milestones = options.roadmap_milestones;
-  std::vector<planning::ViaRegion> via;
-  for (const Region& r : world.spec.regions) {
-    if (r.kind == RegionKind::kObstacle) ro.obstacles.push_back(box(r.area));
-    if (r.kind == RegionKind::kKnown) via.push_back({r.name, box(r.area)});
-  }
-  auto roadmap = planning::Roadmap::build(ro);
-  if (!roadmap) return roadmap.status().with_context("closed loop");
-
+  auto planner = ScenarioPlanner::create(scenario, world, options);
+  if (!planner) return planner.status().with_context("closed loop");
   struct RobotRun {
     const RobotScenario* spec;
     const Region* goal;
@@ -244,53 +328,20 @@ Result<ClosedLoopResult> run_closed_loop(const Scenario& scenario, const World& 
       any_strategic_planned |= r.planned && r.spec->role == RobotRole::kStrategic;
     if (k % replan_every == 0 && any_strategic_planned && k + 1 < keyframes) {
       const auto plan_start = std::chrono::steady_clock::now();
-      planning::FutureBeliefOptions future;
-      future.max_observations_per_keyframe = options.max_observations_per_keyframe;
-      future.relative_pose_distance = scenario.mutual.max_distance;
-      future.relative_pose_sigmas = scenario.mutual.sigmas;
-      future.image_width = scenario.camera.width;
-      future.image_height = scenario.camera.height;
-      for (const Landmark& l : world.landmarks) {
-        const Key key = Key::landmark(l.id);
-        if (estimate.contains(key)) {
-          future.landmarks[l.id] = {estimate.get<graph::Point3>(key).p_W, 0.0};
-        } else if (l.known_region >= 0) {
-          future.landmarks[l.id] = {
-              l.p_W, world.spec.regions[static_cast<std::size_t>(l.known_region)].prior_sigma};
-        }
-      }
-      std::vector<std::vector<planning::CandidatePath>> candidates;
-      std::vector<std::vector<planning::CandidateRoute>> routes;
-      std::vector<planning::TeamMember> members;
-      std::vector<std::size_t> slots;
       PlanRecord record;
       record.keyframe = k;
       record.t = static_cast<double>(sample) * dt;
+      std::vector<PlannedRobot> planned;
       for (std::size_t i = 0; i < robots.size(); ++i) {
-        RobotRun& r = robots[i];
-        if (!r.planned) continue;
-        const auto& x = estimate.get<geometry::NavState>(keys[2 * i]);
-        const auto& c = estimate.get<geometry::ImuCalibration>(keys[2 * i + 1]);
-        const Eigen::Vector2d xy = x.p_WB.head<2>();
-        const Eigen::Vector2d goal = r.goal->area.center();
-        auto rs = planning::candidate_routes(*roadmap, xy, goal, via, candidate_options);
-        if (!rs) {
-          record.status = planning::PlanStatus::kInvalidStart;
-          record.message = "robot " + std::to_string(r.spec->id) + ": " + rs.status().message();
-          break;
-        }
-        std::vector<planning::CandidatePath> list;
-        for (const auto& route : *rs) {
-          auto p = planning::discretise(route, {r.spec->id, k, xy, heading_of(x)}, r.spec->motion,
-                                        box(r.goal->area), c, gravity, candidate_options);
-          if (!p) return p.status();
-          list.push_back(std::move(*p));
-        }
-        candidates.push_back(std::move(list));
-        routes.push_back(std::move(*rs));
-        members.push_back({r.spec->role == RobotRole::kStrategic, goal});
-        slots.push_back(i);
-        record.robots.push_back(r.spec->id);
+        if (robots[i].planned) planned.push_back({robots[i].spec, robots[i].goal, i});
+      }
+      auto problem = planner->problem(estimate, k, planned);
+      if (!problem) return problem.status().with_context("plan at keyframe " + std::to_string(k));
+      auto& [candidates, routes, members, slots, future, invalid_start] = *problem;
+      for (const PlannedRobot& p : planned) record.robots.push_back(p.robot->id);
+      if (!invalid_start.empty()) {
+        record.status = planning::PlanStatus::kInvalidStart;
+        record.message = invalid_start;
       }
       if (record.status != planning::PlanStatus::kInvalidStart) {
         const bool single = options.method == planning::PlanningMethod::kShortestPath ||

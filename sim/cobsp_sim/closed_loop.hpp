@@ -15,6 +15,8 @@
 // plus the plans.
 #pragma once
 
+#include <memory>
+
 #include "cobsp_sim/passive_run.hpp"
 #include "planning/decision.hpp"
 
@@ -28,6 +30,10 @@ struct ClosedLoopOptions {
   planning::DecisionOptions decision;
   int roadmap_milestones = 500;
   int max_observations_per_keyframe = 10;  // planning's feature budget
+  // s, period of the planner's nominal IMU samples (the estimator gets the
+  // scenario's rate): the nominal motion is piecewise constant-rate, so a
+  // coarser period changes the future IMU factors little and costs 10x less.
+  double nominal_imu_period = 0.05;
   Status validate() const;
 };
 
@@ -48,6 +54,45 @@ struct ClosedLoopResult {
   RunResult run;
   std::vector<PlanRecord> plans;
 };
+
+// The planning problem of the robots planned at a keyframe: their
+// candidates built from the current estimate, and what the evaluator needs.
+struct PlannedRobot {
+  const RobotScenario* robot;
+  const Region* goal;  // where its candidates lead
+  std::size_t slot;    // its place among the scenario's robots
+};
+struct PlanningProblem {
+  std::vector<std::vector<planning::CandidatePath>> candidates;  // per planned robot
+  std::vector<std::vector<planning::CandidateRoute>> routes;
+  std::vector<planning::TeamMember> members;
+  std::vector<std::size_t> slots;
+  planning::FutureBeliefOptions future;
+  std::string invalid_start;  // non-empty: no candidates from a robot's start (why)
+};
+class ScenarioPlanner {
+ public:
+  // Builds the roadmap over the scenario's world (obstacles, known regions
+  // as via regions). scenario and world must outlive the planner.
+  static Result<ScenarioPlanner> create(const Scenario& scenario, const World& world,
+                                        const ClosedLoopOptions& options);
+  Result<PlanningProblem> problem(const graph::Values& estimate, int keyframe,
+                                  const std::vector<PlannedRobot>& robots) const;
+
+ private:
+  const Scenario* scenario_ = nullptr;
+  const World* world_ = nullptr;
+  std::shared_ptr<const planning::Roadmap> roadmap_;
+  std::vector<planning::ViaRegion> via_;
+  planning::CandidateOptions candidates_;
+  int max_observations_ = 0;
+};
+
+// Every robot's keyframe 0 (prior and first observations): a belief to plan
+// from, for benchmarks and tests.
+Result<std::unique_ptr<estimation::TeamEstimator>> team_at_start(const Scenario& scenario,
+                                                                 const World& world,
+                                                                 std::uint64_t seed);
 
 Result<ClosedLoopResult> run_closed_loop(const Scenario& scenario, const World& world,
                                          std::uint64_t seed, const ClosedLoopOptions& options,

@@ -1,0 +1,129 @@
+// Candidate evaluation on E5 (sim/scenarios/e5_expendable_vs_bsp_mr.json,
+// 'full'): two robots at keyframe 0, 20 candidates each (10 straight, 10
+// through the known region), 400 combinations. The fast evaluator (condense
+// the belief, summarise every candidate, solve each combination on its
+// boundary) against the naive one (copy the graph, add the combination's
+// future factors, factor it, recover the marginal), in the same run. The
+// naive one is timed on a sample of combinations and reported per
+// combination; the cost difference over that sample is a counter.
+#include <benchmark/benchmark.h>
+
+#include <cstdio>
+
+#include "cobsp_sim/closed_loop.hpp"
+
+namespace {
+
+using namespace cobsp;
+
+struct E5 {
+  sim::Scenario scenario;
+  sim::World world;
+  std::unique_ptr<estimation::TeamEstimator> team;
+  sim::PlanningProblem problem;
+  std::map<std::uint32_t, estimation::RobotOptions> robots;
+};
+
+const E5& e5() {
+  static const E5 setup = [] {
+    E5 s;
+    auto base =
+        sim::load_scenario(std::string(COBSP_SCENARIO_DIR) + "/e5_expendable_vs_bsp_mr.json");
+    COBSP_CHECK(static_cast<bool>(base), "E5 scenario loads");
+    s.scenario = *sim::with_variant(*base, "full");
+    s.world = *sim::generate_world(s.scenario.world, s.scenario.seed);
+    // Batch: the naive evaluator re-linearises at the estimate, as the
+    // batch marginals are (the incremental smoother's are at its
+    // linearisation point).
+    s.scenario.estimator.incremental = false;
+    s.team = std::move(*sim::team_at_start(s.scenario, s.world, sim::run_seed(s.scenario, 0)));
+    const sim::ClosedLoopOptions options;
+    auto planner = sim::ScenarioPlanner::create(s.scenario, s.world, options);
+    COBSP_CHECK(static_cast<bool>(planner), "planner");
+    std::vector<sim::PlannedRobot> planned;
+    for (std::size_t i = 0; i < s.scenario.robots.size(); ++i) {
+      const auto& r = s.scenario.robots[i];
+      planned.push_back({&r, s.world.spec.region("goal"), i});
+      s.robots[r.id] = sim::robot_options(s.scenario, r);
+    }
+    s.problem = std::move(*planner->problem(s.team->estimate(), 0, planned));
+    return s;
+  }();
+  return setup;
+}
+
+Result<planning::CandidateEvaluator> make_evaluator(const E5& s) {
+  return planning::CandidateEvaluator::create(
+      s.problem.candidates, s.robots, s.team->estimate(), s.problem.future,
+      [&](const std::vector<graph::Key>& keys) { return s.team->joint_marginal(keys); });
+}
+
+void BM_FastAllCombinations(benchmark::State& state) {
+  const E5& s = e5();
+  std::size_t combos = 0;
+  for (auto _ : state) {
+    auto ev = make_evaluator(s);
+    COBSP_CHECK(static_cast<bool>(ev), "evaluator");
+    combos = 0;
+    for (std::size_t a = 0; a < ev->candidate_count(0); ++a) {
+      for (std::size_t b = 0; b < ev->candidate_count(1); ++b) {
+        auto P = ev->final_covariance({a, b});
+        COBSP_CHECK(static_cast<bool>(P), "combination");
+        benchmark::DoNotOptimize(P->data());
+        ++combos;
+      }
+    }
+    state.counters["largest_boundary"] = ev->largest_boundary();
+  }
+  state.counters["combinations"] = static_cast<double>(combos);
+}
+BENCHMARK(BM_FastAllCombinations)->Unit(benchmark::kMillisecond)->Iterations(3);
+
+// The evaluator's set-up alone (condensed belief + 40 summaries).
+void BM_FastSetUp(benchmark::State& state) {
+  const E5& s = e5();
+  for (auto _ : state) {
+    auto ev = make_evaluator(s);
+    COBSP_CHECK(static_cast<bool>(ev), "evaluator");
+    benchmark::DoNotOptimize(&ev);
+  }
+}
+BENCHMARK(BM_FastSetUp)->Unit(benchmark::kMillisecond)->Iterations(3);
+
+// Naive, per combination, over a sample of 8 combinations (a, 3a mod 20),
+// with the largest relative difference in the position and bias traces.
+void BM_NaivePerCombination(benchmark::State& state) {
+  const E5& s = e5();
+  auto ev = make_evaluator(s);
+  COBSP_CHECK(static_cast<bool>(ev), "evaluator");
+  double worst = 0;
+  for (auto _ : state) {
+    for (std::size_t a = 0; a < 8; ++a) {
+      const std::size_t b = (3 * a) % ev->candidate_count(1);
+      const std::vector<const planning::CandidatePath*> paths = {&ev->candidate(0, a),
+                                                                 &ev->candidate(1, b)};
+      auto naive = planning::naive_final_covariance(s.team->graph(), s.team->estimate(), paths,
+                                                    s.robots, s.problem.future);
+      COBSP_CHECK(static_cast<bool>(naive), "naive");
+      state.PauseTiming();
+      auto fast = ev->final_covariance({a, b});
+      for (int r = 0; r < 2; ++r) {
+        for (int o : {0, 12}) {
+          const double t = naive->block<3, 3>(15 * r + o, 15 * r + o).trace();
+          worst =
+              std::max(worst, std::abs(fast->block<3, 3>(15 * r + o, 15 * r + o).trace() - t) / t);
+        }
+      }
+      state.ResumeTiming();
+    }
+  }
+  state.counters["per_combination_ms"] =
+      benchmark::Counter(8.0 * static_cast<double>(state.iterations()),
+                         benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+  state.counters["cost_rel_diff"] = worst;
+}
+BENCHMARK(BM_NaivePerCombination)->Unit(benchmark::kMillisecond)->Iterations(1);
+
+}  // namespace
+
+BENCHMARK_MAIN();
