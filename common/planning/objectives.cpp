@@ -38,7 +38,7 @@ CostTerms single_robot_cost(SingleRobotMethod method, const CandidateOutcome& o,
   CostTerms c;
   c.alpha_x = adaptive_alpha(o.position_trace, options.beta_x);
   c.alpha_c = adaptive_alpha(o.accel_bias_trace, options.beta_c);
-  const double path = o.goal_distance / options.distance_scale;
+  const double path = (o.path_length + o.goal_distance) / options.distance_scale;
   const double position = o.position_trace / options.beta_x;
   const double calibration = o.accel_bias_trace / options.beta_c;
   c.control = options.control_weight * o.heading_change;

@@ -47,9 +47,9 @@ double adaptive_alpha(double trace, double beta);
 // BSP (M_Theta = alpha_x, M_Sigma_x^2 = 1 - alpha_x; calibration not in the
 // belief); BSP-Calib (M_Theta = min(alpha_x, alpha_c), M_Sigma_x^2 =
 // alpha_c (1 - alpha_x), M_Sigma_c^2 = 1 - alpha_c). The goal term is the
-// distance from the candidate's expected final position to the goal
-// (||E Theta* - Theta^G||): over a receding horizon, candidates end at
-// different distances.
+// way to the goal along the candidate: its length plus the distance left
+// from its final position (||E Theta* - Theta^G||), so that candidates
+// ending at the goal compare by length and shorter ones by what is left.
 CostTerms single_robot_cost(SingleRobotMethod method, const CandidateOutcome& outcome,
                             const ObjectiveOptions& options);
 

@@ -312,6 +312,8 @@ Result<ClosedLoopResult> run_closed_loop(const Scenario& scenario, const World& 
           path.goal_keyframe = k;  // it believes it has arrived
           path.length_to_goal = path.length;
           r.planned = false;
+          r.route.clear();  // straight on from here
+          if (Status s = extend(r, sample, segment); !s) return s;
         }
         if (!(std::sqrt(rec.P_position.trace() / 3) < options.expendable_stop_sigma))
           strategic_settled = false;

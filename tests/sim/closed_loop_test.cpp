@@ -1,0 +1,89 @@
+// Closed loop (planner + simulator + estimator): the planners' choices and
+// what they lead to, on fixed seeds (thesis E2: online calibration detours
+// through the known region and ends with a much lower accelerometer-bias
+// sigma than reaching-goal), and the planner's statuses.
+#include "cobsp_sim/closed_loop.hpp"
+
+#include <gtest/gtest.h>
+
+namespace cobsp::sim {
+namespace {
+
+struct Loaded {
+  Scenario scenario;
+  World world;
+};
+
+Loaded load(const std::string& file, const std::string& variant) {
+  auto base = load_scenario(std::string(COBSP_SCENARIO_DIR) + "/" + file);
+  EXPECT_TRUE(base) << base.status().to_string();
+  Loaded l{variant.empty() ? *base : *with_variant(*base, variant), {}};
+  l.world = *generate_world(l.scenario.world, l.scenario.seed);
+  return l;
+}
+
+const KeyframeRecord& at_keyframe(const RunResult& run, std::uint32_t robot, int keyframe) {
+  for (const KeyframeRecord& r : run.records) {
+    if (r.robot == robot && r.keyframe == keyframe) return r;
+  }
+  throw std::runtime_error("no record");
+}
+
+TEST(ClosedLoop, OnlineCalibrationDetoursAndCalibrates) {
+  Loaded e2 = load("e2_goal_vs_calibration.json", "reaching_goal");
+  e2.scenario.duration = 130;  // s: the detour is ~1.5 km at 15 m/s
+  ClosedLoopOptions calib, goal;
+  calib.method = planning::PlanningMethod::kBspCalib;
+  goal.method = planning::PlanningMethod::kShortestPath;
+  auto a = run_closed_loop(e2.scenario, e2.world, run_seed(e2.scenario, 0), calib);
+  auto b = run_closed_loop(e2.scenario, e2.world, run_seed(e2.scenario, 0), goal);
+  ASSERT_TRUE(a) << a.status().to_string();
+  ASSERT_TRUE(b) << b.status().to_string();
+  ASSERT_FALSE(a->plans.empty());
+  ASSERT_FALSE(b->plans.empty());
+  for (const PlanRecord& p : a->plans)
+    EXPECT_EQ(p.status, planning::PlanStatus::kSolved) << p.message;
+  EXPECT_EQ(b->plans.front().families.at(0), "straight");
+  // Shortest-Path flies the direct route; BSP-Calib takes a route over the
+  // known region, predicting a calibrated accelerometer at the goal.
+  EXPECT_LT(std::sqrt(a->plans.front().predicted.at(0).accel_bias_trace / 3), 1 * kMilliG);
+  const RobotPath& pa = a->run.paths[0];
+  const RobotPath& pb = b->run.paths[0];
+  ASSERT_GT(pa.goal_keyframe, 0);
+  ASSERT_GT(pb.goal_keyframe, 0);
+  const KeyframeRecord& ra = at_keyframe(a->run, 1, pa.goal_keyframe);
+  const KeyframeRecord& rb = at_keyframe(b->run, 1, pb.goal_keyframe);
+  const double bias_a = std::sqrt(ra.P_bias.trace() / 3), bias_b = std::sqrt(rb.P_bias.trace() / 3);
+  std::printf(
+      "E2 closed loop, at the goal: accel-bias sigma %.3f mg (BSP-Calib) vs %.3f mg "
+      "(Shortest-Path); position sigma %.2f vs %.2f m; path %.0f vs %.0f m\n",
+      bias_a / kMilliG, bias_b / kMilliG, std::sqrt(ra.P_position.trace() / 3),
+      std::sqrt(rb.P_position.trace() / 3), pa.length_to_goal, pb.length_to_goal);
+  EXPECT_LT(bias_a, 0.2 * bias_b);
+  EXPECT_LT(ra.P_position.trace(), rb.P_position.trace());
+  EXPECT_GT(pa.length_to_goal, pb.length_to_goal);
+}
+
+TEST(ClosedLoop, NoCandidatesFromOutsideTheWorldIsAnInvalidStart) {
+  Loaded e2 = load("e2_goal_vs_calibration.json", "reaching_goal");
+  auto planner = ScenarioPlanner::create(e2.scenario, e2.world, {});
+  ASSERT_TRUE(planner) << planner.status().to_string();
+  graph::Values estimate;
+  geometry::NavState x;
+  x.p_WB = Eigen::Vector3d(-5000, 0, 100);  // far outside the world
+  estimate.insert_or_assign(graph::Key::nav_state(1, 0), x);
+  estimate.insert_or_assign(graph::Key::calibration(1, 0), geometry::ImuCalibration{});
+  auto problem =
+      planner->problem(estimate, 0, {{&e2.scenario.robots[0], e2.world.spec.region("goal"), 0}});
+  ASSERT_TRUE(problem) << problem.status().to_string();
+  EXPECT_NE(problem->invalid_start.find("robot 1"), std::string::npos) << problem->invalid_start;
+  ClosedLoopOptions bad;
+  bad.replan_period = 0;
+  EXPECT_FALSE(run_closed_loop(e2.scenario, e2.world, 1, bad));
+  bad = {};
+  bad.nominal_imu_period = 0.3;  // does not divide the 1 s keyframe period
+  EXPECT_FALSE(ScenarioPlanner::create(e2.scenario, e2.world, bad));
+}
+
+}  // namespace
+}  // namespace cobsp::sim
