@@ -24,4 +24,12 @@ if(COBSP_BUILD_TESTS)
     set_tests_properties(tools.cobsp_sim.${scenario} PROPERTIES
       PASS_REGULAR_EXPRESSION "\"position_sigma_m\"" TIMEOUT 600)
   endforeach()
+  # Closed loop from the command line: E3's three planners, one run each;
+  # the table at the end is what the test looks for.
+  add_test(NAME tools.cobsp_sim.e3_closed_loop
+    COMMAND cobsp-sim ${PROJECT_SOURCE_DIR}/sim/scenarios/e3_bsp_vs_calib.json
+            --variant shortest_path --plan Shortest-Path --plan BSP --plan BSP-Calib --runs 1
+            --duration 170 --out ${CMAKE_BINARY_DIR}/sim_results/e3_closed_loop)
+  set_tests_properties(tools.cobsp_sim.e3_closed_loop PROPERTIES
+    PASS_REGULAR_EXPRESSION "shortest_path/BSP-Calib +robot 1 +arrived 1/1" TIMEOUT 900)
 endif()

@@ -1,5 +1,5 @@
 // cobsp-sim SCENARIO.json [--variant NAME | --all-variants] [--runs N | --ci]
-//           [--plan METHOD]... [--duration S] [--replan S] [--out DIR]
+//           [--plan METHOD]... [--duration S] [--replan S] [--batch] [--out DIR]
 // Runs a scenario file's Monte Carlo and writes CSV, JSON and SVG plots per
 // variant into DIR/<variant>, and the variants side by side into
 // DIR/compare_*.svg; prints the summaries as JSON. Without --plan the runs
@@ -7,7 +7,8 @@
 // (sim/cobsp_sim/closed_loop.hpp), one set per method, into
 // DIR/<variant>/<method>, with each run's plans in plans_NNN.json, and a
 // table of the strategic robots' outcomes is printed last. --ci uses the
-// file's reduced ci_runs count.
+// file's reduced ci_runs count; --batch solves in batch at every keyframe
+// whatever the file says.
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
@@ -23,7 +24,7 @@ using namespace cobsp;
 int usage() {
   std::fprintf(stderr,
                "usage: cobsp-sim SCENARIO.json [--variant NAME | --all-variants] [--runs N | --ci] "
-               "[--plan METHOD]... [--duration S] [--replan S] [--out DIR]\n"
+               "[--plan METHOD]... [--duration S] [--replan S] [--batch] [--out DIR]\n"
                "  METHOD: Shortest-Path, BSP, BSP-Calib (one robot), BSP-MR, Expendable-MR\n");
   return 2;
 }
@@ -37,6 +38,7 @@ int main(int argc, char** argv) {
   int runs = 0;
   std::vector<planning::PlanningMethod> methods;
   double duration = 0, replan = 0;
+  bool batch = false;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--variant" && i + 1 < argc) {
@@ -59,6 +61,8 @@ int main(int argc, char** argv) {
     } else if (a == "--replan" && i + 1 < argc) {
       replan = std::atof(argv[++i]);
       if (!(replan > 0)) return usage();
+    } else if (a == "--batch") {
+      batch = true;
     } else if (a == "--ci") {
       ci = true;
     } else if (a == "--out" && i + 1 < argc) {
@@ -79,7 +83,7 @@ int main(int argc, char** argv) {
   if (variants.empty()) variants.emplace_back("");
   nlohmann::json summaries = nlohmann::json::array();
   std::vector<sim::MonteCarloResult> results;
-  std::vector<std::string> labels, table;
+  std::vector<std::string> labels, table, failures;
   results.reserve(variants.size() * std::max<std::size_t>(1, methods.size()));
   for (const std::string& v : variants) {
     auto scenario = v.empty() ? base : sim::with_variant(*base, v);
@@ -93,6 +97,7 @@ int main(int argc, char** argv) {
       return 1;
     }
     if (duration > 0) scenario->duration = duration;
+    if (batch) scenario->estimator.incremental = false;
     const int n = runs > 0 ? runs : (ci ? scenario->ci_runs : scenario->monte_carlo_runs);
     const std::string label = v.empty() ? "base" : v;
     if (!methods.empty()) {
@@ -110,10 +115,11 @@ int main(int argc, char** argv) {
                 std::fprintf(stderr, "\r%s / %s: run %d of %d, keyframe %d of %d   ",
                              scenario->name.c_str(), name.c_str(), i + 1, n, done, total);
               });
-          if (!run) {
+          if (!run) {  // reported in the table; the other runs and methods go on
             std::fprintf(stderr, "\ncobsp-sim: %s run %d: %s\n", name.c_str(), i,
                          run.status().to_string().c_str());
-            return 1;
+            failures.push_back(name + " run " + std::to_string(i) + ": " + run.status().message());
+            continue;
           }
           nlohmann::json run_plans = nlohmann::json::array();
           for (const sim::PlanRecord& p : run->plans) {
@@ -141,6 +147,7 @@ int main(int argc, char** argv) {
           runs_done.push_back(std::move(run->run));
         }
         std::fprintf(stderr, "\n");
+        if (runs_done.empty()) continue;
         sim::MonteCarloResult mc = sim::summarize_runs(std::move(runs_done));
         if (Status s = sim::write_outputs(*scenario, *world, mc, dir); !s) {
           std::fprintf(stderr, "cobsp-sim: %s\n", s.to_string().c_str());
@@ -171,9 +178,10 @@ int main(int argc, char** argv) {
             }
           }
           char line[256];
+          const int done = static_cast<int>(mc.runs.size());
           std::snprintf(line, sizeof line,
                         "%-34s robot %u  arrived %d/%d  path %7.0f m  sigma %7.2f m  error %7.2f m",
-                        name.c_str(), r.id, arrived, n, arrived ? len / arrived : 0.0,
+                        name.c_str(), r.id, arrived, done, arrived ? len / arrived : 0.0,
                         arrived ? sigma / arrived : 0.0, arrived ? error / arrived : 0.0);
           table.emplace_back(line);
         }
@@ -216,5 +224,6 @@ int main(int argc, char** argv) {
     std::printf("\nclosed loop, strategic robots at their goal (mean over runs that arrived):\n");
     for (const std::string& line : table) std::printf("  %s\n", line.c_str());
   }
-  return 0;
+  for (const std::string& f : failures) std::printf("  FAILED %s\n", f.c_str());
+  return failures.empty() ? 0 : 1;
 }

@@ -386,6 +386,13 @@ Result<ClosedLoopResult> run_closed_loop(const Scenario& scenario, const World& 
       out.plans.push_back(record);
     }
     if (progress) progress(k + 1, keyframes);
+    bool all_arrived = true;
+    for (std::size_t i = 0; i < robots.size(); ++i) {
+      if (robots[i].spec->role == RobotRole::kStrategic && out.run.paths[i].goal_keyframe < 0) {
+        all_arrived = false;
+      }
+    }
+    if (all_arrived) break;  // the mission is over
   }
   out.run.seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start_time).count();

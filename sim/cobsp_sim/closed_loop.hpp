@@ -11,8 +11,9 @@
 // strategic robot's position sigma is below expendable_stop_sigma they stop
 // cooperating (no longer planned; they fly on along their last route). A
 // strategic robot has arrived when its estimate enters its goal region; it
-// is no longer planned and flies on. Outputs are the passive runs' records
-// plus the plans.
+// is no longer planned and flies on; the run ends when every strategic
+// robot has arrived (or at the scenario's duration). Outputs are the passive
+// runs' records plus the plans.
 #pragma once
 
 #include <memory>

@@ -1,5 +1,6 @@
 #include "cobsp_sim/monte_carlo.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 
@@ -59,7 +60,10 @@ MonteCarloResult summarize_runs(std::vector<RunResult> runs_in) {
   MonteCarloResult mc;
   mc.runs = std::move(runs_in);
   const int runs = static_cast<int>(mc.runs.size());
-  const std::size_t per_run = mc.runs.front().records.size();
+  // Closed-loop runs end when their mission does: statistics over the
+  // keyframes every run has.
+  std::size_t per_run = mc.runs.front().records.size();
+  for (const RunResult& r : mc.runs) per_run = std::min(per_run, r.records.size());
   for (std::size_t n = 0; n < per_run; ++n) {
     KeyframeStats s;
     const KeyframeRecord& first = mc.runs.front().records[n];

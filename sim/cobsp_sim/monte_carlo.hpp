@@ -36,7 +36,8 @@ struct MonteCarloResult {
 // (Wilson-Hilferty; relative error below 1e-3 for k >= 10).
 double chi_square_quantile(double p, double k);
 
-// Statistics across runs (at least one; every run has the same records).
+// Statistics across runs (at least one, with the same robots), over the
+// keyframes every run has.
 MonteCarloResult summarize_runs(std::vector<RunResult> runs);
 
 Result<MonteCarloResult> run_monte_carlo(const Scenario& scenario, const World& world, int runs,

@@ -49,6 +49,10 @@ TEST(Objectives, BspCalibDetoursToCalibrate) {
 TEST(Objectives, BspTradesPathForPositionNearItsBound) {
   ObjectiveOptions o;
   o.beta_x = 70.0;  // the straight path nearly exhausts it
+  // The goal term counts the way to the goal (path + distance left, 0.8 km
+  // vs 1.3 km here); at 2 km per unit the detour's extra 0.5 km costs less
+  // than the straight path's uncertainty.
+  o.distance_scale = 2000.0;
   EXPECT_LT(single_robot_cost(SingleRobotMethod::kBsp, detour(), o).total(),
             single_robot_cost(SingleRobotMethod::kBsp, straight(), o).total());
 }
