@@ -260,27 +260,18 @@ Result<ClosedLoopResult> run_closed_loop(const Scenario& scenario, const World& 
         return s.with_context("robot " + std::to_string(r.spec->id) + ", keyframe " +
                               std::to_string(k));
     }
-    if (scenario.mutual.max_distance > 0) {
-      for (std::size_t a = 0; a < robots.size(); ++a) {
-        for (std::size_t b = a + 1; b < robots.size(); ++b) {
-          const auto& xa = robots[a].truth.samples[sample].x;
-          const auto& xb = robots[b].truth.samples[sample].x;
-          if ((xa.p_WB - xb.p_WB).norm() > scenario.mutual.max_distance) continue;
-          const RelativePose m = measure_relative_pose(scenario.mutual, xa, xb, mutual_rng);
-          if (Status s = team.add_relative_pose(robots[a].spec->id, robots[b].spec->id, m.p_AB,
-                                                m.R_AB, scenario.mutual.sigmas);
-              !s) {
-            return s.with_context("mutual observation at keyframe " + std::to_string(k));
-          }
-        }
+    {
+      std::vector<std::uint32_t> ids;
+      std::vector<const geometry::NavState*> states;
+      for (const auto& r : robots) {
+        ids.push_back(r.spec->id);
+        states.push_back(&r.truth.samples[sample].x);
       }
+      if (Status s = add_mutual_observations(scenario, ids, states, team, mutual_rng, k); !s)
+        return s;
     }
     if (!smoother.incremental) {
-      const graph::SolveSummary solved = team.solve();
-      if (!solved.ok())
-        return invalid_argument("keyframe " + std::to_string(k) +
-                                ": solve failed: " + solved.message);
-      (void)team.refine();
+      if (Status s = solve_keyframe(team, k); !s) return s;
     }
     std::vector<Key> keys;
     for (const RobotRun& r : robots) {

@@ -80,6 +80,36 @@ KeyframeRecord make_record(std::uint32_t robot, int k, double t, const geometry:
   return rec;
 }
 
+Status add_mutual_observations(const Scenario& scenario, const std::vector<std::uint32_t>& robots,
+                               const std::vector<const geometry::NavState*>& truth,
+                               estimation::TeamEstimator& team, Rng& rng, int keyframe) {
+  if (scenario.mutual.max_distance <= 0) return Status::ok();
+  for (std::size_t a = 0; a < robots.size(); ++a) {
+    for (std::size_t b = a + 1; b < robots.size(); ++b) {
+      const geometry::NavState& xa = *truth[a];
+      const geometry::NavState& xb = *truth[b];
+      if ((xa.p_WB - xb.p_WB).norm() > scenario.mutual.max_distance) continue;
+      const RelativePose m = measure_relative_pose(scenario.mutual, xa, xb, rng);
+      if (Status s =
+              team.add_relative_pose(robots[a], robots[b], m.p_AB, m.R_AB, scenario.mutual.sigmas);
+          !s) {
+        return s.with_context("mutual observation at keyframe " + std::to_string(keyframe));
+      }
+    }
+  }
+  return Status::ok();
+}
+
+Status solve_keyframe(estimation::TeamEstimator& team, int keyframe) {
+  const graph::SolveSummary solved = team.solve();
+  if (!solved.ok()) {
+    return invalid_argument("keyframe " + std::to_string(keyframe) +
+                            ": solve failed: " + solved.message);
+  }
+  (void)team.refine();
+  return Status::ok();
+}
+
 Result<RunResult> run_passive(const Scenario& scenario, const World& world, std::uint64_t seed,
                               const Progress& progress) {
   const auto start = std::chrono::steady_clock::now();
@@ -146,28 +176,18 @@ Result<RunResult> run_passive(const Scenario& scenario, const World& world, std:
                               std::to_string(k));
       }
     }
-    if (scenario.mutual.max_distance > 0) {
-      for (std::size_t a = 0; a < robots.size(); ++a) {
-        for (std::size_t b = a + 1; b < robots.size(); ++b) {
-          const auto& xa = robots[a].truth.samples[sample].x;
-          const auto& xb = robots[b].truth.samples[sample].x;
-          if ((xa.p_WB - xb.p_WB).norm() > scenario.mutual.max_distance) continue;
-          const RelativePose m = measure_relative_pose(scenario.mutual, xa, xb, mutual_rng);
-          if (Status s = team.add_relative_pose(robots[a].spec->id, robots[b].spec->id, m.p_AB,
-                                                m.R_AB, scenario.mutual.sigmas);
-              !s) {
-            return s.with_context("mutual observation at keyframe " + std::to_string(k));
-          }
-        }
+    {
+      std::vector<std::uint32_t> ids;
+      std::vector<const geometry::NavState*> states;
+      for (const auto& r : robots) {
+        ids.push_back(r.spec->id);
+        states.push_back(&r.truth.samples[sample].x);
       }
+      if (Status s = add_mutual_observations(scenario, ids, states, team, mutual_rng, k); !s)
+        return s;
     }
     if (!smoother.incremental) {
-      const graph::SolveSummary solved = team.solve();
-      if (!solved.ok()) {
-        return invalid_argument("keyframe " + std::to_string(k) +
-                                ": solve failed: " + solved.message);
-      }
-      (void)team.refine();
+      if (Status s = solve_keyframe(team, k); !s) return s;
     }
     // Record the online estimate and the joint marginal of every robot's
     // current state and calibration.

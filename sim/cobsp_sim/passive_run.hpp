@@ -65,6 +65,14 @@ KeyframeRecord make_record(std::uint32_t robot, int keyframe, double t,
                            const geometry::ImuCalibration& calibration,
                            const Eigen::MatrixXd& joint, std::size_t slot, std::size_t slots);
 
+// Relative poses between every pair of robots within the scenario's mutual
+// observation distance (true states, in the order of `robots`).
+Status add_mutual_observations(const Scenario& scenario, const std::vector<std::uint32_t>& robots,
+                               const std::vector<const geometry::NavState*>& truth,
+                               estimation::TeamEstimator& team, Rng& rng, int keyframe);
+// Batch mode's step at a keyframe: a solve, then re-integration.
+Status solve_keyframe(estimation::TeamEstimator& team, int keyframe);
+
 // The run seed of Monte Carlo run i.
 std::uint64_t run_seed(const Scenario& scenario, int run);
 

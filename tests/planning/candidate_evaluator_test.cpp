@@ -21,43 +21,9 @@ struct Problem {
 
 Problem make_problem(double relative_pose_distance) {
   Problem p{test::make_setup(), {}, {}};
-  const graph::Values current = p.flight.team->estimate();
-  for (const sim::Landmark& l : p.flight.world.landmarks) {
-    const Key k = Key::landmark(l.id);
-    if (current.contains(k)) {
-      p.future.landmarks[l.id] = {current.get<graph::Point3>(k).p_W, 0.0};
-    } else if (l.known_region >= 0) {
-      p.future.landmarks[l.id] = {l.p_W, 0.5};
-    }
-  }
-  p.future.relative_pose_distance = relative_pose_distance;
-  p.future.max_observations_per_keyframe = 12;
-  RoadmapOptions ro;
-  ro.bounds = Eigen::AlignedBox2d(Eigen::Vector2d(-100, -300), Eigen::Vector2d(900, 300));
-  ro.milestones = 200;
-  auto map = *Roadmap::build(ro);
-  CandidateOptions co;
-  co.straight = 3;
-  co.per_via_region = 3;
-  co.straight_spacing = 40;
-  const ViaRegion known{
-      "known", Eigen::AlignedBox2d(Eigen::Vector2d(400, -300), Eigen::Vector2d(600, -150))};
-  const Eigen::AlignedBox2d goal(Eigen::Vector2d(560, -60), Eigen::Vector2d(660, 60));
-  const int k = p.flight.keyframes - 1;
-  for (std::uint32_t r : {1u, 2u}) {
-    const auto x = current.get<geometry::NavState>(Key::nav_state(r, k));
-    const auto c = current.get<geometry::ImuCalibration>(Key::calibration(r, k));
-    const Eigen::Vector2d xy = x.p_WB.head<2>();
-    auto routes = *candidate_routes(map, xy, goal.center(), {known}, co);
-    std::vector<CandidatePath> list;
-    motion::MotionSpec m;
-    m.max_turn_rate = 0.1;
-    for (const auto& route : routes) {
-      list.push_back(*discretise(route, {r, k, xy, std::atan2(x.v_WB.y(), x.v_WB.x())}, m, goal, c,
-                                 Eigen::Vector3d(0, 0, -9.81), co));
-    }
-    p.candidates.push_back(std::move(list));
-  }
+  test::FlightPlanning planning = test::flight_candidates(p.flight, relative_pose_distance);
+  p.candidates = std::move(planning.candidates);
+  p.future = std::move(planning.future);
   return p;
 }
 

@@ -67,44 +67,10 @@ TEST(Search, TimeLimitAndFailuresAreStatuses) {
 TEST(Plan, CoordinateDescentMatchesExhaustiveOnATeam) {
   test::TeamFlight s = test::make_setup();
   const graph::Values current = s.team->estimate();
-  FutureBeliefOptions future;
-  for (const sim::Landmark& l : s.world.landmarks) {
-    const graph::Key k = graph::Key::landmark(l.id);
-    if (current.contains(k)) {
-      future.landmarks[l.id] = {current.get<graph::Point3>(k).p_W, 0.0};
-    } else if (l.known_region >= 0) {
-      future.landmarks[l.id] = {l.p_W, 0.5};
-    }
-  }
-  future.max_observations_per_keyframe = 12;
-  RoadmapOptions ro;
-  ro.bounds = Eigen::AlignedBox2d(Eigen::Vector2d(-100, -300), Eigen::Vector2d(900, 300));
-  ro.milestones = 200;
-  const Roadmap map = *Roadmap::build(ro);
-  CandidateOptions co;
-  co.straight = 3;
-  co.per_via_region = 3;
-  co.straight_spacing = 40;
-  const ViaRegion known{
-      "known", Eigen::AlignedBox2d(Eigen::Vector2d(400, -300), Eigen::Vector2d(600, -150))};
-  const Eigen::AlignedBox2d goal(Eigen::Vector2d(560, -60), Eigen::Vector2d(660, 60));
-  std::vector<std::vector<CandidatePath>> candidates;
-  for (std::uint32_t r : {1u, 2u}) {
-    const int k = s.keyframes - 1;
-    const auto x = current.get<geometry::NavState>(graph::Key::nav_state(r, k));
-    const auto c = current.get<geometry::ImuCalibration>(graph::Key::calibration(r, k));
-    std::vector<CandidatePath> list;
-    auto routes = candidate_routes(map, x.p_WB.head<2>(), goal.center(), {known}, co);
-    ASSERT_TRUE(routes) << routes.status().to_string();
-    for (const auto& route : *routes) {
-      list.push_back(*discretise(route,
-                                 {r, k, x.p_WB.head<2>(), std::atan2(x.v_WB.y(), x.v_WB.x())},
-                                 motion::MotionSpec{}, goal, c, Eigen::Vector3d(0, 0, -9.81), co));
-    }
-    candidates.push_back(std::move(list));
-  }
+  test::FlightPlanning p = test::flight_candidates(s, 0.0);
+  const Eigen::AlignedBox2d goal = p.goal;
   auto evaluator = CandidateEvaluator::create(
-      candidates, s.robots, current, future,
+      p.candidates, s.robots, current, p.future,
       [&](const std::vector<graph::Key>& keys) { return s.team->joint_marginal(keys); });
   ASSERT_TRUE(evaluator) << evaluator.status().to_string();
   const std::vector<TeamMember> team = {{true, goal.center()}, {false, goal.center()}};

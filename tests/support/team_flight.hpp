@@ -8,6 +8,7 @@
 #include <memory>
 
 #include "cobsp_sim/sensors.hpp"
+#include "planning/candidates.hpp"
 #include "planning/future_belief.hpp"
 
 namespace cobsp::test {
@@ -96,6 +97,59 @@ inline planning::CandidatePath nominal_path(const TeamFlight& s, std::uint32_t r
       kf.imu.push_back(sample);
     }
     p.keyframes.push_back(kf);
+  }
+  return p;
+}
+
+// Planning on the flight: its mapped landmarks and the known region's as
+// planning landmarks, and six candidates per robot (3 straight, 3 via the
+// known region) to a goal beyond it.
+struct FlightPlanning {
+  planning::FutureBeliefOptions future;
+  std::vector<std::vector<planning::CandidatePath>> candidates;
+  Eigen::AlignedBox2d goal;
+};
+
+inline FlightPlanning flight_candidates(const TeamFlight& s, double relative_pose_distance) {
+  FlightPlanning p;
+  const graph::Values current = s.team->estimate();
+  for (const sim::Landmark& l : s.world.landmarks) {
+    const Key k = Key::landmark(l.id);
+    if (current.contains(k)) {
+      p.future.landmarks[l.id] = {current.get<graph::Point3>(k).p_W, 0.0};
+    } else if (l.known_region >= 0) {
+      p.future.landmarks[l.id] = {l.p_W, 0.5};
+    }
+  }
+  p.future.relative_pose_distance = relative_pose_distance;
+  p.future.max_observations_per_keyframe = 12;
+  planning::RoadmapOptions ro;
+  ro.bounds = Eigen::AlignedBox2d(Eigen::Vector2d(-100, -300), Eigen::Vector2d(900, 300));
+  ro.milestones = 200;
+  auto map = planning::Roadmap::build(ro);
+  EXPECT_TRUE(map) << map.status().to_string();
+  planning::CandidateOptions co;
+  co.straight = 3;
+  co.per_via_region = 3;
+  co.straight_spacing = 40;
+  const planning::ViaRegion known{
+      "known", Eigen::AlignedBox2d(Eigen::Vector2d(400, -300), Eigen::Vector2d(600, -150))};
+  p.goal = Eigen::AlignedBox2d(Eigen::Vector2d(560, -60), Eigen::Vector2d(660, 60));
+  const int k = s.keyframes - 1;
+  for (std::uint32_t r : {1u, 2u}) {
+    const auto x = current.get<geometry::NavState>(Key::nav_state(r, k));
+    const auto c = current.get<geometry::ImuCalibration>(Key::calibration(r, k));
+    const Eigen::Vector2d xy = x.p_WB.head<2>();
+    auto routes = planning::candidate_routes(*map, xy, p.goal.center(), {known}, co);
+    EXPECT_TRUE(routes) << routes.status().to_string();
+    std::vector<planning::CandidatePath> list;
+    motion::MotionSpec m;
+    m.max_turn_rate = 0.1;
+    for (const auto& route : *routes) {
+      list.push_back(*planning::discretise(route, {r, k, xy, std::atan2(x.v_WB.y(), x.v_WB.x())}, m,
+                                           p.goal, c, Eigen::Vector3d(0, 0, -9.81), co));
+    }
+    p.candidates.push_back(std::move(list));
   }
   return p;
 }
