@@ -34,7 +34,7 @@ target_link_libraries(cobsp_motion PUBLIC cobsp_geometry)
 cobsp_configure_target(cobsp_motion)
 
 add_library(cobsp_planning planning/future_belief.cpp planning/objectives.cpp
-  planning/roadmap.cpp planning/candidates.cpp planning/candidate_evaluator.cpp planning/decision.cpp)
+  planning/roadmap.cpp planning/candidates.cpp planning/candidate_evaluator.cpp planning/decision.cpp planning/refinement.cpp)
 target_link_libraries(cobsp_planning PUBLIC cobsp_estimation cobsp_motion PRIVATE cobsp_ompl)
 cobsp_configure_target(cobsp_planning)
 

@@ -42,6 +42,7 @@ cobsp_add_test(planning_future_belief_test SOURCES planning/future_belief_test.c
 cobsp_add_test(planning_objectives_test SOURCES planning/objectives_test.cpp LIBS cobsp_planning)
 cobsp_add_test(planning_decision_test SOURCES planning/decision_test.cpp
   LIBS cobsp_planning cobsp_sim)
+cobsp_add_test(planning_refinement_test SOURCES planning/refinement_test.cpp LIBS cobsp_planning)
 cobsp_add_test(planning_roadmap_test SOURCES planning/roadmap_test.cpp LIBS cobsp_planning)
 cobsp_add_test(planning_candidate_evaluator_test SOURCES planning/candidate_evaluator_test.cpp
   LIBS cobsp_planning cobsp_sim)

@@ -130,6 +130,7 @@ int main(int argc, char** argv) {
                                 {"status", planning::to_string(p.status)},
                                 {"message", p.message},
                                 {"cost", p.cost},
+                                {"refined_cost", p.refined_cost},
                                 {"evaluated", p.evaluated},
                                 {"seconds", p.seconds}};
             nlohmann::json predicted = nlohmann::json::array();

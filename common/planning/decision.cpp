@@ -162,6 +162,35 @@ CandidateOutcome outcome_of(const CandidatePath& path, const Eigen::MatrixXd& P,
   return out;
 }
 
+bool single_robot(PlanningMethod method) {
+  return method == PlanningMethod::kShortestPath || method == PlanningMethod::kBsp ||
+         method == PlanningMethod::kBspCalib;
+}
+
+double method_cost(PlanningMethod method, const std::vector<TeamMember>& team,
+                   const std::vector<CandidateOutcome>& outcomes, const ObjectiveOptions& options) {
+  COBSP_CHECK(outcomes.size() == team.size() && !outcomes.empty(), "one outcome per team member");
+  switch (method) {
+    case PlanningMethod::kShortestPath:
+      return single_robot_cost(SingleRobotMethod::kShortestPath, outcomes[0], options).total();
+    case PlanningMethod::kBsp:
+      return single_robot_cost(SingleRobotMethod::kBsp, outcomes[0], options).total();
+    case PlanningMethod::kBspCalib:
+      return single_robot_cost(SingleRobotMethod::kBspCalib, outcomes[0], options).total();
+    case PlanningMethod::kBspMr:
+    case PlanningMethod::kExpendableMr: {
+      std::vector<TeamMemberOutcome> members;
+      for (std::size_t r = 0; r < outcomes.size(); ++r) {
+        members.push_back({team[r].strategic, outcomes[r]});
+      }
+      return method == PlanningMethod::kBspMr ? bsp_mr_cost(members, options)
+                                              : expendable_mr_cost(members, options);
+    }
+  }
+  COBSP_CHECK(false, "a known planning method");
+  return 0;
+}
+
 Result<TeamPlan> plan(const CandidateEvaluator& evaluator, const std::vector<TeamMember>& team,
                       PlanningMethod method, const DecisionOptions& options) {
   if (Status s = options.validate(); !s) return s;
@@ -169,9 +198,7 @@ Result<TeamPlan> plan(const CandidateEvaluator& evaluator, const std::vector<Tea
     return invalid_argument("plan: " + std::to_string(team.size()) + " team members for " +
                             std::to_string(evaluator.robot_count()) + " robots");
   }
-  const bool single = method == PlanningMethod::kShortestPath || method == PlanningMethod::kBsp ||
-                      method == PlanningMethod::kBspCalib;
-  if (single && team.size() != 1) {
+  if (single_robot(method) && team.size() != 1) {
     return invalid_argument(std::string("plan: ") + to_string(method) + " plans a single robot");
   }
   const auto start = std::chrono::steady_clock::now();
@@ -195,23 +222,7 @@ Result<TeamPlan> plan(const CandidateEvaluator& evaluator, const std::vector<Tea
   auto cost = [&](const std::vector<std::size_t>& c) -> Result<double> {
     auto o = outcomes_of(c);
     if (!o) return o.status();
-    switch (method) {
-      case PlanningMethod::kShortestPath:
-        return single_robot_cost(SingleRobotMethod::kShortestPath, (*o)[0], options.objective)
-            .total();
-      case PlanningMethod::kBsp:
-        return single_robot_cost(SingleRobotMethod::kBsp, (*o)[0], options.objective).total();
-      case PlanningMethod::kBspCalib:
-        return single_robot_cost(SingleRobotMethod::kBspCalib, (*o)[0], options.objective).total();
-      case PlanningMethod::kBspMr:
-      case PlanningMethod::kExpendableMr: {
-        std::vector<TeamMemberOutcome> members;
-        for (std::size_t r = 0; r < o->size(); ++r) members.push_back({team[r].strategic, (*o)[r]});
-        return method == PlanningMethod::kBspMr ? bsp_mr_cost(members, options.objective)
-                                                : expendable_mr_cost(members, options.objective);
-      }
-    }
-    return invalid_argument("plan: unknown method");
+    return method_cost(method, team, *o, options.objective);
   };
   TeamPlan out;
   out.search = search_combinations(sizes, cost, options);

@@ -66,6 +66,12 @@ struct TeamPlan {
 CandidateOutcome outcome_of(const CandidatePath& path, const Eigen::MatrixXd& final_covariance,
                             std::size_t slot, const Eigen::Vector2d& goal);
 
+// Shortest-Path, BSP and BSP-Calib plan one robot.
+bool single_robot(PlanningMethod method);
+// The method's cost of a combination's outcomes (one per team member).
+double method_cost(PlanningMethod method, const std::vector<TeamMember>& team,
+                   const std::vector<CandidateOutcome>& outcomes, const ObjectiveOptions& options);
+
 // Plans with the evaluator's candidates. Single-robot methods need one robot.
 Result<TeamPlan> plan(const CandidateEvaluator& evaluator, const std::vector<TeamMember>& team,
                       PlanningMethod method, const DecisionOptions& options);

@@ -77,11 +77,9 @@ Result<PlanningProblem> ScenarioPlanner::problem(const graph::Values& estimate, 
           l.p_W, world_->spec.regions[static_cast<std::size_t>(l.known_region)].prior_sigma};
     }
   }
-  const Eigen::Vector3d gravity = scenario_->imu.noise_model().gravity_W;
   const auto k = static_cast<std::uint64_t>(keyframe);
   for (const PlannedRobot& r : robots) {
     const auto& x = estimate.get<geometry::NavState>(Key::nav_state(r.robot->id, k));
-    const auto& c = estimate.get<geometry::ImuCalibration>(Key::calibration(r.robot->id, k));
     const Eigen::Vector2d xy = x.p_WB.head<2>();
     const Eigen::Vector2d goal = r.goal->area.center();
     auto rs = planning::candidate_routes(*roadmap_, xy, goal, via_, candidates_);
@@ -91,8 +89,7 @@ Result<PlanningProblem> ScenarioPlanner::problem(const graph::Values& estimate, 
     }
     std::vector<planning::CandidatePath> list;
     for (const auto& route : *rs) {
-      auto p = planning::discretise(route, {r.robot->id, keyframe, xy, heading_of(x)},
-                                    r.robot->motion, box(r.goal->area), c, gravity, candidates_);
+      auto p = path_of(route, estimate, keyframe, r);
       if (!p) return p.status();
       list.push_back(std::move(*p));
     }
@@ -102,6 +99,18 @@ Result<PlanningProblem> ScenarioPlanner::problem(const graph::Values& estimate, 
     out.slots.push_back(r.slot);
   }
   return out;
+}
+
+Result<planning::CandidatePath> ScenarioPlanner::path_of(const planning::CandidateRoute& route,
+                                                         const graph::Values& estimate,
+                                                         int keyframe,
+                                                         const PlannedRobot& r) const {
+  const auto k = static_cast<std::uint64_t>(keyframe);
+  const auto& x = estimate.get<geometry::NavState>(Key::nav_state(r.robot->id, k));
+  const auto& c = estimate.get<geometry::ImuCalibration>(Key::calibration(r.robot->id, k));
+  return planning::discretise(route, {r.robot->id, keyframe, x.p_WB.head<2>(), heading_of(x)},
+                              r.robot->motion, box(r.goal->area), c,
+                              scenario_->imu.noise_model().gravity_W, candidates_);
 }
 
 Result<std::unique_ptr<estimation::TeamEstimator>> team_at_start(const Scenario& scenario,
@@ -337,9 +346,7 @@ Result<ClosedLoopResult> run_closed_loop(const Scenario& scenario, const World& 
         record.message = invalid_start;
       }
       if (record.status != planning::PlanStatus::kInvalidStart) {
-        const bool single = options.method == planning::PlanningMethod::kShortestPath ||
-                            options.method == planning::PlanningMethod::kBsp ||
-                            options.method == planning::PlanningMethod::kBspCalib;
+        const bool single = planning::single_robot(options.method);
         if (single && candidates.size() != 1) {
           return invalid_argument(std::string("closed loop: ") +
                                   planning::to_string(options.method) +
@@ -358,9 +365,43 @@ Result<ClosedLoopResult> run_closed_loop(const Scenario& scenario, const World& 
         record.cost = plan->search.cost;
         record.evaluated = plan->search.evaluated;
         record.predicted = plan->outcomes;
+        record.refined_cost = plan->search.cost;
+        std::vector<planning::CandidateRoute> chosen_routes;
         for (std::size_t j = 0; j < plan->search.choice.size(); ++j) {
+          chosen_routes.push_back(routes[j][plan->search.choice[j]]);
+        }
+        if (single && options.refine && !chosen_routes.empty()) {
+          const PlannedRobot& robot = planned.front();
+          // The cost of a route: its path's future belief on the current one.
+          const planning::RouteCost route_cost =
+              [&](const planning::CandidateRoute& route) -> Result<double> {
+            auto path = planner->path_of(route, estimate, k, robot);
+            if (!path) return path.status();
+            auto ev = planning::CandidateEvaluator::create(
+                {{*path}}, robot_opts, estimate, future,
+                [&](const std::vector<Key>& ks) { return team.joint_marginal(ks); });
+            if (!ev) return ev.status();
+            auto P = options.method == planning::PlanningMethod::kShortestPath
+                         ? Result<Eigen::MatrixXd>(Eigen::MatrixXd::Zero(15, 15))
+                         : ev->final_covariance({0});
+            if (!P) return P.status();
+            return planning::method_cost(
+                options.method, members,
+                {planning::outcome_of(ev->candidate(0, 0), *P, 0, members[0].goal)},
+                options.decision.objective);
+          };
+          auto x = estimate.get<geometry::NavState>(keys[2 * slots[0]]);
+          auto refined = planning::refine_route(chosen_routes[0], x.p_WB.head<2>(), route_cost,
+                                                planner->roadmap(), options.refinement);
+          if (!refined)
+            return refined.status().with_context("refinement at keyframe " + std::to_string(k));
+          chosen_routes[0] = refined->route;
+          record.refined_cost = refined->cost;
+          record.evaluated += refined->evaluations;
+        }
+        for (std::size_t j = 0; j < chosen_routes.size(); ++j) {
           RobotRun& r = robots[slots[j]];
-          const planning::CandidateRoute& chosen = routes[j][plan->search.choice[j]];
+          const planning::CandidateRoute& chosen = chosen_routes[j];
           record.families.push_back(chosen.family);
           // Steering by the estimate: the true flight is the plan shifted
           // by the current estimation error.

@@ -20,6 +20,7 @@
 
 #include "cobsp_sim/passive_run.hpp"
 #include "planning/decision.hpp"
+#include "planning/refinement.hpp"
 
 namespace cobsp::sim {
 
@@ -35,6 +36,10 @@ struct ClosedLoopOptions {
   // scenario's rate): the nominal motion is piecewise constant-rate, so a
   // coarser period changes the future IMU factors little and costs 10x less.
   double nominal_imu_period = 0.05;
+  // Single-robot methods: the chosen route is refined by gradient descent
+  // over its via points (thesis §5.1); teams choose among candidates only.
+  bool refine = true;
+  planning::RefinementOptions refinement;
   Status validate() const;
 };
 
@@ -47,6 +52,7 @@ struct PlanRecord {
   planning::PlanStatus status = planning::PlanStatus::kSolved;
   std::string message;
   double cost = 0.0;
+  double refined_cost = 0.0;  // after refinement (single robot), else = cost
   long evaluated = 0;
   double seconds = 0.0;  // planning time
 };
@@ -79,6 +85,11 @@ class ScenarioPlanner {
                                         const ClosedLoopOptions& options);
   Result<PlanningProblem> problem(const graph::Values& estimate, int keyframe,
                                   const std::vector<PlannedRobot>& robots) const;
+  // One route flown from a robot's current estimate into keyframes.
+  Result<planning::CandidatePath> path_of(const planning::CandidateRoute& route,
+                                          const graph::Values& estimate, int keyframe,
+                                          const PlannedRobot& robot) const;
+  const planning::Roadmap& roadmap() const { return *roadmap_; }
 
  private:
   const Scenario* scenario_ = nullptr;
