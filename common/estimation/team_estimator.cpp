@@ -1,5 +1,7 @@
 #include "estimation/team_estimator.hpp"
 
+#include <algorithm>
+
 #include <cmath>
 
 #include "graph/marginalization.hpp"
@@ -151,7 +153,7 @@ Status TeamEstimator::add_keyframe(std::uint32_t robot,
   add_value(cj, current<ImuCalibration>(ci));
   t.keyframe = j;
   add_observations(t, observations);
-  return flush();
+  return flush_retiring();
 }
 
 Status TeamEstimator::add_relative_pose(std::uint32_t robot_a, std::uint32_t robot_b,
@@ -167,7 +169,7 @@ Status TeamEstimator::add_relative_pose(std::uint32_t robot_a, std::uint32_t rob
   graph_.emplace<graph::RelativePoseFactor>(Key::nav_state(robot_a, (*a)->keyframe),
                                             Key::nav_state(robot_b, (*b)->keyframe), p_AB, R_AB,
                                             NoiseModel::from_sigmas(sigmas));
-  return flush();
+  return flush_retiring();
 }
 
 std::optional<Vector3> TeamEstimator::triangulate(const Sighting& a, const Sighting& b) const {
@@ -219,6 +221,7 @@ void TeamEstimator::add_observations(const Track& t, const std::vector<Observati
     }
     if (in_graph_.count(o.landmark_id)) {
       graph_.emplace<graph::ProjectionFactor>(x, l, o.uv, t.options.camera, pixel);
+      if (!lm->second.known) projections_[o.landmark_id].push_back(graph_.factors().back());
     } else if (lm->second.known) {
       const double sigma =
           lm->second.prior_sigma > 0 ? lm->second.prior_sigma : t.options.known_landmark_sigma;
@@ -237,6 +240,7 @@ void TeamEstimator::add_observations(const Track& t, const std::vector<Observati
           const RobotOptions& seen_by = tracks_.at(s.robot).options;
           graph_.emplace<graph::ProjectionFactor>(s.state, l, s.uv, seen_by.camera,
                                                   pixel_noise(seen_by));
+          projections_[o.landmark_id].push_back(graph_.factors().back());
         }
         waiting_.erase(o.landmark_id);
         in_graph_.insert(o.landmark_id);
@@ -245,8 +249,57 @@ void TeamEstimator::add_observations(const Track& t, const std::vector<Observati
   }
 }
 
+std::vector<std::pair<graph::FactorPtr, graph::FactorPtr>> TeamEstimator::retire_unconstrained() {
+  std::vector<std::pair<graph::FactorPtr, graph::FactorPtr>> replaced;
+  for (auto it = projections_.begin(); it != projections_.end();) {
+    const Key l = Key::landmark(it->first);
+    const Vector3 p_W = current<graph::Point3>(l).p_W;
+    int in_front = 0, behind = 0;
+    for (const graph::FactorPtr& f : it->second) {
+      const auto& x = current<NavState>(f->keys()[0]);
+      const auto& camera = static_cast<const graph::ProjectionFactor&>(*f).camera();
+      (camera.point_in_camera(x.R_WB, x.p_WB, p_W).z() > 0 ? in_front : behind) += 1;
+    }
+    // Behind some camera and no longer seen in front of two: broken. (A
+    // landmark whose other observations were marginalised keeps their
+    // information in the dense prior and is left alone.)
+    if (behind == 0 || in_front >= 2) {
+      ++it;
+      continue;
+    }
+    for (const graph::FactorPtr& f : it->second) {
+      auto weak = std::make_shared<const graph::DetachedLandmarkFactor>(
+          f->keys()[0], l, p_W, NoiseModel::isotropic(3, kRetiredLandmarkSigma));
+      const auto& all = graph_.factors();
+      const auto at = std::find(all.begin(), all.end(), f);
+      if (at == all.end()) continue;
+      const auto i = static_cast<std::size_t>(at - all.begin());
+      graph_.replace(i, weak);
+      // Factors not handed to the smoother yet go in as the weak prior.
+      if (i < flushed_factors_) replaced.emplace_back(f, weak);
+    }
+    retired_.insert(it->first);
+    ++retired_landmarks_;
+    it = projections_.erase(it);
+  }
+  return replaced;
+}
+
+Status TeamEstimator::flush_retiring() {
+  Status s = flush();
+  if (s || !options_.incremental) return s;
+  const long before = retired_landmarks_;
+  const auto replaced = retire_unconstrained();
+  if (retired_landmarks_ == before) return s;
+  return flush(replaced);
+}
+
 graph::SolveSummary TeamEstimator::solve() {
-  if (!options_.incremental) return graph::solve(graph_, values_, options_.solver);
+  if (!options_.incremental) {
+    graph::SolveSummary summary = graph::solve(graph_, values_, options_.solver);
+    if (!retire_unconstrained().empty()) summary = graph::solve(graph_, values_, options_.solver);
+    return summary;
+  }
   graph::SolveSummary summary;
   summary.initial_cost = graph_.cost(smoother_.estimate());
   const int steps_before = smoother_.batch_steps();
@@ -335,7 +388,14 @@ Status TeamEstimator::marginalize_before(std::uint32_t robot, int first_kept) {
     if (!kept) {
       in_graph_.erase(id);
       retired_.insert(id);
+      projections_.erase(id);
     }
+  }
+  // The projections from marginalised states went into the dense prior.
+  for (auto& [id, factors] : projections_) {
+    std::erase_if(factors, [&](const graph::FactorPtr& f) {
+      return f->keys()[0].robot() == robot && static_cast<int>(f->keys()[0].index()) < first_kept;
+    });
   }
   for (auto it = waiting_.begin(); it != waiting_.end();) {
     auto& seen = it->second;

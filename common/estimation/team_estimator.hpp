@@ -111,6 +111,9 @@ class TeamEstimator {
   const graph::UpdateSummary& last_update() const { return last_update_; }
   // Observations refused by the outlier gate, all robots.
   long rejected_observations() const { return rejected_observations_; }
+  // Landmarks retired because the estimate put them behind their cameras
+  // (see retire_unconstrained()).
+  long retired_landmarks() const { return retired_landmarks_; }
 
   // Fixed-lag smoothing (batch mode, one robot): marginalises that robot's
   // keyframes before `first_kept`, with the landmarks only they observed;
@@ -148,6 +151,19 @@ class TeamEstimator {
     return values_.get<T>(key);
   }
   void add_value(graph::Key key, graph::Variable value);
+  // A Gauss-Newton step can throw a weakly determined unknown landmark
+  // behind the cameras that saw it; projections carry no information there
+  // and the system turns singular. Such a landmark (behind the camera of
+  // some observation and in front of fewer than two, at the current
+  // estimate) is retired: each of its projection factors is replaced by a weak prior at
+  // its current estimate (kRetiredLandmarkSigma), which keeps it determined
+  // and touches no state; later observations of it are ignored; counted.
+  // Returns the replacements (already made in graph_).
+  std::vector<std::pair<graph::FactorPtr, graph::FactorPtr>> retire_unconstrained();
+  // flush(); if the smoother refuses the update as singular, retires the
+  // unconstrained landmarks and tries once more.
+  Status flush_retiring();
+  static constexpr double kRetiredLandmarkSigma = 1e4;  // m
   // Incremental mode: hands the factors and values added since the last
   // call to the smoother.
   Status flush(const std::vector<std::pair<graph::FactorPtr, graph::FactorPtr>>& replaced = {});
@@ -165,6 +181,9 @@ class TeamEstimator {
   std::set<std::uint64_t> in_graph_;
   std::set<std::uint64_t> retired_;  // marginalised landmarks
   long rejected_observations_ = 0;
+  long retired_landmarks_ = 0;
+  // Projection factors per unknown landmark in the graph.
+  std::map<std::uint64_t, std::vector<graph::FactorPtr>> projections_;
 };
 
 }  // namespace cobsp::estimation

@@ -74,6 +74,18 @@ Eigen::VectorXd LandmarkPriorFactor::evaluate_error(const Values& v,
   return v.get<Point3>(keys()[0]).p_W - l0_;
 }
 
+DetachedLandmarkFactor::DetachedLandmarkFactor(Key x, Key l, const Vector3& p_W, NoiseModel noise)
+    : Factor({x, l}, std::move(noise)), l0_(p_W) {}
+
+Eigen::VectorXd DetachedLandmarkFactor::evaluate_error(const Values& v,
+                                                       std::vector<Eigen::MatrixXd>* J) const {
+  if (J) {
+    resize(J, keys(), 3);  // zero on the state
+    (*J)[1].setIdentity();
+  }
+  return v.get<Point3>(keys()[1]).p_W - l0_;
+}
+
 CalibrationBetweenFactor::CalibrationBetweenFactor(Key c_i, Key c_j, NoiseModel noise)
     : Factor({c_i, c_j}, std::move(noise)) {}
 

@@ -53,6 +53,19 @@ class LandmarkPriorFactor final : public Factor {
   Vector3 l0_;
 };
 
+// What a retired observation leaves in the graph (estimation/
+// team_estimator.hpp): a prior on the landmark alone, error = l - p_W. It
+// keeps the state key of the projection it replaces, with a zero Jacobian,
+// so that the incremental smoother's structure is unchanged.
+class DetachedLandmarkFactor final : public Factor {
+ public:
+  DetachedLandmarkFactor(Key x, Key l, const Vector3& p_W, NoiseModel noise);
+  Eigen::VectorXd evaluate_error(const Values& v, std::vector<Eigen::MatrixXd>* J) const override;
+
+ private:
+  Vector3 l0_;
+};
+
 // Calibration random constant (thesis 3.13-3.14): c_j = c_i + e,
 // e ~ N(0, Sigma_e); error = c_j - c_i.
 class CalibrationBetweenFactor final : public Factor {
@@ -115,6 +128,7 @@ class ProjectionFactor final : public Factor {
   ProjectionFactor(Key x, Key l, const Eigen::Vector2d& uv, const PinholeCamera& camera,
                    NoiseModel noise);
   Eigen::VectorXd evaluate_error(const Values& v, std::vector<Eigen::MatrixXd>* J) const override;
+  const PinholeCamera& camera() const { return camera_; }
 
  private:
   Eigen::Vector2d uv_;

@@ -426,6 +426,7 @@ Result<ClosedLoopResult> run_closed_loop(const Scenario& scenario, const World& 
     }
     if (all_arrived) break;  // the mission is over
   }
+  out.run.retired_landmarks = team.retired_landmarks();
   out.run.seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start_time).count();
   return out;

@@ -229,6 +229,7 @@ Result<RunResult> run_passive(const Scenario& scenario, const World& world, std:
     if (progress) progress(k + 1, keyframes);
   }
   result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  result.retired_landmarks = team.retired_landmarks();
   return result;
 }
 

@@ -44,6 +44,7 @@ struct RunResult {
   std::vector<KeyframeRecord> records;  // by keyframe, then robot
   std::vector<RobotPath> paths;
   double seconds = 0.0;
+  long retired_landmarks = 0;  // the estimator's, at the end (TeamEstimator)
 };
 
 // Progress: (keyframes done, total).

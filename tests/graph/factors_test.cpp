@@ -83,6 +83,8 @@ TEST(Factors, Priors) {
   EXPECT_TRUE(factor_jacobians_match(l, values_for(l.keys()), 1e-9, 1e-5));
   const CalibrationBetweenFactor b(c0, c1, NoiseModel::isotropic(6, 1e-4));
   EXPECT_TRUE(factor_jacobians_match(b, values_for(b.keys()), 1e-9, 1e-5));
+  const DetachedLandmarkFactor d(x0, l0, Vector3(1, 2, 0), NoiseModel::isotropic(3, 1e4));
+  EXPECT_TRUE(factor_jacobians_match(d, values_for(d.keys()), 1e-9, 1e-5));
 }
 
 TEST(Factors, Imu) {

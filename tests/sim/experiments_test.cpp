@@ -147,6 +147,32 @@ TEST(Simulation, LongDriftingFlightIncrementalEqualsBatch) {
       sigma(a), sigma(b), (a.p_est - b.p_est).norm(), (b.p_est - b.p_true).norm());
 }
 
+// E2 run 6 broke down incrementally (a landmark thrown behind every camera
+// that saw it: the system turned singular). The estimator now retires such
+// landmarks and goes on.
+TEST(Simulation, LandmarkThrownBehindItsCamerasIsRetired) {
+  Scenario s = scenario("e2_goal_vs_calibration.json", "reaching_goal");
+  auto world = generate_world(s.world, s.seed);
+  ASSERT_TRUE(world);
+  s.estimator.incremental = true;
+  auto incremental = run_passive(s, *world, run_seed(s, 6));
+  ASSERT_TRUE(incremental) << incremental.status().to_string();
+  EXPECT_GE(incremental->retired_landmarks, 1);
+  s.estimator.incremental = false;
+  auto batch = run_passive(s, *world, run_seed(s, 6));
+  ASSERT_TRUE(batch) << batch.status().to_string();
+  const KeyframeRecord& a = incremental->records.back();
+  const KeyframeRecord& b = batch->records.back();
+  std::printf(
+      "E2 run 6: %ld landmark(s) retired; final sigma %.3f m (incremental) vs %.3f m (batch, "
+      "%ld retired), errors %.2f vs %.2f m, position NEES %.1f vs %.1f\n",
+      incremental->retired_landmarks, sigma(a), sigma(b), batch->retired_landmarks,
+      (a.p_est - a.p_true).norm(), (b.p_est - b.p_true).norm(), a.nees_position,
+      b.nees_position);
+  EXPECT_NEAR(sigma(a), sigma(b), 0.2 * sigma(b));
+  EXPECT_TRUE(std::isfinite(a.nees_position));
+}
+
 TEST(Simulation, ChiSquareQuantilesMatchTables) {
   EXPECT_NEAR(chi_square_quantile(0.025, 150), 117.98, 0.05);
   EXPECT_NEAR(chi_square_quantile(0.975, 150), 185.80, 0.05);
