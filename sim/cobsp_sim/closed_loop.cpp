@@ -290,7 +290,6 @@ Result<ClosedLoopResult> run_closed_loop(const Scenario& scenario, const World& 
     auto joint = team.joint_marginal(keys);
     if (!joint) return joint.status().with_context("marginal at keyframe " + std::to_string(k));
     const graph::Values estimate = team.estimate();
-    bool strategic_settled = true;
     for (std::size_t i = 0; i < robots.size(); ++i) {
       RobotRun& r = robots[i];
       const geometry::NavState& truth = r.truth.samples[sample].x;
@@ -315,13 +314,6 @@ Result<ClosedLoopResult> run_closed_loop(const Scenario& scenario, const World& 
           r.route.clear();  // straight on from here
           if (Status s = extend(r, sample, segment); !s) return s;
         }
-        if (!(std::sqrt(rec.P_position.trace() / 3) < options.expendable_stop_sigma))
-          strategic_settled = false;
-      }
-    }
-    if (options.expendable_stop_sigma > 0 && strategic_settled) {
-      for (RobotRun& r : robots) {
-        if (r.spec->role == RobotRole::kExpendable) r.planned = false;
       }
     }
     // Plan.
@@ -331,6 +323,7 @@ Result<ClosedLoopResult> run_closed_loop(const Scenario& scenario, const World& 
     if (k % replan_every == 0 && any_strategic_planned && k + 1 < keyframes) {
       const auto plan_start = std::chrono::steady_clock::now();
       PlanRecord record;
+      bool expendables_stop = false;
       record.keyframe = k;
       record.t = static_cast<double>(sample) * dt;
       std::vector<PlannedRobot> planned;
@@ -366,6 +359,16 @@ Result<ClosedLoopResult> run_closed_loop(const Scenario& scenario, const World& 
         record.evaluated = plan->search.evaluated;
         record.predicted = plan->outcomes;
         record.refined_cost = plan->search.cost;
+        // The stopping rule: the strategic robots will arrive localised
+        // well enough without help.
+        bool settled = options.expendable_stop_sigma > 0;
+        for (std::size_t j = 0; j < members.size() && j < plan->outcomes.size(); ++j) {
+          if (members[j].strategic &&
+              !(std::sqrt(plan->outcomes[j].position_trace / 3) < options.expendable_stop_sigma)) {
+            settled = false;
+          }
+        }
+        expendables_stop = settled;
         std::vector<planning::CandidateRoute> chosen_routes;
         for (std::size_t j = 0; j < plan->search.choice.size(); ++j) {
           chosen_routes.push_back(routes[j][plan->search.choice[j]]);
@@ -411,6 +414,11 @@ Result<ClosedLoopResult> run_closed_loop(const Scenario& scenario, const World& 
           for (const auto& w : chosen.waypoints) r.route.push_back(w + shift);
           r.family = chosen.family;
           if (Status s = extend(r, sample, segment); !s) return s;
+        }
+      }
+      if (expendables_stop) {
+        for (RobotRun& r : robots) {
+          if (r.spec->role == RobotRole::kExpendable) r.planned = false;
         }
       }
       record.seconds =

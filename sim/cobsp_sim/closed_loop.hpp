@@ -7,9 +7,10 @@
 // estimates (the true flight is the planned one shifted by the estimation
 // error at planning time), until the next plan.
 //
-// Expendable robots aim at the first strategic robot's goal; once every
-// strategic robot's position sigma is below expendable_stop_sigma they stop
-// cooperating (no longer planned; they fly on along their last route). A
+// Expendable robots aim at the first strategic robot's goal; once a plan
+// predicts every strategic robot at its goal with a position sigma below
+// expendable_stop_sigma, they stop (no longer planned: they fly on along
+// the route of that plan). A
 // strategic robot has arrived when its estimate enters its goal region; it
 // is no longer planned and flies on; the run ends when every strategic
 // robot has arrived (or at the scenario's duration). Outputs are the passive
@@ -26,8 +27,9 @@ namespace cobsp::sim {
 
 struct ClosedLoopOptions {
   planning::PlanningMethod method = planning::PlanningMethod::kExpendableMr;
-  double replan_period = 20.0;         // s
-  double expendable_stop_sigma = 0.0;  // m, sqrt(trace P_position / 3); 0: never stop
+  double replan_period = 20.0;  // s
+  double expendable_stop_sigma =
+      0.0;  // m, predicted sqrt(trace P_position / 3) at the goal; 0: never
   planning::CandidateOptions candidates;
   planning::DecisionOptions decision;
   int roadmap_milestones = 500;

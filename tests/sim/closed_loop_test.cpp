@@ -87,3 +87,38 @@ TEST(ClosedLoop, NoCandidatesFromOutsideTheWorldIsAnInvalidStart) {
 
 }  // namespace
 }  // namespace cobsp::sim
+
+namespace cobsp::sim {
+namespace {
+
+// Expendable-MR's stopping rule: once a plan predicts the strategic robot at
+// its goal with a position sigma below expendable_stop_sigma, the expendable
+// robot is no longer planned.
+TEST(ClosedLoop, ExpendableRobotStopsOnceTheStrategicOneIsLocalised) {
+  auto base = load_scenario(std::string(COBSP_SCENARIO_DIR) + "/e5_expendable_vs_bsp_mr.json");
+  ASSERT_TRUE(base);
+  Scenario e5 = *with_variant(*base, "full");
+  e5.duration = 41;  // plans at 0, 20 and 40 s
+  const World world = *generate_world(e5.world, e5.seed);
+  ClosedLoopOptions options;
+  options.method = planning::PlanningMethod::kExpendableMr;
+  // m: the first plan predicts robot 1 at ~10 m with robot 2's help (and
+  // more without), later plans less.
+  options.expendable_stop_sigma = 12;
+  auto run = run_closed_loop(e5, world, run_seed(e5, 0), options);
+  ASSERT_TRUE(run) << run.status().to_string();
+  ASSERT_EQ(run->plans.size(), 3u);
+  EXPECT_EQ(run->plans[0].robots, (std::vector<std::uint32_t>{1, 2}));
+  EXPECT_EQ(run->plans[0].evaluated, 400);
+  EXPECT_LT(std::sqrt(run->plans[0].predicted.at(0).position_trace / 3), 12);
+  EXPECT_EQ(run->plans[1].robots, (std::vector<std::uint32_t>{1})) << "robot 2 has stopped";
+  EXPECT_EQ(run->plans[1].evaluated, 20);
+  ClosedLoopOptions never = options;
+  never.expendable_stop_sigma = 0;
+  auto helped = run_closed_loop(e5, world, run_seed(e5, 0), never);
+  ASSERT_TRUE(helped);
+  EXPECT_EQ(helped->plans[1].robots, (std::vector<std::uint32_t>{1, 2}));
+}
+
+}  // namespace
+}  // namespace cobsp::sim
