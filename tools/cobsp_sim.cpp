@@ -162,7 +162,7 @@ int main(int argc, char** argv) {
         // The strategic robots at their goal: path flown, position sigma and error.
         for (const sim::RobotScenario& r : scenario->robots) {
           if (r.role != sim::RobotRole::kStrategic) continue;
-          double len = 0, sigma = 0, error = 0;
+          double len = 0, sigma = 0, error = 0, bias = 0;
           int arrived = 0;
           for (const sim::RunResult& run : mc.runs) {
             for (std::size_t pi = 0; pi < run.paths.size(); ++pi) {
@@ -172,6 +172,7 @@ int main(int argc, char** argv) {
                 if (rec.robot == r.id && rec.keyframe == path.goal_keyframe) {
                   sigma += std::sqrt(rec.P_position.trace() / 3);
                   error += (rec.p_est - rec.p_true).norm();
+                  bias += std::sqrt(rec.P_bias.trace() / 3) / sim::kMilliG;
                 }
               }
               len += path.length_to_goal;
@@ -180,10 +181,13 @@ int main(int argc, char** argv) {
           }
           char line[256];
           const int done = static_cast<int>(mc.runs.size());
-          std::snprintf(line, sizeof line,
-                        "%-34s robot %u  arrived %d/%d  path %7.0f m  sigma %7.2f m  error %7.2f m",
-                        name.c_str(), r.id, arrived, done, arrived ? len / arrived : 0.0,
-                        arrived ? sigma / arrived : 0.0, arrived ? error / arrived : 0.0);
+          std::snprintf(
+              line, sizeof line,
+              "%-34s robot %u  arrived %d/%d  path %7.0f m  sigma %7.2f m  error %7.2f m  "
+              "accel-bias sigma %6.3f mg",
+              name.c_str(), r.id, arrived, done, arrived ? len / arrived : 0.0,
+              arrived ? sigma / arrived : 0.0, arrived ? error / arrived : 0.0,
+              arrived ? bias / arrived : 0.0);
           table.emplace_back(line);
         }
         results.push_back(std::move(mc));
