@@ -25,6 +25,7 @@ Result<Eigen::MatrixXd> naive_final_covariance(
     const std::vector<const CandidatePath*>& paths,
     const std::map<std::uint32_t, estimation::RobotOptions>& robots,
     const FutureBeliefOptions& options) {
+  if (Status s = options.validate(); !s) return s;
   const FutureFactors future = future_factors(paths, robots, current, options);
   graph::FactorGraph full = graph;
   for (const auto& f : future.factors) full.add(f);
@@ -184,6 +185,7 @@ Result<CandidateEvaluator> CandidateEvaluator::create(
     std::map<std::uint32_t, estimation::RobotOptions> robots, const graph::Values& current,
     FutureBeliefOptions options, const JointMarginal& joint_marginal) {
   if (candidates.empty()) return invalid_argument("evaluator: no robots");
+  if (Status s = options.validate(); !s) return s;
   std::set<std::uint32_t> seen;
   for (std::size_t r = 0; r < candidates.size(); ++r) {
     if (candidates[r].empty()) {

@@ -2,12 +2,35 @@
 
 #include <Eigen/Cholesky>
 #include <algorithm>
+#include <cmath>
 #include <set>
 
 namespace cobsp::planning {
 
 using graph::Key;
 using graph::NoiseModel;
+
+Status FutureBeliefOptions::validate() const {
+  if (image_width < 1 || image_height < 1) {
+    return invalid_argument("FutureBeliefOptions: image_width and image_height must be >= 1");
+  }
+  if (!(relative_pose_distance >= 0 && std::isfinite(relative_pose_distance)) ||
+      relative_pose_keyframes < 0 || max_observations_per_keyframe < 0) {
+    return invalid_argument(
+        "FutureBeliefOptions: relative_pose_distance (m), relative_pose_keyframes and "
+        "max_observations_per_keyframe must be >= 0");
+  }
+  if (!(relative_pose_sigmas.array() > 0).all() || !relative_pose_sigmas.allFinite()) {
+    return invalid_argument("FutureBeliefOptions.relative_pose_sigmas must be > 0");
+  }
+  for (const auto& [id, l] : landmarks) {
+    if (!l.p_W.allFinite() || !(l.prior_sigma >= 0 && std::isfinite(l.prior_sigma))) {
+      return invalid_argument("FutureBeliefOptions: landmark " + std::to_string(id) +
+                              " has a non-finite position or a negative prior sigma");
+    }
+  }
+  return Status::ok();
+}
 
 double CandidatePath::length() const {
   double len = 0;
@@ -101,7 +124,8 @@ std::vector<graph::FactorPtr> future_relative_poses(const std::vector<const Cand
       const CandidatePath& pa = *paths[a];
       const CandidatePath& pb = *paths[b];
       const std::size_t horizon = std::min<std::size_t>(
-          pa.keyframes.size(), static_cast<std::size_t>(std::max(0, options.relative_pose_keyframes)) + 1);
+          pa.keyframes.size(),
+          static_cast<std::size_t>(std::max(0, options.relative_pose_keyframes)) + 1);
       for (std::size_t k = 1; k < horizon; ++k) {
         const long kb =
             static_cast<long>(pa.first_keyframe) + static_cast<long>(k) - pb.first_keyframe;

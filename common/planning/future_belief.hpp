@@ -61,6 +61,7 @@ struct FutureBeliefOptions {
   int max_observations_per_keyframe = 0;
   Eigen::Matrix<double, 6, 1> relative_pose_sigmas =
       (Eigen::Matrix<double, 6, 1>() << 1e-3, 1e-3, 1e-3, 0.1, 0.1, 0.1).finished();
+  Status validate() const;
 };
 
 // The future factors of a set of candidates (one per robot, or fewer), with

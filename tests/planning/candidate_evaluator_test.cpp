@@ -5,6 +5,8 @@
 
 #include <gtest/gtest.h>
 
+#include <limits>
+
 #include "planning/candidates.hpp"
 #include "team_flight.hpp"
 
@@ -147,6 +149,13 @@ TEST(CandidateEvaluator, BadChoicesAreErrors) {
       [&](const std::vector<Key>& keys) { return team.joint_marginal(keys); });
   ASSERT_FALSE(missing);
   EXPECT_NE(missing.status().message().find("no options for robot 2"), std::string::npos);
+  FutureBeliefOptions nan = p.future;
+  nan.landmarks.begin()->second.p_W.x() = std::numeric_limits<double>::quiet_NaN();
+  auto refused = CandidateEvaluator::create(
+      p.candidates, p.flight.robots, team.estimate(), nan,
+      [&](const std::vector<Key>& keys) { return team.joint_marginal(keys); });
+  ASSERT_FALSE(refused);
+  EXPECT_NE(refused.status().message().find("non-finite"), std::string::npos);
 }
 
 }  // namespace
