@@ -302,10 +302,18 @@ Result<Eigen::MatrixXd> CandidateEvaluator::final_covariance(
       return invalid_argument("evaluator: robot #" + std::to_string(r) + " has no candidate " +
                               std::to_string(choice[r]));
     }
-    const Summary& s = summaries_[r][choice[r]];
-    for (Key k : s.boundary) place(k);
-    new_known.insert(s.new_known.begin(), s.new_known.end());
     paths.push_back(&candidates_[r][choice[r]]);
+  }
+  // The final keys last: their covariance is then the inverse of the
+  // factor's last block (no solve with the whole factor).
+  const std::vector<Key> targets = final_keys(paths);
+  const std::set<Key> is_target(targets.begin(), targets.end());
+  for (std::size_t r = 0; r < choice.size(); ++r) {
+    const Summary& s = summaries_[r][choice[r]];
+    for (Key k : s.boundary) {
+      if (!is_target.count(k)) place(k);
+    }
+    new_known.insert(s.new_known.begin(), s.new_known.end());
   }
   // The current belief on this combination's current keys: every robot's
   // state and calibration (correlated through the past) and the mapped
@@ -315,6 +323,8 @@ Result<Eigen::MatrixXd> CandidateEvaluator::final_covariance(
     if (k.kind() != graph::VariableKind::kLandmark) place(k);
     if (offset.count(k)) current_keys.push_back(k);
   }
+  const int target_begin = dim;
+  for (Key k : targets) place(k);
   const std::vector<int> from = indices_of(current_keys, prior_offset_);
   auto prior = CondensedBelief::from_marginal(current_keys, prior_covariance_(from, from), values_);
   if (!prior) return prior.status().with_context("evaluator");
@@ -364,13 +374,14 @@ Result<Eigen::MatrixXd> CandidateEvaluator::final_covariance(
   if (llt.info() != Eigen::Success) {
     return invalid_argument("evaluator: the future information matrix is not positive definite");
   }
-  const std::vector<int> t = indices_of(final_keys(paths), offset);
-  Eigen::MatrixXd E = Eigen::MatrixXd::Zero(dim, static_cast<Eigen::Index>(t.size()));
-  for (std::size_t i = 0; i < t.size(); ++i) E(t[i], static_cast<Eigen::Index>(i)) = sc(t[i]);
-  const Eigen::MatrixXd X = llt.solve(E);
-  Eigen::MatrixXd out(t.size(), t.size());
-  for (std::size_t i = 0; i < t.size(); ++i)
-    out.row(static_cast<Eigen::Index>(i)) = sc(t[i]) * X.row(t[i]);
+  // A = L L^T with the targets last: their marginal information is
+  // L_tt L_tt^T, so their covariance is L_tt^-T L_tt^-1 (scaled back).
+  const int nt = dim - target_begin;
+  const Eigen::MatrixXd L_tt = llt.matrixLLT().bottomRightCorner(nt, nt);
+  const Eigen::MatrixXd Li =
+      L_tt.triangularView<Eigen::Lower>().solve(Eigen::MatrixXd::Identity(nt, nt));
+  const Eigen::VectorXd st = sc.tail(nt);
+  Eigen::MatrixXd out = st.asDiagonal() * (Li.transpose() * Li) * st.asDiagonal();
   return Eigen::MatrixXd(0.5 * (out + out.transpose()));
 }
 
