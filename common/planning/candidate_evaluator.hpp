@@ -1,20 +1,24 @@
 // Evaluating candidate paths: the joint covariance of every robot's final
 // state and calibration when each robot flies one of its candidates.
 //
-// Fast (CandidateEvaluator), exact for the same factors:
+// Fast (CandidateEvaluator), algebraically exact for the same factors (in
+// double precision both evaluators are limited by the conditioning; the
+// measured agreement is in docs/planning.md):
 //  1. the current belief is condensed once onto the variables any future
 //     factor touches (every robot's current state and calibration, the
 //     mapped landmarks in view of some candidate): one joint marginal;
 //  2. each candidate's own future factors (IMU, expected observations) are
 //     linearised once and its future states eliminated along the path
-//     (Schur complement, keyframe by keyframe) onto its boundary: the
+//     (Schur complement, keyframe by keyframe from the end) onto its
+//     boundary: the
 //     robot's current variables, the landmarks it observes, its final state
 //     and calibration, and the keyframes where a relative pose with another
 //     robot's candidate may arise;
 //  3. a combination condenses that marginal further onto the keys its
 //     candidates touch (a sub-block of the covariance), adds the chosen candidates'
 //     summaries, the priors of known landmarks that enter, and the relative
-//     poses between the chosen candidates, and solves a small dense system.
+//     poses between the chosen candidates, and factors that dense system
+//     with the final keys last (their covariance: the last block's inverse).
 // So the current graph is never re-factored, a candidate's factors are
 // linearised once however many combinations use it, and the work per
 // combination is dense algebra on its boundaries.
@@ -24,6 +28,7 @@
 // reference the fast one is tested and benchmarked against.
 #pragma once
 
+#include <functional>
 #include <map>
 #include <unordered_map>
 #include <vector>
