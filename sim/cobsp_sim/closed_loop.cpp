@@ -254,20 +254,12 @@ Result<ClosedLoopResult> run_closed_loop(const Scenario& scenario, const World& 
       const auto obs = observe(r.spec->camera, world, truth, r.camera_rng);
       observed[i] = static_cast<int>(obs.size());
       for (const auto& o : obs) observed_known[i] += known_ids.count(o.landmark_id) ? 1 : 0;
-      Status s;
-      if (k == 0) {
-        const estimation::RobotOptions& o = robot_opts.at(r.spec->id);
-        s = team.add_robot(o, prior_mean(o, truth, seed), obs);
-      } else {
-        for (std::size_t n = sample - static_cast<std::size_t>(per_keyframe); n < sample && s;
-             ++n) {
-          s = team.feed_imu(r.spec->id, r.imu[n].f_B, r.imu[n].w_B, r.imu[n].dt);
-        }
-        if (s) s = team.add_keyframe(r.spec->id, obs);
+      const std::size_t first = k == 0 ? 0 : sample - static_cast<std::size_t>(per_keyframe);
+      if (Status s = add_robot_keyframe(team, robot_opts.at(r.spec->id), k, truth,
+                                        r.imu.data() + first, sample - first, obs, seed);
+          !s) {
+        return s;
       }
-      if (!s)
-        return s.with_context("robot " + std::to_string(r.spec->id) + ", keyframe " +
-                              std::to_string(k));
     }
     {
       std::vector<std::uint32_t> ids;

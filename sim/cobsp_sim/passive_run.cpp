@@ -80,6 +80,26 @@ KeyframeRecord make_record(std::uint32_t robot, int k, double t, const geometry:
   return rec;
 }
 
+Status add_robot_keyframe(estimation::TeamEstimator& team, const estimation::RobotOptions& robot,
+                          int keyframe, const geometry::NavState& truth, const ImuSample* imu,
+                          std::size_t count, const std::vector<estimation::Observation>& obs,
+                          std::uint64_t seed) {
+  Status s;
+  if (keyframe == 0) {
+    s = team.add_robot(robot, prior_mean(robot, truth, seed), obs);
+  } else {
+    for (std::size_t n = 0; n < count && s; ++n) {
+      s = team.feed_imu(robot.robot, imu[n].f_B, imu[n].w_B, imu[n].dt);
+    }
+    if (s) s = team.add_keyframe(robot.robot, obs);
+  }
+  if (!s) {
+    return s.with_context("robot " + std::to_string(robot.robot) + ", keyframe " +
+                          std::to_string(keyframe));
+  }
+  return Status::ok();
+}
+
 Status add_mutual_observations(const Scenario& scenario, const std::vector<std::uint32_t>& robots,
                                const std::vector<const geometry::NavState*>& truth,
                                estimation::TeamEstimator& team, Rng& rng, int keyframe) {
@@ -160,20 +180,11 @@ Result<RunResult> run_passive(const Scenario& scenario, const World& world, std:
       const auto obs = observe(r.spec->camera, world, truth, r.camera_rng);
       observed[i] = static_cast<int>(obs.size());
       for (const auto& o : obs) observed_known[i] += known_ids.count(o.landmark_id) ? 1 : 0;
-      Status s;
-      if (k == 0) {
-        const estimation::RobotOptions o = robot_options(scenario, *r.spec);
-        s = team.add_robot(o, prior_mean(o, truth, seed), obs);
-      } else {
-        for (std::size_t n = sample - static_cast<std::size_t>(per_keyframe); n < sample; ++n) {
-          const ImuSample& m = r.imu.samples[n];
-          if (s = team.feed_imu(r.spec->id, m.f_B, m.w_B, m.dt); !s) break;
-        }
-        if (s) s = team.add_keyframe(r.spec->id, obs);
-      }
-      if (!s) {
-        return s.with_context("robot " + std::to_string(r.spec->id) + ", keyframe " +
-                              std::to_string(k));
+      const std::size_t first = k == 0 ? 0 : sample - static_cast<std::size_t>(per_keyframe);
+      if (Status s = add_robot_keyframe(team, robot_options(scenario, *r.spec), k, truth,
+                                        r.imu.samples.data() + first, sample - first, obs, seed);
+          !s) {
+        return s;
       }
     }
     {

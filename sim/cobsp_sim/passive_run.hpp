@@ -66,6 +66,14 @@ KeyframeRecord make_record(std::uint32_t robot, int keyframe, double t,
                            const geometry::ImuCalibration& calibration,
                            const Eigen::MatrixXd& joint, std::size_t slot, std::size_t slots);
 
+// One robot's keyframe into the team: at keyframe 0 the robot with its
+// prior (prior_mean) and observations; later, the IMU samples since its last
+// keyframe (imu[0, count)) and the observations.
+Status add_robot_keyframe(estimation::TeamEstimator& team, const estimation::RobotOptions& robot,
+                          int keyframe, const geometry::NavState& truth, const ImuSample* imu,
+                          std::size_t count, const std::vector<estimation::Observation>& obs,
+                          std::uint64_t seed);
+
 // Relative poses between every pair of robots within the scenario's mutual
 // observation distance (true states, in the order of `robots`).
 Status add_mutual_observations(const Scenario& scenario, const std::vector<std::uint32_t>& robots,
