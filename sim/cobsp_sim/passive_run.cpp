@@ -143,6 +143,7 @@ Result<RunResult> run_passive(const Scenario& scenario, const World& world, std:
     motion::Trajectory truth;
     ImuRun imu;
     Rng camera_rng;
+    estimation::RobotOptions options;
   };
   std::vector<RobotRun> robots;
   for (const RobotScenario& r : scenario.robots) {
@@ -150,7 +151,8 @@ Result<RunResult> run_passive(const Scenario& scenario, const World& world, std:
     if (!traj) return traj.status().with_context("robot " + std::to_string(r.id));
     Rng imu_rng(seed, Stream::kImuNoise, r.id);
     ImuRun imu = measure_imu(r.imu, *traj, imu_rng);
-    robots.push_back({&r, std::move(*traj), std::move(imu), Rng(seed, Stream::kCamera, r.id)});
+    robots.push_back({&r, std::move(*traj), std::move(imu), Rng(seed, Stream::kCamera, r.id),
+                      robot_options(scenario, r)});
   }
   std::set<std::uint64_t> known_ids;
   for (const Landmark& l : world.landmarks) {
@@ -181,8 +183,8 @@ Result<RunResult> run_passive(const Scenario& scenario, const World& world, std:
       observed[i] = static_cast<int>(obs.size());
       for (const auto& o : obs) observed_known[i] += known_ids.count(o.landmark_id) ? 1 : 0;
       const std::size_t first = k == 0 ? 0 : sample - static_cast<std::size_t>(per_keyframe);
-      if (Status s = add_robot_keyframe(team, robot_options(scenario, *r.spec), k, truth,
-                                        r.imu.samples.data() + first, sample - first, obs, seed);
+      if (Status s = add_robot_keyframe(team, r.options, k, truth, r.imu.samples.data() + first,
+                                        sample - first, obs, seed);
           !s) {
         return s;
       }
