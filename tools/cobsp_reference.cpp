@@ -116,6 +116,8 @@ int main(int argc, char** argv) {
       for (double* v : {&t.position, &t.velocity, &t.rotation, &t.drift, &t.bias, &t.landmark}) {
         *v *= f;
       }
+    } else if (a == "--relinearize-every" && i + 1 < argc) {
+      raw.incremental_options.relinearize_every = std::atoi(argv[++i]);
     } else if (a == "--batch-fraction" && i + 1 < argc) {
       raw.incremental_options.batch_fraction = std::atof(argv[++i]);
     } else if (a == "--lag" && i + 1 < argc) {
@@ -132,7 +134,8 @@ int main(int argc, char** argv) {
   if (dir.empty()) {
     std::fprintf(stderr,
                  "usage: cobsp-reference DIR [--keyframes N] [--solve-every N] [--lag N]\n       "
-                 "[--incremental [--relinearize-scale F] [--batch-fraction F]]\n");
+                 "[--incremental [--relinearize-scale F] [--relinearize-every N]\n       "
+                 "[--batch-fraction F]]\n");
     return 2;
   }
   if (!std::filesystem::exists(dir + "/factors.txt") && std::filesystem::exists(dir + "/imu.txt")) {

@@ -5,6 +5,8 @@
 #include <cmath>
 #include <set>
 
+#include "graph/batch_solver.hpp"
+
 namespace cobsp::graph {
 
 namespace {
@@ -54,6 +56,11 @@ Status IncrementalOptions::validate() const {
   if (!(refresh_after_swaps > 0.0)) {
     return invalid_argument("IncrementalOptions.refresh_after_swaps must be > 0");
   }
+  if (max_batch_iterations < 1) {
+    return invalid_argument("IncrementalOptions.max_batch_iterations must be >= 1");
+  }
+  if (!(iterate_above > 0.0))
+    return invalid_argument("IncrementalOptions.iterate_above must be > 0");
   return Status::ok();
 }
 
@@ -125,6 +132,14 @@ std::string IncrementalSmoother::variable_at(int row) const {
   return it->second.str() + " (component " + std::to_string(row - it->first) + ")";
 }
 
+SparseMatrix IncrementalSmoother::reserved_columns(int first, int last) const {
+  SparseMatrix E(capacity_, last - first);
+  E.reserve(Eigen::VectorXi::Constant(last - first, 1));
+  for (int k = first; k < last; ++k) E.insert(k, k - first) = std::sqrt(kReservedDiagonal);
+  E.makeCompressed();
+  return E;
+}
+
 Status IncrementalSmoother::solve_step() {
   delta_ = cholesky_.solve(Eigen::VectorXd(-g_));
   if (!delta_.allFinite()) return invalid_argument("the Gauss-Newton step is not finite");
@@ -169,7 +184,7 @@ Status IncrementalSmoother::batch_step() {
       for (SparseMatrix::InnerIterator it(C, j); it; ++it) t.emplace_back(it.row(), j, it.value());
     }
     for (int i = 0; i < options_.reserve_dims; ++i) {
-      t.emplace_back(used_ + i, static_cast<int>(C.cols()) + i, 1.0);
+      t.emplace_back(used_ + i, static_cast<int>(C.cols()) + i, std::sqrt(kReservedDiagonal));
     }
     C_full.setFromTriplets(t.begin(), t.end());
     C_full.makeCompressed();
@@ -184,8 +199,41 @@ Status IncrementalSmoother::batch_step() {
                             ": it is not constrained by its factors (" + s.message() + ")");
   }
   factor_ok_ = true;
-  for (const Term& t : terms_) add_gradient(t, 1.0);
+  linearized_cost_ = 0.0;
+  for (const Term& t : terms_) {
+    add_gradient(t, 1.0);
+    linearized_cost_ += 0.5 * t.r.squaredNorm();
+  }
   return solve_step();
+}
+
+Status IncrementalSmoother::relinearize_all() {
+  // Where a refused update goes back to (the steps below move it).
+  if (!entry_estimate_) entry_estimate_ = estimate();
+  if (Status s = batch_step(); !s) return s;
+  // The Gauss-Newton model's decrease, -g'd / 2 (A d = -g), against the cost
+  // at the linearisation point (of the linearised, robust-weighted
+  // residuals): small once near the optimum.
+  const auto far = [this] {
+    return -0.5 * g_.dot(delta_) > options_.iterate_above * linearized_cost_;
+  };
+  for (int i = 1; far(); ++i) {
+    if (i == options_.max_batch_iterations || !(graph_.cost(estimate()) < graph_.cost(lin_))) {
+      // Still far after the allowed steps, or the undamped step went uphill
+      // (a bad initial value, a strongly non-linear correction):
+      // Levenberg-Marquardt from the linearisation point, then the factor at
+      // its solution.
+      Values values = lin_;
+      const SolveSummary lm = solve(graph_, values);
+      if (!lm.ok()) return invalid_argument("damped re-solve failed: " + lm.message);
+      lin_ = std::move(values);
+      delta_.setZero();
+      ++damped_solves_;
+      return batch_step();
+    }
+    if (Status s = batch_step(); !s) return s;
+  }
+  return Status::ok();
 }
 
 Status IncrementalSmoother::relinearize(UpdateSummary& summary) {
@@ -206,7 +254,7 @@ Status IncrementalSmoother::relinearize(UpdateSummary& summary) {
           options_.refresh_after_swaps * factors) {
     summary.batch_step = true;
     summary.relinearized_variables = static_cast<int>(row_keys_.size());
-    return batch_step();
+    return relinearize_all();
   }
   for (Key k : moved) {
     const int row = row_.at(k), dim = dim_of(k.kind());
@@ -236,7 +284,7 @@ Status IncrementalSmoother::relinearize(UpdateSummary& summary) {
   for (std::size_t i : affected) terms_[i] = std::move(fresh[n++]);
   if (!s) {  // rounding broke the factor: start it afresh
     summary.batch_step = true;
-    return batch_step();
+    return relinearize_all();
   }
   return solve_step();
 }
@@ -284,7 +332,7 @@ Status IncrementalSmoother::apply(const std::vector<FactorPtr>& new_factors,
   for (const auto& [old, now] : replaced) graph_.replace(old, now);
   if (!factor_ok_ || used_ + new_dims > capacity_) {
     summary.batch_step = true;
-    return batch_step();
+    return relinearize_all();
   }
 
   // New variables take the next reserved rows.
@@ -302,21 +350,29 @@ Status IncrementalSmoother::apply(const std::vector<FactorPtr>& new_factors,
     for (Key k : graph_.factors()[i]->keys()) factors_of_[k].push_back(i);
   }
   for (std::size_t i = first_new; i < terms_.size(); ++i) added.push_back(&terms_[i]);
-  // Their Jacobians on existing variables: a rank-k update.
-  Status s = cholesky_.update(transposed_jacobian(added, first_row));
-  // Rows and columns of the new variables: one row addition each, in order,
-  // with their couplings to every row before them.
-  if (s && used_ > first_row) {
+  // One rank-k update with the new factors' Jacobians on all rows; the new
+  // variables' rows held kReservedDiagonal, which a downdate then removes.
+  Status s;
+  if (used_ > first_row) {
     const SparseMatrix Jt = transposed_jacobian(added);
-    SparseMatrix Jt_new = Jt;
-    Jt_new.prune([first_row](int r, int, double) { return r >= first_row; });
-    const SparseMatrix B = Jt * SparseMatrix(Jt_new.transpose());
-    for (int k = first_row; s && k < used_; ++k) {
-      SparseMatrix column = B.col(k);
-      column.prune([k](int r, int, double) { return r <= k; });
-      column.makeCompressed();
-      s = cholesky_.add_row(k, column);
+    s = cholesky_.update(Jt);
+    if (s) s = cholesky_.update(reserved_columns(first_row, used_), /*downdate=*/true);
+    // A pivot that is rounding noise next to its diagonal means a new row
+    // is (numerically) dependent on the rows before it: a singular matrix.
+    Eigen::VectorXd diagonal = Eigen::VectorXd::Zero(used_ - first_row);
+    for (int j = 0; j < Jt.outerSize(); ++j) {
+      for (SparseMatrix::InnerIterator it(Jt, j); it; ++it) {
+        if (it.row() >= first_row) diagonal(it.row() - first_row) += it.value() * it.value();
+      }
     }
+    for (int k = first_row; s && k < used_; ++k) {
+      if (!(cholesky_.pivot(k) > 1e-12 * diagonal(k - first_row))) {
+        s = invalid_argument("the system is singular or ill-posed at variable " + variable_at(k) +
+                             ": it is not constrained by its factors");
+      }
+    }
+  } else {
+    s = cholesky_.update(transposed_jacobian(added));
   }
   // Replaced factors: update with the new linearisation, downdate the old.
   std::vector<Term> replacing;
@@ -343,7 +399,7 @@ Status IncrementalSmoother::apply(const std::vector<FactorPtr>& new_factors,
   for (const Term* t : added) add_gradient(*t, 1.0);
   if (!s) {  // rounding or an ill-posed addition: factor afresh, which names it
     summary.batch_step = true;
-    return batch_step();
+    return relinearize_all();
   }
   return solve_step();
 }
@@ -355,6 +411,7 @@ Result<UpdateSummary> IncrementalSmoother::update(
   if (Status s = options_.validate(); !s) return s;
   UpdateSummary summary;
   const std::size_t factors_before = graph_.size();
+  entry_estimate_.reset();
   Status s = apply(new_factors, new_values, replaced, summary);
   ++updates_;
   const bool check = updates_ % options_.relinearize_every == 0 || !replaced.empty();
@@ -368,7 +425,7 @@ Result<UpdateSummary> IncrementalSmoother::update(
     graph_ = std::move(kept);
     std::erase_if(row_keys_, [&](const auto& rk) { return new_values.contains(rk.second); });
     Values lin;
-    for (const auto& [key, value] : estimate()) {
+    for (const auto& [key, value] : entry_estimate_ ? *entry_estimate_ : estimate()) {
       if (!new_values.contains(key)) lin.insert_or_assign(key, value);
     }
     lin_ = std::move(lin);

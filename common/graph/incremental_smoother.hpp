@@ -2,10 +2,12 @@
 // LDL' factor that is modified in place rather than recomputed:
 //
 //  * The factor is of A = J^T J over all variables at their linearisation
-//    points, plus `reserve_dims` identity rows ordered last (AMD for the
-//    rest). New variables take reserved rows: their rows and columns enter
-//    by CHOLMOD row additions; new factors' Jacobians on existing variables
-//    by a rank-k update. No re-factorisation per keyframe.
+//    points, plus `reserve_dims` rows ordered last (AMD for the rest) that
+//    hold a tiny diagonal. New variables take reserved rows: the new
+//    factors' Jacobians (on old and new variables) enter by one rank-k
+//    update, and a downdate removes the reserved diagonal. No
+//    re-factorisation per keyframe. (Row additions, cholmod_rowadd per new
+//    dimension, cost twice as much on scenario_full.)
 //  * After each update the Gauss-Newton step d = -A^-1 g is solved; variables
 //    whose step exceeds its threshold are re-linearised, and only the factors
 //    that touch them are swapped in the factor (update with the new
@@ -13,11 +15,15 @@
 //  * When the reserve is used up, or too many factors would be swapped, the
 //    whole system is re-linearised and re-ordered (a batch Gauss-Newton
 //    step), which also bounds the fill that appending variables causes.
+//    Far from the optimum such steps are iterated, and one that goes uphill
+//    is replaced by a Levenberg-Marquardt solve (undamped Gauss-Newton
+//    diverges from a bad initial value).
 //
 // converge() iterates such batch steps to the Gauss-Newton fixed point: the
 // batch solution.
 #pragma once
 
+#include <optional>
 #include <unordered_map>
 #include <utility>
 #include <vector>
@@ -52,6 +58,13 @@ struct IncrementalOptions {
   // Re-factor afresh once this many swaps (times the number of factors)
   // accumulated since the last batch step: downdates add rounding error.
   double refresh_after_swaps = 1.0;
+  // A batch step whose Gauss-Newton model predicts a decrease above this
+  // fraction of the cost is far from the optimum (a bad initial value, a
+  // large correction): iterate; when a step goes uphill, or after
+  // max_batch_iterations steps still far, Levenberg-Marquardt from the
+  // linearisation point. Infinity: one undamped step, never iterate.
+  double iterate_above = 0.1;
+  int max_batch_iterations = 5;
   Status validate() const;
 };
 
@@ -89,6 +102,8 @@ class IncrementalSmoother {
   Result<Eigen::MatrixXd> joint_marginal(const std::vector<Key>& keys) const;
   long factor_nonzeros() const { return cholesky_.factor_nonzeros(); }
   int batch_steps() const { return batch_steps_; }
+  // Levenberg-Marquardt re-solves after a batch step went uphill.
+  int damped_solves() const { return damped_solves_; }
 
  private:
   // One factor linearised: whitened (and robust-weighted) residual and
@@ -103,7 +118,11 @@ class IncrementalSmoother {
   // only the entries of rows below it.
   SparseMatrix transposed_jacobian(const std::vector<const Term*>& terms, int below = -1) const;
   void add_gradient(const Term& term, double sign);
+  // sqrt(kReservedDiagonal) e_k for the reserved rows first..last-1.
+  SparseMatrix reserved_columns(int first, int last) const;
   Status batch_step();
+  // batch_step(), iterated while far from the optimum (IncrementalOptions).
+  Status relinearize_all();
   Status solve_step();
   Status relinearize(UpdateSummary& summary);
   Status apply(const std::vector<FactorPtr>& new_factors, const Values& new_values,
@@ -120,6 +139,9 @@ class IncrementalSmoother {
   std::unordered_map<Key, int, KeyHash> row_;  // first row of each variable in A
   std::vector<std::pair<int, Key>> row_keys_;  // (first row, key), by row
   std::unordered_map<Key, std::vector<std::size_t>, KeyHash> factors_of_;
+  // A's diagonal on reserved rows: small, so that removing it when a
+  // variable takes the row cancels no digits of the variable's information.
+  static constexpr double kReservedDiagonal = 1e-9;
   int used_ = 0;      // rows of A holding variables
   int capacity_ = 0;  // rows of A
   SparseCholesky cholesky_;
@@ -127,6 +149,9 @@ class IncrementalSmoother {
   Eigen::VectorXd g_;      // J^T r, A's rows
   Eigen::VectorXd delta_;  // the Gauss-Newton step, A's rows
   int batch_steps_ = 0;
+  int damped_solves_ = 0;
+  double linearized_cost_ = 0.0;          // 0.5 |r|^2 of the terms at the last batch step
+  std::optional<Values> entry_estimate_;  // the estimate before this update's batch steps
   std::size_t swaps_since_batch_ = 0;
   int updates_ = 0;
 };

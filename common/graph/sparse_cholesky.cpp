@@ -194,27 +194,12 @@ Status SparseCholesky::update(const SparseMatrix& C, bool downdate) {
   return check_factor(downdate ? "downdate" : "update");
 }
 
-Status SparseCholesky::add_row(int k, const SparseMatrix& column) {
-  COBSP_CHECK(impl_->factor != nullptr && column.rows() == rows() && column.cols() == 1 && k >= 0 &&
-                  k < rows(),
-              "add_row on an existing factor");
-  SparseMatrix P = impl_->permute_rows(column);
+double SparseCholesky::pivot(int k) const {
+  const cholmod_factor* L = impl_->factor;
+  COBSP_CHECK(L != nullptr && !L->is_super && k >= 0 && k < rows(), "pivot of a simplicial factor");
   const int kp = impl_->iperm[static_cast<std::size_t>(k)];
-  for (SparseMatrix::InnerIterator it(P, 0); it; ++it) {
-    COBSP_CHECK(it.row() <= kp, "add_row: entries only at rows ordered before the new one");
-  }
-  double diagonal = 0.0;
-  for (SparseMatrix::InnerIterator it(P, 0); it; ++it) {
-    if (it.row() == kp) diagonal = it.value();
-  }
-  cholmod_sparse s = impl_->view(P, 0);
-  cholmod_rowadd(static_cast<size_t>(kp), &s, impl_->factor, &impl_->common);
-  // A pivot that is rounding noise next to its diagonal means the new row
-  // is (numerically) dependent on the rows before it: a singular matrix.
-  cholmod_factor* L = impl_->factor;
-  const double pivot = static_cast<const double*>(L->x)[static_cast<const int*>(L->p)[kp]];
-  if (L->minor == L->n && !(pivot > 1e-12 * std::abs(diagonal))) L->minor = static_cast<size_t>(kp);
-  return check_factor("row addition");
+  const double d = static_cast<const double*>(L->x)[static_cast<const int*>(L->p)[kp]];
+  return L->is_ll ? d * d : d;
 }
 
 Eigen::MatrixXd SparseCholesky::solve(const Eigen::MatrixXd& B) const {

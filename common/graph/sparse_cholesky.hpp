@@ -30,17 +30,18 @@ class SparseCholesky {
   // LDL' of C C' (C: n x m, unsymmetric; every column a residual row of
   // whitened Jacobians, or a unit vector) with the given fill-reducing
   // permutation kept exactly (no postordering), so that indices placed last
-  // stay last. The factor can then be modified in place by update() and
-  // add_row() (CHOLMOD's Modify module, Davis & Hager).
+  // stay last. The factor can then be modified in place by update()
+  // (CHOLMOD's Modify module, Davis & Hager).
   Status factorize_product(const SparseMatrix& C, const std::vector<int>& permutation);
   // An approximate minimum degree ordering of the rows of C for C C' (its
   // first `rows` rows; the others keep their places after them).
   static std::vector<int> amd_ordering_of_product(const SparseMatrix& C, int rows);
   // A + C C' (or A - C C' when downdate); C has n rows in A's ordering.
   Status update(const SparseMatrix& C, bool downdate = false);
-  // Row and column k of A, which must be those of the identity, become
-  // `column` (n x 1, rows in A's ordering, entries at rows <= k only).
-  Status add_row(int k, const SparseMatrix& column);
+
+  // The pivot of row k of A (unpermuted index): D's entry in LDL', the
+  // squared diagonal of L in LL'.
+  double pivot(int k) const;
 
   Eigen::VectorXd solve(const Eigen::VectorXd& b) const;
   Eigen::MatrixXd solve(const Eigen::MatrixXd& B) const;

@@ -8,6 +8,7 @@
 
 #include <Eigen/Dense>
 #include <cstdlib>
+#include <limits>
 #include <map>
 #include <random>
 #include <set>
@@ -122,7 +123,7 @@ TEST_P(IncrementalSmootherOnReference, ConvergesToTheBatchSolution) {
 }
 
 // With swaps never turned into batch steps and a small reserve, every
-// mechanism runs: row additions, rank-k updates, factor swaps (update +
+// mechanism runs: new variables entering reserved rows, rank-k updates, factor swaps (update +
 // downdate) and re-orderings. The factor must still be exactly that of the
 // system linearised at the smoother's linearisation point.
 TEST_P(IncrementalSmootherOnReference, FactorIsThatOfItsLinearizedSystem) {
@@ -183,6 +184,60 @@ TEST_P(IncrementalSmootherOnReference, FactorIsThatOfItsLinearizedSystem) {
   EXPECT_LT(max_difference(smoother.estimate(), stepped), 1e-8 * std::max(1.0, delta.norm()));
   std::printf("%s: %d swaps, %d batch steps, marginal relative error %.2e\n", GetParam(), fed.swaps,
               smoother.batch_steps(), rel);
+}
+
+// A keyframe whose new landmarks start at 1% of their distance from the
+// camera: undamped Gauss-Newton from there crawls (five steps leave it tens
+// of metres off). The smoother iterates, then falls back to
+// Levenberg-Marquardt, and the update ends at the batch solution of the
+// graph so far; a single undamped step (iteration off) does not.
+TEST(IncrementalSmoother, BadInitialValueFallsBackToLevenbergMarquardt) {
+  const io::ReferenceCase rc = load("small_case");
+  Values batch = rc.initial;
+  ASSERT_TRUE(solve(rc.graph, batch, testing::tight_solver()).ok());
+  std::vector<KeyframeUpdate> updates = keyframe_updates(rc, batch, 0.05);
+  const int k_bad = 12;
+  KeyframeUpdate& bad = updates[k_bad];
+  Eigen::Vector3d p_WB = Eigen::Vector3d::Zero();
+  for (const auto& [key, value] : bad.values) {
+    if (key.kind() == VariableKind::kNavState) p_WB = batch.get<NavState>(key).p_WB;
+  }
+  int moved_landmarks = 0;
+  Values moved = bad.values;
+  for (const auto& [key, value] : bad.values) {
+    if (key.kind() != VariableKind::kLandmark) continue;
+    moved.insert_or_assign(key, Point3{p_WB + 0.01 * (batch.get<Point3>(key).p_W - p_WB)});
+    ++moved_landmarks;
+  }
+  bad.values = std::move(moved);
+  ASSERT_GT(moved_landmarks, 0);
+  const auto run = [&](IncrementalOptions options) {
+    options.relinearize_every = 1;
+    IncrementalSmoother smoother(options);
+    for (int k = 0; k <= k_bad; ++k) {
+      auto s = smoother.update(updates[k].factors, updates[k].values);
+      EXPECT_TRUE(s) << "update " << k << ": " << s.status().to_string();
+    }
+    FactorGraph so_far;
+    for (const FactorPtr& f : smoother.graph().factors()) so_far.add(f);
+    Values expected;  // from the full batch solution, restricted
+    for (const auto& [key, value] : smoother.estimate())
+      expected.insert_or_assign(key, batch.at(key));
+    EXPECT_TRUE(solve(so_far, expected, testing::tight_solver()).ok());
+    return std::make_pair(smoother.damped_solves(), max_difference(smoother.estimate(), expected));
+  };
+  const auto [damped, difference] = run({});
+  IncrementalOptions undamped;
+  undamped.iterate_above = std::numeric_limits<double>::infinity();  // one step, never iterate
+  const auto [none, undamped_difference] = run(undamped);
+  std::printf(
+      "bad initial landmarks: %d damped solve(s), %.2e from the batch solution; one "
+      "undamped step: %.2f\n",
+      damped, difference, undamped_difference);
+  EXPECT_GE(damped, 1);
+  EXPECT_LT(difference, 1e-6);
+  EXPECT_EQ(none, 0);
+  EXPECT_GT(undamped_difference, 1.0) << "the case must be hard for Gauss-Newton";
 }
 
 INSTANTIATE_TEST_SUITE_P(Reference, IncrementalSmootherOnReference,

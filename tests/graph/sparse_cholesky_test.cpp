@@ -82,8 +82,9 @@ Eigen::MatrixXd dense_inverse_block(const Eigen::MatrixXd& A, const std::vector<
 }
 
 // The modifiable LDL' factor follows its matrix exactly through a product
-// factorisation with reserved identity rows last, a rank-k update, row
-// additions into the reserved rows and a downdate: solves and inverse
+// factorisation with reserved identity rows last, a rank-k update, new
+// variables taking reserved rows (update, then downdate of the identity) and
+// a downdate: solves and inverse
 // blocks equal those of the dense matrix at every step.
 TEST(SparseCholesky, ModifiedFactorFollowsItsMatrix) {
   const int n = 50, active = 40;  // rows 40..49 are reserved (identity)
@@ -115,20 +116,34 @@ TEST(SparseCholesky, ModifiedFactorFollowsItsMatrix) {
   A += Eigen::MatrixXd(U) * Eigen::MatrixXd(U).transpose();
   expect_matches("update");
 
-  // New variables 40 and 41: their columns couple to old rows and each other.
-  for (int k : {40, 41}) {
-    SparseMatrix col(n, 1);
-    col.insert(3, 0) = 0.3;
-    col.insert(17, 0) = -0.2;
-    if (k == 41) col.insert(40, 0) = 0.25;
-    col.insert(k, 0) = 2.0 + 0.1 * k;
-    col.makeCompressed();
-    ASSERT_TRUE(chol.add_row(k, col));
-    const Eigen::MatrixXd dense_col(col);
-    A.col(k) = dense_col.col(0);
-    A.row(k) = dense_col.col(0).transpose();
+  // New variables 40 and 41 take reserved rows as the incremental smoother
+  // does it: an update with their factors' Jacobians on all rows (coupling
+  // them to old rows and each other), then a downdate of the reserved
+  // identity they held.
+  {
+    SparseMatrix J(n, 3);
+    J.insert(3, 0) = 0.3;
+    J.insert(40, 0) = 1.7;
+    J.insert(17, 1) = -0.2;
+    J.insert(41, 1) = 1.4;
+    J.insert(40, 2) = 0.5;
+    J.insert(41, 2) = -0.9;
+    J.makeCompressed();
+    ASSERT_TRUE(chol.update(J));
+    SparseMatrix E(n, 2);
+    E.insert(40, 0) = 1.0;
+    E.insert(41, 1) = 1.0;
+    E.makeCompressed();
+    ASSERT_TRUE(chol.update(E, /*downdate=*/true));
+    A += Eigen::MatrixXd(J) * Eigen::MatrixXd(J).transpose();
+    A -= Eigen::MatrixXd(E) * Eigen::MatrixXd(E).transpose();
   }
-  expect_matches("row addition");
+  // Reserved rows are ordered last: the pivot of the last one is its Schur
+  // complement, 1 / (A^-1)(49, 49); of 41 after the others (42..49 are
+  // still identity and uncoupled), 1 / (A^-1)(41, 41).
+  EXPECT_NEAR(chol.pivot(41), 1.0 / A.inverse()(41, 41), 1e-12);
+  EXPECT_NEAR(chol.pivot(49), 1.0, 1e-15);
+  expect_matches("new variables");
 
   ASSERT_TRUE(chol.update(U, /*downdate=*/true));
   A -= Eigen::MatrixXd(U) * Eigen::MatrixXd(U).transpose();

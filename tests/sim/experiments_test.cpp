@@ -3,6 +3,8 @@
 // runs, the known-region study (E1) and indirect cooperation (E4).
 #include <gtest/gtest.h>
 
+#include <limits>
+
 #include "cobsp_sim/monte_carlo.hpp"
 
 namespace cobsp::sim {
@@ -125,8 +127,7 @@ TEST(Simulation, OutlierGateAndHuberLossContainOutliers) {
 // landmarks initialised at the map's guesses (true frame) the incremental
 // smoother's undamped Gauss-Newton put one behind every camera and the run
 // failed; triangulated from the current estimates, the incremental run
-// ends where the batch (LM) one does. (Run 6 still breaks down
-// incrementally: an open defect, docs/results.md.)
+// ends where the batch (LM) one does. (Run 6: see below.)
 TEST(Simulation, LongDriftingFlightIncrementalEqualsBatch) {
   Scenario s = scenario("e2_goal_vs_calibration.json", "reaching_goal");
   auto world = generate_world(s.world, s.seed);
@@ -147,30 +148,50 @@ TEST(Simulation, LongDriftingFlightIncrementalEqualsBatch) {
       sigma(a), sigma(b), (a.p_est - b.p_est).norm(), (b.p_est - b.p_true).norm());
 }
 
-// E2 run 6 broke down incrementally (a landmark thrown behind every camera
-// that saw it: the system turned singular). The estimator now retires such
-// landmarks and goes on.
+// E2 run 6 meets a bad initial value at keyframe ~94 (the cost at the
+// linearisation point jumps ~300-fold). Undamped Gauss-Newton, one step per
+// keyframe, diverges from there: a landmark is thrown behind every camera
+// that saw it and the system turns singular. With the smoother's iteration
+// off (its old behaviour) the estimator retires such landmarks and goes on.
 TEST(Simulation, LandmarkThrownBehindItsCamerasIsRetired) {
+  Scenario s = scenario("e2_goal_vs_calibration.json", "reaching_goal");
+  auto world = generate_world(s.world, s.seed);
+  ASSERT_TRUE(world);
+  s.estimator.incremental = true;
+  s.estimator.incremental_options.iterate_above = std::numeric_limits<double>::infinity();
+  auto incremental = run_passive(s, *world, run_seed(s, 6));
+  ASSERT_TRUE(incremental) << incremental.status().to_string();
+  EXPECT_GE(incremental->retired_landmarks, 1);
+  const KeyframeRecord& a = incremental->records.back();
+  std::printf(
+      "E2 run 6, one undamped step per update: %ld landmark(s) retired, final error %.2f m\n",
+      incremental->retired_landmarks, (a.p_est - a.p_true).norm());
+  EXPECT_TRUE(std::isfinite(a.nees_position));
+}
+
+// The same run with the smoother's defaults: far from the optimum it
+// iterates, and falls back to Levenberg-Marquardt when a step goes uphill,
+// so it ends where the batch (LM) estimator does, and retires nothing.
+TEST(Simulation, IncrementalRecoversFromABadInitialValueAsBatchDoes) {
   Scenario s = scenario("e2_goal_vs_calibration.json", "reaching_goal");
   auto world = generate_world(s.world, s.seed);
   ASSERT_TRUE(world);
   s.estimator.incremental = true;
   auto incremental = run_passive(s, *world, run_seed(s, 6));
   ASSERT_TRUE(incremental) << incremental.status().to_string();
-  EXPECT_GE(incremental->retired_landmarks, 1);
   s.estimator.incremental = false;
   auto batch = run_passive(s, *world, run_seed(s, 6));
   ASSERT_TRUE(batch) << batch.status().to_string();
   const KeyframeRecord& a = incremental->records.back();
   const KeyframeRecord& b = batch->records.back();
   std::printf(
-      "E2 run 6: %ld landmark(s) retired; final sigma %.3f m (incremental) vs %.3f m (batch, "
-      "%ld retired), errors %.2f vs %.2f m, position NEES %.1f vs %.1f\n",
-      incremental->retired_landmarks, sigma(a), sigma(b), batch->retired_landmarks,
-      (a.p_est - a.p_true).norm(), (b.p_est - b.p_true).norm(), a.nees_position,
-      b.nees_position);
-  EXPECT_NEAR(sigma(a), sigma(b), 0.2 * sigma(b));
-  EXPECT_TRUE(std::isfinite(a.nees_position));
+      "E2 run 6: final sigma %.3f m (incremental) vs %.3f m (batch), estimates %.3f m apart, "
+      "errors %.2f vs %.2f m, %ld vs %ld retired\n",
+      sigma(a), sigma(b), (a.p_est - b.p_est).norm(), (a.p_est - a.p_true).norm(),
+      (b.p_est - b.p_true).norm(), incremental->retired_landmarks, batch->retired_landmarks);
+  EXPECT_NEAR(sigma(a), sigma(b), 1e-2 * sigma(b));
+  EXPECT_LT((a.p_est - b.p_est).norm(), 0.05 * sigma(b));
+  EXPECT_EQ(incremental->retired_landmarks, 0);
 }
 
 TEST(Simulation, ChiSquareQuantilesMatchTables) {
