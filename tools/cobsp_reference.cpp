@@ -60,6 +60,7 @@ int run_raw(const std::string& dir, const io::RawRunOptions& options) {
   out["factors"] = run->factors;
   out["landmarks"] = run->landmarks;
   out["final_cost"] = run->final_solve.final_cost;
+  out["cost_before_final_solve"] = run->cost_before_final_solve;
   out["reintegrated_intervals"] = run->reintegrated_intervals;
   const auto& x = run->estimate.get<graph::NavState>(graph::Key::nav_state(1, run->keyframes - 1));
   out["last_state"] = {{"keyframe", run->keyframes - 1},

@@ -1,7 +1,6 @@
 #include "estimation/team_estimator.hpp"
 
 #include <algorithm>
-
 #include <cmath>
 
 #include "graph/marginalization.hpp"
@@ -342,6 +341,14 @@ int TeamEstimator::refine() {
   if (options_.incremental && !replaced.empty()) (void)flush(replaced);
   if (reintegrated > 0) (void)solve();
   return reintegrated;
+}
+
+graph::Variable TeamEstimator::estimate(Key key) const {
+  if (options_.incremental && smoother_.linearization_point().contains(key)) {
+    return smoother_.estimate(key);
+  }
+  COBSP_CHECK(values_.contains(key), key.str() + " is not a variable of the estimator");
+  return values_.at(key);
 }
 
 Result<Eigen::MatrixXd> TeamEstimator::joint_marginal(const std::vector<Key>& keys) const {

@@ -106,6 +106,9 @@ class TeamEstimator {
   int keyframes(std::uint32_t robot) const;  // 0 for an unknown robot
   bool has_robot(std::uint32_t robot) const { return tracks_.count(robot) != 0; }
   graph::Values estimate() const { return options_.incremental ? smoother_.estimate() : values_; }
+  // One variable's estimate, without copying the others (COBSP_CHECK: a
+  // variable).
+  graph::Variable estimate(graph::Key key) const;
   const graph::FactorGraph& graph() const { return graph_; }
   // The last incremental update (zeros in batch mode).
   const graph::UpdateSummary& last_update() const { return last_update_; }

@@ -43,4 +43,17 @@ Status VisualInertialEstimator::add_keyframe(const std::vector<Observation>& obs
   return Status::ok();
 }
 
+Result<VisualInertialEstimator::Newest> VisualInertialEstimator::newest() const {
+  if (!team_.has_robot(options_.robot)) return invalid_argument("newest before initialize");
+  Newest n;
+  n.keyframe = keyframes() - 1;
+  const graph::Key x = nav_key(n.keyframe), c = calibration_key(n.keyframe);
+  n.x = std::get<NavState>(team_.estimate(x));
+  n.calibration = std::get<ImuCalibration>(team_.estimate(c));
+  auto covariance = team_.joint_marginal({x, c});
+  if (!covariance) return covariance.status();
+  n.covariance = *covariance;
+  return n;
+}
+
 }  // namespace cobsp::estimation

@@ -32,6 +32,19 @@ class VisualInertialEstimator {
   graph::SolveSummary solve() { return team_.solve(); }
   int refine() { return team_.refine(); }
 
+  // The newest keyframe's state and calibration and their joint 15x15
+  // covariance (layout [nav (9), calibration (6)], geometry/nav_state.hpp):
+  // what a Belief message carries. From the factor in incremental mode; in
+  // batch mode the estimate is that of the last solve and the covariance
+  // costs a factorisation.
+  struct Newest {
+    int keyframe = 0;
+    NavState x;
+    ImuCalibration calibration;
+    Eigen::Matrix<double, 15, 15> covariance;
+  };
+  Result<Newest> newest() const;
+
   int keyframes() const { return team_.keyframes(options_.robot); }
   graph::Values estimate() const { return team_.estimate(); }
   const graph::UpdateSummary& last_update() const { return team_.last_update(); }

@@ -50,8 +50,13 @@ struct IncrementalOptions {
   RelinearizationThresholds thresholds;
   int reserve_dims = 1500;  // scalar rows for new variables between re-orderings
   // Check for re-linearisation every this many updates (GTSAM's
-  // relinearizeSkip); in between, updates only add.
-  int relinearize_every = 10;
+  // relinearizeSkip, default 10 there); in between, updates only add. A
+  // check that finds moved variables usually costs a batch step here (no
+  // partial re-factorisation), so the default is sparser than GTSAM's:
+  // on scenario_full, 25 against 10 takes 1000 keyframes from 24 s to
+  // 14.5 s and the per-keyframe p95 from 120 to 32 ms, with the same error
+  // at the online estimate after the last keyframe (docs/performance.md).
+  int relinearize_every = 25;
   // Re-linearise everything (one batch step) instead of swapping factors when
   // more than this fraction of them would be swapped.
   double batch_fraction = 0.01;

@@ -148,11 +148,17 @@ Result<RawCaseRun> run_raw_case(const RawCase& rc, const RawRunOptions& ro) {
     if (Status s = est.add_keyframe(rc.pixels[kf]); !s) {
       return s.with_context("keyframe " + std::to_string(kf));
     }
+    if (ro.incremental) {  // what a Belief message needs, every keyframe
+      auto newest = est.newest();
+      if (!newest) return newest.status().with_context("keyframe " + std::to_string(kf));
+      run.newest_position_trace_m2.push_back(newest->covariance.topLeftCorner<3, 3>().trace());
+    }
     run.keyframe_seconds.push_back(
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t_kf).count());
     if (ro.incremental && !est.last_update().batch_step) ++run.incremental_keyframes;
     run.swapped_factors += est.last_update().swapped_factors;
   }
+  run.cost_before_final_solve = est.graph().cost(est.estimate());
   run.final_solve = est.solve();
   if (!run.final_solve.ok()) return invalid_argument("final solve: " + run.final_solve.message);
   run.reintegrated_intervals = est.refine();

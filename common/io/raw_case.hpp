@@ -33,6 +33,13 @@ struct RawCaseRun {
   double total_seconds = 0;
   std::size_t factors = 0, landmarks = 0;
   std::vector<double> keyframe_seconds;
+  // Incremental runs: the newest state's position-covariance trace after
+  // each keyframe (m^2), computed inside the timed step.
+  std::vector<double> newest_position_trace_m2;
+  // Graph error (0.5 chi-square) at the online estimate after the last
+  // keyframe, before the final solve: comparable with GTSAM's error at its
+  // iSAM2 estimate.
+  double cost_before_final_solve = 0.0;
   // Incremental runs: keyframes absorbed without a batch step.
   int incremental_keyframes = 0;
   long swapped_factors = 0;
@@ -49,7 +56,8 @@ struct RawRunOptions {
 };
 
 // Runs the keyframes, then a final solve and one refine pass. Also records
-// per-keyframe processing times (feed + add_keyframe, solves included).
+// per-keyframe processing times (feed + add_keyframe, solves included; in
+// incremental mode also the newest state and its covariance).
 Result<RawCaseRun> run_raw_case(const RawCase& rc, const RawRunOptions& options);
 inline Result<RawCaseRun> run_raw_case(const RawCase& rc, int max_keyframes) {
   RawRunOptions o;

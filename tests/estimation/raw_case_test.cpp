@@ -8,6 +8,8 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 #include "reference_data.hpp"
 
 namespace cobsp::io {
@@ -79,6 +81,12 @@ TEST(RawCase, IncrementalRunEndsAtTheBatchSolution) {
   ASSERT_TRUE(run && batch_run) << (run ? batch_run.status() : run.status()).to_string();
   EXPECT_EQ(run->factors, batch_run->factors);
   EXPECT_GT(run->incremental_keyframes, 149 * 8 / 10) << "most keyframes incremental";
+  // The newest state's covariance was recovered at every keyframe; after the
+  // last one it is (near the optimum) that of the converged estimate.
+  ASSERT_EQ(run->newest_position_trace_m2.size(), 149u);
+  for (double t : run->newest_position_trace_m2) EXPECT_TRUE(t > 0 && std::isfinite(t)) << t;
+  const double final_trace = run->last_covariance.topLeftCorner<3, 3>().trace();
+  EXPECT_NEAR(run->newest_position_trace_m2.back(), final_trace, 1e-3 * final_trace);
   // Batch-solve the incremental run's graph from the other run's optimum.
   graph::Values batch = batch_run->estimate;
   graph::SolverOptions tight;  // Gauss-Newton, stopping on the step, not on the cost
