@@ -70,8 +70,11 @@ int run_raw(const std::string& dir, const io::RawRunOptions& options) {
   const auto pct = [&](double q) {
     return t.empty() ? 0.0 : t[static_cast<std::size_t>(q * (t.size() - 1))];
   };
+  double keyframes_s = 0.0;
+  for (double x : t) keyframes_s += x;
   out["timings_s"] = {{"load", load_s},
                       {"run", run->total_seconds},
+                      {"keyframes", keyframes_s},
                       {"per_keyframe_median", pct(0.5)},
                       {"per_keyframe_p95", pct(0.95)},
                       {"per_keyframe_max", t.empty() ? 0.0 : t.back()}};
