@@ -227,12 +227,16 @@ const TeamGraph& team_graph(int robots, int keyframes) {
 
 constexpr int kTimedKeyframes = 10;
 
-// Mean time of the updates for keyframes n .. n + 9 (one of them checks for
-// re-linearisation, as every 10th update does), after 0 .. n - 1 untimed.
+// Mean time of the updates for keyframes n .. n + 9, after 0 .. n - 1
+// untimed, checking for re-linearisation every 10th update (GTSAM's
+// relinearizeSkip; the library's default is 25): one timed update checks,
+// and at these sizes that check usually becomes a batch step.
 void BM_IncrementalUpdate(benchmark::State& state, int robots, int n) {
   const TeamGraph& team = team_graph(robots, n + kTimedKeyframes);
+  graph::IncrementalOptions options;
+  options.relinearize_every = kTimedKeyframes;
   for (auto _ : state) {
-    graph::IncrementalSmoother smoother;
+    graph::IncrementalSmoother smoother(options);
     for (int k = 0; k < n; ++k)
       (void)smoother.update(team.updates[k].factors, team.updates[k].values);
     double total = 0.0;
