@@ -225,16 +225,16 @@ const TeamGraph& team_graph(int robots, int keyframes) {
   return *slot;
 }
 
-constexpr int kTimedKeyframes = 10;
+// One whole re-linearisation cycle of the smoother's default options.
+const int kTimedKeyframes = graph::IncrementalOptions{}.relinearize_every;
 
-// Mean time of the updates for keyframes n .. n + 9, after 0 .. n - 1
-// untimed, checking for re-linearisation every 10th update (GTSAM's
-// relinearizeSkip; the library's default is 25): one timed update checks,
-// and at these sizes that check usually becomes a batch step.
+// Mean time of the updates for keyframes n .. n + kTimedKeyframes - 1, after
+// 0 .. n - 1 untimed, with the smoother's defaults: exactly one timed update
+// checks for re-linearisation (at these sizes that check usually becomes a
+// batch step), so the mean is the amortised per-keyframe cost.
 void BM_IncrementalUpdate(benchmark::State& state, int robots, int n) {
   const TeamGraph& team = team_graph(robots, n + kTimedKeyframes);
-  graph::IncrementalOptions options;
-  options.relinearize_every = kTimedKeyframes;
+  const graph::IncrementalOptions options;
   for (auto _ : state) {
     graph::IncrementalSmoother smoother(options);
     for (int k = 0; k < n; ++k)
@@ -279,7 +279,7 @@ void BM_BatchResolve(benchmark::State& state, int robots, int n) {
 
 const bool keyframe_benchmarks_registered = [] {
   for (int robots : {1, 2}) {
-    for (const auto& [n, label] : {std::pair{100, "100kf"}, {300, "300kf"}, {990, "1000kf"}}) {
+    for (const auto& [n, label] : {std::pair{100, "100kf"}, {300, "300kf"}, {975, "975kf"}}) {
       const std::string suffix = "/" + std::to_string(robots) + "_robot/" + label;
       benchmark::RegisterBenchmark(("BM_IncrementalUpdate" + suffix).c_str(), BM_IncrementalUpdate,
                                    robots, n)

@@ -248,7 +248,8 @@ void TeamEstimator::add_observations(const Track& t, const std::vector<Observati
   }
 }
 
-std::vector<std::pair<graph::FactorPtr, graph::FactorPtr>> TeamEstimator::retire_unconstrained() {
+std::vector<std::pair<graph::FactorPtr, graph::FactorPtr>> TeamEstimator::retire_unconstrained(
+    std::optional<graph::Key> singular) {
   std::vector<std::pair<graph::FactorPtr, graph::FactorPtr>> replaced;
   for (auto it = projections_.begin(); it != projections_.end();) {
     const Key l = Key::landmark(it->first);
@@ -262,7 +263,7 @@ std::vector<std::pair<graph::FactorPtr, graph::FactorPtr>> TeamEstimator::retire
     // Behind some camera and no longer seen in front of two: broken. (A
     // landmark whose other observations were marginalised keeps their
     // information in the dense prior and is left alone.)
-    if (behind == 0 || in_front >= 2) {
+    if ((behind == 0 || in_front >= 2) && singular != l) {
       ++it;
       continue;
     }
@@ -288,7 +289,7 @@ Status TeamEstimator::flush_retiring() {
   Status s = flush();
   if (s || !options_.incremental) return s;
   const long before = retired_landmarks_;
-  const auto replaced = retire_unconstrained();
+  const auto replaced = retire_unconstrained(smoother_.singular_variable());
   if (retired_landmarks_ == before) return s;
   return flush(replaced);
 }

@@ -161,8 +161,12 @@ class TeamEstimator {
   // estimate) is retired: each of its projection factors is replaced by a weak prior at
   // its current estimate (kRetiredLandmarkSigma), which keeps it determined
   // and touches no state; later observations of it are ignored; counted.
-  // Returns the replacements (already made in graph_).
-  std::vector<std::pair<graph::FactorPtr, graph::FactorPtr>> retire_unconstrained();
+  // `singular`: an unknown landmark the smoother found the system singular
+  // at is retired too, wherever the estimate puts it (the step that threw it
+  // behind may have been undone). Returns the replacements (already made in
+  // graph_).
+  std::vector<std::pair<graph::FactorPtr, graph::FactorPtr>> retire_unconstrained(
+      std::optional<graph::Key> singular = std::nullopt);
   // flush(); if the smoother refuses the update as singular, retires the
   // unconstrained landmarks and tries once more.
   Status flush_retiring();

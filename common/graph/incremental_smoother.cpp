@@ -124,11 +124,12 @@ void IncrementalSmoother::add_gradient(const Term& t, double sign) {
   }
 }
 
-std::string IncrementalSmoother::variable_at(int row) const {
+std::string IncrementalSmoother::variable_at(int row) {
   auto it = std::upper_bound(row_keys_.begin(), row_keys_.end(), std::make_pair(row, Key()),
                              [](const auto& a, const auto& b) { return a.first < b.first; });
   if (it == row_keys_.begin() || row >= used_) return "a reserved row";
   --it;
+  singular_variable_ = it->second;
   return it->second.str() + " (component " + std::to_string(row - it->first) + ")";
 }
 
@@ -412,6 +413,7 @@ Result<UpdateSummary> IncrementalSmoother::update(
   UpdateSummary summary;
   const std::size_t factors_before = graph_.size();
   entry_estimate_.reset();
+  singular_variable_.reset();
   Status s = apply(new_factors, new_values, replaced, summary);
   ++updates_;
   const bool check = updates_ % options_.relinearize_every == 0 || !replaced.empty();

@@ -109,6 +109,9 @@ class IncrementalSmoother {
   int batch_steps() const { return batch_steps_; }
   // Levenberg-Marquardt re-solves after a batch step went uphill.
   int damped_solves() const { return damped_solves_; }
+  // The variable the last update was refused as singular at, if that was
+  // why (e.g. a landmark whose projections lost their information).
+  const std::optional<Key>& singular_variable() const { return singular_variable_; }
 
  private:
   // One factor linearised: whitened (and robust-weighted) residual and
@@ -133,7 +136,9 @@ class IncrementalSmoother {
   Status apply(const std::vector<FactorPtr>& new_factors, const Values& new_values,
                const std::vector<std::pair<FactorPtr, FactorPtr>>& replaced,
                UpdateSummary& summary);
-  std::string variable_at(int row) const;
+  // Names the variable at a row of A (and records it as singular_variable_:
+  // only called to explain a singular system).
+  std::string variable_at(int row);
   int dim_used() const { return used_; }
 
   IncrementalOptions options_;
@@ -155,7 +160,8 @@ class IncrementalSmoother {
   Eigen::VectorXd delta_;  // the Gauss-Newton step, A's rows
   int batch_steps_ = 0;
   int damped_solves_ = 0;
-  double linearized_cost_ = 0.0;          // 0.5 |r|^2 of the terms at the last batch step
+  double linearized_cost_ = 0.0;  // 0.5 |r|^2 of the terms at the last batch step
+  std::optional<Key> singular_variable_;
   std::optional<Values> entry_estimate_;  // the estimate before this update's batch steps
   std::size_t swaps_since_batch_ = 0;
   int updates_ = 0;

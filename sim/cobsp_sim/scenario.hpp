@@ -41,7 +41,7 @@ struct EstimatorScenario {
   double outlier_gate_px = 0.0;                             // 0: off
   // Re-linearisation checked at every keyframe: the online estimates and
   // covariances are what is evaluated, and with the library's default (every
-  // 10th) they lag (docs/results.md).
+  // 25th) they lag (docs/results.md).
   graph::IncrementalOptions incremental_options = [] {
     graph::IncrementalOptions o;
     o.relinearize_every = 1;

@@ -194,6 +194,33 @@ TEST(Simulation, IncrementalRecoversFromABadInitialValueAsBatchDoes) {
   EXPECT_EQ(incremental->retired_landmarks, 0);
 }
 
+// E2 run 3: an incremental step throws a landmark behind its cameras at
+// keyframe ~93, and the batch step there finds the system singular at it.
+// The refused update goes back to the estimate before it, where the
+// landmark may still look fine; the estimator retires the landmark the
+// smoother named, and the run goes on to the batch estimate's accuracy.
+TEST(Simulation, LandmarkTheSmootherFindsSingularIsRetired) {
+  Scenario s = scenario("e2_goal_vs_calibration.json", "reaching_goal");
+  auto world = generate_world(s.world, s.seed);
+  ASSERT_TRUE(world);
+  s.estimator.incremental = true;
+  auto incremental = run_passive(s, *world, run_seed(s, 3));
+  ASSERT_TRUE(incremental) << incremental.status().to_string();
+  s.estimator.incremental = false;
+  auto batch = run_passive(s, *world, run_seed(s, 3));
+  ASSERT_TRUE(batch) << batch.status().to_string();
+  const KeyframeRecord& a = incremental->records.back();
+  const KeyframeRecord& b = batch->records.back();
+  std::printf(
+      "E2 run 3: %ld retired; final sigma %.3f m (incremental) vs %.3f m (batch), errors "
+      "%.2f vs %.2f m\n",
+      incremental->retired_landmarks, sigma(a), sigma(b), (a.p_est - a.p_true).norm(),
+      (b.p_est - b.p_true).norm());
+  EXPECT_GE(incremental->retired_landmarks, 1);
+  EXPECT_NEAR(sigma(a), sigma(b), 0.05 * sigma(b));
+  EXPECT_LT((a.p_est - b.p_est).norm(), 0.2 * sigma(b));
+}
+
 TEST(Simulation, ChiSquareQuantilesMatchTables) {
   EXPECT_NEAR(chi_square_quantile(0.025, 150), 117.98, 0.05);
   EXPECT_NEAR(chi_square_quantile(0.975, 150), 185.80, 0.05);
