@@ -123,20 +123,26 @@ TEST(Simulation, OutlierGateAndHuberLossContainOutliers) {
       plain ? std::to_string(rms(*plain)).c_str() : plain.status().message().c_str());
 }
 
+// Run `run` of E2's reaching-goal flight, with the incremental smoother and
+// in batch (the file itself solves in batch, see its description).
+std::pair<Result<RunResult>, Result<RunResult>> e2_incremental_and_batch(int run) {
+  Scenario s = scenario("e2_goal_vs_calibration.json", "reaching_goal");
+  auto world = generate_world(s.world, s.seed);
+  if (!world) return {world.status(), world.status()};
+  s.estimator.incremental = true;
+  auto incremental = run_passive(s, *world, run_seed(s, run));
+  s.estimator.incremental = false;
+  return {std::move(incremental), run_passive(s, *world, run_seed(s, run))};
+}
+
 // Run 7 of E2's reaching-goal flight drifts ~13 m in 100 s. With unknown
 // landmarks initialised at the map's guesses (true frame) the incremental
 // smoother's undamped Gauss-Newton put one behind every camera and the run
 // failed; triangulated from the current estimates, the incremental run
 // ends where the batch (LM) one does. (Run 6: see below.)
 TEST(Simulation, LongDriftingFlightIncrementalEqualsBatch) {
-  Scenario s = scenario("e2_goal_vs_calibration.json", "reaching_goal");
-  auto world = generate_world(s.world, s.seed);
-  ASSERT_TRUE(world);
-  s.estimator.incremental = true;  // the file itself solves in batch (see its description)
-  auto incremental = run_passive(s, *world, run_seed(s, 7));
+  const auto [incremental, batch] = e2_incremental_and_batch(7);
   ASSERT_TRUE(incremental) << incremental.status().to_string();
-  s.estimator.incremental = false;
-  auto batch = run_passive(s, *world, run_seed(s, 7));
   ASSERT_TRUE(batch) << batch.status().to_string();
   const KeyframeRecord& a = incremental->records.back();
   const KeyframeRecord& b = batch->records.back();
@@ -173,14 +179,8 @@ TEST(Simulation, LandmarkThrownBehindItsCamerasIsRetired) {
 // iterates, and falls back to Levenberg-Marquardt when a step goes uphill,
 // so it ends where the batch (LM) estimator does, and retires nothing.
 TEST(Simulation, IncrementalRecoversFromABadInitialValueAsBatchDoes) {
-  Scenario s = scenario("e2_goal_vs_calibration.json", "reaching_goal");
-  auto world = generate_world(s.world, s.seed);
-  ASSERT_TRUE(world);
-  s.estimator.incremental = true;
-  auto incremental = run_passive(s, *world, run_seed(s, 6));
+  const auto [incremental, batch] = e2_incremental_and_batch(6);
   ASSERT_TRUE(incremental) << incremental.status().to_string();
-  s.estimator.incremental = false;
-  auto batch = run_passive(s, *world, run_seed(s, 6));
   ASSERT_TRUE(batch) << batch.status().to_string();
   const KeyframeRecord& a = incremental->records.back();
   const KeyframeRecord& b = batch->records.back();
@@ -200,14 +200,8 @@ TEST(Simulation, IncrementalRecoversFromABadInitialValueAsBatchDoes) {
 // landmark may still look fine; the estimator retires the landmark the
 // smoother named, and the run goes on to the batch estimate's accuracy.
 TEST(Simulation, LandmarkTheSmootherFindsSingularIsRetired) {
-  Scenario s = scenario("e2_goal_vs_calibration.json", "reaching_goal");
-  auto world = generate_world(s.world, s.seed);
-  ASSERT_TRUE(world);
-  s.estimator.incremental = true;
-  auto incremental = run_passive(s, *world, run_seed(s, 3));
+  const auto [incremental, batch] = e2_incremental_and_batch(3);
   ASSERT_TRUE(incremental) << incremental.status().to_string();
-  s.estimator.incremental = false;
-  auto batch = run_passive(s, *world, run_seed(s, 3));
   ASSERT_TRUE(batch) << batch.status().to_string();
   const KeyframeRecord& a = incremental->records.back();
   const KeyframeRecord& b = batch->records.back();
