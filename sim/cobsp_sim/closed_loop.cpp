@@ -221,10 +221,7 @@ Result<ClosedLoopResult> run_closed_loop(const Scenario& scenario, const World& 
       return s.with_context("robot " + std::to_string(r.spec->id));
   }
 
-  std::set<std::uint64_t> known_ids;
-  for (const Landmark& l : world.landmarks) {
-    if (l.known_region >= 0) known_ids.insert(l.id);
-  }
+  const std::set<std::uint64_t> known_ids = known_landmark_ids(world);
   estimation::SmootherOptions smoother;
   smoother.incremental = scenario.estimator.incremental;
   smoother.incremental_options = scenario.estimator.incremental_options;
@@ -247,33 +244,16 @@ Result<ClosedLoopResult> run_closed_loop(const Scenario& scenario, const World& 
         if (Status s = extend(r, sample, segment); !s) return s;
       }
     }
-    std::vector<int> observed(robots.size()), observed_known(robots.size());
-    for (std::size_t i = 0; i < robots.size(); ++i) {
-      RobotRun& r = robots[i];
-      const geometry::NavState& truth = r.truth.samples[sample].x;
-      const auto obs = observe(r.spec->camera, world, truth, r.camera_rng);
-      observed[i] = static_cast<int>(obs.size());
-      for (const auto& o : obs) observed_known[i] += known_ids.count(o.landmark_id) ? 1 : 0;
+    std::vector<RobotKeyframeInput> inputs;
+    for (RobotRun& r : robots) {
       const std::size_t first = k == 0 ? 0 : sample - static_cast<std::size_t>(per_keyframe);
-      if (Status s = add_robot_keyframe(team, robot_opts.at(r.spec->id), k, truth,
-                                        r.imu.data() + first, sample - first, obs, seed);
-          !s) {
-        return s;
-      }
+      inputs.push_back({r.spec, &r.truth.samples[sample].x, r.imu.data() + first, sample - first,
+                        &r.camera_rng, &robot_opts.at(r.spec->id)});
     }
-    {
-      std::vector<std::uint32_t> ids;
-      std::vector<const geometry::NavState*> states;
-      for (const auto& r : robots) {
-        ids.push_back(r.spec->id);
-        states.push_back(&r.truth.samples[sample].x);
-      }
-      if (Status s = add_mutual_observations(scenario, ids, states, team, mutual_rng, k); !s)
-        return s;
-    }
-    if (!smoother.incremental) {
-      if (Status s = solve_keyframe(team, k); !s) return s;
-    }
+    auto seen = add_team_keyframe(team, scenario, world, known_ids, inputs, mutual_rng, k, seed);
+    if (!seen) return seen.status();
+    const std::vector<int>& observed = seen->observed;
+    const std::vector<int>& observed_known = seen->observed_known;
     std::vector<Key> keys;
     for (const RobotRun& r : robots) {
       keys.push_back(Key::nav_state(r.spec->id, static_cast<std::uint64_t>(k)));

@@ -100,6 +100,47 @@ Status add_robot_keyframe(estimation::TeamEstimator& team, const estimation::Rob
   return Status::ok();
 }
 
+std::set<std::uint64_t> known_landmark_ids(const World& world) {
+  std::set<std::uint64_t> ids;
+  for (const Landmark& l : world.landmarks) {
+    if (l.known_region >= 0) ids.insert(l.id);
+  }
+  return ids;
+}
+
+Result<TeamKeyframeObservations> add_team_keyframe(estimation::TeamEstimator& team,
+                                                   const Scenario& scenario, const World& world,
+                                                   const std::set<std::uint64_t>& known_ids,
+                                                   const std::vector<RobotKeyframeInput>& robots,
+                                                   Rng& mutual_rng, int keyframe,
+                                                   std::uint64_t seed) {
+  TeamKeyframeObservations seen;
+  seen.observed.resize(robots.size());
+  seen.observed_known.resize(robots.size());
+  std::vector<std::uint32_t> ids;
+  std::vector<const geometry::NavState*> states;
+  for (std::size_t i = 0; i < robots.size(); ++i) {
+    const RobotKeyframeInput& r = robots[i];
+    const auto obs = observe(r.spec->camera, world, *r.truth, *r.camera_rng);
+    seen.observed[i] = static_cast<int>(obs.size());
+    for (const auto& o : obs) seen.observed_known[i] += known_ids.count(o.landmark_id) ? 1 : 0;
+    if (Status s =
+            add_robot_keyframe(team, *r.options, keyframe, *r.truth, r.imu, r.imu_count, obs, seed);
+        !s) {
+      return s;
+    }
+    ids.push_back(r.spec->id);
+    states.push_back(r.truth);
+  }
+  if (Status s = add_mutual_observations(scenario, ids, states, team, mutual_rng, keyframe); !s) {
+    return s;
+  }
+  if (!scenario.estimator.incremental) {
+    if (Status s = solve_keyframe(team, keyframe); !s) return s;
+  }
+  return seen;
+}
+
 Status add_mutual_observations(const Scenario& scenario, const std::vector<std::uint32_t>& robots,
                                const std::vector<const geometry::NavState*>& truth,
                                estimation::TeamEstimator& team, Rng& rng, int keyframe) {
@@ -154,10 +195,7 @@ Result<RunResult> run_passive(const Scenario& scenario, const World& world, std:
     robots.push_back({&r, std::move(*traj), std::move(imu), Rng(seed, Stream::kCamera, r.id),
                       robot_options(scenario, r)});
   }
-  std::set<std::uint64_t> known_ids;
-  for (const Landmark& l : world.landmarks) {
-    if (l.known_region >= 0) known_ids.insert(l.id);
-  }
+  const std::set<std::uint64_t> known_ids = known_landmark_ids(world);
 
   estimation::SmootherOptions smoother;
   smoother.incremental = scenario.estimator.incremental;
@@ -175,33 +213,16 @@ Result<RunResult> run_passive(const Scenario& scenario, const World& world, std:
 
   for (int k = 0; k < keyframes; ++k) {
     const std::size_t sample = static_cast<std::size_t>(k) * static_cast<std::size_t>(per_keyframe);
-    std::vector<int> observed(robots.size()), observed_known(robots.size());
-    for (std::size_t i = 0; i < robots.size(); ++i) {
-      RobotRun& r = robots[i];
-      const geometry::NavState& truth = r.truth.samples[sample].x;
-      const auto obs = observe(r.spec->camera, world, truth, r.camera_rng);
-      observed[i] = static_cast<int>(obs.size());
-      for (const auto& o : obs) observed_known[i] += known_ids.count(o.landmark_id) ? 1 : 0;
+    std::vector<RobotKeyframeInput> inputs;
+    for (RobotRun& r : robots) {
       const std::size_t first = k == 0 ? 0 : sample - static_cast<std::size_t>(per_keyframe);
-      if (Status s = add_robot_keyframe(team, r.options, k, truth, r.imu.samples.data() + first,
-                                        sample - first, obs, seed);
-          !s) {
-        return s;
-      }
+      inputs.push_back({r.spec, &r.truth.samples[sample].x, r.imu.samples.data() + first,
+                        sample - first, &r.camera_rng, &r.options});
     }
-    {
-      std::vector<std::uint32_t> ids;
-      std::vector<const geometry::NavState*> states;
-      for (const auto& r : robots) {
-        ids.push_back(r.spec->id);
-        states.push_back(&r.truth.samples[sample].x);
-      }
-      if (Status s = add_mutual_observations(scenario, ids, states, team, mutual_rng, k); !s)
-        return s;
-    }
-    if (!smoother.incremental) {
-      if (Status s = solve_keyframe(team, k); !s) return s;
-    }
+    auto seen = add_team_keyframe(team, scenario, world, known_ids, inputs, mutual_rng, k, seed);
+    if (!seen) return seen.status();
+    const std::vector<int>& observed = seen->observed;
+    const std::vector<int>& observed_known = seen->observed_known;
     // Record the online estimate and the joint marginal of every robot's
     // current state and calibration.
     std::vector<Key> keys;

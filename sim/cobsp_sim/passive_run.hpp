@@ -6,6 +6,7 @@
 #pragma once
 
 #include <functional>
+#include <set>
 #include <vector>
 
 #include "cobsp_sim/scenario.hpp"
@@ -81,6 +82,32 @@ Status add_mutual_observations(const Scenario& scenario, const std::vector<std::
                                estimation::TeamEstimator& team, Rng& rng, int keyframe);
 // Batch mode's step at a keyframe: a solve, then re-integration.
 Status solve_keyframe(estimation::TeamEstimator& team, int keyframe);
+
+// One robot's part of a team keyframe.
+struct RobotKeyframeInput {
+  const RobotScenario* spec = nullptr;
+  const geometry::NavState* truth = nullptr;  // its true state at the keyframe
+  const ImuSample* imu = nullptr;             // samples since its last keyframe
+  std::size_t imu_count = 0;
+  Rng* camera_rng = nullptr;
+  const estimation::RobotOptions* options = nullptr;
+};
+// What each robot's camera saw at the keyframe (in input order).
+struct TeamKeyframeObservations {
+  std::vector<int> observed, observed_known;
+};
+// Ids of the landmarks in known regions.
+std::set<std::uint64_t> known_landmark_ids(const World& world);
+// Keyframe k of the whole team: each robot's observations of the world from
+// its true state and its keyframe (add_robot_keyframe), the mutual
+// observations (add_mutual_observations) and, in batch mode, the solve
+// (solve_keyframe).
+Result<TeamKeyframeObservations> add_team_keyframe(estimation::TeamEstimator& team,
+                                                   const Scenario& scenario, const World& world,
+                                                   const std::set<std::uint64_t>& known_ids,
+                                                   const std::vector<RobotKeyframeInput>& robots,
+                                                   Rng& mutual_rng, int keyframe,
+                                                   std::uint64_t seed);
 
 // The run seed of Monte Carlo run i.
 std::uint64_t run_seed(const Scenario& scenario, int run);
