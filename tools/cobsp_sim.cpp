@@ -102,8 +102,7 @@ int main(int argc, char** argv) {
     const std::string label = v.empty() ? "base" : v;
     if (!methods.empty()) {
       for (planning::PlanningMethod method : methods) {
-        sim::ClosedLoopOptions options;
-        options.method = method;
+        sim::ClosedLoopOptions options = sim::closed_loop_options(*scenario, method);
         if (replan > 0) options.replan_period = replan;
         const std::string name = label + "/" + planning::to_string(method);
         std::vector<sim::RunResult> runs_done;
@@ -142,6 +141,22 @@ int main(int argc, char** argv) {
                    {"accel_bias_sigma_mg", std::sqrt(o.accel_bias_trace / 3) / sim::kMilliG}});
             }
             j["predicted"] = predicted;
+            nlohmann::json alternatives = nlohmann::json::array();
+            for (const planning::EvaluatedCombination& c : p.alternatives) {
+              nlohmann::json a = {{"cost", c.cost}};
+              for (std::size_t r = 0; r < c.choice.size(); ++r) {
+                const planning::CandidateOutcome& o = c.outcomes[r];
+                a["candidates"].push_back(
+                    {{"index", c.choice[r]},
+                     {"family", p.candidate_families.at(r).at(c.choice[r])},
+                     {"path_length_m", o.path_length},
+                     {"goal_distance_m", o.goal_distance},
+                     {"position_sigma_m", std::sqrt(o.position_trace / 3)},
+                     {"accel_bias_sigma_mg", std::sqrt(o.accel_bias_trace / 3) / sim::kMilliG}});
+              }
+              alternatives.push_back(a);
+            }
+            j["alternatives"] = alternatives;
             run_plans.push_back(j);
           }
           plans.push_back(run_plans);
@@ -164,6 +179,14 @@ int main(int argc, char** argv) {
           if (r.role != sim::RobotRole::kStrategic) continue;
           double len = 0, sigma = 0, error = 0, bias = 0;
           int arrived = 0;
+          // Keyframes on the way to the goal that saw a known region's
+          // landmarks (which region a route really used, whatever its
+          // family's name): known observations with the region within the
+          // camera's ground footprint (its half-diagonal) of the robot.
+          std::vector<double> over(scenario->world.regions.size(), 0.0);
+          const auto& cam = r.camera.intrinsics_extrinsics;
+          const double reach = r.motion.altitude * std::hypot(0.5 * r.camera.width / cam.fx,
+                                                              0.5 * r.camera.height / cam.fy);
           for (const sim::RunResult& run : mc.runs) {
             for (std::size_t pi = 0; pi < run.paths.size(); ++pi) {
               const sim::RobotPath& path = run.paths[pi];
@@ -177,6 +200,19 @@ int main(int argc, char** argv) {
               }
               len += path.length_to_goal;
               ++arrived;
+              for (const sim::KeyframeRecord& rec : run.records) {
+                if (rec.robot != r.id || rec.keyframe > path.goal_keyframe ||
+                    rec.known_observations == 0) {
+                  continue;
+                }
+                for (std::size_t g = 0; g < over.size(); ++g) {
+                  sim::Rect near = scenario->world.regions[g].area;
+                  near.x_min -= reach, near.y_min -= reach, near.x_max += reach,
+                      near.y_max += reach;
+                  over[g] += scenario->world.regions[g].kind == sim::RegionKind::kKnown &&
+                             near.contains(rec.p_true.x(), rec.p_true.y());
+                }
+              }
             }
           }
           char line[256];
@@ -188,7 +224,15 @@ int main(int argc, char** argv) {
               name.c_str(), r.id, arrived, done, arrived ? len / arrived : 0.0,
               arrived ? sigma / arrived : 0.0, arrived ? error / arrived : 0.0,
               arrived ? bias / arrived : 0.0);
-          table.emplace_back(line);
+          std::string row = line;
+          for (std::size_t g = 0; g < over.size(); ++g) {
+            if (scenario->world.regions[g].kind != sim::RegionKind::kKnown) continue;
+            std::snprintf(line, sizeof line, "  saw %s %.1f kf",
+                          scenario->world.regions[g].name.c_str(),
+                          arrived ? over[g] / arrived : 0.0);
+            row += line;
+          }
+          table.push_back(row);
         }
         results.push_back(std::move(mc));
         labels.push_back(name);

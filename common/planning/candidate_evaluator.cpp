@@ -275,6 +275,24 @@ Result<CandidateEvaluator> CandidateEvaluator::create(
   return e;
 }
 
+Eigen::Matrix<double, 15, 15> CandidateEvaluator::current_covariance(std::size_t robot) const {
+  COBSP_CHECK(robot < candidates_.size(), "a robot of the evaluator");
+  const CandidatePath& c = candidates_[robot].front();
+  const auto k = static_cast<std::uint64_t>(c.first_keyframe);
+  const auto x = prior_offset_.find(Key::nav_state(c.robot, k));
+  const auto cal = prior_offset_.find(Key::calibration(c.robot, k));
+  COBSP_CHECK(x != prior_offset_.end() && cal != prior_offset_.end(),
+              "a robot's current state and calibration are condensed keys");
+  const int o[2] = {x->second, cal->second}, n[2] = {9, 6}, at[2] = {0, 9};
+  Eigen::Matrix<double, 15, 15> P;
+  for (int a = 0; a < 2; ++a) {
+    for (int b = 0; b < 2; ++b) {
+      P.block(at[a], at[b], n[a], n[b]) = prior_covariance_.block(o[a], o[b], n[a], n[b]);
+    }
+  }
+  return P;
+}
+
 int CandidateEvaluator::largest_boundary() const {
   long n = 0;
   for (const auto& list : summaries_) {

@@ -67,6 +67,9 @@ class CandidateEvaluator {
   // Joint covariance of the final keys of the chosen candidates (choice[i]
   // for robot i), as final_keys orders them.
   Result<Eigen::MatrixXd> final_covariance(const std::vector<std::size_t>& choice) const;
+  // The current belief's covariance of robot i's current state and
+  // calibration, [x (9), c (6)].
+  Eigen::Matrix<double, 15, 15> current_covariance(std::size_t robot) const;
   // Largest boundary of a candidate (tangent dimension), for the docs.
   int largest_boundary() const;
 

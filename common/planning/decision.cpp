@@ -151,7 +151,8 @@ SearchResult search_combinations(const std::vector<std::size_t>& sizes, const Co
 }
 
 CandidateOutcome outcome_of(const CandidatePath& path, const Eigen::MatrixXd& P, std::size_t slot,
-                            const Eigen::Vector2d& goal) {
+                            const Eigen::Vector2d& goal,
+                            const Eigen::Matrix<double, 15, 15>& current) {
   const auto o = static_cast<Eigen::Index>(15 * slot);
   CandidateOutcome out;
   out.path_length = path.length();
@@ -159,6 +160,8 @@ CandidateOutcome outcome_of(const CandidatePath& path, const Eigen::MatrixXd& P,
   out.heading_change = heading_change(path);
   out.position_trace = P.block<3, 3>(o, o).trace();
   out.accel_bias_trace = P.block<3, 3>(o + 12, o + 12).trace();
+  out.current_position_trace = current.block<3, 3>(0, 0).trace();
+  out.current_accel_bias_trace = current.block<3, 3>(12, 12).trace();
   return out;
 }
 
@@ -204,27 +207,31 @@ Result<TeamPlan> plan(const CandidateEvaluator& evaluator, const std::vector<Tea
   const auto start = std::chrono::steady_clock::now();
   std::vector<std::size_t> sizes;
   for (std::size_t r = 0; r < team.size(); ++r) sizes.push_back(evaluator.candidate_count(r));
+  std::vector<Eigen::Matrix<double, 15, 15>> current;
+  for (std::size_t r = 0; r < team.size(); ++r) current.push_back(evaluator.current_covariance(r));
   auto outcomes_of =
       [&](const std::vector<std::size_t>& c) -> Result<std::vector<CandidateOutcome>> {
     std::vector<CandidateOutcome> out;
     if (method == PlanningMethod::kShortestPath) {  // no belief needed
-      out.push_back(
-          outcome_of(evaluator.candidate(0, c[0]), Eigen::MatrixXd::Zero(15, 15), 0, team[0].goal));
+      out.push_back(outcome_of(evaluator.candidate(0, c[0]), Eigen::MatrixXd::Zero(15, 15), 0,
+                               team[0].goal, current[0]));
       return out;
     }
     auto P = evaluator.final_covariance(c);
     if (!P) return P.status();
     for (std::size_t r = 0; r < c.size(); ++r) {
-      out.push_back(outcome_of(evaluator.candidate(r, c[r]), *P, r, team[r].goal));
+      out.push_back(outcome_of(evaluator.candidate(r, c[r]), *P, r, team[r].goal, current[r]));
     }
     return out;
   };
+  TeamPlan out;
   auto cost = [&](const std::vector<std::size_t>& c) -> Result<double> {
     auto o = outcomes_of(c);
     if (!o) return o.status();
-    return method_cost(method, team, *o, options.objective);
+    const double v = method_cost(method, team, *o, options.objective);
+    out.evaluated.push_back({c, std::move(*o), v});
+    return v;
   };
-  TeamPlan out;
   out.search = search_combinations(sizes, cost, options);
   if (!out.search.choice.empty()) {
     auto o = outcomes_of(out.search.choice);

@@ -56,15 +56,27 @@ struct TeamMember {
   Eigen::Vector2d goal = Eigen::Vector2d::Zero();  // m
 };
 
+// One combination the search evaluated: what it predicts and costs.
+struct EvaluatedCombination {
+  std::vector<std::size_t> choice;         // candidate index per robot
+  std::vector<CandidateOutcome> outcomes;  // per robot
+  double cost = 0.0;
+};
+
 struct TeamPlan {
   SearchResult search;
   std::vector<CandidateOutcome> outcomes;  // per robot, for the chosen combination
+  // Every combination evaluated, in search order (why the choice won).
+  std::vector<EvaluatedCombination> evaluated;
   double seconds = 0.0;
 };
 
-// The outcome of robot slot r in a combination's joint final covariance.
+// The outcome of robot slot r in a combination's joint final covariance;
+// `current` is the robot's current covariance (CandidateEvaluator::
+// current_covariance).
 CandidateOutcome outcome_of(const CandidatePath& path, const Eigen::MatrixXd& final_covariance,
-                            std::size_t slot, const Eigen::Vector2d& goal);
+                            std::size_t slot, const Eigen::Vector2d& goal,
+                            const Eigen::Matrix<double, 15, 15>& current);
 
 // Shortest-Path, BSP and BSP-Calib plan one robot.
 bool single_robot(PlanningMethod method);

@@ -4,8 +4,12 @@
 //  - the soft bounds are on traces of covariances: beta_x = 150^2 m^2 on the
 //    position, beta_c = (2 mg)^2 on the accelerometer bias;
 //  - alpha = 1 - trace / beta, saturated to [0, 1] as the thesis defines it;
-//  - terms are made unitless before they are added: distances by
-//    distance_scale (m), traces by their bound.
+//  - each term is divided by its scale before they are added: distances
+//    by distance_scale, the position trace by position_scale, the
+//    accelerometer-bias trace by calibration_scale. The defaults make the
+//    terms unitless (1 km; the traces by their bounds); thesis_units()
+//    gives the thesis's literal (4.7)/(5.1)/(5.2), where M_Theta pathlen is
+//    in m and tr(M_Sigma Lambda^-1 M_Sigma^T) in m^2 (and mg^2).
 #pragma once
 
 #include <vector>
@@ -17,12 +21,25 @@ namespace cobsp::planning {
 enum class SingleRobotMethod : std::uint8_t { kShortestPath, kBsp, kBspCalib };
 const char* to_string(SingleRobotMethod method);
 
+// Which belief sets the adaptive weights alpha_x and alpha_c (thesis
+// §5.1.3, alpha_k): the current one, the same for every candidate at a
+// planning step, or each candidate's own predicted final belief. With the
+// latter a candidate's uncertainty also switches its own goal term off, so
+// the more uncertain of two candidates can cost less (docs/planning.md).
+enum class AlphaFrom : std::uint8_t { kCurrentBelief, kCandidate };
+
 struct ObjectiveOptions {
+  AlphaFrom alpha_from = AlphaFrom::kCurrentBelief;
   double beta_x = 150.0 * 150.0;                        // m^2, position covariance trace bound
   double beta_c = (2 * 9.80665e-3) * (2 * 9.80665e-3);  // (m/s^2)^2, accel-bias trace bound
-  double distance_scale = 1000.0;                       // m, makes path terms unitless
-  double control_weight = 0.0;                          // M_u, per rad of heading change
+  double distance_scale = 1000.0;                       // m, divides path terms
+  double position_scale = 150.0 * 150.0;                // m^2, divides the position term
+  double calibration_scale = (2 * 9.80665e-3) * (2 * 9.80665e-3);  // (m/s^2)^2, the bias term
+  double control_weight = 0.0;                                     // M_u, per rad of heading change
   Status validate() const;
+  // The thesis's own units: distances in m, position traces in m^2,
+  // accelerometer-bias traces in mg^2 (bounds and control weight kept).
+  ObjectiveOptions thesis_units() const;
 };
 
 // What a candidate leads to, from its future belief.
@@ -32,6 +49,9 @@ struct CandidateOutcome {
   double heading_change = 0.0;    // rad, sum of |heading changes| (control effort)
   double position_trace = 0.0;    // m^2, final position covariance trace
   double accel_bias_trace = 0.0;  // (m/s^2)^2, final accelerometer-bias covariance trace
+  // The same traces in the current belief, at planning time.
+  double current_position_trace = 0.0;    // m^2
+  double current_accel_bias_trace = 0.0;  // (m/s^2)^2
 };
 
 struct CostTerms {
@@ -42,6 +62,9 @@ struct CostTerms {
 
 // 1 - trace / beta in [0, 1].
 double adaptive_alpha(double trace, double beta);
+// alpha_x and alpha_c of an outcome, from the belief options.alpha_from names.
+double alpha_x(const CandidateOutcome& outcome, const ObjectiveOptions& options);
+double alpha_c(const CandidateOutcome& outcome, const ObjectiveOptions& options);
 
 // (4.7) with the weights of §5.1.3: Shortest-Path (M_Theta = 1, the rest 0);
 // BSP (M_Theta = alpha_x, M_Sigma_x^2 = 1 - alpha_x; calibration not in the

@@ -23,6 +23,17 @@ Status ClosedLoopOptions::validate() const {
   return decision.validate();
 }
 
+ClosedLoopOptions closed_loop_options(const Scenario& scenario, planning::PlanningMethod method) {
+  ClosedLoopOptions o;
+  o.method = method;
+  o.decision.objective = scenario.planning.objective;
+  if (scenario.planning.replan_period) o.replan_period = *scenario.planning.replan_period;
+  if (scenario.planning.expendable_stop_sigma) {
+    o.expendable_stop_sigma = *scenario.planning.expendable_stop_sigma;
+  }
+  return o;
+}
+
 namespace {
 
 Eigen::AlignedBox2d box(const Rect& r) {
@@ -330,6 +341,11 @@ Result<ClosedLoopResult> run_closed_loop(const Scenario& scenario, const World& 
         record.cost = plan->search.cost;
         record.evaluated = plan->search.evaluated;
         record.predicted = plan->outcomes;
+        record.alternatives = std::move(plan->evaluated);
+        for (const auto& robot_routes : routes) {
+          auto& names = record.candidate_families.emplace_back();
+          for (const planning::CandidateRoute& r : robot_routes) names.push_back(r.family);
+        }
         record.refined_cost = plan->search.cost;
         // The stopping rule: the strategic robots will arrive localised
         // well enough without help.
@@ -362,7 +378,8 @@ Result<ClosedLoopResult> run_closed_loop(const Scenario& scenario, const World& 
             if (!P) return P.status();
             return planning::method_cost(
                 options.method, members,
-                {planning::outcome_of(ev->candidate(0, 0), *P, 0, members[0].goal)},
+                {planning::outcome_of(ev->candidate(0, 0), *P, 0, members[0].goal,
+                                      ev->current_covariance(0))},
                 options.decision.objective);
           };
           auto x = estimate.get<geometry::NavState>(keys[2 * slots[0]]);

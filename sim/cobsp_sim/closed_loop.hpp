@@ -45,12 +45,18 @@ struct ClosedLoopOptions {
   Status validate() const;
 };
 
+// The library's defaults with the scenario's planning section applied.
+ClosedLoopOptions closed_loop_options(const Scenario& scenario, planning::PlanningMethod method);
+
 struct PlanRecord {
   int keyframe = 0;
   double t = 0.0;                     // s
   std::vector<std::uint32_t> robots;  // planned, in order
   std::vector<std::string> families;  // chosen route family per robot
   std::vector<planning::CandidateOutcome> predicted;
+  // What else was evaluated (candidate indices into candidate_families).
+  std::vector<planning::EvaluatedCombination> alternatives;
+  std::vector<std::vector<std::string>> candidate_families;  // per planned robot
   planning::PlanStatus status = planning::PlanStatus::kSolved;
   std::string message;
   double cost = 0.0;

@@ -258,6 +258,53 @@ RobotScenario read_robot(const json& j, std::size_t i, const ImuSpec& imu,
   return robot;
 }
 
+PlanningScenario read_planning(const json& j) {
+  Reader r(j, "planning");
+  PlanningScenario p;
+  const std::string units = r.string("units", "unitless");
+  if (units == "thesis") {
+    p.objective = p.objective.thesis_units();
+  } else if (units != "unitless") {
+    throw FieldError{"planning.units", "must be unitless or thesis (is '" + units + "')"};
+  }
+  planning::ObjectiveOptions& o = p.objective;
+  const std::string alpha = r.string("alpha_from", "current");
+  if (alpha == "current") {
+    o.alpha_from = planning::AlphaFrom::kCurrentBelief;
+  } else if (alpha == "candidate") {
+    o.alpha_from = planning::AlphaFrom::kCandidate;
+  } else {
+    throw FieldError{"planning.alpha_from", "must be current or candidate (is '" + alpha + "')"};
+  }
+  // Bounds as the square roots of the traces they bound, as the thesis
+  // quotes beta_x = 150^2 m^2 and beta_c = 2 mg.
+  const double beta_x = r.number("beta_x_m", std::sqrt(o.beta_x));
+  const double beta_c = r.number("beta_c_mg", std::sqrt(o.beta_c) / kMilliG);
+  if (!(beta_x > 0)) throw FieldError{"planning.beta_x_m", "must be > 0"};
+  if (!(beta_c > 0)) throw FieldError{"planning.beta_c_mg", "must be > 0"};
+  o.beta_x = beta_x * beta_x;
+  o.beta_c = std::pow(beta_c * kMilliG, 2);
+  o.distance_scale = r.number("distance_scale_m", o.distance_scale);
+  o.position_scale = r.number("position_scale_m2", o.position_scale);
+  o.calibration_scale =
+      r.number("calibration_scale_mg2", o.calibration_scale / (kMilliG * kMilliG)) * kMilliG *
+      kMilliG;
+  o.control_weight = r.number("control_weight_per_rad", o.control_weight);
+  if (r.find("replan_period_s")) {
+    p.replan_period = r.number("replan_period_s");
+    if (!(*p.replan_period > 0)) throw FieldError{"planning.replan_period_s", "must be > 0"};
+  }
+  if (r.find("expendable_stop_sigma_m")) {
+    p.expendable_stop_sigma = r.number("expendable_stop_sigma_m");
+    if (!(*p.expendable_stop_sigma >= 0)) {
+      throw FieldError{"planning.expendable_stop_sigma_m", "must be >= 0 (0: never stop)"};
+    }
+  }
+  r.done();
+  check(o.validate(), "planning");
+  return p;
+}
+
 Scenario read_scenario(const json& j) {
   Reader r(j, "");
   Scenario s;
@@ -304,6 +351,7 @@ Scenario read_scenario(const json& j) {
     er.done();
     check(io.validate(), "estimator");
   }
+  if (const json* p = r.find("planning")) s.planning = read_planning(*p);
   const json& robots = r.need("robots");
   if (!robots.is_array() || robots.empty()) throw FieldError{"robots", "must be a non-empty array"};
   for (std::size_t i = 0; i < robots.size(); ++i) {

@@ -7,12 +7,14 @@
 #pragma once
 
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
 #include <vector>
 
-#include "motion/heading_motion.hpp"
 #include "cobsp_sim/sensors.hpp"
 #include "cobsp_sim/world.hpp"
+#include "motion/heading_motion.hpp"
+#include "planning/objectives.hpp"
 
 namespace cobsp::sim {
 
@@ -49,6 +51,14 @@ struct EstimatorScenario {
   }();
 };
 
+// What a scenario fixes for its closed-loop runs (closed_loop_options()
+// applies it over the library's defaults).
+struct PlanningScenario {
+  planning::ObjectiveOptions objective;
+  std::optional<double> replan_period;          // s
+  std::optional<double> expendable_stop_sigma;  // m
+};
+
 struct Scenario {
   std::string file;  // where it was read from
   std::string name, experiment, description;
@@ -59,6 +69,7 @@ struct Scenario {
   CameraSpec camera;
   MutualObservationSpec mutual;
   EstimatorScenario estimator;
+  PlanningScenario planning;
   std::vector<RobotScenario> robots;
   int monte_carlo_runs = 1;           // the documented count
   int ci_runs = 1;                    // the reduced count CI runs

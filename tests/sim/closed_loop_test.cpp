@@ -32,9 +32,10 @@ const KeyframeRecord& at_keyframe(const RunResult& run, std::uint32_t robot, int
 TEST(ClosedLoop, OnlineCalibrationDetoursAndCalibrates) {
   Loaded e2 = load("e2_goal_vs_calibration.json", "reaching_goal");
   e2.scenario.duration = 130;  // s: the detour is ~1.5 km at 15 m/s
-  ClosedLoopOptions calib, goal;
-  calib.method = planning::PlanningMethod::kBspCalib;
-  goal.method = planning::PlanningMethod::kShortestPath;
+  const ClosedLoopOptions calib =
+      closed_loop_options(e2.scenario, planning::PlanningMethod::kBspCalib);
+  const ClosedLoopOptions goal =
+      closed_loop_options(e2.scenario, planning::PlanningMethod::kShortestPath);
   auto a = run_closed_loop(e2.scenario, e2.world, run_seed(e2.scenario, 0), calib);
   auto b = run_closed_loop(e2.scenario, e2.world, run_seed(e2.scenario, 0), goal);
   ASSERT_TRUE(a) << a.status().to_string();
@@ -100,24 +101,25 @@ TEST(ClosedLoop, ExpendableRobotStopsOnceTheStrategicOneIsLocalised) {
   Scenario e5 = *with_variant(*base, "full");
   e5.duration = 41;  // plans at 0, 20 and 40 s
   const World world = *generate_world(e5.world, e5.seed);
-  ClosedLoopOptions options;
-  options.method = planning::PlanningMethod::kExpendableMr;
-  // m: the first plan predicts robot 1 at ~10 m with robot 2's help (and
-  // more without), later plans less.
-  options.expendable_stop_sigma = 12;
+  ClosedLoopOptions options = closed_loop_options(e5, planning::PlanningMethod::kExpendableMr);
+  // m: the first plan predicts robot 1 at ~120 m at the goal (nothing
+  // mapped ahead of it yet), the second at ~60 m.
+  options.expendable_stop_sigma = 90;
   auto run = run_closed_loop(e5, world, run_seed(e5, 0), options);
   ASSERT_TRUE(run) << run.status().to_string();
   ASSERT_EQ(run->plans.size(), 3u);
   EXPECT_EQ(run->plans[0].robots, (std::vector<std::uint32_t>{1, 2}));
   EXPECT_EQ(run->plans[0].evaluated, 400);
-  EXPECT_LT(std::sqrt(run->plans[0].predicted.at(0).position_trace / 3), 12);
-  EXPECT_EQ(run->plans[1].robots, (std::vector<std::uint32_t>{1})) << "robot 2 has stopped";
-  EXPECT_EQ(run->plans[1].evaluated, 20);
+  EXPECT_GT(std::sqrt(run->plans[0].predicted.at(0).position_trace / 3), 90);
+  EXPECT_LT(std::sqrt(run->plans[1].predicted.at(0).position_trace / 3), 90);
+  EXPECT_EQ(run->plans[1].robots, (std::vector<std::uint32_t>{1, 2}));
+  EXPECT_EQ(run->plans[2].robots, (std::vector<std::uint32_t>{1})) << "robot 2 has stopped";
+  EXPECT_EQ(run->plans[2].evaluated, 20);
   ClosedLoopOptions never = options;
   never.expendable_stop_sigma = 0;
   auto helped = run_closed_loop(e5, world, run_seed(e5, 0), never);
   ASSERT_TRUE(helped);
-  EXPECT_EQ(helped->plans[1].robots, (std::vector<std::uint32_t>{1, 2}));
+  EXPECT_EQ(helped->plans[2].robots, (std::vector<std::uint32_t>{1, 2}));
 }
 
 }  // namespace

@@ -72,6 +72,40 @@ TEST(Scenario, InvalidValuesSayWhy) {
   j["robots"].push_back({{"id", 1}, {"start_m", {0, 10}}});
   EXPECT_EQ(error(j), "f.json: field 'robots[1].id' is used twice");
   EXPECT_FALSE(load_scenario("/nonexistent.json"));
+  j = minimal();
+  j["planning"] = {{"units", "furlongs"}};
+  EXPECT_EQ(error(j), "f.json: field 'planning.units' must be unitless or thesis (is 'furlongs')");
+  j["planning"] = {{"beta_x_m", -1}};
+  EXPECT_EQ(error(j), "f.json: field 'planning.beta_x_m' must be > 0");
+  j["planning"] = {{"position_scale_m2", 0}};
+  EXPECT_NE(error(j).find("f.json: field 'planning' ObjectiveOptions"), std::string::npos)
+      << error(j);
+  j["planning"] = {{"replan_period_s", 0}};
+  EXPECT_EQ(error(j), "f.json: field 'planning.replan_period_s' must be > 0");
+}
+
+// The planning section sets the objective's bounds, units and weights'
+// source, and the closed loop's periods, over the library's defaults.
+TEST(Scenario, PlanningSectionOverridesTheDefaults) {
+  auto plain = parse_scenario(minimal(), "t");
+  ASSERT_TRUE(plain);
+  EXPECT_EQ(plain->planning.objective.distance_scale, planning::ObjectiveOptions{}.distance_scale);
+  EXPECT_FALSE(plain->planning.replan_period);
+  nlohmann::json j = minimal();
+  j["planning"] = {{"units", "thesis"},     {"alpha_from", "candidate"},
+                   {"beta_x_m", 100},       {"beta_c_mg", 1},
+                   {"replan_period_s", 10}, {"expendable_stop_sigma_m", 5}};
+  auto s = parse_scenario(j, "t");
+  ASSERT_TRUE(s) << s.status().to_string();
+  const planning::ObjectiveOptions& o = s->planning.objective;
+  EXPECT_EQ(o.alpha_from, planning::AlphaFrom::kCandidate);
+  EXPECT_DOUBLE_EQ(o.beta_x, 100.0 * 100.0);
+  EXPECT_DOUBLE_EQ(o.beta_c, kMilliG * kMilliG);
+  EXPECT_DOUBLE_EQ(o.distance_scale, 1.0);
+  EXPECT_DOUBLE_EQ(o.position_scale, 1.0);
+  EXPECT_DOUBLE_EQ(o.calibration_scale, kMilliG * kMilliG);
+  EXPECT_EQ(s->planning.replan_period, 10.0);
+  EXPECT_EQ(s->planning.expendable_stop_sigma, 5.0);
 }
 
 TEST(Scenario, WorldIsDeterministicInItsSeed) {
