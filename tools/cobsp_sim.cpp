@@ -124,6 +124,7 @@ int main(int argc, char** argv) {
           for (const sim::PlanRecord& p : run->plans) {
             nlohmann::json j = {{"keyframe", p.keyframe},
                                 {"t_s", p.t},
+                                {"trigger", p.trigger},
                                 {"robots", p.robots},
                                 {"families", p.families},
                                 {"status", planning::to_string(p.status)},

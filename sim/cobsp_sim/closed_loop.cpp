@@ -12,6 +12,9 @@ Status ClosedLoopOptions::validate() const {
   if (!(replan_period > 0 && std::isfinite(replan_period))) {
     return invalid_argument("closed loop: replan_period must be > 0 s");
   }
+  if (!(replan_on_alpha_change >= 0 && replan_on_alpha_change <= 1)) {
+    return invalid_argument("closed loop: replan_on_alpha_change must be in [0, 1] (0: off)");
+  }
   if (!(expendable_stop_sigma >= 0)) {
     return invalid_argument("closed loop: expendable_stop_sigma must be >= 0 m");
   }
@@ -248,6 +251,10 @@ Result<ClosedLoopResult> run_closed_loop(const Scenario& scenario, const World& 
     out.run.paths.push_back(path);
   }
 
+  // The adaptive weights (alpha_x, alpha_c) of each robot at the last plan.
+  std::vector<std::pair<double, double>> planned_alpha(robots.size(), {-1.0, -1.0});
+  int last_plan = -1;
+  const planning::ObjectiveOptions& objective = options.decision.objective;
   for (int k = 0; k < keyframes; ++k) {
     const std::size_t sample = static_cast<std::size_t>(k) * static_cast<std::size_t>(per_keyframe);
     for (RobotRun& r : robots) {
@@ -303,9 +310,34 @@ Result<ClosedLoopResult> run_closed_loop(const Scenario& scenario, const World& 
     bool any_strategic_planned = false;
     for (const RobotRun& r : robots)
       any_strategic_planned |= r.planned && r.spec->role == RobotRole::kStrategic;
-    if (k % replan_every == 0 && any_strategic_planned && k + 1 < keyframes) {
+    // The current weights; a plan is due on the timer or when they moved.
+    std::vector<std::pair<double, double>> alpha(robots.size());
+    std::string moved;
+    for (std::size_t i = 0; i < robots.size(); ++i) {
+      const auto o = static_cast<Eigen::Index>(15 * i);
+      alpha[i] = {
+          planning::adaptive_alpha(joint->block<3, 3>(o, o).trace(), objective.beta_x),
+          planning::adaptive_alpha(joint->block<3, 3>(o + 12, o + 12).trace(), objective.beta_c)};
+      const double dx = std::abs(alpha[i].first - planned_alpha[i].first);
+      const double dc = std::abs(alpha[i].second - planned_alpha[i].second);
+      if (robots[i].planned && options.replan_on_alpha_change > 0 &&
+          options.method != planning::PlanningMethod::kShortestPath && last_plan >= 0 &&
+          moved.empty() && std::max(dx, dc) > options.replan_on_alpha_change) {
+        char why[160];
+        const bool x = dx >= dc;
+        std::snprintf(why, sizeof why, "belief: robot %u alpha_%c %.2f -> %.2f", robots[i].spec->id,
+                      x ? 'x' : 'c', x ? planned_alpha[i].first : planned_alpha[i].second,
+                      x ? alpha[i].first : alpha[i].second);
+        moved = why;
+      }
+    }
+    const bool timer = last_plan < 0 || k - last_plan >= replan_every;
+    if ((timer || !moved.empty()) && any_strategic_planned && k + 1 < keyframes) {
       const auto plan_start = std::chrono::steady_clock::now();
       PlanRecord record;
+      record.trigger = last_plan < 0 ? "start" : timer ? "timer" : moved;
+      last_plan = k;
+      planned_alpha = alpha;
       bool expendables_stop = false;
       record.keyframe = k;
       record.t = static_cast<double>(sample) * dt;

@@ -7,6 +7,9 @@
 // estimates (the true flight is the planned one shifted by the estimation
 // error at planning time), until the next plan.
 //
+// A plan is also made early when the current belief has moved a planned
+// robot's adaptive weights (replan_on_alpha_change).
+//
 // Expendable robots aim at the first strategic robot's goal; once a plan
 // predicts every strategic robot at its goal with a position sigma below
 // expendable_stop_sigma, they stop (no longer planned: they fly on along
@@ -28,6 +31,12 @@ namespace cobsp::sim {
 struct ClosedLoopOptions {
   planning::PlanningMethod method = planning::PlanningMethod::kExpendableMr;
   double replan_period = 20.0;  // s
+  // Receding horizon on a new belief: plan before the period is up when a
+  // planned robot's adaptive weight alpha_x or alpha_c (from its current
+  // belief, ObjectiveOptions' bounds) has moved by more than this since the
+  // last plan, e.g. once the accelerometers are calibrated. 0: timer only.
+  // Not for Shortest-Path (no weights).
+  double replan_on_alpha_change = 0.25;
   double expendable_stop_sigma =
       0.0;  // m, predicted sqrt(trace P_position / 3) at the goal; 0: never
   planning::CandidateOptions candidates;
@@ -51,6 +60,7 @@ ClosedLoopOptions closed_loop_options(const Scenario& scenario, planning::Planni
 struct PlanRecord {
   int keyframe = 0;
   double t = 0.0;                     // s
+  std::string trigger;                // "start", "timer" or what changed in the belief
   std::vector<std::uint32_t> robots;  // planned, in order
   std::vector<std::string> families;  // chosen route family per robot
   std::vector<planning::CandidateOutcome> predicted;

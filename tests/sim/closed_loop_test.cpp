@@ -6,6 +6,8 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 namespace cobsp::sim {
 namespace {
 
@@ -63,6 +65,17 @@ TEST(ClosedLoop, OnlineCalibrationDetoursAndCalibrates) {
   EXPECT_LT(bias_a, 0.2 * bias_b);
   EXPECT_LT(ra.P_position.trace(), rb.P_position.trace());
   EXPECT_GT(pa.length_to_goal, pb.length_to_goal);
+  // Receding horizon on the new belief: once the accelerometers are
+  // calibrated, alpha_c moves and BSP-Calib re-plans before its period is
+  // up (Shortest-Path has no weights: timer only).
+  const auto early = std::find_if(a->plans.begin(), a->plans.end(), [](const PlanRecord& p) {
+    return p.trigger.rfind("belief: robot 1 alpha_c", 0) == 0;
+  });
+  ASSERT_NE(early, a->plans.end());
+  EXPECT_NE(early->keyframe % 20, 0) << early->trigger;
+  EXPECT_EQ(early->families.at(0).rfind("straight", 0), 0u) << "calibrated: to the goal";
+  EXPECT_EQ(a->plans.front().trigger, "start");
+  for (const PlanRecord& p : b->plans) EXPECT_TRUE(p.trigger == "start" || p.trigger == "timer");
 }
 
 TEST(ClosedLoop, NoCandidatesFromOutsideTheWorldIsAnInvalidStart) {
@@ -80,6 +93,9 @@ TEST(ClosedLoop, NoCandidatesFromOutsideTheWorldIsAnInvalidStart) {
   EXPECT_NE(problem->invalid_start.find("robot 1"), std::string::npos) << problem->invalid_start;
   ClosedLoopOptions bad;
   bad.replan_period = 0;
+  EXPECT_FALSE(run_closed_loop(e2.scenario, e2.world, 1, bad));
+  bad = {};
+  bad.replan_on_alpha_change = 2;  // a weight moves by at most 1
   EXPECT_FALSE(run_closed_loop(e2.scenario, e2.world, 1, bad));
   bad = {};
   bad.nominal_imu_period = 0.3;  // does not divide the 1 s keyframe period
