@@ -25,8 +25,12 @@ Status ObjectiveOptions::validate() const {
           "calibration_scale must be finite and > 0");
     }
   }
-  if (!(control_weight >= 0 && std::isfinite(control_weight))) {
-    return invalid_argument("ObjectiveOptions.control_weight must be >= 0");
+  for (double v : {control_weight, bsp_mr_path_weight, bsp_mr_position_weight}) {
+    if (!(v >= 0 && std::isfinite(v))) {
+      return invalid_argument(
+          "ObjectiveOptions: control_weight, bsp_mr_path_weight and bsp_mr_position_weight must "
+          "be finite and >= 0");
+    }
   }
   return Status::ok();
 }
@@ -86,8 +90,11 @@ double bsp_mr_cost(const std::vector<TeamMemberOutcome>& team, const ObjectiveOp
   for (const TeamMemberOutcome& m : team) {
     const CandidateOutcome& o = m.outcome;
     const double alpha = alpha_x(o, options);
-    total += alpha * (o.path_length + o.goal_distance) / options.distance_scale +
-             (1 - alpha) * o.position_trace / options.position_scale +
+    const double path_weight = options.bsp_mr_fixed_weights ? options.bsp_mr_path_weight : alpha;
+    const double position_weight =
+        options.bsp_mr_fixed_weights ? options.bsp_mr_position_weight : 1 - alpha;
+    total += path_weight * (o.path_length + o.goal_distance) / options.distance_scale +
+             position_weight * o.position_trace / options.position_scale +
              options.control_weight * o.heading_change;
   }
   return total;

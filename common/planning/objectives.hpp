@@ -36,6 +36,13 @@ struct ObjectiveOptions {
   double position_scale = 150.0 * 150.0;                // m^2, divides the position term
   double calibration_scale = (2 * 9.80665e-3) * (2 * 9.80665e-3);  // (m/s^2)^2, the bias term
   double control_weight = 0.0;                                     // M_u, per rad of heading change
+  // BSP-MR as the multi-robot BSP literature states (5.2) ("generally
+  // considered with non-zero weights", thesis §5.2.2): constant M_Theta and
+  // M_Sigma_x instead of the adaptive alpha_x (per distance_scale and per
+  // position_scale).
+  bool bsp_mr_fixed_weights = false;
+  double bsp_mr_path_weight = 1.0;
+  double bsp_mr_position_weight = 1.0;
   Status validate() const;
   // The thesis's own units: distances in m, position traces in m^2,
   // accelerometer-bias traces in mg^2 (bounds and control weight kept).

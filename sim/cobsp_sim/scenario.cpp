@@ -290,6 +290,13 @@ PlanningScenario read_planning(const json& j) {
       r.number("calibration_scale_mg2", o.calibration_scale / (kMilliG * kMilliG)) * kMilliG *
       kMilliG;
   o.control_weight = r.number("control_weight_per_rad", o.control_weight);
+  if (const json* w = r.find("bsp_mr_fixed_weights")) {
+    Reader wr(*w, "planning.bsp_mr_fixed_weights");
+    o.bsp_mr_fixed_weights = true;
+    o.bsp_mr_path_weight = wr.number("path", o.bsp_mr_path_weight);
+    o.bsp_mr_position_weight = wr.number("position", o.bsp_mr_position_weight);
+    wr.done();
+  }
   if (r.find("replan_period_s")) {
     p.replan_period = r.number("replan_period_s");
     if (!(*p.replan_period > 0)) throw FieldError{"planning.replan_period_s", "must be > 0"};

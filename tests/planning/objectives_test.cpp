@@ -122,6 +122,23 @@ TEST(Objectives, ThesisUnitsAreTheRawTerms) {
   EXPECT_DOUBLE_EQ(unitless.goal, alpha * 0.8);
 }
 
+// BSP-MR with the literature's constant weights: M_Theta pathlen + M_Sigma
+// tr(Sigma) per robot, whatever the current belief (the adaptive form
+// weighs a well-localised team's uncertainty by (1 - alpha_x) ~ 0).
+TEST(Objectives, BspMrWithFixedWeightsCountsUncertaintyAtFullWeight) {
+  ObjectiveOptions o = ObjectiveOptions{}.thesis_units();
+  const TeamMemberOutcome straight_r1{true, {1100, 0, 0, 40000.0, 0.001, 3.0, 0.001}};
+  const TeamMemberOutcome detour_r1{true, {2000, 0, 0, 10.0, 0.0001, 3.0, 0.001}};
+  EXPECT_LT(bsp_mr_cost({straight_r1}, o), bsp_mr_cost({detour_r1}, o)) << "adaptive: ~path";
+  o.bsp_mr_fixed_weights = true;
+  o.bsp_mr_path_weight = 2.0;
+  o.bsp_mr_position_weight = 0.5;
+  EXPECT_DOUBLE_EQ(bsp_mr_cost({straight_r1}, o), 2.0 * 1100 + 0.5 * 40000.0);
+  EXPECT_LT(bsp_mr_cost({detour_r1}, o), bsp_mr_cost({straight_r1}, o));
+  o.bsp_mr_position_weight = -1;
+  EXPECT_FALSE(o.validate());
+}
+
 TEST(Objectives, OptionsAreValidated) {
   ObjectiveOptions o;
   o.beta_c = 0;

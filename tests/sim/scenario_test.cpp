@@ -95,6 +95,7 @@ TEST(Scenario, PlanningSectionOverridesTheDefaults) {
   j["planning"] = {{"units", "thesis"},     {"alpha_from", "candidate"},
                    {"beta_x_m", 100},       {"beta_c_mg", 1},
                    {"replan_period_s", 10}, {"expendable_stop_sigma_m", 5}};
+  j["planning"]["bsp_mr_fixed_weights"] = {{"path", 2}, {"position", 0.5}};
   auto s = parse_scenario(j, "t");
   ASSERT_TRUE(s) << s.status().to_string();
   const planning::ObjectiveOptions& o = s->planning.objective;
@@ -104,6 +105,10 @@ TEST(Scenario, PlanningSectionOverridesTheDefaults) {
   EXPECT_DOUBLE_EQ(o.distance_scale, 1.0);
   EXPECT_DOUBLE_EQ(o.position_scale, 1.0);
   EXPECT_DOUBLE_EQ(o.calibration_scale, kMilliG * kMilliG);
+  EXPECT_TRUE(o.bsp_mr_fixed_weights);
+  EXPECT_EQ(o.bsp_mr_path_weight, 2.0);
+  EXPECT_EQ(o.bsp_mr_position_weight, 0.5);
+  EXPECT_FALSE(plain->planning.objective.bsp_mr_fixed_weights);
   EXPECT_EQ(s->planning.replan_period, 10.0);
   EXPECT_EQ(s->planning.expendable_stop_sigma, 5.0);
 }
