@@ -1,6 +1,7 @@
 #include "planning/candidate_evaluator.hpp"
 
 #include <Eigen/Cholesky>
+#include <algorithm>
 #include <set>
 #include <unordered_map>
 
@@ -41,6 +42,19 @@ namespace {
 // A dense information matrix over a growing and shrinking set of variables.
 class Frontier {
  public:
+  Frontier() = default;
+  Frontier(std::vector<Key> keys, Eigen::MatrixXd information)
+      : keys_(std::move(keys)), H_(std::move(information)) {
+    int n = 0;
+    for (Key k : keys_) {
+      offset_[k] = n;
+      n += graph::dim_of(k.kind());
+    }
+  }
+  void add_to_diagonal(Key k, double value) {
+    const int o = offset(k);
+    for (int i = 0; i < graph::dim_of(k.kind()); ++i) H_(o + i, o + i) += value;
+  }
   int offset(Key k) const {
     const auto it = offset_.find(k);
     return it == offset_.end() ? -1 : it->second;
@@ -269,6 +283,20 @@ Result<CandidateEvaluator> CandidateEvaluator::create(
       }
       auto s = e.summarise(c, futures[a][ci], kept);
       if (!s) return s.status().with_context("evaluator: robot " + std::to_string(c.robot));
+      if (!s->new_known.empty()) {
+        Frontier reduced(s->boundary, s->information);
+        std::vector<Key> gone;
+        for (std::uint64_t id : s->new_known) {
+          const double sigma = e.options_.landmarks.at(id).prior_sigma;
+          reduced.add_to_diagonal(Key::landmark(id), 1.0 / (sigma * sigma));
+          gone.push_back(Key::landmark(id));
+        }
+        if (Status st = reduced.eliminate(gone); !st) {
+          return st.with_context("evaluator: robot " + std::to_string(c.robot));
+        }
+        s->reduced_boundary = reduced.keys();
+        s->reduced_information = reduced.information();
+      }
       e.summaries_[a].push_back(std::move(*s));
     }
   }
@@ -322,16 +350,37 @@ Result<Eigen::MatrixXd> CandidateEvaluator::final_covariance(
     }
     paths.push_back(&candidates_[r][choice[r]]);
   }
+  // A candidate whose known landmarks no other chosen candidate sees enters
+  // with them already eliminated (with their priors): the same algebra in
+  // another order, on a smaller combination.
+  std::vector<const std::vector<Key>*> boundary(choice.size());
+  std::vector<const Eigen::MatrixXd*> information(choice.size());
+  for (std::size_t r = 0; r < choice.size(); ++r) {
+    const Summary& s = summaries_[r][choice[r]];
+    bool shared = false;
+    for (std::size_t o = 0; o < choice.size() && !shared && !s.new_known.empty(); ++o) {
+      if (o == r) continue;
+      const auto& other = summaries_[o][choice[o]].new_known;
+      for (std::uint64_t id : s.new_known) {
+        if (std::find(other.begin(), other.end(), id) != other.end()) {
+          shared = true;
+          break;
+        }
+      }
+    }
+    const bool reduced = !s.new_known.empty() && !shared;
+    boundary[r] = reduced ? &s.reduced_boundary : &s.boundary;
+    information[r] = reduced ? &s.reduced_information : &s.information;
+    if (!reduced) new_known.insert(s.new_known.begin(), s.new_known.end());
+  }
   // The final keys last: their covariance is then the inverse of the
   // factor's last block (no solve with the whole factor).
   const std::vector<Key> targets = final_keys(paths);
   const std::set<Key> is_target(targets.begin(), targets.end());
   for (std::size_t r = 0; r < choice.size(); ++r) {
-    const Summary& s = summaries_[r][choice[r]];
-    for (Key k : s.boundary) {
+    for (Key k : *boundary[r]) {
       if (!is_target.count(k)) place(k);
     }
-    new_known.insert(s.new_known.begin(), s.new_known.end());
   }
   // The current belief on this combination's current keys: every robot's
   // state and calibration (correlated through the past) and the mapped
@@ -343,16 +392,23 @@ Result<Eigen::MatrixXd> CandidateEvaluator::final_covariance(
   }
   const int target_begin = dim;
   for (Key k : targets) place(k);
-  const std::vector<int> from = indices_of(current_keys, prior_offset_);
-  auto prior = CondensedBelief::from_marginal(current_keys, prior_covariance_(from, from), values_);
-  if (!prior) return prior.status().with_context("evaluator");
   Eigen::MatrixXd H = Eigen::MatrixXd::Zero(dim, dim);
   const std::vector<int> p = indices_of(current_keys, offset);
-  H(p, p) += prior->information;
+  {
+    const std::lock_guard<std::mutex> lock(prior_cache_->mutex);
+    auto cached = prior_cache_->information.find(current_keys);
+    if (cached == prior_cache_->information.end()) {
+      const std::vector<int> from = indices_of(current_keys, prior_offset_);
+      auto prior =
+          CondensedBelief::from_marginal(current_keys, prior_covariance_(from, from), values_);
+      if (!prior) return prior.status().with_context("evaluator");
+      cached = prior_cache_->information.emplace(current_keys, std::move(prior->information)).first;
+    }
+    H(p, p) += cached->second;
+  }
   for (std::size_t r = 0; r < choice.size(); ++r) {
-    const Summary& s = summaries_[r][choice[r]];
-    const std::vector<int> idx = indices_of(s.boundary, offset);
-    H(idx, idx) += s.information;
+    const std::vector<int> idx = indices_of(*boundary[r], offset);
+    H(idx, idx) += *information[r];
   }
   for (std::uint64_t id : new_known) {
     const int o = offset.at(Key::landmark(id));

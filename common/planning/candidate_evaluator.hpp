@@ -30,6 +30,8 @@
 
 #include <functional>
 #include <map>
+#include <memory>
+#include <mutex>
 #include <unordered_map>
 #include <vector>
 
@@ -78,6 +80,11 @@ class CandidateEvaluator {
     std::vector<graph::Key> boundary;
     Eigen::MatrixXd information;           // on boundary, tangent layouts
     std::vector<std::uint64_t> new_known;  // known landmarks it brings in
+    // The same with those landmarks and their priors eliminated, for the
+    // combinations where no other chosen candidate sees any of them (empty
+    // when new_known is).
+    std::vector<graph::Key> reduced_boundary;
+    Eigen::MatrixXd reduced_information;
   };
   Result<Summary> summarise(const CandidatePath& path, const FutureFactors& future,
                             const std::vector<int>& kept) const;
@@ -93,6 +100,13 @@ class CandidateEvaluator {
   std::unordered_map<graph::Key, int, graph::KeyHash> prior_offset_;
   Eigen::MatrixXd prior_covariance_;
   std::vector<std::vector<Summary>> summaries_;
+  // The information form of the current belief on a combination's current
+  // keys, by key set (combinations mostly share one): filled as they come.
+  struct PriorCache {
+    std::mutex mutex;
+    std::map<std::vector<graph::Key>, Eigen::MatrixXd> information;
+  };
+  std::shared_ptr<PriorCache> prior_cache_ = std::make_shared<PriorCache>();
 };
 
 }  // namespace cobsp::planning

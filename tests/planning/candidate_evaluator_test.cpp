@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <limits>
+#include <set>
 
 #include "planning/candidates.hpp"
 #include "team_flight.hpp"
@@ -81,6 +82,20 @@ void expect_fast_equals_naive(double relative_pose_distance) {
   ASSERT_EQ(evaluator->candidate_count(0), 6u);
   double worst_cov = 0, worst_cost = 0;
   int relative_pairs = 0;
+  // Known landmarks (entering with their priors) per candidate: the fast
+  // evaluator eliminates them in advance when the other candidate sees none
+  // of them; both cases must occur here.
+  auto known_of = [&](const CandidatePath& c) {
+    std::set<std::uint64_t> ids;
+    FutureBeliefOptions own = p.future;
+    own.relative_pose_distance = 0;
+    for (const auto& f : future_factors({&c}, p.flight.robots, current, own).factors) {
+      if (dynamic_cast<const graph::LandmarkPriorFactor*>(f.get()))
+        ids.insert(f->keys()[0].index());
+    }
+    return ids;
+  };
+  int disjoint_known = 0, shared_known = 0;
   auto cost_error = [](const Eigen::MatrixXd& a, const Eigen::MatrixXd& b) {
     double worst = 0;
     for (int r = 0; r < 2; ++r) {
@@ -98,6 +113,13 @@ void expect_fast_equals_naive(double relative_pose_distance) {
       const std::vector<const CandidatePath*> paths = {&evaluator->candidate(0, a),
                                                        &evaluator->candidate(1, b)};
       relative_pairs += !future_relative_poses(paths, p.future).empty();
+      {
+        const auto ka = known_of(*paths[0]), kb = known_of(*paths[1]);
+        bool overlap = false;
+        for (std::uint64_t id : ka) overlap = overlap || kb.count(id) > 0;
+        shared_known += overlap;
+        disjoint_known += !overlap && (!ka.empty() || !kb.empty());
+      }
       auto naive = naive_final_covariance(team.graph(), current, paths, p.flight.robots, p.future);
       ASSERT_TRUE(naive) << naive.status().to_string();
       worst_cov = std::max(worst_cov, (*fast - *naive).norm() / naive->norm());
@@ -119,10 +141,14 @@ void expect_fast_equals_naive(double relative_pose_distance) {
   if (relative_pose_distance > 0) {
     EXPECT_GT(relative_pairs, 0);
   }
+  EXPECT_GT(disjoint_known, 0);
+  EXPECT_GT(shared_known, 0);
   std::printf(
-      "fast vs naive over 36 combinations (%d with relative poses): covariance %.2e, "
-      "position and bias traces %.2e relative; largest boundary %d\n",
-      relative_pairs, worst_cov, worst_cost, evaluator->largest_boundary());
+      "fast vs naive over 36 combinations (%d with relative poses; %d where one robot's known "
+      "landmarks are its own, %d sharing some): covariance %.2e, position and bias traces %.2e "
+      "relative; largest boundary %d\n",
+      relative_pairs, disjoint_known, shared_known, worst_cov, worst_cost,
+      evaluator->largest_boundary());
   // Both are double-precision normal equations of a problem of condition
   // ~1e9: they agree to what that allows (docs/planning.md).
   EXPECT_LT(worst_cost, 2e-6);
