@@ -170,6 +170,24 @@ bool single_robot(PlanningMethod method) {
          method == PlanningMethod::kBspCalib;
 }
 
+AdaptiveWeightsUsed adaptive_weights_used(PlanningMethod method, bool strategic,
+                                          const ObjectiveOptions& options) {
+  if (options.alpha_from != AlphaFrom::kCurrentBelief) return {};
+  switch (method) {
+    case PlanningMethod::kShortestPath:
+      return {};
+    case PlanningMethod::kBsp:
+      return {true, false};
+    case PlanningMethod::kBspCalib:
+      return {true, true};
+    case PlanningMethod::kBspMr:
+      return {!options.bsp_mr_fixed_weights, false};
+    case PlanningMethod::kExpendableMr:
+      return {strategic, false};  // the strategic robots' (1 - alpha_x)
+  }
+  return {};
+}
+
 double method_cost(PlanningMethod method, const std::vector<TeamMember>& team,
                    const std::vector<CandidateOutcome>& outcomes, const ObjectiveOptions& options) {
   COBSP_CHECK(outcomes.size() == team.size() && !outcomes.empty(), "one outcome per team member");

@@ -80,6 +80,15 @@ CandidateOutcome outcome_of(const CandidatePath& path, const Eigen::MatrixXd& fi
 
 // Shortest-Path, BSP and BSP-Calib plan one robot.
 bool single_robot(PlanningMethod method);
+
+// Which of a team member's adaptive weights, taken from the current belief,
+// the method's cost uses: what re-planning on a new belief watches. None
+// when the weights come from each candidate (AlphaFrom::kCandidate).
+struct AdaptiveWeightsUsed {
+  bool alpha_x = false, alpha_c = false;
+};
+AdaptiveWeightsUsed adaptive_weights_used(PlanningMethod method, bool strategic,
+                                          const ObjectiveOptions& options);
 // The method's cost of a combination's outcomes (one per team member).
 double method_cost(PlanningMethod method, const std::vector<TeamMember>& team,
                    const std::vector<CandidateOutcome>& outcomes, const ObjectiveOptions& options);

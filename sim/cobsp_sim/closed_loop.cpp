@@ -318,10 +318,11 @@ Result<ClosedLoopResult> run_closed_loop(const Scenario& scenario, const World& 
       alpha[i] = {
           planning::adaptive_alpha(joint->block<3, 3>(o, o).trace(), objective.beta_x),
           planning::adaptive_alpha(joint->block<3, 3>(o + 12, o + 12).trace(), objective.beta_c)};
-      const double dx = std::abs(alpha[i].first - planned_alpha[i].first);
-      const double dc = std::abs(alpha[i].second - planned_alpha[i].second);
-      if (robots[i].planned && options.replan_on_alpha_change > 0 &&
-          options.method != planning::PlanningMethod::kShortestPath && last_plan >= 0 &&
+      const planning::AdaptiveWeightsUsed used = planning::adaptive_weights_used(
+          options.method, robots[i].spec->role == RobotRole::kStrategic, objective);
+      const double dx = used.alpha_x ? std::abs(alpha[i].first - planned_alpha[i].first) : 0.0;
+      const double dc = used.alpha_c ? std::abs(alpha[i].second - planned_alpha[i].second) : 0.0;
+      if (robots[i].planned && options.replan_on_alpha_change > 0 && last_plan >= 0 &&
           moved.empty() && std::max(dx, dc) > options.replan_on_alpha_change) {
         char why[160];
         const bool x = dx >= dc;

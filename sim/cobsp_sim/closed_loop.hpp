@@ -35,7 +35,7 @@ struct ClosedLoopOptions {
   // planned robot's adaptive weight alpha_x or alpha_c (from its current
   // belief, ObjectiveOptions' bounds) has moved by more than this since the
   // last plan, e.g. once the accelerometers are calibrated. 0: timer only.
-  // Not for Shortest-Path (no weights).
+  // Only the weights the method's cost uses (planning::adaptive_weights_used).
   double replan_on_alpha_change = 0.25;
   double expendable_stop_sigma =
       0.0;  // m, predicted sqrt(trace P_position / 3) at the goal; 0: never

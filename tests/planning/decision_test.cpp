@@ -95,3 +95,28 @@ TEST(Plan, CoordinateDescentMatchesExhaustiveOnATeam) {
 
 }  // namespace
 }  // namespace cobsp::planning
+
+namespace cobsp::planning {
+namespace {
+
+// Re-planning on a new belief watches the weights the cost uses.
+TEST(Plan, AdaptiveWeightsUsedFollowTheMethod) {
+  ObjectiveOptions o;
+  const auto used = [&](PlanningMethod m, bool strategic) {
+    const AdaptiveWeightsUsed u = adaptive_weights_used(m, strategic, o);
+    return std::make_pair(u.alpha_x, u.alpha_c);
+  };
+  EXPECT_EQ(used(PlanningMethod::kShortestPath, true), std::make_pair(false, false));
+  EXPECT_EQ(used(PlanningMethod::kBsp, true), std::make_pair(true, false));
+  EXPECT_EQ(used(PlanningMethod::kBspCalib, true), std::make_pair(true, true));
+  EXPECT_EQ(used(PlanningMethod::kBspMr, false), std::make_pair(true, false));
+  EXPECT_EQ(used(PlanningMethod::kExpendableMr, true), std::make_pair(true, false));
+  EXPECT_EQ(used(PlanningMethod::kExpendableMr, false), std::make_pair(false, false));
+  o.bsp_mr_fixed_weights = true;
+  EXPECT_EQ(used(PlanningMethod::kBspMr, true), std::make_pair(false, false));
+  o.alpha_from = AlphaFrom::kCandidate;
+  EXPECT_EQ(used(PlanningMethod::kBspCalib, true), std::make_pair(false, false));
+}
+
+}  // namespace
+}  // namespace cobsp::planning

@@ -1,7 +1,8 @@
 // Closed loop (planner + simulator + estimator): the planners' choices and
 // what they lead to, on fixed seeds (thesis E2: online calibration detours
 // through the known region and ends with a much lower accelerometer-bias
-// sigma than reaching-goal), and the planner's statuses.
+// sigma than reaching-goal; the first plans of E3 and E5), re-planning on a
+// new belief, and the planner's statuses.
 #include "cobsp_sim/closed_loop.hpp"
 
 #include <gtest/gtest.h>
@@ -76,6 +77,38 @@ TEST(ClosedLoop, OnlineCalibrationDetoursAndCalibrates) {
   EXPECT_EQ(early->families.at(0).rfind("straight", 0), 0u) << "calibrated: to the goal";
   EXPECT_EQ(a->plans.front().trigger, "start");
   for (const PlanRecord& p : b->plans) EXPECT_TRUE(p.trigger == "start" || p.trigger == "timer");
+}
+
+// The first plan of each method (keyframe 0; the files' objectives):
+// the choices the thesis reports. E3: Shortest-Path and BSP straight,
+// BSP-Calib through the accurate region (BSP's coarse region is not
+// reproduced, docs/results.md). E5: Expendable-MR sends the strategic robot
+// straight and the expendable one to the known region, BSP-MR both there.
+std::vector<std::string> first_plan(const Loaded& l, planning::PlanningMethod method) {
+  Scenario one = l.scenario;
+  one.duration = 1;  // the plan at keyframe 0 only
+  auto run = run_closed_loop(one, l.world, run_seed(one, 0), closed_loop_options(one, method));
+  EXPECT_TRUE(run) << run.status().to_string();
+  if (!run || run->plans.empty()) return {};
+  EXPECT_EQ(run->plans.front().status, planning::PlanStatus::kSolved);
+  return run->plans.front().families;
+}
+
+TEST(ClosedLoop, FirstPlansChooseAsTheThesisReports) {
+  using planning::PlanningMethod;
+  const Loaded e3 = load("e3_bsp_vs_calib.json", "shortest_path");
+  EXPECT_EQ(first_plan(e3, PlanningMethod::kShortestPath), std::vector<std::string>{"straight"});
+  const auto bsp = first_plan(e3, PlanningMethod::kBsp);
+  ASSERT_EQ(bsp.size(), 1u);
+  EXPECT_EQ(bsp[0].rfind("straight", 0), 0u) << bsp[0];
+  const auto calib = first_plan(e3, PlanningMethod::kBspCalib);
+  ASSERT_EQ(calib.size(), 1u);
+  EXPECT_EQ(calib[0].rfind("via accurate", 0), 0u) << calib[0];
+  const Loaded e5 = load("e5_expendable_vs_bsp_mr.json", "dark_corridor");
+  EXPECT_EQ(first_plan(e5, PlanningMethod::kExpendableMr),
+            (std::vector<std::string>{"straight", "via known"}));
+  EXPECT_EQ(first_plan(e5, PlanningMethod::kBspMr),
+            (std::vector<std::string>{"via known", "via known"}));
 }
 
 TEST(ClosedLoop, NoCandidatesFromOutsideTheWorldIsAnInvalidStart) {
