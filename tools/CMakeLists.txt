@@ -29,13 +29,13 @@ if(COBSP_BUILD_TESTS)
   add_test(NAME tools.cobsp_sim.e3_closed_loop
     COMMAND cobsp-sim ${PROJECT_SOURCE_DIR}/sim/scenarios/e3_bsp_vs_calib.json
             --variant shortest_path --plan Shortest-Path --plan BSP --plan BSP-Calib --runs 1
-            --duration 170 --out ${CMAKE_BINARY_DIR}/sim_results/e3_closed_loop)
+            --out ${CMAKE_BINARY_DIR}/sim_results/e3_closed_loop)
   set_tests_properties(tools.cobsp_sim.e3_closed_loop PROPERTIES
     PASS_REGULAR_EXPRESSION "shortest_path/BSP-Calib +robot 1 +arrived 1/1" TIMEOUT 900)
   # A quarter of the README's main command: E5, full environment, Expendable-MR.
   add_test(NAME tools.cobsp_sim.e5_closed_loop
     COMMAND cobsp-sim ${PROJECT_SOURCE_DIR}/sim/scenarios/e5_expendable_vs_bsp_mr.json
-            --variant full --plan Expendable-MR --runs 1 --duration 220
+            --variant full --plan Expendable-MR --runs 1
             --out ${CMAKE_BINARY_DIR}/sim_results/e5_closed_loop)
   set_tests_properties(tools.cobsp_sim.e5_closed_loop PROPERTIES
     PASS_REGULAR_EXPRESSION "full/Expendable-MR +robot 1 +arrived 1/1" TIMEOUT 900)

@@ -96,6 +96,10 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "cobsp-sim: %s: %s\n", path.c_str(), world.status().to_string().c_str());
       return 1;
     }
+    // Closed loop: the file's planning.duration_s unless --duration says.
+    if (!methods.empty() && scenario->planning.duration) {
+      scenario->duration = *scenario->planning.duration;
+    }
     if (duration > 0) scenario->duration = duration;
     if (batch) scenario->estimator.incremental = false;
     const int n = runs > 0 ? runs : (ci ? scenario->ci_runs : scenario->monte_carlo_runs);

@@ -301,6 +301,12 @@ PlanningScenario read_planning(const json& j) {
     p.replan_period = r.number("replan_period_s");
     if (!(*p.replan_period > 0)) throw FieldError{"planning.replan_period_s", "must be > 0"};
   }
+  if (r.find("duration_s")) {
+    p.duration = r.number("duration_s");
+    if (!(*p.duration > 0 && *p.duration <= 36000)) {
+      throw FieldError{"planning.duration_s", "must be in (0, 36000]"};
+    }
+  }
   if (r.find("expendable_stop_sigma_m")) {
     p.expendable_stop_sigma = r.number("expendable_stop_sigma_m");
     if (!(*p.expendable_stop_sigma >= 0)) {

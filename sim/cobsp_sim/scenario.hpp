@@ -57,6 +57,9 @@ struct PlanningScenario {
   planning::ObjectiveOptions objective;
   std::optional<double> replan_period;          // s
   std::optional<double> expendable_stop_sigma;  // m
+  // s, the closed loop's run length (routes through regions are longer
+  // than the passive paths); the file's duration_s when unset.
+  std::optional<double> duration;
 };
 
 struct Scenario {

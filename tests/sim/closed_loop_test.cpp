@@ -34,7 +34,8 @@ const KeyframeRecord& at_keyframe(const RunResult& run, std::uint32_t robot, int
 
 TEST(ClosedLoop, OnlineCalibrationDetoursAndCalibrates) {
   Loaded e2 = load("e2_goal_vs_calibration.json", "reaching_goal");
-  e2.scenario.duration = 130;  // s: the detour is ~1.5 km at 15 m/s
+  ASSERT_TRUE(e2.scenario.planning.duration);
+  e2.scenario.duration = *e2.scenario.planning.duration;  // the detour is ~1.5 km at 15 m/s
   const ClosedLoopOptions calib =
       closed_loop_options(e2.scenario, planning::PlanningMethod::kBspCalib);
   const ClosedLoopOptions goal =

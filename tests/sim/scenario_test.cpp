@@ -96,6 +96,7 @@ TEST(Scenario, PlanningSectionOverridesTheDefaults) {
                    {"beta_x_m", 100},       {"beta_c_mg", 1},
                    {"replan_period_s", 10}, {"expendable_stop_sigma_m", 5}};
   j["planning"]["bsp_mr_fixed_weights"] = {{"path", 2}, {"position", 0.5}};
+  j["planning"]["duration_s"] = 99;
   auto s = parse_scenario(j, "t");
   ASSERT_TRUE(s) << s.status().to_string();
   const planning::ObjectiveOptions& o = s->planning.objective;
@@ -110,6 +111,8 @@ TEST(Scenario, PlanningSectionOverridesTheDefaults) {
   EXPECT_EQ(o.bsp_mr_position_weight, 0.5);
   EXPECT_FALSE(plain->planning.objective.bsp_mr_fixed_weights);
   EXPECT_EQ(s->planning.replan_period, 10.0);
+  EXPECT_EQ(s->planning.duration, 99.0);
+  EXPECT_FALSE(plain->planning.duration);
   EXPECT_EQ(s->planning.expendable_stop_sigma, 5.0);
 }
 
