@@ -91,8 +91,22 @@ std::vector<std::string> first_plan(const Loaded& l, planning::PlanningMethod me
   auto run = run_closed_loop(one, l.world, run_seed(one, 0), closed_loop_options(one, method));
   EXPECT_TRUE(run) << run.status().to_string();
   if (!run || run->plans.empty()) return {};
-  EXPECT_EQ(run->plans.front().status, planning::PlanStatus::kSolved);
-  return run->plans.front().families;
+  const PlanRecord& p = run->plans.front();
+  EXPECT_EQ(p.status, planning::PlanStatus::kSolved);
+  // What plans.json's "alternatives" shows: every combination the search
+  // evaluated, the chosen one the cheapest, with the recorded outcomes.
+  EXPECT_GE(static_cast<long>(p.alternatives.size()), p.robots.size() == 2 ? 400 : 20);
+  const auto best = std::min_element(p.alternatives.begin(), p.alternatives.end(),
+                                     [](const auto& a, const auto& b) { return a.cost < b.cost; });
+  if (best == p.alternatives.end()) return {};
+  EXPECT_EQ(best->cost, p.cost);
+  for (std::size_t r = 0; r < best->choice.size(); ++r) {
+    EXPECT_EQ(p.families[r].rfind(p.candidate_families.at(r).at(best->choice[r]), 0), 0u);
+    if (!single_robot(method)) {
+      EXPECT_EQ(best->outcomes[r].position_trace, p.predicted[r].position_trace);
+    }
+  }
+  return p.families;
 }
 
 TEST(ClosedLoop, FirstPlansChooseAsTheThesisReports) {
