@@ -88,7 +88,9 @@ TEST(ClosedLoop, OnlineCalibrationDetoursAndCalibrates) {
 std::vector<std::string> first_plan(const Loaded& l, planning::PlanningMethod method) {
   Scenario one = l.scenario;
   one.duration = 1;  // the plan at keyframe 0 only
-  auto run = run_closed_loop(one, l.world, run_seed(one, 0), closed_loop_options(one, method));
+  ClosedLoopOptions options = closed_loop_options(one, method);
+  options.decision.time_limit = 3600;  // s: exhaustive however slow the build (sanitizers)
+  auto run = run_closed_loop(one, l.world, run_seed(one, 0), options);
   EXPECT_TRUE(run) << run.status().to_string();
   if (!run || run->plans.empty()) return {};
   const PlanRecord& p = run->plans.front();
@@ -166,6 +168,7 @@ TEST(ClosedLoop, ExpendableRobotStopsOnceTheStrategicOneIsLocalised) {
   e5.duration = 41;  // plans at 0, 20 and 40 s
   const World world = *generate_world(e5.world, e5.seed);
   ClosedLoopOptions options = closed_loop_options(e5, planning::PlanningMethod::kExpendableMr);
+  options.decision.time_limit = 3600;  // s: all 400 combinations in any build
   // m: the first plan predicts robot 1 at ~120 m at the goal (nothing
   // mapped ahead of it yet), the second at ~60 m.
   options.expendable_stop_sigma = 90;
