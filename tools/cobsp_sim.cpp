@@ -136,7 +136,9 @@ int main(int argc, char** argv) {
                                 {"cost", p.cost},
                                 {"refined_cost", p.refined_cost},
                                 {"evaluated", p.evaluated},
-                                {"seconds", p.seconds}};
+                                {"seconds", p.seconds},
+                                {"setup_seconds", p.setup_seconds},
+                                {"search_seconds", p.search_seconds}};
             nlohmann::json predicted = nlohmann::json::array();
             for (const auto& o : p.predicted) {
               predicted.push_back(

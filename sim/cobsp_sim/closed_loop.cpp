@@ -367,8 +367,11 @@ Result<ClosedLoopResult> run_closed_loop(const Scenario& scenario, const World& 
             [&](const std::vector<Key>& ks) { return team.joint_marginal(ks); });
         if (!evaluator)
           return evaluator.status().with_context("plan at keyframe " + std::to_string(k));
+        record.setup_seconds =
+            std::chrono::duration<double>(std::chrono::steady_clock::now() - plan_start).count();
         auto plan = planning::plan(*evaluator, members, options.method, options.decision);
         if (!plan) return plan.status().with_context("plan at keyframe " + std::to_string(k));
+        record.search_seconds = plan->seconds;
         record.status = plan->search.status;
         record.message = plan->search.message;
         record.cost = plan->search.cost;

@@ -72,7 +72,9 @@ struct PlanRecord {
   double cost = 0.0;
   double refined_cost = 0.0;  // after refinement (single robot), else = cost
   long evaluated = 0;
-  double seconds = 0.0;  // planning time
+  double seconds = 0.0;         // planning time, of which:
+  double setup_seconds = 0.0;   // candidates and the evaluator (condensed belief, summaries)
+  double search_seconds = 0.0;  // evaluating and choosing among the combinations
 };
 
 struct ClosedLoopResult {
