@@ -135,23 +135,33 @@ std::pair<Result<RunResult>, Result<RunResult>> e2_incremental_and_batch(int run
   return {std::move(incremental), run_passive(s, *world, run_seed(s, run))};
 }
 
+// E2 run `run` incremental and batch: both complete and end at the same
+// final sigma and estimate (within the given fractions of the batch sigma).
+// Returns the landmarks the incremental run retired (-1 if a run failed).
+long expect_incremental_ends_at_batch(int run, double sigma_tolerance, double estimate_tolerance) {
+  const auto [incremental, batch] = e2_incremental_and_batch(run);
+  EXPECT_TRUE(incremental) << incremental.status().to_string();
+  EXPECT_TRUE(batch) << batch.status().to_string();
+  if (!incremental || !batch) return -1;
+  const KeyframeRecord& a = incremental->records.back();
+  const KeyframeRecord& b = batch->records.back();
+  std::printf(
+      "E2 run %d: final sigma %.3f m (incremental) vs %.3f m (batch), estimates %.3f m apart, "
+      "errors %.2f vs %.2f m, %ld vs %ld retired\n",
+      run, sigma(a), sigma(b), (a.p_est - b.p_est).norm(), (a.p_est - a.p_true).norm(),
+      (b.p_est - b.p_true).norm(), incremental->retired_landmarks, batch->retired_landmarks);
+  EXPECT_NEAR(sigma(a), sigma(b), sigma_tolerance * sigma(b));
+  EXPECT_LT((a.p_est - b.p_est).norm(), estimate_tolerance * sigma(b));
+  return incremental->retired_landmarks;
+}
+
 // Run 7 of E2's reaching-goal flight drifts ~13 m in 100 s. With unknown
 // landmarks initialised at the map's guesses (true frame) the incremental
 // smoother's undamped Gauss-Newton put one behind every camera and the run
 // failed; triangulated from the current estimates, the incremental run
 // ends where the batch (LM) one does. (Run 6: see below.)
 TEST(Simulation, LongDriftingFlightIncrementalEqualsBatch) {
-  const auto [incremental, batch] = e2_incremental_and_batch(7);
-  ASSERT_TRUE(incremental) << incremental.status().to_string();
-  ASSERT_TRUE(batch) << batch.status().to_string();
-  const KeyframeRecord& a = incremental->records.back();
-  const KeyframeRecord& b = batch->records.back();
-  EXPECT_NEAR(sigma(a), sigma(b), 1e-3 * sigma(b));
-  EXPECT_LT((a.p_est - b.p_est).norm(), 0.01 * sigma(b));
-  std::printf(
-      "E2 run 7: final sigma %.3f m (incremental) vs %.3f m (batch), estimates %.3f m "
-      "apart, error %.2f m\n",
-      sigma(a), sigma(b), (a.p_est - b.p_est).norm(), (b.p_est - b.p_true).norm());
+  EXPECT_GE(expect_incremental_ends_at_batch(7, 1e-3, 0.01), 0);
 }
 
 // E2 run 6 meets a bad initial value at keyframe ~94 (the cost at the
@@ -179,19 +189,7 @@ TEST(Simulation, LandmarkThrownBehindItsCamerasIsRetired) {
 // iterates, and falls back to Levenberg-Marquardt when a step goes uphill,
 // so it ends where the batch (LM) estimator does, and retires nothing.
 TEST(Simulation, IncrementalRecoversFromABadInitialValueAsBatchDoes) {
-  const auto [incremental, batch] = e2_incremental_and_batch(6);
-  ASSERT_TRUE(incremental) << incremental.status().to_string();
-  ASSERT_TRUE(batch) << batch.status().to_string();
-  const KeyframeRecord& a = incremental->records.back();
-  const KeyframeRecord& b = batch->records.back();
-  std::printf(
-      "E2 run 6: final sigma %.3f m (incremental) vs %.3f m (batch), estimates %.3f m apart, "
-      "errors %.2f vs %.2f m, %ld vs %ld retired\n",
-      sigma(a), sigma(b), (a.p_est - b.p_est).norm(), (a.p_est - a.p_true).norm(),
-      (b.p_est - b.p_true).norm(), incremental->retired_landmarks, batch->retired_landmarks);
-  EXPECT_NEAR(sigma(a), sigma(b), 1e-2 * sigma(b));
-  EXPECT_LT((a.p_est - b.p_est).norm(), 0.05 * sigma(b));
-  EXPECT_EQ(incremental->retired_landmarks, 0);
+  EXPECT_EQ(expect_incremental_ends_at_batch(6, 1e-2, 0.05), 0);
 }
 
 // E2 run 3: an incremental step throws a landmark behind its cameras at
@@ -200,19 +198,7 @@ TEST(Simulation, IncrementalRecoversFromABadInitialValueAsBatchDoes) {
 // landmark may still look fine; the estimator retires the landmark the
 // smoother named, and the run goes on to the batch estimate's accuracy.
 TEST(Simulation, LandmarkTheSmootherFindsSingularIsRetired) {
-  const auto [incremental, batch] = e2_incremental_and_batch(3);
-  ASSERT_TRUE(incremental) << incremental.status().to_string();
-  ASSERT_TRUE(batch) << batch.status().to_string();
-  const KeyframeRecord& a = incremental->records.back();
-  const KeyframeRecord& b = batch->records.back();
-  std::printf(
-      "E2 run 3: %ld retired; final sigma %.3f m (incremental) vs %.3f m (batch), errors "
-      "%.2f vs %.2f m\n",
-      incremental->retired_landmarks, sigma(a), sigma(b), (a.p_est - a.p_true).norm(),
-      (b.p_est - b.p_true).norm());
-  EXPECT_GE(incremental->retired_landmarks, 1);
-  EXPECT_NEAR(sigma(a), sigma(b), 0.05 * sigma(b));
-  EXPECT_LT((a.p_est - b.p_est).norm(), 0.2 * sigma(b));
+  EXPECT_GE(expect_incremental_ends_at_batch(3, 0.05, 0.2), 1);
 }
 
 TEST(Simulation, ChiSquareQuantilesMatchTables) {
