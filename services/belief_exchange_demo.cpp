@@ -109,7 +109,20 @@ int run(const Options& o) {
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(o.period_ms));
   }
-  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  // Delivery is asynchronous: wait until every belief arrived (a loaded
+  // machine can take longer than a fixed pause), at most 10 s.
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+  const auto all_arrived = [&] {
+    for (Robot& r : robots) {
+      std::lock_guard lock(r.mutex);
+      if (static_cast<int>(r.received.size()) < o.keyframes) return false;
+    }
+    return true;
+  };
+  while (!all_arrived() && std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));  // and nothing more than that
 
   bool all_ok = true;
   std::filesystem::create_directories(o.out);
