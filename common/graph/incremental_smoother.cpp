@@ -56,6 +56,9 @@ Status IncrementalOptions::validate() const {
   if (!(refresh_after_swaps > 0.0)) {
     return invalid_argument("IncrementalOptions.refresh_after_swaps must be > 0");
   }
+  if (recent_updates_last < 0) {
+    return invalid_argument("IncrementalOptions.recent_updates_last must be >= 0");
+  }
   if (max_batch_iterations < 1) {
     return invalid_argument("IncrementalOptions.max_batch_iterations must be >= 1");
   }
@@ -89,28 +92,58 @@ IncrementalSmoother::Term IncrementalSmoother::linearize(const FactorPtr& factor
 }
 
 SparseMatrix IncrementalSmoother::transposed_jacobian(const std::vector<const Term*>& terms,
-                                                      int below) const {
-  std::vector<Eigen::Triplet<double, int>> triplets;
-  int col = 0;
+                                                      int reserved_columns) const {
+  // Built column by column straight into compressed storage (a triplet
+  // list and its sort cost as much as the re-linearisation at 1000
+  // keyframes). Within a column the rows must be sorted: a term's keys are
+  // visited in the order of their rows.
+  int cols = reserved_columns;
+  std::size_t nnz = static_cast<std::size_t>(reserved_columns);
   for (const Term* t : terms) {
+    cols += static_cast<int>(t->J.rows());
+    nnz += static_cast<std::size_t>(t->J.size());
+  }
+  SparseMatrix Ct(capacity_, cols);
+  Ct.resizeNonZeros(static_cast<Eigen::Index>(nnz));
+  int* outer = Ct.outerIndexPtr();
+  int* inner = Ct.innerIndexPtr();
+  double* value = Ct.valuePtr();
+  int col = 0, at = 0;
+  struct Block {
+    int row0, dim, first_col;
+  };
+  std::vector<Block> blocks;
+  for (const Term* t : terms) {
+    blocks.clear();
     int c = 0;
     for (Key k : t->factor->keys()) {
-      const int row0 = row_.at(k), dim = dim_of(k.kind());
-      if (below < 0 || row0 < below) {
-        for (int i = 0; i < dim; ++i) {
-          for (Eigen::Index rho = 0; rho < t->J.rows(); ++rho) {
-            const double v = t->J(rho, c + i);
-            if (v != 0.0) triplets.emplace_back(row0 + i, col + static_cast<int>(rho), v);
+      const int dim = dim_of(k.kind());
+      blocks.push_back({row_.at(k), dim, c});
+      c += dim;
+    }
+    std::sort(blocks.begin(), blocks.end(),
+              [](const Block& a, const Block& b) { return a.row0 < b.row0; });
+    for (Eigen::Index rho = 0; rho < t->J.rows(); ++rho) {
+      outer[col++] = at;
+      for (const Block& b : blocks) {
+        for (int i = 0; i < b.dim; ++i) {
+          const double v = t->J(rho, b.first_col + i);
+          if (v != 0.0) {
+            inner[at] = b.row0 + i;
+            value[at++] = v;
           }
         }
       }
-      c += dim;
     }
-    col += static_cast<int>(t->J.rows());
   }
-  SparseMatrix Ct(capacity_, col);
-  Ct.setFromTriplets(triplets.begin(), triplets.end());
-  Ct.makeCompressed();
+  // Unit columns on the unused reserved rows: A has a small identity there.
+  for (int k = 0; k < reserved_columns; ++k) {
+    outer[col++] = at;
+    inner[at] = used_ + k;
+    value[at++] = std::sqrt(kReservedDiagonal);
+  }
+  outer[col] = at;
+  Ct.resizeNonZeros(at);
   return Ct;
 }
 
@@ -147,6 +180,38 @@ Status IncrementalSmoother::solve_step() {
   return Status::ok();
 }
 
+std::vector<int> IncrementalSmoother::fill_reducing_ordering(const SparseMatrix& C_full) const {
+  // A fresh (C)AMD ordering at every batch step. Measured on scenario_full
+  // and dropped: AMD on the variables' adjacency or on groups of three rows
+  // (4-5x cheaper, but it fills in more), and keeping the last ordering
+  // for every second batch step (the fill of the variables appended since
+  // costs more than the ordering saves). The variables of the last
+  // recent_updates_last updates are constrained after all others.
+  std::vector<int> recent;
+  if (options_.recent_updates_last > 0 &&
+      update_starts_.size() > static_cast<std::size_t>(options_.recent_updates_last)) {
+    recent.assign(static_cast<std::size_t>(used_), 0);
+    const std::size_t first =
+        update_starts_[update_starts_.size() -
+                       static_cast<std::size_t>(options_.recent_updates_last)];
+    for (std::size_t i = first; i < terms_.size(); ++i) {
+      for (Key k : terms_[i].factor->keys()) {
+        const int row0 = row_.at(k);
+        for (int d = 0; d < dim_of(k.kind()); ++d) recent[static_cast<std::size_t>(row0 + d)] = 1;
+      }
+    }
+  }
+  // All rows recent, or none: no constraint (plain AMD).
+  if (!recent.empty() && (std::count(recent.begin(), recent.end(), 1) == 0 ||
+                          std::count(recent.begin(), recent.end(), 0) == 0)) {
+    recent.clear();
+  }
+  // The reserved rows (C_full's last columns are their unit columns) stay
+  // last, in their order.
+  return SparseCholesky::amd_ordering_of_product(
+      C_full, used_, static_cast<int>(C_full.cols()) - options_.reserve_dims, std::move(recent));
+}
+
 Status IncrementalSmoother::batch_step() {
   ++batch_steps_;
   swaps_since_batch_ = 0;
@@ -174,22 +239,8 @@ Status IncrementalSmoother::batch_step() {
     for (Key k : graph_.factors()[i]->keys()) factors_of_[k].push_back(i);
   }
   for (const Term& t : terms_) all.push_back(&t);
-  SparseMatrix C = transposed_jacobian(all);
-  const std::vector<int> perm = SparseCholesky::amd_ordering_of_product(C, used_);
-  // The reserved rows: unit columns, so that A has the identity there.
-  SparseMatrix C_full(capacity_, C.cols() + options_.reserve_dims);
-  {
-    std::vector<Eigen::Triplet<double, int>> t;
-    t.reserve(static_cast<std::size_t>(C.nonZeros() + options_.reserve_dims));
-    for (int j = 0; j < C.outerSize(); ++j) {
-      for (SparseMatrix::InnerIterator it(C, j); it; ++it) t.emplace_back(it.row(), j, it.value());
-    }
-    for (int i = 0; i < options_.reserve_dims; ++i) {
-      t.emplace_back(used_ + i, static_cast<int>(C.cols()) + i, std::sqrt(kReservedDiagonal));
-    }
-    C_full.setFromTriplets(t.begin(), t.end());
-    C_full.makeCompressed();
-  }
+  const SparseMatrix C_full = transposed_jacobian(all, options_.reserve_dims);
+  const std::vector<int> perm = fill_reducing_ordering(C_full);
   factor_ok_ = false;
   g_ = Eigen::VectorXd::Zero(capacity_);
   delta_ = Eigen::VectorXd::Zero(capacity_);
@@ -414,6 +465,10 @@ Result<UpdateSummary> IncrementalSmoother::update(
   const std::size_t factors_before = graph_.size();
   entry_estimate_.reset();
   singular_variable_.reset();
+  update_starts_.push_back(factors_before);
+  if (update_starts_.size() > static_cast<std::size_t>(options_.recent_updates_last) + 1) {
+    update_starts_.erase(update_starts_.begin());
+  }
   Status s = apply(new_factors, new_values, replaced, summary);
   ++updates_;
   const bool check = updates_ % options_.relinearize_every == 0 || !replaced.empty();

@@ -57,6 +57,12 @@ struct IncrementalOptions {
   // 14.5 s and the per-keyframe p95 from 120 to 32 ms, with the same error
   // at the online estimate after the last keyframe (docs/performance.md).
   int relinearize_every = 25;
+  // At a batch step, the variables of the last this many updates' factors
+  // are ordered after all others (constrained AMD, as iSAM2 orders recent
+  // variables last): the next updates mostly touch them, and a rank update
+  // only modifies the factor on the paths from the rows it touches to the
+  // root. 0: plain AMD.
+  int recent_updates_last = 2;
   // Re-linearise everything (one batch step) instead of swapping factors when
   // more than this fraction of them would be swapped.
   double batch_fraction = 0.01;
@@ -122,12 +128,17 @@ class IncrementalSmoother {
     Eigen::VectorXd r;
   };
   Term linearize(const FactorPtr& factor) const;
-  // J^T of the terms as an A-rows x residual-rows matrix; with `below` >= 0,
-  // only the entries of rows below it.
-  SparseMatrix transposed_jacobian(const std::vector<const Term*>& terms, int below = -1) const;
+  // J^T of the terms as an A-rows x residual-rows matrix, followed by
+  // `reserved_columns` unit columns (sqrt(kReservedDiagonal)) on the rows
+  // after used_.
+  SparseMatrix transposed_jacobian(const std::vector<const Term*>& terms,
+                                   int reserved_columns = 0) const;
   void add_gradient(const Term& term, double sign);
   // sqrt(kReservedDiagonal) e_k for the reserved rows first..last-1.
   SparseMatrix reserved_columns(int first, int last) const;
+  // The rows' elimination order for a batch step (A's rows, then the
+  // reserved rows in place); C_full as the batch step factors it.
+  std::vector<int> fill_reducing_ordering(const SparseMatrix& C_full) const;
   Status batch_step();
   // batch_step(), iterated while far from the optimum (IncrementalOptions).
   Status relinearize_all();
@@ -164,6 +175,7 @@ class IncrementalSmoother {
   std::optional<Key> singular_variable_;
   std::optional<Values> entry_estimate_;  // the estimate before this update's batch steps
   std::size_t swaps_since_batch_ = 0;
+  std::vector<std::size_t> update_starts_;  // graph_.size() when each update began
   int updates_ = 0;
 };
 

@@ -1,6 +1,7 @@
 #include "graph/sparse_cholesky.hpp"
 
 #include <suitesparse/cholmod.h>
+#include <suitesparse/cholmod_camd.h>
 
 #include <algorithm>
 #include <cmath>
@@ -56,18 +57,27 @@ struct SparseCholesky::Impl {
     iperm.resize(static_cast<std::size_t>(n));
     for (int i = 0; i < n; ++i) iperm[perm != nullptr ? perm[i] : i] = i;
   }
-  // Rows of C moved to the factor's (permuted) ordering.
+  // Rows of C moved to the factor's (permuted) ordering (each column's
+  // rows sorted, as CHOLMOD is told).
   SparseMatrix permute_rows(const SparseMatrix& C) const {
-    std::vector<Eigen::Triplet<double, int>> t;
-    t.reserve(static_cast<std::size_t>(C.nonZeros()));
-    for (int j = 0; j < C.outerSize(); ++j) {
+    const int cols = static_cast<int>(C.cols());
+    SparseMatrix P(C.rows(), C.cols());
+    P.resizeNonZeros(C.nonZeros());
+    int at = 0;
+    std::vector<std::pair<int, double>> column;
+    for (int j = 0; j < cols; ++j) {
+      P.outerIndexPtr()[j] = at;
+      column.clear();
       for (SparseMatrix::InnerIterator it(C, j); it; ++it) {
-        t.emplace_back(iperm[static_cast<std::size_t>(it.row())], j, it.value());
+        column.emplace_back(iperm[static_cast<std::size_t>(it.row())], it.value());
+      }
+      std::sort(column.begin(), column.end());
+      for (const auto& [row, value] : column) {
+        P.innerIndexPtr()[at] = row;
+        P.valuePtr()[at++] = value;
       }
     }
-    SparseMatrix P(C.rows(), C.cols());
-    P.setFromTriplets(t.begin(), t.end());
-    P.makeCompressed();
+    P.outerIndexPtr()[cols] = at;
     return P;
   }
 
@@ -140,19 +150,48 @@ Status SparseCholesky::check_factor(const char* what) {
   return Status::ok();
 }
 
-std::vector<int> SparseCholesky::amd_ordering_of_product(const SparseMatrix& C, int rows) {
+std::vector<int> SparseCholesky::amd_ordering_of_product(const SparseMatrix& C, int rows,
+                                                         int columns,
+                                                         std::vector<int> constraints) {
   COBSP_CHECK(C.isCompressed() && rows >= 0 && rows <= C.rows(), "compressed C, rows in range");
+  COBSP_CHECK(columns <= C.cols(), "columns in range");
+  COBSP_CHECK(constraints.empty() || constraints.size() == static_cast<std::size_t>(rows),
+              "one constraint per ordered row");
   std::vector<int> perm(static_cast<std::size_t>(C.rows()));
   for (int i = rows; i < C.rows(); ++i) perm[static_cast<std::size_t>(i)] = i;
   if (rows == 0) return perm;
-  SparseMatrix top = C;
-  top.prune([rows](int r, int, double) { return r < rows; });
-  top.conservativeResize(rows, top.cols());
-  top.makeCompressed();
   Impl impl;
-  cholmod_sparse s = impl.view(top, 0);
-  const int ok = cholmod_amd(&s, nullptr, 0, perm.data(), &impl.common);
-  COBSP_CHECK(ok == 1, "CHOLMOD AMD ordering (status " + std::to_string(impl.common.status) + ")");
+  SparseMatrix top;
+  cholmod_sparse s;
+  if (columns >= 0) {
+    const int* inner = C.innerIndexPtr();
+    const int end = C.outerIndexPtr()[columns];
+    COBSP_CHECK(std::all_of(inner, inner + end, [rows](int r) { return r < rows; }),
+                "the first columns of C have entries only in its first rows");
+    s = impl.view(C, 0);
+    s.nrow = static_cast<size_t>(rows);
+    s.ncol = static_cast<size_t>(columns);
+    s.nzmax = static_cast<size_t>(end);
+  } else {
+    top = C;
+    top.prune([rows](int r, int, double) { return r < rows; });
+    top.conservativeResize(rows, top.cols());
+    top.makeCompressed();
+    s = impl.view(top, 0);
+  }
+  if (!constraints.empty()) {
+    // cholmod_camd (CHOLMOD 3.0.14) takes pointers into its integer
+    // workspace (4 n) before forming C C', which may grow that workspace to
+    // C's column count and leave the pointers dangling (a heap corruption
+    // valgrind showed when C has more than 4 n columns). Allocated large
+    // enough first, the workspace is not moved.
+    cholmod_allocate_work(s.nrow, std::max(4 * s.nrow, s.ncol), 0, &impl.common);
+  }
+  const int ok = constraints.empty()
+                     ? cholmod_amd(&s, nullptr, 0, perm.data(), &impl.common)
+                     : cholmod_camd(&s, nullptr, 0, constraints.data(), perm.data(), &impl.common);
+  COBSP_CHECK(ok == 1,
+              "CHOLMOD (C)AMD ordering (status " + std::to_string(impl.common.status) + ")");
   return perm;
 }
 

@@ -186,6 +186,31 @@ TEST_P(IncrementalSmootherOnReference, FactorIsThatOfItsLinearizedSystem) {
               smoother.batch_steps(), rel);
 }
 
+TEST(IncrementalOptions, InvalidOptionsAreNamed) {
+  const auto message = [](auto change) {
+    IncrementalOptions o;
+    change(o);
+    return o.validate().message();
+  };
+  EXPECT_TRUE(IncrementalOptions{}.validate());
+  EXPECT_NE(message([](IncrementalOptions& o) {
+              o.recent_updates_last = -1;
+            }).find("recent_updates_last"),
+            std::string::npos);
+  EXPECT_NE(message([](IncrementalOptions& o) { o.reserve_dims = 0; }).find("reserve_dims"),
+            std::string::npos);
+  EXPECT_NE(message([](IncrementalOptions& o) {
+              o.thresholds.bias = NAN;
+            }).find("RelinearizationThresholds"),
+            std::string::npos);
+  // Refused at update, with nothing changed.
+  IncrementalOptions bad;
+  bad.recent_updates_last = -3;
+  IncrementalSmoother smoother(bad);
+  EXPECT_FALSE(smoother.update({}, {}));
+  EXPECT_EQ(smoother.graph().size(), 0u);
+}
+
 // A keyframe whose new landmarks start at 1% of their distance from the
 // camera: undamped Gauss-Newton from there crawls (five steps leave it tens
 // of metres off). The smoother iterates, then falls back to

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Dense>
+#include <algorithm>
 #include <random>
 
 namespace cobsp::graph {
@@ -148,6 +149,51 @@ TEST(SparseCholesky, ModifiedFactorFollowsItsMatrix) {
   ASSERT_TRUE(chol.update(U, /*downdate=*/true));
   A -= Eigen::MatrixXd(U) * Eigen::MatrixXd(U).transpose();
   expect_matches("downdate");
+}
+
+TEST(SparseCholesky, ConstrainedOrderingPlacesLaterSetsLast) {
+  const int n = 60, active = 50;
+  // More columns than 4x the ordered rows: cholmod_camd's workspace case
+  // (sparse_cholesky.cpp), which corrupted the heap before it was handled.
+  SparseMatrix C = random_jacobian_t(n, active, 6 * active, 11);
+  // The rows after `active` as unit columns appended after C's own columns
+  // (as the incremental smoother lays out its reserve).
+  SparseMatrix C_full(n, C.cols() + (n - active));
+  {
+    std::vector<Eigen::Triplet<double, int>> t;
+    for (int j = 0; j < C.outerSize(); ++j) {
+      for (SparseMatrix::InnerIterator it(C, j); it; ++it) t.emplace_back(it.row(), j, it.value());
+    }
+    for (int i = active; i < n; ++i)
+      t.emplace_back(i, static_cast<int>(C.cols()) + i - active, 1.0);
+    C_full.setFromTriplets(t.begin(), t.end());
+    C_full.makeCompressed();
+  }
+  const int columns = static_cast<int>(C.cols());
+  // Reading only the first columns (no copy) orders as the copy without
+  // the reserve's columns does.
+  EXPECT_EQ(SparseCholesky::amd_ordering_of_product(C_full, active, columns),
+            SparseCholesky::amd_ordering_of_product(C_full, active));
+  // Rows 10, 20, ..., 40 constrained last: they take the last places before
+  // the reserve, and the result is a permutation.
+  std::vector<int> constraints(active, 0);
+  for (int r = 10; r < active; r += 10) constraints[r] = 1;
+  const std::vector<int> perm =
+      SparseCholesky::amd_ordering_of_product(C_full, active, columns, constraints);
+  ASSERT_EQ(perm.size(), static_cast<std::size_t>(n));
+  std::vector<int> sorted = perm;
+  std::sort(sorted.begin(), sorted.end());
+  for (int i = 0; i < n; ++i) ASSERT_EQ(sorted[i], i) << "a permutation";
+  for (int k = 0; k < active; ++k) {
+    EXPECT_EQ(constraints[perm[k]], k >= active - 4 ? 1 : 0) << "position " << k;
+  }
+  for (int i = active; i < n; ++i) EXPECT_EQ(perm[i], i) << "reserved rows stay last";
+  SparseCholesky chol;
+  ASSERT_TRUE(chol.factorize_product(C_full, perm));
+  const Eigen::MatrixXd A = Eigen::MatrixXd(C_full) * Eigen::MatrixXd(C_full).transpose();
+  const Eigen::VectorXd b = Eigen::VectorXd::LinSpaced(n, -1.0, 2.0);
+  EXPECT_LT((chol.solve(b) - A.ldlt().solve(b)).norm(),
+            1e-10 * A.inverse().cwiseAbs().maxCoeff() * b.norm());
 }
 
 TEST(SparseCholesky, DowndateToIndefiniteIsAnError) {
