@@ -84,6 +84,13 @@ int run_raw(const std::string& dir, const io::RawRunOptions& options) {
   if (options.incremental) {
     out["incremental_keyframes"] = run->incremental_keyframes;
     out["swapped_factors"] = run->swapped_factors;
+    for (const auto& a : run->accuracy) {
+      out["accuracy"].push_back({{"keyframe", a.keyframe},
+                                 {"online_cost", a.online_cost},
+                                 {"batch_cost", a.batch_cost},
+                                 {"newest_position_error_m", a.newest_position_error_m},
+                                 {"newest_position_sigma_m", a.newest_position_sigma_m}});
+    }
   }
   if (run->last_covariance.size() > 0) {
     out["last_position_covariance_trace_m2"] = run->last_covariance.block(0, 0, 3, 3).trace();
@@ -122,6 +129,12 @@ int main(int argc, char** argv) {
       }
     } else if (a == "--relinearize-every" && i + 1 < argc) {
       raw.incremental_options.relinearize_every = std::atoi(argv[++i]);
+    } else if (a == "--recent-last" && i + 1 < argc) {
+      raw.incremental_options.recent_updates_last = std::atoi(argv[++i]);
+    } else if (a == "--accuracy-every" && i + 1 < argc) {
+      raw.accuracy_every = std::atoi(argv[++i]);
+    } else if (a == "--reserve" && i + 1 < argc) {
+      raw.incremental_options.reserve_dims = std::atoi(argv[++i]);
     } else if (a == "--batch-fraction" && i + 1 < argc) {
       raw.incremental_options.batch_fraction = std::atof(argv[++i]);
     } else if (a == "--lag" && i + 1 < argc) {
@@ -136,10 +149,11 @@ int main(int argc, char** argv) {
     }
   }
   if (dir.empty()) {
-    std::fprintf(stderr,
-                 "usage: cobsp-reference DIR [--keyframes N] [--solve-every N] [--lag N]\n       "
-                 "[--incremental [--relinearize-scale F] [--relinearize-every N]\n       "
-                 "[--batch-fraction F]]\n");
+    std::fprintf(
+        stderr,
+        "usage: cobsp-reference DIR [--keyframes N] [--solve-every N] [--lag N]\n       "
+        "[--incremental [--relinearize-scale F] [--relinearize-every N]\n       "
+        "[--batch-fraction F] [--recent-last N] [--reserve DIMS]\n       [--accuracy-every N]]\n");
     return 2;
   }
   if (!std::filesystem::exists(dir + "/factors.txt") && std::filesystem::exists(dir + "/imu.txt")) {

@@ -1,8 +1,10 @@
 #include "io/raw_case.hpp"
 
+#include <Eigen/Eigenvalues>
 #include <chrono>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <sstream>
 
 namespace cobsp::io {
@@ -148,13 +150,33 @@ Result<RawCaseRun> run_raw_case(const RawCase& rc, const RawRunOptions& ro) {
     if (Status s = est.add_keyframe(rc.pixels[kf]); !s) {
       return s.with_context("keyframe " + std::to_string(kf));
     }
+    std::optional<estimation::VisualInertialEstimator::Newest> newest;
     if (ro.incremental) {  // what a Belief message needs, every keyframe
-      auto newest = est.newest();
-      if (!newest) return newest.status().with_context("keyframe " + std::to_string(kf));
+      auto got = est.newest();
+      if (!got) return got.status().with_context("keyframe " + std::to_string(kf));
+      newest = *got;
       run.newest_position_trace_m2.push_back(newest->covariance.topLeftCorner<3, 3>().trace());
     }
     run.keyframe_seconds.push_back(
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t_kf).count());
+    if (newest && ro.accuracy_every > 0 && kf % ro.accuracy_every == 0) {
+      RawCaseRun::AccuracySample a;
+      a.keyframe = kf;
+      graph::Values values = est.estimate();
+      a.online_cost = est.graph().cost(values);
+      const graph::SolveSummary batch = graph::solve(est.graph(), values);
+      if (!batch.ok()) {
+        return invalid_argument("batch solve for accuracy at keyframe " + std::to_string(kf) +
+                                ": " + batch.message);
+      }
+      a.batch_cost = batch.final_cost;
+      a.newest_position_error_m =
+          (values.get<graph::NavState>(est.nav_key(kf)).p_WB - newest->x.p_WB).norm();
+      const Eigen::Matrix3d P = newest->covariance.topLeftCorner<3, 3>();
+      a.newest_position_sigma_m =
+          std::sqrt(Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(P).eigenvalues().maxCoeff());
+      run.accuracy.push_back(a);
+    }
     if (ro.incremental && !est.last_update().batch_step) ++run.incremental_keyframes;
     run.swapped_factors += est.last_update().swapped_factors;
   }

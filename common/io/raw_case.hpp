@@ -45,6 +45,17 @@ struct RawCaseRun {
   long swapped_factors = 0;
   // Marginal covariance of the last state and calibration (15x15, cobsp layout).
   Eigen::MatrixXd last_covariance;
+  // Incremental runs with accuracy_every > 0: the online estimate after a
+  // keyframe against the batch solution of the same graph (Levenberg-
+  // Marquardt from the online estimate, to convergence), outside the timing.
+  struct AccuracySample {
+    int keyframe = 0;
+    double online_cost = 0.0;              // 0.5 chi-square at the online estimate
+    double batch_cost = 0.0;               // ... at the batch solution
+    double newest_position_error_m = 0.0;  // |online - batch| of the newest p_WB
+    double newest_position_sigma_m = 0.0;  // sqrt of the largest eigenvalue of its covariance
+  };
+  std::vector<AccuracySample> accuracy;
 };
 
 struct RawRunOptions {
@@ -53,6 +64,7 @@ struct RawRunOptions {
   int lag_keyframes = 0;     // > 0: fixed-lag smoothing with this window
   bool incremental = false;  // incremental smoother every keyframe instead of batch solves
   graph::IncrementalOptions incremental_options;
+  int accuracy_every = 0;  // incremental: compare with a batch solve every this many keyframes
 };
 
 // Runs the keyframes, then a final solve and one refine pass. Also records

@@ -77,9 +77,27 @@ TEST(RawCase, IncrementalRunEndsAtTheBatchSolution) {
   options.max_keyframes = 150;
   auto batch_run = run_raw_case(*rc, options);
   options.incremental = true;
+  options.accuracy_every = 37;
   auto run = run_raw_case(*rc, options);
   ASSERT_TRUE(run && batch_run) << (run ? batch_run.status() : run.status()).to_string();
   EXPECT_EQ(run->factors, batch_run->factors);
+  // Between re-linearisation checks the online estimate carries the
+  // linearisation error of the updates since, largest early in a run while
+  // the calibration converges. Measured here (every 25th update checked):
+  // cost up to 2.6% above the batch solution of the graph so far, newest
+  // position up to 0.29 sigma off; checking every 10th: 0.17%, 0.04 sigma
+  // (docs/performance.md).
+  ASSERT_EQ(run->accuracy.size(), 4u);
+  for (const RawCaseRun::AccuracySample& a : run->accuracy) {
+    EXPECT_LE(a.batch_cost, a.online_cost * (1 + 1e-9)) << "keyframe " << a.keyframe;
+    EXPECT_LT(a.online_cost, 1.05 * a.batch_cost) << "keyframe " << a.keyframe;
+    EXPECT_LT(a.newest_position_error_m, 0.5 * a.newest_position_sigma_m)
+        << "keyframe " << a.keyframe;
+    std::printf(
+        "keyframe %d: online cost %.2f, batch %.2f; newest position %.3f m off (sigma %.2f m)\n",
+        a.keyframe, a.online_cost, a.batch_cost, a.newest_position_error_m,
+        a.newest_position_sigma_m);
+  }
   EXPECT_GT(run->incremental_keyframes, 149 * 8 / 10) << "most keyframes incremental";
   // The newest state's covariance was recovered at every keyframe; after the
   // last one it is (near the optimum) that of the converged estimate.
