@@ -54,8 +54,10 @@ struct IncrementalOptions {
   // check that finds moved variables usually costs a batch step here (no
   // partial re-factorisation), so the default is sparser than GTSAM's:
   // on scenario_full, 25 against 10 takes 1000 keyframes from 24 s to
-  // 14.5 s and the per-keyframe p95 from 120 to 32 ms, with the same error
-  // at the online estimate after the last keyframe (docs/performance.md).
+  // 14.5 s and the per-keyframe p95 from 120 to 32 ms. The price: between
+  // checks the online estimate lags the batch optimum more (worst mid-cycle
+  // 2.6% in cost, 0.29 sigma in the newest position, against 0.17%, 0.04
+  // sigma; docs/estimation.md, "Accuracy between checks").
   int relinearize_every = 25;
   // At a batch step, the variables of the last this many updates' factors
   // are ordered after all others (constrained AMD, as iSAM2 orders recent

@@ -86,7 +86,7 @@ TEST(RawCase, IncrementalRunEndsAtTheBatchSolution) {
   // the calibration converges. Measured here (every 25th update checked):
   // cost up to 2.6% above the batch solution of the graph so far, newest
   // position up to 0.29 sigma off; checking every 10th: 0.17%, 0.04 sigma
-  // (docs/performance.md).
+  // (docs/estimation.md, "Accuracy between checks").
   ASSERT_EQ(run->accuracy.size(), 4u);
   for (const RawCaseRun::AccuracySample& a : run->accuracy) {
     EXPECT_LE(a.batch_cost, a.online_cost * (1 + 1e-9)) << "keyframe " << a.keyframe;
