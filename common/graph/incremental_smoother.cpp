@@ -180,36 +180,82 @@ Status IncrementalSmoother::solve_step() {
   return Status::ok();
 }
 
-std::vector<int> IncrementalSmoother::fill_reducing_ordering(const SparseMatrix& C_full) const {
-  // A fresh (C)AMD ordering at every batch step. Measured on scenario_full
-  // and dropped: AMD on the variables' adjacency or on groups of three rows
-  // (4-5x cheaper, but it fills in more), and keeping the last ordering
-  // for every second batch step (the fill of the variables appended since
-  // costs more than the ordering saves). The variables of the last
-  // recent_updates_last updates are constrained after all others.
+std::vector<int> IncrementalSmoother::fill_reducing_ordering() const {
+  // A fresh (C)AMD ordering at every batch step, computed on groups of three
+  // rows: every tangent layout is made of 3-vectors (position, velocity,
+  // rotation, drift, bias, landmark) whose rows have the same pattern, so
+  // AMD would merge them as supervariables anyway. Each residual row
+  // contributes the groups where it has non-zeros (identical consecutive
+  // rows of a term once): exactly the group pattern of J'J, on ~7x fewer
+  // entries than J' itself. (A factor's union of groups instead adds
+  // couplings J'J does not have, e.g. bias to drift, and fills in more.)
+  // Measured on scenario_full and dropped: AMD on the variables' adjacency,
+  // and keeping the last ordering for every second batch step (the fill of
+  // the variables appended since costs more than the ordering saves).
+  constexpr int kGroup = 3;
+  COBSP_CHECK(used_ % kGroup == 0, "rows come in groups of three");
+  const int groups = used_ / kGroup;
+  std::vector<int> outer{0}, inner;
+  std::vector<int> pattern, previous;
+  for (const Term& t : terms_) {
+    previous.clear();
+    for (Eigen::Index rho = 0; rho < t.J.rows(); ++rho) {
+      pattern.clear();
+      int c = 0;
+      for (Key k : t.factor->keys()) {
+        const int row0 = row_.at(k), dim = dim_of(k.kind());
+        for (int g = 0; g < dim; g += kGroup) {
+          if (!t.J.row(rho).segment(c + g, kGroup).isZero(0.0)) {
+            pattern.push_back((row0 + g) / kGroup);
+          }
+        }
+        c += dim;
+      }
+      std::sort(pattern.begin(), pattern.end());
+      if (pattern.empty() || pattern == previous) continue;
+      inner.insert(inner.end(), pattern.begin(), pattern.end());
+      outer.push_back(static_cast<int>(inner.size()));
+      previous = pattern;
+    }
+  }
+  SparseMatrix incidence(groups, static_cast<Eigen::Index>(outer.size()) - 1);
+  incidence.resizeNonZeros(static_cast<Eigen::Index>(inner.size()));
+  std::copy(outer.begin(), outer.end(), incidence.outerIndexPtr());
+  std::copy(inner.begin(), inner.end(), incidence.innerIndexPtr());
+  std::fill_n(incidence.valuePtr(), inner.size(), 1.0);
+  // The variables of the last recent_updates_last updates' factors are
+  // constrained after all others.
   std::vector<int> recent;
   if (options_.recent_updates_last > 0 &&
       update_starts_.size() > static_cast<std::size_t>(options_.recent_updates_last)) {
-    recent.assign(static_cast<std::size_t>(used_), 0);
+    recent.assign(static_cast<std::size_t>(groups), 0);
     const std::size_t first =
         update_starts_[update_starts_.size() -
                        static_cast<std::size_t>(options_.recent_updates_last)];
     for (std::size_t i = first; i < terms_.size(); ++i) {
       for (Key k : terms_[i].factor->keys()) {
         const int row0 = row_.at(k);
-        for (int d = 0; d < dim_of(k.kind()); ++d) recent[static_cast<std::size_t>(row0 + d)] = 1;
+        for (int g = 0; g < dim_of(k.kind()); g += kGroup) {
+          recent[static_cast<std::size_t>((row0 + g) / kGroup)] = 1;
+        }
       }
     }
   }
-  // All rows recent, or none: no constraint (plain AMD).
+  // All recent, or none: no constraint (plain AMD).
   if (!recent.empty() && (std::count(recent.begin(), recent.end(), 1) == 0 ||
                           std::count(recent.begin(), recent.end(), 0) == 0)) {
     recent.clear();
   }
-  // The reserved rows (C_full's last columns are their unit columns) stay
-  // last, in their order.
-  return SparseCholesky::amd_ordering_of_product(
-      C_full, used_, static_cast<int>(C_full.cols()) - options_.reserve_dims, std::move(recent));
+  const std::vector<int> order =
+      SparseCholesky::amd_ordering_of_product(incidence, groups, -1, std::move(recent));
+  // Groups to rows; the reserved rows stay last, in their order.
+  std::vector<int> perm;
+  perm.reserve(static_cast<std::size_t>(capacity_));
+  for (int g : order) {
+    for (int i = 0; i < kGroup; ++i) perm.push_back(g * kGroup + i);
+  }
+  for (int r = used_; r < capacity_; ++r) perm.push_back(r);
+  return perm;
 }
 
 Status IncrementalSmoother::batch_step() {
@@ -240,7 +286,7 @@ Status IncrementalSmoother::batch_step() {
   }
   for (const Term& t : terms_) all.push_back(&t);
   const SparseMatrix C_full = transposed_jacobian(all, options_.reserve_dims);
-  const std::vector<int> perm = fill_reducing_ordering(C_full);
+  const std::vector<int> perm = fill_reducing_ordering();
   factor_ok_ = false;
   g_ = Eigen::VectorXd::Zero(capacity_);
   delta_ = Eigen::VectorXd::Zero(capacity_);

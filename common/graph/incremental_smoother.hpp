@@ -139,8 +139,8 @@ class IncrementalSmoother {
   // sqrt(kReservedDiagonal) e_k for the reserved rows first..last-1.
   SparseMatrix reserved_columns(int first, int last) const;
   // The rows' elimination order for a batch step (A's rows, then the
-  // reserved rows in place); C_full as the batch step factors it.
-  std::vector<int> fill_reducing_ordering(const SparseMatrix& C_full) const;
+  // reserved rows in place), from terms_ in the current row layout.
+  std::vector<int> fill_reducing_ordering() const;
   Status batch_step();
   // batch_step(), iterated while far from the optimum (IncrementalOptions).
   Status relinearize_all();
