@@ -9,9 +9,11 @@
 #include <benchmark/benchmark.h>
 
 #include <chrono>
+#include <cstdio>
 #include <map>
 #include <random>
 
+#include "core/allocator.hpp"
 #include "geometry/so3.hpp"
 #include "graph/batch_solver.hpp"
 #include "graph/incremental_smoother.hpp"
@@ -298,4 +300,15 @@ const bool keyframe_benchmarks_registered = [] {
 }  // namespace
 }  // namespace cobsp::bench
 
-BENCHMARK_MAIN();
+// The executables' allocator settings (core/allocator.hpp), for the
+// measured path and its baseline alike.
+int main(int argc, char** argv) {
+  if (cobsp::Status s = cobsp::keep_large_allocations_on_heap(); !s) {
+    std::fprintf(stderr, "warning: %s\n", s.message().c_str());
+  }
+  benchmark::Initialize(&argc, argv);
+  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}

@@ -11,6 +11,7 @@
 #include <cstdio>
 
 #include "cobsp_sim/closed_loop.hpp"
+#include "core/allocator.hpp"
 
 namespace {
 
@@ -126,4 +127,15 @@ BENCHMARK(BM_NaivePerCombination)->Unit(benchmark::kMillisecond)->Iterations(1);
 
 }  // namespace
 
-BENCHMARK_MAIN();
+// The executables' allocator settings (core/allocator.hpp), for the
+// measured path and its baseline alike.
+int main(int argc, char** argv) {
+  if (cobsp::Status s = cobsp::keep_large_allocations_on_heap(); !s) {
+    std::fprintf(stderr, "warning: %s\n", s.message().c_str());
+  }
+  benchmark::Initialize(&argc, argv);
+  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}

@@ -1,6 +1,6 @@
 # The domain library. Only common/transport/{fastdds,cyclone} include vendor
 # headers; everything else builds and tests with COBSP_WITH_DDS=OFF.
-add_library(cobsp_core core/status.cpp)
+add_library(cobsp_core core/status.cpp core/allocator.cpp)
 target_include_directories(cobsp_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 cobsp_configure_target(cobsp_core)
 

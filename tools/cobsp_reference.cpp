@@ -10,6 +10,7 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 
+#include "core/allocator.hpp"
 #include "graph/batch_solver.hpp"
 #include "io/raw_case.hpp"
 #include "io/reference_case.hpp"
@@ -112,6 +113,9 @@ int run_raw(const std::string& dir, const io::RawRunOptions& options) {
 }
 
 int main(int argc, char** argv) {
+  if (cobsp::Status s = cobsp::keep_large_allocations_on_heap(); !s) {
+    std::fprintf(stderr, "warning: %s (runs slower)\n", s.message().c_str());
+  }
   io::RawRunOptions raw;
   std::string dir;
   for (int i = 1; i < argc; ++i) {

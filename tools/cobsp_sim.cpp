@@ -16,6 +16,7 @@
 
 #include "cobsp_sim/closed_loop.hpp"
 #include "cobsp_sim/report.hpp"
+#include "core/allocator.hpp"
 
 namespace {
 
@@ -32,6 +33,9 @@ int usage() {
 }  // namespace
 
 int main(int argc, char** argv) {
+  if (cobsp::Status s = cobsp::keep_large_allocations_on_heap(); !s) {
+    std::fprintf(stderr, "warning: %s (runs slower)\n", s.message().c_str());
+  }
   std::string path, out = "sim_results";
   std::vector<std::string> variants;
   bool all = false, ci = false;
