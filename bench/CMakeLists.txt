@@ -35,13 +35,13 @@ cobsp_configure_target(cobsp_message_bench)
 
 endif()
 
-add_executable(cobsp_estimation_bench estimation_bench.cpp)
+add_executable(cobsp_estimation_bench estimation_bench.cpp main_on_heap.cpp)
 target_link_libraries(cobsp_estimation_bench PRIVATE cobsp_io benchmark::benchmark)
 target_compile_definitions(cobsp_estimation_bench PRIVATE
   COBSP_REFERENCE_DIR="${PROJECT_SOURCE_DIR}/../shared/reference/gtsam")
 cobsp_configure_target(cobsp_estimation_bench)
 
-add_executable(cobsp_planning_bench planning_bench.cpp)
+add_executable(cobsp_planning_bench planning_bench.cpp main_on_heap.cpp)
 target_link_libraries(cobsp_planning_bench PRIVATE cobsp_sim benchmark::benchmark)
 target_compile_definitions(cobsp_planning_bench PRIVATE
   COBSP_SCENARIO_DIR="${PROJECT_SOURCE_DIR}/sim/scenarios")

@@ -13,7 +13,6 @@
 #include <map>
 #include <random>
 
-#include "core/allocator.hpp"
 #include "geometry/so3.hpp"
 #include "graph/batch_solver.hpp"
 #include "graph/incremental_smoother.hpp"
@@ -299,16 +298,3 @@ const bool keyframe_benchmarks_registered = [] {
 
 }  // namespace
 }  // namespace cobsp::bench
-
-// The executables' allocator settings (core/allocator.hpp), for the
-// measured path and its baseline alike.
-int main(int argc, char** argv) {
-  if (cobsp::Status s = cobsp::keep_large_allocations_on_heap(); !s) {
-    std::fprintf(stderr, "warning: %s\n", s.message().c_str());
-  }
-  benchmark::Initialize(&argc, argv);
-  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
-  benchmark::RunSpecifiedBenchmarks();
-  benchmark::Shutdown();
-  return 0;
-}

@@ -11,7 +11,6 @@
 #include <cstdio>
 
 #include "cobsp_sim/closed_loop.hpp"
-#include "core/allocator.hpp"
 
 namespace {
 
@@ -126,16 +125,3 @@ void BM_NaivePerCombination(benchmark::State& state) {
 BENCHMARK(BM_NaivePerCombination)->Unit(benchmark::kMillisecond)->Iterations(1);
 
 }  // namespace
-
-// The executables' allocator settings (core/allocator.hpp), for the
-// measured path and its baseline alike.
-int main(int argc, char** argv) {
-  if (cobsp::Status s = cobsp::keep_large_allocations_on_heap(); !s) {
-    std::fprintf(stderr, "warning: %s\n", s.message().c_str());
-  }
-  benchmark::Initialize(&argc, argv);
-  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
-  benchmark::RunSpecifiedBenchmarks();
-  benchmark::Shutdown();
-  return 0;
-}
