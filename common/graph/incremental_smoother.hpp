@@ -2,8 +2,9 @@
 // LDL' factor that is modified in place rather than recomputed:
 //
 //  * The factor is of A = J^T J over all variables at their linearisation
-//    points, plus `reserve_dims` rows ordered last (AMD for the rest) that
-//    hold a tiny diagonal. New variables take reserved rows: the new
+//    points, plus `reserve_dims` rows ordered last (constrained AMD for the
+//    rest, the most recent variables after the others) that hold a tiny
+//    diagonal. New variables take reserved rows: the new
 //    factors' Jacobians (on old and new variables) enter by one rank-k
 //    update, and a downdate removes the reserved diagonal. No
 //    re-factorisation per keyframe. (Row additions, cholmod_rowadd per new
