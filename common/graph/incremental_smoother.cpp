@@ -248,7 +248,7 @@ std::vector<int> IncrementalSmoother::fill_reducing_ordering() const {
     recent.clear();
   }
   const std::vector<int> order =
-      SparseCholesky::amd_ordering_of_product(incidence, groups, -1, std::move(recent));
+      SparseCholesky::amd_ordering_of_product(incidence, groups, std::move(recent));
   // Groups to rows; the reserved rows stay last, in their order.
   std::vector<int> perm;
   perm.reserve(static_cast<std::size_t>(capacity_));

@@ -151,34 +151,23 @@ Status SparseCholesky::check_factor(const char* what) {
 }
 
 std::vector<int> SparseCholesky::amd_ordering_of_product(const SparseMatrix& C, int rows,
-                                                         int columns,
                                                          std::vector<int> constraints) {
   COBSP_CHECK(C.isCompressed() && rows >= 0 && rows <= C.rows(), "compressed C, rows in range");
-  COBSP_CHECK(columns <= C.cols(), "columns in range");
   COBSP_CHECK(constraints.empty() || constraints.size() == static_cast<std::size_t>(rows),
               "one constraint per ordered row");
   std::vector<int> perm(static_cast<std::size_t>(C.rows()));
   for (int i = rows; i < C.rows(); ++i) perm[static_cast<std::size_t>(i)] = i;
   if (rows == 0) return perm;
-  Impl impl;
+  // Only the ordered rows' entries (a copy only when there are others).
   SparseMatrix top;
-  cholmod_sparse s;
-  if (columns >= 0) {
-    const int* inner = C.innerIndexPtr();
-    const int end = C.outerIndexPtr()[columns];
-    COBSP_CHECK(std::all_of(inner, inner + end, [rows](int r) { return r < rows; }),
-                "the first columns of C have entries only in its first rows");
-    s = impl.view(C, 0);
-    s.nrow = static_cast<size_t>(rows);
-    s.ncol = static_cast<size_t>(columns);
-    s.nzmax = static_cast<size_t>(end);
-  } else {
+  if (rows < C.rows()) {
     top = C;
     top.prune([rows](int r, int, double) { return r < rows; });
     top.conservativeResize(rows, top.cols());
     top.makeCompressed();
-    s = impl.view(top, 0);
   }
+  Impl impl;
+  cholmod_sparse s = impl.view(rows < C.rows() ? top : C, 0);
   if (!constraints.empty()) {
     // cholmod_camd (CHOLMOD 3.0.14) takes pointers into its integer
     // workspace (4 n) before forming C C', which may grow that workspace to

@@ -35,11 +35,9 @@ class SparseCholesky {
   Status factorize_product(const SparseMatrix& C, const std::vector<int>& permutation);
   // An approximate minimum degree ordering of the rows of C for C C' (its
   // first `rows` rows; the others keep their places after them). With
-  // `columns` >= 0, only C's first `columns` columns are read, and they
-  // must have no entry in the rows after `rows` (no copy is made).
-  // With `constraints` (one per ordered row), constrained AMD (CAMD): rows
-  // of a smaller constraint come first.
-  static std::vector<int> amd_ordering_of_product(const SparseMatrix& C, int rows, int columns = -1,
+  // `constraints` (one per ordered row), constrained AMD (CAMD): rows of a
+  // smaller constraint come first.
+  static std::vector<int> amd_ordering_of_product(const SparseMatrix& C, int rows,
                                                   std::vector<int> constraints = {});
   // A + C C' (or A - C C' when downdate); C has n rows in A's ordering.
   Status update(const SparseMatrix& C, bool downdate = false);

@@ -169,17 +169,12 @@ TEST(SparseCholesky, ConstrainedOrderingPlacesLaterSetsLast) {
     C_full.setFromTriplets(t.begin(), t.end());
     C_full.makeCompressed();
   }
-  const int columns = static_cast<int>(C.cols());
-  // Reading only the first columns (no copy) orders as the copy without
-  // the reserve's columns does.
-  EXPECT_EQ(SparseCholesky::amd_ordering_of_product(C_full, active, columns),
-            SparseCholesky::amd_ordering_of_product(C_full, active));
   // Rows 10, 20, ..., 40 constrained last: they take the last places before
   // the reserve, and the result is a permutation.
   std::vector<int> constraints(active, 0);
   for (int r = 10; r < active; r += 10) constraints[r] = 1;
   const std::vector<int> perm =
-      SparseCholesky::amd_ordering_of_product(C_full, active, columns, constraints);
+      SparseCholesky::amd_ordering_of_product(C_full, active, constraints);
   ASSERT_EQ(perm.size(), static_cast<std::size_t>(n));
   std::vector<int> sorted = perm;
   std::sort(sorted.begin(), sorted.end());
