@@ -39,107 +39,166 @@ Result<Eigen::MatrixXd> naive_final_covariance(
 
 namespace {
 
-// A dense information matrix over a growing and shrinking set of variables.
+// A dense information matrix over a growing and shrinking set of variables,
+// each with its current dimension (a future state kept for relative poses
+// keeps only its pose: kPoseComponents). Stored in a buffer with room to
+// grow; eliminations compact it in place (no copies of the matrix).
 class Frontier {
  public:
   Frontier() = default;
-  Frontier(std::vector<Key> keys, Eigen::MatrixXd information)
-      : keys_(std::move(keys)), H_(std::move(information)) {
-    int n = 0;
-    for (Key k : keys_) {
-      offset_[k] = n;
-      n += graph::dim_of(k.kind());
-    }
+  Frontier(const std::vector<Key>& keys, const std::vector<int>& dims,
+           const Eigen::MatrixXd& information) {
+    for (std::size_t i = 0; i < keys.size(); ++i) append(keys[i], dims[i]);
+    buffer_.topLeftCorner(n_, n_) = information;
   }
   void add_to_diagonal(Key k, double value) {
     const int o = offset(k);
-    for (int i = 0; i < graph::dim_of(k.kind()); ++i) H_(o + i, o + i) += value;
+    for (int i = 0; i < dims_[index_.at(k)]; ++i) buffer_(o + i, o + i) += value;
   }
   int offset(Key k) const {
-    const auto it = offset_.find(k);
-    return it == offset_.end() ? -1 : it->second;
+    const auto it = index_.find(k);
+    return it == index_.end() ? -1 : offsets_[it->second];
   }
   int add(Key k) {
     if (const int o = offset(k); o >= 0) return o;
-    const int d = graph::dim_of(k.kind());
-    const int n = static_cast<int>(H_.rows());
-    H_.conservativeResize(n + d, n + d);
-    H_.bottomRows(d).setZero();
-    H_.rightCols(d).setZero();
-    keys_.push_back(k);
-    offset_[k] = n;
-    return n;
+    return append(k, graph::dim_of(k.kind()));
   }
   Status add_factor(const graph::Factor& f, const graph::Values& values) {
-    std::vector<Eigen::MatrixXd> J;
-    (void)f.evaluate_error(values, &J);
-    std::vector<int> at;
-    for (std::size_t a = 0; a < J.size(); ++a) {
-      f.noise().whiten(J[a]);
-      at.push_back(add(f.keys()[a]));
+    (void)f.evaluate_error(values, &jacobians_);
+    at_.clear();
+    for (std::size_t a = 0; a < jacobians_.size(); ++a) {
+      f.noise().whiten(jacobians_[a]);
+      const Key k = f.keys()[a];
+      if (!jacobians_[a].allFinite()) {
+        return invalid_argument("future factor on " + k.str() + " has a non-finite Jacobian");
+      }
+      const int o = add(k);
+      COBSP_CHECK(dims_[index_.at(k)] == jacobians_[a].cols(), "a factor on a whole variable");
+      at_.push_back(o);
     }
-    for (std::size_t a = 0; a < J.size(); ++a) {
-      if (!J[a].allFinite())
-        return invalid_argument("future factor on " + f.keys()[a].str() +
-                                " has a non-finite Jacobian");
-      for (std::size_t b = 0; b < J.size(); ++b) {
-        H_.block(at[a], at[b], J[a].cols(), J[b].cols()).noalias() += J[a].transpose() * J[b];
+    for (std::size_t a = 0; a < jacobians_.size(); ++a) {
+      for (std::size_t b = 0; b < jacobians_.size(); ++b) {
+        buffer_.block(at_[a], at_[b], jacobians_[a].cols(), jacobians_[b].cols()).noalias() +=
+            jacobians_[a].transpose() * jacobians_[b];
       }
     }
     return Status::ok();
   }
-  // Schur complement: eliminates `keys` from the matrix.
+  // Schur complement: eliminates `keys` (whole) from the matrix.
   Status eliminate(const std::vector<Key>& keys) {
-    std::vector<int> out, keep;
-    std::set<int> drop;
+    std::vector<char> out(static_cast<std::size_t>(n_), 0);
     for (Key k : keys) {
       const int o = offset(k);
-      for (int i = 0; i < graph::dim_of(k.kind()); ++i) drop.insert(o + i);
+      COBSP_CHECK(o >= 0, "an eliminated key is in the frontier");
+      std::fill_n(out.begin() + o, dims_[index_.at(k)], 1);
     }
-    out.assign(drop.begin(), drop.end());
-    std::vector<Key> kept_keys;
-    for (Key k : keys_) {
-      if (std::find(keys.begin(), keys.end(), k) != keys.end()) continue;
-      kept_keys.push_back(k);
-      for (int i = 0; i < graph::dim_of(k.kind()); ++i) keep.push_back(offset(k) + i);
+    return schur(out, keys.front());
+  }
+  // Eliminates the velocity of these (9-dimensional) states, keeping their
+  // pose: relative poses do not touch the velocity.
+  Status keep_pose_only(const std::vector<Key>& states) {
+    if (states.empty()) return Status::ok();
+    std::vector<char> out(static_cast<std::size_t>(n_), 0);
+    for (Key k : states) {
+      const int o = offset(k);
+      COBSP_CHECK(o >= 0 && dims_[index_.at(k)] == 9, "a whole future state in the frontier");
+      std::fill_n(out.begin() + o + 3, 3, 1);  // tangent [dp, dv, dtheta]
     }
-    const Eigen::MatrixXd Hbb = H_(out, out);
-    const Eigen::LLT<Eigen::MatrixXd> llt(Hbb);
-    if (llt.info() != Eigen::Success) {
-      return invalid_argument("future state " + keys.front().str() +
-                              " is not determined by its factors");
-    }
-    const Eigen::MatrixXd W = llt.matrixL().solve(Eigen::MatrixXd(H_(out, keep)));
-    Eigen::MatrixXd reduced = H_(keep, keep);
-    reduced.selfadjointView<Eigen::Lower>().rankUpdate(W.transpose(), -1.0);
-    H_ = reduced.selfadjointView<Eigen::Lower>();
-    keys_ = std::move(kept_keys);
-    offset_.clear();
-    int n = 0;
-    for (Key k : keys_) {
-      offset_[k] = n;
-      n += graph::dim_of(k.kind());
-    }
-    return Status::ok();
+    return schur(out, states.front());
   }
   const std::vector<Key>& keys() const { return keys_; }
-  const Eigen::MatrixXd& information() const { return H_; }
+  const std::vector<int>& dims() const { return dims_; }
+  Eigen::MatrixXd information() const { return buffer_.topLeftCorner(n_, n_); }
 
  private:
+  int append(Key k, int d) {
+    if (n_ + d > buffer_.rows()) {
+      const Eigen::Index cap = std::max<Eigen::Index>(2 * buffer_.rows(), n_ + d + 64);
+      Eigen::MatrixXd grown = Eigen::MatrixXd::Zero(cap, cap);
+      grown.topLeftCorner(n_, n_) = buffer_.topLeftCorner(n_, n_);
+      buffer_.swap(grown);
+    }
+    buffer_.block(n_, 0, d, n_ + d).setZero();
+    buffer_.block(0, n_, n_, d).setZero();
+    index_[k] = static_cast<int>(keys_.size());
+    keys_.push_back(k);
+    dims_.push_back(d);
+    offsets_.push_back(n_);
+    n_ += d;
+    return n_ - d;
+  }
+  // Eliminates the rows and columns marked in `out`, in place.
+  Status schur(const std::vector<char>& out, Key named) {
+    std::vector<int> drop, keep;
+    for (int i = 0; i < n_; ++i) (out[static_cast<std::size_t>(i)] ? drop : keep).push_back(i);
+    const Eigen::MatrixXd Hbb = buffer_(drop, drop);
+    const Eigen::LLT<Eigen::MatrixXd> llt(Hbb);
+    if (llt.info() != Eigen::Success) {
+      return invalid_argument("future state " + named.str() + " is not determined by its factors");
+    }
+    const Eigen::MatrixXd W = llt.matrixL().solve(Eigen::MatrixXd(buffer_(drop, keep)));
+    // Compact the kept rows and columns to the top left: every target
+    // index is at most its source, and entries are read before written.
+    const int m = static_cast<int>(keep.size());
+    for (int jj = 0; jj < m; ++jj) {
+      const int j = keep[static_cast<std::size_t>(jj)];
+      for (int ii = jj; ii < m; ++ii) buffer_(ii, jj) = buffer_(keep[static_cast<std::size_t>(ii)], j);
+    }
+    auto kept = buffer_.topLeftCorner(m, m);
+    kept.selfadjointView<Eigen::Lower>().rankUpdate(W.transpose(), -1.0);
+    kept.triangularView<Eigen::StrictlyUpper>() = kept.transpose();
+    // Bookkeeping: each key keeps its components that were not marked.
+    std::vector<Key> keys;
+    std::vector<int> dims;
+    for (std::size_t a = 0; a < keys_.size(); ++a) {
+      const int d = static_cast<int>(
+          std::count(out.begin() + offsets_[a], out.begin() + offsets_[a] + dims_[a], 0));
+      if (d > 0) {
+        keys.push_back(keys_[a]);
+        dims.push_back(d);
+      }
+    }
+    keys_.clear();
+    dims_.clear();
+    offsets_.clear();
+    index_.clear();
+    n_ = 0;
+    for (std::size_t a = 0; a < keys.size(); ++a) {
+      index_[keys[a]] = static_cast<int>(a);
+      keys_.push_back(keys[a]);
+      dims_.push_back(dims[a]);
+      offsets_.push_back(n_);
+      n_ += dims[a];
+    }
+    COBSP_CHECK(n_ == m, "frontier bookkeeping after an elimination");
+    return Status::ok();
+  }
+
   std::vector<Key> keys_;
-  std::unordered_map<Key, int, graph::KeyHash> offset_;
-  Eigen::MatrixXd H_;
+  std::vector<int> dims_, offsets_;
+  std::unordered_map<Key, int, graph::KeyHash> index_;
+  Eigen::MatrixXd buffer_;  // the information is its top-left n_ x n_
+  int n_ = 0;
+  std::vector<Eigen::MatrixXd> jacobians_;  // scratch of add_factor
+  std::vector<int> at_;
 };
 
-std::vector<int> indices_of(const std::vector<Key>& keys,
-                            const std::unordered_map<Key, int, graph::KeyHash>& offset) {
-  std::vector<int> idx;
-  for (Key k : keys) {
-    const int o = offset.at(k);
-    for (int i = 0; i < graph::dim_of(k.kind()); ++i) idx.push_back(o + i);
+// Where each variable of a dense system starts, and its dimension.
+struct Layout {
+  std::unordered_map<Key, std::pair<int, int>, graph::KeyHash> at;  // offset, dimension
+  int size = 0;
+  void place(Key k, int dim) {
+    if (at.emplace(k, std::make_pair(size, dim)).second) size += dim;
   }
-  return idx;
-}
+  std::vector<int> indices(const std::vector<Key>& keys) const {
+    std::vector<int> idx;
+    for (Key k : keys) {
+      const auto [o, d] = at.at(k);
+      for (int i = 0; i < d; ++i) idx.push_back(o + i);
+    }
+    return idx;
+  }
+};
 
 }  // namespace
 
@@ -189,7 +248,14 @@ Result<CandidateEvaluator::Summary> CandidateEvaluator::summarise(
     if (keep.count(static_cast<int>(k)) == 0) gone.push_back(Key::nav_state(path.robot, index));
     if (Status st = frontier.eliminate(gone); !st) return st;
   }
+  // Relative poses touch only the kept states' poses: their velocities go.
+  std::vector<Key> kept_states;
+  for (int k : kept) {
+    kept_states.push_back(Key::nav_state(path.robot, static_cast<std::uint64_t>(path.first_keyframe + k)));
+  }
+  if (Status st = frontier.keep_pose_only(kept_states); !st) return st;
   s.boundary = frontier.keys();
+  s.dims = frontier.dims();
   s.information = frontier.information();
   return s;
 }
@@ -284,7 +350,7 @@ Result<CandidateEvaluator> CandidateEvaluator::create(
       auto s = e.summarise(c, futures[a][ci], kept);
       if (!s) return s.status().with_context("evaluator: robot " + std::to_string(c.robot));
       if (!s->new_known.empty()) {
-        Frontier reduced(s->boundary, s->information);
+        Frontier reduced(s->boundary, s->dims, s->information);
         std::vector<Key> gone;
         for (std::uint64_t id : s->new_known) {
           const double sigma = e.options_.landmarks.at(id).prior_sigma;
@@ -295,6 +361,7 @@ Result<CandidateEvaluator> CandidateEvaluator::create(
           return st.with_context("evaluator: robot " + std::to_string(c.robot));
         }
         s->reduced_boundary = reduced.keys();
+        s->reduced_dims = reduced.dims();
         s->reduced_information = reduced.information();
       }
       e.summaries_[a].push_back(std::move(*s));
@@ -336,11 +403,7 @@ Result<Eigen::MatrixXd> CandidateEvaluator::final_covariance(
                             std::to_string(candidates_.size()) + "), got " +
                             std::to_string(choice.size()));
   }
-  std::unordered_map<Key, int, graph::KeyHash> offset;
-  int dim = 0;
-  auto place = [&](Key k) {
-    if (offset.emplace(k, dim).second) dim += graph::dim_of(k.kind());
-  };
+  Layout layout;
   std::vector<const CandidatePath*> paths;
   std::set<std::uint64_t> new_known;
   for (std::size_t r = 0; r < choice.size(); ++r) {
@@ -354,6 +417,7 @@ Result<Eigen::MatrixXd> CandidateEvaluator::final_covariance(
   // with them already eliminated (with their priors): the same algebra in
   // another order, on a smaller combination.
   std::vector<const std::vector<Key>*> boundary(choice.size());
+  std::vector<const std::vector<int>*> dims(choice.size());
   std::vector<const Eigen::MatrixXd*> information(choice.size());
   for (std::size_t r = 0; r < choice.size(); ++r) {
     const Summary& s = summaries_[r][choice[r]];
@@ -370,6 +434,7 @@ Result<Eigen::MatrixXd> CandidateEvaluator::final_covariance(
     }
     const bool reduced = !s.new_known.empty() && !shared;
     boundary[r] = reduced ? &s.reduced_boundary : &s.boundary;
+    dims[r] = reduced ? &s.reduced_dims : &s.dims;
     information[r] = reduced ? &s.reduced_information : &s.information;
     if (!reduced) new_known.insert(s.new_known.begin(), s.new_known.end());
   }
@@ -378,8 +443,9 @@ Result<Eigen::MatrixXd> CandidateEvaluator::final_covariance(
   const std::vector<Key> targets = final_keys(paths);
   const std::set<Key> is_target(targets.begin(), targets.end());
   for (std::size_t r = 0; r < choice.size(); ++r) {
-    for (Key k : *boundary[r]) {
-      if (!is_target.count(k)) place(k);
+    for (std::size_t a = 0; a < boundary[r]->size(); ++a) {
+      const Key k = (*boundary[r])[a];
+      if (!is_target.count(k)) layout.place(k, (*dims[r])[a]);
     }
   }
   // The current belief on this combination's current keys: every robot's
@@ -387,18 +453,22 @@ Result<Eigen::MatrixXd> CandidateEvaluator::final_covariance(
   // landmarks its candidates see.
   std::vector<Key> current_keys;
   for (Key k : prior_keys_) {
-    if (k.kind() != graph::VariableKind::kLandmark) place(k);
-    if (offset.count(k)) current_keys.push_back(k);
+    if (k.kind() != graph::VariableKind::kLandmark) layout.place(k, graph::dim_of(k.kind()));
+    if (layout.at.count(k)) current_keys.push_back(k);
   }
-  const int target_begin = dim;
-  for (Key k : targets) place(k);
+  const int target_begin = layout.size;
+  for (Key k : targets) layout.place(k, graph::dim_of(k.kind()));
+  const int dim = layout.size;
   Eigen::MatrixXd H = Eigen::MatrixXd::Zero(dim, dim);
-  const std::vector<int> p = indices_of(current_keys, offset);
+  const std::vector<int> p = layout.indices(current_keys);
   {
     const std::lock_guard<std::mutex> lock(prior_cache_->mutex);
     auto cached = prior_cache_->information.find(current_keys);
     if (cached == prior_cache_->information.end()) {
-      const std::vector<int> from = indices_of(current_keys, prior_offset_);
+      std::vector<int> from;
+      for (Key k : current_keys) {
+        for (int i = 0; i < graph::dim_of(k.kind()); ++i) from.push_back(prior_offset_.at(k) + i);
+      }
       auto prior =
           CondensedBelief::from_marginal(current_keys, prior_covariance_(from, from), values_);
       if (!prior) return prior.status().with_context("evaluator");
@@ -407,11 +477,11 @@ Result<Eigen::MatrixXd> CandidateEvaluator::final_covariance(
     H(p, p) += cached->second;
   }
   for (std::size_t r = 0; r < choice.size(); ++r) {
-    const std::vector<int> idx = indices_of(*boundary[r], offset);
+    const std::vector<int> idx = layout.indices(*boundary[r]);
     H(idx, idx) += *information[r];
   }
   for (std::uint64_t id : new_known) {
-    const int o = offset.at(Key::landmark(id));
+    const int o = layout.at.at(Key::landmark(id)).first;
     const double sigma = options_.landmarks.at(id).prior_sigma;
     H.block<3, 3>(o, o).diagonal().array() += 1.0 / (sigma * sigma);
   }
@@ -426,14 +496,19 @@ Result<Eigen::MatrixXd> CandidateEvaluator::final_covariance(
       }
     }
     std::vector<Eigen::MatrixXd> J;
+    // The kept states' poses: tangent components [dp (0-2), dtheta (6-8)].
+    const std::vector<int> pose = {0, 1, 2, 6, 7, 8};
     for (const auto& f : relative) {
       (void)f->evaluate_error(nominal, &J);
       std::vector<int> at;
       for (std::size_t a = 0; a < J.size(); ++a) {
         f->noise().whiten(J[a]);
-        const auto it = offset.find(f->keys()[a]);
-        COBSP_CHECK(it != offset.end(), "relative-pose keyframe kept on the boundary");
-        at.push_back(it->second);
+        const auto it = layout.at.find(f->keys()[a]);
+        COBSP_CHECK(it != layout.at.end() && it->second.second == 6,
+                    "relative-pose keyframe kept on the boundary with its pose");
+        COBSP_CHECK(J[a].middleCols<3>(3).isZero(0.0), "relative poses do not touch velocity");
+        J[a] = Eigen::MatrixXd(J[a](Eigen::all, pose));
+        at.push_back(it->second.first);
       }
       for (std::size_t a = 0; a < J.size(); ++a) {
         for (std::size_t b = 0; b < J.size(); ++b) {

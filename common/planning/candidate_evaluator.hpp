@@ -78,12 +78,16 @@ class CandidateEvaluator {
  private:
   struct Summary {
     std::vector<graph::Key> boundary;
+    // Each boundary key's dimension: its tangent's, except the states kept
+    // for relative poses, which keep their pose only ([dp_W, dtheta_B], 6).
+    std::vector<int> dims;
     Eigen::MatrixXd information;           // on boundary, tangent layouts
     std::vector<std::uint64_t> new_known;  // known landmarks it brings in
     // The same with those landmarks and their priors eliminated, for the
     // combinations where no other chosen candidate sees any of them (empty
     // when new_known is).
     std::vector<graph::Key> reduced_boundary;
+    std::vector<int> reduced_dims;
     Eigen::MatrixXd reduced_information;
   };
   Result<Summary> summarise(const CandidatePath& path, const FutureFactors& future,
