@@ -1,13 +1,16 @@
 // Closed loop (planner + simulator + estimator): the planners' choices and
 // what they lead to, on fixed seeds (thesis E2: online calibration detours
 // through the known region and ends with a much lower accelerometer-bias
-// sigma than reaching-goal; the first plans of E3 and E5), re-planning on a
-// new belief, and the planner's statuses.
+// sigma than reaching-goal; the first plans of E3 and E5; E5's path and
+// dark-corridor orderings in the thesis's layout), re-planning on a new
+// belief, and the planner's statuses.
 #include "cobsp_sim/closed_loop.hpp"
 
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
+#include <cstdio>
 
 namespace cobsp::sim {
 namespace {
@@ -126,6 +129,39 @@ TEST(ClosedLoop, FirstPlansChooseAsTheThesisReports) {
             (std::vector<std::string>{"straight", "via known"}));
   EXPECT_EQ(first_plan(e5, PlanningMethod::kBspMr),
             (std::vector<std::string>{"via known", "via known"}));
+}
+
+// E5 in the thesis's proportions (direct route ~1.1 km, ~1.9 km via the
+// known region), planned once as the thesis does, with no landmarks between
+// the region and the goal: the strategic robot's path is much shorter under
+// Expendable-MR, and it reaches the goal with a lower position sigma than
+// under BSP-MR, whose robots cross the dark area after the region.
+TEST(ClosedLoop, ThesisLayoutE5ShortPathAndBetterInTheDark) {
+  Loaded e5 = load("e5_expendable_vs_bsp_mr.json", "thesis_dark_corridor");
+  ASSERT_TRUE(e5.scenario.planning.duration);
+  e5.scenario.duration = *e5.scenario.planning.duration;
+  RobotPath path[2];
+  double sigma[2] = {0, 0};
+  const planning::PlanningMethod methods[2] = {planning::PlanningMethod::kExpendableMr,
+                                               planning::PlanningMethod::kBspMr};
+  const std::vector<std::string> families[2] = {{"straight", "via known"},
+                                                {"via known", "via known"}};
+  for (int m = 0; m < 2; ++m) {
+    const ClosedLoopOptions options = closed_loop_options(e5.scenario, methods[m]);
+    auto run = run_closed_loop(e5.scenario, e5.world, run_seed(e5.scenario, 0), options);
+    ASSERT_TRUE(run) << run.status().to_string();
+    ASSERT_EQ(run->plans.size(), 1u) << "planned once";
+    EXPECT_EQ(run->plans[0].families, families[m]);
+    path[m] = run->run.paths[0];
+    ASSERT_GT(path[m].goal_keyframe, 0) << "robot 1 arrived";
+    sigma[m] = std::sqrt(at_keyframe(run->run, 1, path[m].goal_keyframe).P_position.trace() / 3);
+  }
+  std::printf(
+      "E5 thesis layout, dark corridor, robot 1 at the goal: path %.0f m (Expendable-MR) vs "
+      "%.0f m (BSP-MR); position sigma %.2f vs %.2f m\n",
+      path[0].length_to_goal, path[1].length_to_goal, sigma[0], sigma[1]);
+  EXPECT_LT(path[0].length_to_goal, 0.65 * path[1].length_to_goal);
+  EXPECT_LT(sigma[0], sigma[1]);
 }
 
 TEST(ClosedLoop, NoCandidatesFromOutsideTheWorldIsAnInvalidStart) {
