@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <numeric>
 #include <set>
 
 #include "graph/batch_solver.hpp"
@@ -176,9 +177,21 @@ SparseMatrix IncrementalSmoother::reserved_columns(int first, int last) const {
 }
 
 Status IncrementalSmoother::solve_step() {
-  delta_ = cholesky_.solve(Eigen::VectorXd(-g_));
-  if (!delta_.allFinite()) return invalid_argument("the Gauss-Newton step is not finite");
+  // Only the forward half: most updates are asked for a few variables'
+  // estimates (the newest state), whose back-substitution follows their
+  // short paths to the root; step() completes the rest when needed.
+  delta_full_ = false;
+  if (!cholesky_.begin_solve(-g_)) return invalid_argument("the Gauss-Newton step is not finite");
   return Status::ok();
+}
+
+const Eigen::VectorXd& IncrementalSmoother::step() const {
+  const std::lock_guard<std::mutex> lock(step_mutex_);
+  if (!delta_full_) {
+    delta_ = cholesky_.solution();
+    delta_full_ = true;
+  }
+  return delta_;
 }
 
 std::vector<int> IncrementalSmoother::fill_reducing_ordering() const {
@@ -302,6 +315,7 @@ Status IncrementalSmoother::batch_step() {
   factor_ok_ = false;
   g_ = Eigen::VectorXd::Zero(capacity_);
   delta_ = Eigen::VectorXd::Zero(capacity_);
+  delta_full_ = true;
   if (Status s = cholesky_.factorize_product(C_full, perm); !s) {
     const int col = cholesky_.failed_column();
     if (col < 0) return s;
@@ -325,7 +339,7 @@ Status IncrementalSmoother::relinearize_all() {
   // at the linearisation point (of the linearised, robust-weighted
   // residuals): small once near the optimum.
   const auto far = [this] {
-    return -0.5 * g_.dot(delta_) > options_.iterate_above * linearized_cost_;
+    return -0.5 * g_.dot(step()) > options_.iterate_above * linearized_cost_;
   };
   for (int i = 1; far(); ++i) {
     if (i == options_.max_batch_iterations || !(graph_.cost(estimate()) < graph_.cost(lin_))) {
@@ -338,6 +352,7 @@ Status IncrementalSmoother::relinearize_all() {
       if (!lm.ok()) return invalid_argument("damped re-solve failed: " + lm.message);
       lin_ = std::move(values);
       delta_.setZero();
+      delta_full_ = true;
       ++damped_solves_;
       return batch_step();
     }
@@ -348,8 +363,9 @@ Status IncrementalSmoother::relinearize_all() {
 
 Status IncrementalSmoother::relinearize(UpdateSummary& summary) {
   std::vector<Key> moved;
+  const Eigen::VectorXd& d = step();
   for (const auto& [row, key] : row_keys_) {
-    if (exceeds(options_.thresholds, key, delta_.data() + row)) moved.push_back(key);
+    if (exceeds(options_.thresholds, key, d.data() + row)) moved.push_back(key);
   }
   if (moved.empty()) return Status::ok();
   std::set<std::size_t> affected;
@@ -545,6 +561,7 @@ Result<UpdateSummary> IncrementalSmoother::update(
     }
     lin_ = std::move(lin);
     delta_.resize(0);
+    delta_full_ = true;
     row_keys_.clear();
     if (Status again = batch_step(); !again) {
       return Status(again.code(),
@@ -565,7 +582,7 @@ Result<UpdateSummary> IncrementalSmoother::converge(int max_iterations, double s
     if (Status s = batch_step(); !s) return s;
     summary.batch_step = true;
     summary.relinearized_variables = static_cast<int>(row_keys_.size());
-    if (delta_.head(used_).cwiseAbs().maxCoeff() <= step_tolerance) break;
+    if (step().head(used_).cwiseAbs().maxCoeff() <= step_tolerance) break;
   }
   summary.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return summary;
@@ -573,19 +590,32 @@ Result<UpdateSummary> IncrementalSmoother::converge(int max_iterations, double s
 
 Values IncrementalSmoother::estimate() const {
   Values out = lin_;
-  if (delta_.size() == 0) return out;
-  for (const auto& [row, key] : row_keys_) out.retract_in_place(key, delta_.data() + row);
+  const Eigen::VectorXd& d = step();
+  if (d.size() == 0) return out;
+  for (const auto& [row, key] : row_keys_) out.retract_in_place(key, d.data() + row);
   return out;
 }
 
 Variable IncrementalSmoother::estimate(Key key) const {
   Variable v = lin_.at(key);
   const auto it = row_.find(key);
-  if (it == row_.end() || delta_.size() == 0) return v;
+  if (it == row_.end()) return v;
+  Eigen::VectorXd d;
+  {
+    const std::lock_guard<std::mutex> lock(step_mutex_);
+    if (delta_full_) {
+      if (delta_.size() == 0) return v;
+      d = delta_.segment(it->second, dim_of(key.kind()));
+    } else {  // this variable's path to the root only
+      std::vector<int> rows(static_cast<std::size_t>(dim_of(key.kind())));
+      std::iota(rows.begin(), rows.end(), it->second);
+      d = cholesky_.solution_at(rows);
+    }
+  }
   std::visit(
       [&](auto& x) {
         using T = std::decay_t<decltype(x)>;
-        x = x.retract(Eigen::Map<const typename T::Tangent>(delta_.data() + it->second));
+        x = x.retract(Eigen::Map<const typename T::Tangent>(d.data()));
       },
       v);
   return v;

@@ -24,6 +24,7 @@
 // batch solution.
 #pragma once
 
+#include <mutex>
 #include <optional>
 #include <unordered_map>
 #include <utility>
@@ -146,6 +147,7 @@ class IncrementalSmoother {
   // batch_step(), iterated while far from the optimum (IncrementalOptions).
   Status relinearize_all();
   Status solve_step();
+  const Eigen::VectorXd& step() const;  // the whole step (completed if needed)
   Status relinearize(UpdateSummary& summary);
   Status apply(const std::vector<FactorPtr>& new_factors, const Values& new_values,
                const std::vector<std::pair<FactorPtr, FactorPtr>>& replaced,
@@ -171,7 +173,12 @@ class IncrementalSmoother {
   SparseCholesky cholesky_;
   bool factor_ok_ = false;
   Eigen::VectorXd g_;      // J^T r, A's rows
-  Eigen::VectorXd delta_;  // the Gauss-Newton step, A's rows
+  // The Gauss-Newton step, A's rows: whole when delta_full_, else only the
+  // factor's forward half is done (solve_step) and step() or estimate(key)
+  // back-substitute what they need.
+  mutable Eigen::VectorXd delta_;
+  mutable bool delta_full_ = true;
+  mutable std::mutex step_mutex_;
   int batch_steps_ = 0;
   int damped_solves_ = 0;
   double linearized_cost_ = 0.0;  // 0.5 |r|^2 of the terms at the last batch step

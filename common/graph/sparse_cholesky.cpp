@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <mutex>
 #include <vector>
 
 namespace cobsp::graph {
@@ -14,6 +15,40 @@ struct SparseCholesky::Impl {
   cholmod_factor* factor = nullptr;
   // The analysed pattern, to know when it changes.
   std::vector<int> outer, inner;
+  // Bumped whenever the factor changes; a two-half solve belongs to one.
+  long version = 0;
+  // The two-half solve (begin_solve): w and the solution x in the factor's
+  // (permuted) order, which entries of x are known (always closed under
+  // going to the parent), and the factor version it belongs to.
+  std::vector<double> w, x;
+  std::vector<char> known;
+  long solve_version = -1;
+  std::mutex mutex;
+
+  // Parent of column j in the elimination tree: its smallest off-diagonal
+  // row (-1 at a root).
+  int parent(int j) const {
+    const int* Lp = static_cast<const int*>(factor->p);
+    const int* Li = static_cast<const int*>(factor->i);
+    const int* Lnz = static_cast<const int*>(factor->nz);
+    int parent = -1;
+    for (int p = Lp[j] + 1; p < Lp[j] + Lnz[j]; ++p) {
+      if (parent < 0 || Li[p] < parent) parent = Li[p];
+    }
+    return parent;
+  }
+  // x_j from w_j and the (known) entries of x at column j's rows.
+  void back_substitute(int j) {
+    const int* Lp = static_cast<const int*>(factor->p);
+    const int* Li = static_cast<const int*>(factor->i);
+    const int* Lnz = static_cast<const int*>(factor->nz);
+    const double* Lx = static_cast<const double*>(factor->x);
+    const auto sj = static_cast<std::size_t>(j);
+    double v = w[sj];
+    for (int p = Lp[j] + 1; p < Lp[j] + Lnz[j]; ++p) v -= Lx[p] * x[static_cast<std::size_t>(Li[p])];
+    x[sj] = factor->is_ll ? v / Lx[Lp[j]] : v;
+    known[sj] = 1;
+  }
 
   Impl() {
     cholmod_start(&common);
@@ -118,6 +153,7 @@ Status SparseCholesky::factorize(const SparseMatrix& A) {
     ++analyses_;
   }
   cholmod_factorize(&s, impl_->factor, &impl_->common);
+  ++impl_->version;
   impl_->set_iperm();
   return check_factor("factorisation");
 }
@@ -200,6 +236,7 @@ Status SparseCholesky::factorize_product(const SparseMatrix& C,
   c.final_pack = 0;  // room to grow columns in place when modified
   impl_->factor = cholmod_analyze_p(&s, const_cast<int*>(permutation.data()), nullptr, 0, &c);
   if (impl_->factor != nullptr) cholmod_factorize(&s, impl_->factor, &c);
+  ++impl_->version;
   c.method[0].ordering = CHOLMOD_AMD;
   c.postorder = 1;
   c.final_ll = 1;
@@ -219,6 +256,7 @@ Status SparseCholesky::update(const SparseMatrix& C, bool downdate) {
   SparseMatrix P = impl_->permute_rows(C);
   cholmod_sparse s = impl_->view(P, 0);
   cholmod_updown(downdate ? 0 : 1, &s, impl_->factor, &impl_->common);
+  ++impl_->version;
   return check_factor(downdate ? "downdate" : "update");
 }
 
@@ -242,6 +280,66 @@ Eigen::MatrixXd SparseCholesky::solve(const Eigen::MatrixXd& B) const {
 
 Eigen::VectorXd SparseCholesky::solve(const Eigen::VectorXd& b) const {
   return solve(Eigen::MatrixXd(b));
+}
+
+bool SparseCholesky::begin_solve(const Eigen::VectorXd& b) {
+  const cholmod_factor* L = impl_->factor;
+  COBSP_CHECK(L != nullptr && !L->is_super, "a simplicial factor to solve with");
+  COBSP_CHECK(b.size() == rows(), "a right-hand side of the factor's size");
+  const std::lock_guard<std::mutex> lock(impl_->mutex);
+  const int n = rows();
+  const int* Lp = static_cast<const int*>(L->p);
+  const int* Li = static_cast<const int*>(L->i);
+  const int* Lnz = static_cast<const int*>(L->nz);
+  const double* Lx = static_cast<const double*>(L->x);
+  std::vector<double>& w = impl_->w;
+  w.resize(static_cast<std::size_t>(n));
+  for (int r = 0; r < n; ++r) w[static_cast<std::size_t>(impl_->iperm[r])] = b(r);  // P b
+  for (int j = 0; j < n; ++j) {  // L z = P b, column by column
+    double& wj = w[static_cast<std::size_t>(j)];
+    if (L->is_ll) wj /= Lx[Lp[j]];
+    for (int p = Lp[j] + 1; p < Lp[j] + Lnz[j]; ++p) w[static_cast<std::size_t>(Li[p])] -= Lx[p] * wj;
+  }
+  if (!L->is_ll) {
+    for (int j = 0; j < n; ++j) w[static_cast<std::size_t>(j)] /= Lx[Lp[j]];  // D^-1
+  }
+  impl_->x.assign(static_cast<std::size_t>(n), 0.0);
+  impl_->known.assign(static_cast<std::size_t>(n), 0);
+  impl_->solve_version = impl_->version;
+  return std::all_of(w.begin(), w.end(), [](double v) { return std::isfinite(v); });
+}
+
+Eigen::VectorXd SparseCholesky::solution_at(const std::vector<int>& rows) const {
+  const std::lock_guard<std::mutex> lock(impl_->mutex);
+  COBSP_CHECK(impl_->solve_version == impl_->version,
+              "solution_at after begin_solve, with the factor unchanged since");
+  Eigen::VectorXd out(static_cast<Eigen::Index>(rows.size()));
+  std::vector<int> path;
+  for (std::size_t k = 0; k < rows.size(); ++k) {
+    path.clear();
+    for (int j = impl_->iperm[static_cast<std::size_t>(rows[k])];
+         j >= 0 && !impl_->known[static_cast<std::size_t>(j)]; j = impl_->parent(j)) {
+      path.push_back(j);
+    }
+    // From the top: each entry needs only its ancestors.
+    for (auto it = path.rbegin(); it != path.rend(); ++it) impl_->back_substitute(*it);
+    out(static_cast<Eigen::Index>(k)) =
+        impl_->x[static_cast<std::size_t>(impl_->iperm[static_cast<std::size_t>(rows[k])])];
+  }
+  return out;
+}
+
+Eigen::VectorXd SparseCholesky::solution() const {
+  const std::lock_guard<std::mutex> lock(impl_->mutex);
+  COBSP_CHECK(impl_->solve_version == impl_->version,
+              "solution after begin_solve, with the factor unchanged since");
+  const int n = rows();
+  for (int j = n - 1; j >= 0; --j) {
+    if (!impl_->known[static_cast<std::size_t>(j)]) impl_->back_substitute(j);
+  }
+  Eigen::VectorXd out(n);
+  for (int r = 0; r < n; ++r) out(r) = impl_->x[static_cast<std::size_t>(impl_->iperm[r])];
+  return out;
 }
 
 Eigen::MatrixXd SparseCholesky::inverse_block_dense(const std::vector<int>& indices) const {

@@ -47,6 +47,17 @@ class SparseCholesky {
   double pivot(int k) const;
 
   Eigen::VectorXd solve(const Eigen::VectorXd& b) const;
+  // A^-1 b in two halves, for callers that need only some of its entries:
+  // begin_solve does the forward half (w = D^-1 L^-1 P b; LL': L^-1 P b);
+  // solution_at back-substitutes only the elimination-tree paths from the
+  // asked (unpermuted) rows to the root — the solution on a path depends
+  // only on w there — and remembers what it computed; solution() completes
+  // it. Valid until the factor changes (checked) or the next begin_solve.
+  // The lazy half is guarded by a mutex: const callers may share it.
+  // begin_solve returns whether w is finite.
+  bool begin_solve(const Eigen::VectorXd& b);
+  Eigen::VectorXd solution_at(const std::vector<int>& rows) const;
+  Eigen::VectorXd solution() const;
   Eigen::MatrixXd solve(const Eigen::MatrixXd& B) const;
 
   // Block (A^-1)(idx, idx) for the given (unpermuted) indices, from sparse

@@ -265,6 +265,60 @@ TEST(IncrementalSmoother, BadInitialValueFallsBackToLevenbergMarquardt) {
   EXPECT_GT(undamped_difference, 1.0) << "the case must be hard for Gauss-Newton";
 }
 
+// After every update the step is only half solved (forward); asking for one
+// variable back-substitutes its path to the root alone. Those estimates,
+// taken before anything completes the whole step, equal the linearised
+// system's step solved densely.
+TEST_P(IncrementalSmootherOnReference, OneVariablesEstimateIsThatOfTheWholeStep) {
+  const io::ReferenceCase rc = load(GetParam());
+  Values batch = rc.initial;
+  ASSERT_TRUE(solve(rc.graph, batch, testing::tight_solver()).ok());
+  IncrementalOptions options;
+  options.relinearize_every = 3;  // checks, swaps and plain updates
+  IncrementalSmoother smoother(options);
+  double worst = 0, worst_whole = 0;
+  int compared = 0;
+  for (const KeyframeUpdate& u : keyframe_updates(rc, batch, 0.05)) {
+    auto s = smoother.update(u.factors, u.values);
+    ASSERT_TRUE(s) << s.status().to_string();
+    std::vector<Key> asked;
+    for (const auto& [key, value] : u.values) asked.push_back(key);
+    asked.push_back(smoother.linearization_point().begin()->first);  // an old one
+    std::vector<Variable> one;
+    for (Key k : asked) one.push_back(smoother.estimate(k));
+    const Values whole = smoother.estimate();  // completes the step
+    const Values& lin = smoother.linearization_point();
+    const Ordering ordering = Ordering::of(lin);
+    const LinearSystem sys = linearize(smoother.graph(), lin, ordering);
+    const Eigen::MatrixXd H = Eigen::MatrixXd(sys.H).selfadjointView<Eigen::Upper>();
+    const Eigen::VectorXd delta = H.ldlt().solve(Eigen::VectorXd(-sys.g));
+    for (std::size_t i = 0; i < asked.size(); ++i) {
+      std::visit(
+          [&](const auto& x) {
+            using T = std::decay_t<decltype(x)>;
+            const T expected = lin.get<T>(asked[i]).retract(Eigen::Map<const typename T::Tangent>(
+                delta.data() + ordering.offset(asked[i])));
+            worst = std::max(worst, x.local(expected).cwiseAbs().maxCoeff() /
+                                        std::max(1.0, delta.norm()));
+            worst_whole = std::max(worst_whole, x.local(whole.get<T>(asked[i])).cwiseAbs().maxCoeff());
+          },
+          one[i]);
+      ++compared;
+    }
+  }
+  std::printf(
+      "%s: %d estimates of single variables, worst %.2e against the dense step, %.2e against "
+      "the whole step\n",
+      GetParam(), compared, worst, worst_whole);
+  EXPECT_GT(compared, 0);
+  // The same arithmetic as the whole back-substitution (exactly equal).
+  // Against the dense step: the conditioning of these graphs (1e-5 m known
+  // landmarks) and the gradient the updates accumulate; CHOLMOD's whole
+  // solve, before the two halves, measured 1.8e-8 / 3.8e-8 here.
+  EXPECT_LT(worst_whole, 1e-14);
+  EXPECT_LT(worst, 1e-7);
+}
+
 INSTANTIATE_TEST_SUITE_P(Reference, IncrementalSmootherOnReference,
                          ::testing::Values("small_case", "two_robot_case"));
 

@@ -41,6 +41,16 @@ TEST(SparseCholesky, InverseBlockEqualsDenseInverse) {
       for (std::size_t j = 0; j < idx.size(); ++j)
         EXPECT_NEAR(block(i, j), full(idx[i], idx[j]), 1e-12 * full.cwiseAbs().maxCoeff());
     EXPECT_LT((block - c.inverse_block_dense(idx)).norm(), 1e-12 * block.norm());
+    // The two-half solve of an LL' factor: entries asked one path at a
+    // time, then the rest, equal the whole solve.
+    const Eigen::VectorXd b = Eigen::VectorXd::LinSpaced(60, -1.0, 2.0);
+    const Eigen::VectorXd x = c.solve(b);
+    ASSERT_TRUE(c.begin_solve(b));
+    const Eigen::VectorXd some = c.solution_at(idx);
+    for (std::size_t i = 0; i < idx.size(); ++i) {
+      EXPECT_NEAR(some(static_cast<Eigen::Index>(i)), x(idx[i]), 1e-12 * x.norm());
+    }
+    EXPECT_LT((c.solution() - x).norm(), 1e-12 * x.norm());
   }
 }
 
@@ -106,6 +116,13 @@ TEST(SparseCholesky, ModifiedFactorFollowsItsMatrix) {
   const auto expect_matches = [&](const char* step) {
     const double scale = A.inverse().cwiseAbs().maxCoeff();
     EXPECT_LT((chol.solve(b) - A.ldlt().solve(b)).norm(), 1e-10 * scale * b.norm()) << step;
+    // Two halves (LDL'): a few rows' paths first, then all of it.
+    const Eigen::VectorXd x = A.ldlt().solve(b);
+    ASSERT_TRUE(chol.begin_solve(b));
+    const Eigen::VectorXd some = chol.solution_at({49, 5});
+    EXPECT_NEAR(some(0), x(49), 1e-10 * scale * b.norm()) << step;
+    EXPECT_NEAR(some(1), x(5), 1e-10 * scale * b.norm()) << step;
+    EXPECT_LT((chol.solution() - x).norm(), 1e-10 * scale * b.norm()) << step;
     EXPECT_LT((chol.inverse_block(idx) - dense_inverse_block(A, idx)).cwiseAbs().maxCoeff(),
               1e-11 * scale)
         << step;
