@@ -9,10 +9,12 @@
 //    update, and a downdate removes the reserved diagonal. No
 //    re-factorisation per keyframe. (Row additions, cholmod_rowadd per new
 //    dimension, cost twice as much on scenario_full.)
-//  * After each update the Gauss-Newton step d = -A^-1 g is solved; variables
-//    whose step exceeds its threshold are re-linearised, and only the factors
-//    that touch them are swapped in the factor (update with the new
-//    Jacobians, downdate with the old).
+//  * After each update the Gauss-Newton step d = -A^-1 g is solved, the
+//    back-substitution only along the paths of the variables asked for
+//    (estimate(key)) until the whole step is needed; at the checks,
+//    variables whose step exceeds its threshold are re-linearised, and only
+//    the factors that touch them are swapped in the factor (update with the
+//    new Jacobians, downdate with the old).
 //  * When the reserve is used up, or too many factors would be swapped, the
 //    whole system is re-linearised and re-ordered (a batch Gauss-Newton
 //    step), which also bounds the fill that appending variables causes.
