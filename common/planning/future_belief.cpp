@@ -3,12 +3,83 @@
 #include <Eigen/Cholesky>
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <set>
+#include <unordered_map>
 
 namespace cobsp::planning {
 
 using graph::Key;
 using graph::NoiseModel;
+
+namespace {
+
+// The planning landmarks binned on the ground plane, so that a keyframe's
+// view is searched among those under its camera's footprint instead of
+// projecting all of them (late in a flight thousands are mapped, and every
+// candidate's every keyframe asks). Only a prefilter: the projection test
+// stays exact, and the landmarks come back in id order, as the map gives
+// them.
+class LandmarkGrid {
+ public:
+  using Entry = std::pair<std::uint64_t, const PlanningLandmark*>;
+  explicit LandmarkGrid(const std::map<std::uint64_t, PlanningLandmark>& landmarks) {
+    for (const auto& [id, lm] : landmarks) {
+      all_.emplace_back(id, &lm);
+      z_min_ = std::min(z_min_, lm.p_W.z());
+      cells_[cell_key(cell_of(lm.p_W.x()), cell_of(lm.p_W.y()))].emplace_back(id, &lm);
+    }
+  }
+  // The landmarks that a camera at x may see: inside the pyramid from the
+  // camera centre through the image corners, cut at the lowest landmark's
+  // height; all of them when a corner ray does not point down.
+  const std::vector<Entry>& near(const graph::PinholeCamera& cam, const NavState& x, int width,
+                                 int height) {
+    const Eigen::Matrix3d R_WC = x.R_WB * cam.R_BC;
+    const Eigen::Vector3d c = x.p_WB + x.R_WB * cam.p_BC;
+    double x0 = c.x(), x1 = c.x(), y0 = c.y(), y1 = c.y();
+    for (const double u : {0.0, static_cast<double>(width)}) {
+      for (const double v : {0.0, static_cast<double>(height)}) {
+        const Eigen::Vector3d d = R_WC * Eigen::Vector3d((u - cam.cx) / cam.fx, (v - cam.cy) / cam.fy, 1);
+        if (!(d.z() < 0) || !(c.z() > z_min_)) return all_;
+        const Eigen::Vector3d q = c + ((z_min_ - c.z()) / d.z()) * d;
+        x0 = std::min(x0, q.x());
+        x1 = std::max(x1, q.x());
+        y0 = std::min(y0, q.y());
+        y1 = std::max(y1, q.y());
+      }
+    }
+    constexpr double kMargin = 1.0;  // m, for rounding at the footprint's edges
+    const long cx0 = cell_of(x0 - kMargin), cx1 = cell_of(x1 + kMargin);
+    const long cy0 = cell_of(y0 - kMargin), cy1 = cell_of(y1 + kMargin);
+    found_.clear();
+    if (static_cast<double>(cx1 - cx0 + 1) * static_cast<double>(cy1 - cy0 + 1) >
+        static_cast<double>(cells_.size())) {
+      return all_;  // a footprint larger than the map: no gain
+    }
+    for (long i = cx0; i <= cx1; ++i) {
+      for (long j = cy0; j <= cy1; ++j) {
+        const auto it = cells_.find(cell_key(i, j));
+        if (it != cells_.end()) found_.insert(found_.end(), it->second.begin(), it->second.end());
+      }
+    }
+    std::sort(found_.begin(), found_.end(),
+              [](const Entry& a, const Entry& b) { return a.first < b.first; });
+    return found_;
+  }
+
+ private:
+  static constexpr double kCell = 50.0;  // m
+  static long cell_of(double v) { return static_cast<long>(std::floor(v / kCell)); }
+  static std::int64_t cell_key(long i, long j) {
+    return (static_cast<std::int64_t>(i) << 32) ^ (static_cast<std::int64_t>(j) & 0xffffffff);
+  }
+  std::vector<Entry> all_, found_;
+  std::unordered_map<std::int64_t, std::vector<Entry>> cells_;
+  double z_min_ = std::numeric_limits<double>::infinity();
+};
+
+}  // namespace
 
 Status FutureBeliefOptions::validate() const {
   if (image_width < 1 || image_height < 1) {
@@ -46,6 +117,7 @@ FutureFactors future_factors(const std::vector<const CandidatePath*>& paths,
   FutureFactors out;
   std::set<Key> touched;
   std::set<std::uint64_t> new_known;
+  LandmarkGrid grid(options.landmarks);
   for (const CandidatePath* path : paths) {
     const estimation::RobotOptions& o = robots.at(path->robot);
     const std::uint32_t r = path->robot;
@@ -71,7 +143,8 @@ FutureFactors future_factors(const std::vector<const CandidatePath*>& paths,
       // budget (tracked ones first).
       const auto& cam = o.camera;
       std::vector<std::pair<std::uint64_t, Eigen::Vector2d>> in_view;
-      for (const auto& [id, lm] : options.landmarks) {
+      for (const auto& [id, lm_ptr] : grid.near(cam, x, options.image_width, options.image_height)) {
+        const PlanningLandmark& lm = *lm_ptr;
         const Eigen::Vector3d p_C = cam.point_in_camera(x.R_WB, x.p_WB, lm.p_W);
         if (p_C.z() <= 0) continue;
         const Eigen::Vector2d uv = cam.pixel(p_C);

@@ -6,6 +6,9 @@
 
 #include <gtest/gtest.h>
 
+#include <map>
+#include <set>
+
 #include <Eigen/Dense>
 
 #include "graph/batch_solver.hpp"
@@ -93,6 +96,53 @@ TEST(FutureBelief, EqualsTheSmootherOnTheSameFactors) {
       "future belief vs smoother: relative difference %.2e (dense inverse vs smoother "
       "%.2e) over %zu future factors (%d known-landmark priors, %d relative poses)\n",
       rel, dense_vs_smoother, future.factors.size(), known_priors, relative);
+}
+
+// Expected observations: exactly the planning landmarks in each future
+// camera's image, also banked (turns roll the camera; at 80 degrees a
+// corner ray points above the horizon).
+TEST(FutureBelief, ExpectedObservationsAreEveryLandmarkInView) {
+  TeamFlight s = make_setup();
+  const graph::Values current = s.team->estimate();
+  FutureBeliefOptions options;
+  for (const sim::Landmark& l : s.world.landmarks) {
+    const Key k = Key::landmark(l.id);
+    options.landmarks[l.id] = {current.contains(k) ? current.get<graph::Point3>(k).p_W : l.p_W,
+                               current.contains(k) ? 0.0 : 0.5};
+  }
+  CandidatePath p = nominal_path(s, 2, 25);
+  const double rolls[] = {0.0, 0.4, -0.4, 1.4, 0.0};  // rad
+  for (std::size_t k = 1; k < p.keyframes.size(); ++k) {
+    const double roll = rolls[k % 5];
+    p.keyframes[k].x.R_WB =
+        p.keyframes[k].x.R_WB * Eigen::AngleAxisd(roll, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  }
+  const FutureFactors future = future_factors({&p}, s.robots, current, options);
+  std::map<std::uint64_t, std::set<std::uint64_t>> seen;  // keyframe -> landmarks
+  for (const auto& f : future.factors) {
+    if (dynamic_cast<const graph::ProjectionFactor*>(f.get()) != nullptr) {
+      seen[f->keys()[0].index()].insert(f->keys()[1].index());
+    }
+  }
+  const graph::PinholeCamera& cam = s.robots.at(2).camera;
+  std::size_t total = 0;
+  for (std::size_t k = 1; k < p.keyframes.size(); ++k) {
+    const NavState& x = p.keyframes[k].x;
+    std::set<std::uint64_t> expected;
+    for (const auto& [id, lm] : options.landmarks) {
+      const Eigen::Vector3d p_C = cam.point_in_camera(x.R_WB, x.p_WB, lm.p_W);
+      if (p_C.z() <= 0) continue;
+      const Eigen::Vector2d uv = cam.pixel(p_C);
+      if (uv.x() >= 0 && uv.x() < options.image_width && uv.y() >= 0 &&
+          uv.y() < options.image_height) {
+        expected.insert(id);
+      }
+    }
+    const auto index = static_cast<std::uint64_t>(p.first_keyframe) + k;
+    EXPECT_EQ(seen[index], expected) << "keyframe " << k << ", roll " << rolls[k % 5];
+    total += expected.size();
+  }
+  EXPECT_GT(total, 100u);
 }
 
 TEST(FutureBelief, RefusesFactorsOutsideTheCondensedBelief) {
