@@ -164,6 +164,44 @@ TEST(ClosedLoop, ThesisLayoutE5ShortPathAndBetterInTheDark) {
   EXPECT_LT(sigma[0], sigma[1]);
 }
 
+// E3 planned once, as the thesis does: BSP's route uses the nearer, coarse
+// known region (its camera sees the region's landmarks, south of the direct
+// route) and reaches the goal with a lower position sigma than
+// Shortest-Path's.
+TEST(ClosedLoop, E3PlannedOnceBspUsesTheCoarseRegion) {
+  Loaded e3 = load("e3_bsp_vs_calib.json", "planned_once");
+  ASSERT_TRUE(e3.scenario.planning.duration);
+  e3.scenario.duration = *e3.scenario.planning.duration;
+  double sigma[2] = {0, 0};
+  int coarse[2] = {0, 0};
+  const planning::PlanningMethod methods[2] = {planning::PlanningMethod::kBsp,
+                                               planning::PlanningMethod::kShortestPath};
+  for (int m = 0; m < 2; ++m) {
+    const ClosedLoopOptions options = closed_loop_options(e3.scenario, methods[m]);
+    auto run = run_closed_loop(e3.scenario, e3.world, run_seed(e3.scenario, 0), options);
+    ASSERT_TRUE(run) << run.status().to_string();
+    ASSERT_EQ(run->plans.size(), 1u) << "planned once";
+    const RobotPath& path = run->run.paths[0];
+    ASSERT_GT(path.goal_keyframe, 0) << "arrived";
+    for (const KeyframeRecord& r : run->run.records) {
+      // The coarse region lies south of the direct route, the accurate one
+      // far north.
+      if (r.robot == 1 && r.keyframe <= path.goal_keyframe && r.known_observations > 0 &&
+          r.p_true.y() < 0) {
+        ++coarse[m];
+      }
+    }
+    sigma[m] = std::sqrt(at_keyframe(run->run, 1, path.goal_keyframe).P_position.trace() / 3);
+  }
+  std::printf(
+      "E3 planned once: BSP saw the coarse region at %d keyframes (Shortest-Path %d); position "
+      "sigma at the goal %.2f vs %.2f m\n",
+      coarse[0], coarse[1], sigma[0], sigma[1]);
+  EXPECT_GT(coarse[0], 5);
+  EXPECT_EQ(coarse[1], 0);
+  EXPECT_LT(sigma[0], 0.8 * sigma[1]);
+}
+
 TEST(ClosedLoop, NoCandidatesFromOutsideTheWorldIsAnInvalidStart) {
   Loaded e2 = load("e2_goal_vs_calibration.json", "reaching_goal");
   auto planner = ScenarioPlanner::create(e2.scenario, e2.world, {});
