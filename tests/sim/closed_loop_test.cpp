@@ -1,9 +1,9 @@
 // Closed loop (planner + simulator + estimator): the planners' choices and
 // what they lead to, on fixed seeds (thesis E2: online calibration detours
 // through the known region and ends with a much lower accelerometer-bias
-// sigma than reaching-goal; the first plans of E3 and E5; E5's path and
-// dark-corridor orderings in the thesis's layout), re-planning on a new
-// belief, and the planner's statuses.
+// sigma than reaching-goal; the first plans of E3 and E5; E3 planned once,
+// BSP over the coarse region; E5's path and dark-corridor orderings in the
+// thesis's layout), re-planning on a new belief, and the planner's statuses.
 #include "cobsp_sim/closed_loop.hpp"
 
 #include <gtest/gtest.h>
