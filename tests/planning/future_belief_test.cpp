@@ -28,14 +28,7 @@ TEST(FutureBelief, EqualsTheSmootherOnTheSameFactors) {
   FutureBeliefOptions options;
   // Mapped landmarks at their estimates, known-region ones not yet mapped
   // with their prior.
-  for (const sim::Landmark& l : s.world.landmarks) {
-    const Key k = Key::landmark(l.id);
-    if (current.contains(k)) {
-      options.landmarks[l.id] = {current.get<graph::Point3>(k).p_W, 0.0};
-    } else if (l.known_region >= 0) {
-      options.landmarks[l.id] = {l.p_W, 0.5};
-    }
-  }
+  options.landmarks = test::planning_landmarks(s);
   options.relative_pose_distance = 80;
   const CandidatePath p1 = nominal_path(s, 1, 25), p2 = nominal_path(s, 2, 25);
   const FutureFactors future = future_factors({&p1, &p2}, s.robots, current, options);
@@ -105,11 +98,7 @@ TEST(FutureBelief, ExpectedObservationsAreEveryLandmarkInView) {
   TeamFlight s = make_setup();
   const graph::Values current = s.team->estimate();
   FutureBeliefOptions options;
-  for (const sim::Landmark& l : s.world.landmarks) {
-    const Key k = Key::landmark(l.id);
-    options.landmarks[l.id] = {current.contains(k) ? current.get<graph::Point3>(k).p_W : l.p_W,
-                               current.contains(k) ? 0.0 : 0.5};
-  }
+  options.landmarks = test::planning_landmarks(s, /*every_landmark=*/true);
   CandidatePath p = nominal_path(s, 2, 25);
   const double rolls[] = {0.0, 0.4, -0.4, 1.4, 0.0};  // rad
   for (std::size_t k = 1; k < p.keyframes.size(); ++k) {

@@ -101,6 +101,23 @@ inline planning::CandidatePath nominal_path(const TeamFlight& s, std::uint32_t r
   return p;
 }
 
+// The flight's planning landmarks: mapped ones at their estimates, the
+// others with a 0.5 m prior — only the known region's, or every landmark.
+inline std::map<std::uint64_t, planning::PlanningLandmark> planning_landmarks(
+    const TeamFlight& s, bool every_landmark = false) {
+  const graph::Values current = s.team->estimate();
+  std::map<std::uint64_t, planning::PlanningLandmark> out;
+  for (const sim::Landmark& l : s.world.landmarks) {
+    const Key k = Key::landmark(l.id);
+    if (current.contains(k)) {
+      out[l.id] = {current.get<graph::Point3>(k).p_W, 0.0};
+    } else if (every_landmark || l.known_region >= 0) {
+      out[l.id] = {l.p_W, 0.5};
+    }
+  }
+  return out;
+}
+
 // Planning on the flight: its mapped landmarks and the known region's as
 // planning landmarks, and six candidates per robot (3 straight, 3 via the
 // known region) to a goal beyond it.
@@ -113,14 +130,7 @@ struct FlightPlanning {
 inline FlightPlanning flight_candidates(const TeamFlight& s, double relative_pose_distance) {
   FlightPlanning p;
   const graph::Values current = s.team->estimate();
-  for (const sim::Landmark& l : s.world.landmarks) {
-    const Key k = Key::landmark(l.id);
-    if (current.contains(k)) {
-      p.future.landmarks[l.id] = {current.get<graph::Point3>(k).p_W, 0.0};
-    } else if (l.known_region >= 0) {
-      p.future.landmarks[l.id] = {l.p_W, 0.5};
-    }
-  }
+  p.future.landmarks = planning_landmarks(s);
   p.future.relative_pose_distance = relative_pose_distance;
   p.future.max_observations_per_keyframe = 12;
   planning::RoadmapOptions ro;
