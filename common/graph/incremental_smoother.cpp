@@ -187,11 +187,18 @@ Status IncrementalSmoother::solve_step() {
 
 const Eigen::VectorXd& IncrementalSmoother::step() const {
   const std::lock_guard<std::mutex> lock(step_mutex_);
-  if (!delta_full_) {
-    delta_ = cholesky_.solution();
-    delta_full_ = true;
-  }
+  complete_step();
   return delta_;
+}
+
+void IncrementalSmoother::complete_step() const {
+  if (delta_full_) return;
+  // An update that failed after modifying the factor (and goes on to a
+  // batch step) has lost the previous step's back-substitution: the batch
+  // step then starts from the linearisation point, a point the step would
+  // only have moved further towards the optimum.
+  delta_ = cholesky_.solution_valid() ? cholesky_.solution() : Eigen::VectorXd::Zero(capacity_);
+  delta_full_ = true;
 }
 
 std::vector<int> IncrementalSmoother::fill_reducing_ordering() const {
@@ -603,6 +610,7 @@ Variable IncrementalSmoother::estimate(Key key) const {
   Eigen::VectorXd d;
   {
     const std::lock_guard<std::mutex> lock(step_mutex_);
+    if (!delta_full_ && !cholesky_.solution_valid()) complete_step();
     if (delta_full_) {
       if (delta_.size() == 0) return v;
       d = delta_.segment(it->second, dim_of(key.kind()));

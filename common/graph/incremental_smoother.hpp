@@ -101,7 +101,10 @@ class IncrementalSmoother {
   // Adds variables (their values are initial estimates) and factors, and
   // optionally replaces existing factors (e.g. an IMU factor re-integrated
   // with a new bias estimate). On an error (bad keys, an unconstrained
-  // variable) nothing of this update is kept.
+  // variable) nothing of this update is kept (the graph and the values
+  // before it; when the last step was only half solved and the failing
+  // update had already modified the factor, from the linearisation point
+  // before it: the step is re-solved, nothing is lost).
   Result<UpdateSummary> update(const std::vector<FactorPtr>& new_factors, const Values& new_values,
                                const std::vector<std::pair<FactorPtr, FactorPtr>>& replaced = {});
 
@@ -150,6 +153,7 @@ class IncrementalSmoother {
   Status relinearize_all();
   Status solve_step();
   const Eigen::VectorXd& step() const;  // the whole step (completed if needed)
+  void complete_step() const;           // step() under step_mutex_
   Status relinearize(UpdateSummary& summary);
   Status apply(const std::vector<FactorPtr>& new_factors, const Values& new_values,
                const std::vector<std::pair<FactorPtr, FactorPtr>>& replaced,

@@ -329,6 +329,11 @@ Eigen::VectorXd SparseCholesky::solution_at(const std::vector<int>& rows) const 
   return out;
 }
 
+bool SparseCholesky::solution_valid() const {
+  const std::lock_guard<std::mutex> lock(impl_->mutex);
+  return impl_->solve_version == impl_->version;
+}
+
 Eigen::VectorXd SparseCholesky::solution() const {
   const std::lock_guard<std::mutex> lock(impl_->mutex);
   COBSP_CHECK(impl_->solve_version == impl_->version,

@@ -58,6 +58,8 @@ class SparseCholesky {
   bool begin_solve(const Eigen::VectorXd& b);
   Eigen::VectorXd solution_at(const std::vector<int>& rows) const;
   Eigen::VectorXd solution() const;
+  // Whether the last begin_solve still belongs to the factor as it is.
+  bool solution_valid() const;
   Eigen::MatrixXd solve(const Eigen::MatrixXd& B) const;
 
   // Block (A^-1)(idx, idx) for the given (unpermuted) indices, from sparse

@@ -374,6 +374,26 @@ TEST(IncrementalSmoother, BadUpdatesAreRefusedAndLoseNothing) {
       << "the estimate before the refused updates is kept as the linearisation point";
   // And it goes on.
   ASSERT_TRUE(smoother.update(updates[10].factors, updates[10].values));
+
+  // The same refusal while the last step is only half solved (nothing asked
+  // for the whole of it, as in an estimator that reads its newest state): the
+  // refused update modified the factor before it failed, so the smoother
+  // goes back to the linearisation point before it.
+  IncrementalSmoother half;
+  for (int k = 0; k < 10; ++k) ASSERT_TRUE(half.update(updates[k].factors, updates[k].values));
+  const Values lin_before = half.linearization_point();
+  (void)half.estimate(Key::nav_state(rc.robots.front(), 9));
+  s = half.update({first, single}, with_state);
+  ASSERT_FALSE(s) << "a singular system must be refused";
+  EXPECT_NE(s.status().message().find("singular or ill-posed at variable"), std::string::npos)
+      << s.status().message();
+  EXPECT_EQ(half.graph().size(), factors);
+  EXPECT_LT(max_difference(half.linearization_point(), lin_before), 1e-12);
+  ASSERT_TRUE(half.update(updates[10].factors, updates[10].values));
+  ASSERT_TRUE(half.converge());
+  ASSERT_TRUE(smoother.converge());
+  EXPECT_LT(max_difference(half.estimate(), smoother.estimate()), 1e-6)
+      << "the same graph, converged from another linearisation point";
 }
 
 }  // namespace
