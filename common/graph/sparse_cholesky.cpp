@@ -374,14 +374,9 @@ Eigen::MatrixXd SparseCholesky::inverse_block(const std::vector<int>& indices) c
   std::vector<char> on_path(n, 0);
   std::vector<int> path;
   for (int idx : indices) {
-    for (int j = iperm[idx]; j >= 0 && !on_path[j];) {
+    for (int j = iperm[idx]; j >= 0 && !on_path[j]; j = impl_->parent(j)) {
       on_path[j] = 1;
       path.push_back(j);
-      int parent = -1;  // the smallest off-diagonal row of column j
-      for (int p = Lp[j] + 1; p < Lp[j] + Lnz[j]; ++p) {
-        if (parent < 0 || Li[p] < parent) parent = Li[p];
-      }
-      j = parent;
     }
   }
   std::sort(path.begin(), path.end());
