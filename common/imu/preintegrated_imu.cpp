@@ -28,6 +28,13 @@ PreintegratedImu::PreintegratedImu(const ImuNoise& noise, const ImuCalibration& 
                                    Covariance covariance)
     : noise_(noise), bias_hat_(bias_hat), mode_(covariance) {}
 
+const Matrix9& PreintegratedImu::covariance() const {
+  COBSP_CHECK(mode_ != Covariance::kCombined,
+              "delta covariance requested from a PreintegratedImu built with "
+              "Covariance::kCombined");
+  return cov9_;
+}
+
 const Matrix15& PreintegratedImu::combined_covariance() const {
   COBSP_CHECK(has_combined_covariance(),
               "combined covariance requested from a PreintegratedImu built with "
@@ -115,8 +122,8 @@ Status PreintegratedImu::integrate(const Vector3& specific_force_B, const Vector
     P.block<3, 3>(6, 3) += qa * B_v * B_p.transpose();
     P.block<3, 3>(6, 6) += qa * B_v * B_v.transpose();
   };
-  propagate_delta_block(cov9_);
-  if (mode_ == Covariance::kDeltaAndCombined) {
+  if (mode_ != Covariance::kCombined) propagate_delta_block(cov9_);
+  if (mode_ != Covariance::kDelta) {
     // Combined 15x15 with F = [[A, G], [0, I]]: the delta rows couple to
     // the calibration columns by +C (drift) and +B (bias), as GTSAM's
     // CombinedImuFactor; plus the calibration random walk. With

@@ -40,9 +40,10 @@ struct ImuNoise {
 class PreintegratedImu {
  public:
   // What covariance to propagate: the 9x9 of the delta (ImuFactor, with the
-  // calibration's own between factor), or also the 15x15 combined one
-  // (CombinedImuFactor), which costs ~3x as much per sample.
-  enum class Covariance : std::uint8_t { kDelta, kDeltaAndCombined };
+  // calibration's own between factor), also the 15x15 combined one
+  // (CombinedImuFactor), which costs ~3x as much per sample, or the combined
+  // one alone (the planner's future factors, which are all combined).
+  enum class Covariance : std::uint8_t { kDelta, kDeltaAndCombined, kCombined };
 
   // bias_hat: the calibration the samples are corrected with (the current
   // estimate at keyframe i).
@@ -70,12 +71,13 @@ class PreintegratedImu {
   const ImuCalibration& bias_hat() const { return bias_hat_; }
   // d delta / d [gyro drift, accel bias] (first-order bias correction).
   const Matrix9x6& bias_jacobian() const { return H_bias_; }
-  // Covariance of the 9-delta (what GTSAM's ImuFactor uses).
-  const Matrix9& covariance() const { return cov9_; }
+  // Covariance of the 9-delta (what GTSAM's ImuFactor uses); not with
+  // Covariance::kCombined.
+  const Matrix9& covariance() const;
   // Covariance of [delta, calibration change] (GTSAM's CombinedImuFactor);
   // only with Covariance::kDeltaAndCombined.
   const Matrix15& combined_covariance() const;
-  bool has_combined_covariance() const { return mode_ == Covariance::kDeltaAndCombined; }
+  bool has_combined_covariance() const { return mode_ != Covariance::kDelta; }
   const ImuNoise& noise() const { return noise_; }
 
   // The state at keyframe j predicted from the state at i and the

@@ -40,7 +40,8 @@ class LandmarkGrid {
     double x0 = c.x(), x1 = c.x(), y0 = c.y(), y1 = c.y();
     for (const double u : {0.0, static_cast<double>(width)}) {
       for (const double v : {0.0, static_cast<double>(height)}) {
-        const Eigen::Vector3d d = R_WC * Eigen::Vector3d((u - cam.cx) / cam.fx, (v - cam.cy) / cam.fy, 1);
+        const Eigen::Vector3d d =
+            R_WC * Eigen::Vector3d((u - cam.cx) / cam.fx, (v - cam.cy) / cam.fy, 1);
         if (!(d.z() < 0) || !(c.z() > z_min_)) return all_;
         const Eigen::Vector3d q = c + ((z_min_ - c.z()) / d.z()) * d;
         x0 = std::min(x0, q.x());
@@ -132,7 +133,7 @@ FutureFactors future_factors(const std::vector<const CandidatePath*>& paths,
       const auto i = static_cast<std::uint64_t>(k0) + k - 1, j = i + 1;
       const Key xi = Key::nav_state(r, i), xj = Key::nav_state(r, j);
       const Key ci = Key::calibration(r, i), cj = Key::calibration(r, j);
-      imu::PreintegratedImu pim(o.imu, calibration);
+      imu::PreintegratedImu pim(o.imu, calibration, imu::PreintegratedImu::Covariance::kCombined);
       for (const auto& s : path->keyframes[k].imu)
         (void)pim.integrate(s.head<3>(), s.segment<3>(3), s(6));
       out.factors.push_back(std::make_shared<const graph::CombinedImuFactor>(xi, xj, ci, cj, pim));
@@ -143,7 +144,8 @@ FutureFactors future_factors(const std::vector<const CandidatePath*>& paths,
       // budget (tracked ones first).
       const auto& cam = o.camera;
       std::vector<std::pair<std::uint64_t, Eigen::Vector2d>> in_view;
-      for (const auto& [id, lm_ptr] : grid.near(cam, x, options.image_width, options.image_height)) {
+      for (const auto& [id, lm_ptr] :
+           grid.near(cam, x, options.image_width, options.image_height)) {
         const PlanningLandmark& lm = *lm_ptr;
         const Eigen::Vector3d p_C = cam.point_in_camera(x.R_WB, x.p_WB, lm.p_W);
         if (p_C.z() <= 0) continue;

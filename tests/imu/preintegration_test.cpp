@@ -77,14 +77,24 @@ TEST(Preintegration, MatchesGtsamUnitCases) {
       // 9x9 part, deltas and Jacobians must still match.
     }
     PreintegratedImu pim(noise_from(c), calibration_from_gtsam(c["biasHat_acc_gyro"]));
+    // The combined covariance alone (the planner's mode) is the same
+    // computation without the 9x9 one: bit for bit the same result.
+    PreintegratedImu combined(noise_from(c), calibration_from_gtsam(c["biasHat_acc_gyro"]),
+                              PreintegratedImu::Covariance::kCombined);
     const double dt = c["dt"].get<double>();
     for (const auto& s : c["samples_ax_ay_az_wx_wy_wz"]) {
       const Eigen::VectorXd x = to_matrix(s);
       ASSERT_TRUE(pim.integrate(x.head<3>(), x.tail<3>(), dt));
+      ASSERT_TRUE(combined.integrate(x.head<3>(), x.tail<3>(), dt));
     }
     nlohmann::json ref = c;
     if (c["biasAccOmegaInt"].get<double>() != 0.0) ref.erase("cov15_CombinedImuFactor");
     expect_matches(pim, ref, 1e-9, name);
+    EXPECT_TRUE(combined.has_combined_covariance());
+    EXPECT_EQ(combined.combined_covariance(), pim.combined_covariance()) << name;
+    EXPECT_EQ(combined.delta(), pim.delta()) << name;
+    EXPECT_EQ(combined.bias_jacobian(), pim.bias_jacobian()) << name;
+    EXPECT_DEATH((void)combined.covariance(), "Covariance::kCombined");
   }
 }
 
