@@ -4,6 +4,8 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 #include "factor_testing.hpp"
 #include "geometry/se3.hpp"
 
@@ -144,6 +146,33 @@ TEST(NoiseModel, RobustLossesDownWeightOutliers) {
   EXPECT_NEAR(cauchy.robust_sqrt_weight(2.0), 1.0 / std::sqrt(2.0), 1e-12);
   auto bad = NoiseModel::from_covariance(Eigen::Matrix2d::Zero());
   EXPECT_FALSE(bad);
+}
+
+// The square-root information of a full covariance: upper triangular with
+// R^T R = Sigma^-1, at the IMU factors' sizes (9, 15) and another, for
+// covariances spanning the IMU's orders of magnitude.
+TEST(NoiseModel, SquareRootInformationOfAFullCovariance) {
+  for (int n : {4, 9, 15}) {
+    Eigen::MatrixXd A = Eigen::MatrixXd::Random(n, n);
+    const Eigen::VectorXd scale = Eigen::VectorXd::LinSpaced(n, -6.0, 1.0).unaryExpr([](double e) {
+      return std::pow(10.0, e);
+    });
+    const Eigen::MatrixXd cov = scale.asDiagonal() *
+                                (A * A.transpose() + Eigen::MatrixXd::Identity(n, n)) *
+                                scale.asDiagonal();
+    auto noise = NoiseModel::from_covariance(cov);
+    ASSERT_TRUE(noise) << noise.status().to_string();
+    const Eigen::MatrixXd& R = noise->sqrt_information();
+    ASSERT_EQ(R.rows(), n);
+    EXPECT_TRUE(R.triangularView<Eigen::StrictlyLower>().toDenseMatrix().isZero(0.0)) << n;
+    // R Sigma R^T = I is the scale-free form of R^T R = Sigma^-1.
+    EXPECT_LT((R * cov * R.transpose() - Eigen::MatrixXd::Identity(n, n)).norm(), 1e-10) << n;
+    Eigen::MatrixXd indefinite = cov;
+    indefinite(n - 1, n - 1) = -indefinite(n - 1, n - 1);
+    auto refused = NoiseModel::from_covariance(indefinite);
+    ASSERT_FALSE(refused) << n;
+    EXPECT_NE(refused.status().message().find("not positive definite"), std::string::npos);
+  }
 }
 
 }  // namespace
