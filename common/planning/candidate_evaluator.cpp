@@ -65,9 +65,14 @@ class Frontier {
   }
   Status add_factor(const graph::Factor& f, const graph::Values& values) {
     (void)f.evaluate_error(values, &jacobians_);
+    // The blocks side by side, whitened and multiplied at once (one product
+    // of the factor's whole Jacobian instead of one per pair of blocks).
+    Eigen::Index cols = 0;
+    for (const Eigen::MatrixXd& J : jacobians_) cols += J.cols();
+    stacked_.resize(jacobians_.front().rows(), cols);
     at_.clear();
+    cols = 0;
     for (std::size_t a = 0; a < jacobians_.size(); ++a) {
-      f.noise().whiten(jacobians_[a]);
       const Key k = f.keys()[a];
       if (!jacobians_[a].allFinite()) {
         return invalid_argument("future factor on " + k.str() + " has a non-finite Jacobian");
@@ -75,36 +80,56 @@ class Frontier {
       const int o = add(k);
       COBSP_CHECK(dims_[index_.at(k)] == jacobians_[a].cols(), "a factor on a whole variable");
       at_.push_back(o);
+      stacked_.middleCols(cols, jacobians_[a].cols()) = jacobians_[a];
+      cols += jacobians_[a].cols();
     }
+    f.noise().whiten(stacked_);
+    product_.noalias() = stacked_.transpose() * stacked_;
+    Eigen::Index ca = 0;
     for (std::size_t a = 0; a < jacobians_.size(); ++a) {
+      Eigen::Index cb = 0;
       for (std::size_t b = 0; b < jacobians_.size(); ++b) {
-        buffer_.block(at_[a], at_[b], jacobians_[a].cols(), jacobians_[b].cols()).noalias() +=
-            jacobians_[a].transpose() * jacobians_[b];
+        buffer_.block(at_[a], at_[b], jacobians_[a].cols(), jacobians_[b].cols()) +=
+            product_.block(ca, cb, jacobians_[a].cols(), jacobians_[b].cols());
+        cb += jacobians_[b].cols();
       }
+      ca += jacobians_[a].cols();
     }
     return Status::ok();
   }
-  // Schur complement: eliminates `keys` (whole) from the matrix.
-  Status eliminate(const std::vector<Key>& keys) {
+  // Schur complement: eliminates `keys` (whole) and the velocity of the
+  // (9-dimensional) states `velocity_of`, which keep their pose (relative
+  // poses do not touch the velocity).
+  Status eliminate(const std::vector<Key>& keys, const std::vector<Key>& velocity_of = {}) {
     std::vector<char> out(static_cast<std::size_t>(n_), 0);
     for (Key k : keys) {
       const int o = offset(k);
       COBSP_CHECK(o >= 0, "an eliminated key is in the frontier");
       std::fill_n(out.begin() + o, dims_[index_.at(k)], 1);
     }
-    return schur(out, keys.front());
-  }
-  // Eliminates the velocity of these (9-dimensional) states, keeping their
-  // pose: relative poses do not touch the velocity.
-  Status keep_pose_only(const std::vector<Key>& states) {
-    if (states.empty()) return Status::ok();
-    std::vector<char> out(static_cast<std::size_t>(n_), 0);
-    for (Key k : states) {
+    for (Key k : velocity_of) {
       const int o = offset(k);
       COBSP_CHECK(o >= 0 && dims_[index_.at(k)] == 9, "a whole future state in the frontier");
       std::fill_n(out.begin() + o + 3, 3, 1);  // tangent [dp, dv, dtheta]
     }
-    return schur(out, states.front());
+    return schur(out, keys.empty() ? velocity_of.front() : keys.front());
+  }
+  // Adds another frontier's information (its keys whole, added if absent).
+  void add_information(const Frontier& other) {
+    std::vector<int> at;
+    for (std::size_t a = 0; a < other.keys_.size(); ++a) {
+      const Key k = other.keys_[a];
+      int o = offset(k);
+      if (o < 0) o = append(k, other.dims_[a]);
+      COBSP_CHECK(dims_[index_.at(k)] == other.dims_[a], "frontiers agree on a key's dimension");
+      at.push_back(o);
+    }
+    for (std::size_t a = 0; a < at.size(); ++a) {
+      for (std::size_t b = 0; b < at.size(); ++b) {
+        buffer_.block(at[a], at[b], other.dims_[a], other.dims_[b]) += other.buffer_.block(
+            other.offsets_[a], other.offsets_[b], other.dims_[a], other.dims_[b]);
+      }
+    }
   }
   const std::vector<Key>& keys() const { return keys_; }
   const std::vector<int>& dims() const { return dims_; }
@@ -114,7 +139,7 @@ class Frontier {
   int append(Key k, int d) {
     if (n_ + d > buffer_.rows()) {
       const Eigen::Index cap = std::max<Eigen::Index>(2 * buffer_.rows(), n_ + d + 64);
-      Eigen::MatrixXd grown = Eigen::MatrixXd::Zero(cap, cap);
+      Eigen::MatrixXd grown(cap, cap);  // only the top-left n_ x n_ is read
       grown.topLeftCorner(n_, n_) = buffer_.topLeftCorner(n_, n_);
       buffer_.swap(grown);
     }
@@ -142,7 +167,8 @@ class Frontier {
     const int m = static_cast<int>(keep.size());
     for (int jj = 0; jj < m; ++jj) {
       const int j = keep[static_cast<std::size_t>(jj)];
-      for (int ii = jj; ii < m; ++ii) buffer_(ii, jj) = buffer_(keep[static_cast<std::size_t>(ii)], j);
+      for (int ii = jj; ii < m; ++ii)
+        buffer_(ii, jj) = buffer_(keep[static_cast<std::size_t>(ii)], j);
     }
     auto kept = buffer_.topLeftCorner(m, m);
     kept.selfadjointView<Eigen::Lower>().rankUpdate(W.transpose(), -1.0);
@@ -180,6 +206,7 @@ class Frontier {
   Eigen::MatrixXd buffer_;  // the information is its top-left n_ x n_
   int n_ = 0;
   std::vector<Eigen::MatrixXd> jacobians_;  // scratch of add_factor
+  Eigen::MatrixXd stacked_, product_;
   std::vector<int> at_;
 };
 
@@ -203,9 +230,10 @@ struct Layout {
 }  // namespace
 
 Result<CandidateEvaluator::Summary> CandidateEvaluator::summarise(
-    const CandidatePath& path, const FutureFactors& future, const std::vector<int>& kept) const {
-  graph::Values values = values_;
-  for (const auto& [k, v] : future.nominal) values.insert_or_assign(k, v);
+    const CandidatePath& path, const FutureFactors& future, const std::vector<int>& kept,
+    const graph::Values& current) const {
+  graph::Values values = future.nominal;
+  for (Key k : future.touched_current) values.insert_or_assign(k, current.at(k));
   Summary s;
   // Factors by the newest future keyframe they touch (IMU i -> j and the
   // projections at j both go with j).
@@ -225,35 +253,102 @@ Result<CandidateEvaluator::Summary> CandidateEvaluator::summarise(
     COBSP_CHECK(j >= 1 && j <= K, "a future factor belongs to a future keyframe");
     at[j].push_back(f.get());
   }
-  // Eliminated from the end backwards: keyframe k has all its factors once
-  // those of k and k + 1 are in. The frontier then stays small along the
-  // stretches without observations (only the final state, the newest chain
-  // state and the landmarks seen later), where forward elimination would
-  // carry every landmark seen near the start.
-  Frontier frontier;
-  frontier.add(Key::nav_state(
-      path.robot, static_cast<std::uint64_t>(path.first_keyframe + static_cast<int>(K))));
-  frontier.add(Key::calibration(
-      path.robot, static_cast<std::uint64_t>(path.first_keyframe + static_cast<int>(K))));
+  // Each keyframe's IMU factor first (the gaps below take it alone).
+  for (std::size_t j = 1; j <= K; ++j) {
+    const auto imu = std::find_if(at[j].begin(), at[j].end(), [](const graph::Factor* f) {
+      return dynamic_cast<const graph::CombinedImuFactor*>(f) != nullptr;
+    });
+    COBSP_CHECK(imu != at[j].end(), "every future keyframe has its IMU factor");
+    std::rotate(at[j].begin(), imu, imu + 1);
+  }
   const std::set<int> keep(kept.begin(), kept.end());
-  for (std::size_t k = K; k >= 1; --k) {
-    for (const graph::Factor* f : at[k]) {
-      if (Status st = frontier.add_factor(*f, values); !st) return st;
+  const auto state = [&](std::size_t k) {
+    return Key::nav_state(path.robot, static_cast<std::uint64_t>(path.first_keyframe) + k);
+  };
+  const auto calibration = [&](std::size_t k) {
+    return Key::calibration(path.robot, static_cast<std::uint64_t>(path.first_keyframe) + k);
+  };
+  // A gap: a run of keyframes that only the IMU chain touches (no
+  // observations, not kept, not the last). Its states are eliminated first,
+  // along the gap, onto the states at its two ends (a frontier of three
+  // states); the main pass then crosses the gap in one step instead of
+  // carrying every landmark seen beyond it through each of its keyframes.
+  // gap_from[j] = i when keyframes i+1 .. j-1 form a gap.
+  std::vector<std::size_t> gap_from(K + 1);
+  for (std::size_t j = 0; j <= K; ++j) gap_from[j] = j;
+  std::vector<Frontier> gap(K + 1);
+  for (std::size_t i = 0; i + 1 < K;) {
+    std::size_t j = i + 1;
+    while (j < K && at[j].size() == 1 && keep.count(static_cast<int>(j)) == 0) ++j;
+    if (j >= i + 2) {
+      // Keyframes i+1 .. j-1 only have their IMU factor (the first of at[]).
+      Frontier& g = gap[j];
+      for (std::size_t k = i + 1; k <= j; ++k) {
+        if (Status st = g.add_factor(*at[k].front(), values); !st) return st;
+        if (k > i + 1) {
+          if (Status st = g.eliminate({state(k - 1), calibration(k - 1)}); !st) return st;
+        }
+      }
+      gap_from[j] = i;
     }
-    if (k == K) continue;
-    const auto index = static_cast<std::uint64_t>(path.first_keyframe) + k;
-    // A kept keyframe keeps its state only (relative poses do not touch
-    // the calibration).
-    std::vector<Key> gone = {Key::calibration(path.robot, index)};
-    if (keep.count(static_cast<int>(k)) == 0) gone.push_back(Key::nav_state(path.robot, index));
-    if (Status st = frontier.eliminate(gone); !st) return st;
+    i = j;
   }
-  // Relative poses touch only the kept states' poses: their velocities go.
-  std::vector<Key> kept_states;
-  for (int k : kept) {
-    kept_states.push_back(Key::nav_state(path.robot, static_cast<std::uint64_t>(path.first_keyframe + k)));
+  // The keyframes left once the gaps are collapsed, n_0 = 0 < ... = K; the
+  // factors "at" n_t are a gap's information (when one ends there) and
+  // the rest of at[n_t]. State n_t has all its factors once those at n_t
+  // and n_t+1 are in.
+  std::vector<std::size_t> node;
+  for (std::size_t k = K;; k = gap_from[k] + 1 < k ? gap_from[k] : k - 1) {
+    node.push_back(k);
+    if (k == 0) break;
   }
-  if (Status st = frontier.keep_pose_only(kept_states); !st) return st;
+  std::reverse(node.begin(), node.end());
+  const auto add_factors_at = [&](Frontier& fr, std::size_t k) -> Status {
+    std::size_t first = 0;
+    if (gap_from[k] + 1 < k) {
+      fr.add_information(gap[k]);
+      first = 1;  // the IMU factor is in the gap's information
+    }
+    for (std::size_t f = first; f < at[k].size(); ++f) {
+      if (Status st = fr.add_factor(*at[k][f], values); !st) return st;
+    }
+    return Status::ok();
+  };
+  // A kept keyframe keeps its pose only (relative poses touch neither its
+  // velocity nor the calibration).
+  const auto eliminate_state = [&](Frontier& fr, std::size_t k) {
+    if (keep.count(static_cast<int>(k)) != 0) return fr.eliminate({calibration(k)}, {state(k)});
+    return fr.eliminate({state(k), calibration(k)});
+  };
+  // The keyframes up to the last kept one (m) forwards, the rest from the
+  // end backwards, meeting at m: the kept poses and the landmarks seen near
+  // the start are then not carried with the landmarks seen later (and the
+  // other way round), and along stretches without observations the
+  // frontier holds only the final state, the chain's state and the
+  // landmarks beyond.
+  const std::size_t m = kept.empty() ? 0 : static_cast<std::size_t>(*keep.rbegin());
+  std::size_t t_m = 0;
+  while (node[t_m] != m) ++t_m;
+  Frontier frontier;
+  frontier.add(state(K));
+  frontier.add(calibration(K));
+  for (std::size_t t = node.size() - 1; t > t_m; --t) {
+    if (Status st = add_factors_at(frontier, node[t]); !st) return st;
+    if (node[t] < K) {
+      if (Status st = eliminate_state(frontier, node[t]); !st) return st;
+    }
+  }
+  if (m > 0) {
+    Frontier forward;
+    for (std::size_t t = 1; t <= t_m; ++t) {
+      if (Status st = add_factors_at(forward, node[t]); !st) return st;
+      if (t >= 2) {
+        if (Status st = eliminate_state(forward, node[t - 1]); !st) return st;
+      }
+    }
+    frontier.add_information(forward);
+    if (Status st = eliminate_state(frontier, m); !st) return st;
+  }
   s.boundary = frontier.keys();
   s.dims = frontier.dims();
   s.information = frontier.information();
@@ -296,38 +391,20 @@ Result<CandidateEvaluator> CandidateEvaluator::create(
   e.candidates_ = std::move(candidates);
   e.robots_ = std::move(robots);
   e.options_ = std::move(options);
-  // The condensed keys: current states and calibrations, and the mapped
-  // landmarks some candidate sees.
+  // Each candidate's summary, from its own future factors (dropped once
+  // summarised), and the condensed keys: current states and calibrations,
+  // and the mapped landmarks some candidate sees.
   std::set<Key> touched;
   FutureBeliefOptions own = e.options_;
   own.relative_pose_distance = 0;  // pair-specific: added per combination
-  std::vector<std::vector<FutureFactors>> futures(e.candidates_.size());
-  for (std::size_t r = 0; r < e.candidates_.size(); ++r) {
-    for (const CandidatePath& c : e.candidates_[r]) {
-      futures[r].push_back(future_factors({&c}, e.robots_, current, own));
-      for (Key k : futures[r].back().touched_current) touched.insert(k);
-    }
-  }
-  e.prior_keys_.assign(touched.begin(), touched.end());
-  int dim = 0;
-  for (Key k : e.prior_keys_) {
-    e.values_.insert_or_assign(k, current.at(k));
-    e.prior_offset_[k] = dim;
-    dim += graph::dim_of(k.kind());
-  }
-  auto joint = joint_marginal(e.prior_keys_);
-  if (!joint) return joint.status().with_context("evaluator: current joint marginal");
-  if (joint->rows() != dim || joint->cols() != dim || !joint->allFinite()) {
-    return invalid_argument("evaluator: the current joint marginal is not a finite " +
-                            std::to_string(dim) + "x" + std::to_string(dim) + " matrix");
-  }
-  e.prior_covariance_ = std::move(*joint);
   // Keyframes where a relative pose with another robot's candidate may arise.
   const double d = e.options_.relative_pose_distance;
   e.summaries_.resize(e.candidates_.size());
   for (std::size_t a = 0; a < e.candidates_.size(); ++a) {
     for (std::size_t ci = 0; ci < e.candidates_[a].size(); ++ci) {
       const CandidatePath& c = e.candidates_[a][ci];
+      const FutureFactors future = future_factors({&c}, e.robots_, current, own);
+      touched.insert(future.touched_current.begin(), future.touched_current.end());
       std::vector<int> kept;
       const auto horizon =
           static_cast<std::size_t>(std::max(0, e.options_.relative_pose_keyframes));
@@ -347,7 +424,7 @@ Result<CandidateEvaluator> CandidateEvaluator::create(
         }
         if (near) kept.push_back(static_cast<int>(k));
       }
-      auto s = e.summarise(c, futures[a][ci], kept);
+      auto s = e.summarise(c, future, kept, current);
       if (!s) return s.status().with_context("evaluator: robot " + std::to_string(c.robot));
       if (!s->new_known.empty()) {
         Frontier reduced(s->boundary, s->dims, s->information);
@@ -367,6 +444,20 @@ Result<CandidateEvaluator> CandidateEvaluator::create(
       e.summaries_[a].push_back(std::move(*s));
     }
   }
+  e.prior_keys_.assign(touched.begin(), touched.end());
+  int dim = 0;
+  for (Key k : e.prior_keys_) {
+    e.values_.insert_or_assign(k, current.at(k));
+    e.prior_offset_[k] = dim;
+    dim += graph::dim_of(k.kind());
+  }
+  auto joint = joint_marginal(e.prior_keys_);
+  if (!joint) return joint.status().with_context("evaluator: current joint marginal");
+  if (joint->rows() != dim || joint->cols() != dim || !joint->allFinite()) {
+    return invalid_argument("evaluator: the current joint marginal is not a finite " +
+                            std::to_string(dim) + "x" + std::to_string(dim) + " matrix");
+  }
+  e.prior_covariance_ = std::move(*joint);
   return e;
 }
 

@@ -90,13 +90,14 @@ class CandidateEvaluator {
     std::vector<int> reduced_dims;
     Eigen::MatrixXd reduced_information;
   };
+  // `current` gives the values of the current keys the future factors touch.
   Result<Summary> summarise(const CandidatePath& path, const FutureFactors& future,
-                            const std::vector<int>& kept) const;
+                            const std::vector<int>& kept, const graph::Values& current) const;
 
   std::vector<std::vector<CandidatePath>> candidates_;
   std::map<std::uint32_t, estimation::RobotOptions> robots_;
   FutureBeliefOptions options_;
-  graph::Values values_;  // current estimate of the condensed keys and known landmarks
+  graph::Values values_;  // current estimate of the condensed keys
   // The current joint covariance of every key a candidate touches; a
   // combination condenses it onto the keys its candidates touch (the
   // marginal of a subset is a sub-block; its information, the inverse).
