@@ -504,30 +504,56 @@ Result<Eigen::MatrixXd> CandidateEvaluator::final_covariance(
     }
     paths.push_back(&candidates_[r][choice[r]]);
   }
-  // A candidate whose known landmarks no other chosen candidate sees enters
-  // with them already eliminated (with their priors): the same algebra in
-  // another order, on a smaller combination.
+  // Known landmarks a single chosen candidate sees are private to it: they
+  // enter already eliminated with their priors (the same algebra in another
+  // order, on a smaller combination): in advance when none of its known
+  // landmarks is shared (its reduced summary), else here, on its summary
+  // alone. Only the shared ones stay in the combination, with their priors
+  // added once.
+  std::map<std::uint64_t, int> seen_by;
+  for (std::size_t r = 0; r < choice.size(); ++r) {
+    for (std::uint64_t id : summaries_[r][choice[r]].new_known) ++seen_by[id];
+  }
   std::vector<const std::vector<Key>*> boundary(choice.size());
   std::vector<const std::vector<int>*> dims(choice.size());
   std::vector<const Eigen::MatrixXd*> information(choice.size());
+  std::vector<Frontier> partly_reduced(choice.size());
+  std::vector<std::vector<Key>> partly_reduced_keys(choice.size());
+  std::vector<std::vector<int>> partly_reduced_dims(choice.size());
+  std::vector<Eigen::MatrixXd> partly_reduced_information(choice.size());
   for (std::size_t r = 0; r < choice.size(); ++r) {
     const Summary& s = summaries_[r][choice[r]];
-    bool shared = false;
-    for (std::size_t o = 0; o < choice.size() && !shared && !s.new_known.empty(); ++o) {
-      if (o == r) continue;
-      const auto& other = summaries_[o][choice[o]].new_known;
-      for (std::uint64_t id : s.new_known) {
-        if (std::find(other.begin(), other.end(), id) != other.end()) {
-          shared = true;
-          break;
-        }
+    std::vector<Key> private_known;
+    for (std::uint64_t id : s.new_known) {
+      if (seen_by.at(id) == 1) {
+        private_known.push_back(Key::landmark(id));
+      } else {
+        new_known.insert(id);
       }
     }
-    const bool reduced = !s.new_known.empty() && !shared;
-    boundary[r] = reduced ? &s.reduced_boundary : &s.boundary;
-    dims[r] = reduced ? &s.reduced_dims : &s.dims;
-    information[r] = reduced ? &s.reduced_information : &s.information;
-    if (!reduced) new_known.insert(s.new_known.begin(), s.new_known.end());
+    if (!s.new_known.empty() && private_known.size() == s.new_known.size()) {
+      boundary[r] = &s.reduced_boundary;
+      dims[r] = &s.reduced_dims;
+      information[r] = &s.reduced_information;
+    } else if (!private_known.empty()) {
+      Frontier& f = partly_reduced[r];
+      f = Frontier(s.boundary, s.dims, s.information);
+      for (Key l : private_known) {
+        const double sigma = options_.landmarks.at(l.index()).prior_sigma;
+        f.add_to_diagonal(l, 1.0 / (sigma * sigma));
+      }
+      if (Status st = f.eliminate(private_known); !st) return st.with_context("evaluator");
+      partly_reduced_keys[r] = f.keys();
+      partly_reduced_dims[r] = f.dims();
+      partly_reduced_information[r] = f.information();
+      boundary[r] = &partly_reduced_keys[r];
+      dims[r] = &partly_reduced_dims[r];
+      information[r] = &partly_reduced_information[r];
+    } else {
+      boundary[r] = &s.boundary;
+      dims[r] = &s.dims;
+      information[r] = &s.information;
+    }
   }
   // The final keys last: their covariance is then the inverse of the
   // factor's last block (no solve with the whole factor).

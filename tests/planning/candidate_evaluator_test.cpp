@@ -84,7 +84,8 @@ void expect_fast_equals_naive(double relative_pose_distance) {
   int relative_pairs = 0;
   // Known landmarks (entering with their priors) per candidate: the fast
   // evaluator eliminates them in advance when the other candidate sees none
-  // of them; both cases must occur here.
+  // of them, and per combination those only one of the two sees when some
+  // are shared; all three cases must occur here.
   auto known_of = [&](const CandidatePath& c) {
     std::set<std::uint64_t> ids;
     FutureBeliefOptions own = p.future;
@@ -95,7 +96,7 @@ void expect_fast_equals_naive(double relative_pose_distance) {
     }
     return ids;
   };
-  int disjoint_known = 0, shared_known = 0;
+  int disjoint_known = 0, shared_known = 0, shared_and_private_known = 0;
   auto cost_error = [](const Eigen::MatrixXd& a, const Eigen::MatrixXd& b) {
     double worst = 0;
     for (int r = 0; r < 2; ++r) {
@@ -115,9 +116,13 @@ void expect_fast_equals_naive(double relative_pose_distance) {
       relative_pairs += !future_relative_poses(paths, p.future).empty();
       {
         const auto ka = known_of(*paths[0]), kb = known_of(*paths[1]);
-        bool overlap = false;
-        for (std::uint64_t id : ka) overlap = overlap || kb.count(id) > 0;
+        bool overlap = false, private_a = false;
+        for (std::uint64_t id : ka) {
+          overlap = overlap || kb.count(id) > 0;
+          private_a = private_a || kb.count(id) == 0;
+        }
         shared_known += overlap;
+        shared_and_private_known += overlap && private_a;
         disjoint_known += !overlap && (!ka.empty() || !kb.empty());
       }
       auto naive = naive_final_covariance(team.graph(), current, paths, p.flight.robots, p.future);
@@ -143,11 +148,13 @@ void expect_fast_equals_naive(double relative_pose_distance) {
   }
   EXPECT_GT(disjoint_known, 0);
   EXPECT_GT(shared_known, 0);
+  EXPECT_GT(shared_and_private_known, 0);
   std::printf(
       "fast vs naive over 36 combinations (%d with relative poses; %d where one robot's known "
-      "landmarks are its own, %d sharing some): covariance %.2e, position and bias traces %.2e "
-      "relative; largest boundary %d\n",
-      relative_pairs, disjoint_known, shared_known, worst_cov, worst_cost,
+      "landmarks are its own, %d sharing some, %d of them also with some of robot 1's own): "
+      "covariance "
+      "%.2e, position and bias traces %.2e relative; largest boundary %d\n",
+      relative_pairs, disjoint_known, shared_known, shared_and_private_known, worst_cov, worst_cost,
       evaluator->largest_boundary());
   // Both are double-precision normal equations of a problem of condition
   // ~1e9: they agree to what that allows (docs/planning.md).
