@@ -2,6 +2,7 @@
 
 #include <Eigen/Cholesky>
 #include <algorithm>
+#include <functional>
 #include <set>
 #include <unordered_map>
 
@@ -152,50 +153,64 @@ class Frontier {
     n_ += d;
     return n_ - d;
   }
-  // Eliminates the rows and columns marked in `out`, in place.
+  // Eliminates the rows and columns marked in `out`, in place. Scratch
+  // matrices are kept between calls: the frontiers are small and
+  // eliminated often, so allocation and gathers would cost as much as the
+  // arithmetic.
   Status schur(const std::vector<char>& out, Key named) {
-    std::vector<int> drop, keep;
-    for (int i = 0; i < n_; ++i) (out[static_cast<std::size_t>(i)] ? drop : keep).push_back(i);
-    const Eigen::MatrixXd Hbb = buffer_(drop, drop);
-    const Eigen::LLT<Eigen::MatrixXd> llt(Hbb);
+    drop_.clear();
+    keep_.clear();
+    for (int i = 0; i < n_; ++i) (out[static_cast<std::size_t>(i)] ? drop_ : keep_).push_back(i);
+    const auto d = static_cast<Eigen::Index>(drop_.size());
+    const auto m = static_cast<Eigen::Index>(keep_.size());
+    if (hbb_.rows() < d) hbb_.resize(d, d);
+    if (w_.rows() < d || w_.cols() < m) w_.resize(std::max(d, w_.rows()), std::max(m, w_.cols()));
+    auto Hbb = hbb_.topLeftCorner(d, d);
+    auto W = w_.topLeftCorner(d, m);
+    for (Eigen::Index b = 0; b < d; ++b) {
+      for (Eigen::Index a = 0; a < d; ++a) Hbb(a, b) = buffer_(drop_[a], drop_[b]);
+    }
+    for (Eigen::Index b = 0; b < m; ++b) {
+      for (Eigen::Index a = 0; a < d; ++a) W(a, b) = buffer_(drop_[a], keep_[b]);
+    }
+    const Eigen::LLT<Eigen::Ref<Eigen::MatrixXd>> llt(Hbb);  // in place
     if (llt.info() != Eigen::Success) {
       return invalid_argument("future state " + named.str() + " is not determined by its factors");
     }
-    const Eigen::MatrixXd W = llt.matrixL().solve(Eigen::MatrixXd(buffer_(drop, keep)));
+    llt.matrixL().solveInPlace(W);
     // Compact the kept rows and columns to the top left: every target
-    // index is at most its source, and entries are read before written.
-    const int m = static_cast<int>(keep.size());
-    for (int jj = 0; jj < m; ++jj) {
-      const int j = keep[static_cast<std::size_t>(jj)];
-      for (int ii = jj; ii < m; ++ii)
-        buffer_(ii, jj) = buffer_(keep[static_cast<std::size_t>(ii)], j);
+    // index is at most its source, and entries are read before written;
+    // the columns and rows before the first eliminated one stay.
+    const Eigen::Index first = drop_.empty() ? m : drop_.front();
+    for (Eigen::Index jj = 0; jj < m; ++jj) {
+      const int j = keep_[static_cast<std::size_t>(jj)];
+      for (Eigen::Index ii = std::max(jj, first); ii < m; ++ii)
+        buffer_(ii, jj) = buffer_(keep_[static_cast<std::size_t>(ii)], j);
     }
     auto kept = buffer_.topLeftCorner(m, m);
     kept.selfadjointView<Eigen::Lower>().rankUpdate(W.transpose(), -1.0);
     kept.triangularView<Eigen::StrictlyUpper>() = kept.transpose();
     // Bookkeeping: each key keeps its components that were not marked.
-    std::vector<Key> keys;
-    std::vector<int> dims;
+    std::size_t live = 0;
+    int offset = 0;
     for (std::size_t a = 0; a < keys_.size(); ++a) {
-      const int d = static_cast<int>(
+      const int left = static_cast<int>(
           std::count(out.begin() + offsets_[a], out.begin() + offsets_[a] + dims_[a], 0));
-      if (d > 0) {
-        keys.push_back(keys_[a]);
-        dims.push_back(d);
+      if (left == 0) {
+        index_.erase(keys_[a]);
+        continue;
       }
+      keys_[live] = keys_[a];
+      dims_[live] = left;
+      offsets_[live] = offset;
+      if (live != a) index_[keys_[live]] = static_cast<int>(live);
+      offset += left;
+      ++live;
     }
-    keys_.clear();
-    dims_.clear();
-    offsets_.clear();
-    index_.clear();
-    n_ = 0;
-    for (std::size_t a = 0; a < keys.size(); ++a) {
-      index_[keys[a]] = static_cast<int>(a);
-      keys_.push_back(keys[a]);
-      dims_.push_back(dims[a]);
-      offsets_.push_back(n_);
-      n_ += dims[a];
-    }
+    keys_.resize(live);
+    dims_.resize(live);
+    offsets_.resize(live);
+    n_ = offset;
     COBSP_CHECK(n_ == m, "frontier bookkeeping after an elimination");
     return Status::ok();
   }
@@ -207,6 +222,8 @@ class Frontier {
   int n_ = 0;
   std::vector<Eigen::MatrixXd> jacobians_;  // scratch of add_factor
   Eigen::MatrixXd stacked_, product_;
+  std::vector<int> drop_, keep_;  // scratch of schur
+  Eigen::MatrixXd hbb_, w_;
   std::vector<int> at_;
 };
 
@@ -253,14 +270,6 @@ Result<CandidateEvaluator::Summary> CandidateEvaluator::summarise(
     COBSP_CHECK(j >= 1 && j <= K, "a future factor belongs to a future keyframe");
     at[j].push_back(f.get());
   }
-  // Each keyframe's IMU factor first (the gaps below take it alone).
-  for (std::size_t j = 1; j <= K; ++j) {
-    const auto imu = std::find_if(at[j].begin(), at[j].end(), [](const graph::Factor* f) {
-      return dynamic_cast<const graph::CombinedImuFactor*>(f) != nullptr;
-    });
-    COBSP_CHECK(imu != at[j].end(), "every future keyframe has its IMU factor");
-    std::rotate(at[j].begin(), imu, imu + 1);
-  }
   const std::set<int> keep(kept.begin(), kept.end());
   const auto state = [&](std::size_t k) {
     return Key::nav_state(path.robot, static_cast<std::uint64_t>(path.first_keyframe) + k);
@@ -268,87 +277,49 @@ Result<CandidateEvaluator::Summary> CandidateEvaluator::summarise(
   const auto calibration = [&](std::size_t k) {
     return Key::calibration(path.robot, static_cast<std::uint64_t>(path.first_keyframe) + k);
   };
-  // A gap: a run of keyframes that only the IMU chain touches (no
-  // observations, not kept, not the last). Its states are eliminated first,
-  // along the gap, onto the states at its two ends (a frontier of three
-  // states); the main pass then crosses the gap in one step instead of
-  // carrying every landmark seen beyond it through each of its keyframes.
-  // gap_from[j] = i when keyframes i+1 .. j-1 form a gap.
-  std::vector<std::size_t> gap_from(K + 1);
-  for (std::size_t j = 0; j <= K; ++j) gap_from[j] = j;
-  std::vector<Frontier> gap(K + 1);
-  for (std::size_t i = 0; i + 1 < K;) {
-    std::size_t j = i + 1;
-    while (j < K && at[j].size() == 1 && keep.count(static_cast<int>(j)) == 0) ++j;
-    if (j >= i + 2) {
-      // Keyframes i+1 .. j-1 only have their IMU factor (the first of at[]).
-      Frontier& g = gap[j];
+  // The chain condensed by bisection: condense(i, j) holds the factors at
+  // keyframes i+1 .. j with the states strictly between eliminated (a kept
+  // state keeps its pose: relative poses touch neither its velocity nor
+  // the calibration), on the states i and j, the landmarks seen there and
+  // the kept poses. Two halves merge by eliminating the state between
+  // them; ranges of up to kLeaf keyframes are swept. A sweep along the
+  // whole path carries every landmark seen so far through each later
+  // elimination (a via-region candidate's ~45 known landmarks across every
+  // keyframe to the start); here a landmark meets only the eliminations of
+  // the ranges that contain its observations. Same algebra, another order;
+  // on E5's 40 candidates the sweep from the end took 890 Mflop, this 380
+  // (kLeaf 8 measured best of 1, 4, 8, 16, 32 in instructions).
+  const auto eliminate_state = [&](Frontier& f, std::size_t k) {
+    return keep.count(static_cast<int>(k)) != 0 ? f.eliminate({calibration(k)}, {state(k)})
+                                                : f.eliminate({state(k), calibration(k)});
+  };
+  constexpr std::size_t kLeaf = 8;
+  std::function<Result<Frontier>(std::size_t, std::size_t)> condense =
+      [&](std::size_t i, std::size_t j) -> Result<Frontier> {
+    if (j <= i + kLeaf) {  // short ranges by a sweep
+      Frontier f;
       for (std::size_t k = i + 1; k <= j; ++k) {
-        if (Status st = g.add_factor(*at[k].front(), values); !st) return st;
-        if (k > i + 1) {
-          if (Status st = g.eliminate({state(k - 1), calibration(k - 1)}); !st) return st;
+        for (const graph::Factor* factor : at[k]) {
+          if (Status st = f.add_factor(*factor, values); !st) return st;
+        }
+        if (k >= i + 2) {
+          if (Status st = eliminate_state(f, k - 1); !st) return st;
         }
       }
-      gap_from[j] = i;
+      return f;
     }
-    i = j;
-  }
-  // The keyframes left once the gaps are collapsed, n_0 = 0 < ... = K; the
-  // factors "at" n_t are a gap's information (when one ends there) and
-  // the rest of at[n_t]. State n_t has all its factors once those at n_t
-  // and n_t+1 are in.
-  std::vector<std::size_t> node;
-  for (std::size_t k = K;; k = gap_from[k] + 1 < k ? gap_from[k] : k - 1) {
-    node.push_back(k);
-    if (k == 0) break;
-  }
-  std::reverse(node.begin(), node.end());
-  const auto add_factors_at = [&](Frontier& fr, std::size_t k) -> Status {
-    std::size_t first = 0;
-    if (gap_from[k] + 1 < k) {
-      fr.add_information(gap[k]);
-      first = 1;  // the IMU factor is in the gap's information
-    }
-    for (std::size_t f = first; f < at[k].size(); ++f) {
-      if (Status st = fr.add_factor(*at[k][f], values); !st) return st;
-    }
-    return Status::ok();
+    const std::size_t m = (i + j) / 2;
+    auto left = condense(i, m);
+    if (!left) return left;
+    auto right = condense(m, j);
+    if (!right) return right;
+    left->add_information(*right);
+    if (Status st = eliminate_state(*left, m); !st) return st;
+    return left;
   };
-  // A kept keyframe keeps its pose only (relative poses touch neither its
-  // velocity nor the calibration).
-  const auto eliminate_state = [&](Frontier& fr, std::size_t k) {
-    if (keep.count(static_cast<int>(k)) != 0) return fr.eliminate({calibration(k)}, {state(k)});
-    return fr.eliminate({state(k), calibration(k)});
-  };
-  // The keyframes up to the last kept one (m) forwards, the rest from the
-  // end backwards, meeting at m: the kept poses and the landmarks seen near
-  // the start are then not carried with the landmarks seen later (and the
-  // other way round), and along stretches without observations the
-  // frontier holds only the final state, the chain's state and the
-  // landmarks beyond.
-  const std::size_t m = kept.empty() ? 0 : static_cast<std::size_t>(*keep.rbegin());
-  std::size_t t_m = 0;
-  while (node[t_m] != m) ++t_m;
-  Frontier frontier;
-  frontier.add(state(K));
-  frontier.add(calibration(K));
-  for (std::size_t t = node.size() - 1; t > t_m; --t) {
-    if (Status st = add_factors_at(frontier, node[t]); !st) return st;
-    if (node[t] < K) {
-      if (Status st = eliminate_state(frontier, node[t]); !st) return st;
-    }
-  }
-  if (m > 0) {
-    Frontier forward;
-    for (std::size_t t = 1; t <= t_m; ++t) {
-      if (Status st = add_factors_at(forward, node[t]); !st) return st;
-      if (t >= 2) {
-        if (Status st = eliminate_state(forward, node[t - 1]); !st) return st;
-      }
-    }
-    frontier.add_information(forward);
-    if (Status st = eliminate_state(frontier, m); !st) return st;
-  }
+  auto condensed = condense(0, K);
+  if (!condensed) return condensed.status();
+  const Frontier& frontier = *condensed;
   s.boundary = frontier.keys();
   s.dims = frontier.dims();
   s.information = frontier.information();
