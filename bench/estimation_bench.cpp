@@ -41,13 +41,17 @@ void BM_Preintegrate(benchmark::State& state, imu::PreintegratedImu::Covariance 
   for (auto _ : state) {
     imu::PreintegratedImu pim(imu::ImuNoise{}, geometry::ImuCalibration{}, mode);
     for (const auto& x : s) (void)pim.integrate(x.head<3>(), x.tail<3>(), 0.01);
-    benchmark::DoNotOptimize(pim.covariance());
+    benchmark::DoNotOptimize(mode == imu::PreintegratedImu::Covariance::kCombined
+                                 ? pim.combined_covariance().data()
+                                 : pim.covariance().data());
   }
   state.SetItemsProcessed(state.iterations() * static_cast<long>(s.size()));
 }
 BENCHMARK_CAPTURE(BM_Preintegrate, delta_9x9, imu::PreintegratedImu::Covariance::kDelta);
 BENCHMARK_CAPTURE(BM_Preintegrate, delta_and_combined_15x15,
                   imu::PreintegratedImu::Covariance::kDeltaAndCombined);
+// The planner's future factors: the combined covariance alone.
+BENCHMARK_CAPTURE(BM_Preintegrate, combined_15x15, imu::PreintegratedImu::Covariance::kCombined);
 
 // Baseline: the textbook dense propagation of the 9x9 only (no 15x15, no
 // bias Jacobians): what "pre-integration with covariance" costs naively.
