@@ -585,17 +585,22 @@ Result<Eigen::MatrixXd> CandidateEvaluator::final_covariance(
     }
     std::vector<Eigen::MatrixXd> J;
     // The kept states' poses: tangent components [dp (0-2), dtheta (6-8)].
+    // A relative pose can also touch a final state (a candidate no longer
+    // than the relative-pose horizon), which is on the boundary whole.
     const std::vector<int> pose = {0, 1, 2, 6, 7, 8};
     for (const auto& f : relative) {
       (void)f->evaluate_error(nominal, &J);
       std::vector<int> at;
       for (std::size_t a = 0; a < J.size(); ++a) {
         f->noise().whiten(J[a]);
-        const auto it = layout.at.find(f->keys()[a]);
-        COBSP_CHECK(it != layout.at.end() && it->second.second == 6,
-                    "relative-pose keyframe kept on the boundary with its pose");
+        const Key k = f->keys()[a];
+        const auto it = layout.at.find(k);
+        COBSP_CHECK(it != layout.at.end() &&
+                        (it->second.second == 6 || (it->second.second == 9 && is_target.count(k))),
+                    "relative-pose keyframe " + k.str() +
+                        " kept on the boundary with its pose, or a final state");
         COBSP_CHECK(J[a].middleCols<3>(3).isZero(0.0), "relative poses do not touch velocity");
-        J[a] = Eigen::MatrixXd(J[a](Eigen::all, pose));
+        if (it->second.second == 6) J[a] = Eigen::MatrixXd(J[a](Eigen::all, pose));
         at.push_back(it->second.first);
       }
       for (std::size_t a = 0; a < J.size(); ++a) {

@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <limits>
 #include <set>
 
@@ -165,6 +166,41 @@ void expect_fast_equals_naive(double relative_pose_distance) {
 TEST(CandidateEvaluator, EqualsNaiveOnEveryCombination) { expect_fast_equals_naive(0.0); }
 
 TEST(CandidateEvaluator, EqualsNaiveWithFutureRelativePoses) { expect_fast_equals_naive(80.0); }
+
+// Candidates no longer than the relative-pose horizon: the robots are
+// within the distance at their final keyframes, so relative poses touch the
+// final states (on the boundary whole, not as kept poses). Found in the E5
+// closed loop near the goal, where it failed a check.
+TEST(CandidateEvaluator, RelativePosesAtTheFinalKeyframesEqualNaive) {
+  Problem p = make_problem(80.0);
+  p.future.relative_pose_keyframes = 10;
+  for (auto& list : p.candidates) {
+    for (CandidatePath& c : list) c.keyframes.resize(4);  // a prefix is a path
+  }
+  const estimation::TeamEstimator& team = *p.flight.team;
+  const graph::Values current = team.estimate();
+  auto evaluator = CandidateEvaluator::create(
+      p.candidates, p.flight.robots, current, p.future,
+      [&](const std::vector<Key>& keys) { return team.joint_marginal(keys); });
+  ASSERT_TRUE(evaluator) << evaluator.status().to_string();
+  int at_final = 0;
+  for (std::size_t a = 0; a < evaluator->candidate_count(0); a += 2) {
+    for (std::size_t b = 0; b < evaluator->candidate_count(1); b += 2) {
+      const std::vector<const CandidatePath*> paths = {&evaluator->candidate(0, a),
+                                                       &evaluator->candidate(1, b)};
+      const std::vector<Key> finals = final_keys(paths);
+      for (const auto& f : future_relative_poses(paths, p.future)) {
+        at_final += std::find(finals.begin(), finals.end(), f->keys()[0]) != finals.end();
+      }
+      auto fast = evaluator->final_covariance({a, b});
+      ASSERT_TRUE(fast) << fast.status().to_string();
+      auto naive = naive_final_covariance(team.graph(), current, paths, p.flight.robots, p.future);
+      ASSERT_TRUE(naive) << naive.status().to_string();
+      EXPECT_LT((*fast - *naive).norm() / naive->norm(), 2e-6) << a << ", " << b;
+    }
+  }
+  EXPECT_GT(at_final, 0);
+}
 
 TEST(CandidateEvaluator, BadChoicesAreErrors) {
   Problem p = make_problem(0.0);
