@@ -8,7 +8,9 @@
 // combination; the cost difference over that sample is a counter.
 #include <benchmark/benchmark.h>
 
+#include <Eigen/Cholesky>
 #include <cstdio>
+#include <cstdlib>
 
 #include "cobsp_sim/closed_loop.hpp"
 
@@ -123,5 +125,71 @@ void BM_NaivePerCombination(benchmark::State& state) {
   state.counters["cost_rel_diff"] = worst;
 }
 BENCHMARK(BM_NaivePerCombination)->Unit(benchmark::kMillisecond)->Iterations(1);
+
+// Both evaluators against the whole graph's information matrix factored in
+// extended precision (long double, Jacobi-scaled; as the unit test's
+// reference), on four combinations (straight / via for each robot). H is
+// formed in double, so this tells how far double-precision factoring takes
+// each, not the model's exact value. ~3 minutes: opt in with
+// COBSP_EXTENDED_REFERENCE=1. Prints the relative error of each robot's
+// position and accelerometer-bias trace.
+void BM_AgainstExtendedPrecision(benchmark::State& state) {
+  if (std::getenv("COBSP_EXTENDED_REFERENCE") == nullptr) {
+    state.SkipWithError("slow (~3 min): set COBSP_EXTENDED_REFERENCE=1 to run");
+    return;
+  }
+  const E5& s = e5();
+  auto ev = make_evaluator(s);
+  COBSP_CHECK(static_cast<bool>(ev), "evaluator");
+  using MatrixL = Eigen::Matrix<long double, Eigen::Dynamic, Eigen::Dynamic>;
+  using VectorL = Eigen::Matrix<long double, Eigen::Dynamic, 1>;
+  for (auto _ : state) {
+    for (const auto& [a, b] :
+         {std::pair<std::size_t, std::size_t>{0, 0}, {0, 12}, {12, 0}, {12, 12}}) {
+      const std::vector<const planning::CandidatePath*> paths = {&ev->candidate(0, a),
+                                                                 &ev->candidate(1, b)};
+      const graph::Values current = s.team->estimate();
+      const auto ff = planning::future_factors(paths, s.robots, current, s.problem.future);
+      graph::FactorGraph full = s.team->graph();
+      for (const auto& f : ff.factors) full.add(f);
+      graph::Values values = current;
+      for (const auto& [k, v] : ff.nominal) values.insert_or_assign(k, v);
+      const graph::Ordering o = graph::Ordering::of(values);
+      const graph::LinearSystem sys = graph::linearize(full, values, o);
+      const MatrixL H = Eigen::MatrixXd(Eigen::MatrixXd(sys.H).selfadjointView<Eigen::Upper>())
+                            .cast<long double>();
+      const VectorL sc = H.diagonal().cwiseSqrt().cwiseInverse();
+      std::vector<int> rows;
+      for (graph::Key k : planning::final_keys(paths)) {
+        for (int i = 0; i < graph::dim_of(k.kind()); ++i) rows.push_back(o.offset(k) + i);
+      }
+      const auto n = static_cast<Eigen::Index>(rows.size());
+      MatrixL E = MatrixL::Zero(H.rows(), n);
+      for (Eigen::Index i = 0; i < n; ++i) E(rows[i], i) = sc(rows[i]);
+      const MatrixL X = Eigen::LLT<MatrixL>(sc.asDiagonal() * H * sc.asDiagonal()).solve(E);
+      Eigen::MatrixXd ref(n, n);
+      for (Eigen::Index i = 0; i < n; ++i) {
+        for (Eigen::Index j = 0; j < n; ++j) {
+          ref(i, j) = static_cast<double>(sc(rows[i]) * X(rows[i], j));
+        }
+      }
+      auto fast = ev->final_covariance({a, b});
+      auto naive = planning::naive_final_covariance(s.team->graph(), current, paths, s.robots,
+                                                    s.problem.future);
+      COBSP_CHECK(fast && naive, "both evaluators");
+      for (int r = 0; r < 2; ++r) {
+        for (const auto& [o_block, name] : {std::pair{0, "position"}, {12, "accel bias"}}) {
+          const auto trace = [&](const Eigen::MatrixXd& P) {
+            return P.block<3, 3>(15 * r + o_block, 15 * r + o_block).trace();
+          };
+          const double t = trace(ref);
+          std::printf("combination (%zu, %zu), robot %d %s trace: fast %.1e, naive %.1e\n", a, b,
+                      r + 1, name, std::abs(trace(*fast) - t) / t, std::abs(trace(*naive) - t) / t);
+        }
+      }
+    }
+  }
+}
+BENCHMARK(BM_AgainstExtendedPrecision)->Unit(benchmark::kSecond)->Iterations(1);
 
 }  // namespace
