@@ -68,6 +68,14 @@ Eigen::MatrixXd extended_precision_reference(const estimation::TeamEstimator& te
   return ref;
 }
 
+// The fast evaluator on the problem, condensing the team's current belief.
+Result<CandidateEvaluator> make_evaluator(const Problem& p) {
+  const estimation::TeamEstimator& team = *p.flight.team;
+  return CandidateEvaluator::create(
+      p.candidates, p.flight.robots, team.estimate(), p.future,
+      [&](const std::vector<Key>& keys) { return team.joint_marginal(keys); });
+}
+
 double position_trace(const Eigen::MatrixXd& P, int robot_slot) {
   return P.block<3, 3>(15 * robot_slot, 15 * robot_slot).trace();
 }
@@ -76,9 +84,7 @@ void expect_fast_equals_naive(double relative_pose_distance) {
   Problem p = make_problem(relative_pose_distance);
   const estimation::TeamEstimator& team = *p.flight.team;
   const graph::Values current = team.estimate();
-  auto evaluator = CandidateEvaluator::create(
-      p.candidates, p.flight.robots, current, p.future,
-      [&](const std::vector<Key>& keys) { return team.joint_marginal(keys); });
+  auto evaluator = make_evaluator(p);
   ASSERT_TRUE(evaluator) << evaluator.status().to_string();
   ASSERT_EQ(evaluator->candidate_count(0), 6u);
   double worst_cov = 0, worst_cost = 0;
@@ -179,9 +185,7 @@ TEST(CandidateEvaluator, RelativePosesAtTheFinalKeyframesEqualNaive) {
   }
   const estimation::TeamEstimator& team = *p.flight.team;
   const graph::Values current = team.estimate();
-  auto evaluator = CandidateEvaluator::create(
-      p.candidates, p.flight.robots, current, p.future,
-      [&](const std::vector<Key>& keys) { return team.joint_marginal(keys); });
+  auto evaluator = make_evaluator(p);
   ASSERT_TRUE(evaluator) << evaluator.status().to_string();
   int at_final = 0;
   for (std::size_t a = 0; a < evaluator->candidate_count(0); a += 2) {
@@ -205,9 +209,7 @@ TEST(CandidateEvaluator, RelativePosesAtTheFinalKeyframesEqualNaive) {
 TEST(CandidateEvaluator, BadChoicesAreErrors) {
   Problem p = make_problem(0.0);
   const estimation::TeamEstimator& team = *p.flight.team;
-  auto evaluator = CandidateEvaluator::create(
-      p.candidates, p.flight.robots, team.estimate(), p.future,
-      [&](const std::vector<Key>& keys) { return team.joint_marginal(keys); });
+  auto evaluator = make_evaluator(p);
   ASSERT_TRUE(evaluator);
   EXPECT_FALSE(evaluator->final_covariance({0}));
   EXPECT_FALSE(evaluator->final_covariance({0, 99}));
