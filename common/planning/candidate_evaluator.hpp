@@ -8,17 +8,18 @@
 //     factor touches (every robot's current state and calibration, the
 //     mapped landmarks in view of some candidate): one joint marginal;
 //  2. each candidate's own future factors (IMU, expected observations) are
-//     linearised once and its future states eliminated along the path
-//     (Schur complement, keyframe by keyframe from the end) onto its
-//     boundary: the
-//     robot's current variables, the landmarks it observes, its final state
-//     and calibration, and the keyframes where a relative pose with another
-//     robot's candidate may arise;
+//     linearised once and its future states eliminated (Schur complement,
+//     by bisection of the path's keyframes) onto its boundary: the robot's
+//     current variables, the landmarks it observes, its final state and
+//     calibration, and the poses of the keyframes where a relative pose
+//     with another robot's candidate may arise;
 //  3. a combination condenses that marginal further onto the keys its
-//     candidates touch (a sub-block of the covariance), adds the chosen candidates'
-//     summaries, the priors of known landmarks that enter, and the relative
-//     poses between the chosen candidates, and factors that dense system
-//     with the final keys last (their covariance: the last block's inverse).
+//     candidates touch (a sub-block of the covariance), adds the chosen
+//     candidates' summaries (known landmarks only one of them sees
+//     eliminated with their priors), the priors of the shared known
+//     landmarks, and the relative poses between the chosen candidates, and
+//     factors that dense system with the final keys last (their
+//     covariance: the last block's inverse).
 // So the current graph is never re-factored, a candidate's factors are
 // linearised once however many combinations use it, and the work per
 // combination is dense algebra on its boundaries.
