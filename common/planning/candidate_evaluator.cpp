@@ -244,6 +244,26 @@ struct Layout {
   }
 };
 
+// A summary's information with some of its known landmarks eliminated,
+// their priors added first.
+struct WithoutKnown {
+  std::vector<Key> keys;
+  std::vector<int> dims;
+  Eigen::MatrixXd information;
+};
+Result<WithoutKnown> eliminate_known(const std::vector<Key>& keys, const std::vector<int>& dims,
+                                     const Eigen::MatrixXd& information,
+                                     const std::vector<Key>& known,
+                                     const FutureBeliefOptions& options) {
+  Frontier f(keys, dims, information);
+  for (Key l : known) {
+    const double sigma = options.landmarks.at(l.index()).prior_sigma;
+    f.add_to_diagonal(l, 1.0 / (sigma * sigma));
+  }
+  if (Status st = f.eliminate(known); !st) return st;
+  return WithoutKnown{f.keys(), f.dims(), f.information()};
+}
+
 }  // namespace
 
 Result<CandidateEvaluator::Summary> CandidateEvaluator::summarise(
@@ -398,19 +418,15 @@ Result<CandidateEvaluator> CandidateEvaluator::create(
       auto s = e.summarise(c, future, kept, current);
       if (!s) return s.status().with_context("evaluator: robot " + std::to_string(c.robot));
       if (!s->new_known.empty()) {
-        Frontier reduced(s->boundary, s->dims, s->information);
-        std::vector<Key> gone;
-        for (std::uint64_t id : s->new_known) {
-          const double sigma = e.options_.landmarks.at(id).prior_sigma;
-          reduced.add_to_diagonal(Key::landmark(id), 1.0 / (sigma * sigma));
-          gone.push_back(Key::landmark(id));
+        std::vector<Key> known;
+        for (std::uint64_t id : s->new_known) known.push_back(Key::landmark(id));
+        auto reduced = eliminate_known(s->boundary, s->dims, s->information, known, e.options_);
+        if (!reduced) {
+          return reduced.status().with_context("evaluator: robot " + std::to_string(c.robot));
         }
-        if (Status st = reduced.eliminate(gone); !st) {
-          return st.with_context("evaluator: robot " + std::to_string(c.robot));
-        }
-        s->reduced_boundary = reduced.keys();
-        s->reduced_dims = reduced.dims();
-        s->reduced_information = reduced.information();
+        s->reduced_boundary = std::move(reduced->keys);
+        s->reduced_dims = std::move(reduced->dims);
+        s->reduced_information = std::move(reduced->information);
       }
       e.summaries_[a].push_back(std::move(*s));
     }
@@ -488,10 +504,7 @@ Result<Eigen::MatrixXd> CandidateEvaluator::final_covariance(
   std::vector<const std::vector<Key>*> boundary(choice.size());
   std::vector<const std::vector<int>*> dims(choice.size());
   std::vector<const Eigen::MatrixXd*> information(choice.size());
-  std::vector<Frontier> partly_reduced(choice.size());
-  std::vector<std::vector<Key>> partly_reduced_keys(choice.size());
-  std::vector<std::vector<int>> partly_reduced_dims(choice.size());
-  std::vector<Eigen::MatrixXd> partly_reduced_information(choice.size());
+  std::vector<WithoutKnown> partly_reduced(choice.size());
   for (std::size_t r = 0; r < choice.size(); ++r) {
     const Summary& s = summaries_[r][choice[r]];
     std::vector<Key> private_known;
@@ -507,19 +520,12 @@ Result<Eigen::MatrixXd> CandidateEvaluator::final_covariance(
       dims[r] = &s.reduced_dims;
       information[r] = &s.reduced_information;
     } else if (!private_known.empty()) {
-      Frontier& f = partly_reduced[r];
-      f = Frontier(s.boundary, s.dims, s.information);
-      for (Key l : private_known) {
-        const double sigma = options_.landmarks.at(l.index()).prior_sigma;
-        f.add_to_diagonal(l, 1.0 / (sigma * sigma));
-      }
-      if (Status st = f.eliminate(private_known); !st) return st.with_context("evaluator");
-      partly_reduced_keys[r] = f.keys();
-      partly_reduced_dims[r] = f.dims();
-      partly_reduced_information[r] = f.information();
-      boundary[r] = &partly_reduced_keys[r];
-      dims[r] = &partly_reduced_dims[r];
-      information[r] = &partly_reduced_information[r];
+      auto reduced = eliminate_known(s.boundary, s.dims, s.information, private_known, options_);
+      if (!reduced) return reduced.status().with_context("evaluator");
+      partly_reduced[r] = std::move(*reduced);
+      boundary[r] = &partly_reduced[r].keys;
+      dims[r] = &partly_reduced[r].dims;
+      information[r] = &partly_reduced[r].information;
     } else {
       boundary[r] = &s.boundary;
       dims[r] = &s.dims;
