@@ -8,7 +8,6 @@
 // combination; the cost difference over that sample is a counter.
 #include <benchmark/benchmark.h>
 
-#include <Eigen/Cholesky>
 #include <cstdio>
 #include <cstdlib>
 
@@ -141,38 +140,16 @@ void BM_AgainstExtendedPrecision(benchmark::State& state) {
   const E5& s = e5();
   auto ev = make_evaluator(s);
   COBSP_CHECK(static_cast<bool>(ev), "evaluator");
-  using MatrixL = Eigen::Matrix<long double, Eigen::Dynamic, Eigen::Dynamic>;
-  using VectorL = Eigen::Matrix<long double, Eigen::Dynamic, 1>;
   for (auto _ : state) {
     for (const auto& [a, b] :
          {std::pair<std::size_t, std::size_t>{0, 0}, {0, 12}, {12, 0}, {12, 12}}) {
       const std::vector<const planning::CandidatePath*> paths = {&ev->candidate(0, a),
                                                                  &ev->candidate(1, b)};
       const graph::Values current = s.team->estimate();
-      const auto ff = planning::future_factors(paths, s.robots, current, s.problem.future);
-      graph::FactorGraph full = s.team->graph();
-      for (const auto& f : ff.factors) full.add(f);
-      graph::Values values = current;
-      for (const auto& [k, v] : ff.nominal) values.insert_or_assign(k, v);
-      const graph::Ordering o = graph::Ordering::of(values);
-      const graph::LinearSystem sys = graph::linearize(full, values, o);
-      const MatrixL H = Eigen::MatrixXd(Eigen::MatrixXd(sys.H).selfadjointView<Eigen::Upper>())
-                            .cast<long double>();
-      const VectorL sc = H.diagonal().cwiseSqrt().cwiseInverse();
-      std::vector<int> rows;
-      for (graph::Key k : planning::final_keys(paths)) {
-        for (int i = 0; i < graph::dim_of(k.kind()); ++i) rows.push_back(o.offset(k) + i);
-      }
-      const auto n = static_cast<Eigen::Index>(rows.size());
-      MatrixL E = MatrixL::Zero(H.rows(), n);
-      for (Eigen::Index i = 0; i < n; ++i) E(rows[i], i) = sc(rows[i]);
-      const MatrixL X = Eigen::LLT<MatrixL>(sc.asDiagonal() * H * sc.asDiagonal()).solve(E);
-      Eigen::MatrixXd ref(n, n);
-      for (Eigen::Index i = 0; i < n; ++i) {
-        for (Eigen::Index j = 0; j < n; ++j) {
-          ref(i, j) = static_cast<double>(sc(rows[i]) * X(rows[i], j));
-        }
-      }
+      auto reference = planning::extended_precision_final_covariance(
+          s.team->graph(), current, paths, s.robots, s.problem.future);
+      COBSP_CHECK(static_cast<bool>(reference), "extended-precision reference");
+      const Eigen::MatrixXd& ref = *reference;
       auto fast = ev->final_covariance({a, b});
       auto naive = planning::naive_final_covariance(s.team->graph(), current, paths, s.robots,
                                                     s.problem.future);

@@ -22,20 +22,71 @@ std::vector<Key> final_keys(const std::vector<const CandidatePath*>& paths) {
   return keys;
 }
 
+namespace {
+// The current graph with the paths' future factors, and the values with
+// their nominal states: what both whole-graph references factor.
+struct GraphWithFuture {
+  graph::FactorGraph graph;
+  graph::Values values;
+};
+Result<GraphWithFuture> with_future(const graph::FactorGraph& graph, const graph::Values& current,
+                                    const std::vector<const CandidatePath*>& paths,
+                                    const std::map<std::uint32_t, estimation::RobotOptions>& robots,
+                                    const FutureBeliefOptions& options) {
+  if (Status s = options.validate(); !s) return s;
+  const FutureFactors future = future_factors(paths, robots, current, options);
+  GraphWithFuture out{graph, current};
+  for (const auto& f : future.factors) out.graph.add(f);
+  for (const auto& [k, v] : future.nominal) out.values.insert_or_assign(k, v);
+  return out;
+}
+}  // namespace
+
 Result<Eigen::MatrixXd> naive_final_covariance(
     const graph::FactorGraph& graph, const graph::Values& current,
     const std::vector<const CandidatePath*>& paths,
     const std::map<std::uint32_t, estimation::RobotOptions>& robots,
     const FutureBeliefOptions& options) {
-  if (Status s = options.validate(); !s) return s;
-  const FutureFactors future = future_factors(paths, robots, current, options);
-  graph::FactorGraph full = graph;
-  for (const auto& f : future.factors) full.add(f);
-  graph::Values values = current;
-  for (const auto& [k, v] : future.nominal) values.insert_or_assign(k, v);
-  auto marginals = graph::Marginals::compute(full, values);
+  auto full = with_future(graph, current, paths, robots, options);
+  if (!full) return full.status();
+  auto marginals = graph::Marginals::compute(full->graph, full->values);
   if (!marginals) return marginals.status().with_context("naive evaluation");
   return marginals->joint(final_keys(paths));
+}
+
+Result<Eigen::MatrixXd> extended_precision_final_covariance(
+    const graph::FactorGraph& graph, const graph::Values& current,
+    const std::vector<const CandidatePath*>& paths,
+    const std::map<std::uint32_t, estimation::RobotOptions>& robots,
+    const FutureBeliefOptions& options) {
+  auto full = with_future(graph, current, paths, robots, options);
+  if (!full) return full.status();
+  const graph::Ordering o = graph::Ordering::of(full->values);
+  const graph::LinearSystem sys = graph::linearize(full->graph, full->values, o);
+  using MatrixL = Eigen::Matrix<long double, Eigen::Dynamic, Eigen::Dynamic>;
+  const MatrixL H =
+      Eigen::MatrixXd(Eigen::MatrixXd(sys.H).selfadjointView<Eigen::Upper>()).cast<long double>();
+  const Eigen::Matrix<long double, Eigen::Dynamic, 1> sc = H.diagonal().cwiseSqrt().cwiseInverse();
+  std::vector<int> rows;
+  for (Key k : final_keys(paths)) {
+    for (int i = 0; i < graph::dim_of(k.kind()); ++i) rows.push_back(o.offset(k) + i);
+  }
+  const auto n = static_cast<Eigen::Index>(rows.size());
+  MatrixL E = MatrixL::Zero(H.rows(), n);
+  for (Eigen::Index i = 0; i < n; ++i) E(rows[i], i) = sc(rows[i]);
+  const Eigen::LLT<MatrixL> llt(sc.asDiagonal() * H * sc.asDiagonal());
+  if (llt.info() != Eigen::Success) {
+    return invalid_argument(
+        "extended-precision reference: the information matrix is not "
+        "positive definite");
+  }
+  const MatrixL X = llt.solve(E);
+  Eigen::MatrixXd out(n, n);
+  for (Eigen::Index i = 0; i < n; ++i) {
+    for (Eigen::Index j = 0; j < n; ++j)
+      out(i, j) = static_cast<double>(sc(rows[i]) * X(rows[i], j));
+  }
+  return out;
 }
 
 namespace {

@@ -50,6 +50,17 @@ Result<Eigen::MatrixXd> naive_final_covariance(
     const std::map<std::uint32_t, estimation::RobotOptions>& robots,
     const FutureBeliefOptions& options);
 
+// The same joint covariance as naive_final_covariance from the whole graph's
+// information matrix factored densely in extended precision (long double,
+// Jacobi-scaled). H itself is formed in double, so this is what
+// double-precision normal equations can reach at best. A reference for tests
+// and benchmarks: cubic in the whole graph's dimension.
+Result<Eigen::MatrixXd> extended_precision_final_covariance(
+    const graph::FactorGraph& graph, const graph::Values& current,
+    const std::vector<const CandidatePath*>& paths,
+    const std::map<std::uint32_t, estimation::RobotOptions>& robots,
+    const FutureBeliefOptions& options);
+
 class CandidateEvaluator {
  public:
   // candidates[i]: robot i's candidates (all with that robot's id and its

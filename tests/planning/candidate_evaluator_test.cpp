@@ -31,43 +31,6 @@ Problem make_problem(double relative_pose_distance) {
   return p;
 }
 
-// The same joint covariance from the whole graph's information matrix,
-// factored in extended precision (long double, Jacobi-scaled): the reference
-// both evaluators are measured against. H itself is formed in double, so
-// this is what double-precision normal equations can reach at best.
-Eigen::MatrixXd extended_precision_reference(const estimation::TeamEstimator& team,
-                                             const std::vector<const CandidatePath*>& paths,
-                                             const Problem& p) {
-  const graph::Values current = team.estimate();
-  const FutureFactors ff = future_factors(paths, p.flight.robots, current, p.future);
-  graph::FactorGraph full = team.graph();
-  for (const auto& f : ff.factors) full.add(f);
-  graph::Values values = current;
-  for (const auto& [k, v] : ff.nominal) values.insert_or_assign(k, v);
-  const graph::Ordering o = graph::Ordering::of(values);
-  const graph::LinearSystem sys = graph::linearize(full, values, o);
-  using MatrixL = Eigen::Matrix<long double, Eigen::Dynamic, Eigen::Dynamic>;
-  const MatrixL H =
-      Eigen::MatrixXd(Eigen::MatrixXd(sys.H).selfadjointView<Eigen::Upper>()).cast<long double>();
-  const Eigen::Matrix<long double, Eigen::Dynamic, 1> sc = H.diagonal().cwiseSqrt().cwiseInverse();
-  std::vector<int> rows;
-  for (Key k : final_keys(paths)) {
-    for (int i = 0; i < graph::dim_of(k.kind()); ++i) rows.push_back(o.offset(k) + i);
-  }
-  MatrixL E = MatrixL::Zero(H.rows(), static_cast<Eigen::Index>(rows.size()));
-  for (std::size_t i = 0; i < rows.size(); ++i)
-    E(rows[i], static_cast<Eigen::Index>(i)) = sc(rows[i]);
-  const MatrixL X = Eigen::LLT<MatrixL>(sc.asDiagonal() * H * sc.asDiagonal()).solve(E);
-  Eigen::MatrixXd ref(rows.size(), rows.size());
-  for (std::size_t i = 0; i < rows.size(); ++i) {
-    for (std::size_t j = 0; j < rows.size(); ++j) {
-      ref(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(j)) =
-          static_cast<double>(sc(rows[i]) * X(rows[i], static_cast<Eigen::Index>(j)));
-    }
-  }
-  return ref;
-}
-
 // The fast evaluator on the problem, condensing the team's current belief.
 Result<CandidateEvaluator> make_evaluator(const Problem& p) {
   const estimation::TeamEstimator& team = *p.flight.team;
@@ -137,7 +100,10 @@ void expect_fast_equals_naive(double relative_pose_distance) {
       worst_cov = std::max(worst_cov, (*fast - *naive).norm() / naive->norm());
       worst_cost = std::max(worst_cost, cost_error(*fast, *naive));
       if (a == b && a % 3 == 0) {  // two against the extended-precision reference
-        const Eigen::MatrixXd ref = extended_precision_reference(team, paths, p);
+        auto ref_or = extended_precision_final_covariance(team.graph(), current, paths,
+                                                          p.flight.robots, p.future);
+        ASSERT_TRUE(ref_or) << ref_or.status().to_string();
+        const Eigen::MatrixXd& ref = *ref_or;
         const double e_fast = cost_error(*fast, ref), e_naive = cost_error(*naive, ref);
         std::printf(
             "  combination (%zu, %zu): cost error vs extended precision: fast %.2e, naive %.2e\n",
