@@ -447,25 +447,31 @@ Result<CandidateEvaluator> CandidateEvaluator::create(
       const CandidatePath& c = e.candidates_[a][ci];
       const FutureFactors future = future_factors({&c}, e.robots_, current, own);
       touched.insert(future.touched_current.begin(), future.touched_current.end());
-      std::vector<int> kept;
-      const auto horizon =
-          static_cast<std::size_t>(std::max(0, e.options_.relative_pose_keyframes));
-      for (std::size_t k = 1; d > 0 && k + 1 < c.keyframes.size() && k <= horizon; ++k) {
-        bool near = false;
-        for (std::size_t b = 0; b < e.candidates_.size() && !near; ++b) {
+      // Its keyframes where a relative pose with some candidate of another
+      // robot arises (the final one is on the boundary whole anyway): the
+      // same rule the combinations apply, from the same function.
+      std::set<int> kept_set;
+      if (d > 0) {
+        for (std::size_t b = 0; b < e.candidates_.size(); ++b) {
           if (b == a) continue;
           for (const CandidatePath& o : e.candidates_[b]) {
-            const long kb = c.first_keyframe + static_cast<long>(k) - o.first_keyframe;
-            if (kb >= 1 && kb < static_cast<long>(o.keyframes.size()) &&
-                (c.keyframes[k].x.p_WB - o.keyframes[static_cast<std::size_t>(kb)].x.p_WB).norm() <=
-                    d) {
-              near = true;
-              break;
+            // In the order combinations list their paths (robot order).
+            const std::vector<const CandidatePath*> pair =
+                b < a ? std::vector<const CandidatePath*>{&o, &c}
+                      : std::vector<const CandidatePath*>{&c, &o};
+            for (const auto& f : future_relative_poses(pair, e.options_)) {
+              for (Key k : f->keys()) {
+                if (k.robot() != c.robot) continue;
+                const long step = static_cast<long>(k.index()) - c.first_keyframe;
+                if (step >= 1 && step + 1 < static_cast<long>(c.keyframes.size())) {
+                  kept_set.insert(static_cast<int>(step));
+                }
+              }
             }
           }
         }
-        if (near) kept.push_back(static_cast<int>(k));
       }
+      const std::vector<int> kept(kept_set.begin(), kept_set.end());
       auto s = e.summarise(c, future, kept, current);
       if (!s) return s.status().with_context("evaluator: robot " + std::to_string(c.robot));
       if (!s->new_known.empty()) {

@@ -198,13 +198,16 @@ std::vector<graph::FactorPtr> future_relative_poses(const std::vector<const Cand
     for (std::size_t b = a + 1; b < paths.size(); ++b) {
       const CandidatePath& pa = *paths[a];
       const CandidatePath& pb = *paths[b];
-      const std::size_t horizon = std::min<std::size_t>(
-          pa.keyframes.size(),
-          static_cast<std::size_t>(std::max(0, options.relative_pose_keyframes)) + 1);
+      const auto horizon_b =
+          static_cast<std::size_t>(std::max(0, options.relative_pose_keyframes)) + 1;
+      const std::size_t horizon = std::min<std::size_t>(pa.keyframes.size(), horizon_b);
       for (std::size_t k = 1; k < horizon; ++k) {
         const long kb =
             static_cast<long>(pa.first_keyframe) + static_cast<long>(k) - pb.first_keyframe;
-        if (kb < 1 || kb >= static_cast<long>(pb.keyframes.size())) continue;
+        if (kb < 1 || kb >= static_cast<long>(pb.keyframes.size()) ||
+            kb >= static_cast<long>(horizon_b)) {
+          continue;
+        }
         const NavState& xa = pa.keyframes[k].x;
         const NavState& xb = pb.keyframes[static_cast<std::size_t>(kb)].x;
         if ((xa.p_WB - xb.p_WB).norm() > options.relative_pose_distance) continue;

@@ -51,8 +51,8 @@ struct FutureBeliefOptions {
   int image_width = 640, image_height = 480;  // pixels, for visibility
   double relative_pose_distance = 0.0;        // m; 0: no future relative poses
   // Future relative poses are predicted in the first this many future
-  // keyframes only (each one keeps a keyframe on the fast evaluator's
-  // boundary; robots flying side by side would keep hundreds).
+  // keyframes of both robots only (each one keeps a keyframe on the fast
+  // evaluator's boundary; robots flying side by side would keep hundreds).
   int relative_pose_keyframes = 10;
   // Expected observations per future keyframe, at most (0: every landmark in
   // view). Landmarks observed at the previous keyframe are kept first (a
@@ -80,8 +80,9 @@ FutureFactors future_factors(const std::vector<const CandidatePath*>& paths,
                              const graph::Values& current, const FutureBeliefOptions& options);
 
 // The relative poses alone (a subset of future_factors' output): between
-// robots at the same keyframe index, where their nominal positions are
-// within options.relative_pose_distance.
+// robots at the same keyframe index, within both candidates' first
+// options.relative_pose_keyframes future keyframes, where their nominal
+// positions are within options.relative_pose_distance.
 std::vector<graph::FactorPtr> future_relative_poses(const std::vector<const CandidatePath*>& paths,
                                                     const FutureBeliefOptions& options);
 

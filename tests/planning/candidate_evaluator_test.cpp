@@ -23,8 +23,8 @@ struct Problem {
   FutureBeliefOptions future;
 };
 
-Problem make_problem(double relative_pose_distance) {
-  Problem p{test::make_setup(), {}, {}};
+Problem make_problem(double relative_pose_distance, int robot2_behind = 0) {
+  Problem p{test::make_setup(robot2_behind), {}, {}};
   test::FlightPlanning planning = test::flight_candidates(p.flight, relative_pose_distance);
   p.candidates = std::move(planning.candidates);
   p.future = std::move(planning.future);
@@ -170,6 +170,33 @@ TEST(CandidateEvaluator, RelativePosesAtTheFinalKeyframesEqualNaive) {
     }
   }
   EXPECT_GT(at_final, 0);
+}
+
+// Robots at different current keyframes (robot 2 two behind): relative
+// poses pair keyframes of the same index, which are at different steps of
+// the two candidates.
+TEST(CandidateEvaluator, RobotsAtDifferentKeyframesEqualNaive) {
+  Problem p = make_problem(80.0, 2);
+  p.future.relative_pose_keyframes = 4;
+  const estimation::TeamEstimator& team = *p.flight.team;
+  const graph::Values current = team.estimate();
+  auto evaluator = make_evaluator(p);
+  ASSERT_TRUE(evaluator) << evaluator.status().to_string();
+  ASSERT_NE(evaluator->candidate(0, 0).first_keyframe, evaluator->candidate(1, 0).first_keyframe);
+  int relative = 0;
+  for (std::size_t a = 0; a < evaluator->candidate_count(0); ++a) {
+    for (std::size_t b = 0; b < evaluator->candidate_count(1); ++b) {
+      const std::vector<const CandidatePath*> paths = {&evaluator->candidate(0, a),
+                                                       &evaluator->candidate(1, b)};
+      relative += static_cast<int>(future_relative_poses(paths, p.future).size());
+      auto fast = evaluator->final_covariance({a, b});
+      ASSERT_TRUE(fast) << fast.status().to_string();
+      auto naive = naive_final_covariance(team.graph(), current, paths, p.flight.robots, p.future);
+      ASSERT_TRUE(naive) << naive.status().to_string();
+      EXPECT_LT((*fast - *naive).norm() / naive->norm(), 2e-6) << a << ", " << b;
+    }
+  }
+  EXPECT_GT(relative, 0);
 }
 
 TEST(CandidateEvaluator, BadChoicesAreErrors) {

@@ -22,11 +22,16 @@ struct TeamFlight {
   std::map<std::uint32_t, estimation::RobotOptions> robots;
   std::unique_ptr<estimation::TeamEstimator> team;
   std::map<std::uint32_t, motion::Trajectory> truth;
-  int keyframes = 8;
+  int keyframes = 8;  // robot 1's; robot 2's is keyframes - robot2_behind
+  int robot2_behind = 0;
+  int keyframes_of(std::uint32_t r) const { return r == 2 ? keyframes - robot2_behind : keyframes; }
 };
 
-inline TeamFlight make_setup() {
+// robot2_behind: robot 2 stops adding keyframes that many before robot 1
+// (robots whose current keyframes differ).
+inline TeamFlight make_setup(int robot2_behind = 0) {
   TeamFlight s;
+  s.robot2_behind = robot2_behind;
   sim::WorldSpec spec;
   spec.area = {-100, -300, 900, 300};
   spec.regions.push_back({"known", sim::RegionKind::kKnown, {400, -300, 600, -150}, 0.5});
@@ -57,6 +62,7 @@ inline TeamFlight make_setup() {
   }
   for (int k = 0; k < s.keyframes; ++k) {
     for (auto& [r, t] : s.truth) {
+      if (k >= s.keyframes_of(r)) continue;
       const auto& x = t.samples[static_cast<std::size_t>(k * 200)].x;
       const auto obs = sim::observe(camera, s.world, x, cam.at(r));
       if (k == 0) {
@@ -79,7 +85,7 @@ inline TeamFlight make_setup() {
 inline planning::CandidatePath nominal_path(const TeamFlight& s, std::uint32_t r, int steps) {
   planning::CandidatePath p;
   p.robot = r;
-  p.first_keyframe = s.keyframes - 1;
+  p.first_keyframe = s.keyframes_of(r) - 1;
   const auto est = s.team->estimate();
   const motion::Trajectory& t = s.truth.at(r);
   planning::NominalKeyframe k0;
@@ -145,8 +151,8 @@ inline FlightPlanning flight_candidates(const TeamFlight& s, double relative_pos
   const planning::ViaRegion known{
       "known", Eigen::AlignedBox2d(Eigen::Vector2d(400, -300), Eigen::Vector2d(600, -150))};
   p.goal = Eigen::AlignedBox2d(Eigen::Vector2d(560, -60), Eigen::Vector2d(660, 60));
-  const int k = s.keyframes - 1;
   for (std::uint32_t r : {1u, 2u}) {
+    const int k = s.keyframes_of(r) - 1;
     const auto x = current.get<geometry::NavState>(Key::nav_state(r, k));
     const auto c = current.get<geometry::ImuCalibration>(Key::calibration(r, k));
     const Eigen::Vector2d xy = x.p_WB.head<2>();
