@@ -23,8 +23,8 @@ struct Problem {
   FutureBeliefOptions future;
 };
 
-Problem make_problem(double relative_pose_distance, int robot2_behind = 0) {
-  Problem p{test::make_setup(robot2_behind), {}, {}};
+Problem make_problem(double relative_pose_distance, test::TeamFlightSpec flight = {}) {
+  Problem p{test::make_setup(flight), {}, {}};
   test::FlightPlanning planning = test::flight_candidates(p.flight, relative_pose_distance);
   p.candidates = std::move(planning.candidates);
   p.future = std::move(planning.future);
@@ -176,7 +176,7 @@ TEST(CandidateEvaluator, RelativePosesAtTheFinalKeyframesEqualNaive) {
 // poses pair keyframes of the same index, which are at different steps of
 // the two candidates.
 TEST(CandidateEvaluator, RobotsAtDifferentKeyframesEqualNaive) {
-  Problem p = make_problem(80.0, 2);
+  Problem p = make_problem(80.0, {.robot2_behind = 2});
   p.future.relative_pose_keyframes = 4;
   const estimation::TeamEstimator& team = *p.flight.team;
   const graph::Values current = team.estimate();
@@ -197,6 +197,36 @@ TEST(CandidateEvaluator, RobotsAtDifferentKeyframesEqualNaive) {
     }
   }
   EXPECT_GT(relative, 0);
+}
+
+// Three robots (robot 3 starts 40 m beside robot 1, robot 2 40 m on the
+// other side): relative poses between robot 1 and both others.
+TEST(CandidateEvaluator, ThreeRobotsEqualNaive) {
+  Problem p = make_problem(80.0, {.robots = 3});
+  const estimation::TeamEstimator& team = *p.flight.team;
+  const graph::Values current = team.estimate();
+  auto evaluator = make_evaluator(p);
+  ASSERT_TRUE(evaluator) << evaluator.status().to_string();
+  ASSERT_EQ(evaluator->robot_count(), 3u);
+  std::set<std::pair<std::uint32_t, std::uint32_t>> related;
+  // A sample of the 216 combinations (each naive solve re-factors the graph).
+  for (std::size_t a = 0; a < 6; a += 1) {
+    for (std::size_t b = (a + 1) % 6, n = 0; n < 2; b = (b + 3) % 6, ++n) {
+      const std::size_t c = (a + b) % 6;
+      const std::vector<const CandidatePath*> paths = {
+          &evaluator->candidate(0, a), &evaluator->candidate(1, b), &evaluator->candidate(2, c)};
+      for (const auto& f : future_relative_poses(paths, p.future)) {
+        related.insert({f->keys()[0].robot(), f->keys()[1].robot()});
+      }
+      auto fast = evaluator->final_covariance({a, b, c});
+      ASSERT_TRUE(fast) << fast.status().to_string();
+      ASSERT_EQ(fast->rows(), 45);
+      auto naive = naive_final_covariance(team.graph(), current, paths, p.flight.robots, p.future);
+      ASSERT_TRUE(naive) << naive.status().to_string();
+      EXPECT_LT((*fast - *naive).norm() / naive->norm(), 2e-6) << a << ", " << b << ", " << c;
+    }
+  }
+  EXPECT_GE(related.size(), 2u);  // robot 1 with both others
 }
 
 TEST(CandidateEvaluator, BadChoicesAreErrors) {

@@ -15,23 +15,29 @@ namespace cobsp::test {
 
 using graph::Key;
 
-// Two robots flown for `keyframes` keyframes through a small world with a
+// How the team flies: robots 1 and 2 (and 3, 40 m beside robot 1, if
+// asked); robot 2 may stop adding keyframes some before the others (robots
+// whose current keyframes differ).
+struct TeamFlightSpec {
+  int robots = 2;  // 2 or 3
+  int robot2_behind = 0;
+};
+
+// The robots flown for `keyframes` keyframes through a small world with a
 // coarse known region, batch-solved; then nominal candidate paths onward.
 struct TeamFlight {
   sim::World world;
   std::map<std::uint32_t, estimation::RobotOptions> robots;
   std::unique_ptr<estimation::TeamEstimator> team;
   std::map<std::uint32_t, motion::Trajectory> truth;
-  int keyframes = 8;  // robot 1's; robot 2's is keyframes - robot2_behind
+  int keyframes = 8;  // robot 2's: keyframes - robot2_behind
   int robot2_behind = 0;
   int keyframes_of(std::uint32_t r) const { return r == 2 ? keyframes - robot2_behind : keyframes; }
 };
 
-// robot2_behind: robot 2 stops adding keyframes that many before robot 1
-// (robots whose current keyframes differ).
-inline TeamFlight make_setup(int robot2_behind = 0) {
+inline TeamFlight make_setup(TeamFlightSpec flight = {}) {
   TeamFlight s;
-  s.robot2_behind = robot2_behind;
+  s.robot2_behind = flight.robot2_behind;
   sim::WorldSpec spec;
   spec.area = {-100, -300, 900, 300};
   spec.regions.push_back({"known", sim::RegionKind::kKnown, {400, -300, 600, -150}, 0.5});
@@ -41,10 +47,11 @@ inline TeamFlight make_setup(int robot2_behind = 0) {
   camera.intrinsics_extrinsics.R_BC = sim::CameraSpec::downward();
   estimation::SmootherOptions smoother;  // batch: marginals at the estimate
   s.team = std::make_unique<estimation::TeamEstimator>(smoother, s.world.estimator_map(9));
-  for (std::uint32_t r : {1u, 2u}) {
+  for (std::uint32_t r = 1; r <= static_cast<std::uint32_t>(flight.robots); ++r) {
     motion::MotionSpec m;
-    m.start_xy = Eigen::Vector2d(0, r == 1 ? 0 : -40);
-    m.waypoints = {{800, r == 1 ? 0.0 : -250.0}};
+    const double start_y[] = {0, -40, 40}, goal_y[] = {0, -250, 250};
+    m.start_xy = Eigen::Vector2d(0, start_y[r - 1]);
+    m.waypoints = {{800, goal_y[r - 1]}};
     s.truth[r] = *motion::fly(m, 40.0, 0.005);
     estimation::RobotOptions o;
     o.robot = r;
@@ -151,7 +158,7 @@ inline FlightPlanning flight_candidates(const TeamFlight& s, double relative_pos
   const planning::ViaRegion known{
       "known", Eigen::AlignedBox2d(Eigen::Vector2d(400, -300), Eigen::Vector2d(600, -150))};
   p.goal = Eigen::AlignedBox2d(Eigen::Vector2d(560, -60), Eigen::Vector2d(660, 60));
-  for (std::uint32_t r : {1u, 2u}) {
+  for (const auto& [r, options] : s.robots) {
     const int k = s.keyframes_of(r) - 1;
     const auto x = current.get<geometry::NavState>(Key::nav_state(r, k));
     const auto c = current.get<geometry::ImuCalibration>(Key::calibration(r, k));
