@@ -93,6 +93,38 @@ TEST(Plan, CoordinateDescentMatchesExhaustiveOnATeam) {
   EXPECT_NE(wrong.status().message().find("single robot"), std::string::npos);
 }
 
+// Three robots, 216 combinations: coordinate descent reaches exhaustive
+// search's plan with fewer exact evaluations.
+TEST(Plan, CoordinateDescentMatchesExhaustiveOnAThreeRobotTeam) {
+  test::TeamFlight s = test::make_setup({.robots = 3});
+  const graph::Values current = s.team->estimate();
+  test::FlightPlanning p = test::flight_candidates(s, 80.0);
+  auto evaluator = CandidateEvaluator::create(
+      p.candidates, s.robots, current, p.future,
+      [&](const std::vector<graph::Key>& keys) { return s.team->joint_marginal(keys); });
+  ASSERT_TRUE(evaluator) << evaluator.status().to_string();
+  const Eigen::Vector2d goal = p.goal.center();
+  for (const std::vector<TeamMember>& team :
+       {std::vector<TeamMember>{{true, goal}, {false, goal}, {false, goal}},
+        std::vector<TeamMember>{{true, goal}, {true, goal}, {false, goal}}}) {
+    for (PlanningMethod m : {PlanningMethod::kBspMr, PlanningMethod::kExpendableMr}) {
+      auto all = plan(*evaluator, team, m, {});
+      auto cd = plan(*evaluator, team, m, descent());
+      ASSERT_TRUE(all && cd);
+      EXPECT_EQ(all->search.status, PlanStatus::kSolved);
+      EXPECT_EQ(all->search.evaluated, 216);
+      EXPECT_EQ(cd->search.choice, all->search.choice) << to_string(m);
+      EXPECT_LT(cd->search.evaluated, 216);
+      ASSERT_EQ(all->outcomes.size(), 3u);
+      std::printf(
+          "%s, %d strategic: choice (%zu, %zu, %zu), cost %.6f; coordinate descent %ld "
+          "evaluations\n",
+          to_string(m), team[1].strategic ? 2 : 1, all->search.choice[0], all->search.choice[1],
+          all->search.choice[2], all->search.cost, cd->search.evaluated);
+    }
+  }
+}
+
 }  // namespace
 }  // namespace cobsp::planning
 
