@@ -531,6 +531,83 @@ int CandidateEvaluator::largest_boundary() const {
   return static_cast<int>(n);
 }
 
+Result<Eigen::MatrixXd> CandidateEvaluator::prior_information(const std::vector<Key>& keys,
+                                                              const std::vector<Key>& base) const {
+  const std::lock_guard<std::mutex> lock(prior_cache_->mutex);
+  auto& cache = prior_cache_->information;
+  const auto rows_of = [&](const std::vector<Key>& ks) {
+    std::vector<int> rows;
+    for (Key k : ks) {
+      for (int i = 0; i < graph::dim_of(k.kind()); ++i) rows.push_back(prior_offset_.at(k) + i);
+    }
+    return rows;
+  };
+  const auto direct = [&](const std::vector<Key>& ks) -> Result<Eigen::MatrixXd> {
+    const std::vector<int> rows = rows_of(ks);
+    auto prior = CondensedBelief::from_marginal(ks, prior_covariance_(rows, rows), values_);
+    if (!prior) return prior.status();
+    return std::move(prior->information);
+  };
+  if (auto hit = cache.find(keys); hit != cache.end()) return hit->second;
+  auto at_base = cache.find(base);
+  if (at_base == cache.end()) {
+    auto inverse = direct(base);
+    if (!inverse) return inverse.status();
+    at_base = cache.emplace(base, std::move(*inverse)).first;
+  }
+  if (base.size() == keys.size()) return at_base->second;  // base is a subset
+  // keys = [A (base), B (the rest)]. In Jacobi-scaled form (a correlation
+  // matrix C, as from_marginal inverts), with A's inverse known:
+  //   X = C_AA^-1 C_AB,  S = C_BB - C_BA X (the Schur complement, PD),
+  //   inverse = [[C_AA^-1 + X S^-1 X^T, -X S^-1], [-S^-1 X^T, S^-1]].
+  const std::set<Key> in_base(base.begin(), base.end());
+  std::vector<Key> rest;
+  for (Key k : keys) {
+    if (!in_base.count(k)) rest.push_back(k);
+  }
+  const std::vector<int> a_rows = rows_of(base), b_rows = rows_of(rest);
+  const Eigen::VectorXd sd_a = prior_covariance_.diagonal()(a_rows).cwiseSqrt();
+  const Eigen::VectorXd d_b = prior_covariance_.diagonal()(b_rows);
+  if (!(d_b.array() > 0).all()) {
+    return invalid_argument(
+        "condensed belief: the marginal covariance has a non-positive variance");
+  }
+  const Eigen::VectorXd s_a = sd_a.cwiseInverse(), s_b = d_b.cwiseSqrt().cwiseInverse();
+  const Eigen::MatrixXd Ainv = sd_a.asDiagonal() * at_base->second * sd_a.asDiagonal();
+  const Eigen::MatrixXd C_ab =
+      s_a.asDiagonal() * prior_covariance_(a_rows, b_rows) * s_b.asDiagonal();
+  const Eigen::MatrixXd X = Ainv * C_ab;
+  Eigen::MatrixXd S = s_b.asDiagonal() * prior_covariance_(b_rows, b_rows) * s_b.asDiagonal();
+  S.noalias() -= C_ab.transpose() * X;
+  const Eigen::LLT<Eigen::MatrixXd> llt(0.5 * (S + S.transpose()));
+  if (llt.info() != Eigen::Success) {
+    return invalid_argument("condensed belief: the marginal covariance is not positive definite");
+  }
+  const auto nb = static_cast<Eigen::Index>(b_rows.size());
+  const Eigen::MatrixXd Sinv = llt.solve(Eigen::MatrixXd::Identity(nb, nb));
+  const Eigen::MatrixXd XSinv = X * Sinv;
+  // Assembled in keys' order, scaled back.
+  const auto na = static_cast<Eigen::Index>(a_rows.size());
+  std::vector<int> a_at, b_at;  // positions of A's and B's rows in keys' order
+  for (int at = 0; Key k : keys) {
+    auto& to = in_base.count(k) ? a_at : b_at;
+    for (int i = 0; i < graph::dim_of(k.kind()); ++i) to.push_back(at++);
+  }
+  Eigen::MatrixXd out(na + nb, na + nb);
+  Eigen::MatrixXd AA = Ainv;
+  AA.noalias() += XSinv * X.transpose();
+  out(a_at, a_at) = s_a.asDiagonal() * AA * s_a.asDiagonal();
+  out(a_at, b_at) = -(s_a.asDiagonal() * XSinv * s_b.asDiagonal());
+  out(b_at, a_at) = out(a_at, b_at).transpose();
+  out(b_at, b_at) = s_b.asDiagonal() * Sinv * s_b.asDiagonal();
+  out = (0.5 * (out + out.transpose())).eval();
+  if (prior_cache_->combinations < kMaxCachedCombinations) {
+    ++prior_cache_->combinations;
+    cache.emplace(keys, out);
+  }
+  return out;
+}
+
 Result<Eigen::MatrixXd> CandidateEvaluator::final_covariance(
     const std::vector<std::size_t>& choice) const {
   if (choice.size() != candidates_.size()) {
@@ -607,25 +684,35 @@ Result<Eigen::MatrixXd> CandidateEvaluator::final_covariance(
     if (k.kind() != graph::VariableKind::kLandmark) layout.place(k, graph::dim_of(k.kind()));
     if (layout.at.count(k)) current_keys.push_back(k);
   }
+  // The base of the prior's block inversion: the chosen candidate whose
+  // current keys (every robot's state and calibration, the mapped
+  // landmarks it sees) cover most of the combination's.
+  std::vector<Key> base;
+  int base_dim = -1;
+  for (std::size_t r = 0; r < choice.size(); ++r) {
+    const std::set<Key> own(boundary[r]->begin(), boundary[r]->end());
+    std::vector<Key> keys;
+    int d = 0;
+    for (Key k : current_keys) {
+      if (k.kind() != graph::VariableKind::kLandmark || own.count(k)) {
+        keys.push_back(k);
+        d += graph::dim_of(k.kind());
+      }
+    }
+    if (d > base_dim) {
+      base = std::move(keys);
+      base_dim = d;
+    }
+  }
   const int target_begin = layout.size;
   for (Key k : targets) layout.place(k, graph::dim_of(k.kind()));
   const int dim = layout.size;
   Eigen::MatrixXd H = Eigen::MatrixXd::Zero(dim, dim);
-  const std::vector<int> p = layout.indices(current_keys);
   {
-    const std::lock_guard<std::mutex> lock(prior_cache_->mutex);
-    auto cached = prior_cache_->information.find(current_keys);
-    if (cached == prior_cache_->information.end()) {
-      std::vector<int> from;
-      for (Key k : current_keys) {
-        for (int i = 0; i < graph::dim_of(k.kind()); ++i) from.push_back(prior_offset_.at(k) + i);
-      }
-      auto prior =
-          CondensedBelief::from_marginal(current_keys, prior_covariance_(from, from), values_);
-      if (!prior) return prior.status().with_context("evaluator");
-      cached = prior_cache_->information.emplace(current_keys, std::move(prior->information)).first;
-    }
-    H(p, p) += cached->second;
+    auto prior = prior_information(current_keys, base);
+    if (!prior) return prior.status().with_context("evaluator");
+    const std::vector<int> p = layout.indices(current_keys);
+    H(p, p) += *prior;
   }
   for (std::size_t r = 0; r < choice.size(); ++r) {
     const std::vector<int> idx = layout.indices(*boundary[r]);

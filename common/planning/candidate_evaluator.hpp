@@ -102,6 +102,13 @@ class CandidateEvaluator {
     std::vector<int> reduced_dims;
     Eigen::MatrixXd reduced_information;
   };
+  // The current belief's information on `keys` (a subset of prior_keys_,
+  // in its order): the inverse of their covariance sub-block. `base`, a
+  // subset of `keys` (a chosen candidate's current keys), is inverted once
+  // and cached; the rest of `keys` then costs only the inverse of its
+  // Schur complement (block inversion), not a whole inverse per key set.
+  Result<Eigen::MatrixXd> prior_information(const std::vector<graph::Key>& keys,
+                                            const std::vector<graph::Key>& base) const;
   // `current` gives the values of the current keys the future factors touch.
   Result<Summary> summarise(const CandidatePath& path, const FutureFactors& future,
                             const std::vector<int>& kept, const graph::Values& current) const;
@@ -117,11 +124,15 @@ class CandidateEvaluator {
   std::unordered_map<graph::Key, int, graph::KeyHash> prior_offset_;
   Eigen::MatrixXd prior_covariance_;
   std::vector<std::vector<Summary>> summaries_;
-  // The information form of the current belief on a combination's current
-  // keys, by key set (combinations mostly share one): filled as they come.
+  // The information form of the current belief by key set: the bases (one
+  // per candidate) always, combinations' key sets (at keyframe 0 they
+  // mostly share one) up to kMaxCachedCombinations of them (late in a
+  // flight nearly every combination has its own and each is megabytes).
+  static constexpr std::size_t kMaxCachedCombinations = 32;
   struct PriorCache {
     std::mutex mutex;
     std::map<std::vector<graph::Key>, Eigen::MatrixXd> information;
+    std::size_t combinations = 0;
   };
   std::shared_ptr<PriorCache> prior_cache_ = std::make_shared<PriorCache>();
 };

@@ -67,6 +67,18 @@ void expect_fast_equals_naive(double relative_pose_distance) {
     return ids;
   };
   int disjoint_known = 0, shared_known = 0, shared_and_private_known = 0;
+  // Mapped landmarks: a combination whose candidates each see some the other
+  // does not has a prior neither candidate's keys cover alone (the fast
+  // evaluator inverts it by blocks from one of them).
+  auto mapped_of = [&](const CandidatePath& c) {
+    const auto touched = future_factors({&c}, p.flight.robots, current, p.future).touched_current;
+    std::set<Key> out;
+    for (Key k : touched) {
+      if (k.kind() == graph::VariableKind::kLandmark) out.insert(k);
+    }
+    return out;
+  };
+  int neither_covers = 0;
   auto cost_error = [](const Eigen::MatrixXd& a, const Eigen::MatrixXd& b) {
     double worst = 0;
     for (int r = 0; r < 2; ++r) {
@@ -94,6 +106,9 @@ void expect_fast_equals_naive(double relative_pose_distance) {
         shared_known += overlap;
         shared_and_private_known += overlap && private_a;
         disjoint_known += !overlap && (!ka.empty() || !kb.empty());
+        const auto ma = mapped_of(*paths[0]), mb = mapped_of(*paths[1]);
+        neither_covers += !std::includes(ma.begin(), ma.end(), mb.begin(), mb.end()) &&
+                          !std::includes(mb.begin(), mb.end(), ma.begin(), ma.end());
       }
       auto naive = naive_final_covariance(team.graph(), current, paths, p.flight.robots, p.future);
       ASSERT_TRUE(naive) << naive.status().to_string();
@@ -122,13 +137,14 @@ void expect_fast_equals_naive(double relative_pose_distance) {
   EXPECT_GT(disjoint_known, 0);
   EXPECT_GT(shared_known, 0);
   EXPECT_GT(shared_and_private_known, 0);
+  EXPECT_GT(neither_covers, 0);
   std::printf(
       "fast vs naive over 36 combinations (%d with relative poses; %d where one robot's known "
-      "landmarks are its own, %d sharing some, %d of them also with some of robot 1's own): "
-      "covariance "
+      "landmarks are its own, %d sharing some, %d of them also with some of robot 1's own; %d "
+      "where each candidate sees mapped landmarks the other does not): covariance "
       "%.2e, position and bias traces %.2e relative; largest boundary %d\n",
-      relative_pairs, disjoint_known, shared_known, shared_and_private_known, worst_cov, worst_cost,
-      evaluator->largest_boundary());
+      relative_pairs, disjoint_known, shared_known, shared_and_private_known, neither_covers,
+      worst_cov, worst_cost, evaluator->largest_boundary());
   // Both are double-precision normal equations of a problem of condition
   // ~1e9: they agree to what that allows (docs/planning.md).
   EXPECT_LT(worst_cost, 2e-6);
