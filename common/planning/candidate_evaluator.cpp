@@ -531,8 +531,9 @@ int CandidateEvaluator::largest_boundary() const {
   return static_cast<int>(n);
 }
 
-Result<Eigen::MatrixXd> CandidateEvaluator::prior_information(const std::vector<Key>& keys,
-                                                              const std::vector<Key>& base) const {
+Status CandidateEvaluator::prior_information(const std::vector<Key>& base,
+                                             const std::vector<Key>& rest,
+                                             Eigen::Ref<Eigen::MatrixXd> out) const {
   const std::lock_guard<std::mutex> lock(prior_cache_->mutex);
   auto& cache = prior_cache_->information;
   const auto rows_of = [&](const std::vector<Key>& ks) {
@@ -542,70 +543,61 @@ Result<Eigen::MatrixXd> CandidateEvaluator::prior_information(const std::vector<
     }
     return rows;
   };
-  const auto direct = [&](const std::vector<Key>& ks) -> Result<Eigen::MatrixXd> {
-    const std::vector<int> rows = rows_of(ks);
-    auto prior = CondensedBelief::from_marginal(ks, prior_covariance_(rows, rows), values_);
-    if (!prior) return prior.status();
-    return std::move(prior->information);
-  };
-  if (auto hit = cache.find(keys); hit != cache.end()) return hit->second;
+  const std::vector<int> a_rows = rows_of(base), b_rows = rows_of(rest);
+  const auto na = static_cast<Eigen::Index>(a_rows.size());
+  const auto nb = static_cast<Eigen::Index>(b_rows.size());
+  COBSP_CHECK(out.rows() == na + nb && out.cols() == na + nb,
+              "prior information: the output block matches the keys");
+  std::vector<Key> keys = base;
+  keys.insert(keys.end(), rest.begin(), rest.end());
+  if (auto hit = cache.find(keys); hit != cache.end()) {
+    out = hit->second;
+    return Status::ok();
+  }
   auto at_base = cache.find(base);
   if (at_base == cache.end()) {
-    auto inverse = direct(base);
-    if (!inverse) return inverse.status();
-    at_base = cache.emplace(base, std::move(*inverse)).first;
+    auto prior = CondensedBelief::from_marginal(base, prior_covariance_(a_rows, a_rows), values_);
+    if (!prior) return prior.status();
+    at_base = cache.emplace(base, std::move(prior->information)).first;
   }
-  if (base.size() == keys.size()) return at_base->second;  // base is a subset
-  // keys = [A (base), B (the rest)]. In Jacobi-scaled form (a correlation
-  // matrix C, as from_marginal inverts), with A's inverse known:
-  //   X = C_AA^-1 C_AB,  S = C_BB - C_BA X (the Schur complement, PD),
-  //   inverse = [[C_AA^-1 + X S^-1 X^T, -X S^-1], [-S^-1 X^T, S^-1]].
-  const std::set<Key> in_base(base.begin(), base.end());
-  std::vector<Key> rest;
-  for (Key k : keys) {
-    if (!in_base.count(k)) rest.push_back(k);
+  const Eigen::MatrixXd& info_a = at_base->second;
+  out.topLeftCorner(na, na) = info_a;
+  if (rest.empty()) return Status::ok();
+  // Block inversion, keys = [A (base), B (rest)], with A's inverse known:
+  //   X = Cov_AA^-1 Cov_AB,  S = Cov_BB - Cov_BA X (the Schur complement),
+  //   inverse = [[Cov_AA^-1 + X S^-1 X^T, -X S^-1], [-S^-1 X^T, S^-1]].
+  // S is factored Jacobi-scaled (as from_marginal does): with its scale s
+  // and s S s = L L^T, S^-1 = V^T V for V = L^-1 s, and X S^-1 = W V,
+  // X S^-1 X^T = W W^T for W = X s L^-T.
+  const Eigen::MatrixXd cov_ab = prior_covariance_(a_rows, b_rows);
+  const Eigen::MatrixXd X = info_a * cov_ab;
+  Eigen::MatrixXd S = prior_covariance_(b_rows, b_rows);
+  S.noalias() -= cov_ab.transpose() * X;
+  if (!(S.diagonal().array() > 0).all()) {
+    return invalid_argument("condensed belief: the marginal covariance is not positive definite");
   }
-  const std::vector<int> a_rows = rows_of(base), b_rows = rows_of(rest);
-  const Eigen::VectorXd sd_a = prior_covariance_.diagonal()(a_rows).cwiseSqrt();
-  const Eigen::VectorXd d_b = prior_covariance_.diagonal()(b_rows);
-  if (!(d_b.array() > 0).all()) {
-    return invalid_argument(
-        "condensed belief: the marginal covariance has a non-positive variance");
-  }
-  const Eigen::VectorXd s_a = sd_a.cwiseInverse(), s_b = d_b.cwiseSqrt().cwiseInverse();
-  const Eigen::MatrixXd Ainv = sd_a.asDiagonal() * at_base->second * sd_a.asDiagonal();
-  const Eigen::MatrixXd C_ab =
-      s_a.asDiagonal() * prior_covariance_(a_rows, b_rows) * s_b.asDiagonal();
-  const Eigen::MatrixXd X = Ainv * C_ab;
-  Eigen::MatrixXd S = s_b.asDiagonal() * prior_covariance_(b_rows, b_rows) * s_b.asDiagonal();
-  S.noalias() -= C_ab.transpose() * X;
-  const Eigen::LLT<Eigen::MatrixXd> llt(0.5 * (S + S.transpose()));
+  const Eigen::VectorXd scale = S.diagonal().cwiseSqrt().cwiseInverse();
+  const Eigen::LLT<Eigen::MatrixXd> llt(scale.asDiagonal() * S * scale.asDiagonal());
   if (llt.info() != Eigen::Success) {
     return invalid_argument("condensed belief: the marginal covariance is not positive definite");
   }
-  const auto nb = static_cast<Eigen::Index>(b_rows.size());
-  const Eigen::MatrixXd Sinv = llt.solve(Eigen::MatrixXd::Identity(nb, nb));
-  const Eigen::MatrixXd XSinv = X * Sinv;
-  // Assembled in keys' order, scaled back.
-  const auto na = static_cast<Eigen::Index>(a_rows.size());
-  std::vector<int> a_at, b_at;  // positions of A's and B's rows in keys' order
-  for (int at = 0; Key k : keys) {
-    auto& to = in_base.count(k) ? a_at : b_at;
-    for (int i = 0; i < graph::dim_of(k.kind()); ++i) to.push_back(at++);
+  Eigen::MatrixXd W = X * scale.asDiagonal();
+  llt.matrixU().solveInPlace<Eigen::OnTheRight>(W);
+  Eigen::MatrixXd V = scale.asDiagonal();
+  llt.matrixL().solveInPlace(V);
+  auto AA = out.topLeftCorner(na, na);
+  AA.selfadjointView<Eigen::Lower>().rankUpdate(W);
+  for (Eigen::Index j = 0; j + 1 < na; ++j) {  // the upper triangle from the lower
+    AA.block(j, j + 1, 1, na - j - 1) = AA.block(j + 1, j, na - j - 1, 1).transpose();
   }
-  Eigen::MatrixXd out(na + nb, na + nb);
-  Eigen::MatrixXd AA = Ainv;
-  AA.noalias() += XSinv * X.transpose();
-  out(a_at, a_at) = s_a.asDiagonal() * AA * s_a.asDiagonal();
-  out(a_at, b_at) = -(s_a.asDiagonal() * XSinv * s_b.asDiagonal());
-  out(b_at, a_at) = out(a_at, b_at).transpose();
-  out(b_at, b_at) = s_b.asDiagonal() * Sinv * s_b.asDiagonal();
-  out = (0.5 * (out + out.transpose())).eval();
+  out.topRightCorner(na, nb).noalias() = -W * V;
+  out.bottomLeftCorner(nb, na) = out.topRightCorner(na, nb).transpose();
+  out.bottomRightCorner(nb, nb).noalias() = V.transpose() * V;
   if (prior_cache_->combinations < kMaxCachedCombinations) {
     ++prior_cache_->combinations;
-    cache.emplace(keys, out);
+    cache.emplace(std::move(keys), out);
   }
-  return out;
+  return Status::ok();
 }
 
 Result<Eigen::MatrixXd> CandidateEvaluator::final_covariance(
@@ -666,8 +658,49 @@ Result<Eigen::MatrixXd> CandidateEvaluator::final_covariance(
       information[r] = &s.information;
     }
   }
-  // The final keys last: their covariance is then the inverse of the
-  // factor's last block (no solve with the whole factor).
+  // The current belief on this combination's current keys, first in the
+  // system: every robot's state and calibration (correlated through the
+  // past) and the mapped landmarks its candidates see, as [base, rest] for
+  // the prior's block inversion. The base: the chosen candidate's current
+  // keys that cover most of them.
+  std::vector<std::set<Key>> own(choice.size());
+  for (std::size_t r = 0; r < choice.size(); ++r) {
+    own[r].insert(boundary[r]->begin(), boundary[r]->end());
+  }
+  std::vector<Key> base;
+  std::size_t base_robot = 0;
+  int base_dim = -1;
+  for (std::size_t r = 0; r < choice.size(); ++r) {
+    std::vector<Key> keys;
+    int d = 0;
+    for (Key k : prior_keys_) {
+      if (k.kind() != graph::VariableKind::kLandmark || own[r].count(k)) {
+        keys.push_back(k);
+        d += graph::dim_of(k.kind());
+      }
+    }
+    if (d > base_dim) {
+      base = std::move(keys);
+      base_robot = r;
+      base_dim = d;
+    }
+  }
+  std::vector<Key> rest;
+  for (Key k : prior_keys_) {
+    if (k.kind() != graph::VariableKind::kLandmark || own[base_robot].count(k)) continue;
+    for (std::size_t r = 0; r < choice.size(); ++r) {
+      if (own[r].count(k)) {
+        rest.push_back(k);
+        break;
+      }
+    }
+  }
+  for (Key k : base) layout.place(k, graph::dim_of(k.kind()));
+  for (Key k : rest) layout.place(k, graph::dim_of(k.kind()));
+  const int prior_dim = layout.size;
+  // Then the candidates' other boundary keys, and the final keys last:
+  // their covariance is then the inverse of the factor's last block (no
+  // solve with the whole factor).
   const std::vector<Key> targets = final_keys(paths);
   const std::set<Key> is_target(targets.begin(), targets.end());
   for (std::size_t r = 0; r < choice.size(); ++r) {
@@ -676,43 +709,12 @@ Result<Eigen::MatrixXd> CandidateEvaluator::final_covariance(
       if (!is_target.count(k)) layout.place(k, (*dims[r])[a]);
     }
   }
-  // The current belief on this combination's current keys: every robot's
-  // state and calibration (correlated through the past) and the mapped
-  // landmarks its candidates see.
-  std::vector<Key> current_keys;
-  for (Key k : prior_keys_) {
-    if (k.kind() != graph::VariableKind::kLandmark) layout.place(k, graph::dim_of(k.kind()));
-    if (layout.at.count(k)) current_keys.push_back(k);
-  }
-  // The base of the prior's block inversion: the chosen candidate whose
-  // current keys (every robot's state and calibration, the mapped
-  // landmarks it sees) cover most of the combination's.
-  std::vector<Key> base;
-  int base_dim = -1;
-  for (std::size_t r = 0; r < choice.size(); ++r) {
-    const std::set<Key> own(boundary[r]->begin(), boundary[r]->end());
-    std::vector<Key> keys;
-    int d = 0;
-    for (Key k : current_keys) {
-      if (k.kind() != graph::VariableKind::kLandmark || own.count(k)) {
-        keys.push_back(k);
-        d += graph::dim_of(k.kind());
-      }
-    }
-    if (d > base_dim) {
-      base = std::move(keys);
-      base_dim = d;
-    }
-  }
   const int target_begin = layout.size;
   for (Key k : targets) layout.place(k, graph::dim_of(k.kind()));
   const int dim = layout.size;
   Eigen::MatrixXd H = Eigen::MatrixXd::Zero(dim, dim);
-  {
-    auto prior = prior_information(current_keys, base);
-    if (!prior) return prior.status().with_context("evaluator");
-    const std::vector<int> p = layout.indices(current_keys);
-    H(p, p) += *prior;
+  if (Status s = prior_information(base, rest, H.topLeftCorner(prior_dim, prior_dim)); !s) {
+    return s.with_context("evaluator");
   }
   for (std::size_t r = 0; r < choice.size(); ++r) {
     const std::vector<int> idx = layout.indices(*boundary[r]);

@@ -102,13 +102,13 @@ class CandidateEvaluator {
     std::vector<int> reduced_dims;
     Eigen::MatrixXd reduced_information;
   };
-  // The current belief's information on `keys` (a subset of prior_keys_,
-  // in its order): the inverse of their covariance sub-block. `base`, a
-  // subset of `keys` (a chosen candidate's current keys), is inverted once
-  // and cached; the rest of `keys` then costs only the inverse of its
-  // Schur complement (block inversion), not a whole inverse per key set.
-  Result<Eigen::MatrixXd> prior_information(const std::vector<graph::Key>& keys,
-                                            const std::vector<graph::Key>& base) const;
+  // The current belief's information on base + rest (keys of prior_keys_,
+  // in that order), written into `out`: the inverse of their covariance
+  // sub-block. `base` (a chosen candidate's current keys) is inverted once
+  // and cached; `rest` then costs only the inverse of its Schur complement
+  // (block inversion), not a whole inverse per combination's key set.
+  Status prior_information(const std::vector<graph::Key>& base, const std::vector<graph::Key>& rest,
+                           Eigen::Ref<Eigen::MatrixXd> out) const;
   // `current` gives the values of the current keys the future factors touch.
   Result<Summary> summarise(const CandidatePath& path, const FutureFactors& future,
                             const std::vector<int>& kept, const graph::Values& current) const;
