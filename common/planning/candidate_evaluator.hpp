@@ -14,7 +14,8 @@
 //     calibration, and the poses of the keyframes where a relative pose
 //     with another robot's candidate may arise;
 //  3. a combination condenses that marginal further onto the keys its
-//     candidates touch (a sub-block of the covariance), adds the chosen
+//     candidates touch (a sub-block of the covariance, inverted by blocks
+//     around one candidate's keys, whose inverse is cached), adds the chosen
 //     candidates' summaries (known landmarks only one of them sees
 //     eliminated with their priors), the priors of the shared known
 //     landmarks, and the relative poses between the chosen candidates, and
