@@ -1,5 +1,6 @@
 // Choosing one candidate per robot. Two robots (20 x 20 by default) are
-// searched exhaustively; above `max_exhaustive` combinations, coordinate
+// searched exhaustively; above `max_exhaustive` combinations (three robots
+// with 20 candidates each, 8000, would take ~20 s a plan), coordinate
 // descent: from every robot's first candidate (the direct route), sweep the
 // robots, each taking its best candidate with the others held, until a sweep
 // changes nothing (every step is an exact joint evaluation; the result is a
@@ -30,7 +31,7 @@ Result<PlanningMethod> planning_method_from_string(const std::string& name);
 struct DecisionOptions {
   ObjectiveOptions objective;
   double time_limit = 30.0;     // s
-  long max_exhaustive = 10000;  // combinations searched exhaustively, at most
+  long max_exhaustive = 1000;   // combinations searched exhaustively, at most
   int max_sweeps = 20;          // coordinate descent
   Status validate() const;
 };

@@ -3,7 +3,8 @@
 // through the known region and ends with a much lower accelerometer-bias
 // sigma than reaching-goal; the first plans of E3 and E5; E3 planned once,
 // BSP over the coarse region; E5's path and dark-corridor orderings in the
-// thesis's layout), re-planning on a new belief, and the planner's statuses.
+// thesis's layout), re-planning on a new belief, the planner's statuses,
+// and a three-robot team searched by coordinate descent.
 #include "cobsp_sim/closed_loop.hpp"
 
 #include <gtest/gtest.h>
@@ -261,6 +262,51 @@ TEST(ClosedLoop, ExpendableRobotStopsOnceTheStrategicOneIsLocalised) {
   auto helped = run_closed_loop(e5, world, run_seed(e5, 0), never);
   ASSERT_TRUE(helped);
   EXPECT_EQ(helped->plans[2].robots, (std::vector<std::uint32_t>{1, 2}));
+}
+
+// A larger team: E5 with a second expendable robot (60 m north of robot
+// 1, mirroring robot 2's detour). With 20 candidates each (8000
+// combinations) the planner searches by coordinate descent; with 10 each
+// (1000, exhaustive by default) descent reaches exhaustive search's optimum
+// on the same belief.
+TEST(ClosedLoop, ThreeRobotTeamPlansByCoordinateDescent) {
+  auto base = load_scenario(std::string(COBSP_SCENARIO_DIR) + "/e5_expendable_vs_bsp_mr.json");
+  ASSERT_TRUE(base);
+  Scenario e5 = *with_variant(*base, "full");
+  ASSERT_EQ(e5.robots.size(), 2u);
+  RobotScenario third = e5.robots[1];
+  third.id = 3;
+  third.motion.start_xy.y() = -third.motion.start_xy.y();
+  for (Eigen::Vector2d& w : third.motion.waypoints) w.y() = -w.y();
+  e5.robots.push_back(third);
+  e5.duration = 1;  // the plan at keyframe 0
+  const World world = *generate_world(e5.world, e5.seed);
+  ClosedLoopOptions options = closed_loop_options(e5, planning::PlanningMethod::kExpendableMr);
+  options.decision.time_limit = 3600;  // s: never approximate, in any build
+  const auto first_plan = [&](const ClosedLoopOptions& o) {
+    auto run = run_closed_loop(e5, world, run_seed(e5, 0), o);
+    EXPECT_TRUE(run) << run.status().to_string();
+    EXPECT_EQ(run->plans.size(), 1u);
+    EXPECT_EQ(run->plans[0].robots, (std::vector<std::uint32_t>{1, 2, 3}));
+    EXPECT_EQ(run->plans[0].status, planning::PlanStatus::kSolved);
+    return run->plans[0];
+  };
+  const PlanRecord twenty = first_plan(options);
+  EXPECT_LT(twenty.evaluated, 400) << "coordinate descent, not 8000 combinations";
+  options.candidates.straight = 5;
+  options.candidates.per_via_region = 5;
+  const PlanRecord all = first_plan(options);
+  EXPECT_EQ(all.evaluated, 1000);
+  options.decision.max_exhaustive = 1;
+  const PlanRecord descent = first_plan(options);
+  EXPECT_LT(descent.evaluated, 1000);
+  EXPECT_EQ(descent.families, all.families);
+  EXPECT_NEAR(descent.cost, all.cost, 1e-12 * std::abs(all.cost));
+  std::printf(
+      "E5 with three robots, 20 candidates each: %s / %s / %s after %ld evaluations; 10 each: "
+      "descent %ld evaluations, cost %.6f, exhaustive 1000, cost %.6f\n",
+      twenty.families[0].c_str(), twenty.families[1].c_str(), twenty.families[2].c_str(),
+      twenty.evaluated, descent.evaluated, descent.cost, all.cost);
 }
 
 }  // namespace
