@@ -25,6 +25,7 @@ cobsp_add_test(geometry_so3_test SOURCES geometry/so3_test.cpp LIBS cobsp_geomet
 cobsp_add_test(imu_preintegration_test SOURCES imu/preintegration_test.cpp LIBS cobsp_imu)
 cobsp_add_test(graph_factors_test SOURCES graph/factors_test.cpp LIBS cobsp_graph)
 cobsp_add_test(graph_sparse_cholesky_test SOURCES graph/sparse_cholesky_test.cpp LIBS cobsp_graph)
+cobsp_add_test(graph_dense_inverse_test SOURCES graph/dense_inverse_test.cpp LIBS cobsp_graph)
 cobsp_add_test(graph_reference_test SOURCES graph/reference_test.cpp LIBS cobsp_io)
 cobsp_add_test(graph_marginalization_test SOURCES graph/marginalization_test.cpp LIBS cobsp_io)
 cobsp_add_test(graph_incremental_smoother_test SOURCES graph/incremental_smoother_test.cpp

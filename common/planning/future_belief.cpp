@@ -7,6 +7,8 @@
 #include <set>
 #include <unordered_map>
 
+#include "graph/dense_inverse.hpp"
+
 namespace cobsp::planning {
 
 using graph::Key;
@@ -251,7 +253,7 @@ Result<CondensedBelief> CondensedBelief::from_marginal(std::vector<Key> keys,
     return invalid_argument("condensed belief: the marginal covariance is not positive definite");
   }
   b.keys = std::move(keys);
-  b.information = s.asDiagonal() * llt.solve(Eigen::MatrixXd::Identity(dim, dim)) * s.asDiagonal();
+  b.information = s.asDiagonal() * graph::inverse_from_cholesky(llt.matrixLLT()) * s.asDiagonal();
   b.information = 0.5 * (b.information + b.information.transpose()).eval();
   return b;
 }
