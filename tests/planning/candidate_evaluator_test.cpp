@@ -39,6 +39,27 @@ Result<CandidateEvaluator> make_evaluator(const Problem& p) {
       [&](const std::vector<Key>& keys) { return team.joint_marginal(keys); });
 }
 
+// The chosen candidates' paths, after checking the fast evaluator's joint
+// final covariance against the naive one for that choice.
+std::vector<const CandidatePath*> expect_choice_equals_naive(
+    const Problem& p, const CandidateEvaluator& evaluator, const std::vector<std::size_t>& choice) {
+  std::vector<const CandidatePath*> paths;
+  for (std::size_t r = 0; r < choice.size(); ++r) {
+    paths.push_back(&evaluator.candidate(r, choice[r]));
+  }
+  const estimation::TeamEstimator& team = *p.flight.team;
+  auto fast = evaluator.final_covariance(choice);
+  EXPECT_TRUE(fast) << fast.status().to_string();
+  auto naive =
+      naive_final_covariance(team.graph(), team.estimate(), paths, p.flight.robots, p.future);
+  EXPECT_TRUE(naive) << naive.status().to_string();
+  if (fast && naive) {
+    EXPECT_EQ(fast->rows(), static_cast<Eigen::Index>(15 * choice.size()));
+    EXPECT_LT((*fast - *naive).norm() / naive->norm(), 2e-6) << ::testing::PrintToString(choice);
+  }
+  return paths;
+}
+
 double position_trace(const Eigen::MatrixXd& P, int robot_slot) {
   return P.block<3, 3>(15 * robot_slot, 15 * robot_slot).trace();
 }
@@ -165,24 +186,16 @@ TEST(CandidateEvaluator, RelativePosesAtTheFinalKeyframesEqualNaive) {
   for (auto& list : p.candidates) {
     for (CandidatePath& c : list) c.keyframes.resize(4);  // a prefix is a path
   }
-  const estimation::TeamEstimator& team = *p.flight.team;
-  const graph::Values current = team.estimate();
   auto evaluator = make_evaluator(p);
   ASSERT_TRUE(evaluator) << evaluator.status().to_string();
   int at_final = 0;
   for (std::size_t a = 0; a < evaluator->candidate_count(0); a += 2) {
     for (std::size_t b = 0; b < evaluator->candidate_count(1); b += 2) {
-      const std::vector<const CandidatePath*> paths = {&evaluator->candidate(0, a),
-                                                       &evaluator->candidate(1, b)};
+      const auto paths = expect_choice_equals_naive(p, *evaluator, {a, b});
       const std::vector<Key> finals = final_keys(paths);
       for (const auto& f : future_relative_poses(paths, p.future)) {
         at_final += std::find(finals.begin(), finals.end(), f->keys()[0]) != finals.end();
       }
-      auto fast = evaluator->final_covariance({a, b});
-      ASSERT_TRUE(fast) << fast.status().to_string();
-      auto naive = naive_final_covariance(team.graph(), current, paths, p.flight.robots, p.future);
-      ASSERT_TRUE(naive) << naive.status().to_string();
-      EXPECT_LT((*fast - *naive).norm() / naive->norm(), 2e-6) << a << ", " << b;
     }
   }
   EXPECT_GT(at_final, 0);
@@ -194,22 +207,14 @@ TEST(CandidateEvaluator, RelativePosesAtTheFinalKeyframesEqualNaive) {
 TEST(CandidateEvaluator, RobotsAtDifferentKeyframesEqualNaive) {
   Problem p = make_problem(80.0, {.robot2_behind = 2});
   p.future.relative_pose_keyframes = 4;
-  const estimation::TeamEstimator& team = *p.flight.team;
-  const graph::Values current = team.estimate();
   auto evaluator = make_evaluator(p);
   ASSERT_TRUE(evaluator) << evaluator.status().to_string();
   ASSERT_NE(evaluator->candidate(0, 0).first_keyframe, evaluator->candidate(1, 0).first_keyframe);
   int relative = 0;
   for (std::size_t a = 0; a < evaluator->candidate_count(0); ++a) {
     for (std::size_t b = 0; b < evaluator->candidate_count(1); ++b) {
-      const std::vector<const CandidatePath*> paths = {&evaluator->candidate(0, a),
-                                                       &evaluator->candidate(1, b)};
+      const auto paths = expect_choice_equals_naive(p, *evaluator, {a, b});
       relative += static_cast<int>(future_relative_poses(paths, p.future).size());
-      auto fast = evaluator->final_covariance({a, b});
-      ASSERT_TRUE(fast) << fast.status().to_string();
-      auto naive = naive_final_covariance(team.graph(), current, paths, p.flight.robots, p.future);
-      ASSERT_TRUE(naive) << naive.status().to_string();
-      EXPECT_LT((*fast - *naive).norm() / naive->norm(), 2e-6) << a << ", " << b;
     }
   }
   EXPECT_GT(relative, 0);
@@ -219,8 +224,6 @@ TEST(CandidateEvaluator, RobotsAtDifferentKeyframesEqualNaive) {
 // other side): relative poses between robot 1 and both others.
 TEST(CandidateEvaluator, ThreeRobotsEqualNaive) {
   Problem p = make_problem(80.0, {.robots = 3});
-  const estimation::TeamEstimator& team = *p.flight.team;
-  const graph::Values current = team.estimate();
   auto evaluator = make_evaluator(p);
   ASSERT_TRUE(evaluator) << evaluator.status().to_string();
   ASSERT_EQ(evaluator->robot_count(), 3u);
@@ -228,18 +231,10 @@ TEST(CandidateEvaluator, ThreeRobotsEqualNaive) {
   // A sample of the 216 combinations (each naive solve re-factors the graph).
   for (std::size_t a = 0; a < 6; a += 1) {
     for (std::size_t b = (a + 1) % 6, n = 0; n < 2; b = (b + 3) % 6, ++n) {
-      const std::size_t c = (a + b) % 6;
-      const std::vector<const CandidatePath*> paths = {
-          &evaluator->candidate(0, a), &evaluator->candidate(1, b), &evaluator->candidate(2, c)};
+      const auto paths = expect_choice_equals_naive(p, *evaluator, {a, b, (a + b) % 6});
       for (const auto& f : future_relative_poses(paths, p.future)) {
         related.insert({f->keys()[0].robot(), f->keys()[1].robot()});
       }
-      auto fast = evaluator->final_covariance({a, b, c});
-      ASSERT_TRUE(fast) << fast.status().to_string();
-      ASSERT_EQ(fast->rows(), 45);
-      auto naive = naive_final_covariance(team.graph(), current, paths, p.flight.robots, p.future);
-      ASSERT_TRUE(naive) << naive.status().to_string();
-      EXPECT_LT((*fast - *naive).norm() / naive->norm(), 2e-6) << a << ", " << b << ", " << c;
     }
   }
   EXPECT_GE(related.size(), 2u);  // robot 1 with both others

@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <random>
 
 #include "planning/candidates.hpp"
@@ -64,6 +65,29 @@ TEST(Search, TimeLimitAndFailuresAreStatuses) {
   EXPECT_EQ(*planning_method_from_string("Expendable-MR"), PlanningMethod::kExpendableMr);
 }
 
+// Both methods on a team: coordinate descent chooses what exhaustive search
+// over all `combinations` chooses; the most evaluations descent took.
+long expect_descent_matches_exhaustive(const CandidateEvaluator& evaluator,
+                                       const std::vector<TeamMember>& team, long combinations) {
+  long most = 0;
+  for (PlanningMethod m : {PlanningMethod::kBspMr, PlanningMethod::kExpendableMr}) {
+    auto all = plan(evaluator, team, m, {});
+    auto cd = plan(evaluator, team, m, descent());
+    EXPECT_TRUE(all && cd);
+    if (!all || !cd) continue;
+    EXPECT_EQ(all->search.status, PlanStatus::kSolved);
+    EXPECT_EQ(all->search.evaluated, combinations);
+    EXPECT_EQ(cd->search.choice, all->search.choice) << to_string(m);
+    EXPECT_EQ(all->outcomes.size(), team.size());
+    EXPECT_GT(all->outcomes[0].position_trace, 0);
+    most = std::max(most, cd->search.evaluated);
+    std::printf("%s, %zu robots: choice %s, cost %.6f; coordinate descent %ld evaluations\n",
+                to_string(m), team.size(), ::testing::PrintToString(all->search.choice).c_str(),
+                all->search.cost, cd->search.evaluated);
+  }
+  return most;
+}
+
 TEST(Plan, CoordinateDescentMatchesExhaustiveOnATeam) {
   test::TeamFlight s = test::make_setup();
   const graph::Values current = s.team->estimate();
@@ -74,20 +98,7 @@ TEST(Plan, CoordinateDescentMatchesExhaustiveOnATeam) {
       [&](const std::vector<graph::Key>& keys) { return s.team->joint_marginal(keys); });
   ASSERT_TRUE(evaluator) << evaluator.status().to_string();
   const std::vector<TeamMember> team = {{true, goal.center()}, {false, goal.center()}};
-  for (PlanningMethod m : {PlanningMethod::kBspMr, PlanningMethod::kExpendableMr}) {
-    auto all = plan(*evaluator, team, m, {});
-    auto cd = plan(*evaluator, team, m, descent());
-    ASSERT_TRUE(all && cd);
-    EXPECT_EQ(all->search.status, PlanStatus::kSolved);
-    EXPECT_EQ(all->search.evaluated, 36);
-    EXPECT_EQ(cd->search.choice, all->search.choice) << to_string(m);
-    EXPECT_LE(cd->search.evaluated, 36);
-    ASSERT_EQ(all->outcomes.size(), 2u);
-    EXPECT_GT(all->outcomes[0].position_trace, 0);
-    std::printf("%s: choice (%zu, %zu), cost %.6f; coordinate descent %ld evaluations\n",
-                to_string(m), all->search.choice[0], all->search.choice[1], all->search.cost,
-                cd->search.evaluated);
-  }
+  EXPECT_LE(expect_descent_matches_exhaustive(*evaluator, team, 36), 36);
   auto wrong = plan(*evaluator, team, PlanningMethod::kBspCalib, {});
   ASSERT_FALSE(wrong);
   EXPECT_NE(wrong.status().message().find("single robot"), std::string::npos);
@@ -107,21 +118,7 @@ TEST(Plan, CoordinateDescentMatchesExhaustiveOnAThreeRobotTeam) {
   for (const std::vector<TeamMember>& team :
        {std::vector<TeamMember>{{true, goal}, {false, goal}, {false, goal}},
         std::vector<TeamMember>{{true, goal}, {true, goal}, {false, goal}}}) {
-    for (PlanningMethod m : {PlanningMethod::kBspMr, PlanningMethod::kExpendableMr}) {
-      auto all = plan(*evaluator, team, m, {});
-      auto cd = plan(*evaluator, team, m, descent());
-      ASSERT_TRUE(all && cd);
-      EXPECT_EQ(all->search.status, PlanStatus::kSolved);
-      EXPECT_EQ(all->search.evaluated, 216);
-      EXPECT_EQ(cd->search.choice, all->search.choice) << to_string(m);
-      EXPECT_LT(cd->search.evaluated, 216);
-      ASSERT_EQ(all->outcomes.size(), 3u);
-      std::printf(
-          "%s, %d strategic: choice (%zu, %zu, %zu), cost %.6f; coordinate descent %ld "
-          "evaluations\n",
-          to_string(m), team[1].strategic ? 2 : 1, all->search.choice[0], all->search.choice[1],
-          all->search.choice[2], all->search.cost, cd->search.evaluated);
-    }
+    EXPECT_LT(expect_descent_matches_exhaustive(*evaluator, team, 216), 216);
   }
 }
 
