@@ -13,8 +13,15 @@
 namespace cobsp::planning {
 namespace {
 
-DecisionOptions descent() {
+// No time limit to hit in a slow (sanitizer, debug) build.
+DecisionOptions unhurried() {
   DecisionOptions o;
+  o.time_limit = 3600;  // s
+  return o;
+}
+
+DecisionOptions descent() {
+  DecisionOptions o = unhurried();
   o.max_exhaustive = 1;  // forces coordinate descent
   return o;
 }
@@ -71,7 +78,7 @@ long expect_descent_matches_exhaustive(const CandidateEvaluator& evaluator,
                                        const std::vector<TeamMember>& team, long combinations) {
   long most = 0;
   for (PlanningMethod m : {PlanningMethod::kBspMr, PlanningMethod::kExpendableMr}) {
-    auto all = plan(evaluator, team, m, {});
+    auto all = plan(evaluator, team, m, unhurried());
     auto cd = plan(evaluator, team, m, descent());
     EXPECT_TRUE(all && cd);
     if (!all || !cd) continue;
