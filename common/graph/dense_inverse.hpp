@@ -13,4 +13,8 @@ namespace cobsp::graph {
 // triangular solves with n right-hand sides.) The result is symmetric.
 Eigen::MatrixXd inverse_from_cholesky(const Eigen::Ref<const Eigen::MatrixXd>& L);
 
+// A square matrix's strictly upper triangle <- its strictly lower one
+// transposed (after a lower-only update such as a rank update).
+void copy_lower_to_upper(Eigen::Ref<Eigen::MatrixXd> A);
+
 }  // namespace cobsp::graph

@@ -7,6 +7,7 @@
 #include <unordered_map>
 
 #include "graph/batch_solver.hpp"
+#include "graph/dense_inverse.hpp"
 
 namespace cobsp::planning {
 
@@ -587,9 +588,7 @@ Status CandidateEvaluator::prior_information(const std::vector<Key>& base,
   llt.matrixL().solveInPlace(V);
   auto AA = out.topLeftCorner(na, na);
   AA.selfadjointView<Eigen::Lower>().rankUpdate(W);
-  for (Eigen::Index j = 0; j + 1 < na; ++j) {  // the upper triangle from the lower
-    AA.block(j, j + 1, 1, na - j - 1) = AA.block(j + 1, j, na - j - 1, 1).transpose();
-  }
+  graph::copy_lower_to_upper(AA);
   out.topRightCorner(na, nb).noalias() = -W * V;
   out.bottomLeftCorner(nb, na) = out.topRightCorner(na, nb).transpose();
   out.bottomRightCorner(nb, nb).noalias() = V.transpose() * V;
