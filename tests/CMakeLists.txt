@@ -20,6 +20,7 @@ target_link_libraries(cobsp_test_support PUBLIC nlohmann_json::nlohmann_json)
 target_compile_definitions(cobsp_test_support PUBLIC COBSP_REFERENCE_DIR="${COBSP_REFERENCE_DIR}")
 
 cobsp_add_test(core_allocator_test SOURCES core/allocator_test.cpp LIBS cobsp_core)
+cobsp_add_test(core_parallel_test SOURCES core/parallel_test.cpp LIBS cobsp_core)
 cobsp_add_test(msg_validate_test SOURCES msg/validate_test.cpp LIBS cobsp_msg)
 cobsp_add_test(geometry_so3_test SOURCES geometry/so3_test.cpp LIBS cobsp_geometry)
 cobsp_add_test(imu_preintegration_test SOURCES imu/preintegration_test.cpp LIBS cobsp_imu)

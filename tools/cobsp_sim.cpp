@@ -1,5 +1,6 @@
 // cobsp-sim SCENARIO.json [--variant NAME | --all-variants] [--runs N | --ci]
-//           [--plan METHOD]... [--duration S] [--replan S] [--batch] [--out DIR]
+//           [--plan METHOD]... [--duration S] [--replan S] [--batch] [--threads N]
+//           [--out DIR]
 // Runs a scenario file's Monte Carlo and writes CSV, JSON and SVG plots per
 // variant into DIR/<variant>, and the variants side by side into
 // DIR/compare_*.svg; prints the summaries as JSON. Without --plan the runs
@@ -8,7 +9,9 @@
 // DIR/<variant>/<method>, with each run's plans in plans_NNN.json, and a
 // table of the strategic robots' outcomes is printed last. --ci uses the
 // file's reduced ci_runs count; --batch solves in batch at every keyframe
-// whatever the file says.
+// whatever the file says; --threads sets the planner's threads (default:
+// the machine's; the plans are the same for any count, only faster).
+#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
@@ -17,6 +20,7 @@
 #include "cobsp_sim/closed_loop.hpp"
 #include "cobsp_sim/report.hpp"
 #include "core/allocator.hpp"
+#include "core/parallel.hpp"
 
 namespace {
 
@@ -25,7 +29,7 @@ using namespace cobsp;
 int usage() {
   std::fprintf(stderr,
                "usage: cobsp-sim SCENARIO.json [--variant NAME | --all-variants] [--runs N | --ci] "
-               "[--plan METHOD]... [--duration S] [--replan S] [--batch] [--out DIR]\n"
+               "[--plan METHOD]... [--duration S] [--replan S] [--batch] [--threads N] [--out DIR]\n"
                "  METHOD: Shortest-Path, BSP, BSP-Calib (one robot), BSP-MR, Expendable-MR\n");
   return 2;
 }
@@ -43,6 +47,7 @@ int main(int argc, char** argv) {
   std::vector<planning::PlanningMethod> methods;
   double duration = 0, replan = 0;
   bool batch = false;
+  int threads = hardware_threads();
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--variant" && i + 1 < argc) {
@@ -65,6 +70,9 @@ int main(int argc, char** argv) {
     } else if (a == "--replan" && i + 1 < argc) {
       replan = std::atof(argv[++i]);
       if (!(replan > 0)) return usage();
+    } else if (a == "--threads" && i + 1 < argc) {
+      threads = std::atoi(argv[++i]);
+      if (threads < 1) return usage();
     } else if (a == "--batch") {
       batch = true;
     } else if (a == "--ci") {
@@ -112,6 +120,7 @@ int main(int argc, char** argv) {
       for (planning::PlanningMethod method : methods) {
         sim::ClosedLoopOptions options = sim::closed_loop_options(*scenario, method);
         if (replan > 0) options.replan_period = replan;
+        options.decision.threads = std::min(threads, planning::DecisionOptions::kMaxThreads);
         const std::string name = label + "/" + planning::to_string(method);
         std::vector<sim::RunResult> runs_done;
         nlohmann::json plans = nlohmann::json::array();

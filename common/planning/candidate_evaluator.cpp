@@ -3,9 +3,11 @@
 #include <Eigen/Cholesky>
 #include <algorithm>
 #include <functional>
+#include <optional>
 #include <set>
 #include <unordered_map>
 
+#include "core/parallel.hpp"
 #include "graph/batch_solver.hpp"
 #include "graph/dense_inverse.hpp"
 
@@ -401,8 +403,11 @@ Result<CandidateEvaluator::Summary> CandidateEvaluator::summarise(
 Result<CandidateEvaluator> CandidateEvaluator::create(
     std::vector<std::vector<CandidatePath>> candidates,
     std::map<std::uint32_t, estimation::RobotOptions> robots, const graph::Values& current,
-    FutureBeliefOptions options, const JointMarginal& joint_marginal) {
+    FutureBeliefOptions options, const JointMarginal& joint_marginal, int threads) {
   if (candidates.empty()) return invalid_argument("evaluator: no robots");
+  if (threads < 1) {
+    return invalid_argument("evaluator: threads must be >= 1, got " + std::to_string(threads));
+  }
   if (Status s = options.validate(); !s) return s;
   std::set<std::uint32_t> seen;
   for (std::size_t r = 0; r < candidates.size(); ++r) {
@@ -442,52 +447,71 @@ Result<CandidateEvaluator> CandidateEvaluator::create(
   own.relative_pose_distance = 0;  // pair-specific: added per combination
   // Keyframes where a relative pose with another robot's candidate may arise.
   const double d = e.options_.relative_pose_distance;
-  e.summaries_.resize(e.candidates_.size());
+  // Candidates are summarised independently, on `threads` threads, and
+  // taken in order (the first failure in that order is the one reported).
+  struct Item {
+    std::size_t robot, index;
+  };
+  std::vector<Item> items;
   for (std::size_t a = 0; a < e.candidates_.size(); ++a) {
-    for (std::size_t ci = 0; ci < e.candidates_[a].size(); ++ci) {
-      const CandidatePath& c = e.candidates_[a][ci];
-      const FutureFactors future = future_factors({&c}, e.robots_, current, own);
-      touched.insert(future.touched_current.begin(), future.touched_current.end());
-      // Its keyframes where a relative pose with some candidate of another
-      // robot arises (the final one is on the boundary whole anyway): the
-      // same rule the combinations apply, from the same function.
-      std::set<int> kept_set;
-      if (d > 0) {
-        for (std::size_t b = 0; b < e.candidates_.size(); ++b) {
-          if (b == a) continue;
-          for (const CandidatePath& o : e.candidates_[b]) {
-            // In the order combinations list their paths (robot order).
-            const std::vector<const CandidatePath*> pair =
-                b < a ? std::vector<const CandidatePath*>{&o, &c}
-                      : std::vector<const CandidatePath*>{&c, &o};
-            for (const auto& f : future_relative_poses(pair, e.options_)) {
-              for (Key k : f->keys()) {
-                if (k.robot() != c.robot) continue;
-                const long step = static_cast<long>(k.index()) - c.first_keyframe;
-                if (step >= 1 && step + 1 < static_cast<long>(c.keyframes.size())) {
-                  kept_set.insert(static_cast<int>(step));
-                }
+    for (std::size_t ci = 0; ci < e.candidates_[a].size(); ++ci) items.push_back({a, ci});
+  }
+  std::vector<std::optional<Result<Summary>>> summaries(items.size());
+  std::vector<std::vector<Key>> touched_by(items.size());
+  parallel_for(items.size(), threads, [&](std::size_t item) {
+    const std::size_t a = items[item].robot;
+    const CandidatePath& c = e.candidates_[a][items[item].index];
+    const FutureFactors future = future_factors({&c}, e.robots_, current, own);
+    touched_by[item] = future.touched_current;
+    // Its keyframes where a relative pose with some candidate of another
+    // robot arises (the final one is on the boundary whole anyway): the
+    // same rule the combinations apply, from the same function.
+    std::set<int> kept_set;
+    if (d > 0) {
+      for (std::size_t b = 0; b < e.candidates_.size(); ++b) {
+        if (b == a) continue;
+        for (const CandidatePath& o : e.candidates_[b]) {
+          // In the order combinations list their paths (robot order).
+          const std::vector<const CandidatePath*> pair =
+              b < a ? std::vector<const CandidatePath*>{&o, &c}
+                    : std::vector<const CandidatePath*>{&c, &o};
+          for (const auto& f : future_relative_poses(pair, e.options_)) {
+            for (Key k : f->keys()) {
+              if (k.robot() != c.robot) continue;
+              const long step = static_cast<long>(k.index()) - c.first_keyframe;
+              if (step >= 1 && step + 1 < static_cast<long>(c.keyframes.size())) {
+                kept_set.insert(static_cast<int>(step));
               }
             }
           }
         }
       }
-      const std::vector<int> kept(kept_set.begin(), kept_set.end());
-      auto s = e.summarise(c, future, kept, current);
-      if (!s) return s.status().with_context("evaluator: robot " + std::to_string(c.robot));
-      if (!s->new_known.empty()) {
-        std::vector<Key> known;
-        for (std::uint64_t id : s->new_known) known.push_back(Key::landmark(id));
-        auto reduced = eliminate_known(s->boundary, s->dims, s->information, known, e.options_);
-        if (!reduced) {
-          return reduced.status().with_context("evaluator: robot " + std::to_string(c.robot));
-        }
-        s->reduced_boundary = std::move(reduced->keys);
-        s->reduced_dims = std::move(reduced->dims);
-        s->reduced_information = std::move(reduced->information);
-      }
-      e.summaries_[a].push_back(std::move(*s));
     }
+    const std::vector<int> kept(kept_set.begin(), kept_set.end());
+    auto s = e.summarise(c, future, kept, current);
+    if (s && !s->new_known.empty()) {
+      std::vector<Key> known;
+      for (std::uint64_t id : s->new_known) known.push_back(Key::landmark(id));
+      auto reduced = eliminate_known(s->boundary, s->dims, s->information, known, e.options_);
+      if (!reduced) {
+        summaries[item].emplace(reduced.status());
+        return;
+      }
+      s->reduced_boundary = std::move(reduced->keys);
+      s->reduced_dims = std::move(reduced->dims);
+      s->reduced_information = std::move(reduced->information);
+    }
+    summaries[item].emplace(std::move(s));
+  });
+  e.summaries_.resize(e.candidates_.size());
+  for (std::size_t item = 0; item < items.size(); ++item) {
+    Result<Summary>& s = *summaries[item];
+    if (!s) {
+      const std::uint32_t robot = e.candidates_[items[item].robot].front().robot;
+      return s.status().with_context("evaluator: robot " + std::to_string(robot));
+    }
+    touched.insert(touched_by[item].begin(), touched_by[item].end());
+    e.summaries_[items[item].robot].push_back(std::move(*s));
   }
   e.prior_keys_.assign(touched.begin(), touched.end());
   int dim = 0;
@@ -535,7 +559,9 @@ int CandidateEvaluator::largest_boundary() const {
 Status CandidateEvaluator::prior_information(const std::vector<Key>& base,
                                              const std::vector<Key>& rest,
                                              Eigen::Ref<Eigen::MatrixXd> out) const {
-  const std::lock_guard<std::mutex> lock(prior_cache_->mutex);
+  // Entries are never changed or erased once in the cache, so a pointer to
+  // one stays valid outside the lock; the algebra runs outside it (two
+  // threads may both compute a missing entry: the same numbers).
   auto& cache = prior_cache_->information;
   const auto rows_of = [&](const std::vector<Key>& ks) {
     std::vector<int> rows;
@@ -551,17 +577,24 @@ Status CandidateEvaluator::prior_information(const std::vector<Key>& base,
               "prior information: the output block matches the keys");
   std::vector<Key> keys = base;
   keys.insert(keys.end(), rest.begin(), rest.end());
-  if (auto hit = cache.find(keys); hit != cache.end()) {
-    out = hit->second;
+  const Eigen::MatrixXd* cached = nullptr;
+  const Eigen::MatrixXd* base_information = nullptr;
+  {
+    const std::lock_guard<std::mutex> lock(prior_cache_->mutex);
+    if (auto hit = cache.find(keys); hit != cache.end()) cached = &hit->second;
+    if (auto hit = cache.find(base); hit != cache.end()) base_information = &hit->second;
+  }
+  if (cached) {
+    out = *cached;
     return Status::ok();
   }
-  auto at_base = cache.find(base);
-  if (at_base == cache.end()) {
+  if (!base_information) {
     auto prior = CondensedBelief::from_marginal(base, prior_covariance_(a_rows, a_rows), values_);
     if (!prior) return prior.status();
-    at_base = cache.emplace(base, std::move(prior->information)).first;
+    const std::lock_guard<std::mutex> lock(prior_cache_->mutex);
+    base_information = &cache.emplace(base, std::move(prior->information)).first->second;
   }
-  const Eigen::MatrixXd& info_a = at_base->second;
+  const Eigen::MatrixXd& info_a = *base_information;
   out.topLeftCorner(na, na) = info_a;
   if (rest.empty()) return Status::ok();
   // Block inversion, keys = [A (base), B (rest)], with A's inverse known:
@@ -592,7 +625,8 @@ Status CandidateEvaluator::prior_information(const std::vector<Key>& base,
   out.topRightCorner(na, nb).noalias() = -W * V;
   out.bottomLeftCorner(nb, na) = out.topRightCorner(na, nb).transpose();
   out.bottomRightCorner(nb, nb).noalias() = V.transpose() * V;
-  if (prior_cache_->combinations < kMaxCachedCombinations) {
+  const std::lock_guard<std::mutex> lock(prior_cache_->mutex);
+  if (prior_cache_->combinations < kMaxCachedCombinations && !cache.count(keys)) {
     ++prior_cache_->combinations;
     cache.emplace(std::move(keys), out);
   }

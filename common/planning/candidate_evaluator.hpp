@@ -66,13 +66,16 @@ class CandidateEvaluator {
  public:
   // candidates[i]: robot i's candidates (all with that robot's id and its
   // current keyframe as first_keyframe). `joint_marginal` gives the joint
-  // covariance of the current belief (e.g. the team estimator's).
+  // covariance of the current belief (e.g. the team estimator's). The
+  // candidates are summarised on `threads` threads (the same evaluator for
+  // any count). final_covariance may be called from several threads.
   using JointMarginal = std::function<Result<Eigen::MatrixXd>(const std::vector<graph::Key>&)>;
   static Result<CandidateEvaluator> create(std::vector<std::vector<CandidatePath>> candidates,
                                            std::map<std::uint32_t, estimation::RobotOptions> robots,
                                            const graph::Values& current,
                                            FutureBeliefOptions options,
-                                           const JointMarginal& joint_marginal);
+                                           const JointMarginal& joint_marginal,
+                                           int threads = 1);
 
   std::size_t robot_count() const { return candidates_.size(); }
   std::size_t candidate_count(std::size_t robot) const { return candidates_[robot].size(); }

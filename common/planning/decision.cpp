@@ -3,6 +3,11 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <map>
+#include <mutex>
+#include <optional>
+
+#include "core/parallel.hpp"
 
 namespace cobsp::planning {
 
@@ -54,6 +59,10 @@ Status DecisionOptions::validate() const {
   if (max_exhaustive < 1 || max_sweeps < 1) {
     return invalid_argument("DecisionOptions: max_exhaustive and max_sweeps must be >= 1");
   }
+  if (threads < 1 || threads > kMaxThreads) {
+    return invalid_argument("DecisionOptions.threads must be in [1, " +
+                            std::to_string(kMaxThreads) + "], got " + std::to_string(threads));
+  }
   return Status::ok();
 }
 
@@ -79,55 +88,71 @@ SearchResult search_combinations(const std::vector<std::size_t>& sizes, const Co
   };
   out.cost = std::numeric_limits<double>::infinity();
   std::string failure;
-  auto try_choice = [&](const std::vector<std::size_t>& c) -> double {
-    auto v = cost(c);
-    ++out.evaluated;
-    if (!v) {
-      if (failure.empty()) failure = v.status().message();
-      return std::numeric_limits<double>::infinity();
-    }
-    if (*v < out.cost) {
-      out.cost = *v;
-      out.choice = c;
-    }
-    return *v;
-  };
   bool complete = true;
+  // Evaluates a batch on the threads, then takes the results in the batch's
+  // order (as one thread would have met them): the same choice, cost and
+  // count for any thread count. A combination whose turn comes after the
+  // time limit is skipped. Returns each one's cost (infinity: failed or
+  // skipped).
+  auto evaluate = [&](const std::vector<std::vector<std::size_t>>& batch) {
+    std::vector<std::optional<Result<double>>> results(batch.size());
+    parallel_for(batch.size(), options.threads, [&](std::size_t i) {
+      if (!out_of_time()) results[i].emplace(cost(batch[i]));
+    });
+    std::vector<double> values(batch.size(), std::numeric_limits<double>::infinity());
+    for (std::size_t i = 0; i < batch.size(); ++i) {
+      if (!results[i]) {
+        complete = false;
+        continue;
+      }
+      ++out.evaluated;
+      out.order.push_back(batch[i]);
+      Result<double>& v = *results[i];
+      if (!v) {
+        if (failure.empty()) failure = v.status().message();
+        continue;
+      }
+      values[i] = *v;
+      if (*v < out.cost) {
+        out.cost = *v;
+        out.choice = batch[i];
+      }
+    }
+    return values;
+  };
   if (total <= options.max_exhaustive) {
     out.exhaustive = true;
+    std::vector<std::vector<std::size_t>> all;
     std::vector<std::size_t> c(sizes.size(), 0);
     for (long n = 0; n < total; ++n) {
-      if (out_of_time()) {
-        complete = false;
-        break;
-      }
-      (void)try_choice(c);
+      all.push_back(c);
       for (std::size_t r = 0; r < c.size(); ++r) {  // odometer
         if (++c[r] < sizes[r]) break;
         c[r] = 0;
       }
     }
+    (void)evaluate(all);
   } else {
     out.exhaustive = false;
     std::vector<std::size_t> c(sizes.size(), 0);
-    double current = try_choice(c);
+    double current = evaluate({c})[0];
     bool changed = true;
     for (int sweep = 0; sweep < options.max_sweeps && changed && complete; ++sweep) {
       changed = false;
       for (std::size_t r = 0; r < c.size() && complete; ++r) {
-        std::size_t best = c[r];
+        // Robot r's other candidates with the others held, at once.
+        std::vector<std::vector<std::size_t>> batch;
         for (std::size_t i = 0; i < sizes[r]; ++i) {
-          if (i == best) continue;
-          if (out_of_time()) {
-            complete = false;
-            break;
-          }
-          std::vector<std::size_t> t = c;
-          t[r] = i;
-          const double v = try_choice(t);
-          if (v < current) {
-            current = v;
-            best = i;
+          if (i == c[r]) continue;
+          batch.push_back(c);
+          batch.back()[r] = i;
+        }
+        const std::vector<double> values = evaluate(batch);
+        std::size_t best = c[r];
+        for (std::size_t j = 0; j < batch.size(); ++j) {
+          if (values[j] < current) {
+            current = values[j];
+            best = batch[j][r];
           }
         }
         if (best != c[r]) {
@@ -243,14 +268,22 @@ Result<TeamPlan> plan(const CandidateEvaluator& evaluator, const std::vector<Tea
     return out;
   };
   TeamPlan out;
+  // Called from the search's threads: each evaluation is recorded by its
+  // combination and listed in search order afterwards.
+  std::mutex mutex;
+  std::map<std::vector<std::size_t>, EvaluatedCombination> recorded;
   auto cost = [&](const std::vector<std::size_t>& c) -> Result<double> {
     auto o = outcomes_of(c);
     if (!o) return o.status();
     const double v = method_cost(method, team, *o, options.objective);
-    out.evaluated.push_back({c, std::move(*o), v});
+    const std::lock_guard<std::mutex> lock(mutex);
+    recorded.insert_or_assign(c, EvaluatedCombination{c, std::move(*o), v});
     return v;
   };
   out.search = search_combinations(sizes, cost, options);
+  for (const std::vector<std::size_t>& c : out.search.order) {
+    if (auto it = recorded.find(c); it != recorded.end()) out.evaluated.push_back(it->second);
+  }
   if (!out.search.choice.empty()) {
     auto o = outcomes_of(out.search.choice);
     if (!o) return o.status();

@@ -7,7 +7,9 @@
 // coordinate-wise minimum, not always the global one: tested against
 // exhaustive search on small cases). A planner never hangs: it stops at its
 // time limit with the best combination so far (kApproximate), or kTimeout
-// if none was evaluated.
+// if none was evaluated. Evaluations run on `threads` threads; the search
+// takes their results in its own order, so the plan does not depend on the
+// thread count.
 #pragma once
 
 #include <functional>
@@ -33,6 +35,11 @@ struct DecisionOptions {
   double time_limit = 30.0;     // s
   long max_exhaustive = 1000;   // combinations searched exhaustively, at most
   int max_sweeps = 20;          // coordinate descent
+  // Combinations evaluated at once (the same plan for any count: results
+  // are taken in search order). Above 1 the cost must be safe to call
+  // concurrently; plan()'s is.
+  int threads = 1;
+  static constexpr int kMaxThreads = 256;
   Status validate() const;
 };
 
@@ -44,6 +51,8 @@ struct SearchResult {
   std::vector<std::size_t> choice;
   double cost = 0.0;
   long evaluated = 0;
+  // The combinations evaluated, in search order (`evaluated` of them).
+  std::vector<std::vector<std::size_t>> order;
   bool exhaustive = true;
 };
 

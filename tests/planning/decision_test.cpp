@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
 #include <random>
 
 #include "planning/candidates.hpp"
@@ -46,6 +47,32 @@ TEST(Search, CoordinateDescentFindsTheSeparableOptimum) {
   EXPECT_EQ(cd.choice, all.choice);
   EXPECT_DOUBLE_EQ(cd.cost, all.cost);
   EXPECT_LT(cd.evaluated, 40);
+}
+
+TEST(Search, ThreadsGiveTheSameSearch) {
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> u(0, 1);
+  std::vector<double> table(6 * 6 * 6);
+  for (double& v : table) v = std::round(u(rng) * 20) / 20;  // ties, for the order
+  auto cost = [&](const std::vector<std::size_t>& c) -> Result<double> {
+    if (c[0] == 3 && c[1] == 1) return invalid_argument("refused");
+    return table[36 * c[0] + 6 * c[1] + c[2]];
+  };
+  for (DecisionOptions options : {unhurried(), descent()}) {
+    const SearchResult serial = search_combinations({6, 6, 6}, cost, options);
+    options.threads = 4;
+    const SearchResult parallel = search_combinations({6, 6, 6}, cost, options);
+    EXPECT_EQ(parallel.status, serial.status);
+    EXPECT_EQ(parallel.choice, serial.choice);
+    EXPECT_EQ(parallel.cost, serial.cost);
+    EXPECT_EQ(parallel.evaluated, serial.evaluated);
+    EXPECT_EQ(parallel.order, serial.order);
+    EXPECT_EQ(parallel.message, serial.message);
+    if (serial.exhaustive) {
+      EXPECT_NE(serial.message.find("refused"), std::string::npos) << serial.message;
+    }
+    EXPECT_EQ(static_cast<long>(serial.order.size()), serial.evaluated);
+  }
 }
 
 TEST(Search, TimeLimitAndFailuresAreStatuses) {
@@ -127,6 +154,49 @@ TEST(Plan, CoordinateDescentMatchesExhaustiveOnAThreeRobotTeam) {
         std::vector<TeamMember>{{true, goal}, {true, goal}, {false, goal}}}) {
     EXPECT_LT(expect_descent_matches_exhaustive(*evaluator, team, 216), 216);
   }
+}
+
+// Threads change nothing but the time: on the three-robot team (an
+// evaluator summarised on 3 threads, exhaustive search and coordinate
+// descent on 1 and 3), the same choices, the same costs to the bit, and the
+// same evaluations in the same order.
+TEST(Plan, TheSamePlanOnAnyNumberOfThreads) {
+  test::TeamFlight s = test::make_setup({.robots = 3});
+  const graph::Values current = s.team->estimate();
+  test::FlightPlanning p = test::flight_candidates(s, 80.0);
+  auto marginal = [&](const std::vector<graph::Key>& keys) { return s.team->joint_marginal(keys); };
+  auto one = CandidateEvaluator::create(p.candidates, s.robots, current, p.future, marginal, 1);
+  auto three = CandidateEvaluator::create(p.candidates, s.robots, current, p.future, marginal, 3);
+  ASSERT_TRUE(one && three);
+  EXPECT_FALSE(CandidateEvaluator::create(p.candidates, s.robots, current, p.future, marginal, 0));
+  const Eigen::Vector2d goal = p.goal.center();
+  const std::vector<TeamMember> team = {{true, goal}, {false, goal}, {false, goal}};
+  for (DecisionOptions options : {unhurried(), descent()}) {
+    DecisionOptions threaded = options;
+    threaded.threads = 3;
+    for (PlanningMethod m : {PlanningMethod::kBspMr, PlanningMethod::kExpendableMr}) {
+      auto serial = plan(*one, team, m, options);
+      auto parallel = plan(*three, team, m, threaded);
+      ASSERT_TRUE(serial && parallel);
+      EXPECT_EQ(parallel->search.status, PlanStatus::kSolved);
+      EXPECT_EQ(parallel->search.choice, serial->search.choice);
+      EXPECT_EQ(parallel->search.cost, serial->search.cost);  // bitwise
+      EXPECT_EQ(parallel->search.evaluated, serial->search.evaluated);
+      EXPECT_EQ(parallel->search.order, serial->search.order);
+      ASSERT_EQ(parallel->evaluated.size(), serial->evaluated.size());
+      for (std::size_t i = 0; i < serial->evaluated.size(); ++i) {
+        EXPECT_EQ(parallel->evaluated[i].choice, serial->evaluated[i].choice);
+        EXPECT_EQ(parallel->evaluated[i].cost, serial->evaluated[i].cost);
+      }
+      ASSERT_EQ(parallel->outcomes.size(), 3u);
+      for (std::size_t r = 0; r < 3; ++r) {
+        EXPECT_EQ(parallel->outcomes[r].position_trace, serial->outcomes[r].position_trace);
+      }
+    }
+  }
+  DecisionOptions bad;
+  bad.threads = 0;
+  EXPECT_NE(bad.validate().message().find("threads"), std::string::npos);
 }
 
 }  // namespace
