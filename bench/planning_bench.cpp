@@ -12,6 +12,7 @@
 #include <cstdlib>
 
 #include "cobsp_sim/closed_loop.hpp"
+#include "core/parallel.hpp"
 
 namespace {
 
@@ -90,6 +91,30 @@ void BM_FastSetUp(benchmark::State& state) {
   }
 }
 BENCHMARK(BM_FastSetUp)->Unit(benchmark::kMillisecond)->Iterations(3);
+
+// A whole BSP-MR plan (set-up + the 400 combinations through the decision
+// layer) on 1 and on 2 threads, same run: the plan is the same (tested);
+// the ratio of the two times is what the threads buy on this machine.
+void BM_PlanThreads(benchmark::State& state) {
+  const E5& s = e5();
+  const int threads = static_cast<int>(state.range(0));
+  planning::DecisionOptions options;
+  options.time_limit = 3600;  // s
+  options.threads = threads;
+  for (auto _ : state) {
+    auto ev = planning::CandidateEvaluator::create(
+        s.problem.candidates, s.robots, s.team->estimate(), s.problem.future,
+        [&](const std::vector<graph::Key>& keys) { return s.team->joint_marginal(keys); },
+        threads);
+    COBSP_CHECK(static_cast<bool>(ev), "evaluator");
+    auto p = planning::plan(*ev, s.problem.members, planning::PlanningMethod::kBspMr, options);
+    COBSP_CHECK(p && p->search.evaluated == 400, "plan of 400 combinations");
+    benchmark::DoNotOptimize(p->search.cost);
+  }
+  state.counters["threads"] = threads;
+  state.counters["hardware_threads"] = hardware_threads();
+}
+BENCHMARK(BM_PlanThreads)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->Iterations(3);
 
 // Naive, per combination, over a sample of 8 combinations (a, 3a mod 20),
 // with the largest relative difference in the position and bias traces.

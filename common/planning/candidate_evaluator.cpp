@@ -559,10 +559,6 @@ int CandidateEvaluator::largest_boundary() const {
 Status CandidateEvaluator::prior_information(const std::vector<Key>& base,
                                              const std::vector<Key>& rest,
                                              Eigen::Ref<Eigen::MatrixXd> out) const {
-  // Entries are never changed or erased once in the cache, so a pointer to
-  // one stays valid outside the lock; the algebra runs outside it (two
-  // threads may both compute a missing entry: the same numbers).
-  auto& cache = prior_cache_->information;
   const auto rows_of = [&](const std::vector<Key>& ks) {
     std::vector<int> rows;
     for (Key k : ks) {
@@ -577,26 +573,56 @@ Status CandidateEvaluator::prior_information(const std::vector<Key>& base,
               "prior information: the output block matches the keys");
   std::vector<Key> keys = base;
   keys.insert(keys.end(), rest.begin(), rest.end());
-  const Eigen::MatrixXd* cached = nullptr;
-  const Eigen::MatrixXd* base_information = nullptr;
+  // The base's entry always; the combination's while there is room.
+  PriorEntry* at_base = nullptr;
+  PriorEntry* whole = nullptr;
   {
     const std::lock_guard<std::mutex> lock(prior_cache_->mutex);
-    if (auto hit = cache.find(keys); hit != cache.end()) cached = &hit->second;
-    if (auto hit = cache.find(base); hit != cache.end()) base_information = &hit->second;
+    auto& entries = prior_cache_->entries;
+    std::unique_ptr<PriorEntry>& b = entries[base];
+    if (!b) b = std::make_unique<PriorEntry>();
+    at_base = b.get();
+    if (!rest.empty()) {
+      if (auto hit = entries.find(keys); hit != entries.end()) {
+        whole = hit->second.get();
+      } else if (prior_cache_->combinations < kMaxCachedCombinations) {
+        ++prior_cache_->combinations;
+        whole = entries.emplace(std::move(keys), std::make_unique<PriorEntry>())
+                    .first->second.get();
+      }
+    }
   }
-  if (cached) {
-    out = *cached;
+  std::call_once(at_base->once, [&] {
+    auto prior = CondensedBelief::from_marginal(base, prior_covariance_(a_rows, a_rows), values_);
+    if (!prior) {
+      at_base->status = prior.status();
+    } else {
+      at_base->information = std::move(prior->information);
+    }
+  });
+  if (!at_base->status) return at_base->status;
+  if (rest.empty()) {
+    out = at_base->information;
     return Status::ok();
   }
-  if (!base_information) {
-    auto prior = CondensedBelief::from_marginal(base, prior_covariance_(a_rows, a_rows), values_);
-    if (!prior) return prior.status();
-    const std::lock_guard<std::mutex> lock(prior_cache_->mutex);
-    base_information = &cache.emplace(base, std::move(prior->information)).first->second;
-  }
-  const Eigen::MatrixXd& info_a = *base_information;
+  if (whole == nullptr) return block_prior_information(*at_base, a_rows, b_rows, out);
+  std::call_once(whole->once, [&] {
+    whole->information.resize(na + nb, na + nb);
+    whole->status = block_prior_information(*at_base, a_rows, b_rows, whole->information);
+  });
+  if (!whole->status) return whole->status;
+  out = whole->information;
+  return Status::ok();
+}
+
+Status CandidateEvaluator::block_prior_information(const PriorEntry& base,
+                                                   const std::vector<int>& a_rows,
+                                                   const std::vector<int>& b_rows,
+                                                   Eigen::Ref<Eigen::MatrixXd> out) const {
+  const auto na = static_cast<Eigen::Index>(a_rows.size());
+  const auto nb = static_cast<Eigen::Index>(b_rows.size());
+  const Eigen::MatrixXd& info_a = base.information;
   out.topLeftCorner(na, na) = info_a;
-  if (rest.empty()) return Status::ok();
   // Block inversion, keys = [A (base), B (rest)], with A's inverse known:
   //   X = Cov_AA^-1 Cov_AB,  S = Cov_BB - Cov_BA X (the Schur complement),
   //   inverse = [[Cov_AA^-1 + X S^-1 X^T, -X S^-1], [-S^-1 X^T, S^-1]].
@@ -625,11 +651,6 @@ Status CandidateEvaluator::prior_information(const std::vector<Key>& base,
   out.topRightCorner(na, nb).noalias() = -W * V;
   out.bottomLeftCorner(nb, na) = out.topRightCorner(na, nb).transpose();
   out.bottomRightCorner(nb, nb).noalias() = V.transpose() * V;
-  const std::lock_guard<std::mutex> lock(prior_cache_->mutex);
-  if (prior_cache_->combinations < kMaxCachedCombinations && !cache.count(keys)) {
-    ++prior_cache_->combinations;
-    cache.emplace(std::move(keys), out);
-  }
   return Status::ok();
 }
 

@@ -133,11 +133,22 @@ class CandidateEvaluator {
   // mostly share one) up to kMaxCachedCombinations of them (late in a
   // flight nearly every combination has its own and each is megabytes).
   static constexpr std::size_t kMaxCachedCombinations = 32;
+  // An entry is computed once (threads needing it meanwhile wait for it)
+  // and never changed after; the lock covers the map only.
+  struct PriorEntry {
+    std::once_flag once;
+    Status status;
+    Eigen::MatrixXd information;
+  };
   struct PriorCache {
     std::mutex mutex;
-    std::map<std::vector<graph::Key>, Eigen::MatrixXd> information;
+    std::map<std::vector<graph::Key>, std::unique_ptr<PriorEntry>> entries;
     std::size_t combinations = 0;
   };
+  // The prior information on base + rest into `out` (no cache).
+  Status block_prior_information(const PriorEntry& base, const std::vector<int>& a_rows,
+                                 const std::vector<int>& b_rows,
+                                 Eigen::Ref<Eigen::MatrixXd> out) const;
   std::shared_ptr<PriorCache> prior_cache_ = std::make_shared<PriorCache>();
 };
 

@@ -2,7 +2,10 @@
 
 #include <chrono>
 #include <cmath>
+#include <optional>
 #include <set>
+
+#include "core/parallel.hpp"
 
 namespace cobsp::sim {
 
@@ -60,6 +63,7 @@ Result<ScenarioPlanner> ScenarioPlanner::create(const Scenario& scenario, const 
     return s.with_context("closed loop: nominal_imu_period must divide the keyframe period");
   }
   p.max_observations_ = options.max_observations_per_keyframe;
+  p.threads_ = options.decision.threads;
   // The roadmap over the world, with its obstacles; known regions as via regions.
   planning::RoadmapOptions ro;
   ro.bounds = box(world.spec.area);
@@ -101,11 +105,13 @@ Result<PlanningProblem> ScenarioPlanner::problem(const graph::Values& estimate, 
       out.invalid_start = "robot " + std::to_string(r.robot->id) + ": " + rs.status().message();
       return out;
     }
+    std::vector<std::optional<Result<planning::CandidatePath>>> flown(rs->size());
+    parallel_for(rs->size(), threads_,
+                 [&](std::size_t i) { flown[i].emplace(path_of((*rs)[i], estimate, keyframe, r)); });
     std::vector<planning::CandidatePath> list;
-    for (const auto& route : *rs) {
-      auto p = path_of(route, estimate, keyframe, r);
-      if (!p) return p.status();
-      list.push_back(std::move(*p));
+    for (auto& p : flown) {
+      if (!*p) return p->status();
+      list.push_back(std::move(**p));
     }
     out.candidates.push_back(std::move(list));
     out.routes.push_back(std::move(*rs));

@@ -118,6 +118,7 @@ class ScenarioPlanner {
   std::vector<planning::ViaRegion> via_;
   planning::CandidateOptions candidates_;
   int max_observations_ = 0;
+  int threads_ = 1;  // routes flown at once
 };
 
 // Every robot's keyframe 0 (prior and first observations): a belief to plan

@@ -259,9 +259,21 @@ TEST(ClosedLoop, ExpendableRobotStopsOnceTheStrategicOneIsLocalised) {
   EXPECT_EQ(run->plans[2].evaluated, 20);
   ClosedLoopOptions never = options;
   never.expendable_stop_sigma = 0;
+  never.decision.threads = 2;  // and planned on two threads: the same plans
   auto helped = run_closed_loop(e5, world, run_seed(e5, 0), never);
   ASSERT_TRUE(helped);
   EXPECT_EQ(helped->plans[2].robots, (std::vector<std::uint32_t>{1, 2}));
+  for (std::size_t i = 0; i < 2; ++i) {  // the same flight until the rule applies
+    const PlanRecord &a = run->plans[i], &b = helped->plans[i];
+    EXPECT_EQ(b.families, a.families);
+    EXPECT_EQ(b.cost, a.cost);  // bitwise
+    EXPECT_EQ(b.evaluated, a.evaluated);
+    ASSERT_EQ(b.alternatives.size(), a.alternatives.size());
+    for (std::size_t j = 0; j < a.alternatives.size(); ++j) {
+      EXPECT_EQ(b.alternatives[j].choice, a.alternatives[j].choice);
+      EXPECT_EQ(b.alternatives[j].cost, a.alternatives[j].cost);
+    }
+  }
 }
 
 // A larger team: E5 with a second expendable robot (60 m north of robot
