@@ -23,9 +23,11 @@ struct Problem {
   FutureBeliefOptions future;
 };
 
-Problem make_problem(double relative_pose_distance, test::TeamFlightSpec flight = {}) {
+Problem make_problem(double relative_pose_distance, test::TeamFlightSpec flight = {},
+                     bool every_landmark = false) {
   Problem p{test::make_setup(flight), {}, {}};
-  test::FlightPlanning planning = test::flight_candidates(p.flight, relative_pose_distance);
+  test::FlightPlanning planning =
+      test::flight_candidates(p.flight, relative_pose_distance, every_landmark);
   p.candidates = std::move(planning.candidates);
   p.future = std::move(planning.future);
   return p;
@@ -146,7 +148,9 @@ void expect_fast_equals_naive(double relative_pose_distance) {
             a, b, e_fast, e_naive);
         // Measured: fast 1.5e-8 ... 2.2e-7, naive 3e-9 ... 8e-8. Not the 1e-9
         // the issue asks: H formed in double has condition ~1e9, and the
-        // fast one also inverts the condensed marginal (docs/planning.md).
+        // fast one also inverts the condensed marginal (docs/planning.md);
+        // the algebra's 1e-9 is checked on a well-conditioned flight
+        // (EqualsNaiveToOneInABillionWhenWellConditioned).
         EXPECT_LT(e_fast, 5e-7);
         EXPECT_LT(e_naive, 5e-7);
       }
@@ -175,6 +179,45 @@ void expect_fast_equals_naive(double relative_pose_distance) {
 TEST(CandidateEvaluator, EqualsNaiveOnEveryCombination) { expect_fast_equals_naive(0.0); }
 
 TEST(CandidateEvaluator, EqualsNaiveWithFutureRelativePoses) { expect_fast_equals_naive(80.0); }
+
+// The same algebra on a well-conditioned flight (test::well_conditioned(),
+// every landmark a planning landmark): fast and naive agree to the issue's
+// 1e-9 and beyond on every combination, with relative poses, in the joint
+// final covariance and in every robot's position and bias traces.
+TEST(CandidateEvaluator, EqualsNaiveToOneInABillionWhenWellConditioned) {
+  Problem p = make_problem(80.0, test::well_conditioned(), /*every_landmark=*/true);
+  const estimation::TeamEstimator& team = *p.flight.team;
+  auto evaluator = make_evaluator(p);
+  ASSERT_TRUE(evaluator) << evaluator.status().to_string();
+  double worst_cov = 0, worst_trace = 0;
+  int relative_pairs = 0;
+  for (std::size_t a = 0; a < evaluator->candidate_count(0); ++a) {
+    for (std::size_t b = 0; b < evaluator->candidate_count(1); ++b) {
+      const std::vector<const CandidatePath*> paths = {&evaluator->candidate(0, a),
+                                                       &evaluator->candidate(1, b)};
+      relative_pairs += !future_relative_poses(paths, p.future).empty();
+      auto fast = evaluator->final_covariance({a, b});
+      auto naive =
+          naive_final_covariance(team.graph(), team.estimate(), paths, p.flight.robots, p.future);
+      ASSERT_TRUE(fast && naive);
+      worst_cov = std::max(worst_cov, (*fast - *naive).norm() / naive->norm());
+      for (int r = 0; r < 2; ++r) {
+        for (int o : {0, 12}) {  // position, accelerometer bias
+          const double t = naive->block<3, 3>(15 * r + o, 15 * r + o).trace();
+          worst_trace = std::max(
+              worst_trace, std::abs(fast->block<3, 3>(15 * r + o, 15 * r + o).trace() - t) / t);
+        }
+      }
+    }
+  }
+  EXPECT_GT(relative_pairs, 0);
+  std::printf(
+      "well-conditioned: fast vs naive over 36 combinations (%d with relative poses): "
+      "covariance %.2e, traces %.2e relative\n",
+      relative_pairs, worst_cov, worst_trace);
+  EXPECT_LT(worst_cov, 1e-10);
+  EXPECT_LT(worst_trace, 1e-10);
+}
 
 // Candidates no longer than the relative-pose horizon: the robots are
 // within the distance at their final keyframes, so relative poses touch the

@@ -22,13 +22,21 @@ using test::make_setup;
 using test::nominal_path;
 using test::TeamFlight;
 
-TEST(FutureBelief, EqualsTheSmootherOnTheSameFactors) {
-  TeamFlight s = make_setup();
+// The future belief against the smoother (and a dense inverse of the whole
+// H) on a flight, 25 keyframes ahead: the relative differences (future
+// belief vs smoother, dense inverse vs smoother) and the condition number
+// of the Jacobi-scaled H.
+struct Agreement {
+  double future_vs_smoother = 0, dense_vs_smoother = 0, condition = 0;
+};
+void future_belief_against_smoother(test::TeamFlightSpec spec, bool every_landmark,
+                                    Agreement* out) {
+  TeamFlight s = make_setup(spec);
   const graph::Values current = s.team->estimate();
   FutureBeliefOptions options;
-  // Mapped landmarks at their estimates, known-region ones not yet mapped
-  // with their prior.
-  options.landmarks = test::planning_landmarks(s);
+  // Mapped landmarks at their estimates, known-region ones (or all) not yet
+  // mapped with their prior.
+  options.landmarks = test::planning_landmarks(s, every_landmark);
   options.relative_pose_distance = 80;
   const CandidatePath p1 = nominal_path(s, 1, 25), p2 = nominal_path(s, 2, 25);
   const FutureFactors future = future_factors({&p1, &p2}, s.robots, current, options);
@@ -67,9 +75,8 @@ TEST(FutureBelief, EqualsTheSmootherOnTheSameFactors) {
   ASSERT_TRUE(marginals) << marginals.status().to_string();
   const Eigen::MatrixXd smoother = marginals->joint(targets);
   const double rel = (*planned - smoother).norm() / smoother.norm();
-  // A third way, dense inversion of the whole H: all three agree to what
-  // double precision allows for normal equations of this conditioning
-  // (~1e8-1e9: gyro noise 1e-4 rad/sqrt(s) against metre-level positions).
+  // A third way, dense inversion of the whole H, and the condition number
+  // of H Jacobi-scaled (what double precision allows).
   const graph::Ordering o = graph::Ordering::of(values);
   const graph::LinearSystem sys = graph::linearize(full, values, o);
   const Eigen::MatrixXd H = Eigen::MatrixXd(sys.H).selfadjointView<Eigen::Upper>();
@@ -83,12 +90,43 @@ TEST(FutureBelief, EqualsTheSmootherOnTheSameFactors) {
     for (std::size_t j = 0; j < rows.size(); ++j) dense(i, j) = inverse(rows[i], rows[j]);
   }
   const double dense_vs_smoother = (dense - smoother).norm() / dense.norm();
-  EXPECT_LT(rel, 10 * std::max(dense_vs_smoother, 1e-9));
-  EXPECT_LT(rel, 1e-7);
+  const Eigen::VectorXd scale = H.diagonal().cwiseSqrt().cwiseInverse();
+  const Eigen::VectorXd eig =
+      Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(scale.asDiagonal() * H * scale.asDiagonal(),
+                                                     Eigen::EigenvaluesOnly)
+          .eigenvalues();
+  *out = {rel, dense_vs_smoother, eig.maxCoeff() / eig.minCoeff()};
   std::printf(
       "future belief vs smoother: relative difference %.2e (dense inverse vs smoother "
-      "%.2e) over %zu future factors (%d known-landmark priors, %d relative poses)\n",
-      rel, dense_vs_smoother, future.factors.size(), known_priors, relative);
+      "%.2e; Jacobi-scaled H of %td dimensions, condition %.1e) over %zu future factors (%d "
+      "known-landmark priors, %d relative poses)\n",
+      rel, dense_vs_smoother, H.rows(), out->condition, future.factors.size(), known_priors,
+      relative);
+}
+
+// The flight of the other planning tests (condition ~4e9: 25 s of dead
+// reckoning to ~1e-3 m per keyframe against metres of absolute
+// uncertainty, and the near-rigid calibration chain). All three ways agree
+// to what double-precision normal equations of that conditioning allow,
+// ~2e-8.
+TEST(FutureBelief, EqualsTheSmootherOnTheSameFactors) {
+  Agreement a;
+  future_belief_against_smoother({}, false, &a);
+  if (HasFatalFailure()) return;
+  EXPECT_LT(a.future_vs_smoother, 10 * std::max(a.dense_vs_smoother, 1e-9));
+  EXPECT_LT(a.future_vs_smoother, 1e-7);
+}
+
+// The same algebra on a well-conditioned flight (a noisier IMU, a looser
+// calibration walk, every landmark a planning landmark with a 0.5 m prior:
+// condition ~6e4): the condensed belief equals the smoother to the issue's
+// 1e-9 and beyond (measured 7.8e-13; the dense inverse 6.4e-13).
+TEST(FutureBelief, EqualsTheSmootherToOneInABillionWhenWellConditioned) {
+  Agreement a;
+  future_belief_against_smoother(test::well_conditioned(), true, &a);
+  if (HasFatalFailure()) return;
+  EXPECT_LT(a.condition, 1e6);
+  EXPECT_LT(a.future_vs_smoother, 1e-10);
 }
 
 // Expected observations: exactly the planning landmarks in each future

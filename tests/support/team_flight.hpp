@@ -21,7 +21,26 @@ using graph::Key;
 struct TeamFlightSpec {
   int robots = 2;  // 2 or 3
   int robot2_behind = 0;
+  // Conditioning. With the defaults the normal equations have condition
+  // ~1e9 (Jacobi-scaled): dead reckoning keyframe to keyframe is known to
+  // ~1e-3 m while the absolute position is uncertain by metres, and the
+  // calibration chain is near-rigid. A noisier IMU (its white-noise
+  // densities times imu_noise_scale, the simulated IMU and the estimator's
+  // model alike) and a looser calibration walk (the estimator's, per
+  // second; 0: the library's default) make them well-conditioned enough for
+  // double precision to show the algebra exact to ~1e-10.
+  double imu_noise_scale = 1.0;
+  double accel_bias_rw_cov = 0.0;  // (m/s^2)^2 / s
+  double gyro_drift_rw_cov = 0.0;  // (rad/s)^2 / s
 };
+
+// A flight whose planning problems are well-conditioned (~6e4 with every
+// landmark a planning landmark, against ~4e9 for the default flight): for
+// tests of exactness beyond what the default's conditioning lets double
+// precision show.
+inline TeamFlightSpec well_conditioned() {
+  return {.imu_noise_scale = 30, .accel_bias_rw_cov = 1e-6, .gyro_drift_rw_cov = 1e-10};
+}
 
 // The robots flown for `keyframes` keyframes through a small world with a
 // coarse known region, batch-solved; then nominal candidate paths onward.
@@ -43,6 +62,8 @@ inline TeamFlight make_setup(TeamFlightSpec flight = {}) {
   spec.regions.push_back({"known", sim::RegionKind::kKnown, {400, -300, 600, -150}, 0.5});
   s.world = *sim::generate_world(spec, 3);
   sim::ImuSpec imu;
+  imu.accel_noise_density *= flight.imu_noise_scale;
+  imu.gyro_noise_density *= flight.imu_noise_scale;
   sim::CameraSpec camera;
   camera.intrinsics_extrinsics.R_BC = sim::CameraSpec::downward();
   estimation::SmootherOptions smoother;  // batch: marginals at the estimate
@@ -56,6 +77,8 @@ inline TeamFlight make_setup(TeamFlightSpec flight = {}) {
     estimation::RobotOptions o;
     o.robot = r;
     o.imu = imu.noise_model();
+    if (flight.accel_bias_rw_cov > 0) o.imu.accel_bias_rw_cov = flight.accel_bias_rw_cov;
+    if (flight.gyro_drift_rw_cov > 0) o.imu.gyro_drift_rw_cov = flight.gyro_drift_rw_cov;
     o.camera = camera.intrinsics_extrinsics;
     o.calibration_prior_sigmas << 5e-5, 5e-5, 5e-5, 0.1, 0.1, 0.1;
     s.robots[r] = o;
@@ -132,18 +155,20 @@ inline std::map<std::uint64_t, planning::PlanningLandmark> planning_landmarks(
 }
 
 // Planning on the flight: its mapped landmarks and the known region's as
-// planning landmarks, and six candidates per robot (3 straight, 3 via the
-// known region) to a goal beyond it.
+// planning landmarks (or every landmark, unmapped ones with a 0.5 m prior),
+// and six candidates per robot (3 straight, 3 via the known region) to a
+// goal beyond it.
 struct FlightPlanning {
   planning::FutureBeliefOptions future;
   std::vector<std::vector<planning::CandidatePath>> candidates;
   Eigen::AlignedBox2d goal;
 };
 
-inline FlightPlanning flight_candidates(const TeamFlight& s, double relative_pose_distance) {
+inline FlightPlanning flight_candidates(const TeamFlight& s, double relative_pose_distance,
+                                        bool every_landmark = false) {
   FlightPlanning p;
   const graph::Values current = s.team->estimate();
-  p.future.landmarks = planning_landmarks(s);
+  p.future.landmarks = planning_landmarks(s, every_landmark);
   p.future.relative_pose_distance = relative_pose_distance;
   p.future.max_observations_per_keyframe = 12;
   planning::RoadmapOptions ro;
