@@ -176,6 +176,29 @@ void BM_NewestMarginal300(benchmark::State& state, bool dense) {
 BENCHMARK_CAPTURE(BM_NewestMarginal300, etree_paths, false)->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(BM_NewestMarginal300, dense_solves, true)->Unit(benchmark::kMicrosecond);
 
+// A planner-sized joint marginal on the same factor: the states and
+// calibrations of the last 50 keyframes (750 dimensions, what a late plan's
+// condensed belief asks for), elimination-tree paths against dense solves.
+void BM_JointMarginal750(benchmark::State& state, bool dense) {
+  const auto& est = scenario_300();
+  const graph::Ordering o = graph::Ordering::of(est.estimate());
+  const graph::LinearSystem sys = graph::linearize(est.graph(), est.estimate(), o);
+  graph::SparseCholesky c;
+  (void)c.factorize(sys.H);
+  std::vector<int> idx;
+  for (int k = 250; k < 300; ++k) {
+    for (graph::Key key : {est.nav_key(k), est.calibration_key(k)}) {
+      for (int i = 0; i < graph::dim_of(key.kind()); ++i) idx.push_back(o.offset(key) + i);
+    }
+  }
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(dense ? c.inverse_block_dense(idx) : c.inverse_block(idx));
+  }
+  state.counters["dimensions"] = static_cast<double>(idx.size());
+}
+BENCHMARK_CAPTURE(BM_JointMarginal750, etree_paths, false)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_JointMarginal750, dense_solves, true)->Unit(benchmark::kMillisecond);
+
 void BM_JointMarginalTwoRobots(benchmark::State& state) {
   const io::ReferenceCase& rc = reference("two_robot_case");
   graph::Values v = rc.initial;

@@ -384,7 +384,10 @@ Eigen::MatrixXd SparseCholesky::inverse_block(const std::vector<int>& indices) c
   // the union (rows addressed through `row`).
   std::vector<int> row(n, -1);
   for (std::size_t r = 0; r < path.size(); ++r) row[path[r]] = static_cast<int>(r);
-  Eigen::MatrixXd Y = Eigen::MatrixXd::Zero(static_cast<Eigen::Index>(path.size()), k);
+  // Row-major: the solve works on whole rows.
+  Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> Y =
+      Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>::Zero(
+          static_cast<Eigen::Index>(path.size()), k);
   for (int m = 0; m < k; ++m) Y(row[iperm[indices[m]]], m) = 1.0;
   Eigen::VectorXd inv_d = Eigen::VectorXd::Ones(Y.rows());
   for (int j : path) {
@@ -401,7 +404,40 @@ Eigen::MatrixXd SparseCholesky::inverse_block(const std::vector<int>& indices) c
     }
   }
   // (A^-1)(s, t) = (L^-1 P e_s)' D^-1 (L^-1 P e_t), D = I for LL'
-  return Y.transpose() * inv_d.asDiagonal() * Y;
+  // Column m of Y is zero above its own index's row (a path runs from there
+  // to the root): with the columns ordered by that row, a block of columns
+  // starting at row r0 meets every earlier-starting column only below r0.
+  std::vector<int> order(static_cast<std::size_t>(k));
+  std::vector<int> first(static_cast<std::size_t>(k));
+  for (int m = 0; m < k; ++m) {
+    order[m] = m;
+    first[m] = row[iperm[indices[m]]];
+  }
+  std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return first[a] < first[b]; });
+  const Eigen::Index np = Y.rows();
+  Eigen::MatrixXd Ys(np, k), DYs(np, k);
+  for (int c = 0; c < k; ++c) {
+    Ys.col(c) = Y.col(order[c]);
+    DYs.col(c) = inv_d.cwiseProduct(Ys.col(c));
+  }
+  Eigen::MatrixXd sorted_out(k, k);
+  constexpr int kBlock = 64;
+  for (int b0 = 0; b0 < k; b0 += kBlock) {
+    const int nb = std::min(kBlock, k - b0);
+    const Eigen::Index r0 = first[order[b0]];
+    const Eigen::Index nr = np - r0;
+    // Rows of block b against every column up to its end (lower part).
+    sorted_out.block(b0, 0, nb, b0 + nb).noalias() =
+        Ys.block(r0, b0, nr, nb).transpose() * DYs.block(r0, 0, nr, b0 + nb);
+  }
+  Eigen::MatrixXd out(k, k);
+  for (int i = 0; i < k; ++i) {
+    for (int j = 0; j <= i; ++j) {
+      out(order[i], order[j]) = sorted_out(i, j);
+      out(order[j], order[i]) = sorted_out(i, j);
+    }
+  }
+  return out;
 }
 
 int SparseCholesky::rows() const {
