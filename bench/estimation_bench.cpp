@@ -157,36 +157,17 @@ void BM_Factorize300(benchmark::State& state) {
 }
 BENCHMARK(BM_Factorize300)->Unit(benchmark::kMillisecond);
 
-// The newest state's 15x15 marginal on the 300-keyframe graph: sparse
-// elimination-tree solves against dense solves A X = E, same factor.
-void BM_NewestMarginal300(benchmark::State& state, bool dense) {
+// Joint marginals on the 300-keyframe graph's factor: the states and
+// calibrations of its last `count` keyframes, sparse elimination-tree
+// solves against dense solves A X = E on the same factor.
+void marginal_of_last_states(benchmark::State& state, bool dense, int count) {
   const auto& est = scenario_300();
   const graph::Ordering o = graph::Ordering::of(est.estimate());
   const graph::LinearSystem sys = graph::linearize(est.graph(), est.estimate(), o);
   graph::SparseCholesky c;
   (void)c.factorize(sys.H);
   std::vector<int> idx;
-  for (graph::Key k : {est.nav_key(299), est.calibration_key(299)}) {
-    for (int i = 0; i < graph::dim_of(k.kind()); ++i) idx.push_back(o.offset(k) + i);
-  }
-  for (auto _ : state) {
-    benchmark::DoNotOptimize(dense ? c.inverse_block_dense(idx) : c.inverse_block(idx));
-  }
-}
-BENCHMARK_CAPTURE(BM_NewestMarginal300, etree_paths, false)->Unit(benchmark::kMicrosecond);
-BENCHMARK_CAPTURE(BM_NewestMarginal300, dense_solves, true)->Unit(benchmark::kMicrosecond);
-
-// A planner-sized joint marginal on the same factor: the states and
-// calibrations of the last 50 keyframes (750 dimensions, what a late plan's
-// condensed belief asks for), elimination-tree paths against dense solves.
-void BM_JointMarginal750(benchmark::State& state, bool dense) {
-  const auto& est = scenario_300();
-  const graph::Ordering o = graph::Ordering::of(est.estimate());
-  const graph::LinearSystem sys = graph::linearize(est.graph(), est.estimate(), o);
-  graph::SparseCholesky c;
-  (void)c.factorize(sys.H);
-  std::vector<int> idx;
-  for (int k = 250; k < 300; ++k) {
+  for (int k = 300 - count; k < 300; ++k) {
     for (graph::Key key : {est.nav_key(k), est.calibration_key(k)}) {
       for (int i = 0; i < graph::dim_of(key.kind()); ++i) idx.push_back(o.offset(key) + i);
     }
@@ -195,6 +176,19 @@ void BM_JointMarginal750(benchmark::State& state, bool dense) {
     benchmark::DoNotOptimize(dense ? c.inverse_block_dense(idx) : c.inverse_block(idx));
   }
   state.counters["dimensions"] = static_cast<double>(idx.size());
+}
+
+// The newest state's 15x15 marginal (what the estimator records).
+void BM_NewestMarginal300(benchmark::State& state, bool dense) {
+  marginal_of_last_states(state, dense, 1);
+}
+BENCHMARK_CAPTURE(BM_NewestMarginal300, etree_paths, false)->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_NewestMarginal300, dense_solves, true)->Unit(benchmark::kMicrosecond);
+
+// A planner-sized one: the last 50 keyframes (750 dimensions, what a late
+// plan's condensed belief asks for).
+void BM_JointMarginal750(benchmark::State& state, bool dense) {
+  marginal_of_last_states(state, dense, 50);
 }
 BENCHMARK_CAPTURE(BM_JointMarginal750, etree_paths, false)->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_JointMarginal750, dense_solves, true)->Unit(benchmark::kMillisecond);
