@@ -160,7 +160,7 @@ BENCHMARK(BM_Factorize300)->Unit(benchmark::kMillisecond);
 // Joint marginals on the 300-keyframe graph's factor: the states and
 // calibrations of its last `count` keyframes, sparse elimination-tree
 // solves against dense solves A X = E on the same factor.
-void marginal_of_last_states(benchmark::State& state, bool dense, int count) {
+void marginal_of_last_states(benchmark::State& state, bool dense, int count, int threads = 1) {
   const auto& est = scenario_300();
   const graph::Ordering o = graph::Ordering::of(est.estimate());
   const graph::LinearSystem sys = graph::linearize(est.graph(), est.estimate(), o);
@@ -173,9 +173,10 @@ void marginal_of_last_states(benchmark::State& state, bool dense, int count) {
     }
   }
   for (auto _ : state) {
-    benchmark::DoNotOptimize(dense ? c.inverse_block_dense(idx) : c.inverse_block(idx));
+    benchmark::DoNotOptimize(dense ? c.inverse_block_dense(idx) : c.inverse_block(idx, threads));
   }
   state.counters["dimensions"] = static_cast<double>(idx.size());
+  state.counters["threads"] = threads;
 }
 
 // The newest state's 15x15 marginal (what the estimator records).
@@ -186,12 +187,14 @@ BENCHMARK_CAPTURE(BM_NewestMarginal300, etree_paths, false)->Unit(benchmark::kMi
 BENCHMARK_CAPTURE(BM_NewestMarginal300, dense_solves, true)->Unit(benchmark::kMicrosecond);
 
 // A planner-sized one: the last 50 keyframes (750 dimensions, what a late
-// plan's condensed belief asks for).
-void BM_JointMarginal750(benchmark::State& state, bool dense) {
-  marginal_of_last_states(state, dense, 50);
+// plan's condensed belief asks for), also on 2 threads.
+void BM_JointMarginal750(benchmark::State& state, bool dense, int threads) {
+  marginal_of_last_states(state, dense, 50, threads);
 }
-BENCHMARK_CAPTURE(BM_JointMarginal750, etree_paths, false)->Unit(benchmark::kMillisecond);
-BENCHMARK_CAPTURE(BM_JointMarginal750, dense_solves, true)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_JointMarginal750, etree_paths, false, 1)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_JointMarginal750, etree_paths_2_threads, false, 2)
+    ->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_JointMarginal750, dense_solves, true, 1)->Unit(benchmark::kMillisecond);
 
 void BM_JointMarginalTwoRobots(benchmark::State& state) {
   const io::ReferenceCase& rc = reference("two_robot_case");

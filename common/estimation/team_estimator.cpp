@@ -352,14 +352,16 @@ graph::Variable TeamEstimator::estimate(Key key) const {
   return values_.at(key);
 }
 
-Result<Eigen::MatrixXd> TeamEstimator::joint_marginal(const std::vector<Key>& keys) const {
-  if (options_.incremental) return smoother_.joint_marginal(keys);
+Result<Eigen::MatrixXd> TeamEstimator::joint_marginal(const std::vector<Key>& keys,
+                                                      int threads) const {
+  if (threads < 1) return invalid_argument("joint_marginal: threads must be >= 1");
+  if (options_.incremental) return smoother_.joint_marginal(keys, threads);
   auto m = graph::Marginals::compute(graph_, values_);
   if (!m) return m.status();
   for (Key k : keys) {
     if (!values_.contains(k)) return invalid_argument(k.str() + " is not a variable");
   }
-  return m->joint(keys);
+  return m->joint(keys, threads);
 }
 
 Status TeamEstimator::marginalize_before(std::uint32_t robot, int first_kept) {

@@ -100,8 +100,10 @@ class TeamEstimator {
   // Re-integrates intervals whose calibration moved, then solves; returns
   // how many intervals were re-integrated.
   int refine();
-  // Joint covariance of keys (tangent layouts, in order) at the estimate.
-  Result<Eigen::MatrixXd> joint_marginal(const std::vector<graph::Key>& keys) const;
+  // Joint covariance of keys (tangent layouts, in order) at the estimate,
+  // computed on `threads` threads (the same numbers for any count).
+  Result<Eigen::MatrixXd> joint_marginal(const std::vector<graph::Key>& keys,
+                                         int threads = 1) const;
 
   int keyframes(std::uint32_t robot) const;  // 0 for an unknown robot
   bool has_robot(std::uint32_t robot) const { return tracks_.count(robot) != 0; }

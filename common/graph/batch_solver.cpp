@@ -137,13 +137,13 @@ Result<Marginals> Marginals::compute(const FactorGraph& graph, const Values& val
   return m;
 }
 
-Eigen::MatrixXd Marginals::joint(const std::vector<Key>& keys) const {
+Eigen::MatrixXd Marginals::joint(const std::vector<Key>& keys, int threads) const {
   std::vector<int> rows;
   for (Key k : keys) {
     const int o = ordering_.offset(k);
     for (int i = 0; i < dim_of(k.kind()); ++i) rows.push_back(o + i);
   }
-  const Eigen::MatrixXd out = cholesky_->inverse_block(rows);
+  const Eigen::MatrixXd out = cholesky_->inverse_block(rows, threads);
   return 0.5 * (out + out.transpose());
 }
 

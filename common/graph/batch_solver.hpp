@@ -51,7 +51,7 @@ class Marginals {
  public:
   static Result<Marginals> compute(const FactorGraph& graph, const Values& values);
   // Joint covariance of keys, in the given order (tangent layouts of each).
-  Eigen::MatrixXd joint(const std::vector<Key>& keys) const;
+  Eigen::MatrixXd joint(const std::vector<Key>& keys, int threads = 1) const;
   Eigen::MatrixXd marginal(Key key) const { return joint({key}); }
 
  private:

@@ -629,7 +629,8 @@ Variable IncrementalSmoother::estimate(Key key) const {
   return v;
 }
 
-Result<Eigen::MatrixXd> IncrementalSmoother::joint_marginal(const std::vector<Key>& keys) const {
+Result<Eigen::MatrixXd> IncrementalSmoother::joint_marginal(const std::vector<Key>& keys,
+                                                            int threads) const {
   if (!factor_ok_) return invalid_argument("joint_marginal before a successful update");
   std::vector<int> rows;
   for (Key k : keys) {
@@ -637,7 +638,7 @@ Result<Eigen::MatrixXd> IncrementalSmoother::joint_marginal(const std::vector<Ke
     if (it == row_.end()) return invalid_argument(k.str() + " is not a variable of the smoother");
     for (int i = 0; i < dim_of(k.kind()); ++i) rows.push_back(it->second + i);
   }
-  const Eigen::MatrixXd out = cholesky_.inverse_block(rows);
+  const Eigen::MatrixXd out = cholesky_.inverse_block(rows, threads);
   return Eigen::MatrixXd(0.5 * (out + out.transpose()));
 }
 

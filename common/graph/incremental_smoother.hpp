@@ -119,7 +119,7 @@ class IncrementalSmoother {
   const FactorGraph& graph() const { return graph_; }
   // Joint covariance of keys (tangent layouts, in this order) of the system
   // linearised at linearization_point(), from the factor.
-  Result<Eigen::MatrixXd> joint_marginal(const std::vector<Key>& keys) const;
+  Result<Eigen::MatrixXd> joint_marginal(const std::vector<Key>& keys, int threads = 1) const;
   long factor_nonzeros() const { return cholesky_.factor_nonzeros(); }
   int batch_steps() const { return batch_steps_; }
   // Levenberg-Marquardt re-solves after a batch step went uphill.

@@ -8,6 +8,8 @@
 #include <mutex>
 #include <vector>
 
+#include "core/parallel.hpp"
+
 namespace cobsp::graph {
 
 struct SparseCholesky::Impl {
@@ -358,7 +360,7 @@ Eigen::MatrixXd SparseCholesky::inverse_block_dense(const std::vector<int>& indi
   return out;
 }
 
-Eigen::MatrixXd SparseCholesky::inverse_block(const std::vector<int>& indices) const {
+Eigen::MatrixXd SparseCholesky::inverse_block(const std::vector<int>& indices, int threads) const {
   const cholmod_factor* L = impl_->factor;
   COBSP_CHECK(L != nullptr, "inverse_block before factorize");
   COBSP_CHECK(!L->is_super, "a simplicial factor");
@@ -391,18 +393,31 @@ Eigen::MatrixXd SparseCholesky::inverse_block(const std::vector<int>& indices) c
   for (int m = 0; m < k; ++m) Y(row[iperm[indices[m]]], m) = 1.0;
   Eigen::VectorXd inv_d = Eigen::VectorXd::Ones(Y.rows());
   for (int j : path) {
-    const int rj = row[j];
-    const double diag = Lx[Lp[j]];  // the diagonal comes first in a column
-    if (ldl) {
-      inv_d(rj) = 1.0 / diag;
-    } else {
-      Y.row(rj) /= diag;
-    }
-    for (int p = Lp[j] + 1; p < Lp[j] + Lnz[j]; ++p) {
-      const int ri = row[Li[p]];
-      if (ri >= 0) Y.row(ri) -= Lx[p] * Y.row(rj);
-    }
+    if (ldl) inv_d(row[j]) = 1.0 / Lx[Lp[j]];  // the diagonal comes first in a column
   }
+  // The columns are independent: one range of them per thread (each range
+  // walks the whole path, so no more ranges than threads).
+  const int ranges = std::max(1, std::min(threads, k));
+  const int kColumns = (k + ranges - 1) / ranges;
+  // (Plain loops over a row's range: Eigen's dynamic blocks cost ~25% here.)
+  parallel_for(static_cast<std::size_t>(ranges), threads, [&](std::size_t r) {
+    const int c0 = static_cast<int>(r) * kColumns, nc = std::min(kColumns, k - c0);
+    double* const y = Y.data() + c0;
+    for (int j : path) {
+      double* const yj = y + static_cast<std::ptrdiff_t>(row[j]) * k;
+      if (!ldl) {
+        const double diag = Lx[Lp[j]];
+        for (int c = 0; c < nc; ++c) yj[c] /= diag;
+      }
+      for (int p = Lp[j] + 1; p < Lp[j] + Lnz[j]; ++p) {
+        const int ri = row[Li[p]];
+        if (ri < 0) continue;
+        double* const yi = y + static_cast<std::ptrdiff_t>(ri) * k;
+        const double l = Lx[p];
+        for (int c = 0; c < nc; ++c) yi[c] -= l * yj[c];
+      }
+    }
+  });
   // (A^-1)(s, t) = (L^-1 P e_s)' D^-1 (L^-1 P e_t), D = I for LL'
   // Column m of Y is zero above its own index's row (a path runs from there
   // to the root): with the columns ordered by that row, a block of columns
@@ -422,14 +437,17 @@ Eigen::MatrixXd SparseCholesky::inverse_block(const std::vector<int>& indices) c
   }
   Eigen::MatrixXd sorted_out(k, k);
   constexpr int kBlock = 64;
-  for (int b0 = 0; b0 < k; b0 += kBlock) {
+  const int blocks = (k + kBlock - 1) / kBlock;
+  // Each block writes its own rows; the later (longer) ones first.
+  parallel_for(static_cast<std::size_t>(blocks), threads, [&](std::size_t i) {
+    const int b0 = (blocks - 1 - static_cast<int>(i)) * kBlock;
     const int nb = std::min(kBlock, k - b0);
     const Eigen::Index r0 = first[order[b0]];
     const Eigen::Index nr = np - r0;
     // Rows of block b against every column up to its end (lower part).
     sorted_out.block(b0, 0, nb, b0 + nb).noalias() =
         Ys.block(r0, b0, nr, nb).transpose() * DYs.block(r0, 0, nr, b0 + nb);
-  }
+  });
   Eigen::MatrixXd out(k, k);
   for (int i = 0; i < k; ++i) {
     for (int j = 0; j <= i; ++j) {

@@ -64,8 +64,9 @@ class SparseCholesky {
 
   // Block (A^-1)(idx, idx) for the given (unpermuted) indices, from sparse
   // forward solves L y = P e_i that visit only the elimination-tree paths
-  // from those indices to the root: never the whole inverse.
-  Eigen::MatrixXd inverse_block(const std::vector<int>& indices) const;
+  // from those indices to the root: never the whole inverse. On `threads`
+  // threads (the same result for any count).
+  Eigen::MatrixXd inverse_block(const std::vector<int>& indices, int threads = 1) const;
   // The same block by dense solves A X = E (reference for tests, benchmarks).
   Eigen::MatrixXd inverse_block_dense(const std::vector<int>& indices) const;
 

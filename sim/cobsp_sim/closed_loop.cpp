@@ -370,7 +370,9 @@ Result<ClosedLoopResult> run_closed_loop(const Scenario& scenario, const World& 
         }
         auto evaluator = planning::CandidateEvaluator::create(
             candidates, robot_opts, estimate, future,
-            [&](const std::vector<Key>& ks) { return team.joint_marginal(ks); },
+            [&](const std::vector<Key>& ks) {
+              return team.joint_marginal(ks, options.decision.threads);
+            },
             options.decision.threads);
         if (!evaluator)
           return evaluator.status().with_context("plan at keyframe " + std::to_string(k));

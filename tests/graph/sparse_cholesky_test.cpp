@@ -97,6 +97,44 @@ Eigen::MatrixXd dense_inverse_block(const Eigen::MatrixXd& A, const std::vector<
 // variables taking reserved rows (update, then downdate of the identity) and
 // a downdate: solves and inverse
 // blocks equal those of the dense matrix at every step.
+// Many indices, unsorted (several 64-column blocks of the solve and of the
+// product, whose columns are ordered by where their paths start), from an
+// factor and an updated (modified LDL') one: the dense inverse's block, and the
+// same bits on 1, 2 and 3 threads.
+TEST(SparseCholesky, LargeInverseBlockOnAnyNumberOfThreads) {
+  std::mt19937 g(4);
+  const int n = 400;
+  std::vector<int> idx(n);
+  for (int i = 0; i < n; ++i) idx[i] = i;
+  std::shuffle(idx.begin(), idx.end(), g);
+  idx.resize(170);
+  auto expect_block = [&](const SparseCholesky& c, const Eigen::MatrixXd& A, const char* what) {
+    const Eigen::MatrixXd reference = dense_inverse_block(A, idx);
+    const Eigen::MatrixXd one = c.inverse_block(idx, 1);
+    EXPECT_LT((one - reference).cwiseAbs().maxCoeff(), 1e-11 * reference.cwiseAbs().maxCoeff())
+        << what;
+    EXPECT_EQ(one, one.transpose()) << what;
+    for (int threads : {2, 3}) EXPECT_EQ(c.inverse_block(idx, threads), one) << what;
+  };
+  {
+    const SparseMatrix U = random_spd(n, 5);
+    SparseCholesky c;
+    ASSERT_TRUE(c.factorize(U));
+    const Eigen::MatrixXd A = Eigen::MatrixXd(U).selfadjointView<Eigen::Upper>();
+    expect_block(c, A, "factorised");
+  }
+  {
+    const SparseMatrix C = random_jacobian_t(n, n, 3 * n, 6);
+    SparseCholesky c;
+    ASSERT_TRUE(c.factorize_product(C, SparseCholesky::amd_ordering_of_product(C, n)));
+    const SparseMatrix U = random_jacobian_t(n, n, 20, 7);
+    ASSERT_TRUE(c.update(U));  // a modified (LDL') factor
+    const Eigen::MatrixXd A = Eigen::MatrixXd(C) * Eigen::MatrixXd(C).transpose() +
+                              Eigen::MatrixXd(U) * Eigen::MatrixXd(U).transpose();
+    expect_block(c, A, "updated");
+  }
+}
+
 TEST(SparseCholesky, ModifiedFactorFollowsItsMatrix) {
   const int n = 50, active = 40;  // rows 40..49 are reserved (identity)
   SparseMatrix C = random_jacobian_t(n, active, 3 * active, 7);
