@@ -414,8 +414,9 @@ Result<ClosedLoopResult> run_closed_loop(const Scenario& scenario, const World& 
             auto path = planner->path_of(route, estimate, k, robot);
             if (!path) return path.status();
             auto ev = planning::CandidateEvaluator::create(
-                {{*path}}, robot_opts, estimate, future,
-                [&](const std::vector<Key>& ks) { return team.joint_marginal(ks); });
+                {{*path}}, robot_opts, estimate, future, [&](const std::vector<Key>& ks) {
+                  return team.joint_marginal(ks, options.decision.threads);
+                });
             if (!ev) return ev.status();
             auto P = options.method == planning::PlanningMethod::kShortestPath
                          ? Result<Eigen::MatrixXd>(Eigen::MatrixXd::Zero(15, 15))
