@@ -386,11 +386,21 @@ Eigen::MatrixXd SparseCholesky::inverse_block(const std::vector<int>& indices, i
   // the union (rows addressed through `row`).
   std::vector<int> row(n, -1);
   for (std::size_t r = 0; r < path.size(); ++r) row[path[r]] = static_cast<int>(r);
+  // Column m of Y is zero above its own index's row (a path runs from there
+  // to the root). Y's columns are ordered by that row (order[c]: the index
+  // in column c), so that the product below can skip those zeros.
+  std::vector<int> order(static_cast<std::size_t>(k));
+  std::vector<int> first(static_cast<std::size_t>(k));
+  for (int m = 0; m < k; ++m) {
+    order[m] = m;
+    first[m] = row[iperm[indices[m]]];
+  }
+  std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return first[a] < first[b]; });
   // Row-major: the solve works on whole rows.
   Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> Y =
       Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>::Zero(
           static_cast<Eigen::Index>(path.size()), k);
-  for (int m = 0; m < k; ++m) Y(row[iperm[indices[m]]], m) = 1.0;
+  for (int c = 0; c < k; ++c) Y(first[order[c]], c) = 1.0;
   Eigen::VectorXd inv_d = Eigen::VectorXd::Ones(Y.rows());
   for (int j : path) {
     if (ldl) inv_d(row[j]) = 1.0 / Lx[Lp[j]];  // the diagonal comes first in a column
@@ -418,23 +428,12 @@ Eigen::MatrixXd SparseCholesky::inverse_block(const std::vector<int>& indices, i
       }
     }
   });
-  // (A^-1)(s, t) = (L^-1 P e_s)' D^-1 (L^-1 P e_t), D = I for LL'
-  // Column m of Y is zero above its own index's row (a path runs from there
-  // to the root): with the columns ordered by that row, a block of columns
-  // starting at row r0 meets every earlier-starting column only below r0.
-  std::vector<int> order(static_cast<std::size_t>(k));
-  std::vector<int> first(static_cast<std::size_t>(k));
-  for (int m = 0; m < k; ++m) {
-    order[m] = m;
-    first[m] = row[iperm[indices[m]]];
-  }
-  std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return first[a] < first[b]; });
+  // (A^-1)(s, t) = (L^-1 P e_s)' D^-1 (L^-1 P e_t), D = I for LL'. A block
+  // of Y's columns starting at row r0 meets every earlier-starting column
+  // only below r0.
   const Eigen::Index np = Y.rows();
-  Eigen::MatrixXd Ys(np, k), DYs(np, k);
-  for (int c = 0; c < k; ++c) {
-    Ys.col(c) = Y.col(order[c]);
-    DYs.col(c) = inv_d.cwiseProduct(Ys.col(c));
-  }
+  Eigen::MatrixXd DY;  // D^-1 Y, for LDL' only
+  if (ldl) DY = inv_d.asDiagonal() * Y;
   Eigen::MatrixXd sorted_out(k, k);
   constexpr int kBlock = 64;
   const int blocks = (k + kBlock - 1) / kBlock;
@@ -442,11 +441,16 @@ Eigen::MatrixXd SparseCholesky::inverse_block(const std::vector<int>& indices, i
   parallel_for(static_cast<std::size_t>(blocks), threads, [&](std::size_t i) {
     const int b0 = (blocks - 1 - static_cast<int>(i)) * kBlock;
     const int nb = std::min(kBlock, k - b0);
-    const Eigen::Index r0 = first[order[b0]];
+    const Eigen::Index r0 = first[order[static_cast<std::size_t>(b0)]];
     const Eigen::Index nr = np - r0;
     // Rows of block b against every column up to its end (lower part).
-    sorted_out.block(b0, 0, nb, b0 + nb).noalias() =
-        Ys.block(r0, b0, nr, nb).transpose() * DYs.block(r0, 0, nr, b0 + nb);
+    if (ldl) {
+      sorted_out.block(b0, 0, nb, b0 + nb).noalias() =
+          Y.block(r0, b0, nr, nb).transpose() * DY.block(r0, 0, nr, b0 + nb);
+    } else {
+      sorted_out.block(b0, 0, nb, b0 + nb).noalias() =
+          Y.block(r0, b0, nr, nb).transpose() * Y.block(r0, 0, nr, b0 + nb);
+    }
   });
   Eigen::MatrixXd out(k, k);
   for (int i = 0; i < k; ++i) {
