@@ -284,11 +284,9 @@ Result<TeamPlan> plan(const CandidateEvaluator& evaluator, const std::vector<Tea
   for (const std::vector<std::size_t>& c : out.search.order) {
     if (auto it = recorded.find(c); it != recorded.end()) out.evaluated.push_back(it->second);
   }
-  if (!out.search.choice.empty()) {
-    auto o = outcomes_of(out.search.choice);
-    if (!o) return o.status();
-    out.outcomes = std::move(*o);
-  }
+  // The chosen combination was evaluated by the search: its outcomes are
+  // recorded (not evaluated a second time).
+  if (!out.search.choice.empty()) out.outcomes = recorded.at(out.search.choice).outcomes;
   out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return out;
 }
