@@ -171,14 +171,11 @@ Status solve_keyframe(estimation::TeamEstimator& team, int keyframe) {
   return Status::ok();
 }
 
-Result<RunResult> run_passive(const Scenario& scenario, const World& world, std::uint64_t seed,
-                              const Progress& progress) {
-  const auto start = std::chrono::steady_clock::now();
-  const double dt = 1.0 / scenario.imu.rate_hz;
-  const int per_keyframe = scenario.imu_per_keyframe();
-  const int keyframes = scenario.keyframes();
-  const double duration = (keyframes - 1) * per_keyframe * dt;
+namespace {
 
+// The scenario's passive flight: every robot's true trajectory and IMU, and
+// the team's estimator fed keyframe by keyframe (add_team_keyframe).
+struct PassiveFlight {
   struct RobotRun {
     const RobotScenario* spec;
     motion::Trajectory truth;
@@ -186,25 +183,89 @@ Result<RunResult> run_passive(const Scenario& scenario, const World& world, std:
     Rng camera_rng;
     estimation::RobotOptions options;
   };
+  const Scenario* scenario = nullptr;
+  const World* world = nullptr;
+  std::uint64_t seed = 0;
+  int per_keyframe = 0;
   std::vector<RobotRun> robots;
-  for (const RobotScenario& r : scenario.robots) {
-    auto traj = motion::fly(r.motion, duration, dt, scenario.imu.noise_model().gravity_W);
-    if (!traj) return traj.status().with_context("robot " + std::to_string(r.id));
-    Rng imu_rng(seed, Stream::kImuNoise, r.id);
-    ImuRun imu = measure_imu(r.imu, *traj, imu_rng);
-    robots.push_back({&r, std::move(*traj), std::move(imu), Rng(seed, Stream::kCamera, r.id),
-                      robot_options(scenario, r)});
-  }
-  const std::set<std::uint64_t> known_ids = known_landmark_ids(world);
+  std::set<std::uint64_t> known_ids;
+  std::unique_ptr<estimation::TeamEstimator> team;
+  Rng mutual_rng{0, Stream::kRelativePose};
 
-  estimation::SmootherOptions smoother;
-  smoother.incremental = scenario.estimator.incremental;
-  smoother.incremental_options = scenario.estimator.incremental_options;
-  estimation::TeamEstimator team(smoother, world.estimator_map(seed));
-  Rng mutual_rng(seed, Stream::kRelativePose);
+  static Result<PassiveFlight> start(const Scenario& scenario, const World& world,
+                                     std::uint64_t seed) {
+    PassiveFlight f;
+    f.scenario = &scenario;
+    f.world = &world;
+    f.seed = seed;
+    f.per_keyframe = scenario.imu_per_keyframe();
+    const double dt = 1.0 / scenario.imu.rate_hz;
+    const double duration = (scenario.keyframes() - 1) * f.per_keyframe * dt;
+    for (const RobotScenario& r : scenario.robots) {
+      auto traj = motion::fly(r.motion, duration, dt, scenario.imu.noise_model().gravity_W);
+      if (!traj) return traj.status().with_context("robot " + std::to_string(r.id));
+      Rng imu_rng(seed, Stream::kImuNoise, r.id);
+      ImuRun imu = measure_imu(r.imu, *traj, imu_rng);
+      f.robots.push_back({&r, std::move(*traj), std::move(imu), Rng(seed, Stream::kCamera, r.id),
+                          robot_options(scenario, r)});
+    }
+    f.known_ids = known_landmark_ids(world);
+    estimation::SmootherOptions smoother;
+    smoother.incremental = scenario.estimator.incremental;
+    smoother.incremental_options = scenario.estimator.incremental_options;
+    f.team = std::make_unique<estimation::TeamEstimator>(smoother, world.estimator_map(seed));
+    f.mutual_rng = Rng(seed, Stream::kRelativePose);
+    return f;
+  }
+
+  std::size_t sample(int k) const {
+    return static_cast<std::size_t>(k) * static_cast<std::size_t>(per_keyframe);
+  }
+
+  // Keyframe k (the next one) of every robot into the team.
+  Result<TeamKeyframeObservations> keyframe(int k) {
+    const std::size_t at = sample(k);
+    std::vector<RobotKeyframeInput> inputs;
+    for (RobotRun& r : robots) {
+      const std::size_t first = k == 0 ? 0 : at - static_cast<std::size_t>(per_keyframe);
+      inputs.push_back({r.spec, &r.truth.samples[at].x, r.imu.samples.data() + first, at - first,
+                        &r.camera_rng, &r.options});
+    }
+    return add_team_keyframe(*team, *scenario, *world, known_ids, inputs, mutual_rng, k, seed);
+  }
+};
+
+}  // namespace
+
+Result<std::unique_ptr<estimation::TeamEstimator>> team_after_passive(const Scenario& scenario,
+                                                                      const World& world,
+                                                                      std::uint64_t seed,
+                                                                      int last_keyframe) {
+  if (last_keyframe < 0 || last_keyframe >= scenario.keyframes()) {
+    return invalid_argument("passive flight: keyframe " + std::to_string(last_keyframe) +
+                            " is outside the scenario's 0.." +
+                            std::to_string(scenario.keyframes() - 1));
+  }
+  auto flight = PassiveFlight::start(scenario, world, seed);
+  if (!flight) return flight.status();
+  for (int k = 0; k <= last_keyframe; ++k) {
+    if (auto seen = flight->keyframe(k); !seen) return seen.status();
+  }
+  return std::move(flight->team);
+}
+
+Result<RunResult> run_passive(const Scenario& scenario, const World& world, std::uint64_t seed,
+                              const Progress& progress) {
+  const auto start = std::chrono::steady_clock::now();
+  const double dt = 1.0 / scenario.imu.rate_hz;
+  const int keyframes = scenario.keyframes();
+  auto flight = PassiveFlight::start(scenario, world, seed);
+  if (!flight) return flight.status();
+  const auto& robots = flight->robots;
+  estimation::TeamEstimator& team = *flight->team;
   RunResult result;
   result.seed = seed;
-  for (const RobotRun& r : robots) {
+  for (const auto& r : robots) {
     RobotPath path;
     path.robot = r.spec->id;
     path.length = r.truth.length();
@@ -212,21 +273,15 @@ Result<RunResult> run_passive(const Scenario& scenario, const World& world, std:
   }
 
   for (int k = 0; k < keyframes; ++k) {
-    const std::size_t sample = static_cast<std::size_t>(k) * static_cast<std::size_t>(per_keyframe);
-    std::vector<RobotKeyframeInput> inputs;
-    for (RobotRun& r : robots) {
-      const std::size_t first = k == 0 ? 0 : sample - static_cast<std::size_t>(per_keyframe);
-      inputs.push_back({r.spec, &r.truth.samples[sample].x, r.imu.samples.data() + first,
-                        sample - first, &r.camera_rng, &r.options});
-    }
-    auto seen = add_team_keyframe(team, scenario, world, known_ids, inputs, mutual_rng, k, seed);
+    const std::size_t sample = flight->sample(k);
+    auto seen = flight->keyframe(k);
     if (!seen) return seen.status();
     const std::vector<int>& observed = seen->observed;
     const std::vector<int>& observed_known = seen->observed_known;
     // Record the online estimate and the joint marginal of every robot's
     // current state and calibration.
     std::vector<Key> keys;
-    for (const RobotRun& r : robots) {
+    for (const auto& r : robots) {
       keys.push_back(Key::nav_state(r.spec->id, k));
       keys.push_back(Key::calibration(r.spec->id, k));
     }
@@ -234,7 +289,7 @@ Result<RunResult> run_passive(const Scenario& scenario, const World& world, std:
     if (!joint) return joint.status().with_context("marginal at keyframe " + std::to_string(k));
     const graph::Values estimate = team.estimate();
     for (std::size_t i = 0; i < robots.size(); ++i) {
-      const RobotRun& r = robots[i];
+      const auto& r = robots[i];
       const geometry::NavState& truth = r.truth.samples[sample].x;
       const auto& x = estimate.get<geometry::NavState>(keys[2 * i]);
       const auto& c = estimate.get<geometry::ImuCalibration>(keys[2 * i + 1]);

@@ -6,6 +6,7 @@
 #pragma once
 
 #include <functional>
+#include <memory>
 #include <set>
 #include <vector>
 
@@ -53,6 +54,14 @@ using Progress = std::function<void(int, int)>;
 
 Result<RunResult> run_passive(const Scenario& scenario, const World& world, std::uint64_t seed,
                               const Progress& progress = {});
+
+// The team's estimator after the same passive flight through keyframe
+// `last_keyframe` (0-based): a mid-flight belief to plan from, for
+// benchmarks and tests.
+Result<std::unique_ptr<estimation::TeamEstimator>> team_after_passive(const Scenario& scenario,
+                                                                      const World& world,
+                                                                      std::uint64_t seed,
+                                                                      int last_keyframe);
 
 // Shared by passive and closed-loop runs: a robot's estimator options from
 // the scenario, its prior mean at keyframe 0 (the truth perturbed by the

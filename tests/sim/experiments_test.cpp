@@ -51,6 +51,47 @@ TEST(Simulation, SameSeedSameNumbers) {
   }
 }
 
+// The team handed over mid-flight (a belief to plan from) is the passive
+// run's at that keyframe: the same estimate and marginals, bit for bit.
+TEST(Simulation, TeamAfterPassiveFlightIsTheRunAtThatKeyframe) {
+  Scenario s = scenario("e4_indirect_cooperation.json", "highest_correlation");
+  s.duration = 12;  // s
+  auto world = generate_world(s.world, s.seed);
+  ASSERT_TRUE(world);
+  const std::uint64_t seed = run_seed(s, 0);
+  auto run = run_passive(s, *world, seed);
+  ASSERT_TRUE(run) << run.status().to_string();
+  const int last = s.keyframes() / 2;
+  auto team = team_after_passive(s, *world, seed, last);
+  ASSERT_TRUE(team) << team.status().to_string();
+  ASSERT_GE(s.robots.size(), 2u);
+  std::vector<graph::Key> keys;
+  for (const RobotScenario& r : s.robots) {
+    keys.push_back(graph::Key::nav_state(r.id, static_cast<std::uint64_t>(last)));
+    keys.push_back(graph::Key::calibration(r.id, static_cast<std::uint64_t>(last)));
+  }
+  auto joint = (*team)->joint_marginal(keys);
+  ASSERT_TRUE(joint) << joint.status().to_string();
+  const graph::Values estimate = (*team)->estimate();
+  int compared = 0;
+  for (const KeyframeRecord& rec : run->records) {
+    if (rec.keyframe != last) continue;
+    std::size_t i = 0;
+    while (s.robots[i].id != rec.robot) ++i;
+    EXPECT_EQ(estimate.get<geometry::NavState>(keys[2 * i]).p_WB, rec.p_est);
+    EXPECT_EQ(Eigen::Matrix3d(joint->block<3, 3>(15 * i, 15 * i)), rec.P_position);
+    ++compared;
+  }
+  EXPECT_EQ(compared, static_cast<int>(s.robots.size()));
+  // Nothing beyond that keyframe, and a keyframe outside the flight is an
+  // error, not a clamp.
+  EXPECT_FALSE(estimate.contains(graph::Key::nav_state(s.robots[0].id, last + 1)));
+  auto beyond = team_after_passive(s, *world, seed, s.keyframes());
+  ASSERT_FALSE(beyond);
+  EXPECT_NE(beyond.status().message().find("outside"), std::string::npos)
+      << beyond.status().to_string();
+}
+
 // Over 50 runs of a landmark-rich straight flight the average NEES of the
 // position and of the accelerometer bias stays inside the two-sided 95%
 // chi-square band at (nearly) every keyframe.
