@@ -1,6 +1,7 @@
 // Candidate evaluation on E5 (sim/scenarios/e5_expendable_vs_bsp_mr.json,
 // 'full'): two robots at keyframe 0, 20 candidates each (10 straight, 10
-// through the known region), 400 combinations. The fast evaluator (condense
+// through the known region), 400 combinations; and the same later in the
+// passive flight (keyframes 60 and 120), on a belief with a history. The fast evaluator (condense
 // the belief, summarise every candidate, solve each combination on its
 // boundary) against the naive one (copy the graph, add the combination's
 // future factors, factor it, recover the marginal), in the same run. The
@@ -10,6 +11,8 @@
 
 #include <cstdio>
 #include <cstdlib>
+#include <map>
+#include <memory>
 
 #include "cobsp_sim/closed_loop.hpp"
 #include "core/parallel.hpp"
@@ -26,32 +29,42 @@ struct E5 {
   std::map<std::uint32_t, estimation::RobotOptions> robots;
 };
 
-const E5& e5() {
-  static const E5 setup = [] {
-    E5 s;
-    auto base =
-        sim::load_scenario(std::string(COBSP_SCENARIO_DIR) + "/e5_expendable_vs_bsp_mr.json");
-    COBSP_CHECK(static_cast<bool>(base), "E5 scenario loads");
-    s.scenario = *sim::with_variant(*base, "full");
-    s.world = *sim::generate_world(s.scenario.world, s.scenario.seed);
-    // Batch: the naive evaluator re-linearises at the estimate, as the
-    // batch marginals are (the incremental smoother's are at its
-    // linearisation point).
-    s.scenario.estimator.incremental = false;
-    s.team = std::move(*sim::team_at_start(s.scenario, s.world, sim::run_seed(s.scenario, 0)));
-    const sim::ClosedLoopOptions options;
-    auto planner = sim::ScenarioPlanner::create(s.scenario, s.world, options);
-    COBSP_CHECK(static_cast<bool>(planner), "planner");
-    std::vector<sim::PlannedRobot> planned;
-    for (std::size_t i = 0; i < s.scenario.robots.size(); ++i) {
-      const auto& r = s.scenario.robots[i];
-      planned.push_back({&r, s.world.spec.region("goal"), i});
-      s.robots[r.id] = sim::robot_options(s.scenario, r);
-    }
-    s.problem = std::move(*planner->problem(s.team->estimate(), 0, planned));
-    return s;
-  }();
-  return setup;
+// E5 with both robots planned at `keyframe`: keyframe 0 is every robot's
+// prior and first observations; later ones come after the scenario's
+// passive flight so far (robot 1 straight east, robot 2 via the known
+// region), where the naive evaluator re-factors the history too.
+const E5& e5(int keyframe = 0) {
+  static std::map<int, std::unique_ptr<E5>> built;  // benchmarks run one at a time
+  auto& slot = built[keyframe];
+  if (slot) return *slot;
+  slot = std::make_unique<E5>();
+  E5& s = *slot;
+  auto base = sim::load_scenario(std::string(COBSP_SCENARIO_DIR) + "/e5_expendable_vs_bsp_mr.json");
+  COBSP_CHECK(static_cast<bool>(base), "E5 scenario loads");
+  s.scenario = *sim::with_variant(*base, "full");
+  s.world = *sim::generate_world(s.scenario.world, s.scenario.seed);
+  // Batch: the naive evaluator re-linearises at the estimate, as the
+  // batch marginals are (the incremental smoother's are at its
+  // linearisation point).
+  s.scenario.estimator.incremental = false;
+  const std::uint64_t seed = sim::run_seed(s.scenario, 0);
+  auto team = keyframe == 0 ? sim::team_at_start(s.scenario, s.world, seed)
+                            : sim::team_after_passive(s.scenario, s.world, seed, keyframe);
+  COBSP_CHECK(static_cast<bool>(team), "E5 belief at keyframe " + std::to_string(keyframe));
+  s.team = std::move(*team);
+  const sim::ClosedLoopOptions options;
+  auto planner = sim::ScenarioPlanner::create(s.scenario, s.world, options);
+  COBSP_CHECK(static_cast<bool>(planner), "planner");
+  std::vector<sim::PlannedRobot> planned;
+  for (std::size_t i = 0; i < s.scenario.robots.size(); ++i) {
+    const auto& r = s.scenario.robots[i];
+    planned.push_back({&r, s.world.spec.region("goal"), i});
+    s.robots[r.id] = sim::robot_options(s.scenario, r);
+  }
+  auto problem = planner->problem(s.team->estimate(), keyframe, planned);
+  COBSP_CHECK(problem && problem->invalid_start.empty(), "E5 planning problem");
+  s.problem = std::move(*problem);
+  return s;
 }
 
 Result<planning::CandidateEvaluator> make_evaluator(const E5& s) {
@@ -61,7 +74,7 @@ Result<planning::CandidateEvaluator> make_evaluator(const E5& s) {
 }
 
 void BM_FastAllCombinations(benchmark::State& state) {
-  const E5& s = e5();
+  const E5& s = e5(static_cast<int>(state.range(0)));
   std::size_t combos = 0;
   for (auto _ : state) {
     auto ev = make_evaluator(s);
@@ -79,18 +92,30 @@ void BM_FastAllCombinations(benchmark::State& state) {
   }
   state.counters["combinations"] = static_cast<double>(combos);
 }
-BENCHMARK(BM_FastAllCombinations)->Unit(benchmark::kMillisecond)->Iterations(3);
+BENCHMARK(BM_FastAllCombinations)
+    ->ArgName("keyframe")
+    ->Arg(0)
+    ->Arg(60)
+    ->Arg(120)
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(3);
 
 // The evaluator's set-up alone (condensed belief + 40 summaries).
 void BM_FastSetUp(benchmark::State& state) {
-  const E5& s = e5();
+  const E5& s = e5(static_cast<int>(state.range(0)));
   for (auto _ : state) {
     auto ev = make_evaluator(s);
     COBSP_CHECK(static_cast<bool>(ev), "evaluator");
     benchmark::DoNotOptimize(&ev);
   }
 }
-BENCHMARK(BM_FastSetUp)->Unit(benchmark::kMillisecond)->Iterations(3);
+BENCHMARK(BM_FastSetUp)
+    ->ArgName("keyframe")
+    ->Arg(0)
+    ->Arg(60)
+    ->Arg(120)
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(3);
 
 // A whole BSP-MR plan (set-up + the 400 combinations through the decision
 // layer) on 1 and on 2 threads, same run: the plan is the same (tested);
@@ -104,8 +129,7 @@ void BM_PlanThreads(benchmark::State& state) {
   for (auto _ : state) {
     auto ev = planning::CandidateEvaluator::create(
         s.problem.candidates, s.robots, s.team->estimate(), s.problem.future,
-        [&](const std::vector<graph::Key>& keys) { return s.team->joint_marginal(keys); },
-        threads);
+        [&](const std::vector<graph::Key>& keys) { return s.team->joint_marginal(keys); }, threads);
     COBSP_CHECK(static_cast<bool>(ev), "evaluator");
     auto p = planning::plan(*ev, s.problem.members, planning::PlanningMethod::kBspMr, options);
     COBSP_CHECK(p && p->search.evaluated == 400, "plan of 400 combinations");
@@ -119,9 +143,10 @@ BENCHMARK(BM_PlanThreads)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->Iterat
 // Naive, per combination, over a sample of 8 combinations (a, 3a mod 20),
 // with the largest relative difference in the position and bias traces.
 void BM_NaivePerCombination(benchmark::State& state) {
-  const E5& s = e5();
+  const E5& s = e5(static_cast<int>(state.range(0)));
   auto ev = make_evaluator(s);
   COBSP_CHECK(static_cast<bool>(ev), "evaluator");
+  COBSP_CHECK(ev->candidate_count(0) >= 8, "8 candidates of robot 1 to sample");
   double worst = 0;
   for (auto _ : state) {
     for (std::size_t a = 0; a < 8; ++a) {
@@ -143,12 +168,18 @@ void BM_NaivePerCombination(benchmark::State& state) {
       state.ResumeTiming();
     }
   }
-  state.counters["per_combination_ms"] =
+  state.counters["seconds_per_combination"] =
       benchmark::Counter(8.0 * static_cast<double>(state.iterations()),
                          benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
   state.counters["cost_rel_diff"] = worst;
 }
-BENCHMARK(BM_NaivePerCombination)->Unit(benchmark::kMillisecond)->Iterations(1);
+BENCHMARK(BM_NaivePerCombination)
+    ->ArgName("keyframe")
+    ->Arg(0)
+    ->Arg(60)
+    ->Arg(120)
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(1);
 
 // Both evaluators against the whole graph's information matrix factored in
 // extended precision (long double, Jacobi-scaled; as the unit test's
