@@ -67,6 +67,11 @@ const E5& e5(int keyframe = 0) {
   return s;
 }
 
+// The keyframes the evaluators are measured at.
+void at_keyframes(benchmark::internal::Benchmark* b) {
+  b->ArgName("keyframe")->Arg(0)->Arg(60)->Arg(120);
+}
+
 Result<planning::CandidateEvaluator> make_evaluator(const E5& s) {
   return planning::CandidateEvaluator::create(
       s.problem.candidates, s.robots, s.team->estimate(), s.problem.future,
@@ -93,10 +98,7 @@ void BM_FastAllCombinations(benchmark::State& state) {
   state.counters["combinations"] = static_cast<double>(combos);
 }
 BENCHMARK(BM_FastAllCombinations)
-    ->ArgName("keyframe")
-    ->Arg(0)
-    ->Arg(60)
-    ->Arg(120)
+    ->Apply(at_keyframes)
     ->Unit(benchmark::kMillisecond)
     ->Iterations(3);
 
@@ -109,13 +111,7 @@ void BM_FastSetUp(benchmark::State& state) {
     benchmark::DoNotOptimize(&ev);
   }
 }
-BENCHMARK(BM_FastSetUp)
-    ->ArgName("keyframe")
-    ->Arg(0)
-    ->Arg(60)
-    ->Arg(120)
-    ->Unit(benchmark::kMillisecond)
-    ->Iterations(3);
+BENCHMARK(BM_FastSetUp)->Apply(at_keyframes)->Unit(benchmark::kMillisecond)->Iterations(3);
 
 // A whole BSP-MR plan (set-up + the 400 combinations through the decision
 // layer) on 1 and on 2 threads, same run: the plan is the same (tested);
@@ -174,10 +170,7 @@ void BM_NaivePerCombination(benchmark::State& state) {
   state.counters["cost_rel_diff"] = worst;
 }
 BENCHMARK(BM_NaivePerCombination)
-    ->ArgName("keyframe")
-    ->Arg(0)
-    ->Arg(60)
-    ->Arg(120)
+    ->Apply(at_keyframes)
     ->Unit(benchmark::kMillisecond)
     ->Iterations(1);
 
