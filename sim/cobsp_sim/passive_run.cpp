@@ -190,7 +190,8 @@ struct PassiveFlight {
   std::vector<RobotRun> robots;
   std::set<std::uint64_t> known_ids;
   std::unique_ptr<estimation::TeamEstimator> team;
-  Rng mutual_rng{0, Stream::kRelativePose};
+  Rng mutual_rng{0, Stream::kRelativePose};  // seeded by start()
+  int next_keyframe = 0;
 
   static Result<PassiveFlight> start(const Scenario& scenario, const World& world,
                                      std::uint64_t seed) {
@@ -224,6 +225,8 @@ struct PassiveFlight {
 
   // Keyframe k (the next one) of every robot into the team.
   Result<TeamKeyframeObservations> keyframe(int k) {
+    COBSP_CHECK(k == next_keyframe, "passive flight: keyframes in order");
+    ++next_keyframe;
     const std::size_t at = sample(k);
     std::vector<RobotKeyframeInput> inputs;
     for (RobotRun& r : robots) {
