@@ -94,9 +94,15 @@ int run(const Options& o) {
     r.publisher.emplace(std::move(pub).value());
   }
   std::printf("cobsp: waiting for discovery (fastdds <-> cyclonedds on %s)\n", "localhost");
+  // Both directions of every match (own endpoint + peer's): a writer can
+  // see the peer's reader before that reader has matched the writer, and a
+  // belief written then is lost to it (keep-last 1 leaves only the newest
+  // for a late match).
   for (Robot& r : robots) {
-    if (!r.publisher->wait_for_subscribers(2, std::chrono::seconds(15))) {
-      std::fprintf(stderr, "error: robot %u found no peer within 15 s\n", r.robot_id);
+    if (!r.publisher->wait_for_subscribers(2, std::chrono::seconds(15)) ||
+        !r.subscriber->wait_for_publishers(2, std::chrono::seconds(15))) {
+      std::fprintf(stderr, "error: robot %u (%s) has not matched its peer both ways within 15 s\n",
+                   r.robot_id, std::string(to_string(r.backend)).c_str());
       return 1;
     }
   }
