@@ -1,9 +1,9 @@
 // Candidate evaluation on E5 (sim/scenarios/e5_expendable_vs_bsp_mr.json,
 // 'full'): two robots at keyframe 0, 20 candidates each (10 straight, 10
 // through the known region), 400 combinations; and the same later in the
-// passive flight (keyframes 60 and 120), on a belief with a history. The fast evaluator (condense
-// the belief, summarise every candidate, solve each combination on its
-// boundary) against the naive one (copy the graph, add the combination's
+// passive flight (keyframes 60 and 120), on a belief with a history. The
+// fast evaluator (condense the belief, summarise every candidate, solve
+// each combination on its boundary) against the naive one (copy the graph, add the combination's
 // future factors, factor it, recover the marginal), in the same run. The
 // naive one is timed on a sample of combinations and reported per
 // combination; the cost difference over that sample is a counter.
