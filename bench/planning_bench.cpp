@@ -3,9 +3,9 @@
 // through the known region), 400 combinations; and the same later in the
 // passive flight (keyframes 60 and 120), on a belief with a history. The
 // fast evaluator (condense the belief, summarise every candidate, solve
-// each combination on its boundary) against the naive one (copy the graph, add the combination's
-// future factors, factor it, recover the marginal), in the same run. The
-// naive one is timed on a sample of combinations and reported per
+// each combination on its boundary) against the naive one (copy the
+// graph, add the combination's future factors, factor it, recover the
+// marginal), in the same run. The naive one is timed on a sample of combinations and reported per
 // combination; the cost difference over that sample is a counter.
 #include <benchmark/benchmark.h>
 
