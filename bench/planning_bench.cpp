@@ -5,8 +5,9 @@
 // fast evaluator (condense the belief, summarise every candidate, solve
 // each combination on its boundary) against the naive one (copy the
 // graph, add the combination's future factors, factor it, recover the
-// marginal), in the same run. The naive one is timed on a sample of combinations and reported per
-// combination; the cost difference over that sample is a counter.
+// marginal), in the same run. The naive one is timed on a sample of
+// combinations and reported per combination; the cost difference over that
+// sample is a counter.
 #include <benchmark/benchmark.h>
 
 #include <cstdio>
