@@ -338,9 +338,35 @@ Status IncrementalSmoother::batch_step() {
   return solve_step();
 }
 
+bool IncrementalSmoother::step_goes_uphill() const {
+  // Against the estimate this update started from (its new variables at
+  // their initial values) where known: the linearisation point lags the
+  // estimate by the steps below the thresholds, which on stiff variables
+  // (1e-5 m landmark priors) can cost more than a step that throws a
+  // landmark behind its cameras.
+  const double before = graph_.cost(update_start_ ? *update_start_ : lin_);
+  return graph_.cost(estimate()) > before;
+}
+
+Status IncrementalSmoother::damped_relinearize() {
+  if (!entry_estimate_) entry_estimate_ = estimate();
+  Values values = lin_;
+  const SolveSummary lm = solve(graph_, values);
+  if (!lm.ok()) return invalid_argument("damped re-solve failed: " + lm.message);
+  lin_ = std::move(values);
+  delta_.setZero();
+  delta_full_ = true;
+  ++damped_solves_;
+  return batch_step();
+}
+
 Status IncrementalSmoother::relinearize_all() {
   // Where a refused update goes back to (the steps below move it).
   if (!entry_estimate_) entry_estimate_ = estimate();
+  // Never linearise at a point the undamped step made worse (e.g. a
+  // landmark thrown behind its cameras, whose projections then cost more
+  // than any in front and carry no information).
+  if (step_goes_uphill()) return damped_relinearize();
   if (Status s = batch_step(); !s) return s;
   // The Gauss-Newton model's decrease, -g'd / 2 (A d = -g), against the cost
   // at the linearisation point (of the linearised, robust-weighted
@@ -351,17 +377,8 @@ Status IncrementalSmoother::relinearize_all() {
   for (int i = 1; far(); ++i) {
     if (i == options_.max_batch_iterations || !(graph_.cost(estimate()) < graph_.cost(lin_))) {
       // Still far after the allowed steps, or the undamped step went uphill
-      // (a bad initial value, a strongly non-linear correction):
-      // Levenberg-Marquardt from the linearisation point, then the factor at
-      // its solution.
-      Values values = lin_;
-      const SolveSummary lm = solve(graph_, values);
-      if (!lm.ok()) return invalid_argument("damped re-solve failed: " + lm.message);
-      lin_ = std::move(values);
-      delta_.setZero();
-      delta_full_ = true;
-      ++damped_solves_;
-      return batch_step();
+      // (a bad initial value, a strongly non-linear correction).
+      return damped_relinearize();
     }
     if (Status s = batch_step(); !s) return s;
   }
@@ -375,6 +392,11 @@ Status IncrementalSmoother::relinearize(UpdateSummary& summary) {
     if (exceeds(options_.thresholds, key, d.data() + row)) moved.push_back(key);
   }
   if (moved.empty()) return Status::ok();
+  if (step_goes_uphill()) {  // swapping would linearise where the step made things worse
+    summary.batch_step = true;
+    summary.relinearized_variables = static_cast<int>(row_keys_.size());
+    return damped_relinearize();
+  }
   std::set<std::size_t> affected;
   for (Key k : moved) {
     const auto it = factors_of_.find(k);
@@ -550,10 +572,16 @@ Result<UpdateSummary> IncrementalSmoother::update(
   if (update_starts_.size() > static_cast<std::size_t>(options_.recent_updates_last) + 1) {
     update_starts_.erase(update_starts_.begin());
   }
+  const bool check = (updates_ + 1) % options_.relinearize_every == 0 || !replaced.empty();
+  update_start_.reset();
+  if (check && factor_ok_) {
+    update_start_ = estimate();
+    for (const auto& [key, value] : new_values) update_start_->insert_or_assign(key, value);
+  }
   Status s = apply(new_factors, new_values, replaced, summary);
   ++updates_;
-  const bool check = updates_ % options_.relinearize_every == 0 || !replaced.empty();
   if (s && check && !summary.batch_step) s = relinearize(summary);
+  update_start_.reset();
   if (!s && (graph_.size() != factors_before || !replaced.empty())) {
     // Keep nothing of this update: back to the graph before it, linearised
     // at the estimate before it.

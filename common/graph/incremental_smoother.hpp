@@ -18,9 +18,13 @@
 //  * When the reserve is used up, or too many factors would be swapped, the
 //    whole system is re-linearised and re-ordered (a batch Gauss-Newton
 //    step), which also bounds the fill that appending variables causes.
-//    Far from the optimum such steps are iterated, and one that goes uphill
-//    is replaced by a Levenberg-Marquardt solve (undamped Gauss-Newton
-//    diverges from a bad initial value).
+//    Far from the optimum such steps are iterated. A step that goes uphill
+//    is never linearised at: at every check (swaps or batch step) the cost
+//    at the estimate is compared with the cost at the linearisation point,
+//    and an uphill step is replaced by a Levenberg-Marquardt solve
+//    (undamped Gauss-Newton diverges from a bad initial value, and can throw
+//    a landmark behind its cameras, which the projection factors make
+//    expensive).
 //
 // converge() iterates such batch steps to the Gauss-Newton fixed point: the
 // batch solution.
@@ -151,6 +155,11 @@ class IncrementalSmoother {
   Status batch_step();
   // batch_step(), iterated while far from the optimum (IncrementalOptions).
   Status relinearize_all();
+  // The cost at the estimate is above the cost at the linearisation point.
+  bool step_goes_uphill() const;
+  // Levenberg-Marquardt from the linearisation point, then a batch step at
+  // its solution.
+  Status damped_relinearize();
   Status solve_step();
   const Eigen::VectorXd& step() const;  // the whole step (completed if needed)
   void complete_step() const;           // step() under step_mutex_
@@ -189,6 +198,9 @@ class IncrementalSmoother {
   int damped_solves_ = 0;
   double linearized_cost_ = 0.0;  // 0.5 |r|^2 of the terms at the last batch step
   std::optional<Key> singular_variable_;
+  // The estimate before this update, with its new variables' initial
+  // values: what a step must improve on (set when the update checks).
+  std::optional<Values> update_start_;
   std::optional<Values> entry_estimate_;  // the estimate before this update's batch steps
   std::size_t swaps_since_batch_ = 0;
   std::vector<std::size_t> update_starts_;  // graph_.size() when each update began

@@ -47,6 +47,11 @@ nlohmann::json summarize(const Scenario& scenario, const MonteCarloResult& mc) {
   j["runs"] = mc.runs.size();
   j["seconds"] = mc.seconds;
   j["nees_band_95"] = {mc.nees_band_low, mc.nees_band_high};
+  // Landmarks the estimator had to retire (thrown behind their cameras):
+  // 0 unless something broke (TeamEstimator::retired_landmarks).
+  long retired = 0;
+  for (const RunResult& r : mc.runs) retired += r.retired_landmarks;
+  j["retired_landmarks"] = retired;
   for (std::uint32_t id : robot_ids(scenario)) {
     const auto st = stats_of(mc, id);
     if (st.empty()) continue;

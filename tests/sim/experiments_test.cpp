@@ -164,82 +164,92 @@ TEST(Simulation, OutlierGateAndHuberLossContainOutliers) {
       plain ? std::to_string(rms(*plain)).c_str() : plain.status().message().c_str());
 }
 
-// Run `run` of E2's reaching-goal flight, with the incremental smoother and
-// in batch (the file itself solves in batch, see its description).
-std::pair<Result<RunResult>, Result<RunResult>> e2_incremental_and_batch(int run) {
-  Scenario s = scenario("e2_goal_vs_calibration.json", "reaching_goal");
+// Run `run` of a scenario variant with the incremental smoother and in
+// batch (Levenberg-Marquardt at every keyframe).
+std::pair<Result<RunResult>, Result<RunResult>> incremental_and_batch(
+    Scenario s, int run, double iterate_above = graph::IncrementalOptions{}.iterate_above) {
   auto world = generate_world(s.world, s.seed);
   if (!world) return {world.status(), world.status()};
   s.estimator.incremental = true;
+  s.estimator.incremental_options.iterate_above = iterate_above;
   auto incremental = run_passive(s, *world, run_seed(s, run));
   s.estimator.incremental = false;
   return {std::move(incremental), run_passive(s, *world, run_seed(s, run))};
 }
 
-// E2 run `run` incremental and batch: both complete and end at the same
-// final sigma and estimate (within the given fractions of the batch sigma).
-// Returns the landmarks the incremental run retired (-1 if a run failed).
-long expect_incremental_ends_at_batch(int run, double sigma_tolerance, double estimate_tolerance) {
-  const auto [incremental, batch] = e2_incremental_and_batch(run);
-  EXPECT_TRUE(incremental) << incremental.status().to_string();
-  EXPECT_TRUE(batch) << batch.status().to_string();
-  if (!incremental || !batch) return -1;
-  const KeyframeRecord& a = incremental->records.back();
-  const KeyframeRecord& b = batch->records.back();
-  std::printf(
-      "E2 run %d: final sigma %.3f m (incremental) vs %.3f m (batch), estimates %.3f m apart, "
-      "errors %.2f vs %.2f m, %ld vs %ld retired\n",
-      run, sigma(a), sigma(b), (a.p_est - b.p_est).norm(), (a.p_est - a.p_true).norm(),
-      (b.p_est - b.p_true).norm(), incremental->retired_landmarks, batch->retired_landmarks);
-  EXPECT_NEAR(sigma(a), sigma(b), sigma_tolerance * sigma(b));
-  EXPECT_LT((a.p_est - b.p_est).norm(), estimate_tolerance * sigma(b));
-  return incremental->retired_landmarks;
+// The run incremental and batch: both complete, neither retires a landmark
+// (TeamEstimator's safety net for landmarks thrown behind their cameras),
+// and every robot ends at the same final sigma and estimate (within the
+// given fractions of the batch sigma).
+void expect_incremental_ends_at_batch(const std::string& name, const Scenario& s, int run,
+                                      double sigma_tolerance, double estimate_tolerance,
+                                      double iterate_above =
+                                          graph::IncrementalOptions{}.iterate_above) {
+  auto [incremental, batch] = incremental_and_batch(s, run, iterate_above);
+  ASSERT_TRUE(incremental) << incremental.status().to_string();
+  ASSERT_TRUE(batch) << batch.status().to_string();
+  EXPECT_EQ(incremental->retired_landmarks, 0);
+  EXPECT_EQ(batch->retired_landmarks, 0);
+  for (const RobotScenario& r : s.robots) {
+    const std::uint32_t robot = r.id;
+    const KeyframeRecord& a = *of_robot(*incremental, robot).back();
+    const KeyframeRecord& b = *of_robot(*batch, robot).back();
+    std::printf(
+        "%s run %d robot %u: final sigma %.3f m (incremental) vs %.3f m (batch), estimates "
+        "%.3f m apart, errors %.2f vs %.2f m, %ld vs %ld retired\n",
+        name.c_str(), run, robot, sigma(a), sigma(b), (a.p_est - b.p_est).norm(),
+        (a.p_est - a.p_true).norm(), (b.p_est - b.p_true).norm(), incremental->retired_landmarks,
+        batch->retired_landmarks);
+    EXPECT_NEAR(sigma(a), sigma(b), sigma_tolerance * sigma(b));
+    EXPECT_LT((a.p_est - b.p_est).norm(), estimate_tolerance * sigma(b));
+  }
 }
+
+Scenario e2_reaching_goal() { return scenario("e2_goal_vs_calibration.json", "reaching_goal"); }
 
 // Run 7 of E2's reaching-goal flight drifts ~13 m in 100 s. With unknown
 // landmarks initialised at the map's guesses (true frame) the incremental
 // smoother's undamped Gauss-Newton put one behind every camera and the run
 // failed; triangulated from the current estimates, the incremental run
-// ends where the batch (LM) one does. (Run 6: see below.)
+// ends where the batch (LM) one does.
 TEST(Simulation, LongDriftingFlightIncrementalEqualsBatch) {
-  EXPECT_GE(expect_incremental_ends_at_batch(7, 1e-3, 0.01), 0);
+  expect_incremental_ends_at_batch("E2", e2_reaching_goal(), 7, 1e-3, 0.01);
 }
 
 // E2 run 6 meets a bad initial value at keyframe ~94 (the cost at the
-// linearisation point jumps ~300-fold). Undamped Gauss-Newton, one step per
-// keyframe, diverges from there: a landmark is thrown behind every camera
-// that saw it and the system turns singular. With the smoother's iteration
-// off (its old behaviour) the estimator retires such landmarks and goes on.
-TEST(Simulation, LandmarkThrownBehindItsCamerasIsRetired) {
-  Scenario s = scenario("e2_goal_vs_calibration.json", "reaching_goal");
-  auto world = generate_world(s.world, s.seed);
-  ASSERT_TRUE(world);
-  s.estimator.incremental = true;
-  s.estimator.incremental_options.iterate_above = std::numeric_limits<double>::infinity();
-  auto incremental = run_passive(s, *world, run_seed(s, 6));
-  ASSERT_TRUE(incremental) << incremental.status().to_string();
-  EXPECT_GE(incremental->retired_landmarks, 1);
-  const KeyframeRecord& a = incremental->records.back();
-  std::printf(
-      "E2 run 6, one undamped step per update: %ld landmark(s) retired, final error %.2f m\n",
-      incremental->retired_landmarks, (a.p_est - a.p_true).norm());
-  EXPECT_TRUE(std::isfinite(a.nees_position));
-}
-
-// The same run with the smoother's defaults: far from the optimum it
-// iterates, and falls back to Levenberg-Marquardt when a step goes uphill,
-// so it ends where the batch (LM) estimator does, and retires nothing.
+// linearisation point jumps ~300-fold): the smoother iterates, and falls
+// back to Levenberg-Marquardt when a step goes uphill, so it ends where the
+// batch estimator does.
 TEST(Simulation, IncrementalRecoversFromABadInitialValueAsBatchDoes) {
-  EXPECT_EQ(expect_incremental_ends_at_batch(6, 1e-2, 0.05), 0);
+  expect_incremental_ends_at_batch("E2", e2_reaching_goal(), 6, 1e-2, 0.05);
 }
 
-// E2 run 3: an incremental step throws a landmark behind its cameras at
-// keyframe ~93, and the batch step there finds the system singular at it.
-// The refused update goes back to the estimate before it, where the
-// landmark may still look fine; the estimator retires the landmark the
-// smoother named, and the run goes on to the batch estimate's accuracy.
-TEST(Simulation, LandmarkTheSmootherFindsSingularIsRetired) {
-  EXPECT_GE(expect_incremental_ends_at_batch(3, 0.05, 0.2), 1);
+// The same run with one undamped step per update (no iterating): that step
+// threw landmarks behind their cameras, where projections used to cost
+// nothing, and the run diverged (8 landmarks retired, 526 m error). A point
+// behind its camera now costs more than any in front, and a step that goes
+// uphill is never linearised at, so even this mode ends at the batch
+// estimate.
+TEST(Simulation, UndampedStepThatThrowsLandmarksBehindTheCamerasIsRefused) {
+  expect_incremental_ends_at_batch("E2 (undamped)", e2_reaching_goal(), 6, 1e-2, 0.05,
+                                   std::numeric_limits<double>::infinity());
+}
+
+// E2 run 3: at keyframe ~93 an incremental step that lowered the total cost
+// from a lagging linearisation point threw a new landmark behind both its
+// cameras, and the batch step there found the system singular. The step is
+// now measured against the estimate the update started from, so it is
+// refused as uphill and Levenberg-Marquardt takes over.
+TEST(Simulation, StepThrowingANewLandmarkBehindItsCamerasIsRefused) {
+  expect_incremental_ends_at_batch("E2", e2_reaching_goal(), 3, 1e-2, 0.05);
+}
+
+// E4's uncorrelated variant, run 13, the two-robot reproducer of the same
+// breakdown.
+TEST(Simulation, TwoRobotFlightThatThrewALandmarkBehindItsCamerasEndsAtBatch) {
+  expect_incremental_ends_at_batch("E4 uncorrelated",
+                                   scenario("e4_indirect_cooperation.json", "uncorrelated"), 13,
+                                   1e-2, 0.05);
 }
 
 TEST(Simulation, ChiSquareQuantilesMatchTables) {
