@@ -1,5 +1,7 @@
 #include "graph/factors.hpp"
 
+#include <algorithm>
+
 #include "geometry/se3.hpp"
 
 namespace cobsp::graph {
@@ -19,8 +21,18 @@ void resize(std::vector<Eigen::MatrixXd>* J, const std::vector<Key>& keys, int r
 }
 }  // namespace
 
-PosePriorFactor::PosePriorFactor(Key x, const Matrix3& R_WB, const Vector3& p_WB, NoiseModel noise)
-    : Factor({x}, std::move(noise)), R0_(R_WB), p0_(p_WB) {}
+namespace {
+// d error / d xi for a right perturbation T Exp(xi) of the error's own
+// argument: Jr_SE3(e)^-1, or the identity GTSAM uses (PoseJacobian).
+se3::Matrix6 local_jacobian(const se3::Vector6& e, PoseJacobian jacobian) {
+  return jacobian == PoseJacobian::kExact ? se3::Matrix6(se3::right_jacobian(e).inverse())
+                                          : se3::Matrix6::Identity();
+}
+}  // namespace
+
+PosePriorFactor::PosePriorFactor(Key x, const Matrix3& R_WB, const Vector3& p_WB, NoiseModel noise,
+                                 PoseJacobian jacobian)
+    : Factor({x}, std::move(noise)), R0_(R_WB), p0_(p_WB), jacobian_(jacobian) {}
 
 Eigen::VectorXd PosePriorFactor::evaluate_error(const Values& v,
                                                 std::vector<Eigen::MatrixXd>* J) const {
@@ -31,7 +43,7 @@ Eigen::VectorXd PosePriorFactor::evaluate_error(const Values& v,
   if (J) {
     resize(J, keys(), 6);
     // T Exp(xi) with xi = [dtheta, R^T dp]: de/dxi = Jr_SE3(e)^-1.
-    const se3::Matrix6 Jinv = se3::right_jacobian(e).inverse();
+    const se3::Matrix6 Jinv = local_jacobian(e, jacobian_);
     (*J)[0].block<6, 3>(0, kTh) = Jinv.leftCols<3>();
     (*J)[0].block<6, 3>(0, kP) = Jinv.rightCols<3>() * x.R_WB.transpose();
   }
@@ -206,6 +218,10 @@ ProjectionFactor::ProjectionFactor(Key x, Key l, const Eigen::Vector2d& uv,
                                    const PinholeCamera& camera, NoiseModel noise)
     : Factor({x, l}, std::move(noise)), uv_(uv), camera_(camera) {}
 
+Eigen::Vector2d ProjectionFactor::behind_camera_error() const {
+  return {2.0 * std::max(camera_.fx, camera_.cx), 2.0 * std::max(camera_.fx, camera_.cy)};
+}
+
 Eigen::VectorXd ProjectionFactor::evaluate_error(const Values& v,
                                                  std::vector<Eigen::MatrixXd>* J) const {
   const auto& x = v.get<NavState>(keys()[0]);
@@ -214,7 +230,7 @@ Eigen::VectorXd ProjectionFactor::evaluate_error(const Values& v,
   const Vector3 P_C = camera_.R_BC.transpose() * (P_B - camera_.p_BC);
   if (!(P_C.z() > 0.0)) {
     if (J) resize(J, keys(), 2);
-    return Eigen::Vector2d::Zero();
+    return behind_camera_error();
   }
   const double iz = 1.0 / P_C.z();
   const Eigen::Vector2d uv(camera_.fx * P_C.x() * iz + camera_.cx,
@@ -234,8 +250,8 @@ Eigen::VectorXd ProjectionFactor::evaluate_error(const Values& v,
 }
 
 RelativePoseFactor::RelativePoseFactor(Key x_a, Key x_b, const Vector3& p_AB, const Matrix3& R_AB,
-                                       NoiseModel noise)
-    : Factor({x_a, x_b}, std::move(noise)), p_AB_(p_AB), R_AB_(R_AB) {}
+                                       NoiseModel noise, PoseJacobian jacobian)
+    : Factor({x_a, x_b}, std::move(noise)), p_AB_(p_AB), R_AB_(R_AB), jacobian_(jacobian) {}
 
 Eigen::VectorXd RelativePoseFactor::evaluate_error(const Values& v,
                                                    std::vector<Eigen::MatrixXd>* J) const {
@@ -249,7 +265,7 @@ Eigen::VectorXd RelativePoseFactor::evaluate_error(const Values& v,
   const se3::Vector6 e = se3::log(R_e, t_e);
   if (J) {
     resize(J, keys(), 6);
-    const se3::Matrix6 Jinv = se3::right_jacobian(e).inverse();
+    const se3::Matrix6 Jinv = local_jacobian(e, jacobian_);
     // A's right perturbation enters as Exp(-Ad(T_BA) xi_A), T_BA = (R_ab, t_ab)^-1:
     // Ad(R, t) = [[R, 0], [hat(t) R, R]] in [omega, nu] order.
     const Matrix3 R_ba = R_ab.transpose();

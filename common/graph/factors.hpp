@@ -11,16 +11,26 @@ namespace cobsp::graph {
 using geometry::Matrix3;
 using geometry::Vector3;
 
+// The Jacobian of the SE(3) errors below. kExact: the derivative of the
+// error (cobsp's estimator). kGtsamShortcut: what GTSAM (4.3a0) linearises
+// instead, for comparisons with its results only: PriorFactor<Pose3> sets
+// H = I, and BetweenFactor<Pose3> drops the Jacobian of Local (Jr^-1 of the
+// error), both in GTSAM's tangent [omega, nu_body]. They are exact only at
+// a zero error.
+enum class PoseJacobian : std::uint8_t { kExact, kGtsamShortcut };
+
 // Pose prior as GTSAM's PriorFactor<Pose3> (full SE(3) Expmap): error =
 // Log_SE3(T0^-1 T), [omega, nu] with nu in the body frame.
 class PosePriorFactor final : public Factor {
  public:
-  PosePriorFactor(Key x, const Matrix3& R_WB, const Vector3& p_WB, NoiseModel noise);
+  PosePriorFactor(Key x, const Matrix3& R_WB, const Vector3& p_WB, NoiseModel noise,
+                  PoseJacobian jacobian = PoseJacobian::kExact);
   Eigen::VectorXd evaluate_error(const Values& v, std::vector<Eigen::MatrixXd>* J) const override;
 
  private:
   Matrix3 R0_;
   Vector3 p0_;
+  PoseJacobian jacobian_;
 };
 
 // Velocity prior: error = v - v0 (world frame).
@@ -121,14 +131,21 @@ struct PinholeCamera {
 
 // Projection of landmark l into the camera of x: with P_C = R_BC^T
 // (R_WB^T (l - p_WB) - p_BC), error = [fx X/Z + cx, fy Y/Z + cy] - uv.
-// A point behind the camera gives a zero error and zero Jacobians (the
-// observation carries no information there), as GTSAM does by default.
+// A point at or behind the camera (Z <= 0) has no projection; it gets the
+// constant error behind_camera_error() with zero Jacobians, as GTSAM's
+// GenericProjectionFactor without cheirality exceptions (2 fx on both
+// axes), here at least twice the principal point on each axis. That is
+// larger than the error of any point in front that projects into the image
+// (|u - u_meas| < 2 cx, |v - v_meas| < 2 cy), so a step that throws a
+// landmark behind a camera raises the cost and damped or trust-region
+// steps refuse it; a zero error there would lower the cost instead.
 class ProjectionFactor final : public Factor {
  public:
   ProjectionFactor(Key x, Key l, const Eigen::Vector2d& uv, const PinholeCamera& camera,
                    NoiseModel noise);
   Eigen::VectorXd evaluate_error(const Values& v, std::vector<Eigen::MatrixXd>* J) const override;
   const PinholeCamera& camera() const { return camera_; }
+  Eigen::Vector2d behind_camera_error() const;
 
  private:
   Eigen::Vector2d uv_;
@@ -140,12 +157,14 @@ class ProjectionFactor final : public Factor {
 // error = Log_SE3(T_AB^-1 T_A^-1 T_B), [omega, nu] in B's body frame.
 class RelativePoseFactor final : public Factor {
  public:
-  RelativePoseFactor(Key x_a, Key x_b, const Vector3& p_AB, const Matrix3& R_AB, NoiseModel noise);
+  RelativePoseFactor(Key x_a, Key x_b, const Vector3& p_AB, const Matrix3& R_AB, NoiseModel noise,
+                     PoseJacobian jacobian = PoseJacobian::kExact);
   Eigen::VectorXd evaluate_error(const Values& v, std::vector<Eigen::MatrixXd>* J) const override;
 
  private:
   Vector3 p_AB_;
   Matrix3 R_AB_;
+  PoseJacobian jacobian_;
 };
 
 }  // namespace cobsp::graph

@@ -129,6 +129,43 @@ TEST(Factors, Projection) {
   EXPECT_TRUE(factor_jacobians_match(f, v, 1e-9, 1e-5));
 }
 
+// Cheirality: a point at or behind the camera costs more than any point in
+// front that projects into the 640x480 image, whatever the measurement in
+// it, so moving a landmark behind a camera is always uphill; the error there
+// is constant (GTSAM's 2 fx) with zero Jacobians.
+TEST(Factors, ProjectionBehindTheCameraCostsMoreThanAnyPointInTheImage) {
+  PinholeCamera cam;
+  cam.R_BC << 0, -1, 0, -1, 0, 0, 0, 0, -1;  // downward
+  const NavState x = nav(0.3);
+  const NoiseModel pixel = NoiseModel::isotropic(2, 0.5);
+  Values v;
+  v.insert_or_assign(x0, x);
+  const auto at_camera_point = [&](const Vector3& p_C) {
+    v.insert_or_assign(l0, Point3{x.p_WB + x.R_WB * (cam.R_BC * p_C + cam.p_BC)});
+  };
+  double worst_in_front = 0.0;
+  for (const Eigen::Vector2d& uv_meas : {Eigen::Vector2d(0, 0), Eigen::Vector2d(639.9, 479.9),
+                                        Eigen::Vector2d(0, 479.9), Eigen::Vector2d(639.9, 0)}) {
+    const ProjectionFactor f(x0, l0, uv_meas, cam, pixel);
+    for (double u : {0.0, 320.0, 639.9}) {
+      for (double vv : {0.0, 240.0, 479.9}) {
+        for (double z : {1e-6, 1.0, 100.0}) {
+          at_camera_point(Vector3((u - cam.cx) / cam.fx * z, (vv - cam.cy) / cam.fy * z, z));
+          worst_in_front = std::max(worst_in_front, f.cost(v));
+        }
+      }
+    }
+    for (double z : {0.0, -1e-9, -1.0, -100.0}) {
+      at_camera_point(Vector3(3.0, -2.0, z));
+      EXPECT_GT(f.cost(v), worst_in_front) << "Z = " << z;
+      std::vector<Eigen::MatrixXd> J;
+      EXPECT_EQ(f.evaluate_error(v, &J), Eigen::Vector2d(800, 800)) << "Z = " << z;
+      ASSERT_EQ(J.size(), 2u);
+      EXPECT_TRUE(J[0].isZero(0.0) && J[1].isZero(0.0));
+    }
+  }
+}
+
 TEST(Factors, RelativePose) {
   const RelativePoseFactor f(x0, xb, Vector3(5, -2, 1), exp(Vector3(0.1, 0.2, -0.4)),
                              NoiseModel::isotropic(6, 0.1));
