@@ -2,7 +2,8 @@
 // format of ../shared/reference/gtsam (small_case and two_robot_case
 // layouts) and prints, as JSON: the MAP estimate summary, the marginals the
 // folder's map_summary.json lists, the differences from GTSAM's values, and
-// timings. Exit code 0 on success, 1 when the case cannot be run.
+// timings. Exit code 0 on success, 1 when the case cannot be run, 2 when
+// its files cannot be read (the error names file, line and field).
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -36,9 +37,34 @@ json to_json(const Eigen::MatrixXd& m) {
   return rows;
 }
 
-int fail(const std::string& dir, const std::string& why) {
+// Per robot, the last keyframe's marginal covariances at our MAP (cobsp's
+// layouts, geometry/nav_state.hpp): position, velocity, attitude, the
+// calibration, and their 15x15 joint.
+Result<json> last_marginals(const io::ReferenceCase& rc, const graph::Values& map) {
+  auto marginals = graph::Marginals::compute(rc.graph, map);
+  if (!marginals) return marginals.status().with_context("marginals at our MAP");
+  json out = json::array();
+  for (std::uint32_t r : rc.robots) {
+    const Eigen::MatrixXd P = marginals->joint(
+        {graph::Key::nav_state(r, rc.last_keyframe), graph::Key::calibration(r, rc.last_keyframe)});
+    out.push_back({{"robot", r},
+                   {"keyframe", rc.last_keyframe},
+                   {"position_W_m2", to_json(P.block(0, 0, 3, 3))},
+                   {"velocity_W_m2_s2", to_json(P.block(3, 3, 3, 3))},
+                   {"attitude_B_rad2", to_json(P.block(6, 6, 3, 3))},
+                   {"gyro_drift_rad2_s2", to_json(P.block(9, 9, 3, 3))},
+                   {"accel_bias_m2_s4", to_json(P.block(12, 12, 3, 3))},
+                   {"joint_15x15", to_json(P)},
+                   {"joint_layout", "[dp_W, dv_W, dtheta_B, gyro drift, accel bias]"}});
+  }
+  return out;
+}
+
+// Exit code 2 for input that cannot be read (a malformed file), 1 for a
+// case that was read but could not be run.
+int fail(const std::string& dir, const std::string& why, int code = 1) {
   std::printf("%s\n", json{{"dir", dir}, {"ok", false}, {"error", why}}.dump(2).c_str());
-  return 1;
+  return code;
 }
 
 }  // namespace
@@ -49,7 +75,7 @@ int fail(const std::string& dir, const std::string& why) {
 int run_raw(const std::string& dir, const io::RawRunOptions& options) {
   const auto t_load = Clock::now();
   auto rc = io::load_raw_case(dir);
-  if (!rc) return fail(dir, rc.status().to_string());
+  if (!rc) return fail(dir, rc.status().to_string(), 2);
   const double load_s = seconds_since(t_load);
   auto run = io::run_raw_case(*rc, options);
   if (!run) return fail(dir, run.status().to_string());
@@ -117,6 +143,7 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "warning: %s (runs slower)\n", s.message().c_str());
   }
   io::RawRunOptions raw;
+  io::ReferenceCaseOptions case_options;
   std::string dir;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -145,6 +172,8 @@ int main(int argc, char** argv) {
       raw.lag_keyframes = std::atoi(argv[++i]);
     } else if (a == "--solve-every" && i + 1 < argc) {
       raw.solve_every = std::atoi(argv[++i]);
+    } else if (a == "--gtsam-linearization") {
+      case_options.gtsam_linearization = true;
     } else if (dir.empty()) {
       dir = a;
     } else {
@@ -155,7 +184,8 @@ int main(int argc, char** argv) {
   if (dir.empty()) {
     std::fprintf(
         stderr,
-        "usage: cobsp-reference DIR [--keyframes N] [--solve-every N] [--lag N]\n       "
+        "usage: cobsp-reference DIR [--gtsam-linearization]\n       "
+        "cobsp-reference RAW_DIR [--keyframes N] [--solve-every N] [--lag N]\n       "
         "[--incremental [--relinearize-scale F] [--relinearize-every N]\n       "
         "[--batch-fraction F] [--recent-last N] [--reserve DIMS]\n       [--accuracy-every N]]\n");
     return 2;
@@ -164,8 +194,8 @@ int main(int argc, char** argv) {
     return run_raw(dir, raw);
   }
   const auto t_load = Clock::now();
-  auto rc = io::load_reference_case(dir);
-  if (!rc) return fail(dir, rc.status().to_string());
+  auto rc = io::load_reference_case(dir, case_options);
+  if (!rc) return fail(dir, rc.status().to_string(), 2);
   const double load_s = seconds_since(t_load);
 
   graph::SolverOptions options;
@@ -178,6 +208,10 @@ int main(int argc, char** argv) {
   json out;
   out["dir"] = dir;
   out["ok"] = true;
+  out["linearization"] = case_options.gtsam_linearization
+                             ? "gtsam (PriorFactor<Pose3> H = I, BetweenFactor<Pose3> without "
+                               "Local's Jacobian; for comparison only)"
+                             : "exact";
   out["factors"] = rc->factor_counts;
   out["variables"] = map.size();
   out["solve"] = {
@@ -196,6 +230,9 @@ int main(int argc, char** argv) {
                       {"accel_bias", {c.accel_bias.x(), c.accel_bias.y(), c.accel_bias.z()}}});
   }
   out["last_states"] = robots;
+  auto last = last_marginals(*rc, map);
+  if (!last) return fail(dir, last.status().to_string());
+  out["last_marginals_at_our_map"] = *last;
 
   if (!rc->gtsam_map.size() || rc->summary.is_null()) {
     out["gtsam"] = nullptr;
@@ -223,6 +260,19 @@ int main(int argc, char** argv) {
                     {"max_cross_correlation_diff", cmp->max_cross_correlation_diff},
                     {"marginals_at_gtsam_map", marginals},
                     {"seconds", seconds_since(t_cmp)}};
+    if (std::filesystem::exists(dir + "/map_linearization.jsonl")) {
+      auto lin = io::compare_linearization(*rc);
+      if (!lin) return fail(dir, lin.status().to_string());
+      json by_type = json::object();
+      for (const auto& c : *lin) {
+        by_type[c.type] = {{"factors", c.factors},
+                           {"max_information_error", c.max_information_error},
+                           {"max_gradient_error", c.max_gradient_error},
+                           {"max_cost_error", c.max_cost_error},
+                           {"worst_factor", c.worst_factor}};
+      }
+      out["gtsam"]["factor_linearization_at_gtsam_map"] = by_type;
+    }
     out["joint_last_covariance"] = {
         {"layout", "per robot [dp_W, dv_W, dtheta_B, gyro drift, accel bias]"},
         {"matrix", to_json(cmp->joint_last)}};

@@ -166,6 +166,12 @@ std::string robot_suffix(bool multi, std::uint32_t r) {
 
 }  // namespace
 
+Result<ReferenceKey> parse_reference_key(const std::string& name) {
+  auto k = parse_key(name);
+  if (!k) return k.status();
+  return ReferenceKey{k->kind, to_key(*k)};
+}
+
 Eigen::MatrixXd json_matrix(const json& j) {
   Eigen::MatrixXd m(j.size(), j[0].is_array() ? j[0].size() : 1);
   for (std::size_t r = 0; r < j.size(); ++r) {
@@ -188,7 +194,11 @@ Eigen::Matrix<double, 15, 15> gtsam_to_cobsp_state(const Eigen::Matrix3d& R_WB) 
   return M;
 }
 
-Result<ReferenceCase> load_reference_case(const std::string& dir) {
+Result<ReferenceCase> load_reference_case(const std::string& dir,
+                                          const ReferenceCaseOptions& options) {
+  const graph::PoseJacobian pose_jacobian = options.gtsam_linearization
+                                                ? graph::PoseJacobian::kGtsamShortcut
+                                                : graph::PoseJacobian::kExact;
   ReferenceCase rc;
   rc.dir = dir;
   const bool multi = fs::exists(dir + "/params_r1.json");
@@ -280,7 +290,8 @@ Result<ReferenceCase> load_reference_case(const std::string& dir) {
           const auto s = numbers(a.at("sigmas"));
           rc.graph.emplace<graph::PosePriorFactor>(
               to_key(*k), t.x.R_WB, t.x.p_WB,
-              NoiseModel::from_sigmas(Eigen::Map<const Eigen::VectorXd>(s.data(), 6)));
+              NoiseModel::from_sigmas(Eigen::Map<const Eigen::VectorXd>(s.data(), 6)),
+              pose_jacobian);
         } else if (type == "prior_vel") {
           rc.graph.emplace<graph::VelocityPriorFactor>(
               to_key(*k), t.x.v_WB, NoiseModel::isotropic(3, std::stod(a.at("sigma"))));
@@ -336,7 +347,8 @@ Result<ReferenceCase> load_reference_case(const std::string& dir) {
         rc.graph.emplace<graph::RelativePoseFactor>(
             to_key(*ka), to_key(*kb), Eigen::Vector3d(t[0], t[1], t[2]),
             rotation_wxyz(q[0], q[1], q[2], q[3]),
-            NoiseModel::from_sigmas(Eigen::Map<const Eigen::VectorXd>(s.data(), 6)));
+            NoiseModel::from_sigmas(Eigen::Map<const Eigen::VectorXd>(s.data(), 6)),
+            pose_jacobian);
       } else {
         return file_error(path, n, "unknown factor type '" + type + "'");
       }

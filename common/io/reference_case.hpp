@@ -29,7 +29,24 @@ struct ReferenceCase {
   std::map<std::string, int> factor_counts;  // by factors.txt type
 };
 
-Result<ReferenceCase> load_reference_case(const std::string& dir);
+struct ReferenceCaseOptions {
+  // Build the pose prior and between factors with GTSAM's Jacobian
+  // shortcuts (graph::PoseJacobian::kGtsamShortcut), to reproduce GTSAM's
+  // numbers; cobsp's estimator, and the default, use the exact Jacobians.
+  bool gtsam_linearization = false;
+};
+
+Result<ReferenceCase> load_reference_case(const std::string& dir,
+                                          const ReferenceCaseOptions& options = {});
+
+// A variable name of the reference files ("x2_17", "v1_3", "b0", "l4758"):
+// its kind letter (x pose, v velocity, b bias, l landmark) and the cobsp
+// variable it is part of (x and v of a keyframe are one NavState).
+struct ReferenceKey {
+  char kind = 'l';
+  graph::Key key;
+};
+Result<ReferenceKey> parse_reference_key(const std::string& name);
 
 // A JSON vector, or row-major nested array, as a matrix (the reference
 // files' format).

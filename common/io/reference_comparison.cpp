@@ -1,6 +1,8 @@
 #include "io/reference_comparison.hpp"
 
 #include <cmath>
+#include <fstream>
+#include <map>
 
 namespace cobsp::io {
 namespace {
@@ -128,6 +130,122 @@ Result<ReferenceComparison> compare_with_gtsam(const ReferenceCase& rc, const gr
                                mine.trace(), ref.trace()});
     }
   }
+  return out;
+}
+
+namespace {
+
+// S with J_gtsam = J_ours S for one GTSAM variable of a cobsp variable at
+// value v (first-order: GTSAM's Pose3 retract moves p by R nu).
+Result<Eigen::MatrixXd> gtsam_columns(const ReferenceKey& k, const graph::Values& at) {
+  switch (k.kind) {
+    case 'x': {
+      Eigen::MatrixXd S = Eigen::MatrixXd::Zero(9, 6);
+      S.block<3, 3>(6, 0).setIdentity();                     // rot -> dtheta
+      S.block<3, 3>(0, 3) = at.get<NavState>(k.key).R_WB;    // trans (body) -> dp_W
+      return S;
+    }
+    case 'v': {
+      Eigen::MatrixXd S = Eigen::MatrixXd::Zero(9, 3);
+      S.block<3, 3>(3, 0).setIdentity();
+      return S;
+    }
+    case 'b': {
+      Eigen::MatrixXd S = Eigen::MatrixXd::Zero(6, 6);
+      S.block<3, 3>(3, 0).setIdentity();  // acc -> bias
+      S.block<3, 3>(0, 3).setIdentity();  // gyro -> drift
+      return S;
+    }
+    default:
+      return Eigen::MatrixXd(Eigen::MatrixXd::Identity(3, 3));
+  }
+}
+
+double relative_norm(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b) {
+  const double nb = b.norm();
+  return nb > 0 ? (a - b).norm() / nb : (a - b).norm();
+}
+
+}  // namespace
+
+Result<std::vector<FactorLinearizationComparison>> compare_linearization(const ReferenceCase& rc) {
+  const std::string path = rc.dir + "/map_linearization.jsonl";
+  std::ifstream in(path);
+  if (!in) return invalid_argument("cannot read " + path);
+  const graph::Values at = gtsam_map_values(rc);
+  std::map<std::string, FactorLinearizationComparison> by_type;
+  int line = 0;
+  for (std::string text; std::getline(in, text);) {
+    if (text.empty()) continue;
+    ++line;
+    const auto where = [&](const std::string& what) {
+      return invalid_argument(path + ":" + std::to_string(line) + ": " + what);
+    };
+    nlohmann::json j;
+    try {
+      j = nlohmann::json::parse(text);
+    } catch (const nlohmann::json::exception& e) {
+      return where(std::string("not JSON: ") + e.what());
+    }
+    if (!j.contains("i") || !j.contains("type") || !j.contains("keys") || !j.contains("A") ||
+        !j.contains("b")) {
+      return where("a factor needs i, type, keys, A and b");
+    }
+    const auto i = j["i"].get<std::size_t>();
+    if (i >= rc.graph.size()) return where("factor " + std::to_string(i) + " is not in the graph");
+    const graph::Factor& f = *rc.graph.factors()[i];
+    // Ours, whitened, in our variables' tangents.
+    std::vector<Eigen::MatrixXd> J;
+    Eigen::MatrixXd r = f.evaluate_error(at, &J);
+    f.noise().whiten(r);
+    for (auto& block : J) f.noise().whiten(block);
+    // Both in GTSAM's variables, stacked in the file's key order.
+    const Eigen::MatrixXd b_gtsam = json_matrix(j["b"]);
+    int cols = 0;
+    std::vector<Eigen::MatrixXd> A_blocks, ours_blocks;
+    for (const auto& name : j["keys"]) {
+      auto k = parse_reference_key(name.get<std::string>());
+      if (!k) return where(k.status().message());
+      const auto it = std::find(f.keys().begin(), f.keys().end(), k->key);
+      if (it == f.keys().end()) return where("our factor has no variable " + k->key.str());
+      auto S = gtsam_columns(*k, at);
+      if (!S) return where(S.status().message());
+      ours_blocks.push_back(J[static_cast<std::size_t>(it - f.keys().begin())] * *S);
+      A_blocks.push_back(json_matrix(j["A"][name.get<std::string>()]));
+      if (A_blocks.back().rows() != b_gtsam.rows() || A_blocks.back().cols() != S->cols()) {
+        return where("block " + name.get<std::string>() + " has the wrong size");
+      }
+      cols += static_cast<int>(S->cols());
+    }
+    if (b_gtsam.rows() != r.rows()) return where("residual size differs from ours");
+    Eigen::MatrixXd A(b_gtsam.rows(), cols), ours(r.rows(), cols);
+    for (std::size_t n = 0, c = 0; n < A_blocks.size(); c += A_blocks[n].cols(), ++n) {
+      A.middleCols(static_cast<Eigen::Index>(c), A_blocks[n].cols()) = A_blocks[n];
+      ours.middleCols(static_cast<Eigen::Index>(c), ours_blocks[n].cols()) = ours_blocks[n];
+    }
+    FactorLinearizationComparison& c = by_type[j["type"].get<std::string>()];
+    c.type = j["type"].get<std::string>();
+    ++c.factors;
+    const double info = relative_norm(ours.transpose() * ours, A.transpose() * A);
+    if (info > c.max_information_error || c.worst_factor < 0) {
+      c.max_information_error = info;
+      c.worst_factor = static_cast<int>(i);
+    }
+    // Relative where the whitened residual is above one sigma, in sigmas
+    // below (residuals of 1e-11 sigma are rounding on both sides).
+    const double scale = std::max(1.0, b_gtsam.norm());
+    c.max_gradient_error =
+        std::max(c.max_gradient_error, (-(ours.transpose() * r) - A.transpose() * b_gtsam).norm() /
+                                           (std::max(A.norm(), 1e-300) * scale));
+    c.max_cost_error = std::max(
+        c.max_cost_error, std::abs(r.squaredNorm() - b_gtsam.squaredNorm()) / (scale * scale));
+  }
+  if (line != static_cast<int>(rc.graph.size())) {
+    return invalid_argument(path + " has " + std::to_string(line) + " factors, the graph " +
+                            std::to_string(rc.graph.size()));
+  }
+  std::vector<FactorLinearizationComparison> out;
+  for (auto& [type, c] : by_type) out.push_back(std::move(c));
   return out;
 }
 

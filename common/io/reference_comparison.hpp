@@ -40,6 +40,27 @@ struct ReferenceComparison {
 
 Result<ReferenceComparison> compare_with_gtsam(const ReferenceCase& rc, const graph::Values& map);
 
+// Each factor's linearisation at GTSAM's MAP against GTSAM's own
+// (map_linearization.jsonl, README.txt section 8), per factors.txt type.
+// Ours is converted to GTSAM's tangents (Pose3 [rot, trans_body], velocity,
+// bias [acc, gyro], point) and compared by what does not depend on how a
+// noise model is square-rooted or the residual rows are ordered: the
+// factor's information A'A, its gradient A'b and its cost |b|^2/2 (A, b
+// whitened; b = -error).
+struct FactorLinearizationComparison {
+  std::string type;
+  int factors = 0;
+  double max_information_error = 0;  // relative Frobenius of A'A
+  // |A'b (ours) - A'b (GTSAM)| / (|A| max(1, |b|)) and
+  // ||b|^2 (ours) - |b|^2 (GTSAM)| / max(1, |b|^2): relative where the
+  // whitened residual exceeds one sigma, in sigmas below it (at a MAP some
+  // residuals are 1e-11 sigma, rounding on both sides).
+  double max_gradient_error = 0;
+  double max_cost_error = 0;
+  int worst_factor = -1;             // factors.txt order (0-based), largest information error
+};
+Result<std::vector<FactorLinearizationComparison>> compare_linearization(const ReferenceCase& rc);
+
 // GTSAM's MAP where it has one, else the initial values (for linearising).
 graph::Values gtsam_map_values(const ReferenceCase& rc);
 

@@ -5,6 +5,8 @@
 // and velocity -> our [dp_W, dv_W, dtheta] (io::gtsam_to_cobsp_state).
 #include <gtest/gtest.h>
 
+#include <map>
+
 #include "graph/batch_solver.hpp"
 #include "graph/factors.hpp"
 #include "io/reference_case.hpp"
@@ -26,8 +28,9 @@ struct Solved {
   io::ReferenceComparison cmp;
 };
 
-Solved solve_case(const std::string& name) {
-  auto rc = io::load_reference_case(testing::reference_dir() + "/" + name);
+Solved solve_case(const std::string& name, bool gtsam_linearization = false) {
+  auto rc = io::load_reference_case(testing::reference_dir() + "/" + name,
+                                    {.gtsam_linearization = gtsam_linearization});
   EXPECT_TRUE(rc) << rc.status().to_string();
   Solved s{std::move(rc).value(), {}, {}, {}};
   s.map = s.rc.initial;
@@ -36,31 +39,11 @@ Solved solve_case(const std::string& name) {
   EXPECT_TRUE(cmp) << cmp.status().to_string();
   if (cmp) s.cmp = std::move(cmp).value();
   std::printf(
-      "%s: %d iterations, cost %.17g (GTSAM %.17g), whitened distance to GTSAM's MAP "
-      "%.2e, max position difference %.2e m\n",
-      s.rc.dir.c_str(), s.summary.iterations, s.cmp.cost, s.cmp.gtsam_cost, s.cmp.whitened_distance,
-      s.cmp.max_position_diff);
+      "%s (%s Jacobians): %d iterations, cost %.17g (GTSAM %.17g), whitened distance to "
+      "GTSAM's MAP %.2e, max position difference %.2e m\n",
+      s.rc.dir.c_str(), gtsam_linearization ? "GTSAM's" : "exact", s.summary.iterations, s.cmp.cost,
+      s.cmp.gtsam_cost, s.cmp.whitened_distance, s.cmp.max_position_diff);
   return s;
-}
-
-// The same cost function, and a MAP at least as good as GTSAM's.
-//
-// GTSAM's MAP estimate (LM, relTol = absTol = 1e-14 on the cost) is not
-// exactly the minimum of this cost: linearised there, the cost can still
-// fall by 1.2e-11 (small_case) or 7.9e-10 (two_robot_case), which moves the
-// weakest directions (accelerometer bias, ~0.01 m/s^2 sigma) by ~1e-8 and
-// positions by ~1e-6 m. The per-variable MAP tolerances of the reference
-// README (biases 1e-9) are tighter than that, so they are checked in the
-// metric that matters: the difference from GTSAM's estimate, whitened by
-// the information matrix, is a tiny fraction of one sigma.
-void expect_same_problem_and_map(const Solved& s) {
-  const io::ReferenceComparison& c = s.cmp;
-  EXPECT_LT(std::abs(c.cost_at_gtsam_map - c.gtsam_cost) / c.gtsam_cost, 1e-12)
-      << "our cost at GTSAM's MAP " << c.cost_at_gtsam_map << " vs GTSAM's " << c.gtsam_cost;
-  EXPECT_LT(std::abs(c.cost - c.gtsam_cost) / c.gtsam_cost, 1e-6);
-  EXPECT_LE(c.cost, c.cost_at_gtsam_map);
-  EXPECT_LT(c.newton_decrement, 1e-12) << "our MAP is not a minimum";
-  EXPECT_LT(c.whitened_distance, 1e-4) << "sigma-scaled distance to GTSAM's MAP";
 }
 
 double marginal_error(const io::ReferenceComparison& c, const std::string& name) {
@@ -71,52 +54,126 @@ double marginal_error(const io::ReferenceComparison& c, const std::string& name)
   return 1.0;
 }
 
-TEST(Reference, SmallCaseMapAndMarginalsMatchGtsam) {
-  const Solved s = solve_case("small_case");
-  ASSERT_TRUE(s.summary.ok()) << s.summary.message;
-  EXPECT_EQ(s.rc.graph.size(), s.rc.summary["n_factors"].get<std::size_t>());
-  EXPECT_NEAR(s.summary.initial_cost, s.rc.summary["initial_error"].get<double>(),
-              1e-9 * s.rc.summary["initial_error"].get<double>());
-  expect_same_problem_and_map(s);
-  EXPECT_LT(s.cmp.max_position_diff, 1e-6);  // the README's position tolerance
-  // Marginals at GTSAM's linearisation point, to the README's 1e-6...
-  for (const char* name : {"joint_cov_15x15_pose_vel_bias", "cov_last_vel_3x3_nav",
-                           "cov_last_pose_6x6_rot_trans_body"}) {
-    EXPECT_LT(marginal_error(s.cmp, name), 1e-6) << name;
+// The marginals map_summary.json lists for a case: per robot ("r1." ...
+// in two_robot_case) its last pose, velocity and bias, and the joint.
+std::vector<std::string> listed_marginals(const std::string& name) {
+  const std::vector<std::string> blocks = {"cov_last_pose_6x6_rot_trans_body",
+                                           "cov_last_vel_3x3_nav", "cov_last_bias_6x6_acc_gyro"};
+  if (name != "two_robot_case") {
+    std::vector<std::string> out = blocks;
+    out.push_back("joint_cov_15x15_pose_vel_bias");
+    return out;
   }
-  // ...except the calibration block, which differs by 6.3e-6. Not yet
-  // explained (docs/estimation.md, open questions): our Jacobians match
-  // central differences to 1e-9 and our H inverted in long double agrees
-  // with our marginals to 3e-10, while GTSAM's joint and marginal agree
-  // with each other to 5e-10. The bound records what is measured.
-  EXPECT_LT(marginal_error(s.cmp, "cov_last_bias_6x6_acc_gyro"), 1e-5);
-  // At our own MAP the marginal is the same to that tolerance.
-  auto at_ours = Marginals::compute(s.rc.graph, s.map);
-  ASSERT_TRUE(at_ours);
-  const Eigen::MatrixXd mine = at_ours->joint({Key::nav_state(1, 29), Key::calibration(1, 29)});
-  EXPECT_LT(relative_error(mine, s.cmp.joint_last), 1e-6);
+  std::vector<std::string> out = {"joint_cov_30x30_x1_29_v1_29_b1_29_x2_29_v2_29_b2_29"};
+  for (const char* r : {"r1.", "r2."}) {
+    for (const std::string& b : blocks) out.push_back(r + b);
+  }
+  return out;
 }
 
-TEST(Reference, TwoRobotCaseMapAndJointMarginalMatchGtsam) {
-  const Solved s = solve_case("two_robot_case");
+class ReferenceCases : public ::testing::TestWithParam<std::string> {};
+
+// Factor by factor at GTSAM's MAP, against GTSAM's own linearisation
+// (map_linearization.jsonl): every factor whose GTSAM Jacobian is the
+// derivative of its error agrees to rounding; the pose prior and between
+// factors agree exactly with GTSAM's shortcut when built with it and
+// differ without it (the shortcut is real, README.txt section 8).
+TEST_P(ReferenceCases, EveryFactorLinearisesAsGtsamDoes) {
+  for (bool shortcut : {false, true}) {
+    auto rc = io::load_reference_case(testing::reference_dir() + "/" + GetParam(),
+                                      {.gtsam_linearization = shortcut});
+    ASSERT_TRUE(rc) << rc.status().to_string();
+    auto lin = io::compare_linearization(*rc);
+    ASSERT_TRUE(lin) << lin.status().to_string();
+    int compared = 0;
+    for (const auto& c : *lin) {
+      compared += c.factors;
+      const bool gtsam_shortcut_type = c.type == "prior_pose" || c.type == "between_pose";
+      std::printf("%s %s (%s): %d factors, information %.1e, gradient %.1e, cost %.1e\n",
+                  GetParam().c_str(), c.type.c_str(), shortcut ? "GTSAM's Jacobians" : "exact",
+                  c.factors, c.max_information_error, c.max_gradient_error, c.max_cost_error);
+      EXPECT_LT(c.max_cost_error, 1e-9) << c.type;
+      if (gtsam_shortcut_type && !shortcut) {
+        EXPECT_GT(c.max_information_error, 1e-6) << c.type << ": the exact Jacobian is not I";
+      } else {
+        EXPECT_LT(c.max_information_error, 1e-9) << c.type << " factor " << c.worst_factor;
+        EXPECT_LT(c.max_gradient_error, 1e-9) << c.type;
+      }
+    }
+    EXPECT_EQ(compared, static_cast<int>(rc->graph.size()));
+  }
+}
+
+// With GTSAM's two Jacobian shortcuts, the README's tolerances hold one by
+// one (section 6; README-two-robot for r1): MAP per variable, graph error,
+// and every marginal map_summary.json lists.
+TEST_P(ReferenceCases, WithGtsamJacobiansEveryReadmeToleranceHolds) {
+  const Solved s = solve_case(GetParam(), /*gtsam_linearization=*/true);
   ASSERT_TRUE(s.summary.ok()) << s.summary.message;
   EXPECT_EQ(s.rc.graph.size(), s.rc.summary["n_factors"].get<std::size_t>());
-  expect_same_problem_and_map(s);
-  // This graph is stiff (1e-5 m priors next to a robot 21 s without
-  // vision): inverting our own H in long double agrees with our result to
-  // 4.7e-7 and with GTSAM's to 2.3e-6, so 5e-6 is the honest bound here.
-  EXPECT_LT(marginal_error(s.cmp, "joint_cov_30x30_x1_29_v1_29_b1_29_x2_29_v2_29_b2_29"), 5e-6);
-  EXPECT_LT(marginal_error(s.cmp, "r1.cov_last_pose_6x6_rot_trans_body"), 5e-6);
-  // Measured 1.2e-5 (r2 pose), 2.6e-5 and 1.9e-5 (calibrations): see the
-  // small case's calibration block.
-  for (const char* name : {"r2.cov_last_pose_6x6_rot_trans_body", "r1.cov_last_bias_6x6_acc_gyro",
-                           "r2.cov_last_bias_6x6_acc_gyro"}) {
-    EXPECT_LT(marginal_error(s.cmp, name), 5e-5) << name;
+  const io::ReferenceComparison& c = s.cmp;
+  EXPECT_LT(std::abs(c.cost - c.gtsam_cost) / c.gtsam_cost, 1e-6);
+  EXPECT_LT(std::abs(c.cost_at_gtsam_map - c.gtsam_cost) / c.gtsam_cost, 1e-12);
+  EXPECT_LT(c.max_position_diff, 1e-6);
+  EXPECT_LT(c.max_rotation_diff, 1e-8);
+  EXPECT_LT(c.max_velocity_diff, 1e-7);
+  EXPECT_LT(c.max_calibration_diff, 1e-9);
+  EXPECT_LT(c.max_landmark_diff, 1e-6);
+  for (const std::string& name : listed_marginals(GetParam())) {
+    // r1 in two_robot_case is poorly conditioned next to 1e-5 m priors:
+    // GTSAM's own Cholesky and QR marginals differ by 7e-7 there, and its
+    // README allows 1e-5 (measured 1.5e-6).
+    const bool r1_of_two = name.rfind("r1.", 0) == 0 || name.rfind("joint_cov_30x30", 0) == 0;
+    EXPECT_LT(marginal_error(c, name), r1_of_two ? 1e-5 : 1e-6) << name;
   }
-  // The robots' cross-correlation (what indirect updates travel on).
-  EXPECT_LT(s.cmp.max_cross_correlation_diff, 1e-4);  // measured 2.9e-5
-  // r1's kf-29 position trace, README-two-robot variant a: 181.810 m^2.
-  EXPECT_NEAR((s.cmp.joint_last.block<3, 3>(0, 0).trace()), 181.810, 5e-3);
+  if (GetParam() == "two_robot_case") {
+    EXPECT_LT(c.max_cross_correlation_diff, 1e-6);  // measured 2.9e-8
+  }
+}
+
+// With exact Jacobians (cobsp's estimator) the problem and its minimum are
+// the same cost function's, and the marginals differ from GTSAM's by what
+// GTSAM's pose-prior shortcut moves (README.txt section 8, measured there
+// by exchanging only that block, to two digits).
+TEST_P(ReferenceCases, WithExactJacobiansTheOffsetIsGtsamsShortcut) {
+  const Solved s = solve_case(GetParam());
+  ASSERT_TRUE(s.summary.ok()) << s.summary.message;
+  const io::ReferenceComparison& c = s.cmp;
+  EXPECT_LT(std::abs(c.cost_at_gtsam_map - c.gtsam_cost) / c.gtsam_cost, 1e-12);
+  EXPECT_LE(c.cost, c.cost_at_gtsam_map);
+  EXPECT_LT(c.newton_decrement, 1e-12) << "our MAP is not a minimum";
+  const std::map<std::string, std::map<std::string, double>> section8 = {
+      {"small_case",
+       {{"cov_last_pose_6x6_rot_trans_body", 7.2e-7},
+        {"cov_last_vel_3x3_nav", 9.9e-7},
+        {"cov_last_bias_6x6_acc_gyro", 6.3e-6}}},
+      {"small_case_turn",
+       {{"cov_last_pose_6x6_rot_trans_body", 9.1e-5},
+        {"cov_last_vel_3x3_nav", 5.5e-5},
+        {"cov_last_bias_6x6_acc_gyro", 1.3e-4}}}};
+  const auto it = section8.find(GetParam());
+  if (it == section8.end()) {
+    // two_robot_case: both shortcuts act; its offsets are of the same size.
+    for (const std::string& name : listed_marginals(GetParam())) {
+      EXPECT_LT(marginal_error(c, name), 1e-4) << name;
+    }
+    return;
+  }
+  for (const auto& [name, offset] : it->second) {
+    EXPECT_NEAR(marginal_error(c, name), offset, 0.05 * offset) << name;
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Gtsam, ReferenceCases,
+                         ::testing::Values("small_case", "small_case_turn", "two_robot_case"),
+                         [](const auto& info) { return info.param; });
+
+// README-two-robot variant a: r1's kf-29 position trace, 181.810 m^2.
+TEST(Reference, TwoRobotCaseRobotOnePositionTrace) {
+  const Solved s = solve_case("two_robot_case", /*gtsam_linearization=*/true);
+  const double trace = s.cmp.joint_last.block<3, 3>(0, 0).trace();
+  const double gtsam = s.rc.summary["r1_last_pos_cov_trace_by_variant"]["a_full"].get<double>();
+  EXPECT_NEAR(trace, gtsam, 1e-5 * gtsam);
 }
 
 TEST(Reference, UnconstrainedVariableIsNamedNotANaN) {
