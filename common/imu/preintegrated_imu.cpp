@@ -8,13 +8,18 @@ namespace cobsp::imu {
 namespace so3 = geometry::so3;
 
 Status ImuNoise::validate() const {
+  if (!(std::isfinite(integration_cov) && integration_cov >= 0.0)) {
+    return invalid_argument("ImuNoise.integration_cov must be finite and >= 0, got " +
+                            std::to_string(integration_cov));
+  }
+  // Zero white noise leaves the delta's covariance singular, a zero random
+  // walk the combined one: their factors could not whiten.
   for (const auto& [value, name] :
        {std::pair{accel_cov, "accel_cov"}, std::pair{gyro_cov, "gyro_cov"},
-        std::pair{integration_cov, "integration_cov"},
         std::pair{accel_bias_rw_cov, "accel_bias_rw_cov"},
         std::pair{gyro_drift_rw_cov, "gyro_drift_rw_cov"}}) {
-    if (!(std::isfinite(value) && value >= 0.0)) {
-      return invalid_argument(std::string("ImuNoise.") + name + " must be finite and >= 0, got " +
+    if (!(std::isfinite(value) && value > 0.0)) {
+      return invalid_argument(std::string("ImuNoise.") + name + " must be finite and > 0, got " +
                               std::to_string(value));
     }
   }
