@@ -60,6 +60,9 @@ Result<json> last_marginals(const io::ReferenceCase& rc, const graph::Values& ma
   return out;
 }
 
+// 2 for a malformed GTSAM answer file, 1 for anything else.
+int input_error_code(const Status& s) { return s.code() == StatusCode::kInvalidArgument ? 2 : 1; }
+
 // Exit code 2 for input that cannot be read (a malformed file), 1 for a
 // case that was read but could not be run.
 int fail(const std::string& dir, const std::string& why, int code = 1) {
@@ -239,7 +242,7 @@ int main(int argc, char** argv) {
   } else {
     const auto t_cmp = Clock::now();
     auto cmp = io::compare_with_gtsam(*rc, map);
-    if (!cmp) return fail(dir, cmp.status().to_string());
+    if (!cmp) return fail(dir, cmp.status().to_string(), input_error_code(cmp.status()));
     json marginals = json::array();
     for (const auto& m : cmp->marginals) {
       marginals.push_back({{"name", m.name},
@@ -262,7 +265,7 @@ int main(int argc, char** argv) {
                     {"seconds", seconds_since(t_cmp)}};
     if (std::filesystem::exists(dir + "/map_linearization.jsonl")) {
       auto lin = io::compare_linearization(*rc);
-      if (!lin) return fail(dir, lin.status().to_string());
+      if (!lin) return fail(dir, lin.status().to_string(), input_error_code(lin.status()));
       json by_type = json::object();
       for (const auto& c : *lin) {
         by_type[c.type] = {{"factors", c.factors},

@@ -49,7 +49,7 @@ struct ReferenceKey {
 Result<ReferenceKey> parse_reference_key(const std::string& name);
 
 // A JSON vector, or row-major nested array, as a matrix (the reference
-// files' format).
+// files' format); 0x0 when it is not one (callers check the size).
 Eigen::MatrixXd json_matrix(const nlohmann::json& j);
 
 // GTSAM's tangent [rot, trans (body), vel, b_acc, b_gyro] of a robot state

@@ -88,8 +88,20 @@ Result<ReferenceComparison> compare_with_gtsam(const ReferenceCase& rc, const gr
   }
   const char* joint_name = multi ? "joint_cov_30x30_x1_29_v1_29_b1_29_x2_29_v2_29_b2_29"
                                  : "joint_cov_15x15_pose_vel_bias";
+  // map_summary.json's matrix `name` of js, which must be n x n.
+  const auto reference = [&](const nlohmann::json& js, const std::string& name,
+                             int n) -> Result<Eigen::MatrixXd> {
+    const Eigen::MatrixXd m = json_matrix(js.at(name));
+    if (m.rows() != n || m.cols() != n || !m.allFinite()) {
+      return invalid_argument(rc.dir + "/map_summary.json: " + name + " must be " +
+                              std::to_string(n) + "x" + std::to_string(n) + " finite numbers");
+    }
+    return m;
+  };
   if (rc.summary.contains(joint_name)) {
-    out.joint_last_gtsam = M * json_matrix(rc.summary[joint_name]) * M.transpose();
+    auto joint = reference(rc.summary, joint_name, n);
+    if (!joint) return joint.status();
+    out.joint_last_gtsam = M * *joint * M.transpose();
     out.marginals.push_back({joint_name, relative_error(out.joint_last, out.joint_last_gtsam),
                              out.joint_last.trace(), out.joint_last_gtsam.trace()});
     if (multi) {
@@ -101,12 +113,18 @@ Result<ReferenceComparison> compare_with_gtsam(const ReferenceCase& rc, const gr
   }
   // Per-robot marginals in GTSAM's own frames.
   for (std::size_t i = 0; i < rc.robots.size(); ++i) {
-    const nlohmann::json& js = multi ? rc.summary["r" + std::to_string(rc.robots[i])] : rc.summary;
+    const std::string robot = "r" + std::to_string(rc.robots[i]);
+    if (multi && !rc.summary.contains(robot)) {
+      return invalid_argument(rc.dir + "/map_summary.json has no " + robot);
+    }
+    const nlohmann::json& js = multi ? rc.summary.at(robot) : rc.summary;
     const Eigen::MatrixXd ours = out.joint_last.block<15, 15>(15 * i, 15 * i);
     const Eigen::Matrix3d R = at.get<NavState>(keys[2 * i]).R_WB;
     const std::string prefix = multi ? "r" + std::to_string(rc.robots[i]) + "." : "";
     if (js.contains("cov_last_vel_3x3_nav")) {
-      const Eigen::MatrixXd ref = json_matrix(js["cov_last_vel_3x3_nav"]);
+      auto checked = reference(js, "cov_last_vel_3x3_nav", 3);
+      if (!checked) return checked.status();
+      const Eigen::MatrixXd& ref = *checked;
       out.marginals.push_back({prefix + "cov_last_vel_3x3_nav",
                                relative_error(ours.block<3, 3>(3, 3), ref),
                                ours.block<3, 3>(3, 3).trace(), ref.trace()});
@@ -116,7 +134,9 @@ Result<ReferenceComparison> compare_with_gtsam(const ReferenceCase& rc, const gr
       T.block<3, 3>(0, 6).setIdentity();
       T.block<3, 3>(3, 0) = R.transpose();
       const Eigen::MatrixXd mine = T * ours * T.transpose();
-      const Eigen::MatrixXd ref = json_matrix(js["cov_last_pose_6x6_rot_trans_body"]);
+      auto checked = reference(js, "cov_last_pose_6x6_rot_trans_body", 6);
+      if (!checked) return checked.status();
+      const Eigen::MatrixXd& ref = *checked;
       out.marginals.push_back({prefix + "cov_last_pose_6x6_rot_trans_body",
                                relative_error(mine, ref), mine.trace(), ref.trace()});
     }
@@ -125,7 +145,9 @@ Result<ReferenceComparison> compare_with_gtsam(const ReferenceCase& rc, const gr
       T.block<3, 3>(0, 12).setIdentity();
       T.block<3, 3>(3, 9).setIdentity();
       const Eigen::MatrixXd mine = T * ours * T.transpose();
-      const Eigen::MatrixXd ref = json_matrix(js["cov_last_bias_6x6_acc_gyro"]);
+      auto checked = reference(js, "cov_last_bias_6x6_acc_gyro", 6);
+      if (!checked) return checked.status();
+      const Eigen::MatrixXd& ref = *checked;
       out.marginals.push_back({prefix + "cov_last_bias_6x6_acc_gyro", relative_error(mine, ref),
                                mine.trace(), ref.trace()});
     }
@@ -186,6 +208,15 @@ Result<std::vector<FactorLinearizationComparison>> compare_linearization(const R
       j = nlohmann::json::parse(text);
     } catch (const nlohmann::json::exception& e) {
       return where(std::string("not JSON: ") + e.what());
+    }
+    if (!j["i"].is_number_unsigned() || !j["type"].is_string() || !j["keys"].is_array() ||
+        !j["A"].is_object()) {
+      return where("a factor needs i (index), type (string), keys (array) and A (object)");
+    }
+    for (const auto& name : j["keys"]) {
+      if (!name.is_string() || !j["A"].contains(name.get<std::string>())) {
+        return where("every key must be a string with a block in A");
+      }
     }
     if (!j.contains("i") || !j.contains("type") || !j.contains("keys") || !j.contains("A") ||
         !j.contains("b")) {
