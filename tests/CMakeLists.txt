@@ -5,13 +5,16 @@ target_include_directories(cobsp_test_support PUBLIC support)
 target_link_libraries(cobsp_test_support PUBLIC cobsp_msg)
 cobsp_configure_target(cobsp_test_support)
 
-# cobsp_add_test(name sources... LIBS libs...)
+# cobsp_add_test(name SOURCES sources... LIBS libs... [TIMEOUT seconds])
 function(cobsp_add_test name)
-  cmake_parse_arguments(ARG "" "" "SOURCES;LIBS" ${ARGN})
+  cmake_parse_arguments(ARG "" "TIMEOUT" "SOURCES;LIBS" ${ARGN})
+  if(NOT ARG_TIMEOUT)
+    set(ARG_TIMEOUT 300)
+  endif()
   add_executable(${name} ${ARG_SOURCES})
   target_link_libraries(${name} PRIVATE ${ARG_LIBS} cobsp_test_support GTest::gtest_main)
   cobsp_configure_target(${name})
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT ${ARG_TIMEOUT})
 endfunction()
 
 set(COBSP_REFERENCE_DIR "${PROJECT_SOURCE_DIR}/../shared/reference/gtsam" CACHE PATH
@@ -23,7 +26,7 @@ cobsp_add_test(core_allocator_test SOURCES core/allocator_test.cpp LIBS cobsp_co
 cobsp_add_test(core_parallel_test SOURCES core/parallel_test.cpp LIBS cobsp_core)
 cobsp_add_test(msg_validate_test SOURCES msg/validate_test.cpp LIBS cobsp_msg)
 cobsp_add_test(geometry_so3_test SOURCES geometry/so3_test.cpp LIBS cobsp_geometry)
-cobsp_add_test(imu_preintegration_test SOURCES imu/preintegration_test.cpp LIBS cobsp_imu)
+cobsp_add_test(imu_preintegration_test SOURCES imu/preintegration_test.cpp LIBS cobsp_graph)
 cobsp_add_test(graph_factors_test SOURCES graph/factors_test.cpp LIBS cobsp_graph)
 cobsp_add_test(graph_sparse_cholesky_test SOURCES graph/sparse_cholesky_test.cpp LIBS cobsp_graph)
 cobsp_add_test(graph_dense_inverse_test SOURCES graph/dense_inverse_test.cpp LIBS cobsp_graph)
@@ -50,6 +53,22 @@ cobsp_add_test(planning_roadmap_test SOURCES planning/roadmap_test.cpp LIBS cobs
 cobsp_add_test(planning_candidate_evaluator_test SOURCES planning/candidate_evaluator_test.cpp
   LIBS cobsp_planning cobsp_sim)
 cobsp_add_test(estimation_input_test SOURCES estimation/estimator_input_test.cpp LIBS cobsp_estimation)
+
+# The command-line tools run as a user runs them (tests/tools/): exit code and
+# the values of the JSON they print.
+cobsp_add_test(tools_cobsp_reference_test
+  SOURCES tools/cobsp_reference_test.cpp support/child_process.cpp LIBS Eigen3::Eigen)
+cobsp_add_test(tools_cobsp_sim_test
+  SOURCES tools/cobsp_sim_test.cpp support/child_process.cpp TIMEOUT 900)
+target_compile_definitions(tools_cobsp_reference_test PRIVATE
+  COBSP_REFERENCE_TOOL="$<TARGET_FILE:cobsp-reference>"
+  COBSP_TEST_OUTPUT_DIR="${CMAKE_BINARY_DIR}/tool_results")
+target_compile_definitions(tools_cobsp_sim_test PRIVATE
+  COBSP_SIM_TOOL="$<TARGET_FILE:cobsp-sim>"
+  COBSP_SCENARIO_DIR="${PROJECT_SOURCE_DIR}/sim/scenarios"
+  COBSP_TEST_OUTPUT_DIR="${CMAKE_BINARY_DIR}/sim_results")
+add_dependencies(tools_cobsp_reference_test cobsp-reference)
+add_dependencies(tools_cobsp_sim_test cobsp-sim)
 
 if(COBSP_WITH_DDS)
   add_subdirectory(transport)
