@@ -301,12 +301,8 @@ int first_known_observation(const RunResult& r, std::uint32_t robot) {
 // when robot 2, elsewhere, observes it, only if the two were correlated
 // before, and earlier than through a common scene.
 TEST(Simulation, E4IndirectUpdateComesOnlyThroughCorrelationAndEarlier) {
-  // Incremental here (the file solves in batch for its Monte Carlo; run 0
-  // runs incrementally and keeps CI fast).
   const auto e4 = [](const std::string& variant) {
-    Scenario s = scenario("e4_indirect_cooperation.json", variant);
-    s.estimator.incremental = true;
-    return run_once(s);
+    return run_once(scenario("e4_indirect_cooperation.json", variant));
   };
   const RunResult alone = e4("robot1_alone");
   const RunResult hc = e4("highest_correlation");
@@ -325,11 +321,11 @@ TEST(Simulation, E4IndirectUpdateComesOnlyThroughCorrelationAndEarlier) {
   EXPECT_LT(worst, 1e-3) << "robot 1 without correlation: same covariance as alone";
   EXPECT_GE(first_known_observation(un, 2), 0);
   EXPECT_EQ(drop_keyframe(un), -1);
-  // Correlated: the drop comes when robot 2 first sees the known region.
+  // Correlated: the drop comes at the very keyframe robot 2 first sees the
+  // known region (docs/results.md).
   const int seen = first_known_observation(hc, 2), drop_hc = drop_keyframe(hc);
   ASSERT_GE(seen, 0);
-  EXPECT_GE(drop_hc, seen);
-  EXPECT_LE(drop_hc, seen + 2);
+  EXPECT_EQ(drop_hc, seen);
   const double before = sigma(*of_robot(hc, 1)[static_cast<std::size_t>(drop_hc - 1)]);
   const double after = sigma(*of_robot(hc, 1)[static_cast<std::size_t>(drop_hc)]);
   // Common scene: robot 2 saw the region earlier, robot 1 gains only later.
