@@ -6,6 +6,7 @@
 // the README's 1e-9 relative for every case.
 #include <gtest/gtest.h>
 
+#include "graph/factors.hpp"
 #include "imu/preintegrated_imu.hpp"
 #include "reference_data.hpp"
 
@@ -95,6 +96,43 @@ TEST(Preintegration, MatchesGtsamUnitCases) {
     EXPECT_EQ(combined.delta(), pim.delta()) << name;
     EXPECT_EQ(combined.bias_jacobian(), pim.bias_jacobian()) << name;
     EXPECT_DEATH((void)combined.covariance(), "Covariance::kCombined");
+  }
+}
+
+geometry::NavState state_from(const nlohmann::json& s) {
+  return {to_matrix(s["pose"]["R"]), to_matrix(s["pose"]["t"]), to_matrix(s["vel"])};
+}
+
+// The IMU factors' errors at GTSAM's test states (ImuFactor_error9 and
+// CombinedImuFactor_error15 of each unit case, unwhitened): an independent
+// check of the factors' formulas, which the factor tests only compare with
+// a prediction built the same way. GTSAM's error rows [rot, pos, vel,
+// b_acc, b_gyro] against ours [e_R, e_p, e_v, drift, bias].
+TEST(Preintegration, ImuFactorErrorsAreGtsamsAtItsTestStates) {
+  const auto cases = testing::load_jsonl(testing::reference_dir() + "/unit_preintegration.jsonl");
+  for (const auto& c : cases) {
+    SCOPED_TRACE(c["name"].get<std::string>());
+    PreintegratedImu pim(noise_from(c), calibration_from_gtsam(c["biasHat_acc_gyro"]));
+    for (const auto& s : c["samples_ax_ay_az_wx_wy_wz"]) {
+      const Eigen::VectorXd x = to_matrix(s);
+      ASSERT_TRUE(pim.integrate(x.head<3>(), x.tail<3>(), c["dt"].get<double>()));
+    }
+    const graph::Key xi = graph::Key::nav_state(1, 0), xj = graph::Key::nav_state(1, 1);
+    const graph::Key ci = graph::Key::calibration(1, 0), cj = graph::Key::calibration(1, 1);
+    graph::Values v;
+    v.insert_or_assign(xi, state_from(c["test_state_i"]));
+    v.insert_or_assign(xj, state_from(c["test_state_j"]));
+    v.insert_or_assign(ci, calibration_from_gtsam(c["test_state_i"]["bias_acc_gyro"]));
+    v.insert_or_assign(cj, calibration_from_gtsam(c["test_state_j"]["bias_acc_gyro"]));
+    const Eigen::VectorXd e9 = graph::ImuFactor(xi, xj, ci, pim).evaluate_error(v, nullptr);
+    EXPECT_LT(relative_error(e9, to_matrix(c["ImuFactor_error9"])), 1e-9);
+    const Eigen::VectorXd e15 =
+        graph::CombinedImuFactor(xi, xj, ci, cj, pim).evaluate_error(v, nullptr);
+    const Eigen::VectorXd g15 = to_matrix(c["CombinedImuFactor_error15"]);
+    Eigen::VectorXd expected(15);
+    expected << g15.head<9>(), g15.tail<3>(), g15.segment<3>(9);  // [acc, gyro] -> [drift, bias]
+    EXPECT_LT(relative_error(e15, expected), 1e-9);
+    EXPECT_GT(e9.norm(), 1e-3) << "the test states are off the prediction";
   }
 }
 

@@ -5,6 +5,8 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 #include "cobsp_sim/sensors.hpp"
 #include "imu/preintegrated_imu.hpp"
 
@@ -51,6 +53,54 @@ TEST(Motion, NoiseFreeImuReproducesTheTrajectoryOver60s) {
     ASSERT_NEAR(s.x.v_WB.norm(), 15.0, 1e-9);
     ASSERT_NEAR(s.x.p_WB.z(), 100.0, 1e-9);
   }
+}
+
+// An independent check: the same heading profile flown in continuous time
+// (heading linear within each sample, constant speed: exact circular arcs,
+// summed in long double) against the IMU samples pre-integrated keyframe by
+// keyframe. The discrete model steps position by the trapezoid of the
+// velocities, which misses an arc by V w^2 dt^3 / 12 per sample: at most
+// V w^2 dt^2 T / 12 = 7.5e-5 m over 60 s at the 0.2 rad/s turn-rate bound.
+TEST(Motion, PreintegratedImuFollowsTheContinuousTimeFlight) {
+  const double dt = 0.005, speed = 15.0;
+  auto traj = fly(turning_flight(), 60.0, dt);
+  ASSERT_TRUE(traj) << traj.status().to_string();
+  sim::ImuSpec spec;
+  spec.accel_bias_sigma = spec.gyro_drift_sigma = 0.0;
+  spec.accel_noise_density = spec.gyro_noise_density = 1e-12;
+  sim::Rng rng(1, sim::Stream::kImuNoise);
+  const sim::ImuRun imu = sim::measure_imu(spec, *traj, rng);
+  const geometry::NavState start = traj->samples.front().x;
+  long double heading = std::atan2(start.R_WB(1, 0), start.R_WB(0, 0));
+  long double x = start.p_WB.x(), y = start.p_WB.y();
+  geometry::NavState chained = start;
+  double worst = 0.0, worst_v = 0.0;
+  for (std::size_t k0 = 0; k0 < imu.samples.size(); k0 += 200) {
+    imu::PreintegratedImu pim(spec.noise_model(), geometry::ImuCalibration{});
+    for (std::size_t k = k0; k < k0 + 200; ++k) {
+      const long double w = traj->samples[k].w_B.z(), h1 = heading + w * dt;
+      if (std::abs(w) > 1e-12L) {
+        x += speed / w * (std::sin(h1) - std::sin(heading));
+        y += speed / w * (std::cos(heading) - std::cos(h1));
+      } else {
+        x += speed * dt * std::cos(heading);
+        y += speed * dt * std::sin(heading);
+      }
+      heading = h1;
+      ASSERT_TRUE(pim.integrate(imu.samples[k].f_B, imu.samples[k].w_B, imu.samples[k].dt));
+    }
+    chained = pim.predict(chained, geometry::ImuCalibration{});
+    const Eigen::Vector3d p(static_cast<double>(x), static_cast<double>(y), start.p_WB.z());
+    const Eigen::Vector3d v(speed * std::cos(static_cast<double>(heading)),
+                            speed * std::sin(static_cast<double>(heading)), 0.0);
+    worst = std::max(worst, (chained.p_WB - p).norm());
+    worst_v = std::max(worst_v, (chained.v_WB - v).norm());
+  }
+  std::printf("pre-integrated vs continuous-time flight over 60 s: %.2e m, %.2e m/s\n", worst,
+              worst_v);
+  EXPECT_LT(worst, 7.5e-5);
+  EXPECT_GT(worst, 1e-7) << "the discrete model cannot be exact on arcs";
+  EXPECT_LT(worst_v, 1e-7);
 }
 
 TEST(Motion, StateAtAnyTimeFollowsTheModel) {

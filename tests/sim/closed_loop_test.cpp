@@ -115,7 +115,15 @@ std::vector<std::string> first_plan(const Loaded& l, planning::PlanningMethod me
   return p.families;
 }
 
-TEST(ClosedLoop, FirstPlansChooseAsTheThesisReports) {
+// The first plan of each method, from the scenarios' start. What the
+// thesis reports: Shortest-Path straight, BSP-Calib via the accurate region
+// (E3); Expendable-MR sends the strategic robot straight and the expendable
+// one to the known region, BSP-MR both to the region (E5). BSP's first
+// choice on this map, the straight family (a route leaning on the coarse
+// region's edge, docs/results.md), is ours, not a thesis claim: the thesis
+// reports BSP using the coarse region, which our BSP does when planned once
+// (ClosedLoop.E3PlannedOnceBspUsesTheCoarseRegion).
+TEST(ClosedLoop, FirstPlansAreTheThesisChoicesAndBspStartsStraightHere) {
   using planning::PlanningMethod;
   const Loaded e3 = load("e3_bsp_vs_calib.json", "shortest_path");
   EXPECT_EQ(first_plan(e3, PlanningMethod::kShortestPath), std::vector<std::string>{"straight"});
