@@ -316,7 +316,7 @@ graph::SolveSummary TeamEstimator::solve() {
   return summary;
 }
 
-int TeamEstimator::refine() {
+Result<int> TeamEstimator::refine() {
   int reintegrated = 0;
   std::vector<std::pair<graph::FactorPtr, graph::FactorPtr>> replaced;
   for (auto& [robot, t] : tracks_) {
@@ -329,18 +329,28 @@ int TeamEstimator::refine() {
       if (moved <= t.options.reintegrate_threshold) continue;
       interval.bias_hat = now;
       auto pim = integrate(t, interval);
-      if (!pim) continue;
+      if (!pim) {
+        return pim.status().with_context("re-integrating robot " + std::to_string(robot) +
+                                         " keyframes " + std::to_string(k) + "-" +
+                                         std::to_string(k + 1));
+      }
       auto factor = std::make_shared<const graph::CombinedImuFactor>(
           Key::nav_state(robot, k), Key::nav_state(robot, k + 1), Key::calibration(robot, k),
           Key::calibration(robot, k + 1), *pim);
-      if (!graph_.replace(interval.factor, factor)) continue;
+      COBSP_CHECK(graph_.replace(interval.factor, factor),
+                  "an interval's IMU factor is not in the graph");
       replaced.emplace_back(interval.factor, factor);
       interval.factor = factor;
       ++reintegrated;
     }
   }
-  if (options_.incremental && !replaced.empty()) (void)flush(replaced);
-  if (reintegrated > 0) (void)solve();
+  if (options_.incremental && !replaced.empty()) {
+    if (Status s = flush(replaced); !s) return s.with_context("refine");
+  }
+  if (reintegrated > 0) {
+    const graph::SolveSummary solved = solve();
+    if (!solved.ok()) return invalid_argument("refine: solve failed: " + solved.message);
+  }
   return reintegrated;
 }
 

@@ -98,8 +98,9 @@ class TeamEstimator {
   // the whole graph until converged (the batch solution).
   graph::SolveSummary solve();
   // Re-integrates intervals whose calibration moved, then solves; returns
-  // how many intervals were re-integrated.
-  int refine();
+  // how many intervals were re-integrated, or why the re-integration, the
+  // smoother's update or the solve failed.
+  Result<int> refine();
   // Joint covariance of keys (tangent layouts, in order) at the estimate,
   // computed on `threads` threads (the same numbers for any count).
   Result<Eigen::MatrixXd> joint_marginal(const std::vector<graph::Key>& keys,

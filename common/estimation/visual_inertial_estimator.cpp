@@ -36,9 +36,17 @@ Status VisualInertialEstimator::add_keyframe(const std::vector<Observation>& obs
   if (Status s = team_.add_keyframe(options_.robot, observations); !s) return s;
   if (options_.incremental) return Status::ok();
   const int k = keyframes() - 1;
-  if (k % options_.solve_every == 0) (void)solve();
+  if (k % options_.solve_every == 0) {
+    const graph::SolveSummary solved = solve();
+    if (!solved.ok()) {
+      return invalid_argument("keyframe " + std::to_string(k) + ": solve failed: " +
+                              solved.message);
+    }
+  }
   if (options_.lag_keyframes > 0 && k - options_.lag_keyframes > 0) {
-    (void)team_.marginalize_before(options_.robot, k - options_.lag_keyframes);
+    if (Status s = team_.marginalize_before(options_.robot, k - options_.lag_keyframes); !s) {
+      return s.with_context("keyframe " + std::to_string(k));
+    }
   }
   return Status::ok();
 }

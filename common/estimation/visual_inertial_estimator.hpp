@@ -30,7 +30,7 @@ class VisualInertialEstimator {
   Status add_keyframe(const std::vector<Observation>& observations);
 
   graph::SolveSummary solve() { return team_.solve(); }
-  int refine() { return team_.refine(); }
+  Result<int> refine() { return team_.refine(); }
 
   // The newest keyframe's state and calibration and their joint 15x15
   // covariance (layout [nav (9), calibration (6)], geometry/nav_state.hpp):

@@ -183,7 +183,9 @@ Result<RawCaseRun> run_raw_case(const RawCase& rc, const RawRunOptions& ro) {
   run.cost_before_final_solve = est.graph().cost(est.estimate());
   run.final_solve = est.solve();
   if (!run.final_solve.ok()) return invalid_argument("final solve: " + run.final_solve.message);
-  run.reintegrated_intervals = est.refine();
+  auto refined = est.refine();
+  if (!refined) return refined.status().with_context("final refinement");
+  run.reintegrated_intervals = *refined;
   run.final_solve.final_cost = est.graph().cost(est.estimate());
   run.keyframes = est.keyframes();
   run.estimate = est.estimate();

@@ -136,8 +136,13 @@ FutureFactors future_factors(const std::vector<const CandidatePath*>& paths,
       const Key xi = Key::nav_state(r, i), xj = Key::nav_state(r, j);
       const Key ci = Key::calibration(r, i), cj = Key::calibration(r, j);
       imu::PreintegratedImu pim(o.imu, calibration, imu::PreintegratedImu::Covariance::kCombined);
-      for (const auto& s : path->keyframes[k].imu)
-        (void)pim.integrate(s.head<3>(), s.segment<3>(3), s(6));
+      // The candidates' samples are the planner's own (noise-free, from the
+      // nominal path): one it cannot integrate is a broken invariant.
+      for (const auto& s : path->keyframes[k].imu) {
+        const Status integrated = pim.integrate(s.head<3>(), s.segment<3>(3), s(6));
+        COBSP_CHECK(integrated.is_ok(), "candidate path of robot " + std::to_string(r) +
+                                            ": IMU sample not integrable: " + integrated.message());
+      }
       out.factors.push_back(std::make_shared<const graph::CombinedImuFactor>(xi, xj, ci, cj, pim));
       const NavState& x = path->keyframes[k].x;
       out.nominal.insert_or_assign(xj, x);

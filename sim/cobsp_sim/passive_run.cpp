@@ -167,7 +167,9 @@ Status solve_keyframe(estimation::TeamEstimator& team, int keyframe) {
     return invalid_argument("keyframe " + std::to_string(keyframe) +
                             ": solve failed: " + solved.message);
   }
-  (void)team.refine();
+  if (auto refined = team.refine(); !refined) {
+    return refined.status().with_context("keyframe " + std::to_string(keyframe));
+  }
   return Status::ok();
 }
 
