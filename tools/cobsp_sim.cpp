@@ -11,6 +11,8 @@
 // file's reduced ci_runs count; --batch solves in batch at every keyframe
 // whatever the file says; --threads sets the planner's threads (default:
 // the machine's; the plans are the same for any count, only faster).
+// Exit code 0, 1 when a run failed, 2 for bad arguments or a scenario file
+// that cannot be read (the error names the file and the field).
 #include <algorithm>
 #include <cstdio>
 #include <cstdlib>
@@ -87,9 +89,9 @@ int main(int argc, char** argv) {
   }
   if (path.empty()) return usage();
   auto base = sim::load_scenario(path);
-  if (!base) {
+  if (!base) {  // a file that cannot be read or a field that is wrong: bad input
     std::fprintf(stderr, "cobsp-sim: %s\n", base.status().to_string().c_str());
-    return 1;
+    return 2;
   }
   if (all) variants = base->variants;
   if (variants.empty()) variants.emplace_back("");
@@ -101,7 +103,7 @@ int main(int argc, char** argv) {
     auto scenario = v.empty() ? base : sim::with_variant(*base, v);
     if (!scenario) {
       std::fprintf(stderr, "cobsp-sim: %s\n", scenario.status().to_string().c_str());
-      return 1;
+      return 2;
     }
     auto world = sim::generate_world(scenario->world, scenario->seed);
     if (!world) {

@@ -12,8 +12,9 @@ namespace cobsp::testing {
 
 class ChildProcess {
  public:
-  // argv[0] is the program path; stdout is captured, stderr inherited.
-  explicit ChildProcess(const std::vector<std::string>& argv);
+  // argv[0] is the program path; stdout is captured, stderr inherited or,
+  // with merge_stderr, captured with it.
+  explicit ChildProcess(const std::vector<std::string>& argv, bool merge_stderr = false);
   ~ChildProcess();  // SIGTERM, then SIGKILL after 5 s
   ChildProcess(const ChildProcess&) = delete;
   ChildProcess& operator=(const ChildProcess&) = delete;

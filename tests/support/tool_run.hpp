@@ -23,10 +23,12 @@ struct ToolRun {
   std::string rest;     // what stdout holds after it
 };
 
+// With merge_stderr the tool's stderr is read too (into stdout_text).
 inline ToolRun run_tool(const std::vector<std::string>& argv,
-                        std::chrono::seconds timeout = std::chrono::seconds(1200)) {
+                        std::chrono::seconds timeout = std::chrono::seconds(1200),
+                        bool merge_stderr = false) {
   ToolRun run;
-  ChildProcess child(argv);
+  ChildProcess child(argv, merge_stderr);
   if (!child.started()) return run;
   run.exit_code = child.wait_exit(timeout).value_or(-1);
   run.stdout_text = child.output();

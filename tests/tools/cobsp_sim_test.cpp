@@ -6,6 +6,9 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <functional>
 #include <string>
 
 #include "tool_run.hpp"
@@ -182,6 +185,50 @@ TEST(CobspSim, E5ClosedLoopExpendableMrSendsTheStrategicRobotStraight) {
             0.2 * robot_value(s, 1, "/final/position_sigma_m"));
   EXPECT_LT(robot_value(s, 1, "/final/accel_bias_sigma_m_s2"), 0.01 * 9.80665 / 10);
   EXPECT_EQ(run.rest.find("FAILED"), std::string::npos) << run.rest;
+}
+
+// A malformed copy of a scenario file, one per kind of field (number,
+// integer, string, array, object, boolean, name) and one that is not JSON:
+// exit code 2 and an error naming the file and the field.
+TEST(CobspSim, MalformedScenarioFieldIsAClearErrorWithExitCode2) {
+  std::ifstream in(kScenarios + "/e1_known_region.json");
+  ASSERT_TRUE(in);
+  const json base = json::parse(in);
+  struct Case {
+    std::string name;
+    std::function<void(json&)> change;
+    std::string expected;
+  };
+  const std::vector<Case> cases = {
+      {"number", [](json& j) { j["robots"][0]["speed_m_s"] = "fast"; },
+       "field 'robots[0].speed_m_s' must be a number"},
+      {"integer", [](json& j) { j["seed"] = 1.5; }, "field 'seed'"},
+      {"array", [](json& j) { j["world"]["area_m"] = {0, 0, 10}; }, "field 'world.area_m'"},
+      {"object", [](json& j) { j["imu"] = 3; }, "field 'imu'"},
+      {"string", [](json& j) { j["world"]["regions"][0]["kind"] = "shiny"; },
+       "field 'world.regions[0].kind'"},
+      {"unknown", [](json& j) { j["robots"][0]["sped_m_s"] = 12; },
+       "field 'robots[0].sped_m_s' is unknown"},
+      {"negative", [](json& j) { j["world"]["regions"][0]["prior_sigma_m"] = -1; },
+       "field 'world' world.regions[0] (known): a known region needs prior_sigma_m > 0"},
+  };
+  for (const Case& c : cases) {
+    json j = base;
+    c.change(j);
+    const std::string file = kOut + "/malformed_" + c.name + ".json";
+    std::ofstream(file, std::ios::trunc) << j.dump(1);
+    const ToolRun run = run_tool({kTool, file, "--runs", "1", "--out", kOut + "/malformed"},
+                                 std::chrono::seconds(60), /*merge_stderr=*/true);
+    EXPECT_EQ(run.exit_code, 2) << c.name;
+    EXPECT_NE(run.stdout_text.find(file + ": " + c.expected), std::string::npos)
+        << c.name << ": " << run.stdout_text;
+    EXPECT_FALSE(std::filesystem::exists(kOut + "/malformed")) << c.name << ": wrote output";
+  }
+  const std::string not_json = kOut + "/malformed_not_json.json";
+  std::ofstream(not_json, std::ios::trunc) << "{\"name\": ";
+  const ToolRun run = run_tool({kTool, not_json}, std::chrono::seconds(60), true);
+  EXPECT_EQ(run.exit_code, 2);
+  EXPECT_NE(run.stdout_text.find(not_json), std::string::npos) << run.stdout_text;
 }
 
 }  // namespace
