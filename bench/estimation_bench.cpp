@@ -50,7 +50,8 @@ void BM_Preintegrate(benchmark::State& state, imu::PreintegratedImu::Covariance 
 BENCHMARK_CAPTURE(BM_Preintegrate, delta_9x9, imu::PreintegratedImu::Covariance::kDelta);
 BENCHMARK_CAPTURE(BM_Preintegrate, delta_and_combined_15x15,
                   imu::PreintegratedImu::Covariance::kDeltaAndCombined);
-// The planner's future factors: the combined covariance alone.
+// The estimator's and the planner's path: the combined covariance alone
+// (every factor they build is a CombinedImuFactor).
 BENCHMARK_CAPTURE(BM_Preintegrate, combined_15x15, imu::PreintegratedImu::Covariance::kCombined);
 
 // Baseline: the textbook dense propagation of the 9x9 only (no 15x15, no

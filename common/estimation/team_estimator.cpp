@@ -120,7 +120,10 @@ Status TeamEstimator::feed_imu(std::uint32_t robot, const Vector3& f, const Vect
 
 Result<imu::PreintegratedImu> TeamEstimator::integrate(const Track& track,
                                                        const Interval& interval) const {
-  imu::PreintegratedImu pim(track.options.imu, interval.bias_hat);
+  // The combined covariance alone: the estimator's factors are all
+  // CombinedImuFactors (the 9x9 would cost a quarter more, unused).
+  imu::PreintegratedImu pim(track.options.imu, interval.bias_hat,
+                            imu::PreintegratedImu::Covariance::kCombined);
   for (const auto& s : interval.samples) {
     if (Status st = pim.integrate(s.head<3>(), s.segment<3>(3), s(6)); !st) return st;
   }
