@@ -58,6 +58,7 @@ class LandmarkPriorFactor final : public Factor {
  public:
   LandmarkPriorFactor(Key l, const Vector3& p_W, NoiseModel noise);
   Eigen::VectorXd evaluate_error(const Values& v, std::vector<Eigen::MatrixXd>* J) const override;
+  const Vector3& prior() const { return l0_; }
 
  private:
   Vector3 l0_;
@@ -145,6 +146,7 @@ class ProjectionFactor final : public Factor {
                    NoiseModel noise);
   Eigen::VectorXd evaluate_error(const Values& v, std::vector<Eigen::MatrixXd>* J) const override;
   const PinholeCamera& camera() const { return camera_; }
+  const Eigen::Vector2d& measured() const { return uv_; }
   Eigen::Vector2d behind_camera_error() const;
 
  private:

@@ -5,7 +5,9 @@
 // and velocity -> our [dp_W, dv_W, dtheta] (io::gtsam_to_cobsp_state).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <map>
+#include <set>
 
 #include "graph/batch_solver.hpp"
 #include "graph/factors.hpp"
@@ -174,6 +176,112 @@ TEST(Reference, TwoRobotCaseRobotOnePositionTrace) {
   const double trace = s.cmp.joint_last.block<3, 3>(0, 0).trace();
   const double gtsam = s.rc.summary["r1_last_pos_cov_trace_by_variant"]["a_full"].get<double>();
   EXPECT_NEAR(trace, gtsam, 1e-5 * gtsam);
+}
+
+// README-two-robot's graph variants b-g, linearised at the full graph's MAP
+// with GTSAM's Jacobians: r1's last pose marginal and position trace
+// against GTSAM's (`r1_last_pose_cov_6x6_at_full_graph_MAP`), within the
+// README's 1e-5.
+struct Variant {
+  bool known = true;      // the known region's priors and r2's projections onto them
+  bool between = true;    // the relative pose x1_0 - x2_0
+  bool split = false;     // one landmark variable per robot
+  bool robot2 = true;     // r2's factors at all
+};
+
+struct VariantMarginal {
+  Eigen::MatrixXd pose;  // r1's last pose, GTSAM's [rot, trans_body]
+  std::size_t factors = 0;
+};
+
+VariantMarginal robot1_pose_marginal(const io::ReferenceCase& rc, const Variant& v) {
+  std::set<std::uint64_t> known;
+  std::map<std::pair<std::uint64_t, std::uint32_t>, int> seen;  // (landmark, robot) -> count
+  for (const FactorPtr& f : rc.graph.factors()) {
+    if (dynamic_cast<const LandmarkPriorFactor*>(f.get())) known.insert(f->keys()[0].index());
+    if (dynamic_cast<const ProjectionFactor*>(f.get())) {
+      ++seen[{f->keys()[1].index(), f->keys()[0].robot()}];
+    }
+  }
+  // r2's copy of landmark id (split variants), far from any real id.
+  const auto copy = [](std::uint64_t id) { return Key::landmark(id + (std::uint64_t{1} << 38)); };
+  const auto kept = [&](std::uint64_t id, std::uint32_t robot) {
+    const auto it = seen.find({id, robot});
+    const int n = it == seen.end() ? 0 : it->second;
+    return n >= (known.count(id) ? 1 : 2);
+  };
+  const Values full_map = io::gtsam_map_values(rc);
+  FactorGraph g;
+  Values at;
+  const auto use = [&](const FactorPtr& f, const std::vector<Key>& keys) {
+    g.add(f);
+    for (Key k : keys) {
+      if (!at.contains(k)) {
+        const Key source = k.kind() == VariableKind::kLandmark ? Key::landmark(k.index() & ((std::uint64_t{1} << 38) - 1)) : k;
+        at.insert_or_assign(k, full_map.at(source));
+      }
+    }
+  };
+  for (const FactorPtr& f : rc.graph.factors()) {
+    const bool of_robot2 = std::any_of(f->keys().begin(), f->keys().end(), [](Key k) {
+      return k.kind() != VariableKind::kLandmark && k.robot() == 2;
+    });
+    if (dynamic_cast<const RelativePoseFactor*>(f.get())) {
+      if (v.between && v.robot2) use(f, f->keys());
+    } else if (const auto* prior = dynamic_cast<const LandmarkPriorFactor*>(f.get())) {
+      if (!v.known || !v.robot2) continue;
+      const Key l = v.split ? copy(f->keys()[0].index()) : f->keys()[0];
+      use(std::make_shared<LandmarkPriorFactor>(l, prior->prior(), f->noise()), {l});
+    } else if (const auto* p = dynamic_cast<const ProjectionFactor*>(f.get())) {
+      const std::uint64_t id = f->keys()[1].index();
+      const std::uint32_t robot = f->keys()[0].robot();
+      if (robot == 2 && (!v.robot2 || (!v.known && known.count(id)))) continue;
+      if ((v.split || !v.robot2) && !kept(id, robot)) continue;
+      const Key l = v.split && robot == 2 ? copy(id) : f->keys()[1];
+      use(std::make_shared<ProjectionFactor>(f->keys()[0], l, p->measured(), p->camera(),
+                                             f->noise()),
+          {f->keys()[0], l});
+    } else if (!of_robot2 || v.robot2) {
+      use(f, f->keys());
+    }
+  }
+  auto m = Marginals::compute(g, at);
+  EXPECT_TRUE(m) << m.status().to_string();
+  if (!m) return {};
+  const Key x = Key::nav_state(1, rc.last_keyframe);
+  const Eigen::MatrixXd ours = m->marginal(x);  // [dp_W, dv_W, dtheta]
+  Eigen::MatrixXd T = Eigen::MatrixXd::Zero(6, 9);  // to GTSAM's [rot, trans_body]
+  T.block<3, 3>(0, 6).setIdentity();
+  T.block<3, 3>(3, 0) = at.get<NavState>(x).R_WB.transpose();
+  return {T * ours * T.transpose(), g.size()};
+}
+
+TEST(Reference, TwoRobotVariantsMatchGtsamAtTheFullGraphMap) {
+  auto rc = io::load_reference_case(testing::reference_dir() + "/two_robot_case",
+                                    {.gtsam_linearization = true});
+  ASSERT_TRUE(rc) << rc.status().to_string();
+  const std::map<std::string, Variant> variants = {
+      {"a_full", {}},
+      {"b_no_r2_known_region", {.known = false}},
+      {"c_no_known_no_between", {.known = false, .between = false}},
+      {"d_no_between", {.between = false}},
+      {"e_split_common_landmarks", {.split = true}},
+      {"f_split_no_known", {.known = false, .split = true}},
+      {"g_r1_alone", {.robot2 = false}}};
+  for (const auto& [name, v] : variants) {
+    const nlohmann::json& ref = rc->summary["variants"][name];
+    const VariantMarginal variant = robot1_pose_marginal(*rc, v);
+    const Eigen::MatrixXd& mine = variant.pose;
+    ASSERT_EQ(mine.rows(), 6) << name;
+    EXPECT_EQ(variant.factors, ref["n_factors"].get<std::size_t>()) << name;
+    const Eigen::MatrixXd gtsam = to_matrix(ref["r1_last_pose_cov_6x6_at_full_graph_MAP"]);
+    const double trace = mine.bottomRightCorner<3, 3>().trace();
+    const double gtsam_trace = ref["r1_last_pos_cov_trace_at_full_graph_MAP"].get<double>();
+    std::printf("variant %s: r1 position trace %.6f m^2 (GTSAM %.6f), 6x6 %.1e relative\n",
+                name.c_str(), trace, gtsam_trace, relative_error(mine, gtsam));
+    EXPECT_NEAR(trace, gtsam_trace, 1e-5 * gtsam_trace) << name;
+    EXPECT_LT(relative_error(mine, gtsam), 1e-5) << name;
+  }
 }
 
 TEST(Reference, UnconstrainedVariableIsNamedNotANaN) {
