@@ -39,8 +39,8 @@ Status VisualInertialEstimator::add_keyframe(const std::vector<Observation>& obs
   if (k % options_.solve_every == 0) {
     const graph::SolveSummary solved = solve();
     if (!solved.ok()) {
-      return invalid_argument("keyframe " + std::to_string(k) + ": solve failed: " +
-                              solved.message);
+      return invalid_argument("keyframe " + std::to_string(k) +
+                              ": solve failed: " + solved.message);
     }
   }
   if (options_.lag_keyframes > 0 && k - options_.lag_keyframes > 0) {

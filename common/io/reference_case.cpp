@@ -60,8 +60,8 @@ Result<Eigen::Matrix3d> checked_rotation_wxyz(double w, double x, double y, doub
 // A JSON matrix (or vector, cols 1) of the given size with finite numbers.
 Result<Eigen::MatrixXd> checked_matrix(const json& j, int rows, int cols, const std::string& what) {
   const auto bad = [&] {
-    return invalid_argument(what + " must be " + std::to_string(rows) + "x" +
-                            std::to_string(cols) + " finite numbers");
+    return invalid_argument(what + " must be " + std::to_string(rows) + "x" + std::to_string(cols) +
+                            " finite numbers");
   };
   if (!j.is_array() || static_cast<int>(j.size()) != rows) return bad();
   Eigen::MatrixXd m(rows, cols);
@@ -108,8 +108,8 @@ Result<std::map<int, StateRow>> read_states(const std::string& path) {
     s.c.accel_bias = {r[11], r[12], r[13]};
     s.c.gyro_drift = {r[14], r[15], r[16]};
     if (!out.emplace(static_cast<int>(r[0]), s).second) {
-      return file_error(path, line, "keyframe " + std::to_string(static_cast<int>(r[0])) +
-                                        " is listed twice");
+      return file_error(path, line,
+                        "keyframe " + std::to_string(static_cast<int>(r[0])) + " is listed twice");
     }
   }
   return out;
@@ -162,8 +162,9 @@ Result<std::vector<imu::PreintegratedImu>> read_preintegrated(const std::string&
       for (const Eigen::MatrixXd* c : {&*cov9, &*cov15}) {
         if (Eigen::LLT<Eigen::MatrixXd>(*c).info() != Eigen::Success ||
             !c->isApprox(c->transpose(), 1e-9)) {
-          return file_error(path, n, "a pre-integration covariance is not symmetric positive "
-                                     "definite");
+          return file_error(path, n,
+                            "a pre-integration covariance is not symmetric positive "
+                            "definite");
         }
       }
       const geometry::ImuCalibration bias_hat{b->block<3, 1>(3, 0), b->block<3, 1>(0, 0)};
@@ -245,9 +246,11 @@ Result<std::vector<double>> numbers(const std::map<std::string, std::string>& at
     } catch (const std::exception&) {
       used = 0;
     }
-    if (used != t.size() || t.empty()) return invalid_argument(key + ": '" + t + "' is not a number");
+    if (used != t.size() || t.empty())
+      return invalid_argument(key + ": '" + t + "' is not a number");
     if (!std::isfinite(x) || (positive && !(x > 0))) {
-      return invalid_argument(key + ": " + t + (positive ? " must be finite and > 0" : " is not finite"));
+      return invalid_argument(key + ": " + t +
+                              (positive ? " must be finite and > 0" : " is not finite"));
     }
     out.push_back(x);
   }
@@ -391,8 +394,8 @@ Status add_factor(const std::string& type, std::istringstream& ls, const FactorI
     return &row->second;
   };
   const auto sigmas = [](const std::vector<double>& s) {
-    return NoiseModel::from_sigmas(Eigen::Map<const Eigen::VectorXd>(s.data(),
-                                                                     static_cast<Eigen::Index>(s.size())));
+    return NoiseModel::from_sigmas(
+        Eigen::Map<const Eigen::VectorXd>(s.data(), static_cast<Eigen::Index>(s.size())));
   };
   if (type == "prior_pose" || type == "prior_vel" || type == "prior_bias") {
     auto k = key(type == "prior_pose" ? 'x' : type == "prior_vel" ? 'v' : 'b');
@@ -447,8 +450,8 @@ Status add_factor(const std::string& type, std::istringstream& ls, const FactorI
     if (list == in.pims.end() || i >= list->second.size()) {
       return invalid_argument("pre-integration index " + std::to_string(i) + " out of range");
     }
-    graph.emplace<graph::CombinedImuFactor>(to_key(k[0]), to_key(k[2]), to_key(k[4]),
-                                            to_key(k[5]), list->second[i]);
+    graph.emplace<graph::CombinedImuFactor>(to_key(k[0]), to_key(k[2]), to_key(k[4]), to_key(k[5]),
+                                            list->second[i]);
     return Status::ok();
   }
   if (type == "prior_point") {

@@ -163,8 +163,8 @@ Result<Eigen::MatrixXd> gtsam_columns(const ReferenceKey& k, const graph::Values
   switch (k.kind) {
     case 'x': {
       Eigen::MatrixXd S = Eigen::MatrixXd::Zero(9, 6);
-      S.block<3, 3>(6, 0).setIdentity();                     // rot -> dtheta
-      S.block<3, 3>(0, 3) = at.get<NavState>(k.key).R_WB;    // trans (body) -> dp_W
+      S.block<3, 3>(6, 0).setIdentity();                   // rot -> dtheta
+      S.block<3, 3>(0, 3) = at.get<NavState>(k.key).R_WB;  // trans (body) -> dp_W
       return S;
     }
     case 'v': {

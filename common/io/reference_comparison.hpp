@@ -57,7 +57,7 @@ struct FactorLinearizationComparison {
   // residuals are 1e-11 sigma, rounding on both sides).
   double max_gradient_error = 0;
   double max_cost_error = 0;
-  int worst_factor = -1;             // factors.txt order (0-based), largest information error
+  int worst_factor = -1;  // factors.txt order (0-based), largest information error
 };
 Result<std::vector<FactorLinearizationComparison>> compare_linearization(const ReferenceCase& rc);
 

@@ -145,7 +145,7 @@ TEST(Factors, ProjectionBehindTheCameraCostsMoreThanAnyPointInTheImage) {
   };
   double worst_in_front = 0.0;
   for (const Eigen::Vector2d& uv_meas : {Eigen::Vector2d(0, 0), Eigen::Vector2d(639.9, 479.9),
-                                        Eigen::Vector2d(0, 479.9), Eigen::Vector2d(639.9, 0)}) {
+                                         Eigen::Vector2d(0, 479.9), Eigen::Vector2d(639.9, 0)}) {
     const ProjectionFactor f(x0, l0, uv_meas, cam, pixel);
     for (double u : {0.0, 320.0, 639.9}) {
       for (double vv : {0.0, 240.0, 479.9}) {

@@ -183,10 +183,10 @@ TEST(Reference, TwoRobotCaseRobotOnePositionTrace) {
 // against GTSAM's (`r1_last_pose_cov_6x6_at_full_graph_MAP`), within the
 // README's 1e-5.
 struct Variant {
-  bool known = true;      // the known region's priors and r2's projections onto them
-  bool between = true;    // the relative pose x1_0 - x2_0
-  bool split = false;     // one landmark variable per robot
-  bool robot2 = true;     // r2's factors at all
+  bool known = true;    // the known region's priors and r2's projections onto them
+  bool between = true;  // the relative pose x1_0 - x2_0
+  bool split = false;   // one landmark variable per robot
+  bool robot2 = true;   // r2's factors at all
 };
 
 struct VariantMarginal {
@@ -217,7 +217,9 @@ VariantMarginal robot1_pose_marginal(const io::ReferenceCase& rc, const Variant&
     g.add(f);
     for (Key k : keys) {
       if (!at.contains(k)) {
-        const Key source = k.kind() == VariableKind::kLandmark ? Key::landmark(k.index() & ((std::uint64_t{1} << 38) - 1)) : k;
+        const Key source = k.kind() == VariableKind::kLandmark
+                               ? Key::landmark(k.index() & ((std::uint64_t{1} << 38) - 1))
+                               : k;
         at.insert_or_assign(k, full_map.at(source));
       }
     }
@@ -249,7 +251,7 @@ VariantMarginal robot1_pose_marginal(const io::ReferenceCase& rc, const Variant&
   EXPECT_TRUE(m) << m.status().to_string();
   if (!m) return {};
   const Key x = Key::nav_state(1, rc.last_keyframe);
-  const Eigen::MatrixXd ours = m->marginal(x);  // [dp_W, dv_W, dtheta]
+  const Eigen::MatrixXd ours = m->marginal(x);      // [dp_W, dv_W, dtheta]
   Eigen::MatrixXd T = Eigen::MatrixXd::Zero(6, 9);  // to GTSAM's [rot, trans_body]
   T.block<3, 3>(0, 6).setIdentity();
   T.block<3, 3>(3, 0) = at.get<NavState>(x).R_WB.transpose();

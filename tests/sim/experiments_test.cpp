@@ -181,10 +181,9 @@ std::pair<Result<RunResult>, Result<RunResult>> incremental_and_batch(
 // (TeamEstimator's safety net for landmarks thrown behind their cameras),
 // and every robot ends at the same final sigma and estimate (within the
 // given fractions of the batch sigma).
-void expect_incremental_ends_at_batch(const std::string& name, const Scenario& s, int run,
-                                      double sigma_tolerance, double estimate_tolerance,
-                                      double iterate_above =
-                                          graph::IncrementalOptions{}.iterate_above) {
+void expect_incremental_ends_at_batch(
+    const std::string& name, const Scenario& s, int run, double sigma_tolerance,
+    double estimate_tolerance, double iterate_above = graph::IncrementalOptions{}.iterate_above) {
   auto [incremental, batch] = incremental_and_batch(s, run, iterate_above);
   ASSERT_TRUE(incremental) << incremental.status().to_string();
   ASSERT_TRUE(batch) << batch.status().to_string();
@@ -247,9 +246,8 @@ TEST(Simulation, StepThrowingANewLandmarkBehindItsCamerasIsRefused) {
 // E4's uncorrelated variant, run 13, the two-robot reproducer of the same
 // breakdown.
 TEST(Simulation, TwoRobotFlightThatThrewALandmarkBehindItsCamerasEndsAtBatch) {
-  expect_incremental_ends_at_batch("E4 uncorrelated",
-                                   scenario("e4_indirect_cooperation.json", "uncorrelated"), 13,
-                                   1e-2, 0.05);
+  expect_incremental_ends_at_batch(
+      "E4 uncorrelated", scenario("e4_indirect_cooperation.json", "uncorrelated"), 13, 1e-2, 0.05);
 }
 
 TEST(Simulation, ChiSquareQuantilesMatchTables) {

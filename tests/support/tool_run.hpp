@@ -4,9 +4,9 @@
 #pragma once
 
 #include <chrono>
-#include <nlohmann/json.hpp>
 #include <iterator>
 #include <limits>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <sstream>
 #include <string>
@@ -17,7 +17,7 @@
 namespace cobsp::testing {
 
 struct ToolRun {
-  int exit_code = -1;   // -1: did not start or did not end in time
+  int exit_code = -1;  // -1: did not start or did not end in time
   std::string stdout_text;
   nlohmann::json json;  // the first JSON value on stdout (null if none)
   std::string rest;     // what stdout holds after it

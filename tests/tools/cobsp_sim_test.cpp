@@ -203,7 +203,11 @@ TEST(CobspSim, MalformedScenarioFieldIsAClearErrorWithExitCode2) {
       {"number", [](json& j) { j["robots"][0]["speed_m_s"] = "fast"; },
        "field 'robots[0].speed_m_s' must be a number"},
       {"integer", [](json& j) { j["seed"] = 1.5; }, "field 'seed'"},
-      {"array", [](json& j) { j["world"]["area_m"] = {0, 0, 10}; }, "field 'world.area_m'"},
+      {"array",
+       [](json& j) {
+         j["world"]["area_m"] = {0, 0, 10};
+       },
+       "field 'world.area_m'"},
       {"object", [](json& j) { j["imu"] = 3; }, "field 'imu'"},
       {"string", [](json& j) { j["world"]["regions"][0]["kind"] = "shiny"; },
        "field 'world.regions[0].kind'"},
