@@ -146,6 +146,10 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "warning: %s (runs slower)\n", s.message().c_str());
   }
   io::RawRunOptions raw;
+  // Incremental by default: the same final estimate and error as batch
+  // solves every 25 keyframes (docs/performance.md), and the per-keyframe
+  // estimate and covariance online.
+  raw.incremental = true;
   io::ReferenceCaseOptions case_options;
   std::string dir;
   for (int i = 1; i < argc; ++i) {
@@ -154,6 +158,8 @@ int main(int argc, char** argv) {
       raw.max_keyframes = std::atoi(argv[++i]);
     } else if (a == "--incremental") {
       raw.incremental = true;
+    } else if (a == "--batch") {
+      raw.incremental = false;
     } else if (a == "--relinearize-scale" && i + 1 < argc) {
       // Multiplies every default re-linearisation threshold.
       const double f = std::atof(argv[++i]);
@@ -173,6 +179,7 @@ int main(int argc, char** argv) {
       raw.incremental_options.batch_fraction = std::atof(argv[++i]);
     } else if (a == "--lag" && i + 1 < argc) {
       raw.lag_keyframes = std::atoi(argv[++i]);
+      raw.incremental = false;  // fixed-lag smoothing solves in batch
     } else if (a == "--solve-every" && i + 1 < argc) {
       raw.solve_every = std::atoi(argv[++i]);
     } else if (a == "--gtsam-linearization") {
@@ -187,10 +194,11 @@ int main(int argc, char** argv) {
   if (dir.empty()) {
     std::fprintf(
         stderr,
-        "usage: cobsp-reference DIR [--gtsam-linearization]\n       "
-        "cobsp-reference RAW_DIR [--keyframes N] [--solve-every N] [--lag N]\n       "
-        "[--incremental [--relinearize-scale F] [--relinearize-every N]\n       "
-        "[--batch-fraction F] [--recent-last N] [--reserve DIMS]\n       [--accuracy-every N]]\n");
+        "usage: cobsp-reference DIR [--gtsam-linearization]\n"
+        "       cobsp-reference RAW_DIR [--keyframes N] [--relinearize-scale F]\n"
+        "         [--relinearize-every N] [--batch-fraction F] [--recent-last N] [--reserve DIMS]\n"
+        "         [--accuracy-every N]          (incremental smoother, the default)\n"
+        "       cobsp-reference RAW_DIR --batch [--keyframes N] [--solve-every N] [--lag N]\n");
     return 2;
   }
   if (!std::filesystem::exists(dir + "/factors.txt") && std::filesystem::exists(dir + "/imu.txt")) {

@@ -249,12 +249,13 @@ INSTANTIATE_TEST_SUITE_P(
 // The raw layout, keyframe by keyframe: incremental ends where batch does.
 TEST(ReferenceToolRaw, IncrementalEndsAtTheBatchEstimate) {
   const std::string dir = reference_dir() + "/scenario_full";
-  const ToolRun batch = run_reference(dir, {"--keyframes", "40"});
-  const ToolRun incremental = run_reference(dir, {"--keyframes", "40", "--incremental"});
+  const ToolRun batch = run_reference(dir, {"--keyframes", "40", "--batch"});
+  const ToolRun incremental = run_reference(dir, {"--keyframes", "40"});  // the default
   ASSERT_EQ(batch.exit_code, 0) << batch.stdout_text;
   ASSERT_EQ(incremental.exit_code, 0) << incremental.stdout_text;
   EXPECT_EQ(batch.json["keyframes"], 40);
   EXPECT_EQ(incremental.json["incremental"], true);
+  EXPECT_EQ(batch.json["incremental"], false);
   EXPECT_NEAR(number_at(incremental.json, "/final_cost"), number_at(batch.json, "/final_cost"),
               1e-6 * number_at(batch.json, "/final_cost"));
   for (int i = 0; i < 3; ++i) {
