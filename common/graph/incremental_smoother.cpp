@@ -65,6 +65,9 @@ Status IncrementalOptions::validate() const {
   }
   if (!(iterate_above > 0.0))
     return invalid_argument("IncrementalOptions.iterate_above must be > 0");
+  if (!(uphill_tolerance >= 0.0 && std::isfinite(uphill_tolerance))) {
+    return invalid_argument("IncrementalOptions.uphill_tolerance must be finite and >= 0");
+  }
   return Status::ok();
 }
 
@@ -345,7 +348,7 @@ bool IncrementalSmoother::step_goes_uphill() const {
   // (1e-5 m landmark priors) can cost more than a step that throws a
   // landmark behind its cameras.
   const double before = graph_.cost(update_start_ ? *update_start_ : lin_);
-  return graph_.cost(estimate()) > before;
+  return graph_.cost(estimate()) > before * (1.0 + options_.uphill_tolerance);
 }
 
 Status IncrementalSmoother::damped_relinearize() {

@@ -86,6 +86,13 @@ struct IncrementalOptions {
   // linearisation point. Infinity: one undamped step, never iterate.
   double iterate_above = 0.1;
   int max_batch_iterations = 5;
+  // At a check, a step that raised the cost by more than this fraction of
+  // the cost the update started from is not linearised at (Levenberg-
+  // Marquardt instead). Smaller rises are the linearisation lag the checks
+  // tolerate anyway (up to ~2.6% of the cost between checks every 25
+  // updates, docs/estimation.md; scenario_full rises 0.015% once); a
+  // landmark thrown behind its cameras adds ~2.6e6 per observation.
+  double uphill_tolerance = 0.01;
   Status validate() const;
 };
 

@@ -1,0 +1,22 @@
+#!/usr/bin/env bash
+# Regenerates bench/results/*.json: the raw Google Benchmark output behind
+# every table of docs/performance.md. Run on a quiet machine, one benchmark
+# binary at a time (each table's ratios come from one run).
+# usage: bench/run_all.sh [BUILD_DIR] [NAME...]   (default build/release, all)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+build=${1:-build/release}
+shift || true
+names=("$@")
+[ ${#names[@]} -gt 0 ] || names=(estimation planning message transport)
+mkdir -p bench/results
+for name in "${names[@]}"; do
+  bin="$build/bench/cobsp_${name}_bench"
+  [ -x "$bin" ] || { echo "run_all.sh: $bin is not built" >&2; exit 1; }
+  # Planning benchmarks fix their own iterations (seconds each); the others
+  # are repeated for medians.
+  reps=()
+  [ "$name" = planning ] || reps=(--benchmark_repetitions=5 --benchmark_report_aggregates_only=true)
+  echo "run_all.sh: $name" >&2
+  "$bin" "${reps[@]}" --benchmark_out="bench/results/${name}.json" --benchmark_out_format=json
+done
