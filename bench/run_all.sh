@@ -8,9 +8,18 @@ cd "$(dirname "$0")/.."
 build=${1:-build/release}
 shift || true
 names=("$@")
-[ ${#names[@]} -gt 0 ] || names=(estimation planning message transport)
+[ ${#names[@]} -gt 0 ] || names=(estimation planning message transport scenario_full)
 mkdir -p bench/results
 for name in "${names[@]}"; do
+  if [ "$name" = scenario_full ]; then
+    # The keyframe-by-keyframe tables: cobsp-reference's JSON on the
+    # 1000-keyframe scenario, incremental (the default) and batch.
+    ref=../shared/reference/gtsam/scenario_full
+    echo "run_all.sh: scenario_full" >&2
+    "$build/tools/cobsp-reference" "$ref" > bench/results/scenario_full_incremental.json
+    "$build/tools/cobsp-reference" "$ref" --batch > bench/results/scenario_full_batch.json
+    continue
+  fi
   bin="$build/bench/cobsp_${name}_bench"
   [ -x "$bin" ] || { echo "run_all.sh: $bin is not built" >&2; exit 1; }
   # Planning benchmarks fix their own iterations (seconds each); the others
