@@ -2,6 +2,7 @@
 
 #include <Eigen/Eigenvalues>
 #include <chrono>
+#include <cmath>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <optional>
@@ -52,18 +53,18 @@ Result<RawCase> load_raw_case(const std::string& dir) {
     o.camera.cy = cam.at("cy").get<double>();
     const json& R = cam.at("body_P_cam").at("R");
     for (int r = 0; r < 3; ++r)
-      for (int c = 0; c < 3; ++c) o.camera.R_BC(r, c) = R[r][c].get<double>();
+      for (int c = 0; c < 3; ++c) o.camera.R_BC(r, c) = R.at(r).at(c).get<double>();
     const json& t = cam.at("body_P_cam").at("t");
-    o.camera.p_BC = {t[0].get<double>(), t[1].get<double>(), t[2].get<double>()};
+    o.camera.p_BC = {t.at(0).get<double>(), t.at(1).get<double>(), t.at(2).get<double>()};
     o.pixel_sigma = p.at("pixel_sigma").get<double>();
     o.known_landmark_sigma = p.at("known_landmark_prior_sigma_m").get<double>();
     const json& ps = p.at("prior_pose_sigmas_rot_rad_then_pos_m");
-    for (int i = 0; i < 6; ++i) o.pose_prior_sigmas(i) = ps[i].get<double>();
+    for (int i = 0; i < 6; ++i) o.pose_prior_sigmas(i) = ps.at(i).get<double>();
     o.velocity_prior_sigma = p.at("prior_vel_sigma_m_s").get<double>();
     const json& bs = p.at("prior_bias_sigmas_acc_then_gyro");
     for (int i = 0; i < 3; ++i) {
-      o.calibration_prior_sigmas(i) = bs[3 + i].get<double>();  // drift = gyro
-      o.calibration_prior_sigmas(3 + i) = bs[i].get<double>();  // bias = acc
+      o.calibration_prior_sigmas(i) = bs.at(3 + i).get<double>();  // drift = gyro
+      o.calibration_prior_sigmas(3 + i) = bs.at(i).get<double>();  // bias = acc
     }
     rc.imu_dt = p.at("imu_dt_s").get<double>();
     rc.imu_per_keyframe = p.at("imu_per_keyframe").get<int>();
@@ -72,6 +73,20 @@ Result<RawCase> load_raw_case(const std::string& dir) {
     // README section 2: p(0) = (0, 0, altitude), heading 0, v = speed along x.
     rc.x0.p_WB = {0, 0, altitude};
     rc.x0.v_WB = {speed, 0, 0};
+    if (!(rc.imu_dt > 0) || !std::isfinite(rc.imu_dt) || rc.imu_per_keyframe < 1 ||
+        !std::isfinite(speed) || !std::isfinite(altitude)) {
+      return invalid_argument(dir +
+                              "/params.json: imu_dt_s must be > 0, imu_per_keyframe >= 1, "
+                              "speed_m_s and altitude_m finite");
+    }
+    if (!o.camera.R_BC.allFinite() || !o.camera.p_BC.allFinite() ||
+        !(o.camera.R_BC * o.camera.R_BC.transpose()).isIdentity(1e-9) ||
+        !(o.camera.fx > 0 && o.camera.fy > 0 && o.camera.cx > 0 && o.camera.cy > 0)) {
+      return invalid_argument(dir +
+                              "/params.json: camera needs fx, fy, cx, cy > 0 and a rotation "
+                              "body_P_cam.R");
+    }
+    if (Status s = o.validate(); !s) return invalid_argument(dir + "/params.json: " + s.message());
   } catch (const std::exception& e) {
     return invalid_argument(dir + "/params.json: " + e.what());
   }
@@ -90,6 +105,7 @@ Result<RawCase> load_raw_case(const std::string& dir) {
       !s) {
     return s;
   }
+  const std::size_t max_keyframe = rc.imu.size() / static_cast<std::size_t>(rc.imu_per_keyframe);
   const std::string pixels_path = dir + "/pixels.txt";
   if (Status s = for_each_row(pixels_path,
                               [&](std::istringstream& ls, int n) {
@@ -97,6 +113,11 @@ Result<RawCase> load_raw_case(const std::string& dir) {
                                 estimation::Observation o;
                                 if (!(ls >> kf >> o.landmark_id >> o.uv(0) >> o.uv(1)) || kf < 0) {
                                   return bad(pixels_path, n, "expected kf lm_id u v");
+                                }
+                                if (static_cast<std::size_t>(kf) > max_keyframe) {
+                                  return bad(pixels_path, n,
+                                             "keyframe " + std::to_string(kf) +
+                                                 " is after the last one imu.txt covers");
                                 }
                                 if (static_cast<std::size_t>(kf) >= rc.pixels.size())
                                   rc.pixels.resize(kf + 1);
@@ -113,6 +134,9 @@ Result<RawCase> load_raw_case(const std::string& dir) {
             double id, x, y, z, known, ix, iy, iz;
             if (!(ls >> id >> x >> y >> z >> known >> ix >> iy >> iz)) {
               return bad(landmarks_path, n, "expected id x y z known init_x init_y init_z");
+            }
+            if (!(id >= 0 && id < 1e12 && id == std::floor(id))) {
+              return bad(landmarks_path, n, "id must be a non-negative integer");
             }
             estimation::KnownOrInitialLandmark l;
             l.known = known != 0;
