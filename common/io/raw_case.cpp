@@ -58,6 +58,13 @@ Result<RawCase> load_raw_case(const std::string& dir) {
     o.camera.p_BC = {t.at(0).get<double>(), t.at(1).get<double>(), t.at(2).get<double>()};
     o.pixel_sigma = p.at("pixel_sigma").get<double>();
     o.known_landmark_sigma = p.at("known_landmark_prior_sigma_m").get<double>();
+    // The sigma lists must have their 6 entries (the error names the field).
+    for (const char* key :
+         {"prior_pose_sigmas_rot_rad_then_pos_m", "prior_bias_sigmas_acc_then_gyro"}) {
+      if (!p.contains(key) || !p[key].is_array() || p[key].size() != 6) {
+        return invalid_argument(dir + "/params.json: " + key + " needs 6 numbers");
+      }
+    }
     const json& ps = p.at("prior_pose_sigmas_rot_rad_then_pos_m");
     for (int i = 0; i < 6; ++i) o.pose_prior_sigmas(i) = ps.at(i).get<double>();
     o.velocity_prior_sigma = p.at("prior_vel_sigma_m_s").get<double>();
