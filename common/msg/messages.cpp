@@ -50,18 +50,7 @@ bool Belief::operator==(const Belief& o) const {
   return robot_id == o.robot_id && seq == o.seq && stamp == o.stamp && keyframe == o.keyframe &&
          p_WB == o.p_WB && v_WB == o.v_WB && same(q_WB, o.q_WB) && gyro_drift == o.gyro_drift &&
          accel_bias == o.accel_bias && covariance == o.covariance && cross == o.cross &&
-         health == o.health;
-}
-
-bool PreintegratedImu::operator==(const PreintegratedImu& o) const {
-  return delta_t == o.delta_t && same(delta_q, o.delta_q) && delta_p == o.delta_p &&
-         delta_v == o.delta_v && covariance == o.covariance && lin_gyro_drift == o.lin_gyro_drift &&
-         lin_accel_bias == o.lin_accel_bias && bias_jacobian == o.bias_jacobian;
-}
-
-bool RelativePose::operator==(const RelativePose& o) const {
-  return other_robot_id == o.other_robot_id && other_keyframe == o.other_keyframe &&
-         p_AB == o.p_AB && same(q_AB, o.q_AB) && covariance == o.covariance;
+         health == o.health && digest == o.digest;
 }
 
 bool CameraModel::operator==(const CameraModel& o) const {

@@ -16,6 +16,7 @@ using Matrix15 = Eigen::Matrix<double, 15, 15, Eigen::RowMajor>;
 using Matrix9 = Eigen::Matrix<double, 9, 9, Eigen::RowMajor>;
 using Matrix9x6 = Eigen::Matrix<double, 9, 6, Eigen::RowMajor>;
 using Matrix6 = Eigen::Matrix<double, 6, 6, Eigen::RowMajor>;
+using Matrix3 = Eigen::Matrix<double, 3, 3, Eigen::RowMajor>;
 
 enum class EstimatorHealth : std::uint8_t { kOk, kDegraded, kLost };
 enum class PlanMethod : std::uint8_t {
@@ -54,19 +55,37 @@ struct Belief {
   Matrix15 covariance = Matrix15::Identity();
   std::vector<CrossCovariance> cross;
   EstimatorHealth health = EstimatorHealth::kOk;
+  std::uint64_t digest = 0;  // of the batches the estimator fused, in order
   bool operator==(const Belief& other) const;
 };
 
+// Exactly what a CombinedImuFactor is built from (imu::PreintegratedImu).
 struct PreintegratedImu {
-  double delta_t = 0.0;  // s
-  Eigen::Quaterniond delta_q = Eigen::Quaterniond::Identity();
-  Eigen::Vector3d delta_p = Eigen::Vector3d::Zero();         // m
-  Eigen::Vector3d delta_v = Eigen::Vector3d::Zero();         // m/s
-  Matrix9 covariance = Matrix9::Zero();                      // [dtheta, dp, dv]
+  double delta_t = 0.0;                                     // s
+  Eigen::Vector3d delta_theta = Eigen::Vector3d::Zero();    // rad, Log(Delta R_ij)
+  Eigen::Vector3d delta_p = Eigen::Vector3d::Zero();        // m
+  Eigen::Vector3d delta_v = Eigen::Vector3d::Zero();        // m/s
+  Matrix15 covariance = Matrix15::Zero();                   // [dtheta, dp, dv, dd, db]
   Eigen::Vector3d lin_gyro_drift = Eigen::Vector3d::Zero();  // rad/s
   Eigen::Vector3d lin_accel_bias = Eigen::Vector3d::Zero();  // m/s^2
   Matrix9x6 bias_jacobian = Matrix9x6::Zero();               // d delta / d[drift, bias]
-  bool operator==(const PreintegratedImu& other) const;
+  bool operator==(const PreintegratedImu&) const = default;
+};
+
+// A robot's prior mean at its first keyframe.
+struct InitialState {
+  Matrix3 R_WB = Matrix3::Identity();
+  Eigen::Vector3d p_WB = Eigen::Vector3d::Zero();  // m
+  Eigen::Vector3d v_WB = Eigen::Vector3d::Zero();  // m/s
+  bool operator==(const InitialState&) const = default;
+};
+
+// One raw IMU sample as integrated (batch mode's re-integration needs them).
+struct ImuIncrement {
+  double dt = 0.0;                                             // s
+  Eigen::Vector3d specific_force_B = Eigen::Vector3d::Zero();  // m/s^2
+  Eigen::Vector3d angular_rate_B = Eigen::Vector3d::Zero();    // rad/s
+  bool operator==(const ImuIncrement&) const = default;
 };
 
 struct LandmarkObservation {
@@ -79,18 +98,22 @@ struct RelativePose {
   std::uint32_t other_robot_id = 0;
   std::uint32_t other_keyframe = 0;
   Eigen::Vector3d p_AB = Eigen::Vector3d::Zero();  // m
-  Eigen::Quaterniond q_AB = Eigen::Quaterniond::Identity();
+  Matrix3 R_AB = Matrix3::Identity();
   Matrix6 covariance = Matrix6::Identity();  // [dtheta, dp], SE(3) log
-  bool operator==(const RelativePose& other) const;
+  bool operator==(const RelativePose&) const = default;
 };
 
 struct MeasurementBatch {
   std::uint32_t robot_id = 0;
+  std::uint32_t incarnation = 0;
   std::uint64_t seq = 0;
   std::uint32_t keyframe = 0;
   double stamp = 0.0;  // s
-  bool has_imu = false;
+  bool has_initial_state = false;  // the first keyframe
+  InitialState initial_state;
+  bool has_imu = false;  // every later keyframe
   PreintegratedImu imu;
+  std::vector<ImuIncrement> raw_imu;  // batch mode only
   std::vector<LandmarkObservation> observations;
   std::vector<RelativePose> relative_poses;
   bool operator==(const MeasurementBatch&) const = default;

@@ -81,6 +81,20 @@ Status unit_quaternion(const Eigen::Quaterniond& q, const Field& f) {
   return Status::ok();
 }
 
+// A rotation matrix: orthonormal with determinant +1, to 1e-6 (as quaternions).
+Status rotation(const Matrix3& R, const Field& f) {
+  if (Status s = finite(R, f); !s) return s;
+  const double off = (R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
+  const double det = R.determinant();
+  if (off > kQuaternionNormTolerance || std::abs(det - 1.0) > kQuaternionNormTolerance) {
+    std::ostringstream os;
+    os << f.str() << " is not a rotation matrix (max |R^T R - I| = " << off << ", det " << det
+       << ")";
+    return invalid_argument(os.str());
+  }
+  return Status::ok();
+}
+
 // Symmetric and positive semi-definite, both to 1e-9 relative. Fixed-size
 // inputs factor on the stack.
 template <class Derived>
@@ -196,25 +210,61 @@ Status validate(const Belief& b) {
   return Status::ok();
 }
 
-Status validate(const MeasurementBatch& m) {
-  const Field w("MeasurementBatch", m.robot_id);
-  if (Status s = finite(m.stamp, w / "stamp"); !s) return s;
-  if (m.has_imu) {
-    const PreintegratedImu& imu = m.imu;
-    const Field f = w / "imu";
-    if (Status s = first_failure([&] { return positive(imu.delta_t, f / "delta_t"); },
-                                 [&] { return unit_quaternion(imu.delta_q, f / "delta_q"); },
-                                 [&] { return finite(imu.delta_p, f / "delta_p"); },
-                                 [&] { return finite(imu.delta_v, f / "delta_v"); },
-                                 [&] { return covariance(imu.covariance, f / "covariance"); },
-                                 [&] { return finite(imu.lin_gyro_drift, f / "lin_gyro_drift"); },
-                                 [&] { return finite(imu.lin_accel_bias, f / "lin_accel_bias"); },
-                                 [&] { return finite(imu.bias_jacobian, f / "bias_jacobian"); });
+namespace {
+
+Status validate_imu(const PreintegratedImu& imu, const Field& f) {
+  return first_failure([&] { return positive(imu.delta_t, f / "delta_t"); },
+                       [&] { return finite(imu.delta_theta, f / "delta_theta"); },
+                       [&] { return finite(imu.delta_p, f / "delta_p"); },
+                       [&] { return finite(imu.delta_v, f / "delta_v"); },
+                       [&] { return covariance(imu.covariance, f / "covariance"); },
+                       [&] { return finite(imu.lin_gyro_drift, f / "lin_gyro_drift"); },
+                       [&] { return finite(imu.lin_accel_bias, f / "lin_accel_bias"); },
+                       [&] { return finite(imu.bias_jacobian, f / "bias_jacobian"); });
+}
+
+Status validate_raw_imu(const std::vector<ImuIncrement>& raw, const Field& f) {
+  if (Status s = bound(raw.size(), kMaxImuSamples, f); !s) return s;
+  for (std::size_t i = 0; i < raw.size(); ++i) {
+    if (Status s = first_failure([&] { return positive(raw[i].dt, f[i] / "dt"); },
+                                 [&] { return finite(raw[i].specific_force_B, f[i] / "f_B"); },
+                                 [&] { return finite(raw[i].angular_rate_B, f[i] / "w_B"); });
         !s) {
       return s;
     }
   }
+  return Status::ok();
+}
+
+}  // namespace
+
+Status validate(const MeasurementBatch& m) {
+  const Field w("MeasurementBatch", m.robot_id);
+  if (Status s = finite(m.stamp, w / "stamp"); !s) return s;
+  // The first keyframe carries the prior mean, every later one the IMU.
+  if (m.has_initial_state == m.has_imu || m.has_initial_state != (m.keyframe == 0)) {
+    return invalid_argument(w.str() + ": keyframe " + std::to_string(m.keyframe) +
+                            (m.has_initial_state ? " has" : " has no") + " initial state and" +
+                            (m.has_imu ? " has" : " has no") +
+                            " IMU (keyframe 0: the initial state alone; later: the IMU alone)");
+  }
+  if (m.has_initial_state) {
+    const Field f = w / "initial_state";
+    if (Status s = first_failure([&] { return rotation(m.initial_state.R_WB, f / "R_WB"); },
+                                 [&] { return finite(m.initial_state.p_WB, f / "p_WB"); },
+                                 [&] { return finite(m.initial_state.v_WB, f / "v_WB"); });
+        !s) {
+      return s;
+    }
+  }
+  if (m.has_imu) {
+    if (Status s = validate_imu(m.imu, w / "imu"); !s) return s;
+  }
+  if (!m.has_imu && !m.raw_imu.empty()) {
+    return invalid_argument((w / "raw_imu").str() + " is not empty in a batch without IMU");
+  }
   if (Status s = first_failure(
+          [&] { return validate_raw_imu(m.raw_imu, w / "raw_imu"); },
           [&] { return bound(m.observations.size(), kMaxObservations, w / "observations"); },
           [&] { return observations(m.observations, w / "observations"); },
           [&] { return bound(m.relative_poses.size(), kMaxRelativePoses, w / "relative_poses"); });
@@ -228,7 +278,7 @@ Status validate(const MeasurementBatch& m) {
       return invalid_argument(rel[i].str() + " names the batch's own robot");
     }
     if (Status s = first_failure([&] { return finite(r.p_AB, rel[i] / "p_AB"); },
-                                 [&] { return unit_quaternion(r.q_AB, rel[i] / "q_AB"); },
+                                 [&] { return rotation(r.R_AB, rel[i] / "R_AB"); },
                                  [&] { return covariance(r.covariance, rel[i] / "covariance"); });
         !s) {
       return s;

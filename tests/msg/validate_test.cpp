@@ -76,10 +76,26 @@ TEST(Validate, MeasurementBatchDefects) {
   m.imu.delta_t = 0.0;
   expect_refused(validate(m), "imu.delta_t must be finite and > 0");
 
-  m = good;
-  m.has_imu = false;
+  m = testing::make_batch(2, 0, SampleSize::kTypical);  // keyframe 0: the prior mean
+  ASSERT_TRUE(validate(m));
   m.imu.delta_t = 0.0;  // ignored without IMU
   EXPECT_TRUE(validate(m));
+  m.initial_state.R_WB(0, 1) += 1e-3;
+  expect_refused(validate(m), "initial_state.R_WB is not a rotation matrix");
+  m = testing::make_batch(2, 0, SampleSize::kTypical);
+  m.has_imu = true;
+  expect_refused(validate(m), "keyframe 0 has initial state and has IMU");
+  m = good;
+  m.has_imu = false;
+  expect_refused(validate(m), "keyframe 3 has no initial state and has no IMU");
+
+  m = good;
+  m.raw_imu[4].dt = -0.005;
+  expect_refused(validate(m), "raw_imu[4].dt must be finite and > 0");
+
+  m = good;
+  m.relative_poses[0].R_AB *= -1.0;  // a reflection
+  expect_refused(validate(m), "relative_poses[0].R_AB is not a rotation matrix");
 
   m = good;
   m.observations[7].uv.x() = std::numeric_limits<double>::infinity();

@@ -83,6 +83,7 @@ msg::Belief make_belief(std::uint32_t robot, std::uint64_t seq, SampleSize size)
     b.cross.push_back(c);
   }
   b.health = static_cast<msg::EstimatorHealth>(seq % msg::kEstimatorHealthCount);
+  b.digest = g();
   return b;
 }
 
@@ -93,15 +94,29 @@ msg::MeasurementBatch make_batch(std::uint32_t robot, std::uint64_t seq, SampleS
   m.seq = seq;
   m.keyframe = static_cast<std::uint32_t>(seq);
   m.stamp = static_cast<double>(seq);
-  m.has_imu = size != SampleSize::kEmpty;
+  m.incarnation = static_cast<std::uint32_t>(seq % 3);
+  // Keyframe 0 carries the prior mean, every later one the IMU.
+  m.has_initial_state = m.keyframe == 0;
+  m.has_imu = !m.has_initial_state;
+  m.initial_state.R_WB = random_rotation(g).toRotationMatrix();
+  m.initial_state.p_WB = random_matrix<Eigen::Vector3d>(g, 100.0);
+  m.initial_state.v_WB = random_matrix<Eigen::Vector3d>(g, 15.0);
   m.imu.delta_t = 1.0;
-  m.imu.delta_q = random_rotation(g);
+  m.imu.delta_theta = random_matrix<Eigen::Vector3d>(g, 0.5);
   m.imu.delta_p = random_matrix<Eigen::Vector3d>(g, 15.0);
   m.imu.delta_v = random_matrix<Eigen::Vector3d>(g, 1.0);
-  m.imu.covariance = random_covariance<msg::Matrix9>(g);
+  m.imu.covariance = random_covariance<msg::Matrix15>(g);
   m.imu.lin_gyro_drift = random_matrix<Eigen::Vector3d>(g, 5e-5);
   m.imu.lin_accel_bias = random_matrix<Eigen::Vector3d>(g, 0.1);
   m.imu.bias_jacobian = random_matrix<msg::Matrix9x6>(g);
+  const std::size_t n_raw = m.has_imu ? pick(size, 10, msg::kMaxImuSamples) : 0;
+  for (std::size_t i = 0; i < n_raw; ++i) {
+    msg::ImuIncrement r;
+    r.dt = 0.005;
+    r.specific_force_B = random_matrix<Eigen::Vector3d>(g, 10.0);
+    r.angular_rate_B = random_matrix<Eigen::Vector3d>(g, 0.5);
+    m.raw_imu.push_back(r);
+  }
   const std::size_t n_obs = pick(size, 45, msg::kMaxObservations);
   for (std::size_t i = 0; i < n_obs; ++i) {
     m.observations.push_back(random_observation(g));
@@ -112,7 +127,7 @@ msg::MeasurementBatch make_batch(std::uint32_t robot, std::uint64_t seq, SampleS
     r.other_robot_id = robot + 1 + static_cast<std::uint32_t>(i);
     r.other_keyframe = static_cast<std::uint32_t>(seq);
     r.p_AB = random_matrix<Eigen::Vector3d>(g, 20.0);
-    r.q_AB = random_rotation(g);
+    r.R_AB = random_rotation(g).toRotationMatrix();
     r.covariance = random_covariance<msg::Matrix6>(g);
     m.relative_poses.push_back(r);
   }

@@ -85,6 +85,7 @@ void to_idl(const msg::Belief& in, cobsp_idl_Belief& out, Scratch& scratch) {
   }
   borrow(out.cross, scratch.cross.data(), scratch.cross.size());
   out.health = static_cast<cobsp_idl_EstimatorHealth>(in.health);
+  out.digest = in.digest;
 }
 
 Result<msg::Belief> from_idl(const cobsp_idl_Belief& in) {
@@ -114,24 +115,38 @@ Result<msg::Belief> from_idl(const cobsp_idl_Belief& in) {
                                                        msg::kEstimatorHealthCount, "Belief.health");
   if (!health) return health.status();
   out.health = *health;
+  out.digest = in.digest;
   return out;
 }
 
 void to_idl(const msg::MeasurementBatch& in, cobsp_idl_MeasurementBatch& out, Scratch& scratch) {
   out.robot_id = in.robot_id;
+  out.incarnation = in.incarnation;
   out.seq = in.seq;
   out.keyframe = in.keyframe;
   out.stamp = in.stamp;
+  out.has_initial_state = in.has_initial_state;
+  copy_out(in.initial_state.R_WB, out.initial_state.R_WB);
+  copy_out(in.initial_state.p_WB, out.initial_state.p_WB);
+  copy_out(in.initial_state.v_WB, out.initial_state.v_WB);
   out.has_imu = in.has_imu;
   cobsp_idl_PreintegratedImu& imu = out.imu;
   imu.delta_t = in.imu.delta_t;
-  quaternion_out(in.imu.delta_q, imu.delta_q);
+  copy_out(in.imu.delta_theta, imu.delta_theta);
   copy_out(in.imu.delta_p, imu.delta_p);
   copy_out(in.imu.delta_v, imu.delta_v);
   borrow_matrix(imu.covariance, in.imu.covariance);
   copy_out(in.imu.lin_gyro_drift, imu.lin_gyro_drift);
   copy_out(in.imu.lin_accel_bias, imu.lin_accel_bias);
   borrow_matrix(imu.bias_jacobian, in.imu.bias_jacobian);
+  scratch.raw_imu.resize(in.raw_imu.size());
+  for (std::size_t i = 0; i < in.raw_imu.size(); ++i) {
+    cobsp_idl_ImuIncrement& o = scratch.raw_imu[i];
+    o.dt = in.raw_imu[i].dt;
+    copy_out(in.raw_imu[i].specific_force_B, o.specific_force_B);
+    copy_out(in.raw_imu[i].angular_rate_B, o.angular_rate_B);
+  }
+  borrow(out.raw_imu, scratch.raw_imu.data(), scratch.raw_imu.size());
   scratch.observations.resize(in.observations.size());
   for (std::size_t i = 0; i < in.observations.size(); ++i) {
     observation_out(in.observations[i], scratch.observations[i]);
@@ -144,7 +159,7 @@ void to_idl(const msg::MeasurementBatch& in, cobsp_idl_MeasurementBatch& out, Sc
     o.other_robot_id = r.other_robot_id;
     o.other_keyframe = r.other_keyframe;
     copy_out(r.p_AB, o.p_AB);
-    quaternion_out(r.q_AB, o.q_AB);
+    copy_out(r.R_AB, o.R_AB);
     borrow_matrix(o.covariance, r.covariance);
   }
   borrow(out.relative_poses, scratch.relative_poses.data(), scratch.relative_poses.size());
@@ -153,13 +168,18 @@ void to_idl(const msg::MeasurementBatch& in, cobsp_idl_MeasurementBatch& out, Sc
 Result<msg::MeasurementBatch> from_idl(const cobsp_idl_MeasurementBatch& in) {
   msg::MeasurementBatch out;
   out.robot_id = in.robot_id;
+  out.incarnation = in.incarnation;
   out.seq = in.seq;
   out.keyframe = in.keyframe;
   out.stamp = in.stamp;
+  out.has_initial_state = in.has_initial_state;
+  copy_in(in.initial_state.R_WB, out.initial_state.R_WB);
+  copy_in(in.initial_state.p_WB, out.initial_state.p_WB);
+  copy_in(in.initial_state.v_WB, out.initial_state.v_WB);
   out.has_imu = in.has_imu;
   const cobsp_idl_PreintegratedImu& imu = in.imu;
   out.imu.delta_t = imu.delta_t;
-  out.imu.delta_q = quaternion_in(imu.delta_q);
+  copy_in(imu.delta_theta, out.imu.delta_theta);
   copy_in(imu.delta_p, out.imu.delta_p);
   copy_in(imu.delta_v, out.imu.delta_v);
   if (Status s = matrix_in(imu.covariance, out.imu.covariance, "MeasurementBatch.imu.covariance");
@@ -173,6 +193,13 @@ Result<msg::MeasurementBatch> from_idl(const cobsp_idl_MeasurementBatch& in) {
       !s) {
     return s;
   }
+  out.raw_imu.resize(in.raw_imu._length);
+  for (std::uint32_t i = 0; i < in.raw_imu._length; ++i) {
+    const cobsp_idl_ImuIncrement& r = in.raw_imu._buffer[i];
+    out.raw_imu[i].dt = r.dt;
+    copy_in(r.specific_force_B, out.raw_imu[i].specific_force_B);
+    copy_in(r.angular_rate_B, out.raw_imu[i].angular_rate_B);
+  }
   out.observations = observations_in(in.observations);
   out.relative_poses.resize(in.relative_poses._length);
   for (std::uint32_t i = 0; i < in.relative_poses._length; ++i) {
@@ -181,7 +208,7 @@ Result<msg::MeasurementBatch> from_idl(const cobsp_idl_MeasurementBatch& in) {
     o.other_robot_id = r.other_robot_id;
     o.other_keyframe = r.other_keyframe;
     copy_in(r.p_AB, o.p_AB);
-    o.q_AB = quaternion_in(r.q_AB);
+    copy_in(r.R_AB, o.R_AB);
     if (Status s =
             matrix_in(r.covariance, o.covariance, "MeasurementBatch.relative_poses.covariance");
         !s) {

@@ -15,6 +15,7 @@ struct Scratch {
   std::vector<cobsp_idl_CrossCovariance> cross;
   std::vector<cobsp_idl_LandmarkObservation> observations;
   std::vector<cobsp_idl_RelativePose> relative_poses;
+  std::vector<cobsp_idl_ImuIncrement> raw_imu;
   std::vector<cobsp_idl_Waypoint> waypoints;
   std::vector<cobsp_idl_KnownLandmark> landmarks;
   std::vector<cobsp_idl_ImuSample> imu_samples;

@@ -57,6 +57,7 @@ void to_idl(const msg::Belief& in, idl::Belief& out) {
     matrix_out(in.cross[i].block, c.block());
   }
   out.health(static_cast<idl::EstimatorHealth>(in.health));
+  out.digest(in.digest);
 }
 
 Result<msg::Belief> from_idl(const idl::Belief& in) {
@@ -86,24 +87,38 @@ Result<msg::Belief> from_idl(const idl::Belief& in) {
                                                        msg::kEstimatorHealthCount, "Belief.health");
   if (!health) return health.status();
   out.health = *health;
+  out.digest = in.digest();
   return out;
 }
 
 void to_idl(const msg::MeasurementBatch& in, idl::MeasurementBatch& out) {
   out.robot_id(in.robot_id);
+  out.incarnation(in.incarnation);
   out.seq(in.seq);
   out.keyframe(in.keyframe);
   out.stamp(in.stamp);
+  out.has_initial_state(in.has_initial_state);
+  idl::InitialState& x0 = out.initial_state();
+  copy_out(in.initial_state.R_WB, x0.R_WB().data());
+  copy_out(in.initial_state.p_WB, x0.p_WB().data());
+  copy_out(in.initial_state.v_WB, x0.v_WB().data());
   out.has_imu(in.has_imu);
   idl::PreintegratedImu& imu = out.imu();
   imu.delta_t(in.imu.delta_t);
-  quaternion_out(in.imu.delta_q, imu.delta_q().data());
+  copy_out(in.imu.delta_theta, imu.delta_theta().data());
   copy_out(in.imu.delta_p, imu.delta_p().data());
   copy_out(in.imu.delta_v, imu.delta_v().data());
   matrix_out(in.imu.covariance, imu.covariance());
   copy_out(in.imu.lin_gyro_drift, imu.lin_gyro_drift().data());
   copy_out(in.imu.lin_accel_bias, imu.lin_accel_bias().data());
   matrix_out(in.imu.bias_jacobian, imu.bias_jacobian());
+  out.raw_imu().resize(in.raw_imu.size());
+  for (std::size_t i = 0; i < in.raw_imu.size(); ++i) {
+    idl::ImuIncrement& o = out.raw_imu()[i];
+    o.dt(in.raw_imu[i].dt);
+    copy_out(in.raw_imu[i].specific_force_B, o.specific_force_B().data());
+    copy_out(in.raw_imu[i].angular_rate_B, o.angular_rate_B().data());
+  }
   out.observations().resize(in.observations.size());
   for (std::size_t i = 0; i < in.observations.size(); ++i) {
     observation_out(in.observations[i], out.observations()[i]);
@@ -115,7 +130,7 @@ void to_idl(const msg::MeasurementBatch& in, idl::MeasurementBatch& out) {
     o.other_robot_id(r.other_robot_id);
     o.other_keyframe(r.other_keyframe);
     copy_out(r.p_AB, o.p_AB().data());
-    quaternion_out(r.q_AB, o.q_AB().data());
+    copy_out(r.R_AB, o.R_AB().data());
     matrix_out(r.covariance, o.covariance());
   }
 }
@@ -123,13 +138,19 @@ void to_idl(const msg::MeasurementBatch& in, idl::MeasurementBatch& out) {
 Result<msg::MeasurementBatch> from_idl(const idl::MeasurementBatch& in) {
   msg::MeasurementBatch out;
   out.robot_id = in.robot_id();
+  out.incarnation = in.incarnation();
   out.seq = in.seq();
   out.keyframe = in.keyframe();
   out.stamp = in.stamp();
+  out.has_initial_state = in.has_initial_state();
+  const idl::InitialState& x0 = in.initial_state();
+  copy_in(x0.R_WB().data(), out.initial_state.R_WB);
+  copy_in(x0.p_WB().data(), out.initial_state.p_WB);
+  copy_in(x0.v_WB().data(), out.initial_state.v_WB);
   out.has_imu = in.has_imu();
   const idl::PreintegratedImu& imu = in.imu();
   out.imu.delta_t = imu.delta_t();
-  out.imu.delta_q = quaternion_in(imu.delta_q().data());
+  copy_in(imu.delta_theta().data(), out.imu.delta_theta);
   copy_in(imu.delta_p().data(), out.imu.delta_p);
   copy_in(imu.delta_v().data(), out.imu.delta_v);
   if (Status s = matrix_in(imu.covariance(), out.imu.covariance, "MeasurementBatch.imu.covariance");
@@ -143,6 +164,13 @@ Result<msg::MeasurementBatch> from_idl(const idl::MeasurementBatch& in) {
       !s) {
     return s;
   }
+  out.raw_imu.resize(in.raw_imu().size());
+  for (std::size_t i = 0; i < in.raw_imu().size(); ++i) {
+    const idl::ImuIncrement& r = in.raw_imu()[i];
+    out.raw_imu[i].dt = r.dt();
+    copy_in(r.specific_force_B().data(), out.raw_imu[i].specific_force_B);
+    copy_in(r.angular_rate_B().data(), out.raw_imu[i].angular_rate_B);
+  }
   out.observations.reserve(in.observations().size());
   for (const idl::LandmarkObservation& o : in.observations()) {
     out.observations.push_back(observation_in(o));
@@ -154,7 +182,7 @@ Result<msg::MeasurementBatch> from_idl(const idl::MeasurementBatch& in) {
     o.other_robot_id = r.other_robot_id();
     o.other_keyframe = r.other_keyframe();
     copy_in(r.p_AB().data(), o.p_AB);
-    o.q_AB = quaternion_in(r.q_AB().data());
+    copy_in(r.R_AB().data(), o.R_AB);
     if (Status s =
             matrix_in(r.covariance(), o.covariance, "MeasurementBatch.relative_poses.covariance");
         !s) {
