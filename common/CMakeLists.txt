@@ -5,7 +5,7 @@ target_include_directories(cobsp_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(cobsp_core PUBLIC Threads::Threads)
 cobsp_configure_target(cobsp_core)
 
-add_library(cobsp_msg msg/messages.cpp msg/validate.cpp)
+add_library(cobsp_msg msg/messages.cpp msg/validate.cpp msg/digest.cpp)
 target_link_libraries(cobsp_msg PUBLIC cobsp_core Eigen3::Eigen)
 cobsp_configure_target(cobsp_msg)
 
@@ -24,8 +24,9 @@ add_library(cobsp_graph
 target_link_libraries(cobsp_graph PUBLIC cobsp_imu PRIVATE CHOLMOD::CHOLMOD)
 cobsp_configure_target(cobsp_graph)
 
-add_library(cobsp_estimation estimation/team_estimator.cpp estimation/visual_inertial_estimator.cpp)
-target_link_libraries(cobsp_estimation PUBLIC cobsp_graph)
+add_library(cobsp_estimation estimation/team_estimator.cpp estimation/visual_inertial_estimator.cpp
+  estimation/team_replica.cpp estimation/robot_estimator.cpp)
+target_link_libraries(cobsp_estimation PUBLIC cobsp_graph cobsp_msg)
 cobsp_configure_target(cobsp_estimation)
 
 # Robot motion model: constant speed and altitude, heading-only control with

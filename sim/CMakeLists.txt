@@ -6,6 +6,8 @@ add_library(cobsp_sim
   cobsp_sim/scenario.cpp
   cobsp_sim/passive_run.cpp
   cobsp_sim/closed_loop.cpp
+  cobsp_sim/sensor_simulator.cpp
+  cobsp_sim/planner.cpp
   cobsp_sim/monte_carlo.cpp
   cobsp_sim/svg_plot.cpp
   cobsp_sim/report.cpp)

@@ -40,7 +40,8 @@ cobsp_add_test(motion_heading_motion_test SOURCES motion/heading_motion_test.cpp
 cobsp_add_test(sim_scenario_test SOURCES sim/scenario_test.cpp LIBS cobsp_sim)
 cobsp_add_test(sim_experiments_test SOURCES sim/experiments_test.cpp LIBS cobsp_sim)
 cobsp_add_test(sim_closed_loop_test SOURCES sim/closed_loop_test.cpp LIBS cobsp_sim)
-foreach(t sim_scenario_test sim_experiments_test sim_closed_loop_test)
+cobsp_add_test(sim_nodes_test SOURCES sim/nodes_test.cpp LIBS cobsp_sim)
+foreach(t sim_scenario_test sim_experiments_test sim_closed_loop_test sim_nodes_test)
   target_compile_definitions(${t} PRIVATE COBSP_SCENARIO_DIR="${PROJECT_SOURCE_DIR}/sim/scenarios")
 endforeach()
 cobsp_add_test(planning_future_belief_test SOURCES planning/future_belief_test.cpp

@@ -130,27 +130,55 @@ Result<imu::PreintegratedImu> TeamEstimator::integrate(const Track& track,
   return pim;
 }
 
+Result<imu::PreintegratedImu> TeamEstimator::preintegrate(std::uint32_t robot,
+                                                         const RawImuSamples& samples) const {
+  auto it = tracks_.find(robot);
+  if (it == tracks_.end()) {
+    return Status(StatusCode::kNotFound, "preintegrate: robot " + std::to_string(robot) +
+                                             " is not in the team");
+  }
+  const Track& t = it->second;
+  if (samples.empty()) {
+    return invalid_argument("keyframe " + std::to_string(t.keyframe + 1) + " of robot " +
+                            std::to_string(robot) + " has no IMU samples since the previous one");
+  }
+  Interval interval;
+  interval.samples = samples;
+  interval.bias_hat = current<ImuCalibration>(Key::calibration(robot, t.keyframe));
+  return integrate(t, interval);
+}
+
 Status TeamEstimator::add_keyframe(std::uint32_t robot,
                                    const std::vector<Observation>& observations) {
   auto tr = track(robot);
   if (!tr) return tr.status().with_context("add_keyframe");
+  auto pim = preintegrate(robot, (*tr)->pending_samples);
+  if (!pim) return pim.status();
+  RawImuSamples samples = std::move((*tr)->pending_samples);
+  (*tr)->pending_samples.clear();
+  return add_keyframe(robot, *pim, observations, std::move(samples));
+}
+
+Status TeamEstimator::add_keyframe(std::uint32_t robot, const imu::PreintegratedImu& pim,
+                                   const std::vector<Observation>& observations,
+                                   RawImuSamples raw) {
+  auto tr = track(robot);
+  if (!tr) return tr.status().with_context("add_keyframe");
   Track& t = **tr;
-  if (t.pending_samples.empty()) {
+  if (!pim.has_combined_covariance()) {
     return invalid_argument("keyframe " + std::to_string(t.keyframe + 1) + " of robot " +
-                            std::to_string(robot) + " has no IMU samples since the previous one");
+                            std::to_string(robot) +
+                            ": the pre-integrated IMU has no combined covariance");
   }
   const int i = t.keyframe, j = t.keyframe + 1;
   const Key xi = Key::nav_state(robot, i), xj = Key::nav_state(robot, j);
   const Key ci = Key::calibration(robot, i), cj = Key::calibration(robot, j);
   Interval interval;
-  interval.samples = std::move(t.pending_samples);
-  t.pending_samples.clear();
-  interval.bias_hat = current<ImuCalibration>(ci);
-  auto pim = integrate(t, interval);
-  if (!pim) return pim.status();
-  interval.factor = std::make_shared<const graph::CombinedImuFactor>(xi, xj, ci, cj, *pim);
+  interval.samples = std::move(raw);
+  interval.bias_hat = pim.bias_hat();
+  interval.factor = std::make_shared<const graph::CombinedImuFactor>(xi, xj, ci, cj, pim);
   graph_.add(interval.factor);
-  add_value(xj, pim->predict(current<NavState>(xi), interval.bias_hat));
+  add_value(xj, pim.predict(current<NavState>(xi), interval.bias_hat));
   t.intervals.push_back(std::move(interval));
   add_value(cj, current<ImuCalibration>(ci));
   t.keyframe = j;
@@ -164,13 +192,34 @@ Status TeamEstimator::add_relative_pose(std::uint32_t robot_a, std::uint32_t rob
   auto a = track(robot_a);
   auto b = track(robot_b);
   if (!a || !b) return (a ? b.status() : a.status()).with_context("add_relative_pose");
-  if (robot_a == robot_b) return invalid_argument("add_relative_pose: the same robot twice");
-  if (!p_AB.allFinite() || !R_AB.allFinite() || !(sigmas.array() > 0).all()) {
-    return invalid_argument("add_relative_pose: non-finite measurement or sigmas not > 0");
+  if (!(sigmas.array() > 0).all() || !sigmas.allFinite()) {
+    return invalid_argument("add_relative_pose: sigmas not finite and > 0");
   }
-  graph_.emplace<graph::RelativePoseFactor>(Key::nav_state(robot_a, (*a)->keyframe),
-                                            Key::nav_state(robot_b, (*b)->keyframe), p_AB, R_AB,
-                                            NoiseModel::from_sigmas(sigmas));
+  return add_relative_pose(robot_a, (*a)->keyframe, robot_b, (*b)->keyframe, p_AB, R_AB,
+                           NoiseModel::from_sigmas(sigmas));
+}
+
+Status TeamEstimator::add_relative_pose(std::uint32_t robot_a, int keyframe_a,
+                                        std::uint32_t robot_b, int keyframe_b,
+                                        const Vector3& p_AB, const geometry::Matrix3& R_AB,
+                                        const graph::NoiseModel& noise) {
+  auto a = track(robot_a);
+  auto b = track(robot_b);
+  if (!a || !b) return (a ? b.status() : a.status()).with_context("add_relative_pose");
+  if (robot_a == robot_b) return invalid_argument("add_relative_pose: the same robot twice");
+  if (!p_AB.allFinite() || !R_AB.allFinite() || noise.dim() != 6) {
+    return invalid_argument("add_relative_pose: non-finite measurement or a noise model not 6-D");
+  }
+  const auto in_graph = [](const Track& t, int k) { return k >= t.oldest && k <= t.keyframe; };
+  if (!in_graph(**a, keyframe_a) || !in_graph(**b, keyframe_b)) {
+    return invalid_argument("add_relative_pose: keyframe " + std::to_string(keyframe_a) +
+                            " of robot " + std::to_string(robot_a) + " or " +
+                            std::to_string(keyframe_b) + " of robot " + std::to_string(robot_b) +
+                            " is not in the graph");
+  }
+  graph_.emplace<graph::RelativePoseFactor>(Key::nav_state(robot_a, keyframe_a),
+                                            Key::nav_state(robot_b, keyframe_b), p_AB, R_AB,
+                                            noise);
   return flush_retiring();
 }
 
@@ -330,6 +379,11 @@ Result<int> TeamEstimator::refine() {
       const ImuCalibration now = current<ImuCalibration>(Key::calibration(robot, k));
       const double moved = (now.vector() - interval.bias_hat.vector()).cwiseProduct(scale).norm();
       if (moved <= t.options.reintegrate_threshold) continue;
+      if (interval.samples.empty()) {
+        return invalid_argument("refine: robot " + std::to_string(robot) + " keyframes " +
+                                std::to_string(k) + "-" + std::to_string(k + 1) +
+                                " must be re-integrated, and its raw IMU samples were not given");
+      }
       interval.bias_hat = now;
       auto pim = integrate(t, interval);
       if (!pim) {
@@ -355,6 +409,18 @@ Result<int> TeamEstimator::refine() {
     if (!solved.ok()) return invalid_argument("refine: solve failed: " + solved.message);
   }
   return reintegrated;
+}
+
+Status TeamEstimator::solve_keyframe(int keyframe) {
+  const graph::SolveSummary solved = solve();
+  if (!solved.ok()) {
+    return invalid_argument("keyframe " + std::to_string(keyframe) +
+                            ": solve failed: " + solved.message);
+  }
+  if (auto refined = refine(); !refined) {
+    return refined.status().with_context("keyframe " + std::to_string(keyframe));
+  }
+  return Status::ok();
 }
 
 graph::Variable TeamEstimator::estimate(Key key) const {

@@ -76,6 +76,9 @@ struct Observation {
   Eigen::Vector2d uv;  // pixels
 };
 
+// Raw IMU samples as integrated: [f_B (m/s^2), w_B (rad/s), dt (s)].
+using RawImuSamples = std::vector<Eigen::Matrix<double, 7, 1>>;
+
 class TeamEstimator {
  public:
   TeamEstimator(SmootherOptions options, std::map<std::uint64_t, KnownOrInitialLandmark> landmarks);
@@ -87,12 +90,30 @@ class TeamEstimator {
   // Raw IMU, body frame, applied over [t, t + dt).
   Status feed_imu(std::uint32_t robot, const Vector3& specific_force_B,
                   const Vector3& angular_rate_B, double dt);
+  // The next keyframe from the samples fed since the last one
+  // (preintegrate(), then the keyframe from the result).
   Status add_keyframe(std::uint32_t robot, const std::vector<Observation>& observations);
+  // The samples integrated as add_keyframe() would now: with the current
+  // calibration estimate at the robot's last keyframe, combined covariance.
+  Result<imu::PreintegratedImu> preintegrate(std::uint32_t robot,
+                                             const RawImuSamples& samples) const;
+  // The next keyframe from IMU pre-integrated elsewhere (another replica's
+  // MeasurementBatch; combined covariance required): the same factors as
+  // add_keyframe() when `pim` came from preintegrate() on an equal
+  // estimator. `raw`: its samples, for refine()'s re-integration (batch
+  // mode); without them an interval whose calibration moved is an error
+  // there.
+  Status add_keyframe(std::uint32_t robot, const imu::PreintegratedImu& pim,
+                      const std::vector<Observation>& observations, RawImuSamples raw = {});
   // Relative pose of robot b's current state seen from robot a's current
   // state (T_AB = T_WA^-1 T_WB), with sigmas [rot (rad), trans (m)].
   Status add_relative_pose(std::uint32_t robot_a, std::uint32_t robot_b, const Vector3& p_AB,
                            const geometry::Matrix3& R_AB,
                            const Eigen::Matrix<double, 6, 1>& sigmas);
+  // The same between named keyframes (each in the graph) with any noise.
+  Status add_relative_pose(std::uint32_t robot_a, int keyframe_a, std::uint32_t robot_b,
+                           int keyframe_b, const Vector3& p_AB, const geometry::Matrix3& R_AB,
+                           const graph::NoiseModel& noise);
 
   // Batch: a solve of the whole graph. Incremental: Gauss-Newton steps on
   // the whole graph until converged (the batch solution).
@@ -101,6 +122,9 @@ class TeamEstimator {
   // how many intervals were re-integrated, or why the re-integration, the
   // smoother's update or the solve failed.
   Result<int> refine();
+  // Batch mode's step at a keyframe: solve(), then refine(); an error
+  // names the keyframe.
+  Status solve_keyframe(int keyframe);
   // Joint covariance of keys (tangent layouts, in order) at the estimate,
   // computed on `threads` threads (the same numbers for any count).
   Result<Eigen::MatrixXd> joint_marginal(const std::vector<graph::Key>& keys,

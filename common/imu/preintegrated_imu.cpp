@@ -62,6 +62,19 @@ PreintegratedImu PreintegratedImu::from_measurement(const ImuNoise& noise,
   return p;
 }
 
+PreintegratedImu PreintegratedImu::from_combined_measurement(const ImuNoise& noise,
+                                                             const ImuCalibration& bias_hat,
+                                                             double delta_t, const Vector9& delta,
+                                                             const Matrix9x6& bias_jacobian,
+                                                             const Matrix15& combined_covariance) {
+  PreintegratedImu p(noise, bias_hat, Covariance::kCombined);
+  p.delta_t_ = delta_t;
+  p.delta_ = delta;
+  p.H_bias_ = bias_jacobian;
+  p.cov15_ = combined_covariance;
+  return p;
+}
+
 Matrix3 PreintegratedImu::delta_R() const { return so3::exp(theta()); }
 
 Status PreintegratedImu::integrate(const Vector3& specific_force_B, const Vector3& angular_rate_B,

@@ -58,6 +58,14 @@ class PreintegratedImu {
                                            const Matrix9& covariance,
                                            const Matrix15& combined_covariance);
 
+  // The same with the combined covariance alone (Covariance::kCombined):
+  // what another estimator's MeasurementBatch carries.
+  static PreintegratedImu from_combined_measurement(const ImuNoise& noise,
+                                                    const ImuCalibration& bias_hat, double delta_t,
+                                                    const Vector9& delta,
+                                                    const Matrix9x6& bias_jacobian,
+                                                    const Matrix15& combined_covariance);
+
   // One sample applied over [t, t + dt): specific force (m/s^2) and angular
   // rate (rad/s), measured, body frame. Refuses non-finite input or dt <= 0.
   Status integrate(const Vector3& specific_force_B, const Vector3& angular_rate_B, double dt);

@@ -5,6 +5,8 @@
 #include <optional>
 #include <set>
 
+#include "cobsp_sim/planner.hpp"
+#include "cobsp_sim/sensor_simulator.hpp"
 #include "core/parallel.hpp"
 
 namespace cobsp::sim {
@@ -159,6 +161,67 @@ Result<std::unique_ptr<estimation::TeamEstimator>> team_at_start(const Scenario&
   return team;
 }
 
+namespace {
+
+// Lockstep: each robot's estimator makes its batch when its turn comes
+// (after the robots before it), and every node with its own replica fuses
+// it. Every replica must then hold the same graph.
+Status fuse_keyframe(const SimulatedKeyframe& frame,
+                     std::vector<estimation::RobotEstimator>& estimators, Planner& planner,
+                     bool shared) {
+  for (std::size_t i = 0; i < estimators.size(); ++i) {
+    if (Status s = estimators[i].on_sensors(frame.sensors[i]); !s) return s;
+  }
+  for (std::size_t i = 0; i < estimators.size(); ++i) {
+    auto batch = estimators[i].poll();
+    if (!batch) return batch.status();
+    COBSP_CHECK(batch->has_value(), "robot " + std::to_string(estimators[i].robot()) +
+                                        "'s estimator made no batch in its turn");
+    if (shared) continue;  // fused for all by poll()
+    for (std::size_t j = 0; j < estimators.size(); ++j) {
+      if (j == i) continue;
+      if (Status s = estimators[j].on_batch(**batch); !s) return s;
+    }
+    if (Status s = planner.on_batch(**batch); !s) return s;
+  }
+  for (const estimation::RobotEstimator& e : estimators) {
+    COBSP_CHECK(e.replica().digest() == planner.replica().digest(),
+                "robot " + std::to_string(e.robot()) + "'s replica differs from the planner's");
+  }
+  return Status::ok();
+}
+
+// The keyframe's records (truth against the planner's estimate and joint
+// marginal), the paths flown, and the arrivals.
+void record_keyframe(const SimulatedKeyframe& frame, const PlannerOutput& decision,
+                     RunResult& run) {
+  const std::size_t n = frame.truth.size();
+  const auto kf = static_cast<std::uint64_t>(decision.keyframe);
+  for (std::size_t i = 0; i < n; ++i) {
+    const RobotTruth& t = frame.truth[i];
+    const auto& x = decision.estimate.get<geometry::NavState>(Key::nav_state(t.robot, kf));
+    const auto& c = decision.estimate.get<geometry::ImuCalibration>(Key::calibration(t.robot, kf));
+    KeyframeRecord rec =
+        make_record(t.robot, t.keyframe, t.t, t.x, t.calibration, x, c, decision.joint, i, n);
+    rec.observations = t.observations;
+    rec.known_observations = t.known_observations;
+    run.records.push_back(rec);
+    RobotPath& path = run.paths[i];
+    path.truth.push_back(rec.p_true);
+    path.estimate.push_back(rec.p_est);
+    if (path.truth.size() > 1)
+      path.length += (path.truth.back() - path.truth[path.truth.size() - 2]).norm();
+    for (std::uint32_t arrived : decision.arrived) {
+      if (arrived == t.robot) {
+        path.goal_keyframe = decision.keyframe;  // it believes it has arrived
+        path.length_to_goal = path.length;
+      }
+    }
+  }
+}
+
+}  // namespace
+
 Result<ClosedLoopResult> run_closed_loop(const Scenario& scenario, const World& world,
                                          std::uint64_t seed, const ClosedLoopOptions& options,
                                          const Progress& progress) {
@@ -170,306 +233,50 @@ Result<ClosedLoopResult> run_closed_loop(const Scenario& scenario, const World& 
   const double keyframe_period = per_keyframe * dt;
   const int replan_every =
       std::max(1, static_cast<int>(std::lround(options.replan_period / keyframe_period)));
-  const Eigen::Vector3d gravity = scenario.imu.noise_model().gravity_W;
-
-  auto planner = ScenarioPlanner::create(scenario, world, options);
+  // The nodes, wired in memory: the sensors, one estimator per robot, the
+  // planner.
+  const bool shared = options.replicas == ClosedLoopOptions::Replicas::kShared;
+  std::shared_ptr<estimation::TeamReplica> replica;
+  if (shared) {
+    auto r = estimation::TeamReplica::create(team_replica_options(scenario, world, seed));
+    if (!r) return r.status().with_context("closed loop");
+    replica = std::make_shared<estimation::TeamReplica>(std::move(*r));
+  }
+  auto planner = Planner::create(scenario, world, seed, options, replica);
   if (!planner) return planner.status().with_context("closed loop");
-  struct RobotRun {
-    const RobotScenario* spec;
-    const Region* goal;
-    std::vector<Eigen::Vector2d> route;
-    std::string family = "scenario";
-    motion::Trajectory truth;  // samples[k] at t = k dt, extended as planned
-    std::vector<ImuSample> imu;
-    geometry::ImuCalibration calibration;
-    Rng imu_rng, camera_rng;
-    bool planned = true;  // still planned (not arrived, not stopped)
-  };
-  const Region* team_goal = nullptr;
+  auto sensors =
+      SensorSimulator::create(scenario, world, seed, (replan_every + 2) * keyframe_period);
+  if (!sensors) return sensors.status().with_context("closed loop");
+  std::vector<estimation::RobotEstimator> estimators;
   for (const RobotScenario& r : scenario.robots) {
-    if (r.role == RobotRole::kStrategic && !r.goal.empty()) {
-      team_goal = world.spec.region(r.goal);
-      break;
-    }
+    auto e = shared ? estimation::RobotEstimator::create(r.id, replica)
+                    : estimation::RobotEstimator::create(
+                          r.id, team_replica_options(scenario, world, seed));
+    if (!e) return e.status().with_context("closed loop");
+    estimators.push_back(std::move(*e));
   }
-  if (team_goal == nullptr) return invalid_argument("closed loop: no strategic robot has a goal");
-  std::vector<RobotRun> robots;
-  for (const RobotScenario& r : scenario.robots) {
-    RobotRun run{&r,
-                 r.goal.empty() ? team_goal : world.spec.region(r.goal),
-                 r.motion.waypoints,
-                 "scenario",
-                 {},
-                 {},
-                 {},
-                 Rng(seed, Stream::kImuNoise, r.id),
-                 Rng(seed, Stream::kCamera, r.id)};
-    for (int i = 0; i < 3; ++i)
-      run.calibration.gyro_drift(i) = r.imu.gyro_drift_sigma * run.imu_rng.normal();
-    for (int i = 0; i < 3; ++i)
-      run.calibration.accel_bias(i) = r.imu.accel_bias_sigma * run.imu_rng.normal();
-    run.truth.dt = dt;
-    run.truth.gravity_W = gravity;
-    robots.push_back(std::move(run));
-  }
-  // Flies robot r from sample `from` along its route for `seconds`,
-  // replacing what followed; measures the new segment.
-  auto extend = [&](RobotRun& r, std::size_t from, double seconds) -> Status {
-    motion::MotionSpec m = r.spec->motion;
-    if (from > 0 || !r.truth.samples.empty()) {
-      const geometry::NavState& x = r.truth.samples[from].x;
-      m.start_xy = x.p_WB.head<2>();
-      m.start_heading = heading_of(x);
-    }
-    m.waypoints = r.route;
-    auto seg = motion::fly(m, seconds, dt, gravity);
-    if (!seg) return seg.status();
-    const ImuRun imu = measure_imu(r.spec->imu, *seg, r.calibration, r.imu_rng);
-    r.truth.samples.resize(from);
-    r.imu.resize(from);
-    for (std::size_t n = 0; n < seg->samples.size(); ++n) {
-      motion::TruthSample s = seg->samples[n];
-      s.t = static_cast<double>(from + n) * dt;
-      r.truth.samples.push_back(s);
-    }
-    r.imu.insert(r.imu.end(), imu.samples.begin(), imu.samples.end());
-    return Status::ok();
-  };
-  const double segment = (replan_every + 2) * keyframe_period;
-  for (RobotRun& r : robots) {
-    if (Status s = extend(r, 0, segment); !s)
-      return s.with_context("robot " + std::to_string(r.spec->id));
-  }
-
-  const std::set<std::uint64_t> known_ids = known_landmark_ids(world);
-  estimation::SmootherOptions smoother;
-  smoother.incremental = scenario.estimator.incremental;
-  smoother.incremental_options = scenario.estimator.incremental_options;
-  estimation::TeamEstimator team(smoother, world.estimator_map(seed));
-  std::map<std::uint32_t, estimation::RobotOptions> robot_opts;
-  for (const RobotRun& r : robots) robot_opts[r.spec->id] = robot_options(scenario, *r.spec);
-  Rng mutual_rng(seed, Stream::kRelativePose);
   ClosedLoopResult out;
   out.run.seed = seed;
-  for (const RobotRun& r : robots) {
+  for (const RobotScenario& r : scenario.robots) {
     RobotPath path;
-    path.robot = r.spec->id;
+    path.robot = r.id;
     out.run.paths.push_back(path);
   }
-
-  // The adaptive weights (alpha_x, alpha_c) of each robot at the last plan.
-  std::vector<std::pair<double, double>> planned_alpha(robots.size(), {-1.0, -1.0});
-  int last_plan = -1;
-  const planning::ObjectiveOptions& objective = options.decision.objective;
   for (int k = 0; k < keyframes; ++k) {
-    const std::size_t sample = static_cast<std::size_t>(k) * static_cast<std::size_t>(per_keyframe);
-    for (RobotRun& r : robots) {
-      if (r.truth.samples.size() <= sample + static_cast<std::size_t>(per_keyframe)) {
-        if (Status s = extend(r, sample, segment); !s) return s;
-      }
+    auto frame = sensors->sense(k);
+    if (!frame) return frame.status();
+    if (Status s = fuse_keyframe(*frame, estimators, *planner, shared); !s) return s;
+    auto decision = planner->decide(k);
+    if (!decision) return decision.status();
+    record_keyframe(*frame, *decision, out.run);
+    for (const RouteCommand& route : decision->routes) {
+      if (Status s = sensors->steer(route); !s) return s;
     }
-    std::vector<RobotKeyframeInput> inputs;
-    for (RobotRun& r : robots) {
-      const std::size_t first = k == 0 ? 0 : sample - static_cast<std::size_t>(per_keyframe);
-      inputs.push_back({r.spec, &r.truth.samples[sample].x, r.imu.data() + first, sample - first,
-                        &r.camera_rng, &robot_opts.at(r.spec->id)});
-    }
-    auto seen = add_team_keyframe(team, scenario, world, known_ids, inputs, mutual_rng, k, seed);
-    if (!seen) return seen.status();
-    const std::vector<int>& observed = seen->observed;
-    const std::vector<int>& observed_known = seen->observed_known;
-    std::vector<Key> keys;
-    for (const RobotRun& r : robots) {
-      keys.push_back(Key::nav_state(r.spec->id, static_cast<std::uint64_t>(k)));
-      keys.push_back(Key::calibration(r.spec->id, static_cast<std::uint64_t>(k)));
-    }
-    auto joint = team.joint_marginal(keys);
-    if (!joint) return joint.status().with_context("marginal at keyframe " + std::to_string(k));
-    const graph::Values estimate = team.estimate();
-    for (std::size_t i = 0; i < robots.size(); ++i) {
-      RobotRun& r = robots[i];
-      const geometry::NavState& truth = r.truth.samples[sample].x;
-      const auto& x = estimate.get<geometry::NavState>(keys[2 * i]);
-      const auto& c = estimate.get<geometry::ImuCalibration>(keys[2 * i + 1]);
-      KeyframeRecord rec = make_record(r.spec->id, k, static_cast<double>(sample) * dt, truth,
-                                       r.calibration, x, c, *joint, i, robots.size());
-      rec.observations = observed[i];
-      rec.known_observations = observed_known[i];
-      out.run.records.push_back(rec);
-      RobotPath& path = out.run.paths[i];
-      path.truth.push_back(rec.p_true);
-      path.estimate.push_back(rec.p_est);
-      if (path.truth.size() > 1)
-        path.length += (path.truth.back() - path.truth[path.truth.size() - 2]).norm();
-      if (r.spec->role == RobotRole::kStrategic) {
-        if (path.goal_keyframe < 0 && r.goal != nullptr &&
-            r.goal->area.contains(x.p_WB.x(), x.p_WB.y())) {
-          path.goal_keyframe = k;  // it believes it has arrived
-          path.length_to_goal = path.length;
-          r.planned = false;
-          r.route.clear();  // straight on from here
-          if (Status s = extend(r, sample, segment); !s) return s;
-        }
-      }
-    }
-    // Plan.
-    bool any_strategic_planned = false;
-    for (const RobotRun& r : robots)
-      any_strategic_planned |= r.planned && r.spec->role == RobotRole::kStrategic;
-    // The current weights; a plan is due on the timer or when they moved.
-    std::vector<std::pair<double, double>> alpha(robots.size());
-    std::string moved;
-    for (std::size_t i = 0; i < robots.size(); ++i) {
-      const auto o = static_cast<Eigen::Index>(15 * i);
-      alpha[i] = {
-          planning::adaptive_alpha(joint->block<3, 3>(o, o).trace(), objective.beta_x),
-          planning::adaptive_alpha(joint->block<3, 3>(o + 12, o + 12).trace(), objective.beta_c)};
-      const planning::AdaptiveWeightsUsed used = planning::adaptive_weights_used(
-          options.method, robots[i].spec->role == RobotRole::kStrategic, objective);
-      const double dx = used.alpha_x ? std::abs(alpha[i].first - planned_alpha[i].first) : 0.0;
-      const double dc = used.alpha_c ? std::abs(alpha[i].second - planned_alpha[i].second) : 0.0;
-      if (robots[i].planned && options.replan_on_alpha_change > 0 && last_plan >= 0 &&
-          moved.empty() && std::max(dx, dc) > options.replan_on_alpha_change) {
-        char why[160];
-        const bool x = dx >= dc;
-        std::snprintf(why, sizeof why, "belief: robot %u alpha_%c %.2f -> %.2f", robots[i].spec->id,
-                      x ? 'x' : 'c', x ? planned_alpha[i].first : planned_alpha[i].second,
-                      x ? alpha[i].first : alpha[i].second);
-        moved = why;
-      }
-    }
-    const bool timer = last_plan < 0 || k - last_plan >= replan_every;
-    if ((timer || !moved.empty()) && any_strategic_planned && k + 1 < keyframes) {
-      const auto plan_start = std::chrono::steady_clock::now();
-      PlanRecord record;
-      record.trigger = last_plan < 0 ? "start" : timer ? "timer" : moved;
-      last_plan = k;
-      planned_alpha = alpha;
-      bool expendables_stop = false;
-      record.keyframe = k;
-      record.t = static_cast<double>(sample) * dt;
-      std::vector<PlannedRobot> planned;
-      for (std::size_t i = 0; i < robots.size(); ++i) {
-        if (robots[i].planned) planned.push_back({robots[i].spec, robots[i].goal, i});
-      }
-      auto problem = planner->problem(estimate, k, planned);
-      if (!problem) return problem.status().with_context("plan at keyframe " + std::to_string(k));
-      auto& [candidates, routes, members, slots, future, invalid_start] = *problem;
-      for (const PlannedRobot& p : planned) record.robots.push_back(p.robot->id);
-      if (!invalid_start.empty()) {
-        record.status = planning::PlanStatus::kInvalidStart;
-        record.message = invalid_start;
-      }
-      if (record.status != planning::PlanStatus::kInvalidStart) {
-        const bool single = planning::single_robot(options.method);
-        if (single && candidates.size() != 1) {
-          return invalid_argument(std::string("closed loop: ") +
-                                  planning::to_string(options.method) +
-                                  " plans one robot; the scenario has " +
-                                  std::to_string(candidates.size()) + " to plan");
-        }
-        auto evaluator = planning::CandidateEvaluator::create(
-            candidates, robot_opts, estimate, future,
-            [&](const std::vector<Key>& ks) {
-              return team.joint_marginal(ks, options.decision.threads);
-            },
-            options.decision.threads);
-        if (!evaluator)
-          return evaluator.status().with_context("plan at keyframe " + std::to_string(k));
-        record.setup_seconds =
-            std::chrono::duration<double>(std::chrono::steady_clock::now() - plan_start).count();
-        auto plan = planning::plan(*evaluator, members, options.method, options.decision);
-        if (!plan) return plan.status().with_context("plan at keyframe " + std::to_string(k));
-        record.search_seconds = plan->seconds;
-        record.status = plan->search.status;
-        record.message = plan->search.message;
-        record.cost = plan->search.cost;
-        record.evaluated = plan->search.evaluated;
-        record.predicted = plan->outcomes;
-        record.alternatives = std::move(plan->evaluated);
-        for (const auto& robot_routes : routes) {
-          auto& names = record.candidate_families.emplace_back();
-          for (const planning::CandidateRoute& r : robot_routes) names.push_back(r.family);
-        }
-        record.refined_cost = plan->search.cost;
-        // The stopping rule: the strategic robots will arrive localised
-        // well enough without help.
-        bool settled = options.expendable_stop_sigma > 0;
-        for (std::size_t j = 0; j < members.size() && j < plan->outcomes.size(); ++j) {
-          if (members[j].strategic &&
-              !(std::sqrt(plan->outcomes[j].position_trace / 3) < options.expendable_stop_sigma)) {
-            settled = false;
-          }
-        }
-        expendables_stop = settled;
-        std::vector<planning::CandidateRoute> chosen_routes;
-        for (std::size_t j = 0; j < plan->search.choice.size(); ++j) {
-          chosen_routes.push_back(routes[j][plan->search.choice[j]]);
-        }
-        if (single && options.refine && !chosen_routes.empty()) {
-          const PlannedRobot& robot = planned.front();
-          // The cost of a route: its path's future belief on the current one.
-          const planning::RouteCost route_cost =
-              [&](const planning::CandidateRoute& route) -> Result<double> {
-            auto path = planner->path_of(route, estimate, k, robot);
-            if (!path) return path.status();
-            auto ev = planning::CandidateEvaluator::create(
-                {{*path}}, robot_opts, estimate, future, [&](const std::vector<Key>& ks) {
-                  return team.joint_marginal(ks, options.decision.threads);
-                });
-            if (!ev) return ev.status();
-            auto P = options.method == planning::PlanningMethod::kShortestPath
-                         ? Result<Eigen::MatrixXd>(Eigen::MatrixXd::Zero(15, 15))
-                         : ev->final_covariance({0});
-            if (!P) return P.status();
-            return planning::method_cost(
-                options.method, members,
-                {planning::outcome_of(ev->candidate(0, 0), *P, 0, members[0].goal,
-                                      ev->current_covariance(0))},
-                options.decision.objective);
-          };
-          auto x = estimate.get<geometry::NavState>(keys[2 * slots[0]]);
-          auto refined = planning::refine_route(chosen_routes[0], x.p_WB.head<2>(), route_cost,
-                                                planner->roadmap(), options.refinement);
-          if (!refined)
-            return refined.status().with_context("refinement at keyframe " + std::to_string(k));
-          chosen_routes[0] = refined->route;
-          record.refined_cost = refined->cost;
-          record.evaluated += refined->evaluations;
-        }
-        for (std::size_t j = 0; j < chosen_routes.size(); ++j) {
-          RobotRun& r = robots[slots[j]];
-          const planning::CandidateRoute& chosen = chosen_routes[j];
-          record.families.push_back(chosen.family);
-          // Steering by the estimate: the true flight is the plan shifted
-          // by the current estimation error.
-          const auto& x = estimate.get<geometry::NavState>(keys[2 * slots[j]]);
-          const Eigen::Vector2d shift = (r.truth.samples[sample].x.p_WB - x.p_WB).head<2>();
-          r.route.clear();
-          for (const auto& w : chosen.waypoints) r.route.push_back(w + shift);
-          r.family = chosen.family;
-          if (Status s = extend(r, sample, segment); !s) return s;
-        }
-      }
-      if (expendables_stop) {
-        for (RobotRun& r : robots) {
-          if (r.spec->role == RobotRole::kExpendable) r.planned = false;
-        }
-      }
-      record.seconds =
-          std::chrono::duration<double>(std::chrono::steady_clock::now() - plan_start).count();
-      out.plans.push_back(record);
-    }
+    if (decision->plan) out.plans.push_back(std::move(*decision->plan));
     if (progress) progress(k + 1, keyframes);
-    bool all_arrived = true;
-    for (std::size_t i = 0; i < robots.size(); ++i) {
-      if (robots[i].spec->role == RobotRole::kStrategic && out.run.paths[i].goal_keyframe < 0) {
-        all_arrived = false;
-      }
-    }
-    if (all_arrived) break;  // the mission is over
+    if (decision->mission_over) break;
   }
-  out.run.retired_landmarks = team.retired_landmarks();
+  out.run.retired_landmarks = planner->replica().estimator().retired_landmarks();
   out.run.seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start_time).count();
   return out;

@@ -1,5 +1,7 @@
 // Closed-loop runs (planner + simulator + estimator in one process, no
-// DDS): every replan_period the planner builds candidates from each active
+// DDS), composed of the nodes the services run (SensorSimulator,
+// estimation::RobotEstimator per robot, Planner) wired in memory in
+// lockstep: every replan_period the planner builds candidates from each active
 // robot's current estimate (roadmap routes to its goal: straight and
 // through each known region), evaluates them on the current joint belief
 // and picks one per robot with the chosen method; the robots then fly their
@@ -51,6 +53,13 @@ struct ClosedLoopOptions {
   // over its via points (thesis §5.1); teams choose among candidates only.
   bool refine = true;
   planning::RefinementOptions refinement;
+  // The nodes (sensors, an estimator per robot, the planner) run in one
+  // process: sharing one replica of the joint graph, as intra-process
+  // communication shares memory, or each with its own, as the services
+  // run (every replica fuses every batch: on E5 ~1.9x the time of a run).
+  // The results are the same bit for bit either way.
+  enum class Replicas : std::uint8_t { kShared, kPerNode };
+  Replicas replicas = Replicas::kShared;
   Status validate() const;
 };
 

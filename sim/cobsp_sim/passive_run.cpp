@@ -136,7 +136,7 @@ Result<TeamKeyframeObservations> add_team_keyframe(estimation::TeamEstimator& te
     return s;
   }
   if (!scenario.estimator.incremental) {
-    if (Status s = solve_keyframe(team, keyframe); !s) return s;
+    if (Status s = team.solve_keyframe(keyframe); !s) return s;
   }
   return seen;
 }
@@ -157,18 +157,6 @@ Status add_mutual_observations(const Scenario& scenario, const std::vector<std::
         return s.with_context("mutual observation at keyframe " + std::to_string(keyframe));
       }
     }
-  }
-  return Status::ok();
-}
-
-Status solve_keyframe(estimation::TeamEstimator& team, int keyframe) {
-  const graph::SolveSummary solved = team.solve();
-  if (!solved.ok()) {
-    return invalid_argument("keyframe " + std::to_string(keyframe) +
-                            ": solve failed: " + solved.message);
-  }
-  if (auto refined = team.refine(); !refined) {
-    return refined.status().with_context("keyframe " + std::to_string(keyframe));
   }
   return Status::ok();
 }

@@ -89,8 +89,6 @@ Status add_robot_keyframe(estimation::TeamEstimator& team, const estimation::Rob
 Status add_mutual_observations(const Scenario& scenario, const std::vector<std::uint32_t>& robots,
                                const std::vector<const geometry::NavState*>& truth,
                                estimation::TeamEstimator& team, Rng& rng, int keyframe);
-// Batch mode's step at a keyframe: a solve, then re-integration.
-Status solve_keyframe(estimation::TeamEstimator& team, int keyframe);
 
 // One robot's part of a team keyframe.
 struct RobotKeyframeInput {
@@ -110,7 +108,7 @@ std::set<std::uint64_t> known_landmark_ids(const World& world);
 // Keyframe k of the whole team: each robot's observations of the world from
 // its true state and its keyframe (add_robot_keyframe), the mutual
 // observations (add_mutual_observations) and, in batch mode, the solve
-// (solve_keyframe).
+// (TeamEstimator::solve_keyframe).
 Result<TeamKeyframeObservations> add_team_keyframe(estimation::TeamEstimator& team,
                                                    const Scenario& scenario, const World& world,
                                                    const std::set<std::uint64_t>& known_ids,

@@ -1,0 +1,179 @@
+#include "estimation/team_replica.hpp"
+
+#include <set>
+
+#include "msg/digest.hpp"
+#include "msg/validate.hpp"
+
+namespace cobsp::estimation {
+
+Status TeamReplicaOptions::validate() const {
+  if (robots.empty()) return invalid_argument("TeamReplicaOptions: the team has no robots");
+  std::set<std::uint32_t> ids;
+  for (const RobotOptions& r : robots) {
+    if (Status s = r.validate(); !s) return s.with_context("TeamReplicaOptions.robots");
+    if (!ids.insert(r.robot).second) {
+      return invalid_argument("TeamReplicaOptions: robot " + std::to_string(r.robot) +
+                              " is listed twice");
+    }
+  }
+  return smoother.validate();
+}
+
+msg::PreintegratedImu to_message(const imu::PreintegratedImu& pim) {
+  msg::PreintegratedImu m;
+  m.delta_t = pim.delta_t();
+  m.delta_theta = pim.theta();
+  m.delta_p = pim.delta_p();
+  m.delta_v = pim.delta_v();
+  m.covariance = pim.combined_covariance();
+  m.lin_gyro_drift = pim.bias_hat().gyro_drift;
+  m.lin_accel_bias = pim.bias_hat().accel_bias;
+  m.bias_jacobian = pim.bias_jacobian();
+  return m;
+}
+
+imu::PreintegratedImu from_message(const msg::PreintegratedImu& m, const imu::ImuNoise& noise) {
+  imu::Vector9 delta;
+  delta << m.delta_theta, m.delta_p, m.delta_v;
+  return imu::PreintegratedImu::from_combined_measurement(
+      noise, geometry::ImuCalibration{m.lin_gyro_drift, m.lin_accel_bias}, m.delta_t, delta,
+      m.bias_jacobian, m.covariance);
+}
+
+Result<graph::NoiseModel> relative_pose_noise(const msg::Matrix6& covariance) {
+  const Eigen::Matrix<double, 6, 6> c = covariance;
+  if (c.isDiagonal(0.0) && (c.diagonal().array() > 0).all() && c.allFinite()) {
+    return graph::NoiseModel::from_sigmas(c.diagonal().cwiseSqrt());
+  }
+  return graph::NoiseModel::from_covariance(c);
+}
+
+Result<TeamReplica> TeamReplica::create(TeamReplicaOptions options) {
+  if (Status s = options.validate(); !s) return s;
+  TeamReplica r;
+  r.estimator_ = std::make_unique<TeamEstimator>(options.smoother, options.landmarks);
+  r.options_ = std::move(options);
+  return r;
+}
+
+std::optional<std::size_t> TeamReplica::slot(std::uint32_t robot) const {
+  for (std::size_t i = 0; i < options_.robots.size(); ++i) {
+    if (options_.robots[i].robot == robot) return i;
+  }
+  return std::nullopt;
+}
+
+Status TeamReplica::offer(const msg::MeasurementBatch& batch) {
+  const std::string what = "batch of robot " + std::to_string(batch.robot_id) + " seq " +
+                           std::to_string(batch.seq) + " (keyframe " +
+                           std::to_string(batch.keyframe) + ")";
+  const auto refuse = [&](const std::string& why) {
+    ++counters_.refused;
+    return invalid_argument(what + " refused: " + why);
+  };
+  if (Status s = msg::validate(batch); !s) return refuse(s.message());
+  const std::optional<std::size_t> robot_slot = slot(batch.robot_id);
+  if (!robot_slot) return refuse("robot " + std::to_string(batch.robot_id) + " is not in the team");
+  for (const msg::RelativePose& r : batch.relative_poses) {
+    if (!slot(r.other_robot_id)) {
+      return refuse("a relative pose names robot " + std::to_string(r.other_robot_id) +
+                    ", not in the team");
+    }
+  }
+  const std::uint64_t d = msg::digest(batch);
+  if (auto it = digests_.find({batch.robot_id, batch.seq}); it != digests_.end()) {
+    if (it->second == d) {
+      ++counters_.duplicates;
+      return Status::ok();
+    }
+    return refuse("a different batch with this robot and seq is already held");
+  }
+  const bool fused = static_cast<int>(batch.keyframe) < next_keyframe_ ||
+                     (static_cast<int>(batch.keyframe) == next_keyframe_ &&
+                      *robot_slot < next_robot_);
+  if (fused) return refuse("this robot's keyframe was fused already");
+  if (held_.count({batch.robot_id, batch.keyframe})) {
+    return refuse("another batch of this robot's keyframe is waiting to be fused");
+  }
+  digests_[{batch.robot_id, batch.seq}] = d;
+  held_[{batch.robot_id, batch.keyframe}] = batch;
+  return Status::ok();
+}
+
+Result<int> TeamReplica::advance() {
+  int fused = 0;
+  const std::size_t n = options_.robots.size();
+  while (true) {
+    const std::uint32_t robot = options_.robots[next_robot_].robot;
+    const auto it = held_.find({robot, static_cast<std::uint32_t>(next_keyframe_)});
+    if (it == held_.end()) break;
+    if (Status s = fuse_measurements(it->second); !s) return s;
+    digest_ = msg::digest_chain(digest_, digests_.at({robot, it->second.seq}));
+    ++counters_.fused;
+    ++fused;
+    if (++next_robot_ < n) continue;
+    // Every robot's keyframe is in: the relative poses, then the solve.
+    for (const RobotOptions& r : options_.robots) {
+      const auto& b = held_.at({r.robot, static_cast<std::uint32_t>(next_keyframe_)});
+      if (Status s = fuse_relative_poses(b); !s) return s;
+    }
+    if (Status s = finish_keyframe(next_keyframe_); !s) return s;
+    next_robot_ = 0;
+    ++next_keyframe_;
+  }
+  return fused;
+}
+
+Status TeamReplica::fuse_measurements(const msg::MeasurementBatch& b) {
+  const RobotOptions& robot = options_.robots[*slot(b.robot_id)];
+  std::vector<Observation> observations;
+  observations.reserve(b.observations.size());
+  for (const msg::LandmarkObservation& o : b.observations) {
+    observations.push_back({o.landmark_id, o.uv});
+  }
+  Status s;
+  if (b.has_initial_state) {
+    geometry::NavState x0;
+    x0.R_WB = b.initial_state.R_WB;
+    x0.p_WB = b.initial_state.p_WB;
+    x0.v_WB = b.initial_state.v_WB;
+    s = estimator_->add_robot(robot, x0, observations);
+  } else {
+    RawImuSamples raw;
+    raw.reserve(b.raw_imu.size());
+    for (const msg::ImuIncrement& m : b.raw_imu) {
+      Eigen::Matrix<double, 7, 1> v;
+      v << m.specific_force_B, m.angular_rate_B, m.dt;
+      raw.push_back(v);
+    }
+    s = estimator_->add_keyframe(b.robot_id, from_message(b.imu, robot.imu), observations,
+                                 std::move(raw));
+  }
+  if (!s) {
+    return s.with_context("robot " + std::to_string(b.robot_id) + ", keyframe " +
+                          std::to_string(b.keyframe));
+  }
+  return Status::ok();
+}
+
+Status TeamReplica::fuse_relative_poses(const msg::MeasurementBatch& b) {
+  for (const msg::RelativePose& r : b.relative_poses) {
+    auto noise = relative_pose_noise(r.covariance);
+    if (!noise) return noise.status().with_context("relative pose");
+    if (Status s = estimator_->add_relative_pose(
+            b.robot_id, static_cast<int>(b.keyframe), r.other_robot_id,
+            static_cast<int>(r.other_keyframe), r.p_AB, r.R_AB, *noise);
+        !s) {
+      return s.with_context("mutual observation at keyframe " + std::to_string(b.keyframe));
+    }
+  }
+  return Status::ok();
+}
+
+Status TeamReplica::finish_keyframe(int keyframe) {
+  // Batch mode: a solve, then re-integration (as passive runs do).
+  return options_.smoother.incremental ? Status::ok() : estimator_->solve_keyframe(keyframe);
+}
+
+}  // namespace cobsp::estimation
