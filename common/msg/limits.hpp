@@ -15,5 +15,8 @@ inline constexpr std::size_t kMaxNameLength = 64;
 inline constexpr std::size_t kMaxKnownLandmarks = 65536;
 inline constexpr std::size_t kMaxImuSamples = 4096;
 inline constexpr std::size_t kMaxFeatures = 4096;
+inline constexpr std::size_t kMaxTeamSize = 63;             // arrivals, routes per decision
+inline constexpr std::size_t kMaxRouteWaypoints = 256;
+inline constexpr std::size_t kMaxPlanRecord = 4u << 20;     // bytes of a decision's JSON
 
 }  // namespace cobsp::msg

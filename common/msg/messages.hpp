@@ -205,4 +205,45 @@ struct CameraFrame {
   bool operator==(const CameraFrame&) const = default;
 };
 
+struct MutualObservation {
+  std::uint32_t other_robot_id = 0;
+  Eigen::Vector3d p_AB = Eigen::Vector3d::Zero();  // m
+  Matrix3 R_AB = Matrix3::Identity();
+  Eigen::Matrix<double, 6, 1> sigmas = Eigen::Matrix<double, 6, 1>::Ones();  // rad, m
+  bool operator==(const MutualObservation&) const = default;
+};
+
+struct SensorFrame {
+  std::uint32_t robot_id = 0;
+  std::uint64_t seq = 0;
+  std::uint32_t keyframe = 0;
+  double stamp = 0.0;  // s
+  bool has_initial_state = false;
+  InitialState initial_state;
+  std::vector<ImuIncrement> imu;
+  std::vector<LandmarkObservation> observations;
+  std::vector<MutualObservation> mutual;
+  bool operator==(const SensorFrame&) const = default;
+};
+
+struct RouteCommand {
+  std::uint32_t robot_id = 0;
+  std::uint32_t keyframe = 0;
+  std::vector<Eigen::Vector2d> waypoints;                 // m
+  Eigen::Vector3d p_estimate = Eigen::Vector3d::Zero();  // m
+  bool operator==(const RouteCommand&) const = default;
+};
+
+struct TeamDecision {
+  std::uint32_t planner_id = 0;
+  std::uint64_t seq = 0;
+  std::uint32_t keyframe = 0;
+  std::vector<std::uint32_t> arrived;
+  std::vector<RouteCommand> routes;
+  bool mission_over = false;
+  bool has_plan = false;
+  std::string plan_record;  // JSON
+  bool operator==(const TeamDecision&) const = default;
+};
+
 }  // namespace cobsp::msg

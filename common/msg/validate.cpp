@@ -387,4 +387,76 @@ Status validate(const CameraFrame& f) {
                        [&] { return observations(f.features, w / "features"); });
 }
 
+Status validate(const SensorFrame& f) {
+  const Field w("SensorFrame", f.robot_id);
+  if (f.has_initial_state != (f.keyframe == 0) || f.imu.empty() != (f.keyframe == 0)) {
+    return invalid_argument(w.str() + ": keyframe " + std::to_string(f.keyframe) +
+                            (f.has_initial_state ? " has" : " has no") + " initial state and " +
+                            std::to_string(f.imu.size()) +
+                            " IMU samples (keyframe 0: the initial state alone; later: IMU)");
+  }
+  if (Status s = first_failure(
+          [&] { return finite(f.stamp, w / "stamp"); },
+          [&] {
+            return f.has_initial_state ? rotation(f.initial_state.R_WB, w / "initial_state" / "R_WB")
+                                       : Status::ok();
+          },
+          [&] { return finite(f.initial_state.p_WB, w / "initial_state" / "p_WB"); },
+          [&] { return finite(f.initial_state.v_WB, w / "initial_state" / "v_WB"); },
+          [&] { return validate_raw_imu(f.imu, w / "imu"); },
+          [&] { return bound(f.observations.size(), kMaxFeatures, w / "observations"); },
+          [&] { return observations(f.observations, w / "observations"); },
+          [&] { return bound(f.mutual.size(), kMaxRelativePoses, w / "mutual"); });
+      !s) {
+    return s;
+  }
+  const Field mu = w / "mutual";
+  for (std::size_t i = 0; i < f.mutual.size(); ++i) {
+    const MutualObservation& m = f.mutual[i];
+    if (m.other_robot_id == f.robot_id) {
+      return invalid_argument(mu[i].str() + " names the frame's own robot");
+    }
+    if (Status s = first_failure([&] { return finite(m.p_AB, mu[i] / "p_AB"); },
+                                 [&] { return rotation(m.R_AB, mu[i] / "R_AB"); },
+                                 [&] { return finite(m.sigmas, mu[i] / "sigmas"); });
+        !s) {
+      return s;
+    }
+    if (!(m.sigmas.array() > 0).all()) {
+      return invalid_argument((mu[i] / "sigmas").str() + " must be > 0");
+    }
+  }
+  return Status::ok();
+}
+
+Status validate(const TeamDecision& d) {
+  const Field w("TeamDecision", d.planner_id, "planner");
+  if (Status s = first_failure(
+          [&] { return bound(d.arrived.size(), kMaxTeamSize, w / "arrived"); },
+          [&] { return bound(d.routes.size(), kMaxTeamSize, w / "routes"); },
+          [&] { return bound(d.plan_record.size(), kMaxPlanRecord, w / "plan_record"); });
+      !s) {
+    return s;
+  }
+  if (d.has_plan == d.plan_record.empty()) {
+    return invalid_argument(w.str() + ": has_plan is " + (d.has_plan ? "true" : "false") +
+                            " and the plan record is " + (d.plan_record.empty() ? "" : "not ") +
+                            "empty");
+  }
+  const Field r = w / "routes";
+  for (std::size_t i = 0; i < d.routes.size(); ++i) {
+    const RouteCommand& c = d.routes[i];
+    if (Status s = first_failure(
+            [&] { return bound(c.waypoints.size(), kMaxRouteWaypoints, r[i] / "waypoints"); },
+            [&] { return finite(c.p_estimate, r[i] / "p_estimate"); });
+        !s) {
+      return s;
+    }
+    for (std::size_t n = 0; n < c.waypoints.size(); ++n) {
+      if (Status s = finite(c.waypoints[n], (r[i] / "waypoints")[n]); !s) return s;
+    }
+  }
+  return Status::ok();
+}
+
 }  // namespace cobsp::msg

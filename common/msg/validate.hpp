@@ -16,6 +16,8 @@ Status validate(const TeamMember& member);
 Status validate(const KnownRegion& region);
 Status validate(const ImuSamples& samples);
 Status validate(const CameraFrame& frame);
+Status validate(const SensorFrame& frame);
+Status validate(const TeamDecision& decision);
 
 // Building blocks, exposed for the estimator's own inputs.
 // `what` names the field in the message, e.g. "Belief.covariance".

@@ -14,8 +14,9 @@
 
 namespace cobsp::transport {
 
-using AnyMessage = std::variant<msg::Belief, msg::MeasurementBatch, msg::Plan, msg::TeamMember,
-                                msg::KnownRegion, msg::ImuSamples, msg::CameraFrame>;
+using AnyMessage =
+    std::variant<msg::Belief, msg::MeasurementBatch, msg::Plan, msg::TeamMember, msg::KnownRegion,
+                 msg::ImuSamples, msg::CameraFrame, msg::SensorFrame, msg::TeamDecision>;
 
 namespace detail {
 template <class T, class V>
@@ -71,7 +72,7 @@ auto visit_message_type(std::size_t type_index, F&& f) {
 // Name of the message type (the IDL struct name).
 std::string_view message_name(std::size_t type_index);
 
-// The instance key (robot or region id) and, where the type has one, the
+// The instance key (robot, region or planner id) and, where the type has one, the
 // per-key sequence number used to refuse replays.
 std::uint32_t key_of(const AnyMessage& m);
 std::optional<std::uint64_t> seq_of(const AnyMessage& m);

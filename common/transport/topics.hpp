@@ -48,4 +48,15 @@ struct Topic<msg::CameraFrame> {
   static constexpr QosProfile kProfile = QosProfile::kSensorStream;
 };
 
+template <>
+struct Topic<msg::SensorFrame> {
+  static constexpr std::string_view kName = "cobsp/sensors";
+  static constexpr QosProfile kProfile = QosProfile::kSensorStream;
+};
+template <>
+struct Topic<msg::TeamDecision> {
+  static constexpr std::string_view kName = "cobsp/decisions";
+  static constexpr QosProfile kProfile = QosProfile::kPlanCommand;
+};
+
 }  // namespace cobsp::transport

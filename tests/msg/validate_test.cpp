@@ -106,6 +106,39 @@ TEST(Validate, MeasurementBatchDefects) {
   expect_refused(validate(m), "relative_poses[0] names the batch's own robot");
 }
 
+TEST(Validate, SensorFrameAndTeamDecisionDefects) {
+  const SensorFrame good = testing::make_sensor_frame(1, 4, SampleSize::kTypical);
+  ASSERT_TRUE(validate(good));
+  ASSERT_TRUE(validate(testing::make_sensor_frame(1, 4, SampleSize::kEmpty)));  // keyframe 0
+  SensorFrame f = good;
+  f.imu.clear();
+  expect_refused(validate(f), "keyframe 4 has no initial state and 0 IMU samples");
+  f = good;
+  f.imu[3].angular_rate_B.y() = std::numeric_limits<double>::quiet_NaN();
+  expect_refused(validate(f), "imu[3].w_B(1,0) is not finite");
+  f = good;
+  f.mutual[0].other_robot_id = 1;
+  expect_refused(validate(f), "mutual[0] names the frame's own robot");
+  f = good;
+  f.mutual[0].sigmas(4) = 0.0;
+  expect_refused(validate(f), "mutual[0].sigmas must be > 0");
+  f = good;
+  f.mutual[0].R_AB(2, 2) = 2.0;
+  expect_refused(validate(f), "mutual[0].R_AB is not a rotation matrix");
+
+  const TeamDecision decision = testing::make_team_decision(1, 3, SampleSize::kTypical);
+  ASSERT_TRUE(validate(decision));
+  TeamDecision d = decision;
+  d.plan_record.clear();
+  expect_refused(validate(d), "has_plan is true and the plan record is empty");
+  d = decision;
+  d.routes[1].waypoints[2].x() = std::numeric_limits<double>::infinity();
+  expect_refused(validate(d), "TeamDecision(planner 1).routes[1].waypoints[2](0,0) is not finite");
+  d = decision;
+  d.routes[0].waypoints.resize(kMaxRouteWaypoints + 1);
+  expect_refused(validate(d), "routes[0].waypoints has 257 elements");
+}
+
 TEST(Validate, OtherMessageDefects) {
   Plan p = testing::make_plan(1, 1, SampleSize::kTypical);
   p.waypoints[3].stamp = p.waypoints[2].stamp - 1.0;

@@ -219,6 +219,67 @@ msg::CameraFrame make_camera_frame(std::uint32_t robot, std::uint64_t seq, Sampl
   return f;
 }
 
+msg::SensorFrame make_sensor_frame(std::uint32_t robot, std::uint64_t seq, SampleSize size) {
+  auto g = generator(8, robot, seq);
+  msg::SensorFrame f;
+  f.robot_id = robot;
+  f.seq = seq;
+  f.keyframe = size == SampleSize::kEmpty ? 0 : static_cast<std::uint32_t>(seq);
+  f.stamp = static_cast<double>(seq);
+  f.has_initial_state = f.keyframe == 0;
+  f.initial_state.R_WB = random_rotation(g).toRotationMatrix();
+  f.initial_state.p_WB = random_matrix<Eigen::Vector3d>(g, 100.0);
+  f.initial_state.v_WB = random_matrix<Eigen::Vector3d>(g, 15.0);
+  const std::size_t n_imu = f.keyframe == 0 ? 0 : pick(size, 200, msg::kMaxImuSamples);
+  for (std::size_t i = 0; i < n_imu; ++i) {
+    msg::ImuIncrement r;
+    r.dt = 0.005;
+    r.specific_force_B = random_matrix<Eigen::Vector3d>(g, 10.0);
+    r.angular_rate_B = random_matrix<Eigen::Vector3d>(g, 0.5);
+    f.imu.push_back(r);
+  }
+  const std::size_t n_obs = pick(size, 45, msg::kMaxFeatures);
+  for (std::size_t i = 0; i < n_obs; ++i) f.observations.push_back(random_observation(g));
+  const std::size_t n_mutual = pick(size, 1, msg::kMaxRelativePoses);
+  for (std::size_t i = 0; i < n_mutual; ++i) {
+    msg::MutualObservation m;
+    m.other_robot_id = robot + 1 + static_cast<std::uint32_t>(i);
+    m.p_AB = random_matrix<Eigen::Vector3d>(g, 20.0);
+    m.R_AB = random_rotation(g).toRotationMatrix();
+    m.sigmas << 1e-3, 2e-3, 3e-3, 0.1, 0.2, 0.3;
+    f.mutual.push_back(m);
+  }
+  return f;
+}
+
+msg::TeamDecision make_team_decision(std::uint32_t planner, std::uint64_t seq, SampleSize size) {
+  auto g = generator(9, planner, seq);
+  msg::TeamDecision d;
+  d.planner_id = planner;
+  d.seq = seq;
+  d.keyframe = static_cast<std::uint32_t>(seq);
+  const std::size_t n = pick(size, 2, msg::kMaxTeamSize);
+  for (std::size_t i = 0; i < n; ++i) {
+    d.arrived.push_back(static_cast<std::uint32_t>(i + 1));
+    msg::RouteCommand r;
+    r.robot_id = static_cast<std::uint32_t>(i + 1);
+    r.keyframe = d.keyframe;
+    const std::size_t points = pick(size, 5, msg::kMaxRouteWaypoints);
+    for (std::size_t p = 0; p < points; ++p) {
+      r.waypoints.push_back(random_matrix<Eigen::Vector2d>(g, 1000.0));
+    }
+    r.p_estimate = random_matrix<Eigen::Vector3d>(g, 100.0);
+    d.routes.push_back(r);
+  }
+  d.mission_over = seq % 2 == 1;
+  d.has_plan = size != SampleSize::kEmpty;
+  if (d.has_plan) {
+    d.plan_record = "{\"keyframe\": " + std::to_string(seq) + "}";
+    if (size == SampleSize::kMaximal) d.plan_record.resize(1u << 20, ' ');
+  }
+  return d;
+}
+
 template <>
 msg::Belief make_sample(std::uint32_t key, std::uint64_t seq, SampleSize size) {
   return make_belief(key, seq, size);
@@ -246,6 +307,15 @@ msg::ImuSamples make_sample(std::uint32_t key, std::uint64_t seq, SampleSize siz
 template <>
 msg::CameraFrame make_sample(std::uint32_t key, std::uint64_t seq, SampleSize size) {
   return make_camera_frame(key, seq, size);
+}
+
+template <>
+msg::SensorFrame make_sample(std::uint32_t key, std::uint64_t seq, SampleSize size) {
+  return make_sensor_frame(key, seq, size);
+}
+template <>
+msg::TeamDecision make_sample(std::uint32_t key, std::uint64_t seq, SampleSize size) {
+  return make_team_decision(key, seq, size);
 }
 
 }  // namespace cobsp::testing

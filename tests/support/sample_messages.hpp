@@ -21,6 +21,10 @@ msg::KnownRegion make_known_region(std::uint32_t region, SampleSize size);
 msg::KnownRegion make_known_region_of_bytes(std::uint32_t region, std::size_t bytes);
 msg::ImuSamples make_imu_samples(std::uint32_t robot, std::uint64_t seq, SampleSize size);
 msg::CameraFrame make_camera_frame(std::uint32_t robot, std::uint64_t seq, SampleSize size);
+// kEmpty: keyframe 0 (the initial state, no IMU).
+msg::SensorFrame make_sensor_frame(std::uint32_t robot, std::uint64_t seq, SampleSize size);
+// kMaximal: every sequence at its bound, a 1 MiB plan record.
+msg::TeamDecision make_team_decision(std::uint32_t planner, std::uint64_t seq, SampleSize size);
 
 // The one of the above for T; `key` is the robot (or region) id.
 template <class T>

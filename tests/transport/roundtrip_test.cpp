@@ -24,16 +24,11 @@ class RoundTrip : public ::testing::Test {};
 
 using MessageTypes =
     ::testing::Types<msg::Belief, msg::MeasurementBatch, msg::Plan, msg::TeamMember,
-                     msg::KnownRegion, msg::ImuSamples, msg::CameraFrame>;
+                     msg::KnownRegion, msg::ImuSamples, msg::CameraFrame, msg::SensorFrame,
+                     msg::TeamDecision>;
 TYPED_TEST_SUITE(RoundTrip, MessageTypes);
 
-std::uint32_t key_of_sample(const auto& m) {
-  if constexpr (requires { m.region_id; }) {
-    return m.region_id;
-  } else {
-    return m.robot_id;
-  }
-}
+std::uint32_t key_of_sample(const auto& m) { return key_of(AnyMessage(m)); }
 
 TYPED_TEST(RoundTrip, EveryBackendPairDeliversEqualSamples) {
   using T = TypeParam;

@@ -61,13 +61,7 @@ std::vector<T> expected_exchange() {
   return v;
 }
 
-std::uint32_t sample_key(const auto& m) {
-  if constexpr (requires { m.region_id; }) {
-    return m.region_id;
-  } else {
-    return m.robot_id;
-  }
-}
+std::uint32_t sample_key(const auto& m) { return key_of(AnyMessage(m)); }
 
 template <Message T>
 bool write_exchange(Participant& p, const Args& a) {

@@ -386,4 +386,114 @@ Result<msg::CameraFrame> from_idl(const cobsp_idl_CameraFrame& in) {
   return out;
 }
 
+void to_idl(const msg::SensorFrame& in, cobsp_idl_SensorFrame& out, Scratch& scratch) {
+  out.robot_id = in.robot_id;
+  out.seq = in.seq;
+  out.keyframe = in.keyframe;
+  out.stamp = in.stamp;
+  out.has_initial_state = in.has_initial_state;
+  copy_out(in.initial_state.R_WB, out.initial_state.R_WB);
+  copy_out(in.initial_state.p_WB, out.initial_state.p_WB);
+  copy_out(in.initial_state.v_WB, out.initial_state.v_WB);
+  scratch.raw_imu.resize(in.imu.size());
+  for (std::size_t i = 0; i < in.imu.size(); ++i) {
+    cobsp_idl_ImuIncrement& o = scratch.raw_imu[i];
+    o.dt = in.imu[i].dt;
+    copy_out(in.imu[i].specific_force_B, o.specific_force_B);
+    copy_out(in.imu[i].angular_rate_B, o.angular_rate_B);
+  }
+  borrow(out.imu, scratch.raw_imu.data(), scratch.raw_imu.size());
+  scratch.observations.resize(in.observations.size());
+  for (std::size_t i = 0; i < in.observations.size(); ++i) {
+    observation_out(in.observations[i], scratch.observations[i]);
+  }
+  borrow(out.observations, scratch.observations.data(), scratch.observations.size());
+  scratch.mutual.resize(in.mutual.size());
+  for (std::size_t i = 0; i < in.mutual.size(); ++i) {
+    cobsp_idl_MutualObservation& o = scratch.mutual[i];
+    o.other_robot_id = in.mutual[i].other_robot_id;
+    copy_out(in.mutual[i].p_AB, o.p_AB);
+    copy_out(in.mutual[i].R_AB, o.R_AB);
+    copy_out(in.mutual[i].sigmas, o.sigmas);
+  }
+  borrow(out.mutual, scratch.mutual.data(), scratch.mutual.size());
+}
+
+Result<msg::SensorFrame> from_idl(const cobsp_idl_SensorFrame& in) {
+  msg::SensorFrame out;
+  out.robot_id = in.robot_id;
+  out.seq = in.seq;
+  out.keyframe = in.keyframe;
+  out.stamp = in.stamp;
+  out.has_initial_state = in.has_initial_state;
+  copy_in(in.initial_state.R_WB, out.initial_state.R_WB);
+  copy_in(in.initial_state.p_WB, out.initial_state.p_WB);
+  copy_in(in.initial_state.v_WB, out.initial_state.v_WB);
+  out.imu.resize(in.imu._length);
+  for (std::uint32_t i = 0; i < in.imu._length; ++i) {
+    const cobsp_idl_ImuIncrement& r = in.imu._buffer[i];
+    out.imu[i].dt = r.dt;
+    copy_in(r.specific_force_B, out.imu[i].specific_force_B);
+    copy_in(r.angular_rate_B, out.imu[i].angular_rate_B);
+  }
+  out.observations = observations_in(in.observations);
+  out.mutual.resize(in.mutual._length);
+  for (std::uint32_t i = 0; i < in.mutual._length; ++i) {
+    const cobsp_idl_MutualObservation& m = in.mutual._buffer[i];
+    out.mutual[i].other_robot_id = m.other_robot_id;
+    copy_in(m.p_AB, out.mutual[i].p_AB);
+    copy_in(m.R_AB, out.mutual[i].R_AB);
+    copy_in(m.sigmas, out.mutual[i].sigmas);
+  }
+  return out;
+}
+
+void to_idl(const msg::TeamDecision& in, cobsp_idl_TeamDecision& out, Scratch& scratch) {
+  out.planner_id = in.planner_id;
+  out.seq = in.seq;
+  out.keyframe = in.keyframe;
+  borrow(out.arrived, const_cast<std::uint32_t*>(in.arrived.data()), in.arrived.size());
+  scratch.routes.resize(in.routes.size());
+  scratch.route_waypoints.resize(in.routes.size());
+  for (std::size_t i = 0; i < in.routes.size(); ++i) {
+    const msg::RouteCommand& r = in.routes[i];
+    cobsp_idl_RouteCommand& o = scratch.routes[i];
+    o.robot_id = r.robot_id;
+    o.keyframe = r.keyframe;
+    std::vector<cobsp_idl_Point2>& points = scratch.route_waypoints[i];
+    points.resize(r.waypoints.size());
+    for (std::size_t n = 0; n < r.waypoints.size(); ++n) copy_out(r.waypoints[n], points[n].xy);
+    borrow(o.waypoints, points.data(), points.size());
+    copy_out(r.p_estimate, o.p_estimate);
+  }
+  borrow(out.routes, scratch.routes.data(), scratch.routes.size());
+  out.mission_over = in.mission_over;
+  out.has_plan = in.has_plan;
+  out.plan_record = const_cast<char*>(in.plan_record.c_str());
+}
+
+Result<msg::TeamDecision> from_idl(const cobsp_idl_TeamDecision& in) {
+  msg::TeamDecision out;
+  out.planner_id = in.planner_id;
+  out.seq = in.seq;
+  out.keyframe = in.keyframe;
+  out.arrived.assign(in.arrived._buffer, in.arrived._buffer + in.arrived._length);
+  out.routes.resize(in.routes._length);
+  for (std::uint32_t i = 0; i < in.routes._length; ++i) {
+    const cobsp_idl_RouteCommand& r = in.routes._buffer[i];
+    msg::RouteCommand& o = out.routes[i];
+    o.robot_id = r.robot_id;
+    o.keyframe = r.keyframe;
+    o.waypoints.resize(r.waypoints._length);
+    for (std::uint32_t n = 0; n < r.waypoints._length; ++n) {
+      copy_in(r.waypoints._buffer[n].xy, o.waypoints[n]);
+    }
+    copy_in(r.p_estimate, o.p_estimate);
+  }
+  out.mission_over = in.mission_over;
+  out.has_plan = in.has_plan;
+  out.plan_record = in.plan_record != nullptr ? std::string(in.plan_record) : std::string();
+  return out;
+}
+
 }  // namespace cobsp::transport::cyclone

@@ -16,6 +16,9 @@ struct Scratch {
   std::vector<cobsp_idl_LandmarkObservation> observations;
   std::vector<cobsp_idl_RelativePose> relative_poses;
   std::vector<cobsp_idl_ImuIncrement> raw_imu;
+  std::vector<cobsp_idl_MutualObservation> mutual;
+  std::vector<cobsp_idl_RouteCommand> routes;
+  std::vector<std::vector<cobsp_idl_Point2>> route_waypoints;
   std::vector<cobsp_idl_Waypoint> waypoints;
   std::vector<cobsp_idl_KnownLandmark> landmarks;
   std::vector<cobsp_idl_ImuSample> imu_samples;
@@ -28,6 +31,8 @@ void to_idl(const msg::TeamMember& in, cobsp_idl_TeamMember& out, Scratch&);
 void to_idl(const msg::KnownRegion& in, cobsp_idl_KnownRegion& out, Scratch& scratch);
 void to_idl(const msg::ImuSamples& in, cobsp_idl_ImuSamples& out, Scratch& scratch);
 void to_idl(const msg::CameraFrame& in, cobsp_idl_CameraFrame& out, Scratch& scratch);
+void to_idl(const msg::SensorFrame& in, cobsp_idl_SensorFrame& out, Scratch& scratch);
+void to_idl(const msg::TeamDecision& in, cobsp_idl_TeamDecision& out, Scratch& scratch);
 
 Result<msg::Belief> from_idl(const cobsp_idl_Belief& in);
 Result<msg::MeasurementBatch> from_idl(const cobsp_idl_MeasurementBatch& in);
@@ -36,5 +41,7 @@ Result<msg::TeamMember> from_idl(const cobsp_idl_TeamMember& in);
 Result<msg::KnownRegion> from_idl(const cobsp_idl_KnownRegion& in);
 Result<msg::ImuSamples> from_idl(const cobsp_idl_ImuSamples& in);
 Result<msg::CameraFrame> from_idl(const cobsp_idl_CameraFrame& in);
+Result<msg::SensorFrame> from_idl(const cobsp_idl_SensorFrame& in);
+Result<msg::TeamDecision> from_idl(const cobsp_idl_TeamDecision& in);
 
 }  // namespace cobsp::transport::cyclone

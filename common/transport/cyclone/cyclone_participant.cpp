@@ -69,6 +69,16 @@ struct CycloneTypes<msg::CameraFrame> {
   using Idl = cobsp_idl_CameraFrame;
   static const dds_topic_descriptor_t* desc() { return &cobsp_idl_CameraFrame_desc; }
 };
+template <>
+struct CycloneTypes<msg::SensorFrame> {
+  using Idl = cobsp_idl_SensorFrame;
+  static const dds_topic_descriptor_t* desc() { return &cobsp_idl_SensorFrame_desc; }
+};
+template <>
+struct CycloneTypes<msg::TeamDecision> {
+  using Idl = cobsp_idl_TeamDecision;
+  static const dds_topic_descriptor_t* desc() { return &cobsp_idl_TeamDecision_desc; }
+};
 
 // One Cyclone domain per (process, domain id), shared by its participants.
 // Created explicitly with our configuration; deleted with its last user.

@@ -359,4 +359,112 @@ Result<msg::CameraFrame> from_idl(const idl::CameraFrame& in) {
   return out;
 }
 
+void to_idl(const msg::SensorFrame& in, idl::SensorFrame& out) {
+  out.robot_id(in.robot_id);
+  out.seq(in.seq);
+  out.keyframe(in.keyframe);
+  out.stamp(in.stamp);
+  out.has_initial_state(in.has_initial_state);
+  copy_out(in.initial_state.R_WB, out.initial_state().R_WB().data());
+  copy_out(in.initial_state.p_WB, out.initial_state().p_WB().data());
+  copy_out(in.initial_state.v_WB, out.initial_state().v_WB().data());
+  out.imu().resize(in.imu.size());
+  for (std::size_t i = 0; i < in.imu.size(); ++i) {
+    idl::ImuIncrement& o = out.imu()[i];
+    o.dt(in.imu[i].dt);
+    copy_out(in.imu[i].specific_force_B, o.specific_force_B().data());
+    copy_out(in.imu[i].angular_rate_B, o.angular_rate_B().data());
+  }
+  out.observations().resize(in.observations.size());
+  for (std::size_t i = 0; i < in.observations.size(); ++i) {
+    observation_out(in.observations[i], out.observations()[i]);
+  }
+  out.mutual().resize(in.mutual.size());
+  for (std::size_t i = 0; i < in.mutual.size(); ++i) {
+    idl::MutualObservation& o = out.mutual()[i];
+    o.other_robot_id(in.mutual[i].other_robot_id);
+    copy_out(in.mutual[i].p_AB, o.p_AB().data());
+    copy_out(in.mutual[i].R_AB, o.R_AB().data());
+    copy_out(in.mutual[i].sigmas, o.sigmas().data());
+  }
+}
+
+Result<msg::SensorFrame> from_idl(const idl::SensorFrame& in) {
+  msg::SensorFrame out;
+  out.robot_id = in.robot_id();
+  out.seq = in.seq();
+  out.keyframe = in.keyframe();
+  out.stamp = in.stamp();
+  out.has_initial_state = in.has_initial_state();
+  copy_in(in.initial_state().R_WB().data(), out.initial_state.R_WB);
+  copy_in(in.initial_state().p_WB().data(), out.initial_state.p_WB);
+  copy_in(in.initial_state().v_WB().data(), out.initial_state.v_WB);
+  out.imu.resize(in.imu().size());
+  for (std::size_t i = 0; i < in.imu().size(); ++i) {
+    const idl::ImuIncrement& r = in.imu()[i];
+    out.imu[i].dt = r.dt();
+    copy_in(r.specific_force_B().data(), out.imu[i].specific_force_B);
+    copy_in(r.angular_rate_B().data(), out.imu[i].angular_rate_B);
+  }
+  out.observations.reserve(in.observations().size());
+  for (const idl::LandmarkObservation& o : in.observations()) {
+    out.observations.push_back(observation_in(o));
+  }
+  out.mutual.resize(in.mutual().size());
+  for (std::size_t i = 0; i < in.mutual().size(); ++i) {
+    const idl::MutualObservation& m = in.mutual()[i];
+    out.mutual[i].other_robot_id = m.other_robot_id();
+    copy_in(m.p_AB().data(), out.mutual[i].p_AB);
+    copy_in(m.R_AB().data(), out.mutual[i].R_AB);
+    copy_in(m.sigmas().data(), out.mutual[i].sigmas);
+  }
+  return out;
+}
+
+void to_idl(const msg::TeamDecision& in, idl::TeamDecision& out) {
+  out.planner_id(in.planner_id);
+  out.seq(in.seq);
+  out.keyframe(in.keyframe);
+  out.arrived(in.arrived);
+  out.routes().resize(in.routes.size());
+  for (std::size_t i = 0; i < in.routes.size(); ++i) {
+    const msg::RouteCommand& r = in.routes[i];
+    idl::RouteCommand& o = out.routes()[i];
+    o.robot_id(r.robot_id);
+    o.keyframe(r.keyframe);
+    o.waypoints().resize(r.waypoints.size());
+    for (std::size_t n = 0; n < r.waypoints.size(); ++n) {
+      copy_out(r.waypoints[n], o.waypoints()[n].xy().data());
+    }
+    copy_out(r.p_estimate, o.p_estimate().data());
+  }
+  out.mission_over(in.mission_over);
+  out.has_plan(in.has_plan);
+  out.plan_record(in.plan_record);
+}
+
+Result<msg::TeamDecision> from_idl(const idl::TeamDecision& in) {
+  msg::TeamDecision out;
+  out.planner_id = in.planner_id();
+  out.seq = in.seq();
+  out.keyframe = in.keyframe();
+  out.arrived = in.arrived();
+  out.routes.resize(in.routes().size());
+  for (std::size_t i = 0; i < in.routes().size(); ++i) {
+    const idl::RouteCommand& r = in.routes()[i];
+    msg::RouteCommand& o = out.routes[i];
+    o.robot_id = r.robot_id();
+    o.keyframe = r.keyframe();
+    o.waypoints.resize(r.waypoints().size());
+    for (std::size_t n = 0; n < r.waypoints().size(); ++n) {
+      copy_in(r.waypoints()[n].xy().data(), o.waypoints[n]);
+    }
+    copy_in(r.p_estimate().data(), o.p_estimate);
+  }
+  out.mission_over = in.mission_over();
+  out.has_plan = in.has_plan();
+  out.plan_record = in.plan_record();
+  return out;
+}
+
 }  // namespace cobsp::transport::fastdds

@@ -15,6 +15,8 @@ void to_idl(const msg::TeamMember& in, idl::TeamMember& out);
 void to_idl(const msg::KnownRegion& in, idl::KnownRegion& out);
 void to_idl(const msg::ImuSamples& in, idl::ImuSamples& out);
 void to_idl(const msg::CameraFrame& in, idl::CameraFrame& out);
+void to_idl(const msg::SensorFrame& in, idl::SensorFrame& out);
+void to_idl(const msg::TeamDecision& in, idl::TeamDecision& out);
 
 Result<msg::Belief> from_idl(const idl::Belief& in);
 Result<msg::MeasurementBatch> from_idl(const idl::MeasurementBatch& in);
@@ -23,5 +25,7 @@ Result<msg::TeamMember> from_idl(const idl::TeamMember& in);
 Result<msg::KnownRegion> from_idl(const idl::KnownRegion& in);
 Result<msg::ImuSamples> from_idl(const idl::ImuSamples& in);
 Result<msg::CameraFrame> from_idl(const idl::CameraFrame& in);
+Result<msg::SensorFrame> from_idl(const idl::SensorFrame& in);
+Result<msg::TeamDecision> from_idl(const idl::TeamDecision& in);
 
 }  // namespace cobsp::transport::fastdds

@@ -103,6 +103,16 @@ struct FastTypes<msg::CameraFrame> {
   using Idl = idl::CameraFrame;
   using PubSub = idl::CameraFramePubSubType;
 };
+template <>
+struct FastTypes<msg::SensorFrame> {
+  using Idl = idl::SensorFrame;
+  using PubSub = idl::SensorFramePubSubType;
+};
+template <>
+struct FastTypes<msg::TeamDecision> {
+  using Idl = idl::TeamDecision;
+  using PubSub = idl::TeamDecisionPubSubType;
+};
 
 eprosima::fastrtps::Duration_t to_duration(std::chrono::nanoseconds ns) {
   const auto count = ns.count();
