@@ -72,6 +72,11 @@ add_dependencies(tools_cobsp_reference_test cobsp-reference)
 add_dependencies(tools_cobsp_sim_test cobsp-sim)
 
 if(COBSP_WITH_DDS)
+  # The team over DDS in one process, on each backend and mixed.
+  cobsp_add_test(services_dds_team_test SOURCES services/dds_team_test.cpp LIBS cobsp_services
+    TIMEOUT 600)
+  target_compile_definitions(services_dds_team_test PRIVATE
+    COBSP_SCENARIO_DIR="${PROJECT_SOURCE_DIR}/sim/scenarios")
   add_subdirectory(transport)
   add_subdirectory(network)
 endif()

@@ -191,18 +191,18 @@ Status fuse_keyframe(const SimulatedKeyframe& frame,
   return Status::ok();
 }
 
-// The keyframe's records (truth against the planner's estimate and joint
-// marginal), the paths flown, and the arrivals.
-void record_keyframe(const SimulatedKeyframe& frame, const PlannerOutput& decision,
+}  // namespace
+
+void record_keyframe(const SimulatedKeyframe& frame, const graph::Values& estimate,
+                     const Eigen::MatrixXd& joint, const std::vector<std::uint32_t>& arrived,
                      RunResult& run) {
   const std::size_t n = frame.truth.size();
-  const auto kf = static_cast<std::uint64_t>(decision.keyframe);
   for (std::size_t i = 0; i < n; ++i) {
     const RobotTruth& t = frame.truth[i];
-    const auto& x = decision.estimate.get<geometry::NavState>(Key::nav_state(t.robot, kf));
-    const auto& c = decision.estimate.get<geometry::ImuCalibration>(Key::calibration(t.robot, kf));
-    KeyframeRecord rec =
-        make_record(t.robot, t.keyframe, t.t, t.x, t.calibration, x, c, decision.joint, i, n);
+    const auto kf = static_cast<std::uint64_t>(t.keyframe);
+    const auto& x = estimate.get<geometry::NavState>(Key::nav_state(t.robot, kf));
+    const auto& c = estimate.get<geometry::ImuCalibration>(Key::calibration(t.robot, kf));
+    KeyframeRecord rec = make_record(t.robot, t.keyframe, t.t, t.x, t.calibration, x, c, joint, i, n);
     rec.observations = t.observations;
     rec.known_observations = t.known_observations;
     run.records.push_back(rec);
@@ -211,16 +211,14 @@ void record_keyframe(const SimulatedKeyframe& frame, const PlannerOutput& decisi
     path.estimate.push_back(rec.p_est);
     if (path.truth.size() > 1)
       path.length += (path.truth.back() - path.truth[path.truth.size() - 2]).norm();
-    for (std::uint32_t arrived : decision.arrived) {
-      if (arrived == t.robot) {
-        path.goal_keyframe = decision.keyframe;  // it believes it has arrived
+    for (std::uint32_t robot : arrived) {
+      if (robot == t.robot) {
+        path.goal_keyframe = t.keyframe;  // it believes it has arrived
         path.length_to_goal = path.length;
       }
     }
   }
 }
-
-}  // namespace
 
 Result<ClosedLoopResult> run_closed_loop(const Scenario& scenario, const World& world,
                                          std::uint64_t seed, const ClosedLoopOptions& options,
@@ -268,7 +266,7 @@ Result<ClosedLoopResult> run_closed_loop(const Scenario& scenario, const World& 
     if (Status s = fuse_keyframe(*frame, estimators, *planner, shared); !s) return s;
     auto decision = planner->decide(k);
     if (!decision) return decision.status();
-    record_keyframe(*frame, *decision, out.run);
+    record_keyframe(*frame, decision->estimate, decision->joint, decision->arrived, out.run);
     for (const RouteCommand& route : decision->routes) {
       if (Status s = sensors->steer(route); !s) return s;
     }

@@ -136,6 +136,14 @@ Result<std::unique_ptr<estimation::TeamEstimator>> team_at_start(const Scenario&
                                                                  const World& world,
                                                                  std::uint64_t seed);
 
+struct SimulatedKeyframe;
+// A keyframe's records (the truth against the team's estimate and the
+// joint marginal of every robot's [x, c], team order), the paths flown, and
+// the arrivals (goal keyframe and path length to it).
+void record_keyframe(const SimulatedKeyframe& frame, const graph::Values& estimate,
+                     const Eigen::MatrixXd& joint, const std::vector<std::uint32_t>& arrived,
+                     RunResult& run);
+
 Result<ClosedLoopResult> run_closed_loop(const Scenario& scenario, const World& world,
                                          std::uint64_t seed, const ClosedLoopOptions& options,
                                          const Progress& progress = {});

@@ -332,4 +332,46 @@ Status write_variant_comparison(const Scenario& scenario,
   return Status::ok();
 }
 
+nlohmann::json plan_record_json(const PlanRecord& p) {
+  nlohmann::json j = {{"keyframe", p.keyframe},
+                      {"t_s", p.t},
+                      {"trigger", p.trigger},
+                      {"robots", p.robots},
+                      {"families", p.families},
+                      {"status", planning::to_string(p.status)},
+                      {"message", p.message},
+                      {"cost", p.cost},
+                      {"refined_cost", p.refined_cost},
+                      {"evaluated", p.evaluated},
+                      {"seconds", p.seconds},
+                      {"setup_seconds", p.setup_seconds},
+                      {"search_seconds", p.search_seconds}};
+  nlohmann::json predicted = nlohmann::json::array();
+  for (const auto& o : p.predicted) {
+    predicted.push_back(
+        {{"path_length_m", o.path_length},
+         {"goal_distance_m", o.goal_distance},
+         {"position_sigma_m", std::sqrt(o.position_trace / 3)},
+         {"accel_bias_sigma_mg", std::sqrt(o.accel_bias_trace / 3) / kMilliG}});
+  }
+  j["predicted"] = predicted;
+  nlohmann::json alternatives = nlohmann::json::array();
+  for (const planning::EvaluatedCombination& c : p.alternatives) {
+    nlohmann::json a = {{"cost", c.cost}};
+    for (std::size_t r = 0; r < c.choice.size(); ++r) {
+      const planning::CandidateOutcome& o = c.outcomes[r];
+      a["candidates"].push_back(
+          {{"index", c.choice[r]},
+           {"family", p.candidate_families.at(r).at(c.choice[r])},
+           {"path_length_m", o.path_length},
+           {"goal_distance_m", o.goal_distance},
+           {"position_sigma_m", std::sqrt(o.position_trace / 3)},
+           {"accel_bias_sigma_mg", std::sqrt(o.accel_bias_trace / 3) / kMilliG}});
+    }
+    alternatives.push_back(a);
+  }
+  j["alternatives"] = alternatives;
+  return j;
+}
+
 }  // namespace cobsp::sim

@@ -7,9 +7,14 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
+#include "cobsp_sim/closed_loop.hpp"
 #include "cobsp_sim/monte_carlo.hpp"
 
 namespace cobsp::sim {
+
+// One plan as plans.json records it (wall-clock fields: seconds,
+// setup_seconds, search_seconds).
+nlohmann::json plan_record_json(const PlanRecord& plan);
 
 // Per robot, at the last keyframe and over the run (for docs and tests).
 nlohmann::json summarize(const Scenario& scenario, const MonteCarloResult& mc);

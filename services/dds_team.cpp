@@ -1,0 +1,244 @@
+#include "dds_team.hpp"
+
+#include <unistd.h>
+
+#include <atomic>
+#include <map>
+#include <thread>
+
+#include "cobsp_sim/passive_run.hpp"
+#include "cobsp_sim/planner.hpp"
+#include "cobsp_sim/sensor_simulator.hpp"
+#include "team_services.hpp"
+#include "transport/topics.hpp"
+
+namespace cobsp::services {
+
+using namespace std::chrono_literals;
+using graph::Key;
+using transport::Backend;
+
+Status DdsTeamOptions::validate() const {
+  if (keyframe_timeout <= std::chrono::seconds(0)) {
+    return invalid_argument("DdsTeamOptions.keyframe_timeout must be > 0 s");
+  }
+  if (domain_id > 232) return invalid_argument("DdsTeamOptions.domain_id must be 0..232");
+  if (!run_id.empty()) {
+    if (auto t = team_topics(run_id); !t) return t.status();
+  }
+  return Status::ok();
+}
+
+Result<DdsTeamOptions> dds_team_backends(const std::string& name) {
+  DdsTeamOptions o;
+  if (name == "mixed") {
+    o.estimators = Backend::kFastDds;
+    o.planner = o.sensors = Backend::kCycloneDds;
+    return o;
+  }
+  // "cyclone" as the issue and users spell it; "cyclonedds" as the transport does.
+  auto backend = transport::parse_backend(name == "cyclone" ? "cyclonedds" : name);
+  if (!backend) return invalid_argument("backend '" + name + "': fastdds, cyclone or mixed");
+  o.estimators = o.planner = o.sensors = *backend;
+  return o;
+}
+
+namespace {
+
+Result<std::unique_ptr<transport::Participant>> participant(Backend backend, std::uint32_t domain,
+                                                            const std::string& name) {
+  transport::ParticipantOptions o;
+  o.backend = backend;
+  o.domain_id = domain;
+  o.name = name;  // localhost only (the default scope)
+  return transport::Participant::create(o);
+}
+
+// The team's estimate and joint marginal at a keyframe, from its Beliefs.
+void from_beliefs(const std::vector<msg::Belief>& beliefs, graph::Values& estimate,
+                  Eigen::MatrixXd& joint) {
+  const auto n = static_cast<Eigen::Index>(beliefs.size());
+  joint.setZero(15 * n, 15 * n);
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const msg::Belief& b = beliefs[static_cast<std::size_t>(i)];
+    geometry::NavState x;
+    x.R_WB = b.q_WB.toRotationMatrix();
+    x.p_WB = b.p_WB;
+    x.v_WB = b.v_WB;
+    estimate.insert_or_assign(Key::nav_state(b.robot_id, b.keyframe), x);
+    estimate.insert_or_assign(Key::calibration(b.robot_id, b.keyframe),
+                              geometry::ImuCalibration{b.gyro_drift, b.accel_bias});
+    joint.block<15, 15>(15 * i, 15 * i) = b.covariance;
+    Eigen::Index j = 0;
+    for (const msg::CrossCovariance& c : b.cross) {
+      if (j == i) ++j;  // the cross blocks follow the team order, skipping itself
+      joint.block<15, 15>(15 * i, 15 * j) = c.block;
+      ++j;
+    }
+  }
+}
+
+std::string unique_run_id() {
+  static std::atomic<int> runs{0};
+  return "run" + std::to_string(::getpid()) + "_" + std::to_string(runs++);
+}
+
+}  // namespace
+
+Result<TeamRun> run_team_over_dds(const sim::Scenario& scenario, const sim::World& world,
+                                  std::uint64_t seed, const sim::ClosedLoopOptions& options,
+                                  const DdsTeamOptions& dds, const sim::Progress& progress) {
+  if (Status s = options.validate(); !s) return s;
+  if (Status s = dds.validate(); !s) return s;
+  auto topics = team_topics(dds.run_id.empty() ? unique_run_id() : dds.run_id);
+  if (!topics) return topics.status();
+  const std::size_t n = scenario.robots.size();
+  // The services, each with its own participant and replica.
+  std::vector<std::unique_ptr<EstimatorService>> estimators;
+  for (const sim::RobotScenario& r : scenario.robots) {
+    auto p = participant(dds.estimators, dds.domain_id, "cobsp-estimator-" + std::to_string(r.id));
+    if (!p) return p.status();
+    auto e = EstimatorService::start(std::move(*p), *topics, r.id,
+                                     sim::team_replica_options(scenario, world, seed));
+    if (!e) return e.status().with_context("estimator of robot " + std::to_string(r.id));
+    estimators.push_back(std::move(*e));
+  }
+  auto planner_participant = participant(dds.planner, dds.domain_id, "cobsp-planner");
+  if (!planner_participant) return planner_participant.status();
+  auto planner = PlannerService::start(std::move(*planner_participant), *topics, scenario, world,
+                                       seed, options);
+  if (!planner) return planner.status();
+  // The simulator's side.
+  auto sim_participant = participant(dds.sensors, dds.domain_id, "cobsp-sensors");
+  if (!sim_participant) return sim_participant.status();
+  transport::Participant& p = **sim_participant;
+  using transport::Topic;
+  auto frames = p.create_publisher<msg::SensorFrame>(topics->sensors(),
+                                                     Topic<msg::SensorFrame>::kProfile);
+  if (!frames) return frames.status();
+  auto beliefs = p.create_subscriber<msg::Belief>(topics->belief(), Topic<msg::Belief>::kProfile);
+  if (!beliefs) return beliefs.status();
+  auto decisions = p.create_subscriber<msg::TeamDecision>(topics->decisions(),
+                                                          Topic<msg::TeamDecision>::kProfile);
+  if (!decisions) return decisions.status();
+  // Discovery before the first keyframe (the histories would cover a late
+  // match; waiting makes the start deterministic).
+  const auto discovery = std::chrono::duration_cast<std::chrono::milliseconds>(dds.keyframe_timeout);
+  if (!frames->wait_for_subscribers(static_cast<int>(n), discovery) ||
+      !beliefs->wait_for_publishers(static_cast<int>(n), discovery) ||
+      !decisions->wait_for_publishers(1, discovery)) {
+    return Status(StatusCode::kUnavailable,
+                  "team over DDS: the services did not discover each other (sensors matched " +
+                      std::to_string(frames->matched_subscribers()) + " of " + std::to_string(n) +
+                      " estimators)");
+  }
+
+  const double dt = 1.0 / scenario.imu.rate_hz;
+  const double keyframe_period = scenario.imu_per_keyframe() * dt;
+  const int replan_every =
+      std::max(1, static_cast<int>(std::lround(options.replan_period / keyframe_period)));
+  auto sensors =
+      sim::SensorSimulator::create(scenario, world, seed, (replan_every + 2) * keyframe_period);
+  if (!sensors) return sensors.status();
+  TeamRun out;
+  out.run.seed = seed;
+  for (const sim::RobotScenario& r : scenario.robots) {
+    sim::RobotPath path;
+    path.robot = r.id;
+    out.run.paths.push_back(path);
+  }
+  const auto start_time = std::chrono::steady_clock::now();
+  std::map<std::pair<std::uint32_t, std::uint32_t>, msg::Belief> held_beliefs;  // (keyframe, robot)
+  std::map<std::uint32_t, msg::TeamDecision> held_decisions;
+  const auto service_error = [&]() -> Status {
+    for (const auto& e : estimators) {
+      if (Status s = e->error(); !s) return s;
+    }
+    return (*planner)->error();
+  };
+  const int keyframes = scenario.keyframes();
+  for (int k = 0; k < keyframes; ++k) {
+    auto frame = sensors->sense(k);
+    if (!frame) return frame.status();
+    for (std::size_t i = 0; i < n; ++i) {
+      if (Status s = frames->write(to_message(scenario.robots[i].id, static_cast<std::uint64_t>(k),
+                                              frame->sensors[i]));
+          !s) {
+        return s;
+      }
+      ++out.counters.sensor_frames;
+    }
+    // Every robot's Belief and the decision for k.
+    const auto kf = static_cast<std::uint32_t>(k);
+    const auto deadline = std::chrono::steady_clock::now() + dds.keyframe_timeout;
+    const auto complete = [&] {
+      if (!held_decisions.count(kf)) return false;
+      for (const sim::RobotScenario& r : scenario.robots) {
+        if (!held_beliefs.count({kf, r.id})) return false;
+      }
+      return true;
+    };
+    while (!complete()) {
+      if (Status s = service_error(); !s) return s.with_context("team over DDS, keyframe " + std::to_string(k));
+      if (std::chrono::steady_clock::now() > deadline) {
+        std::string missing;
+        if (!held_decisions.count(kf)) missing += " the decision";
+        for (const sim::RobotScenario& r : scenario.robots) {
+          if (!held_beliefs.count({kf, r.id})) missing += " robot " + std::to_string(r.id) + "'s belief";
+        }
+        return Status(StatusCode::kUnavailable,
+                      "team over DDS: keyframe " + std::to_string(k) + " unanswered after " +
+                          std::to_string(dds.keyframe_timeout.count()) + " s:" + missing);
+      }
+      decisions->wait_for_samples(1, 2ms);
+      for (msg::Belief& b : beliefs->take()) {
+        ++out.counters.beliefs;
+        held_beliefs[{b.keyframe, b.robot_id}] = std::move(b);
+      }
+      for (msg::TeamDecision& d : decisions->take()) {
+        ++out.counters.decisions;
+        held_decisions[d.keyframe] = std::move(d);
+      }
+    }
+    std::vector<msg::Belief> team;
+    for (const sim::RobotScenario& r : scenario.robots) {
+      team.push_back(held_beliefs.at({kf, r.id}));
+      held_beliefs.erase({kf, r.id});
+      if (team.back().digest != team.front().digest) {
+        return Status(StatusCode::kInternal,
+                      "team over DDS: replicas differ at keyframe " + std::to_string(k) +
+                          ": robot " + std::to_string(team.front().robot_id) + "'s digest " +
+                          std::to_string(team.front().digest) + ", robot " +
+                          std::to_string(r.id) + "'s " + std::to_string(team.back().digest));
+      }
+    }
+    const msg::TeamDecision decision = held_decisions.at(kf);
+    held_decisions.erase(kf);
+    graph::Values estimate;
+    Eigen::MatrixXd joint;
+    from_beliefs(team, estimate, joint);
+    sim::record_keyframe(*frame, estimate, joint, decision.arrived, out.run);
+    for (const sim::RouteCommand& route : routes_of(decision)) {
+      if (Status s = sensors->steer(route); !s) return s;
+    }
+    if (decision.has_plan) {
+      auto plan = nlohmann::json::parse(decision.plan_record, nullptr, false);
+      if (plan.is_discarded()) {
+        return invalid_argument("team over DDS: the plan record of keyframe " +
+                                std::to_string(k) + " is not JSON");
+      }
+      out.plans.push_back(std::move(plan));
+    }
+    if (progress) progress(k + 1, keyframes);
+    if (decision.mission_over) break;
+  }
+  for (const auto& e : estimators) out.counters.batches += e->counters().batches_out;
+  for (auto& e : estimators) e->stop();
+  (*planner)->stop();
+  if (Status s = service_error(); !s) return s;
+  out.run.seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start_time).count();
+  return out;
+}
+
+}  // namespace cobsp::services

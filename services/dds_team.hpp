@@ -1,0 +1,51 @@
+// A whole team over DDS in one process: an EstimatorService per robot, the
+// PlannerService, and the sensor simulator, each with its own participant,
+// in lockstep: the simulator sends keyframe k once every robot's Belief and
+// the planner's TeamDecision for k-1 are in. Everything that affects a
+// result runs on message time; the outputs equal the in-memory closed loop
+// (run_closed_loop) record for record and plan for plan.
+//
+// The simulator's side records each keyframe from the ground truth and the
+// Beliefs (each robot's marginal and cross-covariances: blocks of the same
+// team-order marginal every replica computes) and checks that every
+// replica's digest is equal at every keyframe.
+#pragma once
+
+#include <chrono>
+#include <nlohmann/json.hpp>
+
+#include "cobsp_sim/closed_loop.hpp"
+#include "transport/participant.hpp"
+
+namespace cobsp::services {
+
+struct DdsTeamOptions {
+  transport::Backend estimators = transport::Backend::kFastDds;
+  transport::Backend planner = transport::Backend::kFastDds;
+  transport::Backend sensors = transport::Backend::kFastDds;
+  std::uint32_t domain_id = 0;
+  std::string run_id;  // the topics' prefix; empty: one unique to this process and run
+  // Wall clock allowed for one keyframe's answers (a plan takes seconds);
+  // longer is an error naming what is missing.
+  std::chrono::seconds keyframe_timeout{600};
+  Status validate() const;
+};
+// "fastdds", "cyclone" or "mixed" (estimators on Fast DDS, the planner and
+// the sensors on Cyclone DDS).
+Result<DdsTeamOptions> dds_team_backends(const std::string& name);
+
+struct TeamRunCounters {
+  long sensor_frames = 0, batches = 0, beliefs = 0, decisions = 0;
+};
+
+struct TeamRun {
+  sim::RunResult run;
+  std::vector<nlohmann::json> plans;  // as plans.json records them
+  TeamRunCounters counters;
+};
+
+Result<TeamRun> run_team_over_dds(const sim::Scenario& scenario, const sim::World& world,
+                                  std::uint64_t seed, const sim::ClosedLoopOptions& options,
+                                  const DdsTeamOptions& dds, const sim::Progress& progress = {});
+
+}  // namespace cobsp::services

@@ -1,0 +1,241 @@
+#include "team_services.hpp"
+
+#include <chrono>
+
+#include "cobsp_sim/report.hpp"
+#include "transport/topics.hpp"
+
+namespace cobsp::services {
+
+using namespace std::chrono_literals;
+
+Result<TeamTopics> team_topics(const std::string& run_id) {
+  const bool ok = !run_id.empty() && run_id.size() <= 64 &&
+                  run_id.find_first_not_of("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ"
+                                           "0123456789_-") == std::string::npos;
+  if (!ok) {
+    return invalid_argument("run id '" + run_id +
+                            "' must be 1..64 letters, digits, '_' or '-'");
+  }
+  return TeamTopics{"cobsp/" + run_id + "/"};
+}
+
+msg::SensorFrame to_message(std::uint32_t robot, std::uint64_t seq,
+                            const estimation::RobotSensorInput& in) {
+  msg::SensorFrame f;
+  f.robot_id = robot;
+  f.seq = seq;
+  f.keyframe = static_cast<std::uint32_t>(in.keyframe);
+  f.stamp = in.stamp;
+  if (in.initial_state) {
+    f.has_initial_state = true;
+    f.initial_state.R_WB = in.initial_state->R_WB;
+    f.initial_state.p_WB = in.initial_state->p_WB;
+    f.initial_state.v_WB = in.initial_state->v_WB;
+  }
+  for (const auto& s : in.imu) f.imu.push_back({s(6), s.head<3>(), s.segment<3>(3)});
+  for (const auto& o : in.observations) f.observations.push_back({o.landmark_id, o.uv});
+  for (const auto& m : in.mutual) f.mutual.push_back({m.other_robot, m.p_AB, m.R_AB, m.sigmas});
+  return f;
+}
+
+estimation::RobotSensorInput from_message(const msg::SensorFrame& f) {
+  estimation::RobotSensorInput in;
+  in.keyframe = static_cast<int>(f.keyframe);
+  in.stamp = f.stamp;
+  if (f.has_initial_state) {
+    geometry::NavState x0;
+    x0.R_WB = f.initial_state.R_WB;
+    x0.p_WB = f.initial_state.p_WB;
+    x0.v_WB = f.initial_state.v_WB;
+    in.initial_state = x0;
+  }
+  for (const msg::ImuIncrement& s : f.imu) {
+    Eigen::Matrix<double, 7, 1> v;
+    v << s.specific_force_B, s.angular_rate_B, s.dt;
+    in.imu.push_back(v);
+  }
+  for (const msg::LandmarkObservation& o : f.observations) {
+    in.observations.push_back({o.landmark_id, o.uv});
+  }
+  for (const msg::MutualObservation& m : f.mutual) {
+    in.mutual.push_back({m.other_robot_id, m.p_AB, m.R_AB, m.sigmas});
+  }
+  return in;
+}
+
+msg::TeamDecision to_message(const sim::PlannerOutput& out, std::uint64_t seq,
+                             const std::string& plan_record) {
+  msg::TeamDecision d;
+  d.seq = seq;
+  d.keyframe = static_cast<std::uint32_t>(out.keyframe);
+  d.arrived = out.arrived;
+  for (const sim::RouteCommand& r : out.routes) {
+    d.routes.push_back(
+        {r.robot, static_cast<std::uint32_t>(r.keyframe), r.waypoints, r.p_estimate});
+  }
+  d.mission_over = out.mission_over;
+  d.has_plan = !plan_record.empty();
+  d.plan_record = plan_record;
+  return d;
+}
+
+std::vector<sim::RouteCommand> routes_of(const msg::TeamDecision& d) {
+  std::vector<sim::RouteCommand> out;
+  for (const msg::RouteCommand& r : d.routes) {
+    out.push_back({r.robot_id, static_cast<int>(r.keyframe), r.waypoints, r.p_estimate});
+  }
+  return out;
+}
+
+Service::~Service() { stop(); }
+
+void Service::start() {
+  worker_ = std::thread([this] { run(); });
+}
+
+void Service::stop() {
+  stop_ = true;
+  if (worker_.joinable()) worker_.join();
+}
+
+Status Service::error() const {
+  std::lock_guard lock(mutex_);
+  return error_;
+}
+
+ServiceCounters Service::counters() const {
+  std::lock_guard lock(mutex_);
+  return counters_;
+}
+
+void Service::run() {
+  while (!stop_) {
+    auto progressed = step();
+    if (!progressed) {
+      std::lock_guard lock(mutex_);
+      error_ = progressed.status();
+      return;
+    }
+    if (!*progressed) wait_for_input();
+  }
+}
+
+Result<std::unique_ptr<EstimatorService>> EstimatorService::start(
+    std::unique_ptr<transport::Participant> participant, const TeamTopics& topics,
+    std::uint32_t robot, estimation::TeamReplicaOptions team) {
+  auto node = estimation::RobotEstimator::create(robot, std::move(team));
+  if (!node) return node.status();
+  std::unique_ptr<EstimatorService> s(
+      new EstimatorService(std::move(participant), std::move(*node)));
+  transport::Participant& p = *s->participant_;
+  using transport::Topic;
+  auto sensors = p.create_subscriber<msg::SensorFrame>(topics.sensors(),
+                                                       Topic<msg::SensorFrame>::kProfile);
+  if (!sensors) return sensors.status();
+  auto in = p.create_subscriber<msg::MeasurementBatch>(topics.measurements(),
+                                                       Topic<msg::MeasurementBatch>::kProfile);
+  if (!in) return in.status();
+  auto out = p.create_publisher<msg::MeasurementBatch>(topics.measurements(),
+                                                       Topic<msg::MeasurementBatch>::kProfile);
+  if (!out) return out.status();
+  auto beliefs = p.create_publisher<msg::Belief>(topics.belief(), Topic<msg::Belief>::kProfile);
+  if (!beliefs) return beliefs.status();
+  s->sensors_.emplace(std::move(*sensors));
+  s->batches_in_.emplace(std::move(*in));
+  s->batches_out_.emplace(std::move(*out));
+  s->beliefs_.emplace(std::move(*beliefs));
+  s->Service::start();
+  return s;
+}
+
+std::uint64_t EstimatorService::digest() const {
+  std::lock_guard lock(mutex_);
+  return node_.replica().digest();
+}
+
+Result<bool> EstimatorService::step() {
+  auto frames = sensors_->take();
+  auto batches = batches_in_->take();
+  std::lock_guard lock(mutex_);
+  const std::string who = "estimator of robot " + std::to_string(node_.robot());
+  bool progressed = !frames.empty() || !batches.empty();
+  for (const msg::SensorFrame& f : frames) {
+    if (f.robot_id != node_.robot()) continue;  // another robot's sensors
+    ++counters_.sensor_frames;
+    if (Status s = node_.on_sensors(from_message(f)); !s) return s.with_context(who);
+  }
+  for (const msg::MeasurementBatch& b : batches) {
+    ++counters_.batches_in;
+    if (Status s = node_.on_batch(b); !s) return s.with_context(who);
+  }
+  while (true) {
+    auto mine = node_.poll();
+    if (!mine) return mine.status().with_context(who);
+    if (!mine->has_value()) break;
+    if (Status s = batches_out_->write(**mine); !s) return s.with_context(who);
+    ++counters_.batches_out;
+    progressed = true;
+  }
+  while (beliefs_published_ < node_.replica().keyframes_complete()) {
+    auto belief = node_.belief();
+    if (!belief) return belief.status().with_context(who);
+    if (Status s = beliefs_->write(*belief); !s) return s.with_context(who);
+    ++beliefs_published_;
+    ++counters_.beliefs_out;
+    progressed = true;
+  }
+  return progressed;
+}
+
+void EstimatorService::wait_for_input() {
+  if (!batches_in_->wait_for_samples(1, 1ms)) sensors_->wait_for_samples(1, 1ms);
+}
+
+Result<std::unique_ptr<PlannerService>> PlannerService::start(
+    std::unique_ptr<transport::Participant> participant, const TeamTopics& topics,
+    const sim::Scenario& scenario, const sim::World& world, std::uint64_t seed,
+    const sim::ClosedLoopOptions& options) {
+  auto node = sim::Planner::create(scenario, world, seed, options);
+  if (!node) return node.status();
+  std::unique_ptr<PlannerService> s(new PlannerService(std::move(participant), std::move(*node)));
+  transport::Participant& p = *s->participant_;
+  using transport::Topic;
+  auto in = p.create_subscriber<msg::MeasurementBatch>(topics.measurements(),
+                                                       Topic<msg::MeasurementBatch>::kProfile);
+  if (!in) return in.status();
+  auto out = p.create_publisher<msg::TeamDecision>(topics.decisions(),
+                                                   Topic<msg::TeamDecision>::kProfile);
+  if (!out) return out.status();
+  s->batches_.emplace(std::move(*in));
+  s->decisions_.emplace(std::move(*out));
+  s->Service::start();
+  return s;
+}
+
+Result<bool> PlannerService::step() {
+  auto batches = batches_->take();
+  if (batches.empty()) return false;
+  std::lock_guard lock(mutex_);
+  for (const msg::MeasurementBatch& b : batches) {
+    ++counters_.batches_in;
+    if (Status s = node_.on_batch(b); !s) return s.with_context("planner");
+    // Decide as soon as a keyframe is complete (lockstep: before the next).
+    while (decided_ < node_.replica().keyframes_complete()) {
+      auto out = node_.decide(decided_);
+      if (!out) return out.status().with_context("planner");
+      const std::string record = out->plan ? sim::plan_record_json(*out->plan).dump() : "";
+      if (Status s = decisions_->write(to_message(*out, static_cast<std::uint64_t>(decided_), record));
+          !s) {
+        return s.with_context("planner");
+      }
+      ++decided_;
+      ++counters_.decisions_out;
+    }
+  }
+  return true;
+}
+
+void PlannerService::wait_for_input() { batches_->wait_for_samples(1, 1ms); }
+
+}  // namespace cobsp::services

@@ -1,0 +1,124 @@
+// The team's nodes as DDS services: each wraps one node (an estimator per
+// robot, the planner) with its own participant, subscribers and
+// publishers, and a worker thread that feeds the node what arrives and
+// publishes what it emits. No logic beyond the wiring: the nodes decide.
+//
+// Topics: "<prefix>sensors" (SensorFrame), "<prefix>measurements"
+// (MeasurementBatch), "<prefix>belief" (Belief), "<prefix>decisions"
+// (TeamDecision), with the profiles of transport/topics.hpp. The prefix
+// ("cobsp/<run id>/") keeps concurrent teams on one domain apart.
+#pragma once
+
+#include <atomic>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <thread>
+
+#include "cobsp_sim/planner.hpp"
+#include "estimation/robot_estimator.hpp"
+#include "transport/participant.hpp"
+
+namespace cobsp::services {
+
+struct TeamTopics {
+  std::string prefix = "cobsp/";
+  std::string sensors() const { return prefix + "sensors"; }
+  std::string measurements() const { return prefix + "measurements"; }
+  std::string belief() const { return prefix + "belief"; }
+  std::string decisions() const { return prefix + "decisions"; }
+};
+// "cobsp/<run id>/" (run id: letters, digits, '_' and '-', 1..64).
+Result<TeamTopics> team_topics(const std::string& run_id);
+
+// Node types <-> wire, exact both ways.
+msg::SensorFrame to_message(std::uint32_t robot, std::uint64_t seq,
+                            const estimation::RobotSensorInput& input);
+estimation::RobotSensorInput from_message(const msg::SensorFrame& frame);
+msg::TeamDecision to_message(const sim::PlannerOutput& output, std::uint64_t seq,
+                             const std::string& plan_record);
+std::vector<sim::RouteCommand> routes_of(const msg::TeamDecision& decision);
+
+// What a service counts, for status and tests.
+struct ServiceCounters {
+  long sensor_frames = 0;  // its robot's frames taken
+  long batches_in = 0;     // batches received (its own included)
+  long batches_out = 0;    // published
+  long beliefs_out = 0;
+  long decisions_out = 0;
+};
+
+// A worker thread over a node; the first error stops it and is kept.
+class Service {
+ public:
+  virtual ~Service();
+  // The error that stopped the worker (ok while it runs).
+  Status error() const;
+  ServiceCounters counters() const;
+  void stop();
+
+ protected:
+  void start();
+  // One pass: take what arrived, feed the node, publish; true if anything
+  // happened. An error stops the worker.
+  virtual Result<bool> step() = 0;
+  // Waits briefly for input when a step found nothing.
+  virtual void wait_for_input() = 0;
+  mutable std::mutex mutex_;
+  ServiceCounters counters_;
+
+ private:
+  void run();
+  std::atomic<bool> stop_{false};
+  Status error_;
+  std::thread worker_;
+};
+
+class EstimatorService final : public Service {
+ public:
+  static Result<std::unique_ptr<EstimatorService>> start(
+      std::unique_ptr<transport::Participant> participant, const TeamTopics& topics,
+      std::uint32_t robot, estimation::TeamReplicaOptions team);
+  ~EstimatorService() override { stop(); }
+  std::uint64_t digest() const;
+
+ private:
+  EstimatorService(std::unique_ptr<transport::Participant> participant,
+                   estimation::RobotEstimator node)
+      : participant_(std::move(participant)), node_(std::move(node)) {}
+  Result<bool> step() override;
+  void wait_for_input() override;
+
+  std::unique_ptr<transport::Participant> participant_;
+  estimation::RobotEstimator node_;
+  std::optional<transport::Subscriber<msg::SensorFrame>> sensors_;
+  std::optional<transport::Subscriber<msg::MeasurementBatch>> batches_in_;
+  std::optional<transport::Publisher<msg::MeasurementBatch>> batches_out_;
+  std::optional<transport::Publisher<msg::Belief>> beliefs_;
+  int beliefs_published_ = 0;  // keyframes
+};
+
+class PlannerService final : public Service {
+ public:
+  // scenario and world must outlive it.
+  static Result<std::unique_ptr<PlannerService>> start(
+      std::unique_ptr<transport::Participant> participant, const TeamTopics& topics,
+      const sim::Scenario& scenario, const sim::World& world, std::uint64_t seed,
+      const sim::ClosedLoopOptions& options);
+  ~PlannerService() override { stop(); }
+
+ private:
+  PlannerService(std::unique_ptr<transport::Participant> participant, sim::Planner node)
+      : participant_(std::move(participant)), node_(std::move(node)) {}
+  Result<bool> step() override;
+  void wait_for_input() override;
+
+  std::unique_ptr<transport::Participant> participant_;
+  sim::Planner node_;
+  std::optional<transport::Subscriber<msg::MeasurementBatch>> batches_;
+  std::optional<transport::Publisher<msg::TeamDecision>> decisions_;
+  int decided_ = 0;  // keyframes
+};
+
+}  // namespace cobsp::services
