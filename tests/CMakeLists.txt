@@ -77,6 +77,13 @@ if(COBSP_WITH_DDS)
     TIMEOUT 600)
   target_compile_definitions(services_dds_team_test PRIVATE
     COBSP_SCENARIO_DIR="${PROJECT_SOURCE_DIR}/sim/scenarios")
+  cobsp_add_test(tools_cobsp_run_test
+    SOURCES tools/cobsp_run_test.cpp support/child_process.cpp TIMEOUT 600)
+  target_compile_definitions(tools_cobsp_run_test PRIVATE
+    COBSP_TOOL="$<TARGET_FILE:cobsp>"
+    COBSP_SCENARIO_DIR="${PROJECT_SOURCE_DIR}/sim/scenarios"
+    COBSP_TEST_OUTPUT_DIR="${CMAKE_BINARY_DIR}/run_results")
+  add_dependencies(tools_cobsp_run_test cobsp)
   add_subdirectory(transport)
   add_subdirectory(network)
 endif()

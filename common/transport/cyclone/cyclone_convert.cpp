@@ -64,6 +64,43 @@ std::vector<msg::LandmarkObservation> observations_in(const Seq& seq) {
   return out;
 }
 
+template <class Seq>
+void raw_imu_out(const std::vector<msg::ImuIncrement>& in, std::vector<cobsp_idl_ImuIncrement>& scratch,
+                 Seq& out) {
+  scratch.resize(in.size());
+  for (std::size_t i = 0; i < in.size(); ++i) {
+    scratch[i].dt = in[i].dt;
+    copy_out(in[i].specific_force_B, scratch[i].specific_force_B);
+    copy_out(in[i].angular_rate_B, scratch[i].angular_rate_B);
+  }
+  borrow(out, scratch.data(), scratch.size());
+}
+
+template <class Seq>
+std::vector<msg::ImuIncrement> raw_imu_in(const Seq& seq) {
+  std::vector<msg::ImuIncrement> out(seq._length);
+  for (std::uint32_t i = 0; i < seq._length; ++i) {
+    out[i].dt = seq._buffer[i].dt;
+    copy_in(seq._buffer[i].specific_force_B, out[i].specific_force_B);
+    copy_in(seq._buffer[i].angular_rate_B, out[i].angular_rate_B);
+  }
+  return out;
+}
+
+void initial_state_out(const msg::InitialState& in, cobsp_idl_InitialState& out) {
+  copy_out(in.R_WB, out.R_WB);
+  copy_out(in.p_WB, out.p_WB);
+  copy_out(in.v_WB, out.v_WB);
+}
+
+msg::InitialState initial_state_in(const cobsp_idl_InitialState& in) {
+  msg::InitialState out;
+  copy_in(in.R_WB, out.R_WB);
+  copy_in(in.p_WB, out.p_WB);
+  copy_in(in.v_WB, out.v_WB);
+  return out;
+}
+
 }  // namespace
 
 void to_idl(const msg::Belief& in, cobsp_idl_Belief& out, Scratch& scratch) {
@@ -126,9 +163,7 @@ void to_idl(const msg::MeasurementBatch& in, cobsp_idl_MeasurementBatch& out, Sc
   out.keyframe = in.keyframe;
   out.stamp = in.stamp;
   out.has_initial_state = in.has_initial_state;
-  copy_out(in.initial_state.R_WB, out.initial_state.R_WB);
-  copy_out(in.initial_state.p_WB, out.initial_state.p_WB);
-  copy_out(in.initial_state.v_WB, out.initial_state.v_WB);
+  initial_state_out(in.initial_state, out.initial_state);
   out.has_imu = in.has_imu;
   cobsp_idl_PreintegratedImu& imu = out.imu;
   imu.delta_t = in.imu.delta_t;
@@ -139,14 +174,7 @@ void to_idl(const msg::MeasurementBatch& in, cobsp_idl_MeasurementBatch& out, Sc
   copy_out(in.imu.lin_gyro_drift, imu.lin_gyro_drift);
   copy_out(in.imu.lin_accel_bias, imu.lin_accel_bias);
   borrow_matrix(imu.bias_jacobian, in.imu.bias_jacobian);
-  scratch.raw_imu.resize(in.raw_imu.size());
-  for (std::size_t i = 0; i < in.raw_imu.size(); ++i) {
-    cobsp_idl_ImuIncrement& o = scratch.raw_imu[i];
-    o.dt = in.raw_imu[i].dt;
-    copy_out(in.raw_imu[i].specific_force_B, o.specific_force_B);
-    copy_out(in.raw_imu[i].angular_rate_B, o.angular_rate_B);
-  }
-  borrow(out.raw_imu, scratch.raw_imu.data(), scratch.raw_imu.size());
+  raw_imu_out(in.raw_imu, scratch.raw_imu, out.raw_imu);
   scratch.observations.resize(in.observations.size());
   for (std::size_t i = 0; i < in.observations.size(); ++i) {
     observation_out(in.observations[i], scratch.observations[i]);
@@ -173,9 +201,7 @@ Result<msg::MeasurementBatch> from_idl(const cobsp_idl_MeasurementBatch& in) {
   out.keyframe = in.keyframe;
   out.stamp = in.stamp;
   out.has_initial_state = in.has_initial_state;
-  copy_in(in.initial_state.R_WB, out.initial_state.R_WB);
-  copy_in(in.initial_state.p_WB, out.initial_state.p_WB);
-  copy_in(in.initial_state.v_WB, out.initial_state.v_WB);
+  out.initial_state = initial_state_in(in.initial_state);
   out.has_imu = in.has_imu;
   const cobsp_idl_PreintegratedImu& imu = in.imu;
   out.imu.delta_t = imu.delta_t;
@@ -193,13 +219,7 @@ Result<msg::MeasurementBatch> from_idl(const cobsp_idl_MeasurementBatch& in) {
       !s) {
     return s;
   }
-  out.raw_imu.resize(in.raw_imu._length);
-  for (std::uint32_t i = 0; i < in.raw_imu._length; ++i) {
-    const cobsp_idl_ImuIncrement& r = in.raw_imu._buffer[i];
-    out.raw_imu[i].dt = r.dt;
-    copy_in(r.specific_force_B, out.raw_imu[i].specific_force_B);
-    copy_in(r.angular_rate_B, out.raw_imu[i].angular_rate_B);
-  }
+  out.raw_imu = raw_imu_in(in.raw_imu);
   out.observations = observations_in(in.observations);
   out.relative_poses.resize(in.relative_poses._length);
   for (std::uint32_t i = 0; i < in.relative_poses._length; ++i) {
@@ -392,17 +412,8 @@ void to_idl(const msg::SensorFrame& in, cobsp_idl_SensorFrame& out, Scratch& scr
   out.keyframe = in.keyframe;
   out.stamp = in.stamp;
   out.has_initial_state = in.has_initial_state;
-  copy_out(in.initial_state.R_WB, out.initial_state.R_WB);
-  copy_out(in.initial_state.p_WB, out.initial_state.p_WB);
-  copy_out(in.initial_state.v_WB, out.initial_state.v_WB);
-  scratch.raw_imu.resize(in.imu.size());
-  for (std::size_t i = 0; i < in.imu.size(); ++i) {
-    cobsp_idl_ImuIncrement& o = scratch.raw_imu[i];
-    o.dt = in.imu[i].dt;
-    copy_out(in.imu[i].specific_force_B, o.specific_force_B);
-    copy_out(in.imu[i].angular_rate_B, o.angular_rate_B);
-  }
-  borrow(out.imu, scratch.raw_imu.data(), scratch.raw_imu.size());
+  initial_state_out(in.initial_state, out.initial_state);
+  raw_imu_out(in.imu, scratch.raw_imu, out.imu);
   scratch.observations.resize(in.observations.size());
   for (std::size_t i = 0; i < in.observations.size(); ++i) {
     observation_out(in.observations[i], scratch.observations[i]);
@@ -426,16 +437,8 @@ Result<msg::SensorFrame> from_idl(const cobsp_idl_SensorFrame& in) {
   out.keyframe = in.keyframe;
   out.stamp = in.stamp;
   out.has_initial_state = in.has_initial_state;
-  copy_in(in.initial_state.R_WB, out.initial_state.R_WB);
-  copy_in(in.initial_state.p_WB, out.initial_state.p_WB);
-  copy_in(in.initial_state.v_WB, out.initial_state.v_WB);
-  out.imu.resize(in.imu._length);
-  for (std::uint32_t i = 0; i < in.imu._length; ++i) {
-    const cobsp_idl_ImuIncrement& r = in.imu._buffer[i];
-    out.imu[i].dt = r.dt;
-    copy_in(r.specific_force_B, out.imu[i].specific_force_B);
-    copy_in(r.angular_rate_B, out.imu[i].angular_rate_B);
-  }
+  out.initial_state = initial_state_in(in.initial_state);
+  out.imu = raw_imu_in(in.imu);
   out.observations = observations_in(in.observations);
   out.mutual.resize(in.mutual._length);
   for (std::uint32_t i = 0; i < in.mutual._length; ++i) {

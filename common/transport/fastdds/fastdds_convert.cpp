@@ -36,6 +36,39 @@ msg::LandmarkObservation observation_in(const idl::LandmarkObservation& in) {
   return out;
 }
 
+void raw_imu_out(const std::vector<msg::ImuIncrement>& in, std::vector<idl::ImuIncrement>& out) {
+  out.resize(in.size());
+  for (std::size_t i = 0; i < in.size(); ++i) {
+    out[i].dt(in[i].dt);
+    copy_out(in[i].specific_force_B, out[i].specific_force_B().data());
+    copy_out(in[i].angular_rate_B, out[i].angular_rate_B().data());
+  }
+}
+
+std::vector<msg::ImuIncrement> raw_imu_in(const std::vector<idl::ImuIncrement>& in) {
+  std::vector<msg::ImuIncrement> out(in.size());
+  for (std::size_t i = 0; i < in.size(); ++i) {
+    out[i].dt = in[i].dt();
+    copy_in(in[i].specific_force_B().data(), out[i].specific_force_B);
+    copy_in(in[i].angular_rate_B().data(), out[i].angular_rate_B);
+  }
+  return out;
+}
+
+void initial_state_out(const msg::InitialState& in, idl::InitialState& out) {
+  copy_out(in.R_WB, out.R_WB().data());
+  copy_out(in.p_WB, out.p_WB().data());
+  copy_out(in.v_WB, out.v_WB().data());
+}
+
+msg::InitialState initial_state_in(const idl::InitialState& in) {
+  msg::InitialState out;
+  copy_in(in.R_WB().data(), out.R_WB);
+  copy_in(in.p_WB().data(), out.p_WB);
+  copy_in(in.v_WB().data(), out.v_WB);
+  return out;
+}
+
 }  // namespace
 
 void to_idl(const msg::Belief& in, idl::Belief& out) {
@@ -98,10 +131,7 @@ void to_idl(const msg::MeasurementBatch& in, idl::MeasurementBatch& out) {
   out.keyframe(in.keyframe);
   out.stamp(in.stamp);
   out.has_initial_state(in.has_initial_state);
-  idl::InitialState& x0 = out.initial_state();
-  copy_out(in.initial_state.R_WB, x0.R_WB().data());
-  copy_out(in.initial_state.p_WB, x0.p_WB().data());
-  copy_out(in.initial_state.v_WB, x0.v_WB().data());
+  initial_state_out(in.initial_state, out.initial_state());
   out.has_imu(in.has_imu);
   idl::PreintegratedImu& imu = out.imu();
   imu.delta_t(in.imu.delta_t);
@@ -112,13 +142,7 @@ void to_idl(const msg::MeasurementBatch& in, idl::MeasurementBatch& out) {
   copy_out(in.imu.lin_gyro_drift, imu.lin_gyro_drift().data());
   copy_out(in.imu.lin_accel_bias, imu.lin_accel_bias().data());
   matrix_out(in.imu.bias_jacobian, imu.bias_jacobian());
-  out.raw_imu().resize(in.raw_imu.size());
-  for (std::size_t i = 0; i < in.raw_imu.size(); ++i) {
-    idl::ImuIncrement& o = out.raw_imu()[i];
-    o.dt(in.raw_imu[i].dt);
-    copy_out(in.raw_imu[i].specific_force_B, o.specific_force_B().data());
-    copy_out(in.raw_imu[i].angular_rate_B, o.angular_rate_B().data());
-  }
+  raw_imu_out(in.raw_imu, out.raw_imu());
   out.observations().resize(in.observations.size());
   for (std::size_t i = 0; i < in.observations.size(); ++i) {
     observation_out(in.observations[i], out.observations()[i]);
@@ -143,10 +167,7 @@ Result<msg::MeasurementBatch> from_idl(const idl::MeasurementBatch& in) {
   out.keyframe = in.keyframe();
   out.stamp = in.stamp();
   out.has_initial_state = in.has_initial_state();
-  const idl::InitialState& x0 = in.initial_state();
-  copy_in(x0.R_WB().data(), out.initial_state.R_WB);
-  copy_in(x0.p_WB().data(), out.initial_state.p_WB);
-  copy_in(x0.v_WB().data(), out.initial_state.v_WB);
+  out.initial_state = initial_state_in(in.initial_state());
   out.has_imu = in.has_imu();
   const idl::PreintegratedImu& imu = in.imu();
   out.imu.delta_t = imu.delta_t();
@@ -164,13 +185,7 @@ Result<msg::MeasurementBatch> from_idl(const idl::MeasurementBatch& in) {
       !s) {
     return s;
   }
-  out.raw_imu.resize(in.raw_imu().size());
-  for (std::size_t i = 0; i < in.raw_imu().size(); ++i) {
-    const idl::ImuIncrement& r = in.raw_imu()[i];
-    out.raw_imu[i].dt = r.dt();
-    copy_in(r.specific_force_B().data(), out.raw_imu[i].specific_force_B);
-    copy_in(r.angular_rate_B().data(), out.raw_imu[i].angular_rate_B);
-  }
+  out.raw_imu = raw_imu_in(in.raw_imu());
   out.observations.reserve(in.observations().size());
   for (const idl::LandmarkObservation& o : in.observations()) {
     out.observations.push_back(observation_in(o));
@@ -365,16 +380,8 @@ void to_idl(const msg::SensorFrame& in, idl::SensorFrame& out) {
   out.keyframe(in.keyframe);
   out.stamp(in.stamp);
   out.has_initial_state(in.has_initial_state);
-  copy_out(in.initial_state.R_WB, out.initial_state().R_WB().data());
-  copy_out(in.initial_state.p_WB, out.initial_state().p_WB().data());
-  copy_out(in.initial_state.v_WB, out.initial_state().v_WB().data());
-  out.imu().resize(in.imu.size());
-  for (std::size_t i = 0; i < in.imu.size(); ++i) {
-    idl::ImuIncrement& o = out.imu()[i];
-    o.dt(in.imu[i].dt);
-    copy_out(in.imu[i].specific_force_B, o.specific_force_B().data());
-    copy_out(in.imu[i].angular_rate_B, o.angular_rate_B().data());
-  }
+  initial_state_out(in.initial_state, out.initial_state());
+  raw_imu_out(in.imu, out.imu());
   out.observations().resize(in.observations.size());
   for (std::size_t i = 0; i < in.observations.size(); ++i) {
     observation_out(in.observations[i], out.observations()[i]);
@@ -396,16 +403,8 @@ Result<msg::SensorFrame> from_idl(const idl::SensorFrame& in) {
   out.keyframe = in.keyframe();
   out.stamp = in.stamp();
   out.has_initial_state = in.has_initial_state();
-  copy_in(in.initial_state().R_WB().data(), out.initial_state.R_WB);
-  copy_in(in.initial_state().p_WB().data(), out.initial_state.p_WB);
-  copy_in(in.initial_state().v_WB().data(), out.initial_state.v_WB);
-  out.imu.resize(in.imu().size());
-  for (std::size_t i = 0; i < in.imu().size(); ++i) {
-    const idl::ImuIncrement& r = in.imu()[i];
-    out.imu[i].dt = r.dt();
-    copy_in(r.specific_force_B().data(), out.imu[i].specific_force_B);
-    copy_in(r.angular_rate_B().data(), out.imu[i].angular_rate_B);
-  }
+  out.initial_state = initial_state_in(in.initial_state());
+  out.imu = raw_imu_in(in.imu());
   out.observations.reserve(in.observations().size());
   for (const idl::LandmarkObservation& o : in.observations()) {
     out.observations.push_back(observation_in(o));

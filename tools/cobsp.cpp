@@ -1,0 +1,93 @@
+// cobsp COMMAND ...: one entry for the tools.
+//   cobsp run FILE --plan METHOD... [--variant V | --all-variants] [--runs N | --ci]
+//             [--backend fastdds|cyclone|mixed] [--domain N] [--out DIR] ...
+//       a whole team over DDS in one process (an estimator service per robot,
+//       the planner service, the sensor simulator, each with its own
+//       participant, in lockstep; services/dds_team.hpp), with the outputs of
+//       `cobsp sim`; "mixed": the estimators on Fast DDS, the planner and the
+//       sensors on Cyclone DDS. Traffic stays on this host.
+//   cobsp sim FILE ...        the same scenarios in memory (as cobsp-sim)
+//   cobsp reference DIR ...   the estimator on reference data (as cobsp-reference)
+// Exit codes as the commands': 0, 1 when a run failed, 2 for bad arguments.
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <string>
+#include <vector>
+
+#include "dds_team.hpp"
+#include "reference_command.hpp"
+#include "sim_command.hpp"
+
+namespace {
+
+using namespace cobsp;
+
+int usage() {
+  std::fprintf(stderr,
+               "usage: cobsp run FILE --plan METHOD... [--backend fastdds|cyclone|mixed] "
+               "[--domain N] [cobsp sim options]\n"
+               "       cobsp sim FILE [options]        (cobsp-sim)\n"
+               "       cobsp reference DIR [options]   (cobsp-reference)\n");
+  return 2;
+}
+
+int run_command(int argc, char** argv) {
+  std::string backend = "fastdds";
+  std::uint32_t domain = 0;
+  bool planned = false;
+  std::vector<char*> rest{const_cast<char*>("cobsp run")};
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "--backend" && i + 1 < argc) {
+      backend = argv[++i];
+    } else if (a == "--domain" && i + 1 < argc) {
+      const int d = std::atoi(argv[++i]);
+      if (d < 0 || d > 232) return usage();
+      domain = static_cast<std::uint32_t>(d);
+    } else if (a == "--processes" || a == "--live") {
+      std::fprintf(stderr, "cobsp run: %s is not built yet (issue 19); the team runs in one "
+                   "process in lockstep\n", a.c_str());
+      return 2;
+    } else {
+      planned |= a == "--plan";
+      rest.push_back(argv[i]);
+    }
+  }
+  if (!planned) {
+    std::fprintf(stderr, "cobsp run: a team over DDS is a closed loop: give --plan METHOD\n");
+    return 2;
+  }
+  auto dds = services::dds_team_backends(backend);
+  if (!dds) {
+    std::fprintf(stderr, "cobsp run: %s\n", dds.status().message().c_str());
+    return 2;
+  }
+  dds->domain_id = domain;
+  const services::DdsTeamOptions options = *dds;
+  const tools::ClosedLoopRunner runner =
+      [options](const sim::Scenario& scenario, const sim::World& world, std::uint64_t seed,
+                const sim::ClosedLoopOptions& loop,
+                const sim::Progress& progress) -> Result<tools::ClosedLoopRun> {
+    auto team = services::run_team_over_dds(scenario, world, seed, loop, options, progress);
+    if (!team) return team.status();
+    tools::ClosedLoopRun out{std::move(team->run), nlohmann::json::array()};
+    for (nlohmann::json& p : team->plans) out.plans.push_back(std::move(p));
+    return out;
+  };
+  rest.push_back(nullptr);
+  return tools::sim_command(static_cast<int>(rest.size()) - 1, rest.data(), "cobsp run", runner);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc < 2) return usage();
+  const std::string command = argv[1];
+  if (command == "run") return run_command(argc - 1, argv + 1);
+  if (command == "sim") {
+    return tools::sim_command(argc - 1, argv + 1, "cobsp sim", tools::in_memory_runner());
+  }
+  if (command == "reference") return tools::reference_command(argc - 1, argv + 1);
+  return usage();
+}
