@@ -20,8 +20,7 @@ add_executable(cobsp_bench_pong bench_pong.cpp)
 target_link_libraries(cobsp_bench_pong PRIVATE cobsp_bench_pingpong)
 cobsp_configure_target(cobsp_bench_pong)
 
-add_executable(cobsp_transport_bench transport_bench.cpp ../tests/support/child_process.cpp)
-target_include_directories(cobsp_transport_bench PRIVATE ../tests/support)
+add_executable(cobsp_transport_bench transport_bench.cpp)
 target_link_libraries(cobsp_transport_bench PRIVATE cobsp_bench_pingpong benchmark::benchmark)
 target_compile_definitions(cobsp_transport_bench PRIVATE
   COBSP_BENCH_PONG="$<TARGET_FILE:cobsp_bench_pong>")

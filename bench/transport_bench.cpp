@@ -7,7 +7,7 @@
 
 #include <memory>
 
-#include "child_process.hpp"
+#include "core/child_process.hpp"
 #include "pingpong.hpp"
 
 namespace cobsp::bench {
@@ -29,11 +29,11 @@ void round_trip(benchmark::State& state, Impl impl, Backend backend, Where where
   c.prefix = "cobsp_bench_" + std::to_string(getpid()) + "_" + std::to_string(++run);
 
   std::unique_ptr<Ponger> ponger;
-  std::unique_ptr<testing::ChildProcess> pong_process;
+  std::unique_ptr<ChildProcess> pong_process;
   if (where == Where::kInProcess) {
     ponger = make_ponger(c);
   } else {
-    pong_process = std::make_unique<testing::ChildProcess>(std::vector<std::string>{
+    pong_process = std::make_unique<ChildProcess>(std::vector<std::string>{
         COBSP_BENCH_PONG, impl == Impl::kApi ? "api" : "raw", std::string(to_string(backend)),
         std::to_string(kDomain), c.prefix});
     if (!pong_process->wait_for_line("READY", 20s)) {

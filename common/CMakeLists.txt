@@ -1,6 +1,6 @@
 # The domain library. Only common/transport/{fastdds,cyclone} include vendor
 # headers; everything else builds and tests with COBSP_WITH_DDS=OFF.
-add_library(cobsp_core core/status.cpp core/allocator.cpp core/parallel.cpp)
+add_library(cobsp_core core/status.cpp core/allocator.cpp core/parallel.cpp core/child_process.cpp)
 target_include_directories(cobsp_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(cobsp_core PUBLIC Threads::Threads)
 cobsp_configure_target(cobsp_core)

@@ -1,9 +1,20 @@
 # The team's nodes as DDS services, and a whole team over DDS in one
 # process (services/dds_team.hpp).
-add_library(cobsp_services team_services.cpp dds_team.cpp)
+add_library(cobsp_services team_services.cpp dds_team.cpp service_main.cpp)
 target_include_directories(cobsp_services PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(cobsp_services PUBLIC cobsp_sim cobsp_transport)
 cobsp_configure_target(cobsp_services)
+
+# The services as processes; next to `cobsp`, which starts them for
+# `cobsp run --processes`.
+add_executable(cobsp-estimator cobsp_estimator.cpp)
+target_link_libraries(cobsp-estimator PRIVATE cobsp_services)
+set_target_properties(cobsp-estimator PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/tools)
+cobsp_configure_target(cobsp-estimator)
+add_executable(cobsp-planner cobsp_planner.cpp)
+target_link_libraries(cobsp-planner PRIVATE cobsp_services)
+set_target_properties(cobsp-planner PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/tools)
+cobsp_configure_target(cobsp-planner)
 
 add_executable(cobsp-belief-exchange belief_exchange_demo.cpp)
 target_link_libraries(cobsp-belief-exchange PRIVATE cobsp_transport)

@@ -9,6 +9,8 @@
 #include "cobsp_sim/passive_run.hpp"
 #include "cobsp_sim/planner.hpp"
 #include "cobsp_sim/sensor_simulator.hpp"
+#include "core/child_process.hpp"
+#include "service_main.hpp"
 #include "team_services.hpp"
 #include "transport/topics.hpp"
 
@@ -25,6 +27,9 @@ Status DdsTeamOptions::validate() const {
   if (domain_id > 232) return invalid_argument("DdsTeamOptions.domain_id must be 0..232");
   if (!run_id.empty()) {
     if (auto t = team_topics(run_id); !t) return t.status();
+  }
+  if (processes && service_dir.empty()) {
+    return invalid_argument("DdsTeamOptions.service_dir is needed with processes");
   }
   return Status::ok();
 }
@@ -78,6 +83,78 @@ void from_beliefs(const std::vector<msg::Belief>& beliefs, graph::Values& estima
   }
 }
 
+// The estimators and the planner, in this process or as child processes.
+class TeamNodes {
+ public:
+  std::vector<std::unique_ptr<Service>> services;
+  std::vector<std::unique_ptr<ChildProcess>> processes;
+  std::vector<std::string> names;  // of the processes
+  Status error() const {
+    for (const auto& s : services) {
+      if (Status e = s->error(); !e) return e;
+    }
+    for (std::size_t i = 0; i < processes.size(); ++i) {
+      if (auto code = processes[i]->wait_exit(std::chrono::milliseconds(0))) {
+        return Status(StatusCode::kUnavailable,
+                      names[i] + " exited with code " + std::to_string(*code));
+      }
+    }
+    return Status::ok();
+  }
+  void stop() {
+    for (auto& s : services) s->stop();
+    for (auto& p : processes) p->terminate();
+  }
+};
+
+Status start_in_process(const sim::Scenario& scenario, const sim::World& world,
+                        std::uint64_t seed, const sim::ClosedLoopOptions& options,
+                        const DdsTeamOptions& dds, const TeamTopics& topics, TeamNodes& nodes) {
+  for (const sim::RobotScenario& r : scenario.robots) {
+    auto p = participant(dds.estimators, dds.domain_id, "cobsp-estimator-" + std::to_string(r.id));
+    if (!p) return p.status();
+    auto e = EstimatorService::start(std::move(*p), topics, r.id,
+                                     sim::team_replica_options(scenario, world, seed));
+    if (!e) return e.status().with_context("estimator of robot " + std::to_string(r.id));
+    nodes.services.push_back(std::move(*e));
+  }
+  auto p = participant(dds.planner, dds.domain_id, "cobsp-planner");
+  if (!p) return p.status();
+  auto planner = PlannerService::start(std::move(*p), topics, scenario, world, seed, options);
+  if (!planner) return planner.status();
+  nodes.services.push_back(std::move(*planner));
+  return Status::ok();
+}
+
+Status start_processes(const sim::Scenario& scenario, std::uint64_t seed,
+                       const sim::ClosedLoopOptions& options, const DdsTeamOptions& dds,
+                       const std::string& run_id, TeamNodes& nodes) {
+  std::vector<std::string> common = service_arguments(scenario, seed, options);
+  common.insert(common.end(), {"--run-id", run_id, "--domain", std::to_string(dds.domain_id)});
+  const auto start = [&](const std::string& program, std::vector<std::string> extra,
+                         Backend backend, const std::string& name) -> Status {
+    std::vector<std::string> argv{dds.service_dir + "/" + program};
+    argv.insert(argv.end(), common.begin(), common.end());
+    argv.insert(argv.end(), extra.begin(), extra.end());
+    argv.insert(argv.end(), {"--backend", std::string(transport::to_string(backend))});
+    auto child = std::make_unique<ChildProcess>(argv);
+    if (!child->started()) {
+      return Status(StatusCode::kUnavailable, "could not start " + argv.front());
+    }
+    nodes.processes.push_back(std::move(child));
+    nodes.names.push_back(name);
+    return Status::ok();
+  };
+  for (const sim::RobotScenario& r : scenario.robots) {
+    if (Status s = start("cobsp-estimator", {"--robot", std::to_string(r.id)}, dds.estimators,
+                         "estimator of robot " + std::to_string(r.id));
+        !s) {
+      return s;
+    }
+  }
+  return start("cobsp-planner", {}, dds.planner, "the planner");
+}
+
 std::string unique_run_id() {
   static std::atomic<int> runs{0};
   return "run" + std::to_string(::getpid()) + "_" + std::to_string(runs++);
@@ -90,24 +167,21 @@ Result<TeamRun> run_team_over_dds(const sim::Scenario& scenario, const sim::Worl
                                   const DdsTeamOptions& dds, const sim::Progress& progress) {
   if (Status s = options.validate(); !s) return s;
   if (Status s = dds.validate(); !s) return s;
-  auto topics = team_topics(dds.run_id.empty() ? unique_run_id() : dds.run_id);
+  const std::string run_id = dds.run_id.empty() ? unique_run_id() : dds.run_id;
+  auto topics = team_topics(run_id);
   if (!topics) return topics.status();
   const std::size_t n = scenario.robots.size();
   // The services, each with its own participant and replica.
-  std::vector<std::unique_ptr<EstimatorService>> estimators;
-  for (const sim::RobotScenario& r : scenario.robots) {
-    auto p = participant(dds.estimators, dds.domain_id, "cobsp-estimator-" + std::to_string(r.id));
-    if (!p) return p.status();
-    auto e = EstimatorService::start(std::move(*p), *topics, r.id,
-                                     sim::team_replica_options(scenario, world, seed));
-    if (!e) return e.status().with_context("estimator of robot " + std::to_string(r.id));
-    estimators.push_back(std::move(*e));
+  TeamNodes nodes;
+  struct StopNodes {
+    TeamNodes& nodes;
+    ~StopNodes() { nodes.stop(); }
+  } stop_nodes{nodes};
+  if (Status s = dds.processes ? start_processes(scenario, seed, options, dds, run_id, nodes)
+                               : start_in_process(scenario, world, seed, options, dds, *topics, nodes);
+      !s) {
+    return s.with_context("team over DDS");
   }
-  auto planner_participant = participant(dds.planner, dds.domain_id, "cobsp-planner");
-  if (!planner_participant) return planner_participant.status();
-  auto planner = PlannerService::start(std::move(*planner_participant), *topics, scenario, world,
-                                       seed, options);
-  if (!planner) return planner.status();
   // The simulator's side.
   auto sim_participant = participant(dds.sensors, dds.domain_id, "cobsp-sensors");
   if (!sim_participant) return sim_participant.status();
@@ -121,12 +195,23 @@ Result<TeamRun> run_team_over_dds(const sim::Scenario& scenario, const sim::Worl
   auto decisions = p.create_subscriber<msg::TeamDecision>(topics->decisions(),
                                                           Topic<msg::TeamDecision>::kProfile);
   if (!decisions) return decisions.status();
+  // Counted only: the batches every replica fuses.
+  auto batches = p.create_subscriber<msg::MeasurementBatch>(
+      topics->measurements(), Topic<msg::MeasurementBatch>::kProfile);
+  if (!batches) return batches.status();
   // Discovery before the first keyframe (the histories would cover a late
   // match; waiting makes the start deterministic).
-  const auto discovery = std::chrono::duration_cast<std::chrono::milliseconds>(dds.keyframe_timeout);
-  if (!frames->wait_for_subscribers(static_cast<int>(n), discovery) ||
-      !beliefs->wait_for_publishers(static_cast<int>(n), discovery) ||
-      !decisions->wait_for_publishers(1, discovery)) {
+  const auto discovered = [&] {
+    return frames->matched_subscribers() >= static_cast<int>(n) &&
+           beliefs->matched_publishers() >= static_cast<int>(n) &&
+           decisions->matched_publishers() >= 1;
+  };
+  const auto discovery_deadline = std::chrono::steady_clock::now() + dds.keyframe_timeout;
+  while (!discovered() && std::chrono::steady_clock::now() < discovery_deadline) {
+    if (Status s = nodes.error(); !s) return s.with_context("team over DDS, starting");
+    std::this_thread::sleep_for(10ms);
+  }
+  if (!discovered()) {
     return Status(StatusCode::kUnavailable,
                   "team over DDS: the services did not discover each other (sensors matched " +
                       std::to_string(frames->matched_subscribers()) + " of " + std::to_string(n) +
@@ -150,12 +235,7 @@ Result<TeamRun> run_team_over_dds(const sim::Scenario& scenario, const sim::Worl
   const auto start_time = std::chrono::steady_clock::now();
   std::map<std::pair<std::uint32_t, std::uint32_t>, msg::Belief> held_beliefs;  // (keyframe, robot)
   std::map<std::uint32_t, msg::TeamDecision> held_decisions;
-  const auto service_error = [&]() -> Status {
-    for (const auto& e : estimators) {
-      if (Status s = e->error(); !s) return s;
-    }
-    return (*planner)->error();
-  };
+  const auto service_error = [&]() -> Status { return nodes.error(); };
   const int keyframes = scenario.keyframes();
   for (int k = 0; k < keyframes; ++k) {
     auto frame = sensors->sense(k);
@@ -195,6 +275,7 @@ Result<TeamRun> run_team_over_dds(const sim::Scenario& scenario, const sim::Worl
         ++out.counters.beliefs;
         held_beliefs[{b.keyframe, b.robot_id}] = std::move(b);
       }
+      out.counters.batches += static_cast<long>(batches->take().size());
       for (msg::TeamDecision& d : decisions->take()) {
         ++out.counters.decisions;
         held_decisions[d.keyframe] = std::move(d);
@@ -232,10 +313,16 @@ Result<TeamRun> run_team_over_dds(const sim::Scenario& scenario, const sim::Worl
     if (progress) progress(k + 1, keyframes);
     if (decision.mission_over) break;
   }
-  for (const auto& e : estimators) out.counters.batches += e->counters().batches_out;
-  for (auto& e : estimators) e->stop();
-  (*planner)->stop();
+  // The last keyframe's batches may trail its decision on their topic
+  // (one batch per record).
+  const auto expected = static_cast<long>(out.run.records.size());
+  const auto batch_deadline = std::chrono::steady_clock::now() + 10s;
+  while (out.counters.batches < expected && std::chrono::steady_clock::now() < batch_deadline) {
+    batches->wait_for_samples(1, 10ms);
+    out.counters.batches += static_cast<long>(batches->take().size());
+  }
   if (Status s = service_error(); !s) return s;
+  nodes.stop();
   out.run.seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start_time).count();
   return out;

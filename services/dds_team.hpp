@@ -1,5 +1,6 @@
-// A whole team over DDS in one process: an EstimatorService per robot, the
-// PlannerService, and the sensor simulator, each with its own participant,
+// A whole team over DDS: an EstimatorService per robot, the PlannerService
+// (in this process or, with `processes`, each its own), and the sensor
+// simulator, each with its own participant,
 // in lockstep: the simulator sends keyframe k once every robot's Belief and
 // the planner's TeamDecision for k-1 are in. Everything that affects a
 // result runs on message time; the outputs equal the in-memory closed loop
@@ -28,6 +29,13 @@ struct DdsTeamOptions {
   // Wall clock allowed for one keyframe's answers (a plan takes seconds);
   // longer is an error naming what is missing.
   std::chrono::seconds keyframe_timeout{600};
+  // Each estimator and the planner as its own process (cobsp-estimator,
+  // cobsp-planner from service_dir), started and stopped by the runner;
+  // they rebuild the run from the scenario file, its variant, the seed,
+  // the duration, batch mode, the method, the re-planning period and the
+  // threads (other options are the file's).
+  bool processes = false;
+  std::string service_dir;
   Status validate() const;
 };
 // "fastdds", "cyclone" or "mixed" (estimators on Fast DDS, the planner and

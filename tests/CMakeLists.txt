@@ -58,9 +58,9 @@ cobsp_add_test(estimation_input_test SOURCES estimation/estimator_input_test.cpp
 # The command-line tools run as a user runs them (tests/tools/): exit code and
 # the values of the JSON they print.
 cobsp_add_test(tools_cobsp_reference_test
-  SOURCES tools/cobsp_reference_test.cpp support/child_process.cpp LIBS Eigen3::Eigen)
+  SOURCES tools/cobsp_reference_test.cpp LIBS cobsp_core Eigen3::Eigen)
 cobsp_add_test(tools_cobsp_sim_test
-  SOURCES tools/cobsp_sim_test.cpp support/child_process.cpp TIMEOUT 900)
+  SOURCES tools/cobsp_sim_test.cpp LIBS cobsp_core TIMEOUT 900)
 target_compile_definitions(tools_cobsp_reference_test PRIVATE
   COBSP_REFERENCE_TOOL="$<TARGET_FILE:cobsp-reference>"
   COBSP_TEST_OUTPUT_DIR="${CMAKE_BINARY_DIR}/tool_results")
@@ -78,7 +78,7 @@ if(COBSP_WITH_DDS)
   target_compile_definitions(services_dds_team_test PRIVATE
     COBSP_SCENARIO_DIR="${PROJECT_SOURCE_DIR}/sim/scenarios")
   cobsp_add_test(tools_cobsp_run_test
-    SOURCES tools/cobsp_run_test.cpp support/child_process.cpp TIMEOUT 600)
+    SOURCES tools/cobsp_run_test.cpp LIBS cobsp_core TIMEOUT 600)
   target_compile_definitions(tools_cobsp_run_test PRIVATE
     COBSP_TOOL="$<TARGET_FILE:cobsp>"
     COBSP_SCENARIO_DIR="${PROJECT_SOURCE_DIR}/sim/scenarios"

@@ -1,9 +1,11 @@
 // cobsp COMMAND ...: one entry for the tools.
 //   cobsp run FILE --plan METHOD... [--variant V | --all-variants] [--runs N | --ci]
-//             [--backend fastdds|cyclone|mixed] [--domain N] [--out DIR] ...
-//       a whole team over DDS in one process (an estimator service per robot,
-//       the planner service, the sensor simulator, each with its own
-//       participant, in lockstep; services/dds_team.hpp), with the outputs of
+//             [--backend fastdds|cyclone|mixed] [--domain N] [--processes] [--out DIR] ...
+//       a whole team over DDS (an estimator service per robot, the planner
+//       service, the sensor simulator, each with its own participant, in
+//       lockstep; services/dds_team.hpp), in one process or, with
+//       --processes, the estimators and the planner each in its own
+//       (cobsp-estimator, cobsp-planner, next to cobsp), with the outputs of
 //       `cobsp sim`; "mixed": the estimators on Fast DDS, the planner and the
 //       sensors on Cyclone DDS. Traffic stays on this host.
 //   cobsp sim FILE ...        the same scenarios in memory (as cobsp-sim)
@@ -12,6 +14,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <filesystem>
 #include <string>
 #include <vector>
 
@@ -26,7 +29,7 @@ using namespace cobsp;
 int usage() {
   std::fprintf(stderr,
                "usage: cobsp run FILE --plan METHOD... [--backend fastdds|cyclone|mixed] "
-               "[--domain N] [cobsp sim options]\n"
+               "[--domain N] [--processes] [cobsp sim options]\n"
                "       cobsp sim FILE [options]        (cobsp-sim)\n"
                "       cobsp reference DIR [options]   (cobsp-reference)\n");
   return 2;
@@ -35,7 +38,7 @@ int usage() {
 int run_command(int argc, char** argv) {
   std::string backend = "fastdds";
   std::uint32_t domain = 0;
-  bool planned = false;
+  bool planned = false, processes = false;
   std::vector<char*> rest{const_cast<char*>("cobsp run")};
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -45,7 +48,9 @@ int run_command(int argc, char** argv) {
       const int d = std::atoi(argv[++i]);
       if (d < 0 || d > 232) return usage();
       domain = static_cast<std::uint32_t>(d);
-    } else if (a == "--processes" || a == "--live") {
+    } else if (a == "--processes") {
+      processes = true;
+    } else if (a == "--live") {
       std::fprintf(stderr, "cobsp run: %s is not built yet (issue 19); the team runs in one "
                    "process in lockstep\n", a.c_str());
       return 2;
@@ -64,6 +69,17 @@ int run_command(int argc, char** argv) {
     return 2;
   }
   dds->domain_id = domain;
+  if (processes) {
+    // cobsp-estimator and cobsp-planner are installed next to cobsp.
+    std::error_code ec;
+    const auto self = std::filesystem::read_symlink("/proc/self/exe", ec);
+    if (ec) {
+      std::fprintf(stderr, "cobsp run: cannot find my own directory: %s\n", ec.message().c_str());
+      return 1;
+    }
+    dds->processes = true;
+    dds->service_dir = self.parent_path().string();
+  }
   const services::DdsTeamOptions options = *dds;
   const tools::ClosedLoopRunner runner =
       [options](const sim::Scenario& scenario, const sim::World& world, std::uint64_t seed,

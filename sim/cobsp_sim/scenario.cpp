@@ -465,6 +465,7 @@ Result<Scenario> with_variant(const Scenario& base, const std::string& variant) 
     s->variants = base.variants;
     s->source = base.source;
     s->variant = variant;
+    s->file = base.file;  // where it was read from (errors above named the variant)
     return s;
   }
   return Status(StatusCode::kNotFound, base.file + ": no variant named '" + variant + "'");

@@ -12,7 +12,7 @@
 #include <string>
 #include <vector>
 
-#include "child_process.hpp"
+#include "core/child_process.hpp"
 
 namespace cobsp::testing {
 

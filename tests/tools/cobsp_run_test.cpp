@@ -45,13 +45,23 @@ json without_times(json summaries) {
   return summaries;
 }
 
-TEST(CobspRun, WritesWhatCobspSimWrites) {
+class CobspRun : public ::testing::TestWithParam<bool> {};
+
+// In one process (mixed vendors) and as processes (Cyclone DDS).
+TEST_P(CobspRun, WritesWhatCobspSimWrites) {
   const std::vector<std::string> args{kScenarios + "/e5_expendable_vs_bsp_mr.json",
                                       "--variant", "dark_corridor", "--plan", "Expendable-MR",
                                       "--runs", "1", "--duration", "25", "--replan", "10"};
-  const std::string sim_dir = kOut + "/sim", run_dir = kOut + "/run";
-  fs::remove_all(kOut);
-  std::vector<std::string> sim{kTool, "sim"}, run{kTool, "run", "--backend", "mixed", "--domain", "29"};
+  const std::string out = kOut + (GetParam() ? "/processes" : "/in_process");
+  const std::string sim_dir = out + "/sim", run_dir = out + "/run";
+  fs::remove_all(out);
+  std::vector<std::string> sim{kTool, "sim"};
+  std::vector<std::string> run{kTool, "run", "--domain", GetParam() ? "30" : "29", "--backend"};
+  if (GetParam()) {
+    run.insert(run.end(), {"cyclone", "--processes"});
+  } else {
+    run.push_back("mixed");
+  }
   sim.insert(sim.end(), args.begin(), args.end());
   run.insert(run.end(), args.begin(), args.end());
   sim.insert(sim.end(), {"--out", sim_dir});
@@ -79,7 +89,10 @@ TEST(CobspRun, WritesWhatCobspSimWrites) {
   EXPECT_GE(files, 8);  // summary, stats, runs/run_000.csv, plans.json, plots
 }
 
-TEST(CobspRun, BadArgumentsExitTwoWithAMessage) {
+INSTANTIATE_TEST_SUITE_P(Team, CobspRun, ::testing::Values(false, true),
+                         [](const auto& info) { return info.param ? "processes" : "in_process"; });
+
+TEST(CobspRunArguments, BadArgumentsExitTwoWithAMessage) {
   const std::string e5 = kScenarios + "/e5_expendable_vs_bsp_mr.json";
   const auto expect_refused = [](const std::vector<std::string>& argv, const std::string& why) {
     const ToolRun r = run_tool(argv, std::chrono::seconds(60), true);
@@ -89,7 +102,7 @@ TEST(CobspRun, BadArgumentsExitTwoWithAMessage) {
   expect_refused({kTool, "run", e5, "--runs", "1"}, "give --plan METHOD");
   expect_refused({kTool, "run", e5, "--plan", "BSP-MR", "--backend", "zenoh"},
                  "backend 'zenoh': fastdds, cyclone or mixed");
-  expect_refused({kTool, "run", e5, "--plan", "BSP-MR", "--processes"}, "is not built yet");
+  expect_refused({kTool, "run", e5, "--plan", "BSP-MR", "--live"}, "is not built yet");
   expect_refused({kTool, "fly"}, "usage: cobsp run FILE");
   expect_refused({kTool, "run", kScenarios + "/missing.json", "--plan", "BSP-MR"}, "missing.json");
 }

@@ -6,7 +6,7 @@ target_link_libraries(cobsp_transport_peer PRIVATE cobsp_transport cobsp_test_su
 cobsp_configure_target(cobsp_transport_peer)
 
 cobsp_add_test(transport_cross_process_test
-  SOURCES cross_process_test.cpp ../support/child_process.cpp
+  SOURCES cross_process_test.cpp
   LIBS cobsp_transport)
 target_compile_definitions(transport_cross_process_test PRIVATE
   COBSP_TRANSPORT_PEER="$<TARGET_FILE:cobsp_transport_peer>")

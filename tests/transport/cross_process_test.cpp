@@ -3,14 +3,14 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
-#include "child_process.hpp"
+#include "core/child_process.hpp"
 #include "transport/participant.hpp"
 #include "transport_fixture.hpp"
 
 namespace cobsp::transport {
 namespace {
 
-using testing::ChildProcess;
+using cobsp::ChildProcess;
 using namespace std::chrono_literals;
 
 struct Pair {

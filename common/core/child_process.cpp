@@ -1,4 +1,4 @@
-#include "child_process.hpp"
+#include "core/child_process.hpp"
 
 #include <poll.h>
 #include <signal.h>
@@ -10,7 +10,7 @@
 
 extern char** environ;
 
-namespace cobsp::testing {
+namespace cobsp {
 
 ChildProcess::ChildProcess(const std::vector<std::string>& argv, bool merge_stderr) {
   int fds[2];
@@ -90,4 +90,4 @@ void ChildProcess::terminate() {
   }
 }
 
-}  // namespace cobsp::testing
+}  // namespace cobsp

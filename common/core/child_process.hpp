@@ -1,4 +1,5 @@
-// A child process with its stdout on a pipe, for multi-process tests.
+// A child process with its stdout on a pipe: the services a team runner
+// starts, and the multi-process tests.
 #pragma once
 
 #include <sys/types.h>
@@ -8,7 +9,7 @@
 #include <string>
 #include <vector>
 
-namespace cobsp::testing {
+namespace cobsp {
 
 class ChildProcess {
  public:
@@ -37,4 +38,4 @@ class ChildProcess {
   std::optional<int> exit_code_;
 };
 
-}  // namespace cobsp::testing
+}  // namespace cobsp

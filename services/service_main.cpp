@@ -1,0 +1,176 @@
+#include "service_main.hpp"
+
+#include <signal.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <ctime>
+#include <map>
+
+#include "team_services.hpp"
+
+namespace cobsp::services {
+namespace {
+
+std::string full_precision(double x) {
+  char buf[40];
+  std::snprintf(buf, sizeof buf, "%.17g", x);
+  return buf;
+}
+
+struct ServiceArgs {
+  std::string file, variant, run_id, backend = "fastdds", method;
+  std::uint64_t seed = 0;
+  double duration = 0, replan = 0;
+  bool batch = false, has_seed = false;
+  int threads = 1, domain = 0, robot = 0;
+};
+
+Result<ServiceArgs> parse(int argc, char** argv) {
+  ServiceArgs a;
+  for (int i = 1; i < argc; ++i) {
+    const std::string k = argv[i];
+    const bool value = i + 1 < argc;
+    if (k == "--variant" && value) {
+      a.variant = argv[++i];
+    } else if (k == "--seed" && value) {
+      a.seed = std::strtoull(argv[++i], nullptr, 10);
+      a.has_seed = true;
+    } else if (k == "--duration" && value) {
+      a.duration = std::strtod(argv[++i], nullptr);
+    } else if (k == "--replan" && value) {
+      a.replan = std::strtod(argv[++i], nullptr);
+    } else if (k == "--threads" && value) {
+      a.threads = std::atoi(argv[++i]);
+    } else if (k == "--method" && value) {
+      a.method = argv[++i];
+    } else if (k == "--run-id" && value) {
+      a.run_id = argv[++i];
+    } else if (k == "--domain" && value) {
+      a.domain = std::atoi(argv[++i]);
+    } else if (k == "--backend" && value) {
+      a.backend = argv[++i];
+    } else if (k == "--robot" && value) {
+      a.robot = std::atoi(argv[++i]);
+    } else if (k == "--batch") {
+      a.batch = true;
+    } else if (a.file.empty() && k.rfind("--", 0) != 0) {
+      a.file = k;
+    } else {
+      return invalid_argument("unknown or incomplete argument '" + k + "'");
+    }
+  }
+  if (a.file.empty() || !a.has_seed || !(a.duration > 0) || a.run_id.empty() || a.domain < 0 ||
+      a.domain > 232) {
+    return invalid_argument("FILE, --seed, --duration > 0, --run-id and --domain 0..232 are needed");
+  }
+  return a;
+}
+
+struct Launch {
+  sim::Scenario scenario;
+  sim::World world;
+  TeamTopics topics;
+  transport::ParticipantOptions participant;
+};
+
+Result<Launch> launch(const ServiceArgs& a, const std::string& name) {
+  auto base = sim::load_scenario(a.file);
+  if (!base) return base.status();
+  auto scenario = a.variant.empty() ? base : sim::with_variant(*base, a.variant);
+  if (!scenario) return scenario.status();
+  scenario->duration = a.duration;
+  if (a.batch) scenario->estimator.incremental = false;
+  auto world = sim::generate_world(scenario->world, scenario->seed);
+  if (!world) return world.status();
+  auto topics = team_topics(a.run_id);
+  if (!topics) return topics.status();
+  auto backend = transport::parse_backend(a.backend);
+  if (!backend) return backend.status();
+  Launch l{std::move(*scenario), std::move(*world), *topics, {}};
+  l.participant.backend = *backend;
+  l.participant.domain_id = static_cast<std::uint32_t>(a.domain);
+  l.participant.name = name;
+  return l;
+}
+
+// Blocks SIGTERM and SIGINT in every thread (call before any starts).
+sigset_t block_stop_signals() {
+  sigset_t set;
+  sigemptyset(&set);
+  sigaddset(&set, SIGTERM);
+  sigaddset(&set, SIGINT);
+  pthread_sigmask(SIG_BLOCK, &set, nullptr);
+  return set;
+}
+
+// Until a stop signal (0) or the service's error (1).
+int serve(Service& service, const sigset_t& stop, const char* program) {
+  const timespec tick{0, 100'000'000};
+  while (sigtimedwait(&stop, nullptr, &tick) < 0) {
+    if (Status s = service.error(); !s) {
+      std::fprintf(stderr, "%s: %s\n", program, s.to_string().c_str());
+      return 1;
+    }
+  }
+  service.stop();
+  return 0;
+}
+
+int fail(const char* program, const Status& s, int code) {
+  std::fprintf(stderr, "%s: %s\n", program, s.to_string().c_str());
+  return code;
+}
+
+}  // namespace
+
+int estimator_main(int argc, char** argv) {
+  const char* program = "cobsp-estimator";
+  const sigset_t stop = block_stop_signals();
+  auto a = parse(argc, argv);
+  if (!a) return fail(program, a.status(), 2);
+  if (a->robot < 1) return fail(program, invalid_argument("--robot N (>= 1) is needed"), 2);
+  auto l = launch(*a, "cobsp-estimator-" + std::to_string(a->robot));
+  if (!l) return fail(program, l.status(), 2);
+  auto participant = transport::Participant::create(l->participant);
+  if (!participant) return fail(program, participant.status(), 1);
+  auto service = EstimatorService::start(std::move(*participant), l->topics,
+                                         static_cast<std::uint32_t>(a->robot),
+                                         sim::team_replica_options(l->scenario, l->world, a->seed));
+  if (!service) return fail(program, service.status(), 1);
+  return serve(**service, stop, program);
+}
+
+int planner_main(int argc, char** argv) {
+  const char* program = "cobsp-planner";
+  const sigset_t stop = block_stop_signals();
+  auto a = parse(argc, argv);
+  if (!a) return fail(program, a.status(), 2);
+  auto method = planning::planning_method_from_string(a->method);
+  if (!method) return fail(program, method.status(), 2);
+  auto l = launch(*a, "cobsp-planner");
+  if (!l) return fail(program, l.status(), 2);
+  sim::ClosedLoopOptions options = sim::closed_loop_options(l->scenario, *method);
+  if (a->replan > 0) options.replan_period = a->replan;
+  options.decision.threads = a->threads;
+  auto participant = transport::Participant::create(l->participant);
+  if (!participant) return fail(program, participant.status(), 1);
+  auto service = PlannerService::start(std::move(*participant), l->topics, l->scenario, l->world,
+                                       a->seed, options);
+  if (!service) return fail(program, service.status(), 1);
+  return serve(**service, stop, program);
+}
+
+std::vector<std::string> service_arguments(const sim::Scenario& scenario, std::uint64_t seed,
+                                           const sim::ClosedLoopOptions& options) {
+  std::vector<std::string> a{scenario.file, "--seed", std::to_string(seed), "--duration",
+                             full_precision(scenario.duration)};
+  if (!scenario.variant.empty()) a.insert(a.end(), {"--variant", scenario.variant});
+  if (!scenario.estimator.incremental) a.push_back("--batch");
+  a.insert(a.end(), {"--method", planning::to_string(options.method), "--replan",
+                     full_precision(options.replan_period), "--threads",
+                     std::to_string(options.decision.threads)});
+  return a;
+}
+
+}  // namespace cobsp::services
