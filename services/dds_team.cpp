@@ -31,6 +31,9 @@ Status DdsTeamOptions::validate() const {
   if (processes && service_dir.empty()) {
     return invalid_argument("DdsTeamOptions.service_dir is needed with processes");
   }
+  if (crash && (!processes || journal_dir.empty())) {
+    return invalid_argument("DdsTeamOptions.crash needs processes and a journal_dir");
+  }
   return Status::ok();
 }
 
@@ -126,33 +129,50 @@ Status start_in_process(const sim::Scenario& scenario, const sim::World& world,
   return Status::ok();
 }
 
+// The command line of robot `robot`'s estimator process (incarnation: its
+// start count) or, with robot 0, the planner's.
+std::vector<std::string> service_argv(const sim::Scenario& scenario, std::uint64_t seed,
+                                      const sim::ClosedLoopOptions& options,
+                                      const DdsTeamOptions& dds, const std::string& run_id,
+                                      std::uint32_t robot, int incarnation) {
+  std::vector<std::string> argv{dds.service_dir + (robot ? "/cobsp-estimator" : "/cobsp-planner")};
+  const std::vector<std::string> common = service_arguments(scenario, seed, options);
+  argv.insert(argv.end(), common.begin(), common.end());
+  argv.insert(argv.end(), {"--run-id", run_id, "--domain", std::to_string(dds.domain_id),
+                           "--backend",
+                           std::string(transport::to_string(robot ? dds.estimators : dds.planner))});
+  if (robot) {
+    argv.insert(argv.end(), {"--robot", std::to_string(robot)});
+    if (!dds.journal_dir.empty()) {
+      argv.insert(argv.end(), {"--journal", dds.journal_dir + "/robot_" + std::to_string(robot) +
+                                                ".journal",
+                               "--incarnation", std::to_string(incarnation)});
+    }
+  }
+  return argv;
+}
+
+Result<std::unique_ptr<ChildProcess>> spawn(const std::vector<std::string>& argv) {
+  auto child = std::make_unique<ChildProcess>(argv);
+  if (!child->started()) return Status(StatusCode::kUnavailable, "could not start " + argv.front());
+  return child;
+}
+
 Status start_processes(const sim::Scenario& scenario, std::uint64_t seed,
                        const sim::ClosedLoopOptions& options, const DdsTeamOptions& dds,
                        const std::string& run_id, TeamNodes& nodes) {
-  std::vector<std::string> common = service_arguments(scenario, seed, options);
-  common.insert(common.end(), {"--run-id", run_id, "--domain", std::to_string(dds.domain_id)});
-  const auto start = [&](const std::string& program, std::vector<std::string> extra,
-                         Backend backend, const std::string& name) -> Status {
-    std::vector<std::string> argv{dds.service_dir + "/" + program};
-    argv.insert(argv.end(), common.begin(), common.end());
-    argv.insert(argv.end(), extra.begin(), extra.end());
-    argv.insert(argv.end(), {"--backend", std::string(transport::to_string(backend))});
-    auto child = std::make_unique<ChildProcess>(argv);
-    if (!child->started()) {
-      return Status(StatusCode::kUnavailable, "could not start " + argv.front());
-    }
-    nodes.processes.push_back(std::move(child));
-    nodes.names.push_back(name);
-    return Status::ok();
-  };
-  for (const sim::RobotScenario& r : scenario.robots) {
-    if (Status s = start("cobsp-estimator", {"--robot", std::to_string(r.id)}, dds.estimators,
-                         "estimator of robot " + std::to_string(r.id));
-        !s) {
-      return s;
-    }
+  for (std::uint32_t robot : [&] {
+         std::vector<std::uint32_t> ids;
+         for (const sim::RobotScenario& r : scenario.robots) ids.push_back(r.id);
+         ids.push_back(0);  // the planner
+         return ids;
+       }()) {
+    auto child = spawn(service_argv(scenario, seed, options, dds, run_id, robot, 0));
+    if (!child) return child.status();
+    nodes.processes.push_back(std::move(*child));
+    nodes.names.push_back(robot ? "estimator of robot " + std::to_string(robot) : "the planner");
   }
-  return start("cobsp-planner", {}, dds.planner, "the planner");
+  return Status::ok();
 }
 
 std::string unique_run_id() {
@@ -248,6 +268,22 @@ Result<TeamRun> run_team_over_dds(const sim::Scenario& scenario, const sim::Worl
       }
       ++out.counters.sensor_frames;
     }
+    if (dds.crash && dds.crash->keyframe == k) {
+      // A crash and a restart from the journal (the team waits meanwhile).
+      const std::size_t slot = [&] {
+        for (std::size_t i = 0; i < n; ++i) {
+          if (scenario.robots[i].id == dds.crash->robot) return i;
+        }
+        return n;
+      }();
+      if (slot == n) return invalid_argument("crash: robot " + std::to_string(dds.crash->robot) + " is not in the team");
+      nodes.processes[slot]->kill_now();
+      std::this_thread::sleep_for(dds.crash->down);
+      auto child = spawn(service_argv(scenario, seed, options, dds, run_id, dds.crash->robot, 1));
+      if (!child) return child.status();
+      nodes.processes[slot] = std::move(*child);
+      ++out.counters.restarts;
+    }
     // Every robot's Belief and the decision for k.
     const auto kf = static_cast<std::uint32_t>(k);
     const auto deadline = std::chrono::steady_clock::now() + dds.keyframe_timeout;
@@ -323,6 +359,8 @@ Result<TeamRun> run_team_over_dds(const sim::Scenario& scenario, const sim::Worl
   }
   if (Status s = service_error(); !s) return s;
   nodes.stop();
+  out.counters.batches_replayed = static_cast<long>(batches->stats().rejected_replay);
+  out.counters.beliefs_replayed = static_cast<long>(beliefs->stats().rejected_replay);
   out.run.seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start_time).count();
   return out;

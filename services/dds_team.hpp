@@ -13,6 +13,7 @@
 #pragma once
 
 #include <chrono>
+#include <optional>
 #include <nlohmann/json.hpp>
 
 #include "cobsp_sim/closed_loop.hpp"
@@ -36,6 +37,17 @@ struct DdsTeamOptions {
   // threads (other options are the file's).
   bool processes = false;
   std::string service_dir;
+  // Processes only: each estimator journals its batches in this directory
+  // (robot_<id>.journal; empty: none), and a fault to inject: that robot's
+  // estimator killed (SIGKILL) once keyframe `keyframe`'s sensors are out,
+  // restarted `down` later from its journal.
+  std::string journal_dir;
+  struct EstimatorCrash {
+    std::uint32_t robot = 0;
+    int keyframe = 0;
+    std::chrono::milliseconds down{0};
+  };
+  std::optional<EstimatorCrash> crash;
   Status validate() const;
 };
 // "fastdds", "cyclone" or "mixed" (estimators on Fast DDS, the planner and
@@ -44,6 +56,10 @@ Result<DdsTeamOptions> dds_team_backends(const std::string& name);
 
 struct TeamRunCounters {
   long sensor_frames = 0, batches = 0, beliefs = 0, decisions = 0;
+  long restarts = 0;
+  // Seen by the runner's own subscribers again (a restarted estimator's
+  // journal and beliefs) and refused as replays.
+  long batches_replayed = 0, beliefs_replayed = 0;
 };
 
 struct TeamRun {

@@ -19,11 +19,11 @@ std::string full_precision(double x) {
 }
 
 struct ServiceArgs {
-  std::string file, variant, run_id, backend = "fastdds", method;
+  std::string file, variant, run_id, backend = "fastdds", method, journal;
   std::uint64_t seed = 0;
   double duration = 0, replan = 0;
   bool batch = false, has_seed = false;
-  int threads = 1, domain = 0, robot = 0;
+  int threads = 1, domain = 0, robot = 0, incarnation = 0;
 };
 
 Result<ServiceArgs> parse(int argc, char** argv) {
@@ -50,6 +50,10 @@ Result<ServiceArgs> parse(int argc, char** argv) {
       a.domain = std::atoi(argv[++i]);
     } else if (k == "--backend" && value) {
       a.backend = argv[++i];
+    } else if (k == "--journal" && value) {
+      a.journal = argv[++i];
+    } else if (k == "--incarnation" && value) {
+      a.incarnation = std::atoi(argv[++i]);
     } else if (k == "--robot" && value) {
       a.robot = std::atoi(argv[++i]);
     } else if (k == "--batch") {
@@ -134,9 +138,10 @@ int estimator_main(int argc, char** argv) {
   if (!l) return fail(program, l.status(), 2);
   auto participant = transport::Participant::create(l->participant);
   if (!participant) return fail(program, participant.status(), 1);
-  auto service = EstimatorService::start(std::move(*participant), l->topics,
-                                         static_cast<std::uint32_t>(a->robot),
-                                         sim::team_replica_options(l->scenario, l->world, a->seed));
+  auto service = EstimatorService::start(
+      std::move(*participant), l->topics, static_cast<std::uint32_t>(a->robot),
+      sim::team_replica_options(l->scenario, l->world, a->seed), a->journal,
+      static_cast<std::uint32_t>(std::max(a->incarnation, 0)));
   if (!service) return fail(program, service.status(), 1);
   return serve(**service, stop, program);
 }

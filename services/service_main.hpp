@@ -6,6 +6,7 @@
 //
 //   cobsp-estimator --robot N FILE [--variant V] --seed S --duration S [--batch]
 //                   --run-id ID [--domain N] [--backend fastdds|cyclonedds]
+//                   [--journal PATH [--incarnation N]]   (restores from it when it exists)
 //   cobsp-planner FILE [--variant V] --seed S --duration S [--batch] --method M
 //                 --replan S --threads N --run-id ID [--domain N] [--backend ...]
 #pragma once

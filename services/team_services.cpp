@@ -1,6 +1,14 @@
 #include "team_services.hpp"
 
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <cerrno>
 #include <chrono>
+#include <cstring>
+#include <fstream>
+
+#include "msg/digest.hpp"
 
 #include "cobsp_sim/report.hpp"
 #include "transport/topics.hpp"
@@ -88,6 +96,63 @@ std::vector<sim::RouteCommand> routes_of(const msg::TeamDecision& d) {
   return out;
 }
 
+Result<BatchJournal> BatchJournal::open(const std::string& path) {
+  const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
+  if (fd < 0) {
+    return Status(StatusCode::kUnavailable,
+                  "journal " + path + ": cannot open: " + std::strerror(errno));
+  }
+  return BatchJournal(path, fd);
+}
+
+BatchJournal::~BatchJournal() {
+  if (fd_ >= 0) ::close(fd_);
+}
+
+Status BatchJournal::append(const msg::MeasurementBatch& batch) {
+  const std::string bytes = msg::encode(batch);
+  const std::uint64_t n = bytes.size();
+  std::string record(reinterpret_cast<const char*>(&n), sizeof n);
+  record += bytes;
+  for (std::size_t done = 0; done < record.size();) {
+    const ssize_t w = ::write(fd_, record.data() + done, record.size() - done);
+    if (w < 0 && errno == EINTR) continue;
+    if (w <= 0) {
+      return Status(StatusCode::kUnavailable,
+                    "journal " + path_ + ": cannot write: " + std::strerror(errno));
+    }
+    done += static_cast<std::size_t>(w);
+  }
+  if (::fdatasync(fd_) != 0) {
+    return Status(StatusCode::kUnavailable,
+                  "journal " + path_ + ": cannot flush: " + std::strerror(errno));
+  }
+  return Status::ok();
+}
+
+Result<std::vector<msg::MeasurementBatch>> BatchJournal::read(const std::string& path, int* torn) {
+  std::vector<msg::MeasurementBatch> out;
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return out;  // no journal: a first start
+  std::string all((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  std::size_t at = 0;
+  while (at < all.size()) {
+    std::uint64_t n = 0;
+    if (all.size() - at < sizeof n) break;  // torn length
+    std::memcpy(&n, all.data() + at, sizeof n);
+    if (all.size() - at - sizeof n < n) break;  // torn record
+    auto b = msg::decode(std::string_view(all).substr(at + sizeof n, n));
+    if (!b) {
+      return b.status().with_context("journal " + path + ", record " +
+                                     std::to_string(out.size()) + " at byte " + std::to_string(at));
+    }
+    out.push_back(std::move(*b));
+    at += sizeof n + n;
+  }
+  if (torn != nullptr) *torn = at < all.size() ? 1 : 0;
+  return out;
+}
+
 Service::~Service() { stop(); }
 
 void Service::start() {
@@ -123,11 +188,22 @@ void Service::run() {
 
 Result<std::unique_ptr<EstimatorService>> EstimatorService::start(
     std::unique_ptr<transport::Participant> participant, const TeamTopics& topics,
-    std::uint32_t robot, estimation::TeamReplicaOptions team) {
-  auto node = estimation::RobotEstimator::create(robot, std::move(team));
+    std::uint32_t robot, estimation::TeamReplicaOptions team, const std::string& journal_path,
+    std::uint32_t incarnation) {
+  auto node = estimation::RobotEstimator::create(robot, std::move(team), incarnation);
   if (!node) return node.status();
   std::unique_ptr<EstimatorService> s(
       new EstimatorService(std::move(participant), std::move(*node)));
+  std::vector<msg::MeasurementBatch> journaled;
+  if (!journal_path.empty()) {
+    auto held = BatchJournal::read(journal_path);
+    if (!held) return held.status();
+    journaled = std::move(*held);
+    if (Status st = s->node_.restore(journaled); !st) return st;
+    auto journal = BatchJournal::open(journal_path);
+    if (!journal) return journal.status();
+    s->journal_.emplace(std::move(*journal));
+  }
   transport::Participant& p = *s->participant_;
   using transport::Topic;
   auto sensors = p.create_subscriber<msg::SensorFrame>(topics.sensors(),
@@ -145,6 +221,12 @@ Result<std::unique_ptr<EstimatorService>> EstimatorService::start(
   s->batches_in_.emplace(std::move(*in));
   s->batches_out_.emplace(std::move(*out));
   s->beliefs_.emplace(std::move(*beliefs));
+  // A restart: what it had published goes out again (receivers count the
+  // duplicates; a replica that missed one gets it).
+  for (const msg::MeasurementBatch& b : journaled) {
+    if (Status st = s->batches_out_->write(b); !st) return st;
+    ++s->counters_.republished;
+  }
   s->Service::start();
   return s;
 }
@@ -173,15 +255,19 @@ Result<bool> EstimatorService::step() {
     auto mine = node_.poll();
     if (!mine) return mine.status().with_context(who);
     if (!mine->has_value()) break;
+    if (journal_) {
+      if (Status s = journal_->append(**mine); !s) return s.with_context(who);
+    }
     if (Status s = batches_out_->write(**mine); !s) return s.with_context(who);
     ++counters_.batches_out;
     progressed = true;
   }
-  while (beliefs_published_ < node_.replica().keyframes_complete()) {
+  // The newest belief (after a restart's catch-up, only the last keyframe's).
+  if (beliefs_published_ < node_.replica().keyframes_complete()) {
     auto belief = node_.belief();
     if (!belief) return belief.status().with_context(who);
     if (Status s = beliefs_->write(*belief); !s) return s.with_context(who);
-    ++beliefs_published_;
+    beliefs_published_ = node_.replica().keyframes_complete();
     ++counters_.beliefs_out;
     progressed = true;
   }

@@ -40,6 +40,29 @@ msg::TeamDecision to_message(const sim::PlannerOutput& output, std::uint64_t seq
                              const std::string& plan_record);
 std::vector<sim::RouteCommand> routes_of(const msg::TeamDecision& decision);
 
+// An estimator's own batches, append-only, each flushed to the disk before
+// it is published; a restarted estimator republishes them with the same
+// (robot, incarnation, seq). Records: [u64 length][msg::encode bytes].
+class BatchJournal {
+ public:
+  // Opens (creating) the file for appending.
+  static Result<BatchJournal> open(const std::string& path);
+  BatchJournal(BatchJournal&& other) noexcept : path_(std::move(other.path_)), fd_(other.fd_) {
+    other.fd_ = -1;
+  }
+  BatchJournal& operator=(BatchJournal&&) = delete;
+  ~BatchJournal();
+  Status append(const msg::MeasurementBatch& batch);
+  // Every record; a last record cut short (a crash while writing) is
+  // dropped and counted in `torn`; anything else unreadable is an error.
+  static Result<std::vector<msg::MeasurementBatch>> read(const std::string& path, int* torn = nullptr);
+
+ private:
+  BatchJournal(std::string path, int fd) : path_(std::move(path)), fd_(fd) {}
+  std::string path_;
+  int fd_ = -1;
+};
+
 // What a service counts, for status and tests.
 struct ServiceCounters {
   long sensor_frames = 0;  // its robot's frames taken
@@ -47,6 +70,7 @@ struct ServiceCounters {
   long batches_out = 0;    // published
   long beliefs_out = 0;
   long decisions_out = 0;
+  long republished = 0;  // batches from the journal, sent again after a restart
 };
 
 // A worker thread over a node; the first error stops it and is kept.
@@ -77,9 +101,12 @@ class Service {
 
 class EstimatorService final : public Service {
  public:
+  // With a journal path: restores and republishes what the journal holds
+  // (a restart) and journals every batch before publishing it.
   static Result<std::unique_ptr<EstimatorService>> start(
       std::unique_ptr<transport::Participant> participant, const TeamTopics& topics,
-      std::uint32_t robot, estimation::TeamReplicaOptions team);
+      std::uint32_t robot, estimation::TeamReplicaOptions team,
+      const std::string& journal_path = "", std::uint32_t incarnation = 0);
   ~EstimatorService() override { stop(); }
   std::uint64_t digest() const;
 
@@ -87,6 +114,7 @@ class EstimatorService final : public Service {
   EstimatorService(std::unique_ptr<transport::Participant> participant,
                    estimation::RobotEstimator node)
       : participant_(std::move(participant)), node_(std::move(node)) {}
+  std::optional<BatchJournal> journal_;
   Result<bool> step() override;
   void wait_for_input() override;
 

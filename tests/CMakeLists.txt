@@ -25,6 +25,7 @@ target_compile_definitions(cobsp_test_support PUBLIC COBSP_REFERENCE_DIR="${COBS
 cobsp_add_test(core_allocator_test SOURCES core/allocator_test.cpp LIBS cobsp_core)
 cobsp_add_test(core_parallel_test SOURCES core/parallel_test.cpp LIBS cobsp_core)
 cobsp_add_test(msg_validate_test SOURCES msg/validate_test.cpp LIBS cobsp_msg)
+cobsp_add_test(msg_digest_test SOURCES msg/digest_test.cpp LIBS cobsp_msg)
 cobsp_add_test(geometry_so3_test SOURCES geometry/so3_test.cpp LIBS cobsp_geometry)
 cobsp_add_test(imu_preintegration_test SOURCES imu/preintegration_test.cpp LIBS cobsp_graph)
 cobsp_add_test(graph_factors_test SOURCES graph/factors_test.cpp LIBS cobsp_graph)
@@ -76,7 +77,9 @@ if(COBSP_WITH_DDS)
   cobsp_add_test(services_dds_team_test SOURCES services/dds_team_test.cpp LIBS cobsp_services
     TIMEOUT 600)
   target_compile_definitions(services_dds_team_test PRIVATE
-    COBSP_SCENARIO_DIR="${PROJECT_SOURCE_DIR}/sim/scenarios")
+    COBSP_SCENARIO_DIR="${PROJECT_SOURCE_DIR}/sim/scenarios"
+    COBSP_SERVICE_DIR="$<TARGET_FILE_DIR:cobsp-estimator>")
+  add_dependencies(services_dds_team_test cobsp-estimator cobsp-planner)
   cobsp_add_test(tools_cobsp_run_test
     SOURCES tools/cobsp_run_test.cpp LIBS cobsp_core TIMEOUT 600)
   target_compile_definitions(tools_cobsp_run_test PRIVATE

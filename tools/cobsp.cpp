@@ -1,11 +1,14 @@
 // cobsp COMMAND ...: one entry for the tools.
 //   cobsp run FILE --plan METHOD... [--variant V | --all-variants] [--runs N | --ci]
-//             [--backend fastdds|cyclone|mixed] [--domain N] [--processes] [--out DIR] ...
+//             [--backend fastdds|cyclone|mixed] [--domain N] [--processes [--journal DIR]]
+//             [--out DIR] ...
 //       a whole team over DDS (an estimator service per robot, the planner
 //       service, the sensor simulator, each with its own participant, in
 //       lockstep; services/dds_team.hpp), in one process or, with
 //       --processes, the estimators and the planner each in its own
-//       (cobsp-estimator, cobsp-planner, next to cobsp), with the outputs of
+//       (cobsp-estimator, cobsp-planner, next to cobsp; with --journal each
+//       estimator journals its batches in DIR, one journal per run: use a
+//       new DIR per run), with the outputs of
 //       `cobsp sim`; "mixed": the estimators on Fast DDS, the planner and the
 //       sensors on Cyclone DDS. Traffic stays on this host.
 //   cobsp sim FILE ...        the same scenarios in memory (as cobsp-sim)
@@ -29,7 +32,7 @@ using namespace cobsp;
 int usage() {
   std::fprintf(stderr,
                "usage: cobsp run FILE --plan METHOD... [--backend fastdds|cyclone|mixed] "
-               "[--domain N] [--processes] [cobsp sim options]\n"
+               "[--domain N] [--processes [--journal DIR]] [cobsp sim options]\n"
                "       cobsp sim FILE [options]        (cobsp-sim)\n"
                "       cobsp reference DIR [options]   (cobsp-reference)\n");
   return 2;
@@ -39,6 +42,7 @@ int run_command(int argc, char** argv) {
   std::string backend = "fastdds";
   std::uint32_t domain = 0;
   bool planned = false, processes = false;
+  std::string journal;
   std::vector<char*> rest{const_cast<char*>("cobsp run")};
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -50,6 +54,8 @@ int run_command(int argc, char** argv) {
       domain = static_cast<std::uint32_t>(d);
     } else if (a == "--processes") {
       processes = true;
+    } else if (a == "--journal" && i + 1 < argc) {
+      journal = argv[++i];
     } else if (a == "--live") {
       std::fprintf(stderr, "cobsp run: %s is not built yet (issue 19); the team runs in one "
                    "process in lockstep\n", a.c_str());
@@ -79,6 +85,10 @@ int run_command(int argc, char** argv) {
     }
     dds->processes = true;
     dds->service_dir = self.parent_path().string();
+    dds->journal_dir = journal;
+  } else if (!journal.empty()) {
+    std::fprintf(stderr, "cobsp run: --journal needs --processes\n");
+    return 2;
   }
   const services::DdsTeamOptions options = *dds;
   const tools::ClosedLoopRunner runner =

@@ -90,4 +90,10 @@ void ChildProcess::terminate() {
   }
 }
 
+void ChildProcess::kill_now() {
+  if (pid_ <= 0 || exit_code_) return;
+  kill(pid_, SIGKILL);
+  (void)wait_exit(std::chrono::seconds(5));
+}
+
 }  // namespace cobsp

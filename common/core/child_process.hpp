@@ -26,6 +26,8 @@ class ChildProcess {
   // Exit code, or nullopt on timeout (the child keeps running).
   std::optional<int> wait_exit(std::chrono::milliseconds timeout);
   void terminate();
+  // SIGKILL (a crash), and its exit collected.
+  void kill_now();
   // Everything read from stdout so far.
   const std::string& output() const { return output_; }
 

@@ -25,6 +25,10 @@ Result<RobotEstimator> RobotEstimator::create(std::uint32_t robot,
 Status RobotEstimator::on_sensors(RobotSensorInput input) {
   const std::string where =
       "robot " + std::to_string(robot_) + " sensors for keyframe " + std::to_string(input.keyframe);
+  if (input.keyframe < next_input_keyframe_) {
+    ++replayed_sensors_;
+    return Status::ok();
+  }
   if (input.keyframe != next_input_keyframe_) {
     return invalid_argument(where + ": expected keyframe " + std::to_string(next_input_keyframe_));
   }
@@ -43,6 +47,28 @@ Status RobotEstimator::on_sensors(RobotSensorInput input) {
   }
   ++next_input_keyframe_;
   pending_.push_back(std::move(input));
+  return Status::ok();
+}
+
+Status RobotEstimator::restore(const std::vector<msg::MeasurementBatch>& journal) {
+  if (next_seq_ != 0 || !pending_.empty()) {
+    return invalid_argument("robot " + std::to_string(robot_) +
+                            ": a journal is restored before anything else");
+  }
+  for (const msg::MeasurementBatch& b : journal) {
+    if (b.robot_id != robot_ || b.seq != next_seq_ ||
+        static_cast<int>(b.keyframe) != next_input_keyframe_) {
+      return invalid_argument("robot " + std::to_string(robot_) + "'s journal: batch of robot " +
+                              std::to_string(b.robot_id) + " seq " + std::to_string(b.seq) +
+                              " keyframe " + std::to_string(b.keyframe) + " where seq " +
+                              std::to_string(next_seq_) + " keyframe " +
+                              std::to_string(next_input_keyframe_) + " was due");
+    }
+    if (Status s = on_batch(b); !s) return s.with_context("restoring the journal");
+    ++next_seq_;
+    ++next_input_keyframe_;
+    stamps_.push_back(b.stamp);
+  }
   return Status::ok();
 }
 

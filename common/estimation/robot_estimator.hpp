@@ -49,8 +49,14 @@ class RobotEstimator {
   static Result<RobotEstimator> create(std::uint32_t robot, std::shared_ptr<TeamReplica> replica,
                                        std::uint32_t incarnation = 0);
 
-  // Its robot's sensors for the next keyframe (in keyframe order).
+  // Its robot's sensors for the next keyframe (in keyframe order); those of
+  // a keyframe it already measured (a restarted estimator gets its sensor
+  // history again) are ignored and counted.
   Status on_sensors(RobotSensorInput input);
+  // A restart: its own batches from its journal (seq 0, 1, ... in order),
+  // offered to its replica as any batch; it goes on from the next keyframe.
+  Status restore(const std::vector<msg::MeasurementBatch>& journal);
+  long replayed_sensors() const { return replayed_sensors_; }
   // Any robot's batch (its own too: fed back, a counted duplicate).
   Status on_batch(const msg::MeasurementBatch& batch);
   // Its batch, when the replica is due to fuse this robot's keyframe and
@@ -77,6 +83,7 @@ class RobotEstimator {
   std::vector<double> stamps_;  // s, of its batches by keyframe
   std::uint64_t next_seq_ = 0;
   int next_input_keyframe_ = 0;
+  long replayed_sensors_ = 0;
 };
 
 }  // namespace cobsp::estimation

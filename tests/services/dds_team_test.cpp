@@ -7,6 +7,14 @@
 
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include "sample_messages.hpp"
+#include "team_services.hpp"
+
 #include "cobsp_sim/report.hpp"
 
 namespace cobsp::services {
@@ -24,7 +32,14 @@ nlohmann::json without_wall_clock(nlohmann::json plan) {
   return plan;
 }
 
-TEST_P(DdsTeam, EqualsTheClosedLoop) {
+struct Compared {
+  sim::ClosedLoopResult memory;
+  TeamRun team;
+};
+
+// E5's dark corridor for 25 s, re-planned every 10 s, in memory and as a
+// team over DDS.
+void run_both(DdsTeamOptions dds, Compared& out) {
   auto base = sim::load_scenario(std::string(COBSP_SCENARIO_DIR) + "/e5_expendable_vs_bsp_mr.json");
   ASSERT_TRUE(base) << base.status().to_string();
   sim::Scenario e5 = *sim::with_variant(*base, "dark_corridor");
@@ -36,21 +51,21 @@ TEST_P(DdsTeam, EqualsTheClosedLoop) {
   const std::uint64_t seed = sim::run_seed(e5, 0);
   auto memory = sim::run_closed_loop(e5, world, seed, options);
   ASSERT_TRUE(memory) << memory.status().to_string();
-  auto dds = dds_team_backends(GetParam().backends);
-  ASSERT_TRUE(dds) << dds.status().to_string();
-  dds->domain_id = 27;
-  dds->keyframe_timeout = std::chrono::seconds(120);
-  auto team = run_team_over_dds(e5, world, seed, options, *dds);
+  dds.keyframe_timeout = std::chrono::seconds(120);
+  auto team = run_team_over_dds(e5, world, seed, options, dds);
   ASSERT_TRUE(team) << team.status().to_string();
+  out = {std::move(*memory), std::move(*team)};
+}
 
-  const sim::RunResult& a = memory->run;
-  const sim::RunResult& b = team->run;
+void expect_equal(const Compared& c) {
+  const sim::RunResult& a = c.memory.run;
+  const sim::RunResult& b = c.team.run;
   ASSERT_EQ(a.records.size(), b.records.size());
   const long keyframes = static_cast<long>(a.records.size() / 2);
-  EXPECT_EQ(team->counters.sensor_frames, 2 * keyframes);
-  EXPECT_EQ(team->counters.batches, 2 * keyframes);
-  EXPECT_EQ(team->counters.beliefs, 2 * keyframes);
-  EXPECT_EQ(team->counters.decisions, keyframes);
+  EXPECT_EQ(c.team.counters.sensor_frames, 2 * keyframes);
+  EXPECT_EQ(c.team.counters.batches, 2 * keyframes);
+  EXPECT_EQ(c.team.counters.beliefs, 2 * keyframes);
+  EXPECT_EQ(c.team.counters.decisions, keyframes);
   for (std::size_t i = 0; i < a.records.size(); ++i) {
     const sim::KeyframeRecord& x = a.records[i];
     const sim::KeyframeRecord& y = b.records[i];
@@ -69,19 +84,116 @@ TEST_P(DdsTeam, EqualsTheClosedLoop) {
     EXPECT_EQ(a.paths[r].goal_keyframe, b.paths[r].goal_keyframe);
     EXPECT_EQ(a.paths[r].length, b.paths[r].length);
   }
-  ASSERT_EQ(memory->plans.size(), team->plans.size());
-  ASSERT_GE(team->plans.size(), 2u);
-  for (std::size_t i = 0; i < team->plans.size(); ++i) {
-    EXPECT_EQ(without_wall_clock(sim::plan_record_json(memory->plans[i])),
-              without_wall_clock(team->plans[i]))
+  ASSERT_EQ(c.memory.plans.size(), c.team.plans.size());
+  ASSERT_GE(c.team.plans.size(), 2u);
+  for (std::size_t i = 0; i < c.team.plans.size(); ++i) {
+    EXPECT_EQ(without_wall_clock(sim::plan_record_json(c.memory.plans[i])),
+              without_wall_clock(c.team.plans[i]))
         << "plan " << i;
   }
+}
+
+TEST_P(DdsTeam, EqualsTheClosedLoop) {
+  auto dds = dds_team_backends(GetParam().backends);
+  ASSERT_TRUE(dds) << dds.status().to_string();
+  dds->domain_id = 27;
+  Compared c;
+  run_both(*dds, c);
+  if (HasFatalFailure()) return;
+  expect_equal(c);
+  EXPECT_EQ(c.team.counters.batches_replayed, 0);
 }
 
 INSTANTIATE_TEST_SUITE_P(Backends, DdsTeam,
                          ::testing::Values(Case{"fastdds", "fastdds"}, Case{"cyclone", "cyclone"},
                                            Case{"mixed", "mixed"}),
                          [](const auto& info) { return std::string(info.param.name); });
+
+// An estimator process killed (SIGKILL) at keyframe 10 and restarted 1 s
+// later: it restores its journal, republishes it (refused as replays by
+// the receivers), rebuilds its replica from the others' durable history,
+// and the run ends as if nothing had happened.
+TEST(DdsTeamRecovery, EstimatorKilledAndRestartedChangesNothing) {
+  auto dds = dds_team_backends("cyclone");  // Fast DDS leaves shared memory behind a SIGKILL
+  ASSERT_TRUE(dds);
+  dds->domain_id = 28;
+  dds->processes = true;
+  dds->service_dir = COBSP_SERVICE_DIR;
+  const std::filesystem::path journals =
+      std::filesystem::temp_directory_path() / ("cobsp_journal_test_" + std::to_string(::getpid()));
+  std::filesystem::remove_all(journals);
+  std::filesystem::create_directories(journals);
+  dds->journal_dir = journals.string();
+  dds->crash = DdsTeamOptions::EstimatorCrash{2, 10, std::chrono::milliseconds(1000)};
+  Compared c;
+  run_both(*dds, c);
+  if (HasFatalFailure()) return;
+  expect_equal(c);
+  EXPECT_EQ(c.team.counters.restarts, 1);
+  // What the journal held when it was killed: keyframes 0..9, maybe 10.
+  auto journal = BatchJournal::read((journals / "robot_2.journal").string());
+  ASSERT_TRUE(journal) << journal.status().to_string();
+  EXPECT_EQ(journal->size(), c.memory.run.records.size() / 2);  // every keyframe, once
+  EXPECT_GE(c.team.counters.batches_replayed, 10);
+  EXPECT_LE(c.team.counters.batches_replayed, 11);
+  // One batch per keyframe in order; those before the crash from the first
+  // incarnation, those after it from the second.
+  for (std::size_t i = 0; i < journal->size(); ++i) {
+    const msg::MeasurementBatch& b = (*journal)[i];
+    EXPECT_EQ(b.seq, i);
+    EXPECT_EQ(b.keyframe, i);
+    if (b.keyframe <= 9) {
+      EXPECT_EQ(b.incarnation, 0u) << i;
+    }
+    if (b.keyframe >= 11) {
+      EXPECT_EQ(b.incarnation, 1u) << i;
+    }
+  }
+  std::filesystem::remove_all(journals);
+}
+
+TEST(BatchJournal, KeepsBatchesDropsATornEndRefusesCorruption) {
+  const std::filesystem::path dir =
+      std::filesystem::temp_directory_path() / ("cobsp_journal_unit_" + std::to_string(::getpid()));
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  const std::string path = (dir / "robot_1.journal").string();
+  std::vector<msg::MeasurementBatch> written;
+  {
+    auto j = BatchJournal::open(path);
+    ASSERT_TRUE(j) << j.status().to_string();
+    for (std::uint64_t seq = 0; seq < 3; ++seq) {
+      written.push_back(testing::make_batch(1, seq, testing::SampleSize::kTypical));
+      ASSERT_TRUE(j->append(written.back()));
+    }
+  }
+  int torn = -1;
+  auto back = BatchJournal::read(path, &torn);
+  ASSERT_TRUE(back) << back.status().to_string();
+  EXPECT_EQ(*back, written);
+  EXPECT_EQ(torn, 0);
+  // A crash in the middle of a record: the whole records stay.
+  { std::ofstream(path, std::ios::app | std::ios::binary) << "\x10\x00\x00"; }
+  back = BatchJournal::read(path, &torn);
+  ASSERT_TRUE(back);
+  EXPECT_EQ(back->size(), 3u);
+  EXPECT_EQ(torn, 1);
+  // A record whose bytes are not a batch (a flag byte of 7) is an error.
+  std::string all;
+  {
+    std::ifstream in(path, std::ios::binary);
+    all.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  }
+  const std::size_t first_flag = sizeof(std::uint64_t) + 4 + 4 + 8 + 4 + 8;  // has_initial_state
+  all[first_flag] = 7;
+  { std::ofstream(path, std::ios::binary | std::ios::trunc) << all; }
+  auto refused = BatchJournal::read(path);
+  ASSERT_FALSE(refused);
+  EXPECT_NE(refused.status().message().find("record 0 at byte 0"), std::string::npos)
+      << refused.status().message();
+  EXPECT_TRUE(BatchJournal::read((dir / "none.journal").string())->empty());  // a first start
+  std::filesystem::remove_all(dir);
+}
 
 }  // namespace
 }  // namespace cobsp::services
