@@ -31,8 +31,9 @@ Status DdsTeamOptions::validate() const {
   if (processes && service_dir.empty()) {
     return invalid_argument("DdsTeamOptions.service_dir is needed with processes");
   }
-  if (crash && (!processes || journal_dir.empty())) {
-    return invalid_argument("DdsTeamOptions.crash needs processes and a journal_dir");
+  if (crash && (!processes || (crash->robot != 0 && journal_dir.empty()))) {
+    return invalid_argument(
+        "DdsTeamOptions.crash needs processes (and a journal_dir for an estimator)");
   }
   return Status::ok();
 }
@@ -256,8 +257,38 @@ Result<TeamRun> run_team_over_dds(const sim::Scenario& scenario, const sim::Worl
   std::map<std::pair<std::uint32_t, std::uint32_t>, msg::Belief> held_beliefs;  // (keyframe, robot)
   std::map<std::uint32_t, msg::TeamDecision> held_decisions;
   const auto service_error = [&]() -> Status { return nodes.error(); };
+  struct LateReplica {
+    std::unique_ptr<transport::Participant> participant;
+    std::optional<transport::Subscriber<msg::MeasurementBatch>> batches;
+    std::optional<estimation::TeamReplica> replica;
+    Status feed() {
+      for (const msg::MeasurementBatch& b : batches->take()) {
+        if (Status s = replica->offer(b); !s) return s;
+      }
+      auto fused = replica->advance();
+      return fused ? Status::ok() : fused.status();
+    }
+  };
+  std::optional<LateReplica> late;
+  std::uint64_t team_digest = 0;
   const int keyframes = scenario.keyframes();
   for (int k = 0; k < keyframes; ++k) {
+    if (k == dds.late_replica_at) {
+      auto lp = participant(dds.sensors, dds.domain_id, "cobsp-late-replica");
+      if (!lp) return lp.status();
+      auto sub = (*lp)->create_subscriber<msg::MeasurementBatch>(
+          topics->measurements(), Topic<msg::MeasurementBatch>::kProfile);
+      if (!sub) return sub.status();
+      auto replica = estimation::TeamReplica::create(sim::team_replica_options(scenario, world, seed));
+      if (!replica) return replica.status();
+      late.emplace();
+      late->participant = std::move(*lp);
+      late->batches.emplace(std::move(*sub));
+      late->replica.emplace(std::move(*replica));
+    }
+    if (late) {
+      if (Status s = late->feed(); !s) return s.with_context("late replica");
+    }
     auto frame = sensors->sense(k);
     if (!frame) return frame.status();
     for (std::size_t i = 0; i < n; ++i) {
@@ -269,14 +300,18 @@ Result<TeamRun> run_team_over_dds(const sim::Scenario& scenario, const sim::Worl
       ++out.counters.sensor_frames;
     }
     if (dds.crash && dds.crash->keyframe == k) {
-      // A crash and a restart from the journal (the team waits meanwhile).
+      // A crash and a restart (the team waits meanwhile).
       const std::size_t slot = [&] {
+        if (dds.crash->robot == 0) return n;  // the planner, started last
         for (std::size_t i = 0; i < n; ++i) {
           if (scenario.robots[i].id == dds.crash->robot) return i;
         }
-        return n;
+        return n + 1;
       }();
-      if (slot == n) return invalid_argument("crash: robot " + std::to_string(dds.crash->robot) + " is not in the team");
+      if (slot > n) {
+        return invalid_argument("crash: robot " + std::to_string(dds.crash->robot) +
+                                " is not in the team");
+      }
       nodes.processes[slot]->kill_now();
       std::this_thread::sleep_for(dds.crash->down);
       auto child = spawn(service_argv(scenario, seed, options, dds, run_id, dds.crash->robot, 1));
@@ -329,6 +364,7 @@ Result<TeamRun> run_team_over_dds(const sim::Scenario& scenario, const sim::Worl
                           std::to_string(r.id) + "'s " + std::to_string(team.back().digest));
       }
     }
+    team_digest = team.front().digest;
     const msg::TeamDecision decision = held_decisions.at(kf);
     held_decisions.erase(kf);
     graph::Values estimate;
@@ -357,10 +393,23 @@ Result<TeamRun> run_team_over_dds(const sim::Scenario& scenario, const sim::Worl
     batches->wait_for_samples(1, 10ms);
     out.counters.batches += static_cast<long>(batches->take().size());
   }
+  if (late) {
+    // Its catch-up from the durable history: bounded by the keyframe timeout.
+    const int done = static_cast<int>(out.run.records.size() / std::max<std::size_t>(n, 1));
+    const auto late_deadline = std::chrono::steady_clock::now() + dds.keyframe_timeout;
+    while (late->replica->keyframes_complete() < done &&
+           std::chrono::steady_clock::now() < late_deadline) {
+      late->batches->wait_for_samples(1, 10ms);
+      if (Status s = late->feed(); !s) return s.with_context("late replica");
+    }
+    out.counters.late_replica_keyframes = late->replica->keyframes_complete();
+    out.counters.late_replica_digest_equal = late->replica->digest() == team_digest;
+  }
   if (Status s = service_error(); !s) return s;
   nodes.stop();
   out.counters.batches_replayed = static_cast<long>(batches->stats().rejected_replay);
   out.counters.beliefs_replayed = static_cast<long>(beliefs->stats().rejected_replay);
+  out.counters.decisions_replayed = static_cast<long>(decisions->stats().rejected_replay);
   out.run.seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start_time).count();
   return out;

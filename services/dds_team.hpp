@@ -39,15 +39,21 @@ struct DdsTeamOptions {
   std::string service_dir;
   // Processes only: each estimator journals its batches in this directory
   // (robot_<id>.journal; empty: none), and a fault to inject: that robot's
-  // estimator killed (SIGKILL) once keyframe `keyframe`'s sensors are out,
-  // restarted `down` later from its journal.
+  // estimator (robot 0: the planner) killed (SIGKILL) once keyframe
+  // `keyframe`'s sensors are out, restarted `down` later (an estimator from
+  // its journal; the planner from the batches' durable history, deciding
+  // every keyframe again, which the runner refuses as replays).
   std::string journal_dir;
   struct EstimatorCrash {
     std::uint32_t robot = 0;
     int keyframe = 0;
     std::chrono::milliseconds down{0};
   };
-  std::optional<EstimatorCrash> crash;
+  std::optional<EstimatorCrash> crash;  // robot 0: the planner
+  // A replica that joins at this keyframe (its own participant, after the
+  // team has run that long) and must reach the team's digest from the
+  // batches' durable history; -1: none.
+  int late_replica_at = -1;
   Status validate() const;
 };
 // "fastdds", "cyclone" or "mixed" (estimators on Fast DDS, the planner and
@@ -59,7 +65,11 @@ struct TeamRunCounters {
   long restarts = 0;
   // Seen by the runner's own subscribers again (a restarted estimator's
   // journal and beliefs) and refused as replays.
-  long batches_replayed = 0, beliefs_replayed = 0;
+  long batches_replayed = 0, beliefs_replayed = 0, decisions_replayed = 0;
+  // The late replica: keyframes it fused, and whether its digest at the
+  // end equals every estimator's.
+  int late_replica_keyframes = 0;
+  bool late_replica_digest_equal = false;
 };
 
 struct TeamRun {

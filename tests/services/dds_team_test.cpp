@@ -152,6 +152,44 @@ TEST(DdsTeamRecovery, EstimatorKilledAndRestartedChangesNothing) {
   std::filesystem::remove_all(journals);
 }
 
+// The planner process killed at keyframe 12 (after its plan at keyframe
+// 10) and restarted 1 s later: it rebuilds its replica from the batches'
+// durable history, decides every keyframe again (the runner refuses those
+// it has as replays), and the run ends as if nothing had happened: the
+// robots flew the last plan meanwhile (lockstep: the team waits).
+TEST(DdsTeamRecovery, PlannerKilledAndRestartedChangesNothing) {
+  auto dds = dds_team_backends("cyclone");
+  ASSERT_TRUE(dds);
+  dds->domain_id = 32;
+  dds->processes = true;
+  dds->service_dir = COBSP_SERVICE_DIR;
+  dds->crash = DdsTeamOptions::EstimatorCrash{0, 12, std::chrono::milliseconds(1000)};
+  Compared c;
+  run_both(*dds, c);
+  if (HasFatalFailure()) return;
+  expect_equal(c);
+  EXPECT_EQ(c.team.counters.restarts, 1);
+  // How many of its decisions 0..11 reach the runner again (refused as
+  // replays) depends on timing: the decision topic keeps the last one.
+  EXPECT_LE(c.team.counters.decisions_replayed, 13);
+}
+
+// A replica that joins at keyframe 15 of 26 rebuilds the whole graph from
+// the batches' durable history and ends with the team's digest.
+TEST(DdsTeamLateJoiner, ReachesTheTeamsDigest) {
+  auto dds = dds_team_backends("mixed");
+  ASSERT_TRUE(dds);
+  dds->domain_id = 33;
+  dds->late_replica_at = 15;
+  Compared c;
+  run_both(*dds, c);
+  if (HasFatalFailure()) return;
+  expect_equal(c);
+  EXPECT_EQ(c.team.counters.late_replica_keyframes,
+            static_cast<int>(c.memory.run.records.size() / 2));
+  EXPECT_TRUE(c.team.counters.late_replica_digest_equal);
+}
+
 TEST(BatchJournal, KeepsBatchesDropsATornEndRefusesCorruption) {
   const std::filesystem::path dir =
       std::filesystem::temp_directory_path() / ("cobsp_journal_unit_" + std::to_string(::getpid()));
