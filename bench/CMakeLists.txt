@@ -27,6 +27,15 @@ target_compile_definitions(cobsp_transport_bench PRIVATE
 add_dependencies(cobsp_transport_bench cobsp_bench_pong)
 cobsp_configure_target(cobsp_transport_bench)
 
+# The team in memory against the team over DDS (services/dds_team.hpp).
+add_executable(cobsp_team_bench team_bench.cpp main_on_heap.cpp)
+target_link_libraries(cobsp_team_bench PRIVATE cobsp_services benchmark::benchmark)
+target_compile_definitions(cobsp_team_bench PRIVATE
+  COBSP_SCENARIO_DIR="${PROJECT_SOURCE_DIR}/sim/scenarios"
+  COBSP_SERVICE_DIR="$<TARGET_FILE_DIR:cobsp-estimator>")
+add_dependencies(cobsp_team_bench cobsp-estimator cobsp-planner)
+cobsp_configure_target(cobsp_team_bench)
+
 add_executable(cobsp_message_bench message_bench.cpp)
 target_link_libraries(cobsp_message_bench PRIVATE
   cobsp_bench_pingpong cobsp_transport_fastdds cobsp_idl_fastdds benchmark::benchmark)

@@ -8,7 +8,7 @@ cd "$(dirname "$0")/.."
 build=${1:-build/release}
 shift || true
 names=("$@")
-[ ${#names[@]} -gt 0 ] || names=(estimation planning message transport scenario_full)
+[ ${#names[@]} -gt 0 ] || names=(estimation planning message transport team scenario_full)
 mkdir -p bench/results
 for name in "${names[@]}"; do
   if [ "$name" = scenario_full ]; then
@@ -22,10 +22,11 @@ for name in "${names[@]}"; do
   fi
   bin="$build/bench/cobsp_${name}_bench"
   [ -x "$bin" ] || { echo "run_all.sh: $bin is not built" >&2; exit 1; }
-  # Planning benchmarks fix their own iterations (seconds each); the others
+  # Planning and team benchmarks fix their own iterations (seconds each); the others
   # are repeated for medians.
   reps=()
-  [ "$name" = planning ] || reps=(--benchmark_repetitions=5 --benchmark_report_aggregates_only=true)
+  [ "$name" = planning ] || [ "$name" = team ] ||
+    reps=(--benchmark_repetitions=5 --benchmark_report_aggregates_only=true)
   echo "run_all.sh: $name" >&2
   "$bin" "${reps[@]}" --benchmark_out="bench/results/${name}.json" --benchmark_out_format=json
 done
