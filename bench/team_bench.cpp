@@ -4,7 +4,8 @@
 // baseline), in memory with a replica per node, and over DDS (Fast DDS,
 // localhost) with its services in this process and as processes. Every
 // variant produces the same records and plans (tests/services). Counters:
-// keyframes, and wall time per keyframe.
+// keyframes, and wall time per keyframe (real time: the DDS work runs in
+// other threads and processes).
 #include <benchmark/benchmark.h>
 
 #include <cstdio>
@@ -86,9 +87,9 @@ void over_dds(benchmark::State& state, bool processes) {
 void BM_DdsInProcess(benchmark::State& state) { over_dds(state, false); }
 void BM_DdsProcesses(benchmark::State& state) { over_dds(state, true); }
 
-BENCHMARK(BM_InMemorySharedReplica)->Unit(benchmark::kSecond)->Iterations(3);
-BENCHMARK(BM_InMemoryReplicaPerNode)->Unit(benchmark::kSecond)->Iterations(3);
-BENCHMARK(BM_DdsInProcess)->Unit(benchmark::kSecond)->Iterations(3);
-BENCHMARK(BM_DdsProcesses)->Unit(benchmark::kSecond)->Iterations(3);
+BENCHMARK(BM_InMemorySharedReplica)->Unit(benchmark::kSecond)->Iterations(3)->UseRealTime();
+BENCHMARK(BM_InMemoryReplicaPerNode)->Unit(benchmark::kSecond)->Iterations(3)->UseRealTime();
+BENCHMARK(BM_DdsInProcess)->Unit(benchmark::kSecond)->Iterations(3)->UseRealTime();
+BENCHMARK(BM_DdsProcesses)->Unit(benchmark::kSecond)->Iterations(3)->UseRealTime();
 
 }  // namespace

@@ -56,7 +56,8 @@ struct ClosedLoopOptions {
   // The nodes (sensors, an estimator per robot, the planner) run in one
   // process: sharing one replica of the joint graph, as intra-process
   // communication shares memory, or each with its own, as the services
-  // run (every replica fuses every batch: on E5 ~1.9x the time of a run).
+  // run (every replica fuses every batch: 1.62x the time of a 40 s E5 run,
+  // docs/performance.md).
   // The results are the same bit for bit either way.
   enum class Replicas : std::uint8_t { kShared, kPerNode };
   Replicas replicas = Replicas::kShared;
