@@ -1,7 +1,10 @@
 #include "transport/participant.hpp"
 
 #include <arpa/inet.h>
+#include <ifaddrs.h>
+#include <netinet/in.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <thread>
 
@@ -52,6 +55,11 @@ Status NetworkOptions::validate() const {
           return invalid_argument("network.peers entry '" + peer + "' is not an IPv4 address");
         }
       }
+      // RTPS header and submessage headers need room; 64 KB is UDP's limit.
+      if (max_message_bytes < 576 || max_message_bytes > 65500) {
+        return invalid_argument("network.max_message_bytes " + std::to_string(max_message_bytes) +
+                                " is outside 576..65500");
+      }
       return Status::ok();
     case Scope::kVendorProfile:
       if (vendor_profile.empty()) {
@@ -64,6 +72,62 @@ Status NetworkOptions::validate() const {
       return invalid_argument("network.vendor_profile '" + vendor_profile + "' cannot be read");
   }
   return invalid_argument("network.scope has an unknown value");
+}
+
+Result<std::vector<std::string>> parse_address_list(std::string_view list) {
+  std::vector<std::string> out;
+  std::size_t start = 0;
+  while (start <= list.size()) {
+    const std::size_t comma = std::min(list.find(',', start), list.size());
+    std::string item(list.substr(start, comma - start));
+    if (!is_ipv4(item)) {
+      return invalid_argument("address list '" + std::string(list) + "': entry '" + item +
+                              "' is not an IPv4 address");
+    }
+    out.push_back(std::move(item));
+    start = comma + 1;
+  }
+  return out;
+}
+
+Result<NetworkOptions> unicast_peers_scope(const std::vector<std::string>& team_hosts) {
+  std::string listed;
+  for (std::size_t i = 0; i < team_hosts.size(); ++i) {
+    for (std::size_t j = 0; j < i; ++j) {
+      if (team_hosts[i] == team_hosts[j]) {
+        return invalid_argument("team hosts: " + team_hosts[i] + " is listed twice");
+      }
+    }
+    listed += (listed.empty() ? "" : ",") + team_hosts[i];
+  }
+  ifaddrs* addresses = nullptr;
+  if (getifaddrs(&addresses) != 0) {
+    return Status(StatusCode::kUnavailable, "cannot list this host's addresses (getifaddrs)");
+  }
+  std::vector<std::string> own;
+  for (const ifaddrs* a = addresses; a; a = a->ifa_next) {
+    if (!a->ifa_addr || a->ifa_addr->sa_family != AF_INET) continue;
+    char text[INET_ADDRSTRLEN];
+    const auto* in = reinterpret_cast<const sockaddr_in*>(a->ifa_addr);
+    if (!inet_ntop(AF_INET, &in->sin_addr, text, sizeof text)) continue;
+    for (const std::string& h : team_hosts) {
+      if (h == text) own.push_back(h);
+    }
+  }
+  freeifaddrs(addresses);
+  if (own.size() != 1) {
+    return invalid_argument(
+        "peers " + listed + ": " +
+        (own.empty() ? std::string("none is an address of this host")
+                     : own[0] + " and " + own[1] + " are both addresses of this host") +
+        " (list every host of the team once, this one included)");
+  }
+  NetworkOptions n;
+  n.scope = NetworkOptions::Scope::kUnicastPeers;
+  n.interface_address = own[0];
+  n.peers = team_hosts;
+  if (Status s = n.validate(); !s) return s;
+  return n;
 }
 
 Status ParticipantOptions::validate() const {

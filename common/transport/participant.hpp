@@ -46,8 +46,21 @@ struct NetworkOptions {
   std::string interface_address;   // kUnicastPeers: IPv4 of the interface
   std::vector<std::string> peers;  // kUnicastPeers: IPv4 of peer hosts
   std::string vendor_profile;      // kVendorProfile: path to the XML file
+  // kUnicastPeers: the largest RTPS datagram (bytes). Below a 1500-byte
+  // Ethernet MTU, so that a datagram is one IP packet and a lost packet
+  // costs one fragment of a sample (resent alone), not the whole datagram
+  // (a 64 KB datagram is ~45 IP fragments: at 20% loss almost none arrive).
+  std::uint32_t max_message_bytes = 1400;
   Status validate() const;
 };
+
+// The unicast-peer scope from the team's host list (every host, this one
+// included, as the same list on every host): the interface is the one
+// address of the list that belongs to this host. An error names the list
+// when none or more than one does.
+Result<NetworkOptions> unicast_peers_scope(const std::vector<std::string>& team_hosts);
+// "A,B,C" -> {"A","B","C"}; empty entries are an error.
+Result<std::vector<std::string>> parse_address_list(std::string_view list);
 
 struct ParticipantOptions {
   Backend backend = Backend::kFastDds;

@@ -149,8 +149,43 @@ TEST(ParticipantOptions, BadOptionsAreRefusedWithAReason) {
   ASSERT_FALSE(p);
   EXPECT_NE(p.status().message().find("'not-an-address' is not an IPv4"), std::string::npos);
 
+  o.network.peers = {"198.18.0.2"};
+  o.network.max_message_bytes = 100;
+  p = Participant::create(o);
+  ASSERT_FALSE(p);
+  EXPECT_NE(p.status().message().find("max_message_bytes 100 is outside"), std::string::npos);
+
   EXPECT_FALSE(parse_backend("opendds"));
   EXPECT_EQ(parse_backend("cyclonedds").value(), Backend::kCycloneDds);
+}
+
+// The team's host list: the interface is this host's one address in it.
+TEST(UnicastPeersScope, PicksThisHostsAddressFromTheTeamList) {
+  auto n = unicast_peers_scope({"203.0.113.7", "127.0.0.1", "203.0.113.9"});
+  ASSERT_TRUE(n) << n.status().to_string();
+  EXPECT_EQ(n->scope, NetworkOptions::Scope::kUnicastPeers);
+  EXPECT_EQ(n->interface_address, "127.0.0.1");
+  EXPECT_EQ(n->peers, (std::vector<std::string>{"203.0.113.7", "127.0.0.1", "203.0.113.9"}));
+  EXPECT_EQ(n->max_message_bytes, 1400u);
+
+  // 203.0.113.0/24 (TEST-NET-3, documentation only) is no address of this
+  // host (the machine here has its own eth0 in TEST-NET-1, 192.0.2.0/24).
+  auto none = unicast_peers_scope({"203.0.113.7", "203.0.113.9"});
+  ASSERT_FALSE(none);
+  EXPECT_NE(none.status().message().find("peers 203.0.113.7,203.0.113.9: none is an address of this"),
+            std::string::npos)
+      << none.status().message();
+  auto twice = unicast_peers_scope({"127.0.0.1", "203.0.113.9", "127.0.0.1"});
+  ASSERT_FALSE(twice);
+  EXPECT_NE(twice.status().message().find("127.0.0.1 is listed twice"), std::string::npos)
+      << twice.status().message();
+
+  auto list = parse_address_list("10.0.0.1,10.0.0.2");
+  ASSERT_TRUE(list);
+  EXPECT_EQ(*list, (std::vector<std::string>{"10.0.0.1", "10.0.0.2"}));
+  EXPECT_FALSE(parse_address_list(""));
+  EXPECT_FALSE(parse_address_list("10.0.0.1,"));
+  EXPECT_FALSE(parse_address_list("robot2"));
 }
 
 }  // namespace

@@ -326,7 +326,15 @@ std::string domain_config(const ParticipantOptions& o) {
   xml << "<CycloneDDS><Domain Id=\"any\"><General><Interfaces>"
       << "<NetworkInterface address=\"" << (localhost ? "127.0.0.1" : o.network.interface_address)
       << "\"/>"
-      << "</Interfaces><AllowMulticast>false</AllowMulticast></General>"
+      << "</Interfaces><AllowMulticast>false</AllowMulticast>";
+  if (!localhost) {
+    // One IP packet per datagram (see NetworkOptions::max_message_bytes);
+    // the fragments of a large sample stay below it too.
+    const std::uint32_t max = o.network.max_message_bytes;
+    xml << "<MaxMessageSize>" << max << "B</MaxMessageSize><MaxRexmitMessageSize>" << max
+        << "B</MaxRexmitMessageSize><FragmentSize>" << (max - 120) << "B</FragmentSize>";
+  }
+  xml << "</General>"
       << "<Discovery><ParticipantIndex>auto</ParticipantIndex>"
       << "<MaxAutoParticipantIndex>" << (kMaxParticipantsPerHost - 1)
       << "</MaxAutoParticipantIndex><Peers>";

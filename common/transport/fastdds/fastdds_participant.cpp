@@ -362,6 +362,7 @@ Result<dds::DomainParticipantQos> participant_qos(const ParticipantOptions& o) {
   auto udp = std::make_shared<rtps::UDPv4TransportDescriptor>();
   udp->interfaceWhiteList = {interface};
   udp->maxInitialPeersRange = kMaxParticipantsPerHost;
+  if (!localhost) udp->maxMessageSize = o.network.max_message_bytes;
   if (localhost) {
     // Shared memory between processes of this host. Not in the peer scope,
     // where every byte is to cross the named interface.
