@@ -6,15 +6,18 @@ target_link_libraries(cobsp_services PUBLIC cobsp_sim cobsp_transport)
 cobsp_configure_target(cobsp_services)
 
 # The services as processes; next to `cobsp`, which starts them for
-# `cobsp run --processes`.
-add_executable(cobsp-estimator cobsp_estimator.cpp)
-target_link_libraries(cobsp-estimator PRIVATE cobsp_services)
-set_target_properties(cobsp-estimator PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/tools)
-cobsp_configure_target(cobsp-estimator)
-add_executable(cobsp-planner cobsp_planner.cpp)
-target_link_libraries(cobsp-planner PRIVATE cobsp_services)
-set_target_properties(cobsp-planner PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/tools)
-cobsp_configure_target(cobsp-planner)
+# `cobsp run --processes` (cobsp-sensors: the runner's side of one run, for
+# services started by hand, by units or on other hosts).
+foreach(service estimator planner sensors)
+  add_executable(cobsp-${service} cobsp_${service}.cpp)
+  target_link_libraries(cobsp-${service} PRIVATE cobsp_services)
+  set_target_properties(cobsp-${service} PROPERTIES
+    RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/tools)
+  cobsp_configure_target(cobsp-${service})
+endforeach()
+# `cmake --install build/release` (default prefix /usr/local): what the
+# units in deploy/systemd start.
+install(TARGETS cobsp-estimator cobsp-planner cobsp-sensors RUNTIME DESTINATION bin)
 
 add_executable(cobsp-belief-exchange belief_exchange_demo.cpp)
 target_link_libraries(cobsp-belief-exchange PRIVATE cobsp_transport)

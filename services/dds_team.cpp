@@ -31,6 +31,24 @@ Status DdsTeamOptions::validate() const {
   if (processes && service_dir.empty()) {
     return invalid_argument("DdsTeamOptions.service_dir is needed with processes");
   }
+  if (attach && (processes || crash || run_id.empty())) {
+    return invalid_argument(
+        "DdsTeamOptions.attach needs a run_id and neither processes nor a crash");
+  }
+  if (!launch.empty() && !processes) {
+    return invalid_argument("DdsTeamOptions.launch needs processes");
+  }
+  for (const auto& [node, prefix] : launch) {
+    if (prefix.empty()) {
+      return invalid_argument("DdsTeamOptions.launch of node " + std::to_string(node) +
+                              " is an empty command");
+    }
+  }
+  if (!team_hosts.empty()) {
+    if (auto n = transport::unicast_peers_scope(team_hosts); !n) {
+      return n.status().with_context("DdsTeamOptions.team_hosts");
+    }
+  }
   if (crash && (!processes || (crash->robot != 0 && journal_dir.empty()))) {
     return invalid_argument(
         "DdsTeamOptions.crash needs processes (and a journal_dir for an estimator)");
@@ -54,12 +72,20 @@ Result<DdsTeamOptions> dds_team_backends(const std::string& name) {
 
 namespace {
 
-Result<std::unique_ptr<transport::Participant>> participant(Backend backend, std::uint32_t domain,
+// A participant of this process: localhost only (the default scope) or, with
+// team hosts, bound to this host's address in the list.
+Result<std::unique_ptr<transport::Participant>> participant(Backend backend,
+                                                            const DdsTeamOptions& dds,
                                                             const std::string& name) {
   transport::ParticipantOptions o;
   o.backend = backend;
-  o.domain_id = domain;
-  o.name = name;  // localhost only (the default scope)
+  o.domain_id = dds.domain_id;
+  o.name = name;
+  if (!dds.team_hosts.empty()) {
+    auto network = transport::unicast_peers_scope(dds.team_hosts);
+    if (!network) return network.status();
+    o.network = *network;
+  }
   return transport::Participant::create(o);
 }
 
@@ -115,14 +141,14 @@ Status start_in_process(const sim::Scenario& scenario, const sim::World& world,
                         std::uint64_t seed, const sim::ClosedLoopOptions& options,
                         const DdsTeamOptions& dds, const TeamTopics& topics, TeamNodes& nodes) {
   for (const sim::RobotScenario& r : scenario.robots) {
-    auto p = participant(dds.estimators, dds.domain_id, "cobsp-estimator-" + std::to_string(r.id));
+    auto p = participant(dds.estimators, dds, "cobsp-estimator-" + std::to_string(r.id));
     if (!p) return p.status();
     auto e = EstimatorService::start(std::move(*p), topics, r.id,
                                      sim::team_replica_options(scenario, world, seed));
     if (!e) return e.status().with_context("estimator of robot " + std::to_string(r.id));
     nodes.services.push_back(std::move(*e));
   }
-  auto p = participant(dds.planner, dds.domain_id, "cobsp-planner");
+  auto p = participant(dds.planner, dds, "cobsp-planner");
   if (!p) return p.status();
   auto planner = PlannerService::start(std::move(*p), topics, scenario, world, seed, options);
   if (!planner) return planner.status();
@@ -130,24 +156,31 @@ Status start_in_process(const sim::Scenario& scenario, const sim::World& world,
   return Status::ok();
 }
 
-// The command line of robot `robot`'s estimator process (incarnation: its
-// start count) or, with robot 0, the planner's.
+// The command line of robot `robot`'s estimator process or, with robot 0,
+// the planner's; the same for a restart (a restarted estimator takes its
+// incarnation from its journal).
 std::vector<std::string> service_argv(const sim::Scenario& scenario, std::uint64_t seed,
                                       const sim::ClosedLoopOptions& options,
                                       const DdsTeamOptions& dds, const std::string& run_id,
-                                      std::uint32_t robot, int incarnation) {
-  std::vector<std::string> argv{dds.service_dir + (robot ? "/cobsp-estimator" : "/cobsp-planner")};
+                                      std::uint32_t robot) {
+  std::vector<std::string> argv;
+  if (auto prefix = dds.launch.find(robot); prefix != dds.launch.end()) argv = prefix->second;
+  argv.push_back(dds.service_dir + (robot ? "/cobsp-estimator" : "/cobsp-planner"));
   const std::vector<std::string> common = service_arguments(scenario, seed, options);
   argv.insert(argv.end(), common.begin(), common.end());
   argv.insert(argv.end(), {"--run-id", run_id, "--domain", std::to_string(dds.domain_id),
                            "--backend",
                            std::string(transport::to_string(robot ? dds.estimators : dds.planner))});
+  if (!dds.team_hosts.empty()) {
+    std::string hosts;
+    for (const std::string& h : dds.team_hosts) hosts += (hosts.empty() ? "" : ",") + h;
+    argv.insert(argv.end(), {"--team-hosts", hosts});
+  }
   if (robot) {
     argv.insert(argv.end(), {"--robot", std::to_string(robot)});
     if (!dds.journal_dir.empty()) {
       argv.insert(argv.end(), {"--journal", dds.journal_dir + "/robot_" + std::to_string(robot) +
-                                                ".journal",
-                               "--incarnation", std::to_string(incarnation)});
+                                                ".journal"});
     }
   }
   return argv;
@@ -168,7 +201,7 @@ Status start_processes(const sim::Scenario& scenario, std::uint64_t seed,
          ids.push_back(0);  // the planner
          return ids;
        }()) {
-    auto child = spawn(service_argv(scenario, seed, options, dds, run_id, robot, 0));
+    auto child = spawn(service_argv(scenario, seed, options, dds, run_id, robot));
     if (!child) return child.status();
     nodes.processes.push_back(std::move(*child));
     nodes.names.push_back(robot ? "estimator of robot " + std::to_string(robot) : "the planner");
@@ -182,6 +215,20 @@ std::string unique_run_id() {
 }
 
 }  // namespace
+
+nlohmann::json counters_json(const TeamRunCounters& c, const sim::RunResult& run) {
+  return {{"records", run.records.size()},
+          {"sensor_frames", c.sensor_frames},
+          {"batches", c.batches},
+          {"beliefs", c.beliefs},
+          {"decisions", c.decisions},
+          {"restarts", c.restarts},
+          {"batches_replayed", c.batches_replayed},
+          {"beliefs_replayed", c.beliefs_replayed},
+          {"decisions_replayed", c.decisions_replayed},
+          {"late_replica_keyframes", c.late_replica_keyframes},
+          {"late_replica_digest_equal", c.late_replica_digest_equal}};
+}
 
 Result<TeamRun> run_team_over_dds(const sim::Scenario& scenario, const sim::World& world,
                                   std::uint64_t seed, const sim::ClosedLoopOptions& options,
@@ -198,13 +245,15 @@ Result<TeamRun> run_team_over_dds(const sim::Scenario& scenario, const sim::Worl
     TeamNodes& nodes;
     ~StopNodes() { nodes.stop(); }
   } stop_nodes{nodes};
-  if (Status s = dds.processes ? start_processes(scenario, seed, options, dds, run_id, nodes)
-                               : start_in_process(scenario, world, seed, options, dds, *topics, nodes);
+  if (Status s = dds.attach      ? Status::ok()
+                 : dds.processes ? start_processes(scenario, seed, options, dds, run_id, nodes)
+                                 : start_in_process(scenario, world, seed, options, dds, *topics,
+                                                    nodes);
       !s) {
     return s.with_context("team over DDS");
   }
   // The simulator's side.
-  auto sim_participant = participant(dds.sensors, dds.domain_id, "cobsp-sensors");
+  auto sim_participant = participant(dds.sensors, dds, "cobsp-sensors");
   if (!sim_participant) return sim_participant.status();
   transport::Participant& p = **sim_participant;
   using transport::Topic;
@@ -274,7 +323,7 @@ Result<TeamRun> run_team_over_dds(const sim::Scenario& scenario, const sim::Worl
   const int keyframes = scenario.keyframes();
   for (int k = 0; k < keyframes; ++k) {
     if (k == dds.late_replica_at) {
-      auto lp = participant(dds.sensors, dds.domain_id, "cobsp-late-replica");
+      auto lp = participant(dds.sensors, dds, "cobsp-late-replica");
       if (!lp) return lp.status();
       auto sub = (*lp)->create_subscriber<msg::MeasurementBatch>(
           topics->measurements(), Topic<msg::MeasurementBatch>::kProfile);
@@ -314,7 +363,7 @@ Result<TeamRun> run_team_over_dds(const sim::Scenario& scenario, const sim::Worl
       }
       nodes.processes[slot]->kill_now();
       std::this_thread::sleep_for(dds.crash->down);
-      auto child = spawn(service_argv(scenario, seed, options, dds, run_id, dds.crash->robot, 1));
+      auto child = spawn(service_argv(scenario, seed, options, dds, run_id, dds.crash->robot));
       if (!child) return child.status();
       nodes.processes[slot] = std::move(*child);
       ++out.counters.restarts;

@@ -13,7 +13,9 @@
 #pragma once
 
 #include <chrono>
+#include <map>
 #include <optional>
+#include <vector>
 #include <nlohmann/json.hpp>
 
 #include "cobsp_sim/closed_loop.hpp"
@@ -37,6 +39,10 @@ struct DdsTeamOptions {
   // threads (other options are the file's).
   bool processes = false;
   std::string service_dir;
+  // The services run elsewhere, started by hand, by units or on other
+  // hosts (cobsp-estimator, cobsp-planner with the same file, run id and
+  // options; service_arguments): start none, find them by discovery.
+  bool attach = false;
   // Processes only: each estimator journals its batches in this directory
   // (robot_<id>.journal; empty: none), and a fault to inject: that robot's
   // estimator (robot 0: the planner) killed (SIGKILL) once keyframe
@@ -44,6 +50,17 @@ struct DdsTeamOptions {
   // its journal; the planner from the batches' durable history, deciding
   // every keyframe again, which the runner refuses as replays).
   std::string journal_dir;
+  // Hosts of the team (IPv4, every host once, this one included; empty:
+  // this host only, the default localhost scope). Every participant, the
+  // runner's and each service's, binds to the one address of the list
+  // that is its host's and discovers the others by unicast
+  // (transport::unicast_peers_scope).
+  std::vector<std::string> team_hosts;
+  // Processes only: a command prefix per node (robot id; 0: the planner)
+  // that starts it elsewhere, e.g. {"ip", "netns", "exec", "host2"} or
+  // {"ssh", "robot2"}; the prefix must exec the service (its pid is the
+  // service's: a crash is a SIGKILL to it). Nodes without one start here.
+  std::map<std::uint32_t, std::vector<std::string>> launch;
   struct EstimatorCrash {
     std::uint32_t robot = 0;
     int keyframe = 0;
@@ -77,6 +94,10 @@ struct TeamRun {
   std::vector<nlohmann::json> plans;  // as plans.json records them
   TeamRunCounters counters;
 };
+
+// The counters, and the records they should match (robots x keyframes: one
+// batch and one belief each), as JSON for logs and tests.
+nlohmann::json counters_json(const TeamRunCounters& counters, const sim::RunResult& run);
 
 Result<TeamRun> run_team_over_dds(const sim::Scenario& scenario, const sim::World& world,
                                   std::uint64_t seed, const sim::ClosedLoopOptions& options,

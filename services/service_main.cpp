@@ -2,11 +2,16 @@
 
 #include <signal.h>
 
+#include <algorithm>
 #include <cstdio>
+#include <fstream>
 #include <cstdlib>
 #include <ctime>
 #include <map>
 
+#include "cobsp_sim/monte_carlo.hpp"
+#include "cobsp_sim/report.hpp"
+#include "dds_team.hpp"
 #include "team_services.hpp"
 
 namespace cobsp::services {
@@ -19,11 +24,13 @@ std::string full_precision(double x) {
 }
 
 struct ServiceArgs {
-  std::string file, variant, run_id, backend = "fastdds", method, journal;
-  std::uint64_t seed = 0;
-  double duration = 0, replan = 0;
+  std::string file, variant, run_id, backend = "fastdds", method, journal, out;
+  std::vector<std::string> team_hosts;  // empty: localhost only
+  std::uint64_t seed = 0;  // with has_seed; else run_seed(scenario, run)
+  double duration = 0;     // s; 0: the file's closed-loop duration
+  double replan = 0;       // s; 0: the file's
   bool batch = false, has_seed = false;
-  int threads = 1, domain = 0, robot = 0, incarnation = 0;
+  int run = 0, threads = 1, domain = 0, robot = 0, incarnation = 0;
 };
 
 Result<ServiceArgs> parse(int argc, char** argv) {
@@ -36,6 +43,10 @@ Result<ServiceArgs> parse(int argc, char** argv) {
     } else if (k == "--seed" && value) {
       a.seed = std::strtoull(argv[++i], nullptr, 10);
       a.has_seed = true;
+    } else if (k == "--run" && value) {
+      a.run = std::atoi(argv[++i]);
+    } else if (k == "--out" && value) {
+      a.out = argv[++i];
     } else if (k == "--duration" && value) {
       a.duration = std::strtod(argv[++i], nullptr);
     } else if (k == "--replan" && value) {
@@ -56,6 +67,10 @@ Result<ServiceArgs> parse(int argc, char** argv) {
       a.incarnation = std::atoi(argv[++i]);
     } else if (k == "--robot" && value) {
       a.robot = std::atoi(argv[++i]);
+    } else if (k == "--team-hosts" && value) {
+      auto hosts = transport::parse_address_list(argv[++i]);
+      if (!hosts) return hosts.status().with_context("--team-hosts");
+      a.team_hosts = std::move(*hosts);
     } else if (k == "--batch") {
       a.batch = true;
     } else if (a.file.empty() && k.rfind("--", 0) != 0) {
@@ -64,9 +79,10 @@ Result<ServiceArgs> parse(int argc, char** argv) {
       return invalid_argument("unknown or incomplete argument '" + k + "'");
     }
   }
-  if (a.file.empty() || !a.has_seed || !(a.duration > 0) || a.run_id.empty() || a.domain < 0 ||
-      a.domain > 232) {
-    return invalid_argument("FILE, --seed, --duration > 0, --run-id and --domain 0..232 are needed");
+  if (a.file.empty() || a.duration < 0 || a.replan < 0 || a.run < 0 || a.run_id.empty() ||
+      a.domain < 0 || a.domain > 232) {
+    return invalid_argument(
+        "FILE and --run-id are needed; --duration, --replan >= 0, --run >= 0, --domain 0..232");
   }
   return a;
 }
@@ -74,6 +90,7 @@ Result<ServiceArgs> parse(int argc, char** argv) {
 struct Launch {
   sim::Scenario scenario;
   sim::World world;
+  std::uint64_t seed = 0;
   TeamTopics topics;
   transport::ParticipantOptions participant;
 };
@@ -83,7 +100,9 @@ Result<Launch> launch(const ServiceArgs& a, const std::string& name) {
   if (!base) return base.status();
   auto scenario = a.variant.empty() ? base : sim::with_variant(*base, a.variant);
   if (!scenario) return scenario.status();
-  scenario->duration = a.duration;
+  // As `cobsp sim` and `cobsp run` resolve them.
+  if (scenario->planning.duration) scenario->duration = *scenario->planning.duration;
+  if (a.duration > 0) scenario->duration = a.duration;
   if (a.batch) scenario->estimator.incremental = false;
   auto world = sim::generate_world(scenario->world, scenario->seed);
   if (!world) return world.status();
@@ -91,10 +110,16 @@ Result<Launch> launch(const ServiceArgs& a, const std::string& name) {
   if (!topics) return topics.status();
   auto backend = transport::parse_backend(a.backend);
   if (!backend) return backend.status();
-  Launch l{std::move(*scenario), std::move(*world), *topics, {}};
+  const std::uint64_t seed = a.has_seed ? a.seed : sim::run_seed(*scenario, a.run);
+  Launch l{std::move(*scenario), std::move(*world), seed, *topics, {}};
   l.participant.backend = *backend;
   l.participant.domain_id = static_cast<std::uint32_t>(a.domain);
   l.participant.name = name;
+  if (!a.team_hosts.empty()) {
+    auto network = transport::unicast_peers_scope(a.team_hosts);
+    if (!network) return network.status().with_context("--team-hosts");
+    l.participant.network = *network;
+  }
   return l;
 }
 
@@ -121,6 +146,14 @@ int serve(Service& service, const sigset_t& stop, const char* program) {
   return 0;
 }
 
+sim::ClosedLoopOptions loop_options(const ServiceArgs& a, const sim::Scenario& scenario,
+                                    planning::PlanningMethod method) {
+  sim::ClosedLoopOptions options = sim::closed_loop_options(scenario, method);
+  if (a.replan > 0) options.replan_period = a.replan;
+  options.decision.threads = std::clamp(a.threads, 1, planning::DecisionOptions::kMaxThreads);
+  return options;
+}
+
 int fail(const char* program, const Status& s, int code) {
   std::fprintf(stderr, "%s: %s\n", program, s.to_string().c_str());
   return code;
@@ -140,7 +173,7 @@ int estimator_main(int argc, char** argv) {
   if (!participant) return fail(program, participant.status(), 1);
   auto service = EstimatorService::start(
       std::move(*participant), l->topics, static_cast<std::uint32_t>(a->robot),
-      sim::team_replica_options(l->scenario, l->world, a->seed), a->journal,
+      sim::team_replica_options(l->scenario, l->world, l->seed), a->journal,
       static_cast<std::uint32_t>(std::max(a->incarnation, 0)));
   if (!service) return fail(program, service.status(), 1);
   return serve(**service, stop, program);
@@ -155,15 +188,52 @@ int planner_main(int argc, char** argv) {
   if (!method) return fail(program, method.status(), 2);
   auto l = launch(*a, "cobsp-planner");
   if (!l) return fail(program, l.status(), 2);
-  sim::ClosedLoopOptions options = sim::closed_loop_options(l->scenario, *method);
-  if (a->replan > 0) options.replan_period = a->replan;
-  options.decision.threads = a->threads;
+  const sim::ClosedLoopOptions options = loop_options(*a, l->scenario, *method);
   auto participant = transport::Participant::create(l->participant);
   if (!participant) return fail(program, participant.status(), 1);
   auto service = PlannerService::start(std::move(*participant), l->topics, l->scenario, l->world,
-                                       a->seed, options);
+                                       l->seed, options);
   if (!service) return fail(program, service.status(), 1);
   return serve(**service, stop, program);
+}
+
+int sensors_main(int argc, char** argv) {
+  const char* program = "cobsp-sensors";
+  auto a = parse(argc, argv);
+  if (!a) return fail(program, a.status(), 2);
+  if (a->out.empty()) return fail(program, invalid_argument("--out DIR is needed"), 2);
+  auto method = planning::planning_method_from_string(a->method);
+  if (!method) return fail(program, method.status(), 2);
+  auto l = launch(*a, "cobsp-sensors");
+  if (!l) return fail(program, l.status(), 2);
+  const sim::ClosedLoopOptions options = loop_options(*a, l->scenario, *method);
+  DdsTeamOptions dds;
+  dds.attach = true;
+  dds.sensors = l->participant.backend;
+  dds.domain_id = l->participant.domain_id;
+  dds.run_id = a->run_id;
+  dds.team_hosts = a->team_hosts;
+  std::fprintf(stderr, "%s: run %s: waiting for the estimators of %zu robots and the planner\n",
+               program, a->run_id.c_str(), l->scenario.robots.size());
+  auto team = run_team_over_dds(l->scenario, l->world, l->seed, options, dds, [&](int k, int n) {
+    std::fprintf(stderr, "\r%s: run %s: keyframe %d of %d   ", program, a->run_id.c_str(), k, n);
+  });
+  std::fprintf(stderr, "\n");
+  if (!team) return fail(program, team.status(), 1);
+  std::fprintf(stderr, "%s: transport counters: %s\n", program,
+               counters_json(team->counters, team->run).dump().c_str());
+  const sim::MonteCarloResult mc = sim::summarize_runs({team->run});
+  if (Status s = sim::write_outputs(l->scenario, l->world, mc, a->out); !s) {
+    return fail(program, s, 1);
+  }
+  nlohmann::json plans = nlohmann::json::array();
+  plans.push_back(nlohmann::json(team->plans));
+  std::ofstream(a->out + "/plans.json") << plans.dump(1) << "\n";
+  nlohmann::json summary = sim::summarize(l->scenario, mc);
+  summary["output"] = a->out;
+  summary["method"] = planning::to_string(*method);
+  std::printf("%s\n", summary.dump(2).c_str());
+  return 0;
 }
 
 std::vector<std::string> service_arguments(const sim::Scenario& scenario, std::uint64_t seed,

@@ -190,15 +190,20 @@ Result<std::unique_ptr<EstimatorService>> EstimatorService::start(
     std::unique_ptr<transport::Participant> participant, const TeamTopics& topics,
     std::uint32_t robot, estimation::TeamReplicaOptions team, const std::string& journal_path,
     std::uint32_t incarnation) {
-  auto node = estimation::RobotEstimator::create(robot, std::move(team), incarnation);
-  if (!node) return node.status();
-  std::unique_ptr<EstimatorService> s(
-      new EstimatorService(std::move(participant), std::move(*node)));
   std::vector<msg::MeasurementBatch> journaled;
   if (!journal_path.empty()) {
     auto held = BatchJournal::read(journal_path);
     if (!held) return held.status();
     journaled = std::move(*held);
+  }
+  // A restart is a new incarnation even when nobody counted the starts (a
+  // unit's Restart=): one after the journal's last.
+  if (!journaled.empty()) incarnation = std::max(incarnation, journaled.back().incarnation + 1);
+  auto node = estimation::RobotEstimator::create(robot, std::move(team), incarnation);
+  if (!node) return node.status();
+  std::unique_ptr<EstimatorService> s(
+      new EstimatorService(std::move(participant), std::move(*node)));
+  if (!journal_path.empty()) {
     if (Status st = s->node_.restore(journaled); !st) return st;
     auto journal = BatchJournal::open(journal_path);
     if (!journal) return journal.status();

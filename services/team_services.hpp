@@ -102,7 +102,9 @@ class Service {
 class EstimatorService final : public Service {
  public:
   // With a journal path: restores and republishes what the journal holds
-  // (a restart) and journals every batch before publishing it.
+  // (a restart) and journals every batch before publishing it. The new
+  // batches' incarnation: `incarnation`, and after a non-empty journal at
+  // least one more than its last batch's.
   static Result<std::unique_ptr<EstimatorService>> start(
       std::unique_ptr<transport::Participant> participant, const TeamTopics& topics,
       std::uint32_t robot, estimation::TeamReplicaOptions team,

@@ -18,6 +18,7 @@ if(COBSP_WITH_DDS)
   add_executable(cobsp cobsp.cpp)
   target_link_libraries(cobsp PRIVATE cobsp_commands cobsp_services)
   cobsp_configure_target(cobsp)
+  install(TARGETS cobsp RUNTIME DESTINATION bin)
 endif()
 
 # Their tests (exit code and values of the JSON they print) are in

@@ -10,7 +10,14 @@
 //       estimator journals its batches in DIR, one journal per run: use a
 //       new DIR per run), with the outputs of
 //       `cobsp sim`; "mixed": the estimators on Fast DDS, the planner and the
-//       sensors on Cyclone DDS. Traffic stays on this host.
+//       sensors on Cyclone DDS. Traffic stays on this host unless
+//       --team-hosts A,B,C lists the team's hosts (every host once, this
+//       one included): each participant binds to its host's address of the
+//       list and discovers the others by unicast. --launch NODE=PREFIX
+//       (NODE: a robot id or "planner"; PREFIX: words split at spaces, e.g.
+//       "ip netns exec host2" or "ssh robot2") starts that service through
+//       the prefix (with --processes). After each run a line on stderr gives
+//       the transport's counters as JSON.
 //   cobsp sim FILE ...        the same scenarios in memory (as cobsp-sim)
 //   cobsp reference DIR ...   the estimator on reference data (as cobsp-reference)
 // Exit codes as the commands': 0, 1 when a run failed, 2 for bad arguments.
@@ -18,6 +25,8 @@
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
+#include <map>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -29,10 +38,34 @@ namespace {
 
 using namespace cobsp;
 
+// "planner=ip netns exec h2" or "2=ssh robot2" -> (node, prefix words).
+Result<std::pair<std::uint32_t, std::vector<std::string>>> launch_prefix(const std::string& arg) {
+  const std::size_t eq = arg.find('=');
+  if (eq == std::string::npos || eq == 0) {
+    return invalid_argument("'" + arg + "' is not NODE=PREFIX");
+  }
+  const std::string node = arg.substr(0, eq);
+  std::uint32_t id = 0;
+  if (node != "planner") {
+    char* end = nullptr;
+    const unsigned long v = std::strtoul(node.c_str(), &end, 10);
+    if (*end != '\0' || v < 1 || v > 1000) {
+      return invalid_argument("node '" + node + "' is neither a robot id nor 'planner'");
+    }
+    id = static_cast<std::uint32_t>(v);
+  }
+  std::vector<std::string> words;
+  std::istringstream in(arg.substr(eq + 1));
+  for (std::string w; in >> w;) words.push_back(w);
+  if (words.empty()) return invalid_argument("the prefix of node '" + node + "' is empty");
+  return std::make_pair(id, std::move(words));
+}
+
 int usage() {
   std::fprintf(stderr,
                "usage: cobsp run FILE --plan METHOD... [--backend fastdds|cyclone|mixed] "
-               "[--domain N] [--processes [--journal DIR]] [cobsp sim options]\n"
+               "[--domain N] [--team-hosts A,B,..] [--processes [--journal DIR] "
+               "[--launch NODE=PREFIX]...] [cobsp sim options]\n"
                "       cobsp sim FILE [options]        (cobsp-sim)\n"
                "       cobsp reference DIR [options]   (cobsp-reference)\n");
   return 2;
@@ -43,6 +76,8 @@ int run_command(int argc, char** argv) {
   std::uint32_t domain = 0;
   bool planned = false, processes = false;
   std::string journal;
+  std::vector<std::string> team_hosts;
+  std::map<std::uint32_t, std::vector<std::string>> launch;
   std::vector<char*> rest{const_cast<char*>("cobsp run")};
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -56,6 +91,20 @@ int run_command(int argc, char** argv) {
       processes = true;
     } else if (a == "--journal" && i + 1 < argc) {
       journal = argv[++i];
+    } else if (a == "--team-hosts" && i + 1 < argc) {
+      auto hosts = transport::parse_address_list(argv[++i]);
+      if (!hosts) {
+        std::fprintf(stderr, "cobsp run: --team-hosts: %s\n", hosts.status().message().c_str());
+        return 2;
+      }
+      team_hosts = std::move(*hosts);
+    } else if (a == "--launch" && i + 1 < argc) {
+      auto node = launch_prefix(argv[++i]);
+      if (!node) {
+        std::fprintf(stderr, "cobsp run: --launch: %s\n", node.status().message().c_str());
+        return 2;
+      }
+      launch[node->first] = std::move(node->second);
     } else if (a == "--live") {
       std::fprintf(stderr, "cobsp run: %s is not built yet (issue 19); the team runs in one "
                    "process in lockstep\n", a.c_str());
@@ -75,6 +124,12 @@ int run_command(int argc, char** argv) {
     return 2;
   }
   dds->domain_id = domain;
+  dds->team_hosts = team_hosts;
+  if (!launch.empty() && !processes) {
+    std::fprintf(stderr, "cobsp run: --launch needs --processes\n");
+    return 2;
+  }
+  dds->launch = launch;
   if (processes) {
     // cobsp-estimator and cobsp-planner are installed next to cobsp.
     std::error_code ec;
@@ -90,6 +145,10 @@ int run_command(int argc, char** argv) {
     std::fprintf(stderr, "cobsp run: --journal needs --processes\n");
     return 2;
   }
+  if (Status s = dds->validate(); !s) {
+    std::fprintf(stderr, "cobsp run: %s\n", s.message().c_str());
+    return 2;
+  }
   const services::DdsTeamOptions options = *dds;
   const tools::ClosedLoopRunner runner =
       [options](const sim::Scenario& scenario, const sim::World& world, std::uint64_t seed,
@@ -97,6 +156,9 @@ int run_command(int argc, char** argv) {
                 const sim::Progress& progress) -> Result<tools::ClosedLoopRun> {
     auto team = services::run_team_over_dds(scenario, world, seed, loop, options, progress);
     if (!team) return team.status();
+    std::fprintf(stderr, "\ncobsp run: transport counters of seed %llu: %s\n",
+                 static_cast<unsigned long long>(seed),
+                 services::counters_json(team->counters, team->run).dump().c_str());
     tools::ClosedLoopRun out{std::move(team->run), nlohmann::json::array()};
     for (nlohmann::json& p : team->plans) out.plans.push_back(std::move(p));
     return out;

@@ -137,7 +137,8 @@ TEST(DdsTeamRecovery, EstimatorKilledAndRestartedChangesNothing) {
   EXPECT_GE(c.team.counters.batches_replayed, 10);
   EXPECT_LE(c.team.counters.batches_replayed, 11);
   // One batch per keyframe in order; those before the crash from the first
-  // incarnation, those after it from the second.
+  // incarnation, those after it from the second (which the restarted
+  // process, started with the same command line, took from its journal).
   for (std::size_t i = 0; i < journal->size(); ++i) {
     const msg::MeasurementBatch& b = (*journal)[i];
     EXPECT_EQ(b.seq, i);

@@ -5,45 +5,19 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
-#include <fstream>
-#include <sstream>
 #include <string>
 
+#include "run_outputs.hpp"
 #include "tool_run.hpp"
 
 namespace cobsp::testing {
 namespace {
 
 namespace fs = std::filesystem;
-using nlohmann::json;
 
 const std::string kTool = COBSP_TOOL;
 const std::string kScenarios = COBSP_SCENARIO_DIR;
 const std::string kOut = COBSP_TEST_OUTPUT_DIR;
-
-std::string contents(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
-json without_wall_clock(json plans) {
-  for (json& run : plans) {
-    for (json& p : run) {
-      for (const char* k : {"seconds", "setup_seconds", "search_seconds"}) p.erase(k);
-    }
-  }
-  return plans;
-}
-
-json without_times(json summaries) {
-  for (json& s : summaries) {
-    s.erase("seconds");
-    s.erase("output");
-  }
-  return summaries;
-}
 
 class CobspRun : public ::testing::TestWithParam<bool> {};
 
@@ -71,22 +45,10 @@ TEST_P(CobspRun, WritesWhatCobspSimWrites) {
   ASSERT_EQ(a.exit_code, 0) << a.stdout_text;
   ASSERT_EQ(b.exit_code, 0) << b.stdout_text;
   ASSERT_TRUE(a.json.is_array() && b.json.is_array());
-  EXPECT_EQ(without_times(a.json), without_times(b.json));
+  EXPECT_EQ(summaries_without_times(a.json), summaries_without_times(b.json));
   EXPECT_EQ(a.rest, b.rest);  // the outcome table
-  int files = 0;
-  for (const auto& e : fs::recursive_directory_iterator(sim_dir)) {
-    if (!e.is_regular_file()) continue;
-    const fs::path rel = fs::relative(e.path(), sim_dir);
-    ASSERT_TRUE(fs::exists(run_dir / rel)) << rel;
-    if (rel.filename() == "plans.json") {
-      EXPECT_EQ(without_wall_clock(json::parse(contents(e.path()))),
-                without_wall_clock(json::parse(contents(run_dir / rel))));
-    } else {
-      EXPECT_EQ(contents(e.path()), contents(run_dir / rel)) << rel;
-    }
-    ++files;
-  }
-  EXPECT_GE(files, 8);  // summary, stats, runs/run_000.csv, plans.json, plots
+  // summary, stats, runs/run_000.csv, plans.json, plots
+  EXPECT_GE(expect_same_outputs(sim_dir, run_dir), 8);
 }
 
 INSTANTIATE_TEST_SUITE_P(Team, CobspRun, ::testing::Values(false, true),
@@ -105,6 +67,17 @@ TEST(CobspRunArguments, BadArgumentsExitTwoWithAMessage) {
   expect_refused({kTool, "run", e5, "--plan", "BSP-MR", "--live"}, "is not built yet");
   expect_refused({kTool, "fly"}, "usage: cobsp run FILE");
   expect_refused({kTool, "run", kScenarios + "/missing.json", "--plan", "BSP-MR"}, "missing.json");
+  expect_refused({kTool, "run", e5, "--plan", "BSP-MR", "--team-hosts", "10.0.0.1,,10.0.0.2"},
+                 "entry '' is not an IPv4 address");
+  // 203.0.113.0/24 is TEST-NET-1: never an address of this host.
+  expect_refused({kTool, "run", e5, "--plan", "BSP-MR", "--team-hosts", "203.0.113.1,203.0.113.2"},
+                 "none is an address of this host");
+  expect_refused({kTool, "run", e5, "--plan", "BSP-MR", "--launch", "2=ssh robot2"},
+                 "--launch needs --processes");
+  expect_refused({kTool, "run", e5, "--plan", "BSP-MR", "--processes", "--launch", "rover=ssh r"},
+                 "node 'rover' is neither a robot id nor 'planner'");
+  expect_refused({kTool, "run", e5, "--plan", "BSP-MR", "--processes", "--launch", "planner="},
+                 "the prefix of node 'planner' is empty");
 }
 
 }  // namespace
