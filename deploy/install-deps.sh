@@ -15,8 +15,9 @@ packages=(
   libompl-dev
   # tests and benchmarks
   libgtest-dev libbenchmark-dev
-  # network tests: namespaces and veth (ip), packet capture (tcpdump)
-  iproute2 tcpdump
+  # network tests: namespaces and veth (ip), packet capture (tcpdump),
+  # packet loss and partitions inside a namespace (nft; the kernel has no netem)
+  iproute2 tcpdump nftables
 )
 
 if [ "$(id -u)" != 0 ]; then
