@@ -279,6 +279,7 @@ Result<TeamRun> run_team_over_dds(const sim::Scenario& scenario, const sim::Worl
   const auto discovery_deadline = std::chrono::steady_clock::now() + dds.keyframe_timeout;
   while (!discovered() && std::chrono::steady_clock::now() < discovery_deadline) {
     if (Status s = nodes.error(); !s) return s.with_context("team over DDS, starting");
+    if (Status s = p.peer_error(); !s) return s.with_context("team over DDS, starting");
     std::this_thread::sleep_for(10ms);
   }
   if (!discovered()) {
@@ -305,7 +306,10 @@ Result<TeamRun> run_team_over_dds(const sim::Scenario& scenario, const sim::Worl
   const auto start_time = std::chrono::steady_clock::now();
   std::map<std::pair<std::uint32_t, std::uint32_t>, msg::Belief> held_beliefs;  // (keyframe, robot)
   std::map<std::uint32_t, msg::TeamDecision> held_decisions;
-  const auto service_error = [&]() -> Status { return nodes.error(); };
+  const auto service_error = [&]() -> Status {
+    if (Status s = p.peer_error(); !s) return s;
+    return nodes.error();
+  };
   struct LateReplica {
     std::unique_ptr<transport::Participant> participant;
     std::optional<transport::Subscriber<msg::MeasurementBatch>> batches;

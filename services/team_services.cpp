@@ -242,6 +242,8 @@ std::uint64_t EstimatorService::digest() const {
 }
 
 Result<bool> EstimatorService::step() {
+  // A peer of another wire version: the team cannot run with it.
+  if (Status s = participant_->peer_error(); !s) return s;
   auto frames = sensors_->take();
   auto batches = batches_in_->take();
   std::lock_guard lock(mutex_);
@@ -305,6 +307,7 @@ Result<std::unique_ptr<PlannerService>> PlannerService::start(
 }
 
 Result<bool> PlannerService::step() {
+  if (Status s = participant_->peer_error(); !s) return s;
   auto batches = batches_->take();
   if (batches.empty()) return false;
   std::lock_guard lock(mutex_);

@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <cstdlib>
 #include <thread>
 
 #include "transport/backends.hpp"
@@ -140,6 +141,50 @@ Status ParticipantOptions::validate() const {
   if (name.empty()) return invalid_argument("participant name is empty");
   return network.validate();
 }
+
+Status Participant::peer_error() const {
+  const PeerStats s = peers_->stats();
+  if (s.refused == 0) return Status::ok();
+  return Status(StatusCode::kUnavailable, s.last_error);
+}
+
+namespace detail {
+
+namespace {
+constexpr std::string_view kWireTag = "cobsp-wire=";
+}  // namespace
+
+std::string PeerMonitor::user_data(std::uint32_t wire_version) {
+  return std::string(kWireTag) + std::to_string(wire_version);
+}
+
+void PeerMonitor::on_discovered(const std::string& id, const std::string& remote_name,
+                                std::string_view user_data) {
+  if (user_data.substr(0, kWireTag.size()) != kWireTag) return;  // not cobsp
+  const std::string digits(user_data.substr(kWireTag.size()));
+  char* end = nullptr;
+  const unsigned long version = std::strtoul(digits.c_str(), &end, 10);
+  const bool readable = !digits.empty() && end && *end == '\0';
+  std::lock_guard lock(mutex_);
+  auto [it, inserted] = seen_.emplace(id, static_cast<std::uint32_t>(version));
+  if (!inserted) return;  // a QoS change of one already counted
+  ++stats_.discovered;
+  if (readable && version == wire_version_) return;
+  ++stats_.refused;
+  stats_.last_error = "participant '" + remote_name + "' speaks cobsp wire version " +
+                      (readable ? std::to_string(version) : "'" + digits + "'") +
+                      ", participant '" + name_ + "' version " + std::to_string(wire_version_) +
+                      ": they exchange nothing (every node of a team needs the same wire "
+                      "version; docs/qos.md, \"Wire versions\")";
+  if (stats_.refused <= 10) std::fprintf(stderr, "cobsp transport: %s\n", stats_.last_error.c_str());
+}
+
+PeerStats PeerMonitor::stats() const {
+  std::lock_guard lock(mutex_);
+  return stats_;
+}
+
+}  // namespace detail
 
 Result<std::unique_ptr<Participant>> Participant::create(const ParticipantOptions& options) {
   if (Status s = options.validate(); !s) {

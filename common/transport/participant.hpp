@@ -62,12 +62,35 @@ Result<NetworkOptions> unicast_peers_scope(const std::vector<std::string>& team_
 // "A,B,C" -> {"A","B","C"}; empty entries are an error.
 Result<std::vector<std::string>> parse_address_list(std::string_view list);
 
+// The version of the message set on the wire (docs/qos.md, "Wire
+// versions"): raised with every change to an IDL type.
+inline constexpr std::uint32_t kWireVersion = 2;
+
 struct ParticipantOptions {
   Backend backend = Backend::kFastDds;
   std::uint32_t domain_id = 0;  // DDS domain, 0..232 (RTPS port mapping)
   std::string name = "cobsp";
   NetworkOptions network;
+  // Announced to every peer in the participant's USER_DATA ("cobsp-wire=N")
+  // and part of every topic's name on the wire ("<topic>/wN"): participants
+  // of two versions never exchange a sample (a @final type cannot be read
+  // as another), and each names the other in peer_error(). Only tests set
+  // another than kWireVersion, to play an old peer.
+  std::uint32_t wire_version = kWireVersion;
   Status validate() const;
+};
+
+// A topic's name on the wire: "<topic>/w<wire version>" (for tools and
+// tests that speak a vendor's API directly).
+inline std::string wire_topic_name(const std::string& topic,
+                                   std::uint32_t wire_version = kWireVersion) {
+  return topic + "/w" + std::to_string(wire_version);
+}
+
+struct PeerStats {
+  std::uint64_t discovered = 0;  // other cobsp participants seen
+  std::uint64_t refused = 0;     // of those, speaking another wire version
+  std::string last_error;        // naming the last one refused
 };
 
 struct SubscriberStats {
@@ -81,6 +104,28 @@ struct SubscriberStats {
 };
 
 namespace detail {
+
+// What the backends report discovered participants to (from their
+// discovery threads); counts the cobsp ones and refuses other versions.
+class PeerMonitor {
+ public:
+  PeerMonitor(std::string name, std::uint32_t wire_version)
+      : name_(std::move(name)), wire_version_(wire_version) {}
+  // USER_DATA of a participant of this wire version.
+  static std::string user_data(std::uint32_t wire_version);
+  // A remote participant (`id`: its GUID, any stable text) and its
+  // USER_DATA; participants without cobsp's are not counted.
+  void on_discovered(const std::string& id, const std::string& remote_name,
+                     std::string_view user_data);
+  PeerStats stats() const;
+
+ private:
+  const std::string name_;
+  const std::uint32_t wire_version_;
+  mutable std::mutex mutex_;
+  std::unordered_map<std::string, std::uint32_t> seen_;  // id -> its version
+  PeerStats stats_;
+};
 
 class WriterPort {
  public:
@@ -199,9 +244,16 @@ class Participant {
   virtual ~Participant() = default;
   virtual Backend backend() const = 0;
 
+  // The cobsp participants discovered, and those refused for speaking
+  // another wire version.
+  PeerStats peer_stats() const { return peers_->stats(); }
+  // Ok, or an error naming a peer of another wire version: a team with it
+  // cannot run (the two exchange nothing).
+  Status peer_error() const;
+
   template <Message T>
   Result<Publisher<T>> create_publisher(const std::string& topic, QosProfile profile) {
-    auto port = open_writer(kMessageIndex<T>, topic, qos_settings(profile));
+    auto port = open_writer(kMessageIndex<T>, wire_topic(topic), qos_settings(profile));
     if (!port) return port.status();
     return Publisher<T>(topic, std::move(port).value());
   }
@@ -214,7 +266,7 @@ class Participant {
       erased = [cb = std::move(callback)](const AnyMessage& m) { cb(std::get<T>(m)); };
     }
     auto core = std::make_unique<detail::ReaderCore>(kMessageIndex<T>, topic, std::move(erased));
-    auto port = open_reader(kMessageIndex<T>, topic, qos_settings(profile), core.get());
+    auto port = open_reader(kMessageIndex<T>, wire_topic(topic), qos_settings(profile), core.get());
     if (!port) return port.status();
     Subscriber<T> sub(std::move(core));
     sub.port_ = std::move(port).value();
@@ -222,6 +274,12 @@ class Participant {
   }
 
  protected:
+  explicit Participant(const ParticipantOptions& options)
+      : wire_version_(options.wire_version),
+        peers_(std::make_shared<detail::PeerMonitor>(options.name, options.wire_version)) {}
+  // For the backend's discovery listener (which may outlive a call).
+  const std::shared_ptr<detail::PeerMonitor>& peer_monitor() const { return peers_; }
+
   virtual Result<std::unique_ptr<detail::WriterPort>> open_writer(std::size_t type_index,
                                                                   const std::string& topic,
                                                                   const QosSettings& qos) = 0;
@@ -229,6 +287,13 @@ class Participant {
                                                                   const std::string& topic,
                                                                   const QosSettings& qos,
                                                                   detail::SampleSink* sink) = 0;
+
+ private:
+  std::string wire_topic(const std::string& topic) const {
+    return wire_topic_name(topic, wire_version_);
+  }
+  std::uint32_t wire_version_;
+  std::shared_ptr<detail::PeerMonitor> peers_;
 };
 
 }  // namespace cobsp::transport

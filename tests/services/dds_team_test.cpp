@@ -191,6 +191,41 @@ TEST(DdsTeamLateJoiner, ReachesTheTeamsDigest) {
   EXPECT_TRUE(c.team.counters.late_replica_digest_equal);
 }
 
+// A node of an older build on the team's domain: the team does not start,
+// and the error names it and both wire versions (services and runner alike
+// refuse it; nothing is exchanged with it).
+TEST(DdsTeamWireVersion, APeerOfAnotherVersionStopsTheTeamWithTheReason) {
+  auto base = sim::load_scenario(std::string(COBSP_SCENARIO_DIR) + "/e5_expendable_vs_bsp_mr.json");
+  ASSERT_TRUE(base);
+  sim::Scenario e5 = *sim::with_variant(*base, "dark_corridor");
+  e5.duration = 10.0;
+  const sim::World world = *sim::generate_world(e5.world, e5.seed);
+  const sim::ClosedLoopOptions options =
+      sim::closed_loop_options(e5, planning::PlanningMethod::kExpendableMr);
+  for (const char* backends : {"fastdds", "mixed"}) {
+    SCOPED_TRACE(backends);
+    auto dds = dds_team_backends(backends);
+    ASSERT_TRUE(dds);
+    dds->domain_id = 34;
+    dds->keyframe_timeout = std::chrono::seconds(60);
+    transport::ParticipantOptions old;
+    old.backend = transport::Backend::kCycloneDds;
+    old.domain_id = 34;
+    old.name = "cobsp-estimator-of-last-year";
+    old.wire_version = transport::kWireVersion - 1;
+    auto intruder = transport::Participant::create(old);
+    ASSERT_TRUE(intruder) << intruder.status().to_string();
+    auto team = run_team_over_dds(e5, world, sim::run_seed(e5, 0), options, *dds);
+    ASSERT_FALSE(team);
+    EXPECT_NE(team.status().message().find(
+                  "participant 'cobsp-estimator-of-last-year' speaks cobsp wire version " +
+                  std::to_string(transport::kWireVersion - 1)),
+              std::string::npos)
+        << team.status().to_string();
+    EXPECT_GE((*intruder)->peer_stats().refused, 4u);  // 2 estimators, planner, sensors
+  }
+}
+
 TEST(BatchJournal, KeepsBatchesDropsATornEndRefusesCorruption) {
   const std::filesystem::path dir =
       std::filesystem::temp_directory_path() / ("cobsp_journal_unit_" + std::to_string(::getpid()));

@@ -82,7 +82,7 @@ TEST_P(MalformedInput, IsRefusedCountedAndGoodSamplesKeepFlowing) {
   const std::string topic = testing::unique_topic("hostile_" + std::string(to_string(GetParam())));
   auto sub = p.value()->create_subscriber<msg::Belief>(topic, QosProfile::kBeliefState);
   ASSERT_TRUE(sub) << sub.status().to_string();
-  HostileWriter hostile(topic);
+  HostileWriter hostile(wire_topic_name(topic));  // raw Fast DDS: the name on the wire
   ASSERT_TRUE(hostile.ready());
   ASSERT_TRUE(hostile.matched(15s));
   ASSERT_TRUE(sub->wait_for_publishers(1, 15s));

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <thread>
 
 #include "sample_messages.hpp"
 #include "transport/participant.hpp"
@@ -157,6 +158,67 @@ TEST(ParticipantOptions, BadOptionsAreRefusedWithAReason) {
 
   EXPECT_FALSE(parse_backend("opendds"));
   EXPECT_EQ(parse_backend("cyclonedds").value(), Backend::kCycloneDds);
+}
+
+// A participant of another wire version (an old build) is discovered,
+// refused with an error naming both and counted, on every backend pair;
+// the two exchange nothing, while a participant of this version, created
+// beside it, exchanges with it as always.
+TEST(WireVersion, PeersOfAnotherVersionRefuseEachOtherAndSayWhy) {
+  for (Backend now_backend : testing::kBackends) {
+    for (Backend old_backend : testing::kBackends) {
+      SCOPED_TRACE(std::string(to_string(now_backend)) + " meets an old " +
+                   std::string(to_string(old_backend)));
+      ParticipantOptions now_options = testing::local_options(now_backend, kDomain + 1);
+      now_options.name = "cobsp-now";
+      ParticipantOptions old_options = testing::local_options(old_backend, kDomain + 1);
+      old_options.name = "cobsp-old";
+      old_options.wire_version = kWireVersion - 1;
+      ParticipantOptions peer_options = testing::local_options(old_backend, kDomain + 1);
+      peer_options.name = "cobsp-peer";
+      auto now = Participant::create(now_options);
+      auto old = Participant::create(old_options);
+      auto peer = Participant::create(peer_options);
+      ASSERT_TRUE(now && old && peer);
+      const std::string topic = testing::unique_topic(
+          "wire_version/" + std::string(to_string(now_backend)) + "_" +
+          std::string(to_string(old_backend)));
+      auto sub = (*now)->create_subscriber<msg::Belief>(topic, QosProfile::kBeliefState);
+      auto old_pub = (*old)->create_publisher<msg::Belief>(topic, QosProfile::kBeliefState);
+      auto peer_pub = (*peer)->create_publisher<msg::Belief>(topic, QosProfile::kBeliefState);
+      ASSERT_TRUE(sub && old_pub && peer_pub);
+      ASSERT_TRUE(detail::wait_until(
+          [&] {
+            return (*now)->peer_stats().refused >= 1 && (*old)->peer_stats().refused >= 2 &&
+                   (*peer)->peer_stats().refused >= 1;
+          },
+          kMatchTimeout))
+          << (*now)->peer_stats().refused << " " << (*old)->peer_stats().refused;
+      const Status now_error = (*now)->peer_error();
+      EXPECT_NE(now_error.message().find("participant 'cobsp-old' speaks cobsp wire version " +
+                                         std::to_string(kWireVersion - 1) +
+                                         ", participant 'cobsp-now' version " +
+                                         std::to_string(kWireVersion)),
+                std::string::npos)
+          << now_error.to_string();
+      EXPECT_NE((*old)->peer_error().message().find("speaks cobsp wire version " +
+                                                    std::to_string(kWireVersion) + ","),
+                std::string::npos);
+      // The same version: discovered, not refused; samples flow.
+      EXPECT_EQ((*now)->peer_stats().refused, 1u);
+      EXPECT_GE((*now)->peer_stats().discovered, 2u);
+      EXPECT_TRUE((*peer)->peer_error().message().find("'cobsp-old'") != std::string::npos);
+      ASSERT_TRUE(peer_pub->wait_for_subscribers(1, kMatchTimeout));
+      EXPECT_EQ(old_pub->matched_subscribers(), 0);
+      ASSERT_TRUE(old_pub->write(testing::make_sample<msg::Belief>(7, 1, SampleSize::kTypical)));
+      ASSERT_TRUE(peer_pub->write(testing::make_sample<msg::Belief>(8, 1, SampleSize::kTypical)));
+      ASSERT_TRUE(sub->wait_for_samples(1, kReceiveTimeout));
+      std::this_thread::sleep_for(std::chrono::milliseconds(300));
+      const auto got = sub->take();
+      ASSERT_EQ(got.size(), 1u);
+      EXPECT_EQ(got[0].robot_id, 8u);  // the current peer's, never the old one's
+    }
+  }
 }
 
 // The team's host list: the interface is this host's one address in it.

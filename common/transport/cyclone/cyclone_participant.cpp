@@ -2,6 +2,7 @@
 // exactly one function, from_cyclone().
 #include <dds/dds.h>
 
+#include <cstring>
 #include <fstream>
 #include <map>
 #include <mutex>
@@ -133,6 +134,10 @@ class DomainRegistry {
 struct CycloneDomain {
   std::uint32_t domain_id = 0;
   dds_entity_t participant = 0;
+  // For the DCPSParticipant reader's listener (deleted with the
+  // participant, before these members go).
+  std::shared_ptr<detail::PeerMonitor> peers;
+  dds_guid_t own_guid{};
   ~CycloneDomain() {
     if (participant > 0) (void)dds_delete(participant);
     DomainRegistry::instance().release(domain_id);
@@ -228,9 +233,50 @@ class CycloneReaderPort final : public detail::ReaderPort {
   dds_entity_t reader_ = 0;
 };
 
+// Every participant the DCPSParticipant built-in topic announces (this
+// one aside) goes to the PeerMonitor.
+void on_participants(dds_entity_t reader, void* arg) {
+  auto* domain = static_cast<CycloneDomain*>(arg);
+  constexpr int kBatch = 16;
+  for (;;) {
+    void* samples[kBatch] = {nullptr};
+    dds_sample_info_t infos[kBatch];
+    const int n = dds_take(reader, samples, infos, kBatch, kBatch);
+    if (n <= 0) return;
+    for (int i = 0; i < n; ++i) {
+      if (!infos[i].valid_data) continue;
+      const auto* p = static_cast<const dds_builtintopic_participant_t*>(samples[i]);
+      if (std::memcmp(&p->key, &domain->own_guid, sizeof p->key) == 0) continue;
+      std::string id, name = "(unnamed)";
+      char hex[3];
+      for (unsigned char byte : p->key.v) {
+        std::snprintf(hex, sizeof hex, "%02x", byte);
+        id += hex;
+      }
+      char* entity_name = nullptr;
+      if (dds_qget_entity_name(p->qos, &entity_name) && entity_name) {
+        name = entity_name;
+        dds_free(entity_name);
+      }
+      void* data = nullptr;
+      size_t size = 0;
+      std::string user_data;
+      if (dds_qget_userdata(p->qos, &data, &size) && data) {
+        user_data.assign(static_cast<const char*>(data), size);
+        dds_free(data);
+      }
+      domain->peers->on_discovered(id, name, user_data);
+    }
+    (void)dds_return_loan(reader, samples, n);
+    if (n < kBatch) return;
+  }
+}
+
 class CycloneParticipant final : public Participant {
  public:
-  explicit CycloneParticipant(std::shared_ptr<CycloneDomain> domain) : domain_(std::move(domain)) {}
+  CycloneParticipant(const ParticipantOptions& options, std::shared_ptr<CycloneDomain> domain)
+      : Participant(options), domain_(std::move(domain)) {}
+  using Participant::peer_monitor;
   Backend backend() const override { return Backend::kCycloneDds; }
 
  protected:
@@ -365,8 +411,12 @@ Result<std::unique_ptr<Participant>> make_cyclone_participant(const ParticipantO
   }
   auto domain = std::make_shared<CycloneDomain>();
   domain->domain_id = options.domain_id;
+  std::unique_ptr<CycloneParticipant> out(new CycloneParticipant(options, domain));
+  domain->peers = out->peer_monitor();
   dds_qos_t* qos = dds_create_qos();
   dds_qset_entity_name(qos, options.name.c_str());
+  const std::string user_data = detail::PeerMonitor::user_data(options.wire_version);
+  dds_qset_userdata(qos, user_data.data(), user_data.size());
   domain->participant = dds_create_participant(options.domain_id, qos, nullptr);
   dds_delete_qos(qos);
   if (Status s = from_cyclone(domain->participant,
@@ -374,7 +424,20 @@ Result<std::unique_ptr<Participant>> make_cyclone_participant(const ParticipantO
       !s) {
     return s;
   }
-  return std::unique_ptr<Participant>(new CycloneParticipant(std::move(domain)));
+  if (Status s = from_cyclone(dds_get_guid(domain->participant, &domain->own_guid),
+                              "participant GUID");
+      !s) {
+    return s;
+  }
+  dds_listener_t* listener = dds_create_listener(domain.get());
+  dds_lset_data_available(listener, on_participants);
+  const dds_entity_t peers =
+      dds_create_reader(domain->participant, DDS_BUILTIN_TOPIC_DCPSPARTICIPANT, nullptr, listener);
+  dds_delete_listener(listener);
+  if (Status s = from_cyclone(peers, "reader of DCPSParticipant"); !s) return s;
+  // Participants discovered before the listener was set.
+  on_participants(peers, domain.get());
+  return std::unique_ptr<Participant>(std::move(out));
 }
 
 }  // namespace cobsp::transport

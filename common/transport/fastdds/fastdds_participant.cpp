@@ -8,6 +8,7 @@
 #include <array>
 #include <fastdds/dds/domain/DomainParticipant.hpp>
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
+#include <fastdds/dds/domain/DomainParticipantListener.hpp>
 #include <fastdds/dds/publisher/DataWriter.hpp>
 #include <fastdds/dds/publisher/DataWriterListener.hpp>
 #include <fastdds/dds/publisher/Publisher.hpp>
@@ -20,6 +21,7 @@
 #include <map>
 #include <mutex>
 #include <shared_mutex>
+#include <sstream>
 
 #include "cobsp_messagesPubSubTypes.h"
 #include "transport/backends.hpp"
@@ -122,7 +124,34 @@ eprosima::fastrtps::Duration_t to_duration(std::chrono::nanoseconds ns) {
 
 // Entities of one participant, shared by its ports so that a publisher or
 // subscriber may outlive the Participant object.
+// Reports every discovered participant to the PeerMonitor (Fast DDS calls
+// it from its discovery thread, whatever the status mask).
+class FastPeerListener final : public dds::DomainParticipantListener {
+ public:
+  explicit FastPeerListener(std::shared_ptr<detail::PeerMonitor> peers)
+      : peers_(std::move(peers)) {}
+  void on_participant_discovery(dds::DomainParticipant* /*participant*/,
+                                eprosima::fastrtps::rtps::ParticipantDiscoveryInfo&& info) override {
+    using Status = eprosima::fastrtps::rtps::ParticipantDiscoveryInfo::DISCOVERY_STATUS;
+    if (info.status != Status::DISCOVERED_PARTICIPANT &&
+        info.status != Status::CHANGED_QOS_PARTICIPANT) {
+      return;
+    }
+    const auto& data = info.info.m_userData.data_vec();
+    std::ostringstream id;
+    id << info.info.m_guid;
+    peers_->on_discovered(id.str(), info.info.m_participantName.to_string(),
+                          std::string_view(reinterpret_cast<const char*>(data.data()), data.size()));
+  }
+
+ private:
+  std::shared_ptr<detail::PeerMonitor> peers_;
+};
+
 struct FastDomain {
+  // Declared first, destroyed last: after the participant (the destructor's
+  // body) that calls it.
+  std::unique_ptr<FastPeerListener> listener;
   dds::DomainParticipant* participant = nullptr;
   dds::Publisher* publisher = nullptr;
   dds::Subscriber* subscriber = nullptr;
@@ -250,7 +279,9 @@ class FastReaderPort final : public detail::ReaderPort, public dds::DataReaderLi
 
 class FastDdsParticipant final : public Participant {
  public:
-  explicit FastDdsParticipant(std::shared_ptr<FastDomain> domain) : domain_(std::move(domain)) {}
+  FastDdsParticipant(const ParticipantOptions& options, std::shared_ptr<FastDomain> domain)
+      : Participant(options), domain_(std::move(domain)) {}
+  using Participant::peer_monitor;
   Backend backend() const override { return Backend::kFastDds; }
 
  protected:
@@ -423,9 +454,17 @@ Result<std::unique_ptr<Participant>> make_fastdds_participant(const ParticipantO
     if (!built) return built.status();
     qos = std::move(built).value();
   }
+  const std::string user_data = detail::PeerMonitor::user_data(options.wire_version);
+  qos.user_data().data_vec(std::vector<eprosima::fastrtps::rtps::octet>(user_data.begin(),
+                                                                        user_data.end()));
   auto domain = std::make_shared<FastDomain>();
+  // The participant object first (it owns the PeerMonitor), the DDS
+  // participant after, so that no discovery is missed.
+  std::unique_ptr<FastDdsParticipant> out(new FastDdsParticipant(options, domain));
+  domain->listener = std::make_unique<FastPeerListener>(out->peer_monitor());
   domain->participant =
-      factory->create_participant(static_cast<dds::DomainId_t>(options.domain_id), qos);
+      factory->create_participant(static_cast<dds::DomainId_t>(options.domain_id), qos,
+                                  domain->listener.get(), dds::StatusMask::none());
   if (Status s = created(domain->participant,
                          "create participant on domain " + std::to_string(options.domain_id));
       !s) {
@@ -435,7 +474,7 @@ Result<std::unique_ptr<Participant>> make_fastdds_participant(const ParticipantO
   if (Status s = created(domain->publisher, "create publisher"); !s) return s;
   domain->subscriber = domain->participant->create_subscriber(dds::SUBSCRIBER_QOS_DEFAULT);
   if (Status s = created(domain->subscriber, "create subscriber"); !s) return s;
-  return std::unique_ptr<Participant>(new FastDdsParticipant(std::move(domain)));
+  return std::unique_ptr<Participant>(std::move(out));
 }
 
 }  // namespace cobsp::transport
