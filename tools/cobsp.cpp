@@ -17,15 +17,27 @@
 //       (NODE: a robot id or "planner"; PREFIX: words split at spaces, e.g.
 //       "ip netns exec host2" or "ssh robot2") starts that service through
 //       the prefix (with --processes). After each run a line on stderr gives
-//       the transport's counters as JSON.
+//       the transport's counters as JSON. --run-id ID names the first run's
+//       topics (cobsp/ID/...; the next runs ID_1, ID_2, ...), for
+//       `cobsp status`; each run's id is printed when it starts.
+//   cobsp status --run-id ID [--domain N] [--backend fastdds|cyclone]
+//                [--team-hosts A,B,..] [--for S]
+//       watches a running team for S seconds (default 3) from a participant
+//       of its own and prints its status as JSON (services/team_status.hpp):
+//       members, per robot batches, beliefs, last keyframe, digest, rate;
+//       the planner's decisions; refused samples. Exit 1 when no robot of
+//       that run was seen.
 //   cobsp sim FILE ...        the same scenarios in memory (as cobsp-sim)
 //   cobsp reference DIR ...   the estimator on reference data (as cobsp-reference)
 // Exit codes as the commands': 0, 1 when a run failed, 2 for bad arguments.
+#include <unistd.h>
+
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <map>
+#include <memory>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -33,10 +45,17 @@
 #include "dds_team.hpp"
 #include "reference_command.hpp"
 #include "sim_command.hpp"
+#include "team_services.hpp"
+#include "team_status.hpp"
 
 namespace {
 
 using namespace cobsp;
+
+int fail_usage(const std::string& message) {
+  std::fprintf(stderr, "%s\n", message.c_str());
+  return 2;
+}
 
 // "planner=ip netns exec h2" or "2=ssh robot2" -> (node, prefix words).
 Result<std::pair<std::uint32_t, std::vector<std::string>>> launch_prefix(const std::string& arg) {
@@ -61,11 +80,60 @@ Result<std::pair<std::uint32_t, std::vector<std::string>>> launch_prefix(const s
   return std::make_pair(id, std::move(words));
 }
 
+int status_command(int argc, char** argv) {
+  services::TeamStatusOptions o;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    const bool value = i + 1 < argc;
+    if (a == "--run-id" && value) {
+      o.run_id = argv[++i];
+    } else if (a == "--domain" && value) {
+      const int d = std::atoi(argv[++i]);
+      if (d < 0 || d > 232) return fail_usage("cobsp status: --domain must be 0..232");
+      o.participant.domain_id = static_cast<std::uint32_t>(d);
+    } else if (a == "--backend" && value) {
+      const std::string b = argv[++i];
+      auto backend = transport::parse_backend(b == "cyclone" ? "cyclonedds" : b);
+      if (!backend) return fail_usage("cobsp status: backend '" + b + "': fastdds or cyclone");
+      o.participant.backend = *backend;
+    } else if (a == "--team-hosts" && value) {
+      auto hosts = transport::parse_address_list(argv[++i]);
+      if (!hosts) return fail_usage("cobsp status: --team-hosts: " + hosts.status().message());
+      auto network = transport::unicast_peers_scope(*hosts);
+      if (!network) return fail_usage("cobsp status: --team-hosts: " + network.status().message());
+      o.participant.network = *network;
+    } else if (a == "--for" && value) {
+      const double seconds = std::atof(argv[++i]);
+      if (!(seconds > 0 && seconds <= 3600)) {
+        return fail_usage("cobsp status: --for must be in (0, 3600] s");
+      }
+      o.watch = std::chrono::milliseconds(static_cast<long>(seconds * 1000));
+    } else {
+      return fail_usage("cobsp status: unknown or incomplete argument '" + a + "'");
+    }
+  }
+  if (o.run_id.empty()) return fail_usage("cobsp status: --run-id ID is needed");
+  auto status = services::observe_team(o);
+  if (!status) {
+    std::fprintf(stderr, "cobsp status: %s\n", status.status().to_string().c_str());
+    return status.status().code() == StatusCode::kInvalidArgument ? 2 : 1;
+  }
+  std::printf("%s\n", status->dump(2).c_str());
+  if ((*status)["robots"].empty()) {
+    std::fprintf(stderr, "cobsp status: no robot of run '%s' seen on domain %u\n",
+                 o.run_id.c_str(), o.participant.domain_id);
+    return 1;
+  }
+  return 0;
+}
+
 int usage() {
   std::fprintf(stderr,
                "usage: cobsp run FILE --plan METHOD... [--backend fastdds|cyclone|mixed] "
-               "[--domain N] [--team-hosts A,B,..] [--processes [--journal DIR] "
+               "[--domain N] [--run-id ID] [--team-hosts A,B,..] [--processes [--journal DIR] "
                "[--launch NODE=PREFIX]...] [cobsp sim options]\n"
+               "       cobsp status --run-id ID [--domain N] [--backend fastdds|cyclone] "
+               "[--team-hosts A,B,..] [--for S]\n"
                "       cobsp sim FILE [options]        (cobsp-sim)\n"
                "       cobsp reference DIR [options]   (cobsp-reference)\n");
   return 2;
@@ -75,7 +143,7 @@ int run_command(int argc, char** argv) {
   std::string backend = "fastdds";
   std::uint32_t domain = 0;
   bool planned = false, processes = false;
-  std::string journal;
+  std::string journal, run_id;
   std::vector<std::string> team_hosts;
   std::map<std::uint32_t, std::vector<std::string>> launch;
   std::vector<char*> rest{const_cast<char*>("cobsp run")};
@@ -91,6 +159,8 @@ int run_command(int argc, char** argv) {
       processes = true;
     } else if (a == "--journal" && i + 1 < argc) {
       journal = argv[++i];
+    } else if (a == "--run-id" && i + 1 < argc) {
+      run_id = argv[++i];
     } else if (a == "--team-hosts" && i + 1 < argc) {
       auto hosts = transport::parse_address_list(argv[++i]);
       if (!hosts) {
@@ -149,12 +219,26 @@ int run_command(int argc, char** argv) {
     std::fprintf(stderr, "cobsp run: %s\n", s.message().c_str());
     return 2;
   }
+  if (!run_id.empty()) {
+    if (auto t = services::team_topics(run_id); !t) {
+      std::fprintf(stderr, "cobsp run: --run-id: %s\n", t.status().message().c_str());
+      return 2;
+    }
+  }
   const services::DdsTeamOptions options = *dds;
+  auto runs = std::make_shared<int>(0);
   const tools::ClosedLoopRunner runner =
-      [options](const sim::Scenario& scenario, const sim::World& world, std::uint64_t seed,
-                const sim::ClosedLoopOptions& loop,
-                const sim::Progress& progress) -> Result<tools::ClosedLoopRun> {
-    auto team = services::run_team_over_dds(scenario, world, seed, loop, options, progress);
+      [options, run_id, runs](const sim::Scenario& scenario, const sim::World& world,
+                              std::uint64_t seed, const sim::ClosedLoopOptions& loop,
+                              const sim::Progress& progress) -> Result<tools::ClosedLoopRun> {
+    // Run k: ID, then ID_1, ID_2, ... (without --run-id: one of this process).
+    services::DdsTeamOptions o = options;
+    const int k = (*runs)++;
+    o.run_id = run_id.empty() ? "run" + std::to_string(::getpid()) + "_" + std::to_string(k)
+                              : (k == 0 ? run_id : run_id + "_" + std::to_string(k));
+    std::fprintf(stderr, "cobsp run: run id %s (cobsp status --run-id %s --domain %u)\n",
+                 o.run_id.c_str(), o.run_id.c_str(), o.domain_id);
+    auto team = services::run_team_over_dds(scenario, world, seed, loop, o, progress);
     if (!team) return team.status();
     std::fprintf(stderr, "\ncobsp run: transport counters of seed %llu: %s\n",
                  static_cast<unsigned long long>(seed),
@@ -177,5 +261,6 @@ int main(int argc, char** argv) {
     return tools::sim_command(argc - 1, argv + 1, "cobsp sim", tools::in_memory_runner());
   }
   if (command == "reference") return tools::reference_command(argc - 1, argv + 1);
+  if (command == "status") return status_command(argc - 1, argv + 1);
   return usage();
 }

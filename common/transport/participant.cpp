@@ -169,6 +169,7 @@ void PeerMonitor::on_discovered(const std::string& id, const std::string& remote
   auto [it, inserted] = seen_.emplace(id, static_cast<std::uint32_t>(version));
   if (!inserted) return;  // a QoS change of one already counted
   ++stats_.discovered;
+  stats_.peers.push_back({remote_name, readable ? static_cast<std::uint32_t>(version) : 0u});
   if (readable && version == wire_version_) return;
   ++stats_.refused;
   stats_.last_error = "participant '" + remote_name + "' speaks cobsp wire version " +

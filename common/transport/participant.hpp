@@ -91,6 +91,11 @@ struct PeerStats {
   std::uint64_t discovered = 0;  // other cobsp participants seen
   std::uint64_t refused = 0;     // of those, speaking another wire version
   std::string last_error;        // naming the last one refused
+  struct Peer {
+    std::string name;
+    std::uint32_t wire_version = 0;  // 0: unreadable
+  };
+  std::vector<Peer> peers;  // every one discovered, in order (ever: leaving is not tracked)
 };
 
 struct SubscriberStats {

@@ -9,11 +9,15 @@
 
 #include <unistd.h>
 
+#include <atomic>
 #include <filesystem>
 #include <fstream>
+#include <set>
+#include <thread>
 
 #include "sample_messages.hpp"
 #include "team_services.hpp"
+#include "team_status.hpp"
 
 #include "cobsp_sim/report.hpp"
 
@@ -224,6 +228,71 @@ TEST(DdsTeamWireVersion, APeerOfAnotherVersionStopsTheTeamWithTheReason) {
         << team.status().to_string();
     EXPECT_GE((*intruder)->peer_stats().refused, 4u);  // 2 estimators, planner, sensors
   }
+}
+
+// `cobsp status` of a running team: its members, both robots' batches and
+// beliefs, equal digests, the planner's decisions, nothing refused; and of a
+// run nobody runs: no robot.
+TEST(TeamStatus, SeesTheRunningTeam) {
+  auto base = sim::load_scenario(std::string(COBSP_SCENARIO_DIR) + "/e5_expendable_vs_bsp_mr.json");
+  ASSERT_TRUE(base);
+  sim::Scenario e5 = *sim::with_variant(*base, "dark_corridor");
+  e5.duration = 30.0;
+  const sim::World world = *sim::generate_world(e5.world, e5.seed);
+  sim::ClosedLoopOptions options =
+      sim::closed_loop_options(e5, planning::PlanningMethod::kExpendableMr);
+  options.replan_period = 10.0;
+  auto dds = dds_team_backends("mixed");
+  ASSERT_TRUE(dds);
+  dds->domain_id = 36;
+  dds->run_id = "status_check";
+  std::atomic<int> keyframes{0};
+  std::atomic<bool> finished{false};
+  Result<TeamRun> team = Status(StatusCode::kInternal, "not run");
+  std::thread runner([&] {
+    team = run_team_over_dds(e5, world, sim::run_seed(e5, 0), options, *dds,
+                             [&](int done, int) { keyframes = done; });
+    finished = true;
+  });
+  while (keyframes < 5 && !finished) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  TeamStatusOptions o;
+  o.run_id = "status_check";
+  o.participant.backend = transport::Backend::kFastDds;
+  o.participant.domain_id = 36;
+  o.watch = std::chrono::milliseconds(1500);
+  auto status = observe_team(o);
+  TeamStatusOptions nobody = o;
+  nobody.run_id = "nobody_runs_this";
+  nobody.watch = std::chrono::milliseconds(300);
+  auto empty = observe_team(nobody);
+  runner.join();
+  ASSERT_TRUE(team) << team.status().to_string();
+  ASSERT_TRUE(status) << status.status().to_string();
+  const nlohmann::json& s = *status;
+  std::set<std::string> names;
+  for (const auto& p : s["participants"]) names.insert(p["name"].get<std::string>());
+  for (const char* n : {"cobsp-estimator-1", "cobsp-estimator-2", "cobsp-planner", "cobsp-sensors"}) {
+    EXPECT_TRUE(names.count(n)) << n << " " << s["participants"];
+  }
+  EXPECT_EQ(s["participants_refused"], 0);
+  ASSERT_EQ(s["robots"].size(), 2u) << s.dump(1);
+  for (const auto& r : s["robots"]) {
+    EXPECT_GE(r["batches"].get<int>(), 5) << r;  // the durable history from keyframe 0
+    EXPECT_GE(r["last_batch_keyframe"].get<int>(), 4) << r;
+    EXPECT_EQ(r["last_seq"], r["last_batch_keyframe"]) << r;  // one batch per keyframe
+    EXPECT_GE(r["beliefs"].get<int>(), 1) << r;
+    EXPECT_EQ(r["incarnation"], 0) << r;
+  }
+  EXPECT_GE(s["digests_compared_at_keyframe"].get<int>(), 4);
+  EXPECT_TRUE(s["digests_equal"].get<bool>()) << s.dump(1);
+  EXPECT_GE(s["planner"]["decisions"].get<int>(), 1);
+  for (const char* t : {"measurements", "belief", "decisions"}) {
+    EXPECT_EQ(s["refused_samples"][t]["malformed"], 0) << t;
+  }
+  ASSERT_TRUE(empty);
+  EXPECT_TRUE((*empty)["robots"].empty());
 }
 
 TEST(BatchJournal, KeepsBatchesDropsATornEndRefusesCorruption) {

@@ -78,6 +78,18 @@ TEST(CobspRunArguments, BadArgumentsExitTwoWithAMessage) {
                  "node 'rover' is neither a robot id nor 'planner'");
   expect_refused({kTool, "run", e5, "--plan", "BSP-MR", "--processes", "--launch", "planner="},
                  "the prefix of node 'planner' is empty");
+  expect_refused({kTool, "run", e5, "--plan", "BSP-MR", "--run-id", "a b"}, "--run-id");
+  expect_refused({kTool, "status"}, "--run-id ID is needed");
+  expect_refused({kTool, "status", "--run-id", "x", "--for", "0"}, "--for must be");
+  expect_refused({kTool, "status", "--run-id", "x", "--backend", "zenoh"},
+                 "backend 'zenoh': fastdds or cyclone");
+  // A run nobody runs: exit 1, an empty status and the reason.
+  const ToolRun nobody =
+      run_tool({kTool, "status", "--run-id", "nobody_runs_this", "--domain", "37", "--for", "0.3"});
+  EXPECT_EQ(nobody.exit_code, 1);
+  ASSERT_TRUE(nobody.json.is_object()) << nobody.stdout_text;
+  EXPECT_TRUE(nobody.json["robots"].empty());
+  EXPECT_EQ(nobody.json["run_id"], "nobody_runs_this");
 }
 
 }  // namespace
