@@ -2,7 +2,8 @@
 # Regenerates bench/results/*.json: the raw Google Benchmark output behind
 # every table of docs/performance.md. Run on a quiet machine, one benchmark
 # binary at a time (each table's ratios come from one run).
-# usage: bench/run_all.sh [BUILD_DIR] [NAME...]   (default build/release, all)
+# usage: bench/run_all.sh [BUILD_DIR] [NAME...]   (default build/release, all;
+# `wire` only when named: it needs root)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 build=${1:-build/release}
@@ -11,6 +12,26 @@ names=("$@")
 [ ${#names[@]} -gt 0 ] || names=(estimation planning message transport team scenario_full)
 mkdir -p bench/results
 for name in "${names[@]}"; do
+  if [ "$name" = wire ]; then
+    # Bytes on the wire (needs root: network namespaces): the E5 team of
+    # tests/network/netns_team_test.cpp across three namespaces, clean and
+    # at 20% loss, mixed vendors and Fast DDS alone; `cobsp wire` on the
+    # bridge-port captures, per robot-keyframe (2 robots x 26 keyframes).
+    run=(sim/scenarios/e5_expendable_vs_bsp_mr.json --variant dark_corridor
+         --plan Expendable-MR --runs 1 --duration 25 --replan 10)
+    for c in "clean mixed" "loss20 mixed --loss 20" "clean fastdds" "clean cyclone"; do
+      set -- $c
+      tag=$1 backend=$2; shift 2
+      dir=$(mktemp -d)
+      echo "run_all.sh: wire $tag $backend" >&2
+      deploy/netns-team.sh --out-dir "$dir/net" "$@" -- "$build/tools/cobsp" run --backend \
+        "$backend" --domain 60 "${run[@]}" --out "$dir/run" >/dev/null
+      "$build/tools/cobsp" wire "$dir"/net/link_h*.pcap --per 52 \
+        > "bench/results/wire_${tag}_${backend}.json"
+      rm -rf "$dir"
+    done
+    continue
+  fi
   if [ "$name" = scenario_full ]; then
     # The keyframe-by-keyframe tables: cobsp-reference's JSON on the
     # 1000-keyframe scenario, incremental (the default) and batch.

@@ -29,8 +29,10 @@
 #                         traffic on its link for S seconds; fails if the run
 #                         was over before the partition was
 #   --out-dir DIR         keeps DIR/run.log (the runner's stderr: progress and
-#                         the transport counters), DIR/link.pcap (every RTPS
-#                         datagram on the bridge) and DIR/report.json (RTPS
+#                         the transport counters), DIR/link_hN.pcap (every
+#                         RTPS datagram host N sent on its link; `cobsp wire`
+#                         splits them by topic and purpose) and
+#                         DIR/report.json (RTPS
 #                         datagrams per host pair, RTPS datagrams seen outside
 #                         the namespaces, the largest RTPS datagram, the
 #                         packets the loss rules dropped, the partition's
@@ -144,13 +146,18 @@ fi
 # Captures: the bridge (every datagram between hosts) and this machine's own
 # interfaces (RTPS leaving the namespaces would show there; loopback aside,
 # where other cobsp tests may run).
+# Each host's bridge port, frames coming from the host only (-Q in): every
+# datagram between hosts is in exactly one file.
 rtps='udp and udp[8:4] = 0x52545053'
-capture=0
+captures=()
 if command -v tcpdump >/dev/null; then
-  ip netns exec "$bridge_ns" tcpdump -i br0 -n -U -w "$out_dir/link.pcap" "$rtps" 2>/dev/null &
-  capture=$!; pids+=($capture)
+  for h in $(seq 1 "$hosts"); do
+    ip netns exec "$bridge_ns" tcpdump -i "cbb$h-$tag" -Q in -n -U -w "$out_dir/link_h$h.pcap" \
+      "$rtps" 2>/dev/null &
+    captures+=($!); pids+=($!)
+  done
   tcpdump -i any -n -U -w "$work/outside.pcap" "$rtps and not net 127.0.0.0/8" 2>/dev/null &
-  outside=$!; pids+=($outside)
+  captures+=($!); pids+=($!)
   sleep 1
 fi
 
@@ -225,14 +232,14 @@ if [ "$loss" != 0 ]; then
 fi
 
 pairs="{}"; outside_count=null; largest=null
-if [ "$capture" != 0 ]; then
+if [ ${#captures[@]} != 0 ]; then
   sleep 1
-  kill -INT "$capture" "$outside" 2>/dev/null; wait "$capture" "$outside" 2>/dev/null
-  pairs=$(tcpdump -r "$out_dir/link.pcap" -n 2>/dev/null |
+  kill -INT "${captures[@]}" 2>/dev/null; wait "${captures[@]}" 2>/dev/null
+  pairs=$(for f in "$out_dir"/link_h*.pcap; do tcpdump -r "$f" -n 2>/dev/null; done |
     sed -n 's/.* IP \([0-9.]*\)\.[0-9]* > \([0-9.]*\)\.[0-9]*:.*/\1>\2/p' | sort | uniq -c |
     awk 'BEGIN { printf "{" } { printf "%s\"%s\": %d", (NR > 1 ? ", " : ""), $2, $1 } END { printf "}" }')
   outside_count=$(tcpdump -r "$work/outside.pcap" -n 2>/dev/null | wc -l)
-  largest=$(tcpdump -r "$out_dir/link.pcap" -n 2>/dev/null |
+  largest=$(for f in "$out_dir"/link_h*.pcap; do tcpdump -r "$f" -n 2>/dev/null; done |
     sed -n 's/.*UDP, length \([0-9]*\).*/\1/p' | sort -n | tail -1)
   largest=${largest:-0}
 fi

@@ -60,6 +60,8 @@ cobsp_add_test(estimation_input_test SOURCES estimation/estimator_input_test.cpp
 # the values of the JSON they print.
 cobsp_add_test(tools_cobsp_reference_test
   SOURCES tools/cobsp_reference_test.cpp LIBS cobsp_core Eigen3::Eigen)
+cobsp_add_test(tools_rtps_capture_test
+  SOURCES tools/rtps_capture_test.cpp LIBS cobsp_commands)
 cobsp_add_test(tools_cobsp_sim_test
   SOURCES tools/cobsp_sim_test.cpp LIBS cobsp_core TIMEOUT 900)
 target_compile_definitions(tools_cobsp_reference_test PRIVATE

@@ -1,7 +1,7 @@
 # Command-line tools. The commands are functions (sim_command,
 # reference_command) that cobsp-sim and cobsp-reference run alone and
 # `cobsp` runs as subcommands, with `cobsp run` over DDS.
-add_library(cobsp_commands STATIC sim_command.cpp reference_command.cpp)
+add_library(cobsp_commands STATIC sim_command.cpp reference_command.cpp rtps_capture.cpp)
 target_include_directories(cobsp_commands PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(cobsp_commands PUBLIC cobsp_sim cobsp_io)
 cobsp_configure_target(cobsp_commands)

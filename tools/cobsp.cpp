@@ -27,6 +27,11 @@
 //       members, per robot batches, beliefs, last keyframe, digest, rate;
 //       the planner's decisions; refused samples. Exit 1 when no robot of
 //       that run was seen.
+//   cobsp wire PCAP... [--per N]
+//       bytes on the wire in packet captures (tcpdump's pcap files), split
+//       into discovery, data and reliability traffic and per topic
+//       (tools/rtps_capture.hpp), as JSON; --per N also divides each by N
+//       (e.g. robots x keyframes).
 //   cobsp sim FILE ...        the same scenarios in memory (as cobsp-sim)
 //   cobsp reference DIR ...   the estimator on reference data (as cobsp-reference)
 // Exit codes as the commands': 0, 1 when a run failed, 2 for bad arguments.
@@ -44,6 +49,7 @@
 
 #include "dds_team.hpp"
 #include "reference_command.hpp"
+#include "rtps_capture.hpp"
 #include "sim_command.hpp"
 #include "team_services.hpp"
 #include "team_status.hpp"
@@ -127,6 +133,57 @@ int status_command(int argc, char** argv) {
   return 0;
 }
 
+int wire_command(int argc, char** argv) {
+  tools::CaptureAnalyzer analyzer;
+  double per = 0;
+  int files = 0;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "--per" && i + 1 < argc) {
+      per = std::atof(argv[++i]);
+      if (!(per > 0)) return fail_usage("cobsp wire: --per must be > 0");
+    } else if (a.rfind("--", 0) == 0) {
+      return fail_usage("cobsp wire: unknown argument '" + a + "'");
+    } else {
+      if (Status s = analyzer.add_file(a); !s) return fail_usage("cobsp wire: " + s.message());
+      ++files;
+    }
+  }
+  if (files == 0) return fail_usage("cobsp wire: give one or more pcap files");
+  const tools::WireBytes b = analyzer.bytes();
+  nlohmann::json topics = nlohmann::json::object();
+  for (const auto& [t, n] : b.data_by_topic) topics[t]["data"] = n;
+  for (const auto& [t, n] : b.reliability_by_topic) topics[t]["reliability"] = n;
+  for (const auto& [t, n] : b.samples_by_topic) topics[t]["samples"] = n;
+  for (const auto& [t, n] : b.copies_by_topic) {
+    topics[t]["copies"] = n;
+    if (n) topics[t]["data_per_copy"] = static_cast<double>(b.data_by_topic.count(t) ? b.data_by_topic.at(t) : 0) / static_cast<double>(n);
+  }
+  nlohmann::json out{{"datagrams", b.datagrams},
+                     {"bytes",
+                      {{"discovery", b.discovery},
+                       {"data", b.data},
+                       {"reliability", b.reliability},
+                       {"repairs", b.repairs},
+                       {"unattributed", b.unattributed}}},
+                     {"topics", topics}};
+  if (per > 0) {
+    nlohmann::json divided = nlohmann::json::object();
+    for (const char* k : {"discovery", "data", "reliability", "repairs"}) {
+      divided[k] = out["bytes"][k].get<double>() / per;
+    }
+    for (auto& [t, v] : topics.items()) {
+      for (const char* k : {"data", "reliability"}) {
+        if (v.contains(k)) divided["topics"][t][k] = v[k].get<double>() / per;
+      }
+    }
+    out["per"] = per;
+    out["bytes_per"] = divided;
+  }
+  std::printf("%s\n", out.dump(2).c_str());
+  return 0;
+}
+
 int usage() {
   std::fprintf(stderr,
                "usage: cobsp run FILE --plan METHOD... [--backend fastdds|cyclone|mixed] "
@@ -134,6 +191,7 @@ int usage() {
                "[--launch NODE=PREFIX]...] [cobsp sim options]\n"
                "       cobsp status --run-id ID [--domain N] [--backend fastdds|cyclone] "
                "[--team-hosts A,B,..] [--for S]\n"
+               "       cobsp wire PCAP... [--per N]\n"
                "       cobsp sim FILE [options]        (cobsp-sim)\n"
                "       cobsp reference DIR [options]   (cobsp-reference)\n");
   return 2;
@@ -262,5 +320,6 @@ int main(int argc, char** argv) {
   }
   if (command == "reference") return tools::reference_command(argc - 1, argv + 1);
   if (command == "status") return status_command(argc - 1, argv + 1);
+  if (command == "wire") return wire_command(argc - 1, argv + 1);
   return usage();
 }

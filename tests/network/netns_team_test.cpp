@@ -127,6 +127,20 @@ TEST_P(NetnsTeam, EqualsTheClosedLoopInMemory) {
   if (report["loss_percent"].get<int>() > 0) {
     EXPECT_GT(report["packets_dropped"].get<int>(), 100) << report;
   }
+  // The captures: every batch (robot, seq) crossed a link as data (52
+  // distinct samples of the measurements topic), every writer's topic is
+  // known from its announcement.
+  std::vector<std::string> wire{kTool, "wire"};
+  for (int h = 1; h <= 3; ++h) wire.push_back((out / ("net/link_h" + std::to_string(h) + ".pcap")).string());
+  const ToolRun w = run_tool(wire);
+  ASSERT_EQ(w.exit_code, 0) << w.stdout_text;
+  EXPECT_EQ(w.json["bytes"]["unattributed"], 0) << w.json;
+  EXPECT_GT(w.json["bytes"]["data"].get<double>(), 0);
+  int batches_seen = -1;
+  for (const auto& [topic, v] : w.json["topics"].items()) {
+    if (topic.ends_with("/measurements/w" + std::to_string(2))) batches_seen = v["samples"];
+  }
+  EXPECT_EQ(batches_seen, counters["records"].get<int>()) << w.json;
   if (report["partition"].is_object()) {
     // The partition outlasted the participant leases (Fast DDS 20 s, Cyclone
     // 10 s): the writers matched the runner again and resent their durable
