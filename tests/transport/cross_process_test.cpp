@@ -3,6 +3,14 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+#include <thread>
+
 #include "core/child_process.hpp"
 #include "transport/participant.hpp"
 #include "transport_fixture.hpp"
@@ -75,6 +83,71 @@ INSTANTIATE_TEST_SUITE_P(BackendPairs, CrossProcess,
                                            Pair{Backend::kCycloneDds, Backend::kFastDds},
                                            Pair{Backend::kCycloneDds, Backend::kCycloneDds}),
                          name);
+
+}  // namespace
+}  // namespace cobsp::transport
+
+namespace cobsp::transport {
+namespace {
+
+// Ten processes started at the same instant (five on each vendor, all on
+// one domain, localhost), twenty times: each one's writer and reader match
+// all nine others' both ways within kSwarmBound of the start. The bound is
+// stated from measurements on this 2-core machine (docs/qos.md,
+// "Discovery": the slowest of 200 starts 1.3 s, the mean 0.46 s), with
+// room for CI running other tests beside it. Fails when a participant
+// cannot find the others (checked with Fast DDS's initial peers cut to
+// participant ids 0..3: "peer 4 never matched all others").
+TEST(Discovery, TenProcessesStartedAtOnceAllMatchWithinTheBound) {
+  constexpr int kPeers = 10, kRounds = 20;
+  constexpr double kSwarmBound = 10'000;  // ms
+  const std::string dir = ::testing::TempDir() + "/swarm_" + std::to_string(getpid());
+  std::filesystem::create_directories(dir);
+  double slowest = 0, total = 0;
+  for (int round = 0; round < kRounds; ++round) {
+    const std::string prefix =
+        "cobsp_swarm_" + std::to_string(getpid()) + "_" + std::to_string(round);
+    const auto since = std::chrono::duration_cast<std::chrono::nanoseconds>(
+                           std::chrono::system_clock::now().time_since_epoch())
+                           .count();
+    std::vector<std::unique_ptr<ChildProcess>> peers;
+    for (int i = 0; i < kPeers; ++i) {
+      const std::string report = dir + "/" + std::to_string(round) + "_" + std::to_string(i);
+      std::filesystem::remove(report);
+      peers.push_back(std::make_unique<ChildProcess>(std::vector<std::string>{
+          COBSP_TRANSPORT_PEER, "--mode", "swarm", "--backend",
+          i % 2 ? "cyclonedds" : "fastdds", "--domain", "24", "--prefix", prefix, "--expect",
+          std::to_string(kPeers), "--since", std::to_string(since), "--report", report}));
+      ASSERT_TRUE(peers.back()->started());
+    }
+    const auto all_reported = [&] {
+      for (int i = 0; i < kPeers; ++i) {
+        if (!std::filesystem::exists(dir + "/" + std::to_string(round) + "_" + std::to_string(i))) {
+          return false;
+        }
+      }
+      return true;
+    };
+    const auto deadline = std::chrono::steady_clock::now() + 60s;
+    while (!all_reported() && std::chrono::steady_clock::now() < deadline) {
+      std::this_thread::sleep_for(10ms);
+    }
+    for (auto& p : peers) p->terminate();
+    for (int i = 0; i < kPeers; ++i) {
+      const std::string report = dir + "/" + std::to_string(round) + "_" + std::to_string(i);
+      std::ifstream in(report);
+      double ms = -1;
+      in >> ms;
+      ASSERT_GE(ms, 0) << "round " << round << " peer " << i << " never matched all others";
+      EXPECT_LE(ms, kSwarmBound) << "round " << round << " peer " << i;
+      slowest = std::max(slowest, ms);
+      total += ms;
+    }
+  }
+  std::filesystem::remove_all(dir);
+  std::printf("10 peers x %d rounds: slowest %.0f ms, mean %.0f ms to match all\n", kRounds,
+              slowest, total / (kPeers * kRounds));
+}
 
 }  // namespace
 }  // namespace cobsp::transport

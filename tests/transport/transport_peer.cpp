@@ -1,6 +1,7 @@
 // One side of a cross-process (or cross-namespace) transport test.
 //
 //   cobsp_transport_peer --role writer|reader --mode exchange|durable
+//   cobsp_transport_peer --mode swarm --expect N --since NS --report FILE
 //       --backend fastdds|cyclonedds [--domain N] [--prefix P]
 //       [--interface A --peer B ...]     (unicast-peer scope; default: localhost)
 //
@@ -38,6 +39,9 @@ constexpr auto kTimeout = std::chrono::seconds(40);
 struct Args {
   std::string role, mode, prefix = "cobsp_xproc";
   ParticipantOptions options;
+  int expect = 0;           // swarm: peers in all, this one included
+  long long since_ns = 0;   // swarm: the starter's instant (CLOCK_REALTIME)
+  std::string report;       // swarm: where to write the time to match
 };
 
 int usage(const char* why) {
@@ -188,6 +192,36 @@ int run_durable_reader(Participant& p, const Args& a) {
   return ok ? 0 : 1;
 }
 
+// swarm: one of N peers started at the same instant, each with a writer
+// and a reader on one topic; once its endpoints matched all N-1 others'
+// both ways, it writes the milliseconds since `--since` (a CLOCK_REALTIME
+// epoch in ns, the starter's instant) to the report file, then lingers
+// until SIGTERM (so the others can match it).
+int run_swarm(Participant& p, const Args& a) {
+  const std::string topic = a.prefix + "/swarm";
+  auto pub = p.create_publisher<msg::Belief>(topic, QosProfile::kBeliefState);
+  auto sub = p.create_subscriber<msg::Belief>(topic, QosProfile::kBeliefState);
+  if (!pub || !sub) return usage("cannot create the swarm's endpoints");
+  const int others = a.expect - 1;
+  const auto deadline = Clock::now() + std::chrono::seconds(60);
+  while (!g_stop && Clock::now() < deadline &&
+         (pub->matched_subscribers() < others + 1 || sub->matched_publishers() < others + 1)) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
+  // Its own reader and writer match each other too: others + 1.
+  if (pub->matched_subscribers() < others + 1 || sub->matched_publishers() < others + 1) return 1;
+  const auto now = std::chrono::system_clock::now().time_since_epoch();
+  const double ms =
+      static_cast<double>(std::chrono::duration_cast<std::chrono::nanoseconds>(now).count() -
+                          a.since_ns) / 1e6;
+  if (std::FILE* f = std::fopen(a.report.c_str(), "w")) {
+    std::fprintf(f, "%.3f\n", ms);
+    std::fclose(f);
+  }
+  while (!g_stop && Clock::now() < deadline) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  return 0;
+}
+
 int run(int argc, char** argv) {
   Args a;
   a.options.name = "cobsp-transport-peer";
@@ -212,6 +246,12 @@ int run(int argc, char** argv) {
       a.options.network.interface_address = value;
     } else if (flag == "--peer") {
       a.options.network.peers.push_back(value);
+    } else if (flag == "--expect") {
+      a.expect = std::stoi(value);
+    } else if (flag == "--since") {
+      a.since_ns = std::stoll(value);
+    } else if (flag == "--report") {
+      a.report = value;
     } else {
       return usage(("unknown flag " + flag).c_str());
     }
@@ -222,6 +262,7 @@ int run(int argc, char** argv) {
   if (!participant) return usage(participant.status().to_string().c_str());
   Participant& p = *participant.value();
 
+  if (a.mode == "swarm") return run_swarm(p, a);
   if (a.mode == "durable") {
     if (a.role == "writer") return run_durable_writer(p, a);
     if (a.role == "reader") return run_durable_reader(p, a);
