@@ -5,11 +5,14 @@
 // localhost) with its services in this process and as processes. Every
 // variant produces the same records and plans (tests/services). Counters:
 // keyframes, and wall time per keyframe (real time: the DDS work runs in
-// other threads and processes).
+// other threads and processes); over DDS also the latency from a robot's
+// SensorFrame written to its Belief held (p50/p95/p99, ms, over every
+// robot-keyframe of every iteration).
 #include <benchmark/benchmark.h>
 
 #include <cstdio>
 #include <memory>
+#include <vector>
 
 #include "cobsp_sim/closed_loop.hpp"
 #include "dds_team.hpp"
@@ -76,12 +79,26 @@ void over_dds(benchmark::State& state, bool processes) {
   dds.processes = processes;
   dds.service_dir = COBSP_SERVICE_DIR;
   std::size_t records = 0;
+  std::vector<double> latency, planning;  // every robot-keyframe of every iteration
   for (auto _ : state) {
     auto run = services::run_team_over_dds(r.scenario, r.world, r.seed, r.options, dds);
     COBSP_CHECK(static_cast<bool>(run), "team over DDS runs");
     records = run->run.records.size();
+    const auto& l = run->counters.belief_latency_ms;
+    latency.insert(latency.end(), l.begin(), l.end());
+    const auto& lp = run->counters.belief_latency_planning_ms;
+    planning.insert(planning.end(), lp.begin(), lp.end());
   }
   per_keyframe(state, records);
+  // SensorFrame written to Belief held, per robot-keyframe (ms).
+  state.counters["belief_p50_ms"] = services::percentile(latency, 0.50);
+  state.counters["belief_p95_ms"] = services::percentile(latency, 0.95);
+  state.counters["belief_p99_ms"] = services::percentile(latency, 0.99);
+  // Keyframes the planner planned at (its updates share the cores with it).
+  state.counters["planning_belief_p50_ms"] = services::percentile(planning, 0.50);
+  state.counters["planning_belief_max_ms"] = services::percentile(planning, 1.0);
+  state.counters["planning_keyframes"] = static_cast<double>(planning.size()) / 2.0 /
+                                        static_cast<double>(state.iterations());
 }
 
 void BM_DdsInProcess(benchmark::State& state) { over_dds(state, false); }

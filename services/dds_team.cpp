@@ -2,7 +2,10 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
+#include <cmath>
+#include <limits>
 #include <map>
 #include <thread>
 
@@ -216,8 +219,22 @@ std::string unique_run_id() {
 
 }  // namespace
 
+double percentile(std::vector<double> values, double q) {
+  if (values.empty()) return std::numeric_limits<double>::quiet_NaN();
+  std::sort(values.begin(), values.end());
+  const auto rank = static_cast<std::size_t>(std::ceil(q * static_cast<double>(values.size())));
+  return values[std::clamp<std::size_t>(rank, 1, values.size()) - 1];
+}
+
 nlohmann::json counters_json(const TeamRunCounters& c, const sim::RunResult& run) {
   return {{"records", run.records.size()},
+          {"belief_latency_ms",
+           {{"p50", percentile(c.belief_latency_ms, 0.50)},
+            {"p95", percentile(c.belief_latency_ms, 0.95)},
+            {"p99", percentile(c.belief_latency_ms, 0.99)},
+            {"max", percentile(c.belief_latency_ms, 1.0)},
+            {"while_planning_p50", percentile(c.belief_latency_planning_ms, 0.50)},
+            {"while_planning_max", percentile(c.belief_latency_planning_ms, 1.0)}}},
           {"sensor_frames", c.sensor_frames},
           {"batches", c.batches},
           {"beliefs", c.beliefs},
@@ -344,6 +361,8 @@ Result<TeamRun> run_team_over_dds(const sim::Scenario& scenario, const sim::Worl
     }
     auto frame = sensors->sense(k);
     if (!frame) return frame.status();
+    const auto frames_out = std::chrono::steady_clock::now();
+    std::vector<double> latency_k;  // this keyframe's beliefs
     for (std::size_t i = 0; i < n; ++i) {
       if (Status s = frames->write(to_message(scenario.robots[i].id, static_cast<std::uint64_t>(k),
                                               frame->sensors[i]));
@@ -397,6 +416,11 @@ Result<TeamRun> run_team_over_dds(const sim::Scenario& scenario, const sim::Worl
       decisions->wait_for_samples(1, 2ms);
       for (msg::Belief& b : beliefs->take()) {
         ++out.counters.beliefs;
+        if (b.keyframe == kf) {
+          latency_k.push_back(std::chrono::duration<double, std::milli>(
+                                  std::chrono::steady_clock::now() - frames_out)
+                                  .count());
+        }
         held_beliefs[{b.keyframe, b.robot_id}] = std::move(b);
       }
       out.counters.batches += static_cast<long>(batches->take().size());
@@ -420,6 +444,12 @@ Result<TeamRun> run_team_over_dds(const sim::Scenario& scenario, const sim::Worl
     team_digest = team.front().digest;
     const msg::TeamDecision decision = held_decisions.at(kf);
     held_decisions.erase(kf);
+    auto& latency = out.counters.belief_latency_ms;
+    latency.insert(latency.end(), latency_k.begin(), latency_k.end());
+    if (decision.has_plan) {
+      auto& planning = out.counters.belief_latency_planning_ms;
+      planning.insert(planning.end(), latency_k.begin(), latency_k.end());
+    }
     graph::Values estimate;
     Eigen::MatrixXd joint;
     from_beliefs(team, estimate, joint);

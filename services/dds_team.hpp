@@ -87,7 +87,16 @@ struct TeamRunCounters {
   // end equals every estimator's.
   int late_replica_keyframes = 0;
   bool late_replica_digest_equal = false;
+  // Wall clock, measurement only: per robot and keyframe, from writing its
+  // SensorFrame to holding its Belief (the estimator's update, the team's
+  // lockstep wait for the other robots' batches, both transport hops).
+  std::vector<double> belief_latency_ms;
+  // Those of keyframes the planner planned at (its decision has a plan):
+  // the estimators' updates then share the cores with the plan.
+  std::vector<double> belief_latency_planning_ms;
 };
+// Nearest-rank percentile (q in [0, 1]) of `values`; NaN when empty.
+double percentile(std::vector<double> values, double q);
 
 struct TeamRun {
   sim::RunResult run;
