@@ -1,6 +1,7 @@
 # The team's nodes as DDS services, and a whole team over DDS in one
 # process (services/dds_team.hpp).
-add_library(cobsp_services team_services.cpp dds_team.cpp service_main.cpp team_status.cpp)
+add_library(cobsp_services team_services.cpp dds_team.cpp service_main.cpp team_status.cpp
+  message_json.cpp)
 target_include_directories(cobsp_services PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(cobsp_services PUBLIC cobsp_sim cobsp_transport)
 cobsp_configure_target(cobsp_services)

@@ -3,6 +3,7 @@
 #include <map>
 #include <thread>
 
+#include "message_json.hpp"
 #include "team_services.hpp"
 #include "transport/topics.hpp"
 
@@ -164,6 +165,65 @@ Result<nlohmann::json> observe_team(const TeamStatusOptions& options) {
                             {"belief", refused(beliefs->stats())},
                             {"decisions", refused(decisions->stats())}};
   return out;
+}
+
+Status EchoOptions::validate() const {
+  if (auto t = team_topics(run_id); !t) return t.status();
+  if (topic != "sensors" && topic != "measurements" && topic != "belief" && topic != "decisions") {
+    return invalid_argument("topic '" + topic +
+                            "': one of sensors, measurements, belief, decisions");
+  }
+  if (count < 0 || watch < std::chrono::milliseconds(0)) {
+    return invalid_argument("EchoOptions: count and watch must be >= 0");
+  }
+  return participant.validate();
+}
+
+namespace {
+
+template <class T>
+Result<long> echo(transport::Participant& p, const std::string& name, const EchoOptions& o,
+                  const std::function<void(const nlohmann::json&)>& sink,
+                  const std::atomic<bool>* stop) {
+  auto sub = p.create_subscriber<T>(name, transport::Topic<T>::kProfile);
+  if (!sub) return sub.status();
+  const auto end = Clock::now() + o.watch;
+  long echoed = 0;
+  const auto robot_of = [](const T& m) {
+    if constexpr (std::is_same_v<T, msg::TeamDecision>) {
+      return 0u;
+    } else {
+      return m.robot_id;
+    }
+  };
+  while ((o.watch.count() == 0 || Clock::now() < end) && !(stop && *stop)) {
+    sub->wait_for_samples(1, std::chrono::milliseconds(20));
+    for (const T& m : sub->take()) {
+      if (o.robot != 0 && robot_of(m) != 0 && robot_of(m) != o.robot) continue;
+      sink(to_json(m));
+      if (++echoed == o.count) return echoed;
+    }
+  }
+  return echoed;
+}
+
+}  // namespace
+
+Result<long> echo_topic(const EchoOptions& o,
+                        const std::function<void(const nlohmann::json&)>& sink,
+                        const std::atomic<bool>* stop) {
+  if (Status s = o.validate(); !s) return s;
+  auto topics = team_topics(o.run_id);
+  transport::ParticipantOptions po = o.participant;
+  po.name = "cobsp-echo";
+  auto participant = transport::Participant::create(po);
+  if (!participant) return participant.status();
+  if (o.topic == "sensors") return echo<msg::SensorFrame>(**participant, topics->sensors(), o, sink, stop);
+  if (o.topic == "measurements") {
+    return echo<msg::MeasurementBatch>(**participant, topics->measurements(), o, sink, stop);
+  }
+  if (o.topic == "belief") return echo<msg::Belief>(**participant, topics->belief(), o, sink, stop);
+  return echo<msg::TeamDecision>(**participant, topics->decisions(), o, sink, stop);
 }
 
 }  // namespace cobsp::services

@@ -7,7 +7,9 @@
 // planner's decisions, and the samples the transport refused.
 #pragma once
 
+#include <atomic>
 #include <chrono>
+#include <functional>
 #include <nlohmann/json.hpp>
 #include <string>
 
@@ -26,5 +28,22 @@ struct TeamStatusOptions {
 // options are wrong or the participant cannot be created; a team nobody
 // runs is a status with no robots.
 Result<nlohmann::json> observe_team(const TeamStatusOptions& options);
+
+// `cobsp echo TOPIC`: every sample of one of the team's topics ("sensors",
+// "measurements", "belief", "decisions"), the durable history first, as
+// JSON (services/message_json.hpp), optionally of one robot only.
+struct EchoOptions {
+  std::string run_id, topic;
+  std::uint32_t robot = 0;                     // 0: every robot
+  transport::ParticipantOptions participant;
+  long count = 0;                              // stop after this many; 0: no limit
+  std::chrono::milliseconds watch{0};          // stop after this long; 0: no limit
+  Status validate() const;
+};
+// Calls `sink` per sample until `count`, `watch` or `*stop`; returns how
+// many were echoed.
+Result<long> echo_topic(const EchoOptions& options,
+                        const std::function<void(const nlohmann::json&)>& sink,
+                        const std::atomic<bool>* stop = nullptr);
 
 }  // namespace cobsp::services

@@ -27,6 +27,11 @@
 //       members, per robot batches, beliefs, last keyframe, digest, rate;
 //       the planner's decisions; refused samples. Exit 1 when no robot of
 //       that run was seen.
+//   cobsp echo TOPIC --run-id ID [--robot N] [--count K] [--for S] [...]
+//       every sample of a team topic (sensors, measurements, belief,
+//       decisions), the durable history first, one JSON line each, every
+//       field (services/message_json.hpp), until K samples, S seconds or
+//       Ctrl-C; options as `cobsp status`.
 //   cobsp wire PCAP... [--per N]
 //       bytes on the wire in packet captures (tcpdump's pcap files), split
 //       into discovery, data and reliability traffic and per topic
@@ -36,6 +41,10 @@
 //   cobsp reference DIR ...   the estimator on reference data (as cobsp-reference)
 // Exit codes as the commands': 0, 1 when a run failed, 2 for bad arguments.
 #include <unistd.h>
+
+#include <atomic>
+#include <chrono>
+#include <csignal>
 
 #include <cstdio>
 #include <cstdlib>
@@ -86,34 +95,96 @@ Result<std::pair<std::uint32_t, std::vector<std::string>>> launch_prefix(const s
   return std::make_pair(id, std::move(words));
 }
 
-int status_command(int argc, char** argv) {
-  services::TeamStatusOptions o;
+// The options `cobsp status` and `cobsp echo` share: which team, where.
+// Returns 1 when argv[i] (and its value) was one, 0 when not, -1 (with
+// `error`) when it was wrong.
+int observer_option(int argc, char** argv, int& i, std::string& run_id,
+                    transport::ParticipantOptions& p, std::string& error) {
+  const std::string a = argv[i];
+  if (i + 1 >= argc) return 0;
+  if (a == "--run-id") {
+    run_id = argv[++i];
+  } else if (a == "--domain") {
+    const int d = std::atoi(argv[++i]);
+    if (d < 0 || d > 232) return error = "--domain must be 0..232", -1;
+    p.domain_id = static_cast<std::uint32_t>(d);
+  } else if (a == "--backend") {
+    const std::string b = argv[++i];
+    auto backend = transport::parse_backend(b == "cyclone" ? "cyclonedds" : b);
+    if (!backend) return error = "backend '" + b + "': fastdds or cyclone", -1;
+    p.backend = *backend;
+  } else if (a == "--team-hosts") {
+    auto hosts = transport::parse_address_list(argv[++i]);
+    if (!hosts) return error = "--team-hosts: " + hosts.status().message(), -1;
+    auto network = transport::unicast_peers_scope(*hosts);
+    if (!network) return error = "--team-hosts: " + network.status().message(), -1;
+    p.network = *network;
+  } else {
+    return 0;
+  }
+  return 1;
+}
+
+// --for S: seconds in (0, 3600].
+int parse_for(const char* value, std::chrono::milliseconds& out) {
+  const double seconds = std::atof(value);
+  if (!(seconds > 0 && seconds <= 3600)) return -1;
+  out = std::chrono::milliseconds(static_cast<long>(seconds * 1000));
+  return 1;
+}
+
+std::atomic<bool> g_interrupted{false};
+void on_interrupt(int) { g_interrupted = true; }
+
+int echo_command(int argc, char** argv) {
+  services::EchoOptions o;
+  std::string error;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
-    const bool value = i + 1 < argc;
-    if (a == "--run-id" && value) {
-      o.run_id = argv[++i];
-    } else if (a == "--domain" && value) {
-      const int d = std::atoi(argv[++i]);
-      if (d < 0 || d > 232) return fail_usage("cobsp status: --domain must be 0..232");
-      o.participant.domain_id = static_cast<std::uint32_t>(d);
-    } else if (a == "--backend" && value) {
-      const std::string b = argv[++i];
-      auto backend = transport::parse_backend(b == "cyclone" ? "cyclonedds" : b);
-      if (!backend) return fail_usage("cobsp status: backend '" + b + "': fastdds or cyclone");
-      o.participant.backend = *backend;
-    } else if (a == "--team-hosts" && value) {
-      auto hosts = transport::parse_address_list(argv[++i]);
-      if (!hosts) return fail_usage("cobsp status: --team-hosts: " + hosts.status().message());
-      auto network = transport::unicast_peers_scope(*hosts);
-      if (!network) return fail_usage("cobsp status: --team-hosts: " + network.status().message());
-      o.participant.network = *network;
-    } else if (a == "--for" && value) {
-      const double seconds = std::atof(argv[++i]);
-      if (!(seconds > 0 && seconds <= 3600)) {
+    if (const int r = observer_option(argc, argv, i, o.run_id, o.participant, error); r != 0) {
+      if (r < 0) return fail_usage("cobsp echo: " + error);
+    } else if (a == "--robot" && i + 1 < argc) {
+      const long r2 = std::atol(argv[++i]);
+      if (r2 < 1) return fail_usage("cobsp echo: --robot must be >= 1");
+      o.robot = static_cast<std::uint32_t>(r2);
+    } else if (a == "--count" && i + 1 < argc) {
+      o.count = std::atol(argv[++i]);
+      if (o.count < 1) return fail_usage("cobsp echo: --count must be >= 1");
+    } else if (a == "--for" && i + 1 < argc) {
+      if (parse_for(argv[++i], o.watch) < 0) return fail_usage("cobsp echo: --for must be in (0, 3600] s");
+    } else if (o.topic.empty() && a.rfind("--", 0) != 0) {
+      o.topic = a;
+    } else {
+      return fail_usage("cobsp echo: unknown or incomplete argument '" + a + "'");
+    }
+  }
+  if (o.topic.empty() || o.run_id.empty()) {
+    return fail_usage("cobsp echo: give TOPIC (sensors, measurements, belief, decisions) and --run-id ID");
+  }
+  std::signal(SIGINT, on_interrupt);
+  std::signal(SIGTERM, on_interrupt);
+  auto echoed = services::echo_topic(
+      o, [](const nlohmann::json& j) { std::printf("%s\n", j.dump().c_str()); std::fflush(stdout); },
+      &g_interrupted);
+  if (!echoed) {
+    std::fprintf(stderr, "cobsp echo: %s\n", echoed.status().to_string().c_str());
+    return echoed.status().code() == StatusCode::kInvalidArgument ? 2 : 1;
+  }
+  std::fprintf(stderr, "cobsp echo: %ld samples\n", *echoed);
+  return 0;
+}
+
+int status_command(int argc, char** argv) {
+  services::TeamStatusOptions o;
+  std::string error;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (const int r = observer_option(argc, argv, i, o.run_id, o.participant, error); r != 0) {
+      if (r < 0) return fail_usage("cobsp status: " + error);
+    } else if (a == "--for" && i + 1 < argc) {
+      if (parse_for(argv[++i], o.watch) < 0) {
         return fail_usage("cobsp status: --for must be in (0, 3600] s");
       }
-      o.watch = std::chrono::milliseconds(static_cast<long>(seconds * 1000));
     } else {
       return fail_usage("cobsp status: unknown or incomplete argument '" + a + "'");
     }
@@ -191,6 +262,8 @@ int usage() {
                "[--launch NODE=PREFIX]...] [cobsp sim options]\n"
                "       cobsp status --run-id ID [--domain N] [--backend fastdds|cyclone] "
                "[--team-hosts A,B,..] [--for S]\n"
+               "       cobsp echo TOPIC --run-id ID [--robot N] [--count K] [--for S] "
+               "[--domain N] [--backend fastdds|cyclone] [--team-hosts A,B,..]\n"
                "       cobsp wire PCAP... [--per N]\n"
                "       cobsp sim FILE [options]        (cobsp-sim)\n"
                "       cobsp reference DIR [options]   (cobsp-reference)\n");
@@ -320,6 +393,7 @@ int main(int argc, char** argv) {
   }
   if (command == "reference") return tools::reference_command(argc - 1, argv + 1);
   if (command == "status") return status_command(argc - 1, argv + 1);
+  if (command == "echo") return echo_command(argc - 1, argv + 1);
   if (command == "wire") return wire_command(argc - 1, argv + 1);
   return usage();
 }

@@ -267,7 +267,30 @@ TEST(TeamStatus, SeesTheRunningTeam) {
   nobody.run_id = "nobody_runs_this";
   nobody.watch = std::chrono::milliseconds(300);
   auto empty = observe_team(nobody);
+  // `cobsp echo measurements --robot 2 --count 3`: its durable history, in order.
+  EchoOptions echo;
+  echo.run_id = "status_check";
+  echo.topic = "measurements";
+  echo.robot = 2;
+  echo.count = 3;
+  echo.watch = std::chrono::milliseconds(20000);
+  echo.participant = o.participant;
+  std::vector<nlohmann::json> echoed;
+  auto n_echoed = echo_topic(echo, [&](const nlohmann::json& j) { echoed.push_back(j); });
   runner.join();
+  ASSERT_TRUE(n_echoed) << n_echoed.status().to_string();
+  ASSERT_EQ(*n_echoed, 3);
+  ASSERT_EQ(echoed.size(), 3u);
+  for (std::size_t i = 0; i < echoed.size(); ++i) {
+    EXPECT_EQ(echoed[i]["robot_id"], 2);
+    EXPECT_EQ(echoed[i]["seq"], i);
+    EXPECT_EQ(echoed[i]["keyframe"], i);
+    EXPECT_EQ(echoed[i].contains("initial_state"), i == 0) << i;  // the prior mean, once
+    EXPECT_EQ(echoed[i].contains("imu"), i > 0) << i;
+  }
+  EXPECT_EQ(echoed[1]["imu"]["covariance"].size(), 15u);
+  EXPECT_EQ(echoed[1]["imu"]["covariance"][0].size(), 15u);
+  EXPECT_GT(echoed[1]["observations"].size(), 0u);
   ASSERT_TRUE(team) << team.status().to_string();
   ASSERT_TRUE(status) << status.status().to_string();
   const nlohmann::json& s = *status;

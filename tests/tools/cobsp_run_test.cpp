@@ -83,6 +83,9 @@ TEST(CobspRunArguments, BadArgumentsExitTwoWithAMessage) {
   expect_refused({kTool, "status", "--run-id", "x", "--for", "0"}, "--for must be");
   expect_refused({kTool, "status", "--run-id", "x", "--backend", "zenoh"},
                  "backend 'zenoh': fastdds or cyclone");
+  expect_refused({kTool, "echo", "bogus", "--run-id", "x"}, "topic 'bogus': one of sensors");
+  expect_refused({kTool, "echo", "belief"}, "give TOPIC");
+  expect_refused({kTool, "echo", "belief", "--run-id", "x", "--count", "0"}, "--count must be");
   // A run nobody runs: exit 1, an empty status and the reason.
   const ToolRun nobody =
       run_tool({kTool, "status", "--run-id", "nobody_runs_this", "--domain", "37", "--for", "0.3"});
