@@ -46,12 +46,20 @@ std::string hex(std::uint64_t v) {
 
 }  // namespace
 
+namespace {
+// An observer's own participant, named for what it does.
+Result<std::unique_ptr<transport::Participant>> observer(transport::ParticipantOptions options,
+                                                         const std::string& name) {
+  options.name = name;
+  return transport::Participant::create(options);
+}
+}  // namespace
+
 Result<nlohmann::json> observe_team(const TeamStatusOptions& options) {
   if (Status s = options.validate(); !s) return s;
   auto topics = team_topics(options.run_id);
-  transport::ParticipantOptions po = options.participant;
-  po.name = "cobsp-status";
-  auto participant = transport::Participant::create(po);
+  const transport::ParticipantOptions& po = options.participant;
+  auto participant = observer(po, "cobsp-status");
   if (!participant) return participant.status();
   transport::Participant& p = **participant;
   using transport::Topic;
@@ -214,9 +222,7 @@ Result<long> echo_topic(const EchoOptions& o,
                         const std::atomic<bool>* stop) {
   if (Status s = o.validate(); !s) return s;
   auto topics = team_topics(o.run_id);
-  transport::ParticipantOptions po = o.participant;
-  po.name = "cobsp-echo";
-  auto participant = transport::Participant::create(po);
+  auto participant = observer(o.participant, "cobsp-echo");
   if (!participant) return participant.status();
   if (o.topic == "sensors") return echo<msg::SensorFrame>(**participant, topics->sensors(), o, sink, stop);
   if (o.topic == "measurements") {

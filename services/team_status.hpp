@@ -20,7 +20,10 @@ namespace cobsp::services {
 struct TeamStatusOptions {
   std::string run_id;                  // the team's (topics cobsp/<run id>/...)
   transport::ParticipantOptions participant;  // domain, backend, network scope
-  std::chrono::milliseconds watch{3000};      // how long to watch (> 0)
+  // How long to watch (> 0). Members appear as they are discovered: a
+  // participant whose first announcements were missed is announced again
+  // within Fast DDS's 3 s period, so watch longer than that.
+  std::chrono::milliseconds watch{5000};
   Status validate() const;
 };
 

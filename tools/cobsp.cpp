@@ -22,7 +22,7 @@
 //       `cobsp status`; each run's id is printed when it starts.
 //   cobsp status --run-id ID [--domain N] [--backend fastdds|cyclone]
 //                [--team-hosts A,B,..] [--for S]
-//       watches a running team for S seconds (default 3) from a participant
+//       watches a running team for S seconds (default 5) from a participant
 //       of its own and prints its status as JSON (services/team_status.hpp):
 //       members, per robot batches, beliefs, last keyframe, digest, rate;
 //       the planner's decisions; refused samples. Exit 1 when no robot of

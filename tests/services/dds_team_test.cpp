@@ -41,18 +41,33 @@ struct Compared {
   TeamRun team;
 };
 
-// E5's dark corridor for 25 s, re-planned every 10 s, in memory and as a
-// team over DDS.
-void run_both(DdsTeamOptions dds, Compared& out) {
+// E5's dark corridor for `duration` s, Expendable-MR re-planned every 10 s.
+struct DarkCorridor {
+  sim::Scenario scenario;
+  sim::World world;
+  sim::ClosedLoopOptions options;
+  std::uint64_t seed = 0;
+};
+DarkCorridor dark_corridor(double duration) {
   auto base = sim::load_scenario(std::string(COBSP_SCENARIO_DIR) + "/e5_expendable_vs_bsp_mr.json");
-  ASSERT_TRUE(base) << base.status().to_string();
-  sim::Scenario e5 = *sim::with_variant(*base, "dark_corridor");
-  e5.duration = 25.0;
-  const sim::World world = *sim::generate_world(e5.world, e5.seed);
-  sim::ClosedLoopOptions options =
-      sim::closed_loop_options(e5, planning::PlanningMethod::kExpendableMr);
-  options.replan_period = 10.0;
-  const std::uint64_t seed = sim::run_seed(e5, 0);
+  EXPECT_TRUE(base) << base.status().to_string();
+  DarkCorridor d;
+  d.scenario = *sim::with_variant(*base, "dark_corridor");
+  d.scenario.duration = duration;
+  d.world = *sim::generate_world(d.scenario.world, d.scenario.seed);
+  d.options = sim::closed_loop_options(d.scenario, planning::PlanningMethod::kExpendableMr);
+  d.options.replan_period = 10.0;
+  d.seed = sim::run_seed(d.scenario, 0);
+  return d;
+}
+
+// 25 s of it in memory and as a team over DDS.
+void run_both(DdsTeamOptions dds, Compared& out) {
+  const DarkCorridor d = dark_corridor(25.0);
+  const sim::Scenario& e5 = d.scenario;
+  const sim::World& world = d.world;
+  const sim::ClosedLoopOptions& options = d.options;
+  const std::uint64_t seed = d.seed;
   auto memory = sim::run_closed_loop(e5, world, seed, options);
   ASSERT_TRUE(memory) << memory.status().to_string();
   dds.keyframe_timeout = std::chrono::seconds(120);
@@ -199,13 +214,7 @@ TEST(DdsTeamLateJoiner, ReachesTheTeamsDigest) {
 // and the error names it and both wire versions (services and runner alike
 // refuse it; nothing is exchanged with it).
 TEST(DdsTeamWireVersion, APeerOfAnotherVersionStopsTheTeamWithTheReason) {
-  auto base = sim::load_scenario(std::string(COBSP_SCENARIO_DIR) + "/e5_expendable_vs_bsp_mr.json");
-  ASSERT_TRUE(base);
-  sim::Scenario e5 = *sim::with_variant(*base, "dark_corridor");
-  e5.duration = 10.0;
-  const sim::World world = *sim::generate_world(e5.world, e5.seed);
-  const sim::ClosedLoopOptions options =
-      sim::closed_loop_options(e5, planning::PlanningMethod::kExpendableMr);
+  const DarkCorridor d = dark_corridor(10.0);
   for (const char* backends : {"fastdds", "mixed"}) {
     SCOPED_TRACE(backends);
     auto dds = dds_team_backends(backends);
@@ -219,7 +228,7 @@ TEST(DdsTeamWireVersion, APeerOfAnotherVersionStopsTheTeamWithTheReason) {
     old.wire_version = transport::kWireVersion - 1;
     auto intruder = transport::Participant::create(old);
     ASSERT_TRUE(intruder) << intruder.status().to_string();
-    auto team = run_team_over_dds(e5, world, sim::run_seed(e5, 0), options, *dds);
+    auto team = run_team_over_dds(d.scenario, d.world, d.seed, d.options, *dds);
     ASSERT_FALSE(team);
     EXPECT_NE(team.status().message().find(
                   "participant 'cobsp-estimator-of-last-year' speaks cobsp wire version " +
@@ -234,14 +243,7 @@ TEST(DdsTeamWireVersion, APeerOfAnotherVersionStopsTheTeamWithTheReason) {
 // beliefs, equal digests, the planner's decisions, nothing refused; and of a
 // run nobody runs: no robot.
 TEST(TeamStatus, SeesTheRunningTeam) {
-  auto base = sim::load_scenario(std::string(COBSP_SCENARIO_DIR) + "/e5_expendable_vs_bsp_mr.json");
-  ASSERT_TRUE(base);
-  sim::Scenario e5 = *sim::with_variant(*base, "dark_corridor");
-  e5.duration = 30.0;
-  const sim::World world = *sim::generate_world(e5.world, e5.seed);
-  sim::ClosedLoopOptions options =
-      sim::closed_loop_options(e5, planning::PlanningMethod::kExpendableMr);
-  options.replan_period = 10.0;
+  const DarkCorridor d = dark_corridor(40.0);
   auto dds = dds_team_backends("mixed");
   ASSERT_TRUE(dds);
   dds->domain_id = 36;
@@ -250,7 +252,7 @@ TEST(TeamStatus, SeesTheRunningTeam) {
   std::atomic<bool> finished{false};
   Result<TeamRun> team = Status(StatusCode::kInternal, "not run");
   std::thread runner([&] {
-    team = run_team_over_dds(e5, world, sim::run_seed(e5, 0), options, *dds,
+    team = run_team_over_dds(d.scenario, d.world, d.seed, d.options, *dds,
                              [&](int done, int) { keyframes = done; });
     finished = true;
   });
@@ -261,7 +263,10 @@ TEST(TeamStatus, SeesTheRunningTeam) {
   o.run_id = "status_check";
   o.participant.backend = transport::Backend::kFastDds;
   o.participant.domain_id = 36;
-  o.watch = std::chrono::milliseconds(1500);
+  // Longer than Fast DDS's 3 s announcement period: a participant whose
+  // first announcements were missed (seen under CI's load: estimator 1 not
+  // discovered within 1.5 s) is announced again within it.
+  o.watch = std::chrono::milliseconds(5000);
   auto status = observe_team(o);
   TeamStatusOptions nobody = o;
   nobody.run_id = "nobody_runs_this";
