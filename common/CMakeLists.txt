@@ -25,7 +25,7 @@ target_link_libraries(cobsp_graph PUBLIC cobsp_imu PRIVATE CHOLMOD::CHOLMOD)
 cobsp_configure_target(cobsp_graph)
 
 add_library(cobsp_estimation estimation/team_estimator.cpp estimation/visual_inertial_estimator.cpp
-  estimation/team_replica.cpp estimation/robot_estimator.cpp)
+  estimation/team_replica.cpp estimation/robot_estimator.cpp estimation/replica_repair.cpp)
 target_link_libraries(cobsp_estimation PUBLIC cobsp_graph cobsp_msg)
 cobsp_configure_target(cobsp_estimation)
 

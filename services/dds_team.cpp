@@ -7,6 +7,7 @@
 #include <cmath>
 #include <limits>
 #include <map>
+#include <set>
 #include <thread>
 
 #include "cobsp_sim/passive_run.hpp"
@@ -240,11 +241,13 @@ nlohmann::json counters_json(const TeamRunCounters& c, const sim::RunResult& run
           {"beliefs", c.beliefs},
           {"decisions", c.decisions},
           {"restarts", c.restarts},
+          {"crashed_before_decision", c.crashed_before_decision},
           {"batches_replayed", c.batches_replayed},
           {"beliefs_replayed", c.beliefs_replayed},
           {"decisions_replayed", c.decisions_replayed},
           {"late_replica_keyframes", c.late_replica_keyframes},
-          {"late_replica_digest_equal", c.late_replica_digest_equal}};
+          {"late_replica_digest_equal", c.late_replica_digest_equal},
+          {"late_replica_repair_requests", c.late_replica_repair_requests}};
 }
 
 Result<TeamRun> run_team_over_dds(const sim::Scenario& scenario, const sim::World& world,
@@ -282,10 +285,25 @@ Result<TeamRun> run_team_over_dds(const sim::Scenario& scenario, const sim::Worl
   auto decisions = p.create_subscriber<msg::TeamDecision>(topics->decisions(),
                                                           Topic<msg::TeamDecision>::kProfile);
   if (!decisions) return decisions.status();
-  // Counted only: the batches every replica fuses.
+  // Counted only: the batches every replica fuses, each (robot, seq) once;
+  // copies (a restarted estimator's journal, repair answers) apart.
   auto batches = p.create_subscriber<msg::MeasurementBatch>(
-      topics->measurements(), Topic<msg::MeasurementBatch>::kProfile);
+      topics->measurements(), Topic<msg::MeasurementBatch>::kProfile, transport::Replays::kDeliver);
   if (!batches) return batches.status();
+  std::set<std::pair<std::uint32_t, std::uint64_t>> batches_seen;
+  long out_batches = 0, out_batch_copies = 0;
+  std::map<std::uint32_t, int> batches_of_keyframe;  // distinct, per keyframe
+  std::optional<std::chrono::steady_clock::time_point> crash_batches_seen;
+  const auto count_batches = [&] {
+    for (const msg::MeasurementBatch& b : batches->take()) {
+      if (batches_seen.insert({b.robot_id, b.seq}).second) {
+        ++out_batches;
+        ++batches_of_keyframe[b.keyframe];
+      } else {
+        ++out_batch_copies;
+      }
+    }
+  };
   // Discovery before the first keyframe (the histories would cover a late
   // match; waiting makes the start deterministic).
   const auto discovered = [&] {
@@ -327,16 +345,20 @@ Result<TeamRun> run_team_over_dds(const sim::Scenario& scenario, const sim::Worl
     if (Status s = p.peer_error(); !s) return s;
     return nodes.error();
   };
+  // It takes the batches written from its start on and rebuilds the rest
+  // by repair alone (no durable history).
   struct LateReplica {
     std::unique_ptr<transport::Participant> participant;
-    std::optional<transport::Subscriber<msg::MeasurementBatch>> batches;
+    std::optional<ReplicaLink> link;
     std::optional<estimation::TeamReplica> replica;
     Status feed() {
-      for (const msg::MeasurementBatch& b : batches->take()) {
+      for (const msg::MeasurementBatch& b : link->take_batches()) {
         if (Status s = replica->offer(b); !s) return s;
       }
       auto fused = replica->advance();
-      return fused ? Status::ok() : fused.status();
+      if (!fused) return fused.status();
+      auto asked = link->repair(*replica, nullptr);
+      return asked ? Status::ok() : asked.status();
     }
   };
   std::optional<LateReplica> late;
@@ -346,14 +368,14 @@ Result<TeamRun> run_team_over_dds(const sim::Scenario& scenario, const sim::Worl
     if (k == dds.late_replica_at) {
       auto lp = participant(dds.sensors, dds, "cobsp-late-replica");
       if (!lp) return lp.status();
-      auto sub = (*lp)->create_subscriber<msg::MeasurementBatch>(
-          topics->measurements(), Topic<msg::MeasurementBatch>::kProfile);
-      if (!sub) return sub.status();
+      auto link = ReplicaLink::open(**lp, *topics, 0, "late replica",
+                                    transport::QosProfile::kMeasurementLive);
+      if (!link) return link.status();
       auto replica = estimation::TeamReplica::create(sim::team_replica_options(scenario, world, seed));
       if (!replica) return replica.status();
       late.emplace();
       late->participant = std::move(*lp);
-      late->batches.emplace(std::move(*sub));
+      late->link.emplace(std::move(*link));
       late->replica.emplace(std::move(*replica));
     }
     if (late) {
@@ -371,8 +393,11 @@ Result<TeamRun> run_team_over_dds(const sim::Scenario& scenario, const sim::Worl
       }
       ++out.counters.sensor_frames;
     }
-    if (dds.crash && dds.crash->keyframe == k) {
-      // A crash and a restart (the team waits meanwhile).
+    const auto kf = static_cast<std::uint32_t>(k);
+    // A crash and a restart (the team waits meanwhile).
+    bool crash_due = dds.crash && dds.crash->keyframe == k;
+    const auto crash = [&]() -> Status {
+      crash_due = false;
       const std::size_t slot = [&] {
         if (dds.crash->robot == 0) return n;  // the planner, started last
         for (std::size_t i = 0; i < n; ++i) {
@@ -384,15 +409,19 @@ Result<TeamRun> run_team_over_dds(const sim::Scenario& scenario, const sim::Worl
         return invalid_argument("crash: robot " + std::to_string(dds.crash->robot) +
                                 " is not in the team");
       }
+      out.counters.crashed_before_decision = !held_decisions.count(kf);
       nodes.processes[slot]->kill_now();
       std::this_thread::sleep_for(dds.crash->down);
       auto child = spawn(service_argv(scenario, seed, options, dds, run_id, dds.crash->robot));
       if (!child) return child.status();
       nodes.processes[slot] = std::move(*child);
       ++out.counters.restarts;
+      return Status::ok();
+    };
+    if (crash_due && !dds.crash->after_batches) {
+      if (Status s = crash(); !s) return s;
     }
     // Every robot's Belief and the decision for k.
-    const auto kf = static_cast<std::uint32_t>(k);
     const auto deadline = std::chrono::steady_clock::now() + dds.keyframe_timeout;
     const auto complete = [&] {
       if (!held_decisions.count(kf)) return false;
@@ -423,10 +452,18 @@ Result<TeamRun> run_team_over_dds(const sim::Scenario& scenario, const sim::Worl
         }
         held_beliefs[{b.keyframe, b.robot_id}] = std::move(b);
       }
-      out.counters.batches += static_cast<long>(batches->take().size());
+      count_batches();
       for (msg::TeamDecision& d : decisions->take()) {
         ++out.counters.decisions;
         held_decisions[d.keyframe] = std::move(d);
+      }
+      // Mid-plan: every robot's batch k is out (the planner has them and
+      // decides), then `after`.
+      if (crash_due && dds.crash->after_batches && batches_of_keyframe[kf] == static_cast<int>(n)) {
+        if (!crash_batches_seen) crash_batches_seen = std::chrono::steady_clock::now();
+        if (std::chrono::steady_clock::now() >= *crash_batches_seen + dds.crash->after) {
+          if (Status s = crash(); !s) return s;
+        }
       }
     }
     std::vector<msg::Belief> team;
@@ -472,9 +509,9 @@ Result<TeamRun> run_team_over_dds(const sim::Scenario& scenario, const sim::Worl
   // (one batch per record).
   const auto expected = static_cast<long>(out.run.records.size());
   const auto batch_deadline = std::chrono::steady_clock::now() + 10s;
-  while (out.counters.batches < expected && std::chrono::steady_clock::now() < batch_deadline) {
+  while (out_batches < expected && std::chrono::steady_clock::now() < batch_deadline) {
     batches->wait_for_samples(1, 10ms);
-    out.counters.batches += static_cast<long>(batches->take().size());
+    count_batches();
   }
   if (late) {
     // Its catch-up from the durable history: bounded by the keyframe timeout.
@@ -482,15 +519,18 @@ Result<TeamRun> run_team_over_dds(const sim::Scenario& scenario, const sim::Worl
     const auto late_deadline = std::chrono::steady_clock::now() + dds.keyframe_timeout;
     while (late->replica->keyframes_complete() < done &&
            std::chrono::steady_clock::now() < late_deadline) {
-      late->batches->wait_for_samples(1, 10ms);
+      late->link->wait_for_batches(10ms);
       if (Status s = late->feed(); !s) return s.with_context("late replica");
     }
     out.counters.late_replica_keyframes = late->replica->keyframes_complete();
+    out.counters.late_replica_repair_requests = late->link->counters().requests;
     out.counters.late_replica_digest_equal = late->replica->digest() == team_digest;
   }
   if (Status s = service_error(); !s) return s;
   nodes.stop();
-  out.counters.batches_replayed = static_cast<long>(batches->stats().rejected_replay);
+  count_batches();
+  out.counters.batches = out_batches;
+  out.counters.batches_replayed = out_batch_copies;
   out.counters.beliefs_replayed = static_cast<long>(beliefs->stats().rejected_replay);
   out.counters.decisions_replayed = static_cast<long>(decisions->stats().rejected_replay);
   out.run.seconds =

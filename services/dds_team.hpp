@@ -65,6 +65,11 @@ struct DdsTeamOptions {
     std::uint32_t robot = 0;
     int keyframe = 0;
     std::chrono::milliseconds down{0};
+    // Killed once every robot's batch of the keyframe is out, `after`
+    // later (the planner then decides: a plan keyframe kills it mid-plan),
+    // instead of when the keyframe's sensors are out.
+    bool after_batches = false;
+    std::chrono::milliseconds after{0};
   };
   std::optional<EstimatorCrash> crash;  // robot 0: the planner
   // A replica that joins at this keyframe (its own participant, after the
@@ -80,13 +85,19 @@ Result<DdsTeamOptions> dds_team_backends(const std::string& name);
 struct TeamRunCounters {
   long sensor_frames = 0, batches = 0, beliefs = 0, decisions = 0;
   long restarts = 0;
-  // Seen by the runner's own subscribers again (a restarted estimator's
-  // journal and beliefs) and refused as replays.
+  // The crash came before the runner held the keyframe's decision (for the
+  // planner at a plan keyframe: it was killed while planning).
+  bool crashed_before_decision = false;
+  // Seen by the runner's own subscribers again and refused as replays (a
+  // restarted estimator's journal and beliefs, a restarted planner's
+  // decisions); batches: copies of a (robot, seq) it had, which include
+  // the answers to repair requests.
   long batches_replayed = 0, beliefs_replayed = 0, decisions_replayed = 0;
   // The late replica: keyframes it fused, and whether its digest at the
   // end equals every estimator's.
   int late_replica_keyframes = 0;
   bool late_replica_digest_equal = false;
+  long late_replica_repair_requests = 0;  // it asked the team (it has no durable history)
   // Wall clock, measurement only: per robot and keyframe, from writing its
   // SensorFrame to holding its Belief (the estimator's update, the team's
   // lockstep wait for the other robots' batches, both transport hops).

@@ -138,4 +138,11 @@ json to_json(const msg::TeamDecision& m) {
   return out;
 }
 
+json to_json(const msg::RepairRequest& m) {
+  return {{"requester_id", m.requester_id},     {"seq", m.seq},
+          {"robot_id", m.robot_id},             {"first_keyframe", m.first_keyframe},
+          {"last_keyframe", m.last_keyframe},   {"attempt", m.attempt},
+          {"requester", m.requester}};
+}
+
 }  // namespace cobsp::services

@@ -13,5 +13,6 @@ nlohmann::json to_json(const msg::SensorFrame& m);
 nlohmann::json to_json(const msg::MeasurementBatch& m);
 nlohmann::json to_json(const msg::Belief& m);
 nlohmann::json to_json(const msg::TeamDecision& m);
+nlohmann::json to_json(const msg::RepairRequest& m);
 
 }  // namespace cobsp::services

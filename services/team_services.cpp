@@ -4,6 +4,7 @@
 #include <unistd.h>
 
 #include <cerrno>
+#include <cstdio>
 #include <chrono>
 #include <cstring>
 #include <fstream>
@@ -16,6 +17,27 @@
 namespace cobsp::services {
 
 using namespace std::chrono_literals;
+
+namespace {
+
+// A batch to a node's replica (an estimator's or the planner's): refused
+// input (the replica counts it) is said and the node goes on; a failed
+// fusion is the service's error.
+template <class Node>
+Status offer_batch(Node& node, const msg::MeasurementBatch& b, const std::string& who,
+                   ServiceCounters& counters) {
+  ++counters.batches_in;
+  const long refused = node.replica().counters().refused;
+  const Status s = node.on_batch(b);
+  if (s) return s;
+  if (node.replica().counters().refused == refused) return s.with_context(who);
+  if (++counters.batches_refused <= 10) {
+    std::fprintf(stderr, "cobsp: %s: %s\n", who.c_str(), s.to_string().c_str());
+  }
+  return Status::ok();
+}
+
+}  // namespace
 
 Result<TeamTopics> team_topics(const std::string& run_id) {
   const bool ok = !run_id.empty() && run_id.size() <= 64 &&
@@ -153,6 +175,45 @@ Result<std::vector<msg::MeasurementBatch>> BatchJournal::read(const std::string&
   return out;
 }
 
+Result<ReplicaLink> ReplicaLink::open(transport::Participant& p, const TeamTopics& topics,
+                                      std::uint32_t own_robot, const std::string& requester,
+                                      transport::QosProfile batch_profile) {
+  using transport::Topic;
+  auto batches = p.create_subscriber<msg::MeasurementBatch>(topics.measurements(), batch_profile,
+                                                            transport::Replays::kDeliver);
+  if (!batches) return batches.status();
+  auto in = p.create_subscriber<msg::RepairRequest>(topics.repair(),
+                                                    Topic<msg::RepairRequest>::kProfile);
+  if (!in) return in.status();
+  auto out = p.create_publisher<msg::RepairRequest>(topics.repair(),
+                                                    Topic<msg::RepairRequest>::kProfile);
+  if (!out) return out.status();
+  return ReplicaLink(std::move(*batches), std::move(*in), std::move(*out),
+                     estimation::ReplicaRepair(own_robot, estimation::random_requester_id(),
+                                               requester));
+}
+
+Result<bool> ReplicaLink::repair(const estimation::TeamReplica& replica,
+                                 transport::Publisher<msg::MeasurementBatch>* answers) {
+  bool sent = false;
+  for (const msg::RepairRequest& q : requests_in_->take()) {
+    if (answers == nullptr) continue;
+    for (const msg::MeasurementBatch& b : repair_.answer(replica, q)) {
+      if (Status s = answers->write(b); !s) return s.with_context("answering " + q.requester);
+      sent = true;
+    }
+  }
+  for (const msg::RepairRequest& q : repair_.due(replica, std::chrono::steady_clock::now())) {
+    if (Status s = requests_out_->write(q); !s) return s.with_context("asking for a repair");
+    if (q.attempt <= 1 || q.attempt % 10 == 0) {  // a long wait: said now and then
+      std::fprintf(stderr, "cobsp: %s asks for robot %u's keyframes %u..%u (attempt %u)\n",
+                   q.requester.c_str(), q.robot_id, q.first_keyframe, q.last_keyframe, q.attempt);
+    }
+    sent = true;
+  }
+  return sent;
+}
+
 Service::~Service() { stop(); }
 
 void Service::start() {
@@ -214,16 +275,15 @@ Result<std::unique_ptr<EstimatorService>> EstimatorService::start(
   auto sensors = p.create_subscriber<msg::SensorFrame>(topics.sensors(),
                                                        Topic<msg::SensorFrame>::kProfile);
   if (!sensors) return sensors.status();
-  auto in = p.create_subscriber<msg::MeasurementBatch>(topics.measurements(),
-                                                       Topic<msg::MeasurementBatch>::kProfile);
-  if (!in) return in.status();
+  auto link = ReplicaLink::open(p, topics, robot, "estimator of robot " + std::to_string(robot));
+  if (!link) return link.status();
   auto out = p.create_publisher<msg::MeasurementBatch>(topics.measurements(),
                                                        Topic<msg::MeasurementBatch>::kProfile);
   if (!out) return out.status();
   auto beliefs = p.create_publisher<msg::Belief>(topics.belief(), Topic<msg::Belief>::kProfile);
   if (!beliefs) return beliefs.status();
   s->sensors_.emplace(std::move(*sensors));
-  s->batches_in_.emplace(std::move(*in));
+  s->link_.emplace(std::move(*link));
   s->batches_out_.emplace(std::move(*out));
   s->beliefs_.emplace(std::move(*beliefs));
   // A restart: what it had published goes out again (receivers count the
@@ -245,7 +305,7 @@ Result<bool> EstimatorService::step() {
   // A peer of another wire version: the team cannot run with it.
   if (Status s = participant_->peer_error(); !s) return s;
   auto frames = sensors_->take();
-  auto batches = batches_in_->take();
+  auto batches = link_->take_batches();
   std::lock_guard lock(mutex_);
   const std::string who = "estimator of robot " + std::to_string(node_.robot());
   bool progressed = !frames.empty() || !batches.empty();
@@ -255,8 +315,7 @@ Result<bool> EstimatorService::step() {
     if (Status s = node_.on_sensors(from_message(f)); !s) return s.with_context(who);
   }
   for (const msg::MeasurementBatch& b : batches) {
-    ++counters_.batches_in;
-    if (Status s = node_.on_batch(b); !s) return s.with_context(who);
+    if (Status s = offer_batch(node_, b, who, counters_); !s) return s;
   }
   while (true) {
     auto mine = node_.poll();
@@ -269,6 +328,10 @@ Result<bool> EstimatorService::step() {
     ++counters_.batches_out;
     progressed = true;
   }
+  auto repaired = link_->repair(node_.replica(), &*batches_out_);
+  if (!repaired) return repaired.status().with_context(who);
+  progressed = progressed || *repaired;
+  counters_.repair = link_->counters();
   // The newest belief (after a restart's catch-up, only the last keyframe's).
   if (beliefs_published_ < node_.replica().keyframes_complete()) {
     auto belief = node_.belief();
@@ -282,7 +345,7 @@ Result<bool> EstimatorService::step() {
 }
 
 void EstimatorService::wait_for_input() {
-  if (!batches_in_->wait_for_samples(1, 1ms)) sensors_->wait_for_samples(1, 1ms);
+  if (!link_->wait_for_batches(1ms)) sensors_->wait_for_samples(1, 1ms);
 }
 
 Result<std::unique_ptr<PlannerService>> PlannerService::start(
@@ -294,13 +357,12 @@ Result<std::unique_ptr<PlannerService>> PlannerService::start(
   std::unique_ptr<PlannerService> s(new PlannerService(std::move(participant), std::move(*node)));
   transport::Participant& p = *s->participant_;
   using transport::Topic;
-  auto in = p.create_subscriber<msg::MeasurementBatch>(topics.measurements(),
-                                                       Topic<msg::MeasurementBatch>::kProfile);
-  if (!in) return in.status();
+  auto link = ReplicaLink::open(p, topics, 0, "planner");
+  if (!link) return link.status();
   auto out = p.create_publisher<msg::TeamDecision>(topics.decisions(),
                                                    Topic<msg::TeamDecision>::kProfile);
   if (!out) return out.status();
-  s->batches_.emplace(std::move(*in));
+  s->link_.emplace(std::move(*link));
   s->decisions_.emplace(std::move(*out));
   s->Service::start();
   return s;
@@ -308,12 +370,14 @@ Result<std::unique_ptr<PlannerService>> PlannerService::start(
 
 Result<bool> PlannerService::step() {
   if (Status s = participant_->peer_error(); !s) return s;
-  auto batches = batches_->take();
-  if (batches.empty()) return false;
+  auto batches = link_->take_batches();
   std::lock_guard lock(mutex_);
+  auto repaired = link_->repair(node_.replica(), nullptr);
+  if (!repaired) return repaired.status().with_context("planner");
+  counters_.repair = link_->counters();
+  if (batches.empty()) return *repaired;
   for (const msg::MeasurementBatch& b : batches) {
-    ++counters_.batches_in;
-    if (Status s = node_.on_batch(b); !s) return s.with_context("planner");
+    if (Status s = offer_batch(node_, b, "planner", counters_); !s) return s;
     // Decide as soon as a keyframe is complete (lockstep: before the next).
     while (decided_ < node_.replica().keyframes_complete()) {
       auto out = node_.decide(decided_);
@@ -330,6 +394,6 @@ Result<bool> PlannerService::step() {
   return true;
 }
 
-void PlannerService::wait_for_input() { batches_->wait_for_samples(1, 1ms); }
+void PlannerService::wait_for_input() { link_->wait_for_batches(1ms); }
 
 }  // namespace cobsp::services

@@ -17,6 +17,7 @@
 #include <thread>
 
 #include "cobsp_sim/planner.hpp"
+#include "estimation/replica_repair.hpp"
 #include "estimation/robot_estimator.hpp"
 #include "transport/participant.hpp"
 
@@ -28,6 +29,7 @@ struct TeamTopics {
   std::string measurements() const { return prefix + "measurements"; }
   std::string belief() const { return prefix + "belief"; }
   std::string decisions() const { return prefix + "decisions"; }
+  std::string repair() const { return prefix + "repair"; }
 };
 // "cobsp/<run id>/" (run id: letters, digits, '_' and '-', 1..64).
 Result<TeamTopics> team_topics(const std::string& run_id);
@@ -67,10 +69,52 @@ class BatchJournal {
 struct ServiceCounters {
   long sensor_frames = 0;  // its robot's frames taken
   long batches_in = 0;     // batches received (its own included)
+  long batches_refused = 0;  // of those, refused by its replica (logged)
   long batches_out = 0;    // published
   long beliefs_out = 0;
   long decisions_out = 0;
   long republished = 0;  // batches from the journal, sent again after a restart
+  estimation::RepairCounters repair;
+};
+
+// A replica's batches in, with repair: the measurements subscriber (copies
+// delivered: the replica refuses what it holds, by (robot, seq)), the
+// repair requests out for what it misses, and, for a replica that answers
+// (the estimators), the requests of others in. Shared by the services and
+// the runner's late replica.
+class ReplicaLink {
+ public:
+  // `own_robot`: 0 for a replica that is no robot's (it answers nothing).
+  // `batch_profile`: the measurements' QoS (a late joiner's may be
+  // volatile: it rebuilds by repair alone).
+  static Result<ReplicaLink> open(
+      transport::Participant& participant, const TeamTopics& topics, std::uint32_t own_robot,
+      const std::string& requester,
+      transport::QosProfile batch_profile = transport::QosProfile::kMeasurementLog);
+  std::vector<msg::MeasurementBatch> take_batches() { return batches_->take(); }
+  bool wait_for_batches(std::chrono::milliseconds timeout) {
+    return batches_->wait_for_samples(1, timeout);
+  }
+  // Answers the requests that arrived from what `replica` holds (through
+  // `answers`, the replica's own measurements writer; null: answers
+  // nothing), then asks for what it misses. True if anything was sent.
+  Result<bool> repair(const estimation::TeamReplica& replica,
+                      transport::Publisher<msg::MeasurementBatch>* answers);
+  const estimation::RepairCounters& counters() const { return repair_.counters(); }
+
+ private:
+  ReplicaLink(transport::Subscriber<msg::MeasurementBatch> batches,
+              transport::Subscriber<msg::RepairRequest> requests_in,
+              transport::Publisher<msg::RepairRequest> requests_out,
+              estimation::ReplicaRepair repair)
+      : batches_(std::move(batches)),
+        requests_in_(std::move(requests_in)),
+        requests_out_(std::move(requests_out)),
+        repair_(std::move(repair)) {}
+  std::optional<transport::Subscriber<msg::MeasurementBatch>> batches_;
+  std::optional<transport::Subscriber<msg::RepairRequest>> requests_in_;
+  std::optional<transport::Publisher<msg::RepairRequest>> requests_out_;
+  estimation::ReplicaRepair repair_;
 };
 
 // A worker thread over a node; the first error stops it and is kept.
@@ -123,7 +167,7 @@ class EstimatorService final : public Service {
   std::unique_ptr<transport::Participant> participant_;
   estimation::RobotEstimator node_;
   std::optional<transport::Subscriber<msg::SensorFrame>> sensors_;
-  std::optional<transport::Subscriber<msg::MeasurementBatch>> batches_in_;
+  std::optional<ReplicaLink> link_;
   std::optional<transport::Publisher<msg::MeasurementBatch>> batches_out_;
   std::optional<transport::Publisher<msg::Belief>> beliefs_;
   int beliefs_published_ = 0;  // keyframes
@@ -146,7 +190,7 @@ class PlannerService final : public Service {
 
   std::unique_ptr<transport::Participant> participant_;
   sim::Planner node_;
-  std::optional<transport::Subscriber<msg::MeasurementBatch>> batches_;
+  std::optional<ReplicaLink> link_;
   std::optional<transport::Publisher<msg::TeamDecision>> decisions_;
   int decided_ = 0;  // keyframes
 };

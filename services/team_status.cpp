@@ -177,9 +177,10 @@ Result<nlohmann::json> observe_team(const TeamStatusOptions& options) {
 
 Status EchoOptions::validate() const {
   if (auto t = team_topics(run_id); !t) return t.status();
-  if (topic != "sensors" && topic != "measurements" && topic != "belief" && topic != "decisions") {
+  if (topic != "sensors" && topic != "measurements" && topic != "belief" && topic != "decisions" &&
+      topic != "repair") {
     return invalid_argument("topic '" + topic +
-                            "': one of sensors, measurements, belief, decisions");
+                            "': one of sensors, measurements, belief, decisions, repair");
   }
   if (count < 0 || watch < std::chrono::milliseconds(0)) {
     return invalid_argument("EchoOptions: count and watch must be >= 0");
@@ -199,7 +200,9 @@ Result<long> echo(transport::Participant& p, const std::string& name, const Echo
   long echoed = 0;
   const auto robot_of = [](const T& m) {
     if constexpr (std::is_same_v<T, msg::TeamDecision>) {
-      return 0u;
+      return 0u;  // the team's
+    } else if constexpr (std::is_same_v<T, msg::RepairRequest>) {
+      return m.robot_id;  // whose batches are asked for
     } else {
       return m.robot_id;
     }
@@ -229,6 +232,9 @@ Result<long> echo_topic(const EchoOptions& o,
     return echo<msg::MeasurementBatch>(**participant, topics->measurements(), o, sink, stop);
   }
   if (o.topic == "belief") return echo<msg::Belief>(**participant, topics->belief(), o, sink, stop);
+  if (o.topic == "repair") {
+    return echo<msg::RepairRequest>(**participant, topics->repair(), o, sink, stop);
+  }
   return echo<msg::TeamDecision>(**participant, topics->decisions(), o, sink, stop);
 }
 

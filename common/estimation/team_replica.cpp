@@ -1,5 +1,6 @@
 #include "estimation/team_replica.hpp"
 
+#include <algorithm>
 #include <set>
 
 #include "msg/digest.hpp"
@@ -98,7 +99,13 @@ Status TeamReplica::offer(const msg::MeasurementBatch& batch) {
   }
   digests_[{batch.robot_id, batch.seq}] = d;
   held_[{batch.robot_id, batch.keyframe}] = batch;
+  newest_held_ = std::max(newest_held_, static_cast<int>(batch.keyframe));
   return Status::ok();
+}
+
+const msg::MeasurementBatch* TeamReplica::held(std::uint32_t robot, std::uint32_t keyframe) const {
+  const auto it = held_.find({robot, keyframe});
+  return it == held_.end() ? nullptr : &it->second;
 }
 
 Result<int> TeamReplica::advance() {

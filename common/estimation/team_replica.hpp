@@ -66,6 +66,10 @@ class TeamReplica {
   const ReplicaCounters& counters() const { return counters_; }
   const TeamEstimator& estimator() const { return *estimator_; }
   const TeamReplicaOptions& options() const { return options_; }
+  // The batch held for the robot's keyframe (fused or waiting), or null.
+  const msg::MeasurementBatch* held(std::uint32_t robot, std::uint32_t keyframe) const;
+  // The newest keyframe any held batch is of; -1 when none is held.
+  int newest_keyframe_held() const { return newest_held_; }
   // The robot's index in the team order, or nullopt.
   std::optional<std::size_t> slot(std::uint32_t robot) const;
 
@@ -84,6 +88,7 @@ class TeamReplica {
   std::map<std::pair<std::uint32_t, std::uint32_t>, msg::MeasurementBatch> held_;
   std::map<std::pair<std::uint32_t, std::uint64_t>, std::uint64_t> digests_;  // (robot, seq)
   std::uint64_t digest_ = 0;
+  int newest_held_ = -1;
   ReplicaCounters counters_;
 };
 

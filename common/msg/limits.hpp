@@ -18,5 +18,6 @@ inline constexpr std::size_t kMaxFeatures = 4096;
 inline constexpr std::size_t kMaxTeamSize = 63;             // arrivals, routes per decision
 inline constexpr std::size_t kMaxRouteWaypoints = 256;
 inline constexpr std::size_t kMaxPlanRecord = 4u << 20;     // bytes of a decision's JSON
+inline constexpr std::size_t kMaxRepairKeyframes = 1u << 16;  // keyframes one request names
 
 }  // namespace cobsp::msg

@@ -246,4 +246,17 @@ struct TeamDecision {
   bool operator==(const TeamDecision&) const = default;
 };
 
+// A replica's request for a robot's batches of keyframes
+// first_keyframe..last_keyframe (inclusive); see the IDL.
+struct RepairRequest {
+  std::uint32_t requester_id = 0;  // random per replica start
+  std::uint64_t seq = 0;           // per requester
+  std::uint32_t robot_id = 0;      // whose batches
+  std::uint32_t first_keyframe = 0;
+  std::uint32_t last_keyframe = 0;
+  std::uint32_t attempt = 0;  // 0: only the robot's own estimator answers
+  std::string requester;      // for logs, <= 64 characters
+  bool operator==(const RepairRequest&) const = default;
+};
+
 }  // namespace cobsp::msg

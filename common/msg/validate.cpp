@@ -459,4 +459,19 @@ Status validate(const TeamDecision& d) {
   return Status::ok();
 }
 
+Status validate(const RepairRequest& r) {
+  const Field w("RepairRequest", r.requester_id, "requester");
+  if (Status s = name(r.requester, w / "requester"); !s) return s;
+  if (r.first_keyframe > r.last_keyframe) {
+    return invalid_argument(w.str() + ": first_keyframe " + std::to_string(r.first_keyframe) +
+                            " is after last_keyframe " + std::to_string(r.last_keyframe));
+  }
+  if (r.last_keyframe - r.first_keyframe >= kMaxRepairKeyframes) {
+    return invalid_argument(w.str() + ": asks for " +
+                            std::to_string(std::uint64_t{r.last_keyframe} - r.first_keyframe + 1) +
+                            " keyframes at once; at most " + std::to_string(kMaxRepairKeyframes));
+  }
+  return Status::ok();
+}
+
 }  // namespace cobsp::msg

@@ -18,6 +18,7 @@ Status validate(const ImuSamples& samples);
 Status validate(const CameraFrame& frame);
 Status validate(const SensorFrame& frame);
 Status validate(const TeamDecision& decision);
+Status validate(const RepairRequest& request);
 
 // Building blocks, exposed for the estimator's own inputs.
 // `what` names the field in the message, e.g. "Belief.covariance".

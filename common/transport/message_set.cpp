@@ -7,7 +7,7 @@ namespace cobsp::transport {
 std::string_view message_name(std::size_t type_index) {
   static constexpr std::array<std::string_view, kMessageTypeCount> kNames = {
       "Belief",     "MeasurementBatch", "Plan",        "TeamMember",  "KnownRegion",
-      "ImuSamples", "CameraFrame",      "SensorFrame", "TeamDecision"};
+      "ImuSamples", "CameraFrame",      "SensorFrame", "TeamDecision", "RepairRequest"};
   return type_index < kNames.size() ? kNames[type_index] : "unknown";
 }
 
@@ -18,6 +18,8 @@ std::uint32_t key_of(const AnyMessage& m) {
           return v.region_id;
         } else if constexpr (std::is_same_v<std::decay_t<decltype(v)>, msg::TeamDecision>) {
           return v.planner_id;
+        } else if constexpr (std::is_same_v<std::decay_t<decltype(v)>, msg::RepairRequest>) {
+          return v.requester_id;
         } else {
           return v.robot_id;
         }

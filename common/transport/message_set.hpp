@@ -16,7 +16,8 @@ namespace cobsp::transport {
 
 using AnyMessage =
     std::variant<msg::Belief, msg::MeasurementBatch, msg::Plan, msg::TeamMember, msg::KnownRegion,
-                 msg::ImuSamples, msg::CameraFrame, msg::SensorFrame, msg::TeamDecision>;
+                 msg::ImuSamples, msg::CameraFrame, msg::SensorFrame, msg::TeamDecision,
+                 msg::RepairRequest>;
 
 namespace detail {
 template <class T, class V>

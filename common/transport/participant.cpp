@@ -211,8 +211,12 @@ bool wait_until(const std::function<bool()>& condition, std::chrono::millisecond
   return true;
 }
 
-ReaderCore::ReaderCore(std::size_t type_index, std::string topic, Callback callback)
-    : type_index_(type_index), topic_(std::move(topic)), callback_(std::move(callback)) {}
+ReaderCore::ReaderCore(std::size_t type_index, std::string topic, Callback callback,
+                       Replays replays)
+    : type_index_(type_index),
+      topic_(std::move(topic)),
+      callback_(std::move(callback)),
+      replays_(replays) {}
 
 void ReaderCore::reject(std::uint64_t SubscriberStats::*counter, const Status& why) {
   std::uint64_t count = 0;
@@ -244,7 +248,7 @@ void ReaderCore::on_sample(Result<AnyMessage> sample) {
     reject(&SubscriberStats::rejected_malformed, valid);
     return;
   }
-  if (const auto seq = seq_of(message)) {
+  if (const auto seq = seq_of(message); seq && replays_ == Replays::kRefuse) {
     const std::uint32_t key = key_of(message);
     std::optional<std::uint64_t> replayed_after;
     {

@@ -98,6 +98,13 @@ struct PeerStats {
   std::vector<Peer> peers;  // every one discovered, in order (ever: leaving is not tracked)
 };
 
+// What a subscriber does with a sample whose seq is not after its key's
+// last one: refuse it as a replay (the default), or deliver it to a
+// receiver that refuses duplicates itself by (key, seq): the team's
+// replicas, to which repairs and restarted writers' journals come out of
+// order.
+enum class Replays : std::uint8_t { kRefuse, kDeliver };
+
 struct SubscriberStats {
   std::uint64_t received = 0;            // samples the middleware handed over
   std::uint64_t delivered = 0;           // passed every check
@@ -159,7 +166,8 @@ class SampleSink {
 class ReaderCore final : public SampleSink {
  public:
   using Callback = std::function<void(const AnyMessage&)>;
-  ReaderCore(std::size_t type_index, std::string topic, Callback callback);
+  ReaderCore(std::size_t type_index, std::string topic, Callback callback,
+             Replays replays = Replays::kRefuse);
 
   void on_sample(Result<AnyMessage> sample) override;
   void on_deadline_missed(std::uint64_t total_count) override;
@@ -176,6 +184,7 @@ class ReaderCore final : public SampleSink {
   const std::size_t type_index_;
   const std::string topic_;
   const Callback callback_;
+  const Replays replays_;
   mutable std::mutex mutex_;
   std::condition_variable queued_cv_;
   std::mutex callback_mutex_;  // callbacks of one subscriber never overlap
@@ -266,11 +275,18 @@ class Participant {
   template <Message T>
   Result<Subscriber<T>> create_subscriber(const std::string& topic, QosProfile profile,
                                           typename Subscriber<T>::Callback callback = {}) {
+    return create_subscriber<T>(topic, profile, Replays::kRefuse, std::move(callback));
+  }
+  template <Message T>
+  Result<Subscriber<T>> create_subscriber(const std::string& topic, QosProfile profile,
+                                          Replays replays,
+                                          typename Subscriber<T>::Callback callback = {}) {
     detail::ReaderCore::Callback erased;
     if (callback) {
       erased = [cb = std::move(callback)](const AnyMessage& m) { cb(std::get<T>(m)); };
     }
-    auto core = std::make_unique<detail::ReaderCore>(kMessageIndex<T>, topic, std::move(erased));
+    auto core = std::make_unique<detail::ReaderCore>(kMessageIndex<T>, topic, std::move(erased),
+                                                     replays);
     auto port = open_reader(kMessageIndex<T>, wire_topic(topic), qos_settings(profile), core.get());
     if (!port) return port.status();
     Subscriber<T> sub(std::move(core));

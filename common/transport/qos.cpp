@@ -23,6 +23,14 @@ QosSettings qos_settings(QosProfile profile) {
       q.durability = Durability::kTransientLocal;
       q.depth = 4096;
       return q;
+    case QosProfile::kMeasurementLive:
+      // A reader of the measurement log that takes only what is written
+      // from now on and asks for the rest on the repair topic (a late
+      // joiner that does not depend on its writers' lifetimes).
+      q.reliability = Reliability::kReliable;
+      q.durability = Durability::kVolatile;
+      q.depth = 4096;
+      return q;
     case QosProfile::kBeliefState:
       // Consumers need the newest belief only. Keyframes come at ~1 Hz:
       // a deadline of two periods flags a stalled estimator.
@@ -48,6 +56,14 @@ QosSettings qos_settings(QosProfile profile) {
       q.durability = Durability::kTransientLocal;
       q.depth = 64;
       return q;
+    case QosProfile::kRepairRequest:
+      // Only members present now can answer; a request is repeated until
+      // answered, so nothing durable. Deep enough for one request per
+      // robot of a full team.
+      q.reliability = Reliability::kReliable;
+      q.durability = Durability::kVolatile;
+      q.depth = 64;
+      return q;
   }
   return q;
 }
@@ -58,6 +74,8 @@ std::string_view to_string(QosProfile profile) {
       return "sensor_stream";
     case QosProfile::kMeasurementLog:
       return "measurement_log";
+    case QosProfile::kMeasurementLive:
+      return "measurement_live";
     case QosProfile::kBeliefState:
       return "belief_state";
     case QosProfile::kPlanCommand:
@@ -66,6 +84,8 @@ std::string_view to_string(QosProfile profile) {
       return "configuration";
     case QosProfile::kGroundTruth:
       return "ground_truth";
+    case QosProfile::kRepairRequest:
+      return "repair_request";
   }
   return "unknown";
 }

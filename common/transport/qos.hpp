@@ -12,10 +12,12 @@ namespace cobsp::transport {
 enum class QosProfile : std::uint8_t {
   kSensorStream,    // raw IMU / camera of one robot, same host
   kMeasurementLog,  // factors every estimator adds once; rebuild on late join
+  kMeasurementLive, // the same topic without its history: a replica rebuilt by repair
   kBeliefState,     // latest belief per robot
   kPlanCommand,     // latest plan per robot
   kConfiguration,   // team members, known regions
   kGroundTruth,     // simulation only, for evaluation
+  kRepairRequest,   // a replica asking for batches it misses
 };
 
 enum class Reliability : std::uint8_t { kBestEffort, kReliable };

@@ -58,5 +58,10 @@ struct Topic<msg::TeamDecision> {
   static constexpr std::string_view kName = "cobsp/decisions";
   static constexpr QosProfile kProfile = QosProfile::kPlanCommand;
 };
+template <>
+struct Topic<msg::RepairRequest> {
+  static constexpr std::string_view kName = "cobsp/repair";
+  static constexpr QosProfile kProfile = QosProfile::kRepairRequest;
+};
 
 }  // namespace cobsp::transport

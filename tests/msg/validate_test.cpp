@@ -139,6 +139,22 @@ TEST(Validate, SensorFrameAndTeamDecisionDefects) {
   expect_refused(validate(d), "routes[0].waypoints has 257 elements");
 }
 
+TEST(Validate, RepairRequestDefects) {
+  const RepairRequest good = testing::make_repair_request(9, 3, SampleSize::kTypical);
+  ASSERT_TRUE(validate(good));
+  ASSERT_TRUE(validate(testing::make_repair_request(9, 3, SampleSize::kMaximal)));
+  RepairRequest r = good;
+  r.first_keyframe = r.last_keyframe + 1;
+  expect_refused(validate(r), "RepairRequest(requester 9): first_keyframe 44 is after last_keyframe 43");
+  r = good;
+  r.first_keyframe = 0;
+  r.last_keyframe = static_cast<std::uint32_t>(kMaxRepairKeyframes);
+  expect_refused(validate(r), "asks for 65537 keyframes at once; at most 65536");
+  r = good;
+  r.requester = std::string(kMaxNameLength + 1, 'x');
+  expect_refused(validate(r), "RepairRequest(requester 9).requester has 65 elements");
+}
+
 TEST(Validate, OtherMessageDefects) {
   Plan p = testing::make_plan(1, 1, SampleSize::kTypical);
   p.waypoints[3].stamp = p.waypoints[2].stamp - 1.0;

@@ -61,9 +61,12 @@ DarkCorridor dark_corridor(double duration) {
   return d;
 }
 
-// 25 s of it in memory and as a team over DDS.
-void run_both(DdsTeamOptions dds, Compared& out) {
-  const DarkCorridor d = dark_corridor(25.0);
+// `duration` s of it in memory and as a team over DDS (re-planned every
+// `replan_period` s).
+void run_both(DdsTeamOptions dds, Compared& out, double duration = 25.0,
+              double replan_period = 10.0) {
+  DarkCorridor d = dark_corridor(duration);
+  d.options.replan_period = replan_period;
   const sim::Scenario& e5 = d.scenario;
   const sim::World& world = d.world;
   const sim::ClosedLoopOptions& options = d.options;
@@ -128,10 +131,10 @@ INSTANTIATE_TEST_SUITE_P(Backends, DdsTeam,
                                            Case{"mixed", "mixed"}),
                          [](const auto& info) { return std::string(info.param.name); });
 
-// An estimator process killed (SIGKILL) at keyframe 10 and restarted 1 s
-// later: it restores its journal, republishes it (refused as replays by
-// the receivers), rebuilds its replica from the others' durable history,
-// and the run ends as if nothing had happened.
+// An estimator process killed (SIGKILL) at keyframe 40 of 51 and
+// restarted 10 s later: it restores its journal, republishes it (copies
+// the receivers refuse), rebuilds its replica from the others' durable
+// history, and the run ends as if nothing had happened.
 TEST(DdsTeamRecovery, EstimatorKilledAndRestartedChangesNothing) {
   auto dds = dds_team_backends("cyclone");  // Fast DDS leaves shared memory behind a SIGKILL
   ASSERT_TRUE(dds);
@@ -143,18 +146,20 @@ TEST(DdsTeamRecovery, EstimatorKilledAndRestartedChangesNothing) {
   std::filesystem::remove_all(journals);
   std::filesystem::create_directories(journals);
   dds->journal_dir = journals.string();
-  dds->crash = DdsTeamOptions::EstimatorCrash{2, 10, std::chrono::milliseconds(1000)};
+  dds->crash = DdsTeamOptions::EstimatorCrash{2, 40, std::chrono::milliseconds(10000)};
   Compared c;
-  run_both(*dds, c);
+  run_both(*dds, c, 50.0);
   if (HasFatalFailure()) return;
   expect_equal(c);
   EXPECT_EQ(c.team.counters.restarts, 1);
-  // What the journal held when it was killed: keyframes 0..9, maybe 10.
+  // What the journal held when it was killed: keyframes 0..39, maybe 40.
   auto journal = BatchJournal::read((journals / "robot_2.journal").string());
   ASSERT_TRUE(journal) << journal.status().to_string();
   EXPECT_EQ(journal->size(), c.memory.run.records.size() / 2);  // every keyframe, once
-  EXPECT_GE(c.team.counters.batches_replayed, 10);
-  EXPECT_LE(c.team.counters.batches_replayed, 11);
+  // Every copy the runner saw is the restarted estimator's journal, sent
+  // again (no repair was needed: every writer's durable history lived).
+  EXPECT_GE(c.team.counters.batches_replayed, 40);
+  EXPECT_LE(c.team.counters.batches_replayed, 41);
   // One batch per keyframe in order; those before the crash from the first
   // incarnation, those after it from the second (which the restarted
   // process, started with the same command line, took from its journal).
@@ -162,52 +167,61 @@ TEST(DdsTeamRecovery, EstimatorKilledAndRestartedChangesNothing) {
     const msg::MeasurementBatch& b = (*journal)[i];
     EXPECT_EQ(b.seq, i);
     EXPECT_EQ(b.keyframe, i);
-    if (b.keyframe <= 9) {
+    if (b.keyframe <= 39) {
       EXPECT_EQ(b.incarnation, 0u) << i;
     }
-    if (b.keyframe >= 11) {
+    if (b.keyframe >= 41) {
       EXPECT_EQ(b.incarnation, 1u) << i;
     }
   }
   std::filesystem::remove_all(journals);
 }
 
-// The planner process killed at keyframe 12 (after its plan at keyframe
-// 10) and restarted 1 s later: it rebuilds its replica from the batches'
-// durable history, decides every keyframe again (the runner refuses those
-// it has as replays), and the run ends as if nothing had happened: the
-// robots flew the last plan meanwhile (lockstep: the team waits).
+// The planner process killed while it plans at keyframe 20 (50 ms after
+// the keyframe's batches are out, before its decision) and restarted 1 s
+// later: it rebuilds its replica from the batches' durable history,
+// decides every keyframe again (the runner refuses those it has as
+// replays) and plans keyframe 20 anew; the run ends as if nothing had
+// happened: the robots flew the last plan meanwhile (lockstep: the team
+// waits).
 TEST(DdsTeamRecovery, PlannerKilledAndRestartedChangesNothing) {
   auto dds = dds_team_backends("cyclone");
   ASSERT_TRUE(dds);
   dds->domain_id = 32;
   dds->processes = true;
   dds->service_dir = COBSP_SERVICE_DIR;
-  dds->crash = DdsTeamOptions::EstimatorCrash{0, 12, std::chrono::milliseconds(1000)};
+  dds->crash = DdsTeamOptions::EstimatorCrash{0, 20, std::chrono::milliseconds(1000), true,
+                                               std::chrono::milliseconds(50)};
   Compared c;
   run_both(*dds, c);
   if (HasFatalFailure()) return;
   expect_equal(c);
   EXPECT_EQ(c.team.counters.restarts, 1);
+  EXPECT_TRUE(c.team.counters.crashed_before_decision) << "the planner was not killed mid-plan";
+  EXPECT_TRUE(c.memory.plans.size() >= 3 && c.memory.plans[2].keyframe == 20);
   // How many of its decisions 0..11 reach the runner again (refused as
   // replays) depends on timing: the decision topic keeps the last one.
-  EXPECT_LE(c.team.counters.decisions_replayed, 13);
+  EXPECT_LE(c.team.counters.decisions_replayed, 20);
 }
 
-// A replica that joins at keyframe 15 of 26 rebuilds the whole graph from
-// the batches' durable history and ends with the team's digest.
-TEST(DdsTeamLateJoiner, ReachesTheTeamsDigest) {
+// A replica that joins at keyframe 100 of 111, without the batches'
+// durable history (a volatile reader), rebuilds the whole graph by asking
+// the team on the repair topic, and ends with the team's digest.
+TEST(DdsTeamLateJoiner, ReachesTheTeamsDigestByRepair) {
   auto dds = dds_team_backends("mixed");
   ASSERT_TRUE(dds);
   dds->domain_id = 33;
-  dds->late_replica_at = 15;
+  dds->late_replica_at = 100;
   Compared c;
-  run_both(*dds, c);
+  run_both(*dds, c, 110.0, 50.0);  // plans at 0, 50 and 100: the rest is estimation
   if (HasFatalFailure()) return;
   expect_equal(c);
   EXPECT_EQ(c.team.counters.late_replica_keyframes,
             static_cast<int>(c.memory.run.records.size() / 2));
   EXPECT_TRUE(c.team.counters.late_replica_digest_equal);
+  EXPECT_GE(c.team.counters.late_replica_repair_requests, 2);  // both robots' keyframes 0..99
+  // The answers reached every member, the runner too: copies it refused.
+  EXPECT_GE(c.team.counters.batches_replayed, 2 * 100);
 }
 
 // A node of an older build on the team's domain: the team does not start,

@@ -11,6 +11,7 @@
 #include "cobsp_sim/passive_run.hpp"
 #include "cobsp_sim/sensor_simulator.hpp"
 #include "cobsp_sim/planner.hpp"
+#include "estimation/replica_repair.hpp"
 #include "msg/digest.hpp"
 
 namespace cobsp::sim {
@@ -263,6 +264,77 @@ TEST(TeamReplica, RefusesWhatItMustAndKeepsWhatItHolds) {
   EXPECT_EQ(r.robot_due(), 1u);
   EXPECT_EQ(r.keyframe_due(), 3);
   EXPECT_EQ(r.counters().fused, fused);
+}
+
+// A replica that missed batches asks for exactly those; holders answer
+// (the robot's own estimator first, every holder on a retry); fed the
+// answers it reaches the team's digest, and then asks for nothing.
+TEST(ReplicaRepair, AsksForWhatItMissesAndHoldersAnswer) {
+  using estimation::ReplicaRepair;
+  using namespace std::chrono_literals;
+  Loaded l = highest_correlation(4.0);
+  const std::uint64_t seed = run_seed(l.scenario, 0);
+  auto sim = SensorSimulator::create(l.scenario, l.world, seed, 12.0);
+  ASSERT_TRUE(sim);
+  Team team = make_team(l.scenario, l.world, seed);
+  constexpr int kKeyframes = 6;
+  for (int k = 0; k < kKeyframes; ++k) {
+    lockstep(team, *sim->sense(k));
+    if (HasFatalFailure()) return;
+  }
+  ASSERT_EQ(team.log.size(), 2u * kKeyframes);
+  const std::uint32_t r1 = team.estimators[0].robot(), r2 = team.estimators[1].robot();
+  // A late joiner: only keyframe 5's batches, and robot 2's keyframe 3
+  // from an earlier repair.
+  auto late = TeamReplica::create(team_replica_options(l.scenario, l.world, seed));
+  ASSERT_TRUE(late);
+  for (const msg::MeasurementBatch& b : team.log) {
+    if (b.keyframe == 5 || (b.robot_id == r2 && b.keyframe == 3)) {
+      ASSERT_TRUE(late->offer(b));
+    }
+  }
+  ASSERT_TRUE(late->advance());
+  EXPECT_EQ(late->keyframes_complete(), 0);
+  ReplicaRepair asker(0, 7, "late replica", {.grace = 300ms, .retry = 1000ms});
+  const auto t0 = ReplicaRepair::Clock::now();
+  EXPECT_TRUE(asker.due(*late, t0).empty());  // within the grace period
+  auto asked = asker.due(*late, t0 + 300ms);
+  ASSERT_EQ(asked.size(), 2u);
+  EXPECT_EQ(asked[0].robot_id, r1);
+  EXPECT_EQ(asked[0].first_keyframe, 0u);
+  EXPECT_EQ(asked[0].last_keyframe, 4u);
+  EXPECT_EQ(asked[1].robot_id, r2);
+  EXPECT_EQ(asked[1].first_keyframe, 0u);
+  EXPECT_EQ(asked[1].last_keyframe, 4u);  // keyframe 3 inside: held, sent again
+  EXPECT_EQ(asked[0].attempt, 0u);
+  EXPECT_EQ(asked[0].requester, "late replica");
+  EXPECT_LT(asked[0].seq, asked[1].seq);
+  EXPECT_TRUE(asker.due(*late, t0 + 800ms).empty());  // not again before the retry
+  // Attempt 0: only the robot's own estimator answers.
+  ReplicaRepair holder1(r1, 8, "estimator of robot 1");
+  const TeamReplica& held1 = team.estimators[0].replica();
+  EXPECT_EQ(holder1.answer(held1, asked[0]).size(), 5u);
+  EXPECT_TRUE(holder1.answer(held1, asked[1]).empty());
+  EXPECT_TRUE(asker.answer(*late, asked[0]).empty());  // its own request
+  // Robot 2's estimator is gone: the retry is answered by every holder.
+  auto retry = asker.due(*late, t0 + 1400ms);
+  ASSERT_EQ(retry.size(), 2u);
+  EXPECT_EQ(retry[1].attempt, 1u);
+  const std::vector<msg::MeasurementBatch> answers = holder1.answer(held1, retry[1]);
+  ASSERT_EQ(answers.size(), 5u);
+  for (std::size_t i = 0; i < answers.size(); ++i) {
+    EXPECT_EQ(answers[i], team.log[2 * i + 1]) << "robot 2's keyframe " << i;
+  }
+  EXPECT_EQ(holder1.counters().answered, 2);
+  EXPECT_EQ(holder1.counters().batches_sent, 10);
+  for (const auto& b : holder1.answer(held1, retry[0])) ASSERT_TRUE(late->offer(b));
+  for (const auto& b : answers) ASSERT_TRUE(late->offer(b));
+  ASSERT_TRUE(late->advance());
+  EXPECT_EQ(late->keyframes_complete(), kKeyframes);
+  EXPECT_EQ(late->digest(), team.observer.digest());
+  EXPECT_EQ(late->counters().duplicates, 1);  // robot 2's keyframe 3
+  EXPECT_TRUE(asker.due(*late, t0 + 5s).empty());
+  EXPECT_EQ(asker.counters().requests, 4);
 }
 
 TEST(TeamReplica, RelativePoseNoiseIsTheSigmasExactly) {

@@ -280,6 +280,23 @@ msg::TeamDecision make_team_decision(std::uint32_t planner, std::uint64_t seq, S
   return d;
 }
 
+msg::RepairRequest make_repair_request(std::uint32_t requester, std::uint64_t seq,
+                                       SampleSize size) {
+  msg::RepairRequest r;
+  r.requester_id = requester;
+  r.seq = seq;
+  r.robot_id = static_cast<std::uint32_t>(seq % 7 + 1);
+  r.first_keyframe = static_cast<std::uint32_t>(seq);
+  r.last_keyframe = r.first_keyframe + (size == SampleSize::kEmpty ? 0 : 40);
+  if (size == SampleSize::kMaximal) {
+    r.last_keyframe = r.first_keyframe + static_cast<std::uint32_t>(msg::kMaxRepairKeyframes) - 1;
+  }
+  r.attempt = static_cast<std::uint32_t>(seq % 3);
+  if (size == SampleSize::kTypical) r.requester = "estimator of robot 2";
+  if (size == SampleSize::kMaximal) r.requester.assign(msg::kMaxNameLength, 'r');
+  return r;
+}
+
 template <>
 msg::Belief make_sample(std::uint32_t key, std::uint64_t seq, SampleSize size) {
   return make_belief(key, seq, size);
@@ -316,6 +333,10 @@ msg::SensorFrame make_sample(std::uint32_t key, std::uint64_t seq, SampleSize si
 template <>
 msg::TeamDecision make_sample(std::uint32_t key, std::uint64_t seq, SampleSize size) {
   return make_team_decision(key, seq, size);
+}
+template <>
+msg::RepairRequest make_sample(std::uint32_t key, std::uint64_t seq, SampleSize size) {
+  return make_repair_request(key, seq, size);
 }
 
 }  // namespace cobsp::testing

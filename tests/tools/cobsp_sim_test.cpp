@@ -139,7 +139,10 @@ TEST(CobspSim, E4IndirectUpdateOnlyThroughCorrelation) {
 // E5 passive: the strategic robot on the direct route reaches the goal far
 // worse localised when the route is dark.
 TEST(CobspSim, E5DarkCorridorDriftsOnTheDirectRoute) {
-  const ToolRun run = run_all_variants("e5_expendable_vs_bsp_mr");
+  // The two variants compared, not all four (half the test's time).
+  const ToolRun run = run_sim("e5_expendable_vs_bsp_mr",
+                              {"--variant", "dark_corridor", "--variant", "full", "--ci", "--out",
+                               kOut + "/e5_passive"});
   EXPECT_GT(robot_value(summary_of(run, "dark_corridor"), 1, "/goal/position_sigma_at_goal_m"),
             3 * robot_value(summary_of(run, "full"), 1, "/goal/position_sigma_at_goal_m"));
 }

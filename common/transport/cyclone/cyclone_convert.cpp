@@ -499,4 +499,26 @@ Result<msg::TeamDecision> from_idl(const cobsp_idl_TeamDecision& in) {
   return out;
 }
 
+void to_idl(const msg::RepairRequest& in, cobsp_idl_RepairRequest& out, Scratch&) {
+  out.requester_id = in.requester_id;
+  out.seq = in.seq;
+  out.robot_id = in.robot_id;
+  out.first_keyframe = in.first_keyframe;
+  out.last_keyframe = in.last_keyframe;
+  out.attempt = in.attempt;
+  name_out(in.requester, out.requester);
+}
+
+Result<msg::RepairRequest> from_idl(const cobsp_idl_RepairRequest& in) {
+  msg::RepairRequest out;
+  out.requester_id = in.requester_id;
+  out.seq = in.seq;
+  out.robot_id = in.robot_id;
+  out.first_keyframe = in.first_keyframe;
+  out.last_keyframe = in.last_keyframe;
+  out.attempt = in.attempt;
+  out.requester = name_in(in.requester);
+  return out;
+}
+
 }  // namespace cobsp::transport::cyclone

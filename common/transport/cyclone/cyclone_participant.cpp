@@ -80,6 +80,11 @@ struct CycloneTypes<msg::TeamDecision> {
   using Idl = cobsp_idl_TeamDecision;
   static const dds_topic_descriptor_t* desc() { return &cobsp_idl_TeamDecision_desc; }
 };
+template <>
+struct CycloneTypes<msg::RepairRequest> {
+  using Idl = cobsp_idl_RepairRequest;
+  static const dds_topic_descriptor_t* desc() { return &cobsp_idl_RepairRequest_desc; }
+};
 
 // One Cyclone domain per (process, domain id), shared by its participants.
 // Created explicitly with our configuration; deleted with its last user.

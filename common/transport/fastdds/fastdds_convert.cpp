@@ -466,4 +466,26 @@ Result<msg::TeamDecision> from_idl(const idl::TeamDecision& in) {
   return out;
 }
 
+void to_idl(const msg::RepairRequest& in, idl::RepairRequest& out) {
+  out.requester_id(in.requester_id);
+  out.seq(in.seq);
+  out.robot_id(in.robot_id);
+  out.first_keyframe(in.first_keyframe);
+  out.last_keyframe(in.last_keyframe);
+  out.attempt(in.attempt);
+  out.requester(in.requester);  // validated: fits
+}
+
+Result<msg::RepairRequest> from_idl(const idl::RepairRequest& in) {
+  msg::RepairRequest out;
+  out.requester_id = in.requester_id();
+  out.seq = in.seq();
+  out.robot_id = in.robot_id();
+  out.first_keyframe = in.first_keyframe();
+  out.last_keyframe = in.last_keyframe();
+  out.attempt = in.attempt();
+  out.requester = in.requester().to_string();
+  return out;
+}
+
 }  // namespace cobsp::transport::fastdds

@@ -17,6 +17,7 @@ void to_idl(const msg::ImuSamples& in, idl::ImuSamples& out);
 void to_idl(const msg::CameraFrame& in, idl::CameraFrame& out);
 void to_idl(const msg::SensorFrame& in, idl::SensorFrame& out);
 void to_idl(const msg::TeamDecision& in, idl::TeamDecision& out);
+void to_idl(const msg::RepairRequest& in, idl::RepairRequest& out);
 
 Result<msg::Belief> from_idl(const idl::Belief& in);
 Result<msg::MeasurementBatch> from_idl(const idl::MeasurementBatch& in);
@@ -27,5 +28,6 @@ Result<msg::ImuSamples> from_idl(const idl::ImuSamples& in);
 Result<msg::CameraFrame> from_idl(const idl::CameraFrame& in);
 Result<msg::SensorFrame> from_idl(const idl::SensorFrame& in);
 Result<msg::TeamDecision> from_idl(const idl::TeamDecision& in);
+Result<msg::RepairRequest> from_idl(const idl::RepairRequest& in);
 
 }  // namespace cobsp::transport::fastdds

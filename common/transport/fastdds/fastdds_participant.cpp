@@ -115,6 +115,11 @@ struct FastTypes<msg::TeamDecision> {
   using Idl = idl::TeamDecision;
   using PubSub = idl::TeamDecisionPubSubType;
 };
+template <>
+struct FastTypes<msg::RepairRequest> {
+  using Idl = idl::RepairRequest;
+  using PubSub = idl::RepairRequestPubSubType;
+};
 
 eprosima::fastrtps::Duration_t to_duration(std::chrono::nanoseconds ns) {
   const auto count = ns.count();
