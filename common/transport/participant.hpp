@@ -64,7 +64,7 @@ Result<std::vector<std::string>> parse_address_list(std::string_view list);
 
 // The version of the message set on the wire (docs/qos.md, "Wire
 // versions"): raised with every change to an IDL type.
-inline constexpr std::uint32_t kWireVersion = 2;
+inline constexpr std::uint32_t kWireVersion = 3;
 
 struct ParticipantOptions {
   Backend backend = Backend::kFastDds;

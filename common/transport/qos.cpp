@@ -57,11 +57,13 @@ QosSettings qos_settings(QosProfile profile) {
       q.depth = 64;
       return q;
     case QosProfile::kRepairRequest:
-      // Only members present now can answer; a request is repeated until
-      // answered, so nothing durable. Deep enough for one request per
-      // robot of a full team.
+      // Transient-local although a request is repeated until answered: a
+      // volatile reader misses what a writer wrote before the reader
+      // matched it (seen Fast DDS -> Cyclone across processes), and an
+      // estimator that joins after a request should still answer it.
+      // Per requester (the key), one request per robot of a full team.
       q.reliability = Reliability::kReliable;
-      q.durability = Durability::kVolatile;
+      q.durability = Durability::kTransientLocal;
       q.depth = 64;
       return q;
   }

@@ -138,7 +138,7 @@ TEST_P(NetnsTeam, EqualsTheClosedLoopInMemory) {
   EXPECT_GT(w.json["bytes"]["data"].get<double>(), 0);
   int batches_seen = -1;
   for (const auto& [topic, v] : w.json["topics"].items()) {
-    if (topic.ends_with("/measurements/w" + std::to_string(2))) batches_seen = v["samples"];
+    if (topic.find("/measurements/w") != std::string::npos) batches_seen = v["samples"];
   }
   EXPECT_EQ(batches_seen, counters["records"].get<int>()) << w.json;
   if (report["partition"].is_object()) {
