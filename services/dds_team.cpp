@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <functional>
 #include <limits>
 #include <map>
 #include <set>
@@ -25,6 +26,11 @@ using graph::Key;
 using transport::Backend;
 
 Status DdsTeamOptions::validate() const {
+  if (!(live.speed > 0 && live.speed <= 100) || live.stale_after < 1 ||
+      live.tail.count() < 0) {
+    return invalid_argument(
+        "DdsTeamOptions.live: speed in (0, 100], stale_after >= 1 keyframe, tail >= 0 ms");
+  }
   if (keyframe_timeout <= std::chrono::seconds(0)) {
     return invalid_argument("DdsTeamOptions.keyframe_timeout must be > 0 s");
   }
@@ -148,7 +154,7 @@ Status start_in_process(const sim::Scenario& scenario, const sim::World& world,
     auto p = participant(dds.estimators, dds, "cobsp-estimator-" + std::to_string(r.id));
     if (!p) return p.status();
     auto e = EstimatorService::start(std::move(*p), topics, r.id,
-                                     sim::team_replica_options(scenario, world, seed));
+                                     sim::team_replica_options(scenario, world, seed, options.live));
     if (!e) return e.status().with_context("estimator of robot " + std::to_string(r.id));
     nodes.services.push_back(std::move(*e));
   }
@@ -228,6 +234,8 @@ double percentile(std::vector<double> values, double q) {
 }
 
 nlohmann::json counters_json(const TeamRunCounters& c, const sim::RunResult& run) {
+  nlohmann::json stale = nlohmann::json::object();
+  for (const auto& [robot, keyframe] : c.stale_since) stale[std::to_string(robot)] = keyframe;
   return {{"records", run.records.size()},
           {"belief_latency_ms",
            {{"p50", percentile(c.belief_latency_ms, 0.50)},
@@ -247,7 +255,167 @@ nlohmann::json counters_json(const TeamRunCounters& c, const sim::RunResult& run
           {"decisions_replayed", c.decisions_replayed},
           {"late_replica_keyframes", c.late_replica_keyframes},
           {"late_replica_digest_equal", c.late_replica_digest_equal},
-          {"late_replica_repair_requests", c.late_replica_repair_requests}};
+          {"late_replica_repair_requests", c.late_replica_repair_requests},
+          {"stale_since", stale},
+          {"beliefs_missing", c.beliefs_missing}};
+}
+
+// What the live runner works with (the lockstep runner's own objects).
+struct LiveSide {
+  const sim::Scenario& scenario;
+  const DdsTeamOptions& dds;
+  double keyframe_period;  // s
+  sim::SensorSimulator& sensors;
+  transport::Publisher<msg::SensorFrame>& frames;
+  transport::Subscriber<msg::Belief>& beliefs;
+  transport::Subscriber<msg::TeamDecision>& decisions;
+  std::function<void()> count_batches;
+  std::function<Status()> service_error;
+  const sim::Progress& progress;
+};
+
+// A Belief's own record: its marginal and its cross-covariances (by the
+// other robot's slot) in a team-sized joint.
+void record_belief(const sim::Scenario& scenario, const sim::SimulatedKeyframe& frame,
+                   std::size_t slot, const msg::Belief& b,
+                   const std::vector<std::uint32_t>& arrived, sim::RunResult& run) {
+  const auto n = static_cast<Eigen::Index>(scenario.robots.size());
+  graph::Values estimate;
+  geometry::NavState x;
+  x.R_WB = b.q_WB.toRotationMatrix();
+  x.p_WB = b.p_WB;
+  x.v_WB = b.v_WB;
+  estimate.insert_or_assign(Key::nav_state(b.robot_id, b.keyframe), x);
+  estimate.insert_or_assign(Key::calibration(b.robot_id, b.keyframe),
+                            geometry::ImuCalibration{b.gyro_drift, b.accel_bias});
+  Eigen::MatrixXd joint = Eigen::MatrixXd::Zero(15 * n, 15 * n);
+  const auto o = static_cast<Eigen::Index>(15 * slot);
+  joint.block<15, 15>(o, o) = b.covariance;
+  for (const msg::CrossCovariance& c : b.cross) {
+    for (Eigen::Index j = 0; j < n; ++j) {
+      if (scenario.robots[static_cast<std::size_t>(j)].id == c.other_robot_id) {
+        joint.block<15, 15>(o, 15 * j) = c.block;
+      }
+    }
+  }
+  sim::record_robot(frame, slot, estimate, joint, arrived, run);
+}
+
+Status run_live(const LiveSide& side, TeamRun& out) {
+  const sim::Scenario& scenario = side.scenario;
+  const DdsTeamOptions::Live& live = side.dds.live;
+  const std::size_t n = scenario.robots.size();
+  const auto period = std::chrono::duration<double>(side.keyframe_period / live.speed);
+  const auto start = std::chrono::steady_clock::now();
+  std::vector<sim::SimulatedKeyframe> sensed;
+  std::vector<std::chrono::steady_clock::time_point> sent;
+  std::map<std::pair<std::uint32_t, std::uint32_t>, msg::Belief> held;  // (keyframe, robot)
+  std::map<std::uint32_t, int> newest;  // robot -> newest Belief's keyframe
+  std::set<std::uint32_t> stale_now;
+  std::map<int, std::vector<std::uint32_t>> arrivals;  // decision keyframe -> robots
+  bool mission_over = false;
+  const auto poll = [&]() -> Status {
+    if (Status s = side.service_error(); !s) return s;
+    for (msg::Belief& b : side.beliefs.take()) {
+      ++out.counters.beliefs;
+      if (b.keyframe < sent.size()) {
+        out.counters.belief_latency_ms.push_back(
+            std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() -
+                                                      sent[b.keyframe])
+                .count());
+      }
+      auto [it, first] = newest.try_emplace(b.robot_id, static_cast<int>(b.keyframe));
+      if (!first) it->second = std::max(it->second, static_cast<int>(b.keyframe));
+      if (stale_now.erase(b.robot_id) > 0) {
+        std::fprintf(stderr, "cobsp run: robot %u is back (belief of keyframe %u)\n", b.robot_id,
+                     b.keyframe);
+      }
+      held[{b.keyframe, b.robot_id}] = std::move(b);
+    }
+    side.count_batches();
+    for (msg::TeamDecision& d : side.decisions.take()) {
+      ++out.counters.decisions;
+      // Routes from the last keyframe sent: the sensed past stays as it was.
+      for (const sim::RouteCommand& route : routes_of(d)) {
+        if (Status s = side.sensors.steer(route, true); !s) return s;
+      }
+      if (!d.arrived.empty()) arrivals[static_cast<int>(d.keyframe)] = d.arrived;
+      if (d.has_plan) {
+        auto plan = nlohmann::json::parse(d.plan_record, nullptr, false);
+        if (plan.is_discarded()) {
+          return invalid_argument("team over DDS: the plan record of keyframe " +
+                                  std::to_string(d.keyframe) + " is not JSON");
+        }
+        out.plans.push_back(std::move(plan));
+      }
+      mission_over = mission_over || d.mission_over;
+    }
+    return Status::ok();
+  };
+  const int keyframes = scenario.keyframes();
+  for (int k = 0; k < keyframes && !mission_over; ++k) {
+    // The sensor clock: keyframe k at its time, whatever has come back.
+    const auto due = start + std::chrono::duration_cast<std::chrono::steady_clock::duration>(k * period);
+    while (std::chrono::steady_clock::now() < due) {
+      side.beliefs.wait_for_samples(1, 2ms);
+      if (Status s = poll(); !s) return s.with_context("live, keyframe " + std::to_string(k));
+    }
+    auto frame = side.sensors.sense(k);
+    if (!frame) return frame.status();
+    sent.push_back(std::chrono::steady_clock::now());
+    for (std::size_t i = 0; i < n; ++i) {
+      const std::uint32_t robot = scenario.robots[i].id;
+      if (robot == live.silent_robot && k >= live.silent_from) continue;
+      if (Status s = side.frames.write(to_message(robot, static_cast<std::uint64_t>(k),
+                                                  frame->sensors[i]));
+          !s) {
+        return s;
+      }
+      ++out.counters.sensor_frames;
+    }
+    sensed.push_back(std::move(*frame));
+    // Stale by message time: no Belief of the last `stale_after` keyframes.
+    for (const sim::RobotScenario& r : scenario.robots) {
+      const int last = newest.count(r.id) ? newest[r.id] : -1;
+      if (k - last > live.stale_after && stale_now.insert(r.id).second) {
+        out.counters.stale_since.try_emplace(r.id, k);
+        std::fprintf(stderr,
+                     "cobsp run: robot %u is stale: its newest belief is of keyframe %d, "
+                     "keyframe %d is out\n",
+                     r.id, last, k);
+      }
+    }
+    if (side.progress) side.progress(k + 1, keyframes);
+  }
+  // The last Beliefs of the robots that are not stale.
+  const int last_sent = static_cast<int>(sensed.size()) - 1;
+  const auto tail_end = std::chrono::steady_clock::now() + live.tail;
+  const auto caught_up = [&] {
+    for (const sim::RobotScenario& r : scenario.robots) {
+      if (stale_now.count(r.id)) continue;
+      if (!newest.count(r.id) || newest[r.id] < last_sent) return false;
+    }
+    return true;
+  };
+  while (!caught_up() && std::chrono::steady_clock::now() < tail_end) {
+    side.beliefs.wait_for_samples(1, 10ms);
+    if (Status s = poll(); !s) return s.with_context("live, after the last keyframe");
+  }
+  // Records: every Belief that came, keyframe by keyframe.
+  std::vector<std::uint32_t> arrived_so_far;
+  for (const sim::SimulatedKeyframe& frame : sensed) {
+    const int k = frame.truth.front().keyframe;
+    for (std::size_t i = 0; i < n; ++i) {
+      const auto it = held.find({static_cast<std::uint32_t>(k), scenario.robots[i].id});
+      if (it == held.end()) {
+        ++out.counters.beliefs_missing;
+        continue;
+      }
+      record_belief(scenario, frame, i, it->second,
+                    arrivals.count(k) ? arrivals[k] : std::vector<std::uint32_t>{}, out.run);
+    }
+  }
+  return Status::ok();
 }
 
 Result<TeamRun> run_team_over_dds(const sim::Scenario& scenario, const sim::World& world,
@@ -255,6 +423,9 @@ Result<TeamRun> run_team_over_dds(const sim::Scenario& scenario, const sim::Worl
                                   const DdsTeamOptions& dds, const sim::Progress& progress) {
   if (Status s = options.validate(); !s) return s;
   if (Status s = dds.validate(); !s) return s;
+  if (options.live && (dds.crash || dds.late_replica_at >= 0)) {
+    return invalid_argument("team over DDS: live runs take no crash and no late replica (lockstep only)");
+  }
   const std::string run_id = dds.run_id.empty() ? unique_run_id() : dds.run_id;
   auto topics = team_topics(run_id);
   if (!topics) return topics.status();
@@ -339,12 +510,25 @@ Result<TeamRun> run_team_over_dds(const sim::Scenario& scenario, const sim::Worl
     out.run.paths.push_back(path);
   }
   const auto start_time = std::chrono::steady_clock::now();
-  std::map<std::pair<std::uint32_t, std::uint32_t>, msg::Belief> held_beliefs;  // (keyframe, robot)
-  std::map<std::uint32_t, msg::TeamDecision> held_decisions;
   const auto service_error = [&]() -> Status {
     if (Status s = p.peer_error(); !s) return s;
     return nodes.error();
   };
+  if (options.live) {
+    const LiveSide side{scenario, dds,       keyframe_period, *sensors,     *frames,
+                        *beliefs, *decisions, count_batches,   service_error, progress};
+    if (Status s = run_live(side, out); !s) return s;
+    nodes.stop();
+    count_batches();
+    out.counters.batches = out_batches;
+    out.counters.batches_replayed = out_batch_copies;
+    out.counters.beliefs_replayed = static_cast<long>(beliefs->stats().rejected_replay);
+    out.run.seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start_time).count();
+    return out;
+  }
+  std::map<std::pair<std::uint32_t, std::uint32_t>, msg::Belief> held_beliefs;  // (keyframe, robot)
+  std::map<std::uint32_t, msg::TeamDecision> held_decisions;
   // It takes the batches written from its start on and rebuilds the rest
   // by repair alone (no durable history).
   struct LateReplica {

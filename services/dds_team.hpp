@@ -76,6 +76,22 @@ struct DdsTeamOptions {
   // team has run that long) and must reach the team's digest from the
   // batches' durable history; -1: none.
   int late_replica_at = -1;
+  // Live (ClosedLoopOptions::live): the simulator sends keyframe k at its
+  // sensor time (k keyframe periods after the start, divided by `speed`),
+  // without waiting for anyone; the records are the Beliefs that came.
+  struct Live {
+    double speed = 1.0;  // sensor time per wall time
+    // A robot with no Belief newer than this many keyframes of message
+    // time (the keyframe being sent) is reported stale; the others go on.
+    int stale_after = 3;
+    // Wall clock allowed, after the last keyframe, for the last Beliefs.
+    std::chrono::milliseconds tail{5000};
+    // A robot that goes silent: its sensors are not sent from this
+    // keyframe on (robot 0: none).
+    std::uint32_t silent_robot = 0;
+    int silent_from = 0;
+  };
+  Live live;
   Status validate() const;
 };
 // "fastdds", "cyclone" or "mixed" (estimators on Fast DDS, the planner and
@@ -105,6 +121,10 @@ struct TeamRunCounters {
   // Those of keyframes the planner planned at (its decision has a plan):
   // the estimators' updates then share the cores with the plan.
   std::vector<double> belief_latency_planning_ms;
+  // Live: per robot, the keyframe (message time) at which it was first
+  // reported stale; Beliefs that never came (robots x keyframes sent).
+  std::map<std::uint32_t, int> stale_since;
+  long beliefs_missing = 0;
 };
 // Nearest-rank percentile (q in [0, 1]) of `values`; NaN when empty.
 double percentile(std::vector<double> values, double q);

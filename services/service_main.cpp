@@ -29,7 +29,7 @@ struct ServiceArgs {
   std::uint64_t seed = 0;  // with has_seed; else run_seed(scenario, run)
   double duration = 0;     // s; 0: the file's closed-loop duration
   double replan = 0;       // s; 0: the file's
-  bool batch = false, has_seed = false;
+  bool batch = false, has_seed = false, live = false;
   int run = 0, threads = 1, domain = 0, robot = 0, incarnation = 0;
 };
 
@@ -73,6 +73,8 @@ Result<ServiceArgs> parse(int argc, char** argv) {
       a.team_hosts = std::move(*hosts);
     } else if (k == "--batch") {
       a.batch = true;
+    } else if (k == "--live") {
+      a.live = true;
     } else if (a.file.empty() && k.rfind("--", 0) != 0) {
       a.file = k;
     } else {
@@ -151,6 +153,7 @@ sim::ClosedLoopOptions loop_options(const ServiceArgs& a, const sim::Scenario& s
   sim::ClosedLoopOptions options = sim::closed_loop_options(scenario, method);
   if (a.replan > 0) options.replan_period = a.replan;
   options.decision.threads = std::clamp(a.threads, 1, planning::DecisionOptions::kMaxThreads);
+  options.live = a.live;
   return options;
 }
 
@@ -173,7 +176,7 @@ int estimator_main(int argc, char** argv) {
   if (!participant) return fail(program, participant.status(), 1);
   auto service = EstimatorService::start(
       std::move(*participant), l->topics, static_cast<std::uint32_t>(a->robot),
-      sim::team_replica_options(l->scenario, l->world, l->seed), a->journal,
+      sim::team_replica_options(l->scenario, l->world, l->seed, a->live), a->journal,
       static_cast<std::uint32_t>(std::max(a->incarnation, 0)));
   if (!service) return fail(program, service.status(), 1);
   return serve(**service, stop, program);
@@ -245,6 +248,7 @@ std::vector<std::string> service_arguments(const sim::Scenario& scenario, std::u
   a.insert(a.end(), {"--method", planning::to_string(options.method), "--replan",
                      full_precision(options.replan_period), "--threads",
                      std::to_string(options.decision.threads)});
+  if (options.live) a.push_back("--live");
   return a;
 }
 

@@ -226,7 +226,7 @@ void Service::stop() {
 }
 
 Status Service::error() const {
-  std::lock_guard lock(mutex_);
+  std::lock_guard lock(error_mutex_);
   return error_;
 }
 
@@ -239,7 +239,7 @@ void Service::run() {
   while (!stop_) {
     auto progressed = step();
     if (!progressed) {
-      std::lock_guard lock(mutex_);
+      std::lock_guard lock(error_mutex_);
       error_ = progressed.status();
       return;
     }
@@ -333,11 +333,11 @@ Result<bool> EstimatorService::step() {
   progressed = progressed || *repaired;
   counters_.repair = link_->counters();
   // The newest belief (after a restart's catch-up, only the last keyframe's).
-  if (beliefs_published_ < node_.replica().keyframes_complete()) {
+  if (beliefs_published_ < node_.belief_keyframes()) {
     auto belief = node_.belief();
     if (!belief) return belief.status().with_context(who);
     if (Status s = beliefs_->write(*belief); !s) return s.with_context(who);
-    beliefs_published_ = node_.replica().keyframes_complete();
+    beliefs_published_ = node_.belief_keyframes();
     ++counters_.beliefs_out;
     progressed = true;
   }

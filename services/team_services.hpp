@@ -133,12 +133,19 @@ class Service {
   virtual Result<bool> step() = 0;
   // Waits briefly for input when a step found nothing.
   virtual void wait_for_input() = 0;
+  // Held by step() while it works (a plan takes seconds): guards the node
+  // and the counters.
   mutable std::mutex mutex_;
   ServiceCounters counters_;
 
  private:
   void run();
   std::atomic<bool> stop_{false};
+  // Apart from mutex_: asking whether a service failed must not wait for
+  // its plan (the in-process runner asks all the time; it waited for every
+  // plan, which delayed the Beliefs of re-planning keyframes by the plan's
+  // duration in one process only).
+  mutable std::mutex error_mutex_;
   Status error_;
   std::thread worker_;
 };

@@ -19,7 +19,12 @@
 //       the prefix (with --processes). After each run a line on stderr gives
 //       the transport's counters as JSON. --run-id ID names the first run's
 //       topics (cobsp/ID/...; the next runs ID_1, ID_2, ...), for
-//       `cobsp status`; each run's id is printed when it starts.
+//       `cobsp status`; each run's id is printed when it starts. --live
+//       runs on the sensor clock instead of lockstep (keyframe k sent at
+//       its sensor time, --speed X times real time; replicas fuse batches
+//       as they arrive; a robot without a belief for 3 keyframes of
+//       message time is reported stale, the others go on); its results
+//       depend on timing and are not the closed loop's bit for bit.
 //   cobsp status --run-id ID [--domain N] [--backend fastdds|cyclone]
 //                [--team-hosts A,B,..] [--for S]
 //       watches a running team for S seconds (default 5) from a participant
@@ -259,7 +264,7 @@ int usage() {
   std::fprintf(stderr,
                "usage: cobsp run FILE --plan METHOD... [--backend fastdds|cyclone|mixed] "
                "[--domain N] [--run-id ID] [--team-hosts A,B,..] [--processes [--journal DIR] "
-               "[--launch NODE=PREFIX]...] [cobsp sim options]\n"
+               "[--launch NODE=PREFIX]...] [--live [--speed X]] [cobsp sim options]\n"
                "       cobsp status --run-id ID [--domain N] [--backend fastdds|cyclone] "
                "[--team-hosts A,B,..] [--for S]\n"
                "       cobsp echo TOPIC --run-id ID [--robot N] [--count K] [--for S] "
@@ -273,7 +278,8 @@ int usage() {
 int run_command(int argc, char** argv) {
   std::string backend = "fastdds";
   std::uint32_t domain = 0;
-  bool planned = false, processes = false;
+  bool planned = false, processes = false, live = false;
+  double speed = 1.0;
   std::string journal, run_id;
   std::vector<std::string> team_hosts;
   std::map<std::uint32_t, std::vector<std::string>> launch;
@@ -307,9 +313,9 @@ int run_command(int argc, char** argv) {
       }
       launch[node->first] = std::move(node->second);
     } else if (a == "--live") {
-      std::fprintf(stderr, "cobsp run: %s is not built yet (issue 19); the team runs in one "
-                   "process in lockstep\n", a.c_str());
-      return 2;
+      live = true;
+    } else if (a == "--speed" && i + 1 < argc) {
+      speed = std::strtod(argv[++i], nullptr);
     } else {
       planned |= a == "--plan";
       rest.push_back(argv[i]);
@@ -326,6 +332,7 @@ int run_command(int argc, char** argv) {
   }
   dds->domain_id = domain;
   dds->team_hosts = team_hosts;
+  dds->live.speed = speed;
   if (!launch.empty() && !processes) {
     std::fprintf(stderr, "cobsp run: --launch needs --processes\n");
     return 2;
@@ -359,17 +366,19 @@ int run_command(int argc, char** argv) {
   const services::DdsTeamOptions options = *dds;
   auto runs = std::make_shared<int>(0);
   const tools::ClosedLoopRunner runner =
-      [options, run_id, runs](const sim::Scenario& scenario, const sim::World& world,
+      [options, run_id, runs, live](const sim::Scenario& scenario, const sim::World& world,
                               std::uint64_t seed, const sim::ClosedLoopOptions& loop,
                               const sim::Progress& progress) -> Result<tools::ClosedLoopRun> {
     // Run k: ID, then ID_1, ID_2, ... (without --run-id: one of this process).
     services::DdsTeamOptions o = options;
+    sim::ClosedLoopOptions loop_options = loop;
+    loop_options.live = live;
     const int k = (*runs)++;
     o.run_id = run_id.empty() ? "run" + std::to_string(::getpid()) + "_" + std::to_string(k)
                               : (k == 0 ? run_id : run_id + "_" + std::to_string(k));
     std::fprintf(stderr, "cobsp run: run id %s (cobsp status --run-id %s --domain %u)\n",
                  o.run_id.c_str(), o.run_id.c_str(), o.domain_id);
-    auto team = services::run_team_over_dds(scenario, world, seed, loop, o, progress);
+    auto team = services::run_team_over_dds(scenario, world, seed, loop_options, o, progress);
     if (!team) return team.status();
     std::fprintf(stderr, "\ncobsp run: transport counters of seed %llu: %s\n",
                  static_cast<unsigned long long>(seed),

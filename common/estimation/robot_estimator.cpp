@@ -1,5 +1,7 @@
 #include "estimation/robot_estimator.hpp"
 
+#include <algorithm>
+
 namespace cobsp::estimation {
 
 using graph::Key;
@@ -116,10 +118,14 @@ Result<msg::MeasurementBatch> RobotEstimator::make_batch(const RobotSensorInput&
 }
 
 Result<std::optional<msg::MeasurementBatch>> RobotEstimator::poll() {
-  if (pending_.empty() || replica_->robot_due() != robot_ ||
-      replica_->keyframe_due() != pending_.front().keyframe) {
-    return std::optional<msg::MeasurementBatch>();
-  }
+  // Lockstep: when the replica is due to fuse this robot's keyframe; live:
+  // as soon as its previous keyframe is fused.
+  const bool due = !pending_.empty() &&
+                   (replica_->options().live
+                        ? replica_->next_keyframe_of(robot_) == pending_.front().keyframe
+                        : replica_->robot_due() == robot_ &&
+                              replica_->keyframe_due() == pending_.front().keyframe);
+  if (!due) return std::optional<msg::MeasurementBatch>();
   auto batch = make_batch(pending_.front());
   if (!batch) {
     return batch.status().with_context("robot " + std::to_string(robot_) + " keyframe " +
@@ -132,21 +138,35 @@ Result<std::optional<msg::MeasurementBatch>> RobotEstimator::poll() {
   return std::optional<msg::MeasurementBatch>(std::move(*batch));
 }
 
+int RobotEstimator::belief_keyframes() const {
+  return replica_->options().live ? replica_->next_keyframe_of(robot_)
+                                  : replica_->keyframes_complete();
+}
+
 Result<msg::Belief> RobotEstimator::belief() const {
-  const int k = replica_->keyframes_complete() - 1;
+  const int k = belief_keyframes() - 1;
   if (k < 0) return invalid_argument("robot " + std::to_string(robot_) + ": no keyframe fused yet");
   const auto& team = replica_->options().robots;
-  const auto kf = static_cast<std::uint64_t>(k);
+  // Every robot's newest fused keyframe (lockstep: all the same).
+  const auto newest = [&](std::uint32_t robot) {
+    return replica_->options().live ? replica_->next_keyframe_of(robot) - 1 : k;
+  };
   // The whole team's [x, c] in team order, as the planner's marginal: the
-  // blocks are the same numbers every replica computes.
+  // blocks are the same numbers every replica computes. Live: robots with
+  // no keyframe fused yet are left out.
   std::vector<Key> keys;
-  for (const RobotOptions& r : team) {
-    keys.push_back(Key::nav_state(r.robot, kf));
-    keys.push_back(Key::calibration(r.robot, kf));
+  std::vector<std::size_t> members;  // team slots in `keys`
+  for (std::size_t i = 0; i < team.size(); ++i) {
+    if (newest(team[i].robot) < 0) continue;
+    const auto kf = static_cast<std::uint64_t>(newest(team[i].robot));
+    keys.push_back(Key::nav_state(team[i].robot, kf));
+    keys.push_back(Key::calibration(team[i].robot, kf));
+    members.push_back(i);
   }
   auto joint = replica_->estimator().joint_marginal(keys);
   if (!joint) return joint.status().with_context("belief of robot " + std::to_string(robot_));
-  const std::size_t own = *replica_->slot(robot_);
+  const std::size_t own = static_cast<std::size_t>(
+      std::find(members.begin(), members.end(), *replica_->slot(robot_)) - members.begin());
   const TeamEstimator& e = replica_->estimator();
   const auto x = std::get<NavState>(e.estimate(keys[2 * own]));
   const auto c = std::get<ImuCalibration>(e.estimate(keys[2 * own + 1]));
@@ -162,11 +182,11 @@ Result<msg::Belief> RobotEstimator::belief() const {
   b.accel_bias = c.accel_bias;
   const auto o = static_cast<Eigen::Index>(15 * own);
   b.covariance = joint->block<15, 15>(o, o);
-  for (std::size_t i = 0; i < team.size(); ++i) {
+  for (std::size_t i = 0; i < members.size(); ++i) {
     if (i == own) continue;
     msg::CrossCovariance cross;
-    cross.other_robot_id = team[i].robot;
-    cross.other_keyframe = static_cast<std::uint32_t>(k);
+    cross.other_robot_id = team[members[i]].robot;
+    cross.other_keyframe = static_cast<std::uint32_t>(newest(cross.other_robot_id));
     cross.block = joint->block<15, 15>(o, static_cast<Eigen::Index>(15 * i));
     b.cross.push_back(cross);
   }

@@ -65,7 +65,11 @@ class RobotEstimator {
   Result<std::optional<msg::MeasurementBatch>> poll();
   // Its robot's belief at the last keyframe fused completely: its 15-state
   // marginal and the cross-covariances with every other robot.
+  // Live: its own newest keyframe, every other robot at its newest.
   Result<msg::Belief> belief() const;
+  // Keyframes it can publish a belief of: lockstep the complete ones, live
+  // its own robot's fused ones.
+  int belief_keyframes() const;
 
   std::uint32_t robot() const { return robot_; }
   const TeamReplica& replica() const { return *replica_; }

@@ -55,7 +55,15 @@ Result<TeamReplica> TeamReplica::create(TeamReplicaOptions options) {
   TeamReplica r;
   r.estimator_ = std::make_unique<TeamEstimator>(options.smoother, options.landmarks);
   r.options_ = std::move(options);
+  r.next_of_.assign(r.options_.robots.size(), 0);
   return r;
+}
+
+int TeamReplica::next_keyframe_of(std::uint32_t robot) const {
+  const std::optional<std::size_t> s = slot(robot);
+  if (!s) return -1;
+  if (options_.live) return next_of_[*s];
+  return next_keyframe_ + (*s < next_robot_ ? 1 : 0);
 }
 
 std::optional<std::size_t> TeamReplica::slot(std::uint32_t robot) const {
@@ -90,9 +98,7 @@ Status TeamReplica::offer(const msg::MeasurementBatch& batch) {
     }
     return refuse("a different batch with this robot and seq is already held");
   }
-  const bool fused = static_cast<int>(batch.keyframe) < next_keyframe_ ||
-                     (static_cast<int>(batch.keyframe) == next_keyframe_ &&
-                      *robot_slot < next_robot_);
+  const bool fused = static_cast<int>(batch.keyframe) < next_keyframe_of(batch.robot_id);
   if (fused) return refuse("this robot's keyframe was fused already");
   if (held_.count({batch.robot_id, batch.keyframe})) {
     return refuse("another batch of this robot's keyframe is waiting to be fused");
@@ -109,6 +115,7 @@ const msg::MeasurementBatch* TeamReplica::held(std::uint32_t robot, std::uint32_
 }
 
 Result<int> TeamReplica::advance() {
+  if (options_.live) return advance_live();
   int fused = 0;
   const std::size_t n = options_.robots.size();
   while (true) {
@@ -128,6 +135,56 @@ Result<int> TeamReplica::advance() {
     if (Status s = finish_keyframe(next_keyframe_); !s) return s;
     next_robot_ = 0;
     ++next_keyframe_;
+  }
+  return fused;
+}
+
+Result<int> TeamReplica::advance_live() {
+  int fused = 0;
+  const auto fused_at = [&](std::uint32_t robot, std::uint32_t keyframe) {
+    return static_cast<int>(keyframe) < next_of_[*slot(robot)];
+  };
+  for (bool progressed = true; progressed;) {
+    progressed = false;
+    for (std::size_t i = 0; i < options_.robots.size(); ++i) {
+      const std::uint32_t robot = options_.robots[i].robot;
+      for (auto it = held_.find({robot, static_cast<std::uint32_t>(next_of_[i])});
+           it != held_.end(); it = held_.find({robot, static_cast<std::uint32_t>(next_of_[i])})) {
+        if (Status s = fuse_measurements(it->second); !s) return s;
+        // A sum: the same batches give the same digest in any order.
+        digest_ += msg::digest_chain(0, digests_.at({robot, it->second.seq}));
+        ++counters_.fused;
+        ++fused;
+        ++next_of_[i];
+        if (!it->second.relative_poses.empty()) relative_pending_.insert(it->first);
+        progressed = true;
+      }
+    }
+    for (auto p = relative_pending_.begin(); p != relative_pending_.end();) {
+      const msg::MeasurementBatch& b = held_.at(*p);
+      bool ready = true;
+      for (const msg::RelativePose& r : b.relative_poses) {
+        ready = ready && fused_at(r.other_robot_id, r.other_keyframe);
+      }
+      if (!ready) {
+        ++p;
+        continue;
+      }
+      if (Status s = fuse_relative_poses(b); !s) return s;
+      p = relative_pending_.erase(p);
+      progressed = true;
+    }
+  }
+  // The complete prefix: every robot past it, no relative pose waiting in it.
+  while (true) {
+    bool done = true;
+    for (int next : next_of_) done = done && next > complete_;
+    for (const auto& [robot, keyframe] : relative_pending_) {
+      done = done && static_cast<int>(keyframe) != complete_;
+    }
+    if (!done) break;
+    if (Status s = finish_keyframe(complete_); !s) return s;
+    ++complete_;
   }
   return fused;
 }

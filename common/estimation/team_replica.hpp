@@ -9,11 +9,20 @@
 // solve and re-integration. A batch that arrives early waits; a robot's
 // estimator makes its own batch when its turn comes (robot_due), so that it
 // pre-integrates with the estimate every other replica has at that point.
+//
+// Live order (`live`): each robot's batches are fused as they arrive, in
+// keyframe order per robot (a missing one holds back only its robot's
+// later batches, until it comes), a batch's relative poses once the other
+// robot's keyframe is fused too. Replicas that hold the same batches hold
+// the same factors and the same digest (then a sum, not a chain: the order
+// differs between replicas), but their estimates agree only to the
+// solver's tolerance: the linearisation history depends on the order.
 #pragma once
 
 #include <cstdint>
 #include <map>
 #include <optional>
+#include <set>
 #include <utility>
 #include <vector>
 
@@ -26,6 +35,7 @@ struct TeamReplicaOptions {
   SmootherOptions smoother;
   std::vector<RobotOptions> robots;  // the team, in fusion order
   std::map<std::uint64_t, KnownOrInitialLandmark> landmarks;
+  bool live = false;  // fusion order: lockstep (false) or as batches arrive
   Status validate() const;
 };
 
@@ -61,7 +71,10 @@ class TeamReplica {
   std::uint32_t robot_due() const { return options_.robots[next_robot_].robot; }
   int keyframe_due() const { return next_keyframe_; }
   // Keyframes fused completely (every robot's batch and the relative poses).
-  int keyframes_complete() const { return next_keyframe_; }
+  int keyframes_complete() const { return options_.live ? complete_ : next_keyframe_; }
+  // The robot's next keyframe to fuse (its keyframes before it are fused);
+  // -1 for a robot not in the team.
+  int next_keyframe_of(std::uint32_t robot) const;
   std::uint64_t digest() const { return digest_; }
   const ReplicaCounters& counters() const { return counters_; }
   const TeamEstimator& estimator() const { return *estimator_; }
@@ -78,6 +91,7 @@ class TeamReplica {
   Status fuse_measurements(const msg::MeasurementBatch& b);
   Status fuse_relative_poses(const msg::MeasurementBatch& b);
   Status finish_keyframe(int keyframe);
+  Result<int> advance_live();
 
   TeamReplicaOptions options_;
   std::unique_ptr<TeamEstimator> estimator_;
@@ -89,6 +103,12 @@ class TeamReplica {
   std::map<std::pair<std::uint32_t, std::uint64_t>, std::uint64_t> digests_;  // (robot, seq)
   std::uint64_t digest_ = 0;
   int newest_held_ = -1;
+  // Live: per team slot the next keyframe to fuse; batches (robot,
+  // keyframe) whose relative poses wait for the other robot; the complete
+  // prefix.
+  std::vector<int> next_of_;
+  std::set<std::pair<std::uint32_t, std::uint32_t>> relative_pending_;
+  int complete_ = 0;
   ReplicaCounters counters_;
 };
 

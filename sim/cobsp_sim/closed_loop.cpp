@@ -193,30 +193,36 @@ Status fuse_keyframe(const SimulatedKeyframe& frame,
 
 }  // namespace
 
+void record_robot(const SimulatedKeyframe& frame, std::size_t i, const graph::Values& estimate,
+                  const Eigen::MatrixXd& joint, const std::vector<std::uint32_t>& arrived,
+                  RunResult& run) {
+  const std::size_t n = frame.truth.size();
+  const RobotTruth& t = frame.truth[i];
+  const auto kf = static_cast<std::uint64_t>(t.keyframe);
+  const auto& x = estimate.get<geometry::NavState>(Key::nav_state(t.robot, kf));
+  const auto& c = estimate.get<geometry::ImuCalibration>(Key::calibration(t.robot, kf));
+  KeyframeRecord rec = make_record(t.robot, t.keyframe, t.t, t.x, t.calibration, x, c, joint, i, n);
+  rec.observations = t.observations;
+  rec.known_observations = t.known_observations;
+  run.records.push_back(rec);
+  RobotPath& path = run.paths[i];
+  path.truth.push_back(rec.p_true);
+  path.estimate.push_back(rec.p_est);
+  if (path.truth.size() > 1)
+    path.length += (path.truth.back() - path.truth[path.truth.size() - 2]).norm();
+  for (std::uint32_t robot : arrived) {
+    if (robot == t.robot) {
+      path.goal_keyframe = t.keyframe;  // it believes it has arrived
+      path.length_to_goal = path.length;
+    }
+  }
+}
+
 void record_keyframe(const SimulatedKeyframe& frame, const graph::Values& estimate,
                      const Eigen::MatrixXd& joint, const std::vector<std::uint32_t>& arrived,
                      RunResult& run) {
-  const std::size_t n = frame.truth.size();
-  for (std::size_t i = 0; i < n; ++i) {
-    const RobotTruth& t = frame.truth[i];
-    const auto kf = static_cast<std::uint64_t>(t.keyframe);
-    const auto& x = estimate.get<geometry::NavState>(Key::nav_state(t.robot, kf));
-    const auto& c = estimate.get<geometry::ImuCalibration>(Key::calibration(t.robot, kf));
-    KeyframeRecord rec = make_record(t.robot, t.keyframe, t.t, t.x, t.calibration, x, c, joint, i, n);
-    rec.observations = t.observations;
-    rec.known_observations = t.known_observations;
-    run.records.push_back(rec);
-    RobotPath& path = run.paths[i];
-    path.truth.push_back(rec.p_true);
-    path.estimate.push_back(rec.p_est);
-    if (path.truth.size() > 1)
-      path.length += (path.truth.back() - path.truth[path.truth.size() - 2]).norm();
-    for (std::uint32_t robot : arrived) {
-      if (robot == t.robot) {
-        path.goal_keyframe = t.keyframe;  // it believes it has arrived
-        path.length_to_goal = path.length;
-      }
-    }
+  for (std::size_t i = 0; i < frame.truth.size(); ++i) {
+    record_robot(frame, i, estimate, joint, arrived, run);
   }
 }
 
@@ -224,6 +230,9 @@ Result<ClosedLoopResult> run_closed_loop(const Scenario& scenario, const World& 
                                          std::uint64_t seed, const ClosedLoopOptions& options,
                                          const Progress& progress) {
   if (Status s = options.validate(); !s) return s;
+  if (options.live) {
+    return invalid_argument("closed loop: live runs only as a team over DDS (cobsp run --live)");
+  }
   const auto start_time = std::chrono::steady_clock::now();
   const double dt = 1.0 / scenario.imu.rate_hz;
   const int per_keyframe = scenario.imu_per_keyframe();

@@ -61,6 +61,10 @@ struct ClosedLoopOptions {
   // The results are the same bit for bit either way.
   enum class Replicas : std::uint8_t { kShared, kPerNode };
   Replicas replicas = Replicas::kShared;
+  // The team over DDS with --live: every replica fuses batches as they
+  // arrive (estimation::TeamReplicaOptions::live) and the planner plans at
+  // the newest complete keyframe. run_closed_loop is lockstep: it refuses it.
+  bool live = false;
   Status validate() const;
 };
 
@@ -144,6 +148,11 @@ struct SimulatedKeyframe;
 void record_keyframe(const SimulatedKeyframe& frame, const graph::Values& estimate,
                      const Eigen::MatrixXd& joint, const std::vector<std::uint32_t>& arrived,
                      RunResult& run);
+// The record of the robot in team slot i only (live: each robot's belief
+// comes on its own).
+void record_robot(const SimulatedKeyframe& frame, std::size_t i, const graph::Values& estimate,
+                  const Eigen::MatrixXd& joint, const std::vector<std::uint32_t>& arrived,
+                  RunResult& run);
 
 Result<ClosedLoopResult> run_closed_loop(const Scenario& scenario, const World& world,
                                          std::uint64_t seed, const ClosedLoopOptions& options,

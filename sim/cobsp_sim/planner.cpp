@@ -10,8 +10,9 @@ namespace cobsp::sim {
 using graph::Key;
 
 estimation::TeamReplicaOptions team_replica_options(const Scenario& scenario, const World& world,
-                                                    std::uint64_t seed) {
+                                                    std::uint64_t seed, bool live) {
   estimation::TeamReplicaOptions o;
+  o.live = live;
   o.smoother.incremental = scenario.estimator.incremental;
   o.smoother.incremental_options = scenario.estimator.incremental_options;
   for (const RobotScenario& r : scenario.robots) o.robots.push_back(robot_options(scenario, r));
@@ -32,7 +33,8 @@ Result<Planner> Planner::create(const Scenario& scenario, const World& world, st
   auto planner = ScenarioPlanner::create(scenario, world, options);
   if (!planner) return planner.status().with_context("planner");
   if (!replica) {
-    auto own = estimation::TeamReplica::create(team_replica_options(scenario, world, seed));
+    auto own =
+        estimation::TeamReplica::create(team_replica_options(scenario, world, seed, options.live));
     if (!own) return own.status().with_context("planner");
     replica = std::make_shared<estimation::TeamReplica>(std::move(*own));
   }
@@ -100,7 +102,12 @@ std::string Planner::belief_trigger(const Eigen::MatrixXd& joint,
 }
 
 Result<PlannerOutput> Planner::decide(int k) {
-  if (replica_->keyframes_complete() != k + 1) {
+  // Live: keyframes complete in order and the planner decides each, but
+  // plans only at the newest (a plan for a keyframe already behind it
+  // would start robots where they no longer are).
+  const bool live = replica_->options().live;
+  const bool behind = live && replica_->keyframes_complete() > k + 1;
+  if (replica_->keyframes_complete() < k + 1 || (!live && replica_->keyframes_complete() != k + 1)) {
     return invalid_argument("planner: keyframe " + std::to_string(k) + " is not fused (" +
                             std::to_string(replica_->keyframes_complete()) + " are)");
   }
@@ -136,7 +143,7 @@ Result<PlannerOutput> Planner::decide(int k) {
   std::vector<std::pair<double, double>> alpha(members_.size());
   const std::string moved = belief_trigger(out.joint, alpha);
   const bool timer = last_plan_ < 0 || k - last_plan_ >= replan_every_;
-  if ((timer || !moved.empty()) && any_strategic_planned && k + 1 < keyframes_) {
+  if ((timer || !moved.empty()) && any_strategic_planned && k + 1 < keyframes_ && !behind) {
     PlanRecord record;
     record.trigger = last_plan_ < 0 ? "start" : timer ? "timer" : moved;
     last_plan_ = k;

@@ -78,7 +78,8 @@ class Planner {
 
 // The team's replica options from the scenario: its robots in file order,
 // the smoother, the estimator's map (drawn from the seed).
+// `live`: the replica fuses batches as they arrive.
 estimation::TeamReplicaOptions team_replica_options(const Scenario& scenario, const World& world,
-                                                    std::uint64_t seed);
+                                                    std::uint64_t seed, bool live = false);
 
 }  // namespace cobsp::sim

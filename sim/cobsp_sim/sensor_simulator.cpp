@@ -128,7 +128,7 @@ Result<SimulatedKeyframe> SensorSimulator::sense(int keyframe) {
   return out;
 }
 
-Status SensorSimulator::steer(const RouteCommand& command) {
+Status SensorSimulator::steer(const RouteCommand& command, bool from_now) {
   auto f = flight(command.robot);
   if (!f) return f.status();
   RobotFlight& r = **f;
@@ -141,7 +141,8 @@ Status SensorSimulator::steer(const RouteCommand& command) {
   const Eigen::Vector2d shift = (r.truth.samples[sample].x.p_WB - command.p_estimate).head<2>();
   r.route.clear();
   for (const Eigen::Vector2d& w : command.waypoints) r.route.push_back(w + shift);
-  return extend(r, sample);
+  const std::size_t last_sensed = static_cast<std::size_t>(next_keyframe_ - 1) * per_keyframe_;
+  return extend(r, from_now ? last_sensed : sample);
 }
 
 }  // namespace cobsp::sim

@@ -50,8 +50,10 @@ class SensorSimulator {
 
   // Keyframe k (0, 1, ... in order) of every robot.
   Result<SimulatedKeyframe> sense(int keyframe);
-  // Robot flies `command` from its keyframe on (its true state there).
-  Status steer(const RouteCommand& command);
+  // Robot flies `command` from its keyframe on (its true state there); with
+  // `from_now` (live: the command comes keyframes after its own) from the
+  // last keyframe sensed, the sensed past unchanged.
+  Status steer(const RouteCommand& command, bool from_now = false);
 
  private:
   struct RobotFlight {

@@ -224,6 +224,50 @@ TEST(DdsTeamLateJoiner, ReachesTheTeamsDigestByRepair) {
   EXPECT_GE(c.team.counters.batches_replayed, 2 * 100);
 }
 
+// Live, on the sensor clock (4x real time): robot 2's sensors go silent at
+// keyframe 10. It is reported stale by message time (no belief newer than
+// keyframe 9 once keyframe 13 is out), and robot 1's estimator goes on:
+// its beliefs keep coming to the last keyframe. Nothing waits for robot 2.
+TEST(DdsTeamLive, ASilentRobotIsReportedStaleAndTheOthersGoOn) {
+  auto dds = dds_team_backends("fastdds");
+  ASSERT_TRUE(dds);
+  dds->domain_id = 36;
+  dds->live.speed = 4.0;
+  dds->live.silent_robot = 2;
+  dds->live.silent_from = 10;
+  dds->keyframe_timeout = std::chrono::seconds(60);
+  DarkCorridor d = dark_corridor(30.0);
+  d.options.live = true;
+  const auto start = std::chrono::steady_clock::now();
+  auto team = run_team_over_dds(d.scenario, d.world, d.seed, d.options, *dds);
+  ASSERT_TRUE(team) << team.status().to_string();
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  const TeamRunCounters& c = team->counters;
+  const int keyframes = d.scenario.keyframes();
+  ASSERT_EQ(keyframes, 31);
+  EXPECT_EQ(c.sensor_frames, keyframes + 10);  // robot 2's from keyframe 10 on are not sent
+  ASSERT_EQ(c.stale_since.size(), 1u) << counters_json(c, team->run);
+  ASSERT_TRUE(c.stale_since.count(2));
+  EXPECT_EQ(c.stale_since.at(2), 13);
+  int newest_1 = -1, newest_2 = -1, records_1 = 0;
+  for (const sim::KeyframeRecord& r : team->run.records) {
+    if (r.robot == 1) {
+      newest_1 = std::max(newest_1, r.keyframe);
+      ++records_1;
+    } else {
+      newest_2 = std::max(newest_2, r.keyframe);
+    }
+    EXPECT_TRUE(r.p_est.allFinite());
+  }
+  EXPECT_EQ(newest_1, keyframes - 1);  // robot 1 went on to the end
+  EXPECT_GE(records_1, keyframes * 3 / 4);
+  EXPECT_EQ(newest_2, 9);
+  // The sensor clock set the pace, not the answers: 30 s of flight at 4x
+  // (plus start-up and the tail).
+  EXPECT_GE(wall, 30.0 / 4.0);
+  std::printf("live: %.1f s wall, %s\n", wall, counters_json(c, team->run).dump().c_str());
+}
+
 // A node of an older build on the team's domain: the team does not start,
 // and the error names it and both wire versions (services and runner alike
 // refuse it; nothing is exchanged with it).

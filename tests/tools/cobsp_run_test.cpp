@@ -64,12 +64,15 @@ TEST(CobspRunArguments, BadArgumentsExitTwoWithAMessage) {
   expect_refused({kTool, "run", e5, "--runs", "1"}, "give --plan METHOD");
   expect_refused({kTool, "run", e5, "--plan", "BSP-MR", "--backend", "zenoh"},
                  "backend 'zenoh': fastdds, cyclone or mixed");
-  expect_refused({kTool, "run", e5, "--plan", "BSP-MR", "--live"}, "is not built yet");
+  expect_refused({kTool, "run", e5, "--plan", "BSP-MR", "--live", "--speed", "0"},
+                 "speed in (0, 100]");
+  expect_refused({kTool, "run", e5, "--plan", "BSP-MR", "--live", "--speed", "1000"},
+                 "speed in (0, 100]");
   expect_refused({kTool, "fly"}, "usage: cobsp run FILE");
   expect_refused({kTool, "run", kScenarios + "/missing.json", "--plan", "BSP-MR"}, "missing.json");
   expect_refused({kTool, "run", e5, "--plan", "BSP-MR", "--team-hosts", "10.0.0.1,,10.0.0.2"},
                  "entry '' is not an IPv4 address");
-  // 203.0.113.0/24 is TEST-NET-1: never an address of this host.
+  // 203.0.113.0/24 is TEST-NET-3: never an address of this host.
   expect_refused({kTool, "run", e5, "--plan", "BSP-MR", "--team-hosts", "203.0.113.1,203.0.113.2"},
                  "none is an address of this host");
   expect_refused({kTool, "run", e5, "--plan", "BSP-MR", "--launch", "2=ssh robot2"},
