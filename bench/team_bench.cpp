@@ -104,9 +104,79 @@ void over_dds(benchmark::State& state, bool processes) {
 void BM_DdsInProcess(benchmark::State& state) { over_dds(state, false); }
 void BM_DdsProcesses(benchmark::State& state) { over_dds(state, true); }
 
+// Teams of 2, 4 and 8 (sim/scenarios/teams.json, Expendable-MR), every
+// node its own process (Fast DDS, localhost). Live: on the sensor clock at
+// 1 keyframe/s for `duration` s; the target is every Belief within one
+// keyframe period of its sensor time at p99. Lockstep: wall time per
+// keyframe. CPU per replica: each process's, at the end.
+Run teams(const std::string& variant, double duration) {
+  auto base = sim::load_scenario(std::string(COBSP_SCENARIO_DIR) + "/teams.json");
+  COBSP_CHECK(static_cast<bool>(base), "teams scenario loads");
+  Run r;
+  r.scenario = *sim::with_variant(*base, variant);
+  r.scenario.duration = duration;
+  r.world = *sim::generate_world(r.scenario.world, r.scenario.seed);
+  r.options = sim::closed_loop_options(r.scenario, planning::PlanningMethod::kExpendableMr);
+  r.options.replan_period = 20.0;
+  r.options.decision.threads = 1;
+  r.seed = sim::run_seed(r.scenario, 0);
+  return r;
+}
+
+void team_of(benchmark::State& state, const std::string& variant, bool live, double duration) {
+  Run r = teams(variant, duration);
+  r.options.live = live;
+  services::DdsTeamOptions dds;
+  dds.domain_id = 41;
+  dds.processes = true;
+  dds.service_dir = COBSP_SERVICE_DIR;
+  std::vector<double> latency;
+  std::size_t records = 0;
+  double estimator_cpu = 0, planner_cpu = 0;
+  long missing = 0, stale = 0;
+  for (auto _ : state) {
+    auto run = services::run_team_over_dds(r.scenario, r.world, r.seed, r.options, dds);
+    COBSP_CHECK(static_cast<bool>(run), "team over DDS runs");
+    records = run->run.records.size();
+    const auto& l = run->counters.belief_latency_ms;
+    latency.insert(latency.end(), l.begin(), l.end());
+    for (const auto& [node, s] : run->counters.cpu_seconds) {
+      (node == "the planner" ? planner_cpu : estimator_cpu) += s;
+    }
+    missing += run->counters.beliefs_missing;
+    stale += static_cast<long>(run->counters.stale_since.size());
+  }
+  const auto n = static_cast<double>(r.scenario.robots.size());
+  const auto iterations = static_cast<double>(state.iterations());
+  state.counters["robots"] = n;
+  state.counters["keyframes"] = static_cast<double>(records) / n;
+  state.counters["s_per_keyframe"] =
+      benchmark::Counter(static_cast<double>(records) / n * iterations,
+                         benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+  state.counters["belief_p50_ms"] = services::percentile(latency, 0.50);
+  state.counters["belief_p95_ms"] = services::percentile(latency, 0.95);
+  state.counters["belief_p99_ms"] = services::percentile(latency, 0.99);
+  state.counters["belief_max_ms"] = services::percentile(latency, 1.0);
+  state.counters["estimator_cpu_s"] = estimator_cpu / n / iterations;  // per replica
+  state.counters["planner_cpu_s"] = planner_cpu / iterations;
+  state.counters["beliefs_missing"] = static_cast<double>(missing) / iterations;
+  state.counters["stale_robots"] = static_cast<double>(stale) / iterations;
+}
+
+void BM_LiveTeam2(benchmark::State& state) { team_of(state, "team_2", true, 30.0); }
+void BM_LiveTeam4(benchmark::State& state) { team_of(state, "team_4", true, 30.0); }
+void BM_LockstepTeam2(benchmark::State& state) { team_of(state, "team_2", false, 10.0); }
+void BM_LockstepTeam4(benchmark::State& state) { team_of(state, "team_4", false, 10.0); }
+void BM_LockstepTeam8(benchmark::State& state) { team_of(state, "team_8", false, 10.0); }
+
 BENCHMARK(BM_InMemorySharedReplica)->Unit(benchmark::kSecond)->Iterations(3)->UseRealTime();
 BENCHMARK(BM_InMemoryReplicaPerNode)->Unit(benchmark::kSecond)->Iterations(3)->UseRealTime();
 BENCHMARK(BM_DdsInProcess)->Unit(benchmark::kSecond)->Iterations(3)->UseRealTime();
 BENCHMARK(BM_DdsProcesses)->Unit(benchmark::kSecond)->Iterations(3)->UseRealTime();
+BENCHMARK(BM_LiveTeam2)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
+BENCHMARK(BM_LiveTeam4)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
+BENCHMARK(BM_LockstepTeam2)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
+BENCHMARK(BM_LockstepTeam4)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
+BENCHMARK(BM_LockstepTeam8)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
 
 }  // namespace

@@ -141,6 +141,19 @@ class TeamNodes {
     }
     return Status::ok();
   }
+  // CPU time per node so far (s): a service's worker thread in this
+  // process, a service process as a whole.
+  std::map<std::string, double> cpu_seconds() const {
+    std::map<std::string, double> out;
+    for (std::size_t i = 0; i < services.size(); ++i) {
+      out[i + 1 < services.size() ? "estimator " + std::to_string(i + 1) : "planner"] =
+          services[i]->cpu_seconds();
+    }
+    for (std::size_t i = 0; i < processes.size(); ++i) {
+      if (auto s = processes[i]->cpu_seconds()) out[names[i]] = *s;
+    }
+    return out;
+  }
   void stop() {
     for (auto& s : services) s->stop();
     for (auto& p : processes) p->terminate();
@@ -257,7 +270,31 @@ nlohmann::json counters_json(const TeamRunCounters& c, const sim::RunResult& run
           {"late_replica_digest_equal", c.late_replica_digest_equal},
           {"late_replica_repair_requests", c.late_replica_repair_requests},
           {"stale_since", stale},
-          {"beliefs_missing", c.beliefs_missing}};
+          {"beliefs_missing", c.beliefs_missing},
+          {"cpu_seconds", c.cpu_seconds}};
+}
+
+msg::GroundTruth to_message(const sim::RobotTruth& t) {
+  msg::GroundTruth m;
+  m.robot_id = t.robot;
+  m.seq = static_cast<std::uint64_t>(t.keyframe);
+  m.keyframe = static_cast<std::uint32_t>(t.keyframe);
+  m.stamp = t.t;
+  m.state.R_WB = t.x.R_WB;
+  m.state.p_WB = t.x.p_WB;
+  m.state.v_WB = t.x.v_WB;
+  m.gyro_drift = t.calibration.gyro_drift;
+  m.accel_bias = t.calibration.accel_bias;
+  return m;
+}
+
+// A keyframe's truth, every robot's (the silent ones' too: the truth goes on).
+Status publish_truth(transport::Publisher<msg::GroundTruth>& truth,
+                     const sim::SimulatedKeyframe& frame) {
+  for (const sim::RobotTruth& t : frame.truth) {
+    if (Status s = truth.write(to_message(t)); !s) return s;
+  }
+  return Status::ok();
 }
 
 // What the live runner works with (the lockstep runner's own objects).
@@ -267,6 +304,7 @@ struct LiveSide {
   double keyframe_period;  // s
   sim::SensorSimulator& sensors;
   transport::Publisher<msg::SensorFrame>& frames;
+  transport::Publisher<msg::GroundTruth>& truth;
   transport::Subscriber<msg::Belief>& beliefs;
   transport::Subscriber<msg::TeamDecision>& decisions;
   std::function<void()> count_batches;
@@ -362,6 +400,7 @@ Status run_live(const LiveSide& side, TeamRun& out) {
     }
     auto frame = side.sensors.sense(k);
     if (!frame) return frame.status();
+    if (Status s = publish_truth(side.truth, *frame); !s) return s;
     sent.push_back(std::chrono::steady_clock::now());
     for (std::size_t i = 0; i < n; ++i) {
       const std::uint32_t robot = scenario.robots[i].id;
@@ -453,6 +492,10 @@ Result<TeamRun> run_team_over_dds(const sim::Scenario& scenario, const sim::Worl
   if (!frames) return frames.status();
   auto beliefs = p.create_subscriber<msg::Belief>(topics->belief(), Topic<msg::Belief>::kProfile);
   if (!beliefs) return beliefs.status();
+  // The truth on its own topic, for whoever evaluates (never a replica).
+  auto truth = p.create_publisher<msg::GroundTruth>(topics->truth(),
+                                                    Topic<msg::GroundTruth>::kProfile);
+  if (!truth) return truth.status();
   auto decisions = p.create_subscriber<msg::TeamDecision>(topics->decisions(),
                                                           Topic<msg::TeamDecision>::kProfile);
   if (!decisions) return decisions.status();
@@ -515,9 +558,10 @@ Result<TeamRun> run_team_over_dds(const sim::Scenario& scenario, const sim::Worl
     return nodes.error();
   };
   if (options.live) {
-    const LiveSide side{scenario, dds,       keyframe_period, *sensors,     *frames,
-                        *beliefs, *decisions, count_batches,   service_error, progress};
+    const LiveSide side{scenario,   dds,           keyframe_period, *sensors, *frames, *truth,
+                        *beliefs,   *decisions,    count_batches,   service_error, progress};
     if (Status s = run_live(side, out); !s) return s;
+    out.counters.cpu_seconds = nodes.cpu_seconds();
     nodes.stop();
     count_batches();
     out.counters.batches = out_batches;
@@ -567,6 +611,7 @@ Result<TeamRun> run_team_over_dds(const sim::Scenario& scenario, const sim::Worl
     }
     auto frame = sensors->sense(k);
     if (!frame) return frame.status();
+    if (Status s = publish_truth(*truth, *frame); !s) return s;
     const auto frames_out = std::chrono::steady_clock::now();
     std::vector<double> latency_k;  // this keyframe's beliefs
     for (std::size_t i = 0; i < n; ++i) {
@@ -711,6 +756,7 @@ Result<TeamRun> run_team_over_dds(const sim::Scenario& scenario, const sim::Worl
     out.counters.late_replica_digest_equal = late->replica->digest() == team_digest;
   }
   if (Status s = service_error(); !s) return s;
+  out.counters.cpu_seconds = nodes.cpu_seconds();
   nodes.stop();
   count_batches();
   out.counters.batches = out_batches;

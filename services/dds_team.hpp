@@ -125,6 +125,10 @@ struct TeamRunCounters {
   // reported stale; Beliefs that never came (robots x keyframes sent).
   std::map<std::uint32_t, int> stale_since;
   long beliefs_missing = 0;
+  // CPU time per node (s, at the end of the run): each replica solves the
+  // whole team. In one process: the service's worker thread; as processes:
+  // the process (its middleware threads included).
+  std::map<std::string, double> cpu_seconds;
 };
 // Nearest-rank percentile (q in [0, 1]) of `values`; NaN when empty.
 double percentile(std::vector<double> values, double q);

@@ -138,6 +138,16 @@ json to_json(const msg::TeamDecision& m) {
   return out;
 }
 
+json to_json(const msg::GroundTruth& m) {
+  return {{"robot_id", m.robot_id},
+          {"seq", m.seq},
+          {"keyframe", m.keyframe},
+          {"stamp", m.stamp},
+          {"state", initial_state(m.state)},
+          {"gyro_drift", vector(m.gyro_drift)},
+          {"accel_bias", vector(m.accel_bias)}};
+}
+
 json to_json(const msg::RepairRequest& m) {
   return {{"requester_id", m.requester_id},     {"seq", m.seq},
           {"robot_id", m.robot_id},             {"first_keyframe", m.first_keyframe},

@@ -14,5 +14,6 @@ nlohmann::json to_json(const msg::MeasurementBatch& m);
 nlohmann::json to_json(const msg::Belief& m);
 nlohmann::json to_json(const msg::TeamDecision& m);
 nlohmann::json to_json(const msg::RepairRequest& m);
+nlohmann::json to_json(const msg::GroundTruth& m);
 
 }  // namespace cobsp::services

@@ -1,6 +1,8 @@
 #include "team_services.hpp"
 
 #include <fcntl.h>
+#include <pthread.h>
+#include <time.h>
 #include <unistd.h>
 
 #include <cerrno>
@@ -228,6 +230,17 @@ void Service::stop() {
 Status Service::error() const {
   std::lock_guard lock(error_mutex_);
   return error_;
+}
+
+double Service::cpu_seconds() const {
+  clockid_t clock;
+  timespec t{};
+  if (!worker_.joinable() ||
+      pthread_getcpuclockid(const_cast<std::thread&>(worker_).native_handle(), &clock) != 0 ||
+      clock_gettime(clock, &t) != 0) {
+    return 0.0;
+  }
+  return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
 }
 
 ServiceCounters Service::counters() const {

@@ -30,6 +30,7 @@ struct TeamTopics {
   std::string belief() const { return prefix + "belief"; }
   std::string decisions() const { return prefix + "decisions"; }
   std::string repair() const { return prefix + "repair"; }
+  std::string truth() const { return prefix + "truth"; }
 };
 // "cobsp/<run id>/" (run id: letters, digits, '_' and '-', 1..64).
 Result<TeamTopics> team_topics(const std::string& run_id);
@@ -124,6 +125,9 @@ class Service {
   // The error that stopped the worker (ok while it runs).
   Status error() const;
   ServiceCounters counters() const;
+  // CPU time its worker thread has used (s): the node's work, without the
+  // middleware's threads.
+  double cpu_seconds() const;
   void stop();
 
  protected:

@@ -178,9 +178,9 @@ Result<nlohmann::json> observe_team(const TeamStatusOptions& options) {
 Status EchoOptions::validate() const {
   if (auto t = team_topics(run_id); !t) return t.status();
   if (topic != "sensors" && topic != "measurements" && topic != "belief" && topic != "decisions" &&
-      topic != "repair") {
+      topic != "repair" && topic != "truth") {
     return invalid_argument("topic '" + topic +
-                            "': one of sensors, measurements, belief, decisions, repair");
+                            "': one of sensors, measurements, belief, decisions, repair, truth");
   }
   if (count < 0 || watch < std::chrono::milliseconds(0)) {
     return invalid_argument("EchoOptions: count and watch must be >= 0");
@@ -232,6 +232,7 @@ Result<long> echo_topic(const EchoOptions& o,
     return echo<msg::MeasurementBatch>(**participant, topics->measurements(), o, sink, stop);
   }
   if (o.topic == "belief") return echo<msg::Belief>(**participant, topics->belief(), o, sink, stop);
+  if (o.topic == "truth") return echo<msg::GroundTruth>(**participant, topics->truth(), o, sink, stop);
   if (o.topic == "repair") {
     return echo<msg::RepairRequest>(**participant, topics->repair(), o, sink, stop);
   }

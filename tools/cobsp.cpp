@@ -34,7 +34,7 @@
 //       that run was seen.
 //   cobsp echo TOPIC --run-id ID [--robot N] [--count K] [--for S] [...]
 //       every sample of a team topic (sensors, measurements, belief,
-//       decisions, repair), the durable history first, one JSON line each, every
+//       decisions, repair, truth), the durable history first, one JSON line each, every
 //       field (services/message_json.hpp), until K samples, S seconds or
 //       Ctrl-C; options as `cobsp status`.
 //   cobsp wire PCAP... [--per N]
@@ -164,7 +164,7 @@ int echo_command(int argc, char** argv) {
     }
   }
   if (o.topic.empty() || o.run_id.empty()) {
-    return fail_usage("cobsp echo: give TOPIC (sensors, measurements, belief, decisions, repair) and --run-id ID");
+    return fail_usage("cobsp echo: give TOPIC (sensors, measurements, belief, decisions, repair, truth) and --run-id ID");
   }
   std::signal(SIGINT, on_interrupt);
   std::signal(SIGTERM, on_interrupt);

@@ -6,6 +6,9 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <fstream>
+#include <sstream>
+#include <string>
 #include <thread>
 
 extern char** environ;
@@ -79,6 +82,24 @@ std::optional<int> ChildProcess::wait_exit(std::chrono::milliseconds timeout) {
     // Drain stdout so the child never blocks on a full pipe.
     read_some(std::chrono::milliseconds(20));
   }
+}
+
+std::optional<double> ChildProcess::cpu_seconds() const {
+  if (pid_ <= 0 || exit_code_) return std::nullopt;
+  std::ifstream in("/proc/" + std::to_string(pid_) + "/stat");
+  std::string stat((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  // Fields after the command name (in parentheses, may hold spaces):
+  // state is field 3, utime 14, stime 15.
+  const std::size_t close = stat.rfind(')');
+  if (close == std::string::npos) return std::nullopt;
+  std::istringstream fields(stat.substr(close + 2));
+  std::string field;
+  unsigned long long utime = 0, stime = 0;
+  for (int i = 3; i <= 15 && fields >> field; ++i) {
+    if (i == 14) utime = std::stoull(field);
+    if (i == 15) stime = std::stoull(field);
+  }
+  return static_cast<double>(utime + stime) / static_cast<double>(sysconf(_SC_CLK_TCK));
 }
 
 void ChildProcess::terminate() {

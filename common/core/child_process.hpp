@@ -28,6 +28,9 @@ class ChildProcess {
   void terminate();
   // SIGKILL (a crash), and its exit collected.
   void kill_now();
+  // CPU time it has used (user + system, s, from /proc); nullopt once it
+  // has exited or when unreadable.
+  std::optional<double> cpu_seconds() const;
   // Everything read from stdout so far.
   const std::string& output() const { return output_; }
 

@@ -246,6 +246,18 @@ struct TeamDecision {
   bool operator==(const TeamDecision&) const = default;
 };
 
+// A robot's true state at a keyframe (the simulator's; evaluation only).
+struct GroundTruth {
+  std::uint32_t robot_id = 0;
+  std::uint64_t seq = 0;  // = keyframe
+  std::uint32_t keyframe = 0;
+  double stamp = 0.0;  // s
+  InitialState state;
+  Eigen::Vector3d gyro_drift = Eigen::Vector3d::Zero();  // rad/s
+  Eigen::Vector3d accel_bias = Eigen::Vector3d::Zero();  // m/s^2
+  bool operator==(const GroundTruth&) const = default;
+};
+
 // A replica's request for a robot's batches of keyframes
 // first_keyframe..last_keyframe (inclusive); see the IDL.
 struct RepairRequest {

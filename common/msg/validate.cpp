@@ -459,6 +459,16 @@ Status validate(const TeamDecision& d) {
   return Status::ok();
 }
 
+Status validate(const GroundTruth& t) {
+  const Field w("GroundTruth", t.robot_id);
+  return first_failure([&] { return finite(t.stamp, w / "stamp"); },
+                       [&] { return rotation(t.state.R_WB, w / "state" / "R_WB"); },
+                       [&] { return finite(t.state.p_WB, w / "state" / "p_WB"); },
+                       [&] { return finite(t.state.v_WB, w / "state" / "v_WB"); },
+                       [&] { return finite(t.gyro_drift, w / "gyro_drift"); },
+                       [&] { return finite(t.accel_bias, w / "accel_bias"); });
+}
+
 Status validate(const RepairRequest& r) {
   const Field w("RepairRequest", r.requester_id, "requester");
   if (Status s = name(r.requester, w / "requester"); !s) return s;

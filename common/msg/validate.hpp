@@ -19,6 +19,7 @@ Status validate(const CameraFrame& frame);
 Status validate(const SensorFrame& frame);
 Status validate(const TeamDecision& decision);
 Status validate(const RepairRequest& request);
+Status validate(const GroundTruth& truth);
 
 // Building blocks, exposed for the estimator's own inputs.
 // `what` names the field in the message, e.g. "Belief.covariance".

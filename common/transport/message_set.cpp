@@ -7,7 +7,8 @@ namespace cobsp::transport {
 std::string_view message_name(std::size_t type_index) {
   static constexpr std::array<std::string_view, kMessageTypeCount> kNames = {
       "Belief",     "MeasurementBatch", "Plan",        "TeamMember",  "KnownRegion",
-      "ImuSamples", "CameraFrame",      "SensorFrame", "TeamDecision", "RepairRequest"};
+      "ImuSamples", "CameraFrame",      "SensorFrame", "TeamDecision", "RepairRequest",
+      "GroundTruth"};
   return type_index < kNames.size() ? kNames[type_index] : "unknown";
 }
 

@@ -17,7 +17,7 @@ namespace cobsp::transport {
 using AnyMessage =
     std::variant<msg::Belief, msg::MeasurementBatch, msg::Plan, msg::TeamMember, msg::KnownRegion,
                  msg::ImuSamples, msg::CameraFrame, msg::SensorFrame, msg::TeamDecision,
-                 msg::RepairRequest>;
+                 msg::RepairRequest, msg::GroundTruth>;
 
 namespace detail {
 template <class T, class V>

@@ -59,6 +59,11 @@ struct Topic<msg::TeamDecision> {
   static constexpr QosProfile kProfile = QosProfile::kPlanCommand;
 };
 template <>
+struct Topic<msg::GroundTruth> {
+  static constexpr std::string_view kName = "cobsp/truth";
+  static constexpr QosProfile kProfile = QosProfile::kGroundTruth;
+};
+template <>
 struct Topic<msg::RepairRequest> {
   static constexpr std::string_view kName = "cobsp/repair";
   static constexpr QosProfile kProfile = QosProfile::kRepairRequest;

@@ -231,7 +231,7 @@ TEST(DdsTeamLateJoiner, ReachesTheTeamsDigestByRepair) {
 TEST(DdsTeamLive, ASilentRobotIsReportedStaleAndTheOthersGoOn) {
   auto dds = dds_team_backends("fastdds");
   ASSERT_TRUE(dds);
-  dds->domain_id = 36;
+  dds->domain_id = 38;
   dds->live.speed = 4.0;
   dds->live.silent_robot = 2;
   dds->live.silent_from = 10;
@@ -340,6 +340,13 @@ TEST(TeamStatus, SeesTheRunningTeam) {
   echo.participant = o.participant;
   std::vector<nlohmann::json> echoed;
   auto n_echoed = echo_topic(echo, [&](const nlohmann::json& j) { echoed.push_back(j); });
+  // `cobsp echo truth --robot 1 --count 3`: the simulator's truth on its own
+  // topic (checked below against what the run records as true).
+  EchoOptions truth_echo = echo;
+  truth_echo.topic = "truth";
+  truth_echo.robot = 1;
+  std::vector<nlohmann::json> truth;
+  auto n_truth = echo_topic(truth_echo, [&](const nlohmann::json& j) { truth.push_back(j); });
   runner.join();
   ASSERT_TRUE(n_echoed) << n_echoed.status().to_string();
   ASSERT_EQ(*n_echoed, 3);
@@ -354,7 +361,17 @@ TEST(TeamStatus, SeesTheRunningTeam) {
   EXPECT_EQ(echoed[1]["imu"]["covariance"].size(), 15u);
   EXPECT_EQ(echoed[1]["imu"]["covariance"][0].size(), 15u);
   EXPECT_GT(echoed[1]["observations"].size(), 0u);
+  ASSERT_TRUE(n_truth) << n_truth.status().to_string();
+  ASSERT_EQ(truth.size(), 3u);
   ASSERT_TRUE(team) << team.status().to_string();
+  for (std::size_t i = 0; i < truth.size(); ++i) {
+    const sim::KeyframeRecord& r = team->run.records.at(2 * i);  // robot 1, keyframe i
+    ASSERT_EQ(r.robot, 1u);
+    EXPECT_EQ(truth[i]["keyframe"], i);
+    for (int j = 0; j < 3; ++j) {
+      EXPECT_EQ(truth[i]["state"]["p_WB"][j].get<double>(), r.p_true(j)) << i;
+    }
+  }
   ASSERT_TRUE(status) << status.status().to_string();
   const nlohmann::json& s = *status;
   std::set<std::string> names;

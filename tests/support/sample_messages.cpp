@@ -280,6 +280,21 @@ msg::TeamDecision make_team_decision(std::uint32_t planner, std::uint64_t seq, S
   return d;
 }
 
+msg::GroundTruth make_ground_truth(std::uint32_t robot, std::uint64_t seq, SampleSize) {
+  auto g = generator(11, robot, seq);
+  msg::GroundTruth t;
+  t.robot_id = robot;
+  t.seq = seq;
+  t.keyframe = static_cast<std::uint32_t>(seq);
+  t.stamp = 0.25 * static_cast<double>(seq);
+  t.state.R_WB = random_rotation(g).toRotationMatrix();
+  t.state.p_WB = random_matrix<Eigen::Vector3d>(g, 1000.0);
+  t.state.v_WB = random_matrix<Eigen::Vector3d>(g, 15.0);
+  t.gyro_drift = random_matrix<Eigen::Vector3d>(g, 1e-4);
+  t.accel_bias = random_matrix<Eigen::Vector3d>(g, 0.1);
+  return t;
+}
+
 msg::RepairRequest make_repair_request(std::uint32_t requester, std::uint64_t seq,
                                        SampleSize size) {
   msg::RepairRequest r;
@@ -333,6 +348,10 @@ msg::SensorFrame make_sample(std::uint32_t key, std::uint64_t seq, SampleSize si
 template <>
 msg::TeamDecision make_sample(std::uint32_t key, std::uint64_t seq, SampleSize size) {
   return make_team_decision(key, seq, size);
+}
+template <>
+msg::GroundTruth make_sample(std::uint32_t key, std::uint64_t seq, SampleSize size) {
+  return make_ground_truth(key, seq, size);
 }
 template <>
 msg::RepairRequest make_sample(std::uint32_t key, std::uint64_t seq, SampleSize size) {

@@ -25,6 +25,7 @@ msg::CameraFrame make_camera_frame(std::uint32_t robot, std::uint64_t seq, Sampl
 msg::SensorFrame make_sensor_frame(std::uint32_t robot, std::uint64_t seq, SampleSize size);
 // kMaximal: every sequence at its bound, a 1 MiB plan record.
 msg::TeamDecision make_team_decision(std::uint32_t planner, std::uint64_t seq, SampleSize size);
+msg::GroundTruth make_ground_truth(std::uint32_t robot, std::uint64_t seq, SampleSize size);
 // kMaximal: the widest range and a 64-character requester.
 msg::RepairRequest make_repair_request(std::uint32_t requester, std::uint64_t seq,
                                        SampleSize size);

@@ -26,7 +26,7 @@ class RoundTrip : public ::testing::Test {};
 using MessageTypes =
     ::testing::Types<msg::Belief, msg::MeasurementBatch, msg::Plan, msg::TeamMember,
                      msg::KnownRegion, msg::ImuSamples, msg::CameraFrame, msg::SensorFrame,
-                     msg::TeamDecision, msg::RepairRequest>;
+                     msg::TeamDecision, msg::RepairRequest, msg::GroundTruth>;
 TYPED_TEST_SUITE(RoundTrip, MessageTypes);
 
 std::uint32_t key_of_sample(const auto& m) { return key_of(AnyMessage(m)); }

@@ -509,6 +509,28 @@ void to_idl(const msg::RepairRequest& in, cobsp_idl_RepairRequest& out, Scratch&
   name_out(in.requester, out.requester);
 }
 
+void to_idl(const msg::GroundTruth& in, cobsp_idl_GroundTruth& out, Scratch&) {
+  out.robot_id = in.robot_id;
+  out.seq = in.seq;
+  out.keyframe = in.keyframe;
+  out.stamp = in.stamp;
+  initial_state_out(in.state, out.state);
+  copy_out(in.gyro_drift, out.gyro_drift);
+  copy_out(in.accel_bias, out.accel_bias);
+}
+
+Result<msg::GroundTruth> from_idl(const cobsp_idl_GroundTruth& in) {
+  msg::GroundTruth out;
+  out.robot_id = in.robot_id;
+  out.seq = in.seq;
+  out.keyframe = in.keyframe;
+  out.stamp = in.stamp;
+  out.state = initial_state_in(in.state);
+  copy_in(in.gyro_drift, out.gyro_drift);
+  copy_in(in.accel_bias, out.accel_bias);
+  return out;
+}
+
 Result<msg::RepairRequest> from_idl(const cobsp_idl_RepairRequest& in) {
   msg::RepairRequest out;
   out.requester_id = in.requester_id;

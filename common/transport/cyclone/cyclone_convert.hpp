@@ -34,6 +34,7 @@ void to_idl(const msg::CameraFrame& in, cobsp_idl_CameraFrame& out, Scratch& scr
 void to_idl(const msg::SensorFrame& in, cobsp_idl_SensorFrame& out, Scratch& scratch);
 void to_idl(const msg::TeamDecision& in, cobsp_idl_TeamDecision& out, Scratch& scratch);
 void to_idl(const msg::RepairRequest& in, cobsp_idl_RepairRequest& out, Scratch&);
+void to_idl(const msg::GroundTruth& in, cobsp_idl_GroundTruth& out, Scratch&);
 
 Result<msg::Belief> from_idl(const cobsp_idl_Belief& in);
 Result<msg::MeasurementBatch> from_idl(const cobsp_idl_MeasurementBatch& in);
@@ -45,5 +46,6 @@ Result<msg::CameraFrame> from_idl(const cobsp_idl_CameraFrame& in);
 Result<msg::SensorFrame> from_idl(const cobsp_idl_SensorFrame& in);
 Result<msg::TeamDecision> from_idl(const cobsp_idl_TeamDecision& in);
 Result<msg::RepairRequest> from_idl(const cobsp_idl_RepairRequest& in);
+Result<msg::GroundTruth> from_idl(const cobsp_idl_GroundTruth& in);
 
 }  // namespace cobsp::transport::cyclone

@@ -81,6 +81,11 @@ struct CycloneTypes<msg::TeamDecision> {
   static const dds_topic_descriptor_t* desc() { return &cobsp_idl_TeamDecision_desc; }
 };
 template <>
+struct CycloneTypes<msg::GroundTruth> {
+  using Idl = cobsp_idl_GroundTruth;
+  static const dds_topic_descriptor_t* desc() { return &cobsp_idl_GroundTruth_desc; }
+};
+template <>
 struct CycloneTypes<msg::RepairRequest> {
   using Idl = cobsp_idl_RepairRequest;
   static const dds_topic_descriptor_t* desc() { return &cobsp_idl_RepairRequest_desc; }

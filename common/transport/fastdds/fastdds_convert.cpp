@@ -476,6 +476,28 @@ void to_idl(const msg::RepairRequest& in, idl::RepairRequest& out) {
   out.requester(in.requester);  // validated: fits
 }
 
+void to_idl(const msg::GroundTruth& in, idl::GroundTruth& out) {
+  out.robot_id(in.robot_id);
+  out.seq(in.seq);
+  out.keyframe(in.keyframe);
+  out.stamp(in.stamp);
+  initial_state_out(in.state, out.state());
+  copy_out(in.gyro_drift, out.gyro_drift().data());
+  copy_out(in.accel_bias, out.accel_bias().data());
+}
+
+Result<msg::GroundTruth> from_idl(const idl::GroundTruth& in) {
+  msg::GroundTruth out;
+  out.robot_id = in.robot_id();
+  out.seq = in.seq();
+  out.keyframe = in.keyframe();
+  out.stamp = in.stamp();
+  out.state = initial_state_in(in.state());
+  copy_in(in.gyro_drift().data(), out.gyro_drift);
+  copy_in(in.accel_bias().data(), out.accel_bias);
+  return out;
+}
+
 Result<msg::RepairRequest> from_idl(const idl::RepairRequest& in) {
   msg::RepairRequest out;
   out.requester_id = in.requester_id();

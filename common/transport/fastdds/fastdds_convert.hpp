@@ -18,6 +18,7 @@ void to_idl(const msg::CameraFrame& in, idl::CameraFrame& out);
 void to_idl(const msg::SensorFrame& in, idl::SensorFrame& out);
 void to_idl(const msg::TeamDecision& in, idl::TeamDecision& out);
 void to_idl(const msg::RepairRequest& in, idl::RepairRequest& out);
+void to_idl(const msg::GroundTruth& in, idl::GroundTruth& out);
 
 Result<msg::Belief> from_idl(const idl::Belief& in);
 Result<msg::MeasurementBatch> from_idl(const idl::MeasurementBatch& in);
@@ -29,5 +30,6 @@ Result<msg::CameraFrame> from_idl(const idl::CameraFrame& in);
 Result<msg::SensorFrame> from_idl(const idl::SensorFrame& in);
 Result<msg::TeamDecision> from_idl(const idl::TeamDecision& in);
 Result<msg::RepairRequest> from_idl(const idl::RepairRequest& in);
+Result<msg::GroundTruth> from_idl(const idl::GroundTruth& in);
 
 }  // namespace cobsp::transport::fastdds

@@ -116,6 +116,11 @@ struct FastTypes<msg::TeamDecision> {
   using PubSub = idl::TeamDecisionPubSubType;
 };
 template <>
+struct FastTypes<msg::GroundTruth> {
+  using Idl = idl::GroundTruth;
+  using PubSub = idl::GroundTruthPubSubType;
+};
+template <>
 struct FastTypes<msg::RepairRequest> {
   using Idl = idl::RepairRequest;
   using PubSub = idl::RepairRequestPubSubType;
