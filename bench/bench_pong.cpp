@@ -1,4 +1,5 @@
-// cobsp_bench_pong IMPL BACKEND DOMAIN PREFIX: echoes pings until SIGTERM.
+// cobsp_bench_pong IMPL BACKEND DOMAIN PREFIX [belief|batch]: echoes pings
+// until SIGTERM.
 #include <csignal>
 #include <cstdio>
 #include <string>
@@ -12,8 +13,9 @@ void on_signal(int) { g_stop = 1; }
 }  // namespace
 
 int main(int argc, char** argv) {
-  if (argc != 5) {
-    std::fprintf(stderr, "usage: cobsp_bench_pong api|raw fastdds|cyclonedds DOMAIN PREFIX\n");
+  if (argc != 5 && argc != 6) {
+    std::fprintf(stderr,
+                 "usage: cobsp_bench_pong api|raw fastdds|cyclonedds DOMAIN PREFIX [belief|batch]\n");
     return 2;
   }
   cobsp::bench::PingPongConfig c;
@@ -26,6 +28,10 @@ int main(int argc, char** argv) {
   c.backend = *backend;
   c.domain_id = static_cast<std::uint32_t>(std::stoul(argv[3]));
   c.prefix = argv[4];
+  if (argc == 6) {
+    c.payload = std::string(argv[5]) == "batch" ? cobsp::bench::Payload::kBatch
+                                                : cobsp::bench::Payload::kBelief;
+  }
   std::signal(SIGTERM, on_signal);
   auto ponger = cobsp::bench::make_ponger(c);
   std::printf("READY\n");

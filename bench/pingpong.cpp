@@ -23,68 +23,80 @@ namespace cobsp::bench {
 namespace {
 
 namespace dds = eprosima::fastdds::dds;
-using detail::kQos;
+using detail::bench_sample;
+using detail::kProfile;
 using detail::options;
 using detail::SeqLatch;
 using transport::QosProfile;
 
 // ---- through cobsp's API -------------------------------------------------
 
+template <class T>
 class ApiPinger final : public Pinger {
  public:
   explicit ApiPinger(const PingPongConfig& c) {
     participant_ = transport::Participant::create(options(c)).value();
-    pong_.emplace(
-        participant_
-            ->create_subscriber<msg::Belief>(c.prefix + "/pong", QosProfile::kBeliefState,
-                                             [this](const msg::Belief& b) { latch_.set(b.seq); })
-            .value());
-    ping_.emplace(
-        participant_->create_publisher<msg::Belief>(c.prefix + "/ping", QosProfile::kBeliefState)
-            .value());
+    pong_.emplace(participant_
+                      ->create_subscriber<T>(c.prefix + "/pong", kProfile<T>,
+                                             [this](const T& m) { latch_.set(m.seq); })
+                      .value());
+    ping_.emplace(participant_->create_publisher<T>(c.prefix + "/ping", kProfile<T>).value());
   }
   bool wait_ready(std::chrono::milliseconds timeout) override {
     return ping_->wait_for_subscribers(1, timeout) && pong_->wait_for_publishers(1, timeout);
   }
   bool round_trip(std::chrono::milliseconds timeout) override {
-    belief_.seq = ++seq_;
-    if (!ping_->write(belief_)) return false;
+    sample_.seq = ++seq_;
+    if (!ping_->write(sample_)) return false;
     return latch_.wait_for(seq_, timeout);
   }
 
  private:
   std::unique_ptr<transport::Participant> participant_;
-  std::optional<transport::Subscriber<msg::Belief>> pong_;
-  std::optional<transport::Publisher<msg::Belief>> ping_;
+  std::optional<transport::Subscriber<T>> pong_;
+  std::optional<transport::Publisher<T>> ping_;
   SeqLatch latch_;
-  msg::Belief belief_ = bench_belief(0);
+  T sample_ = bench_sample<T>(0);
   std::uint64_t seq_ = 0;
 };
 
+template <class T>
 class ApiPonger final : public Ponger {
  public:
   explicit ApiPonger(const PingPongConfig& c) {
     participant_ = transport::Participant::create(options(c)).value();
-    pong_.emplace(
-        participant_->create_publisher<msg::Belief>(c.prefix + "/pong", QosProfile::kBeliefState)
-            .value());
+    pong_.emplace(participant_->create_publisher<T>(c.prefix + "/pong", kProfile<T>).value());
     ping_.emplace(participant_
-                      ->create_subscriber<msg::Belief>(
-                          c.prefix + "/ping", QosProfile::kBeliefState,
-                          [this](const msg::Belief& b) { (void)pong_->write(b); })
+                      ->create_subscriber<T>(c.prefix + "/ping", kProfile<T>,
+                                             [this](const T& m) { (void)pong_->write(m); })
                       .value());
   }
 
  private:
   std::unique_ptr<transport::Participant> participant_;
-  std::optional<transport::Publisher<msg::Belief>> pong_;
-  std::optional<transport::Subscriber<msg::Belief>> ping_;
+  std::optional<transport::Publisher<T>> pong_;
+  std::optional<transport::Subscriber<T>> ping_;
 };
 
 // ---- raw Fast DDS ------------------------------------------------------------
 
+template <class T>
+struct FastWire;
+template <>
+struct FastWire<msg::Belief> {
+  using Idl = idl::Belief;
+  using PubSub = idl::BeliefPubSubType;
+};
+template <>
+struct FastWire<msg::MeasurementBatch> {
+  using Idl = idl::MeasurementBatch;
+  using PubSub = idl::MeasurementBatchPubSubType;
+};
+
+template <class T>
 class RawFast : public dds::DataReaderListener {
  public:
+  using Idl = typename FastWire<T>::Idl;
   RawFast(const PingPongConfig& c, const std::string& out_topic, const std::string& in_topic,
           bool echo)
       : echo_(echo) {
@@ -92,15 +104,15 @@ class RawFast : public dds::DataReaderListener {
     auto qos = transport::fastdds::participant_qos(options(c)).value();
     participant_ =
         dds::DomainParticipantFactory::get_instance()->create_participant(c.domain_id, qos);
-    dds::TypeSupport type(new idl::BeliefPubSubType());
+    dds::TypeSupport type(new typename FastWire<T>::PubSub());
     (void)type.register_type(participant_);
     auto* out = participant_->create_topic(out_topic, type.get_type_name(), dds::TOPIC_QOS_DEFAULT);
     auto* in = participant_->create_topic(in_topic, type.get_type_name(), dds::TOPIC_QOS_DEFAULT);
     dds::DataWriterQos wq = dds::DATAWRITER_QOS_DEFAULT;
-    transport::fastdds::apply_qos(kQos, wq);
+    transport::fastdds::apply_qos(detail::qos<T>(), wq);
     wq.reliable_writer_qos().times.heartbeatPeriod = eprosima::fastrtps::Duration_t(0, 100000000);
     dds::DataReaderQos rq = dds::DATAREADER_QOS_DEFAULT;
-    transport::fastdds::apply_qos(kQos, rq);
+    transport::fastdds::apply_qos(detail::qos<T>(), rq);
     writer_ =
         participant_->create_publisher(dds::PUBLISHER_QOS_DEFAULT)->create_datawriter(out, wq);
     reader_ = participant_->create_subscriber(dds::SUBSCRIBER_QOS_DEFAULT)
@@ -133,9 +145,9 @@ class RawFast : public dds::DataReaderListener {
         },
         timeout);
   }
-  bool write_and_wait(idl::Belief& b, std::chrono::milliseconds timeout) {
-    writer_->write(&b);
-    return latch_.wait_for(b.seq(), timeout);
+  bool write_and_wait(Idl& m, std::chrono::milliseconds timeout) {
+    writer_->write(&m);
+    return latch_.wait_for(m.seq(), timeout);
   }
 
  private:
@@ -144,35 +156,51 @@ class RawFast : public dds::DataReaderListener {
   dds::DomainParticipant* participant_ = nullptr;
   dds::DataWriter* writer_ = nullptr;
   dds::DataReader* reader_ = nullptr;
-  idl::Belief in_;
+  Idl in_;
   SeqLatch latch_;
 };
 
+template <class T>
 class RawFastPinger final : public Pinger {
  public:
   explicit RawFastPinger(const PingPongConfig& c)
       : dds_(c, c.prefix + "/ping", c.prefix + "/pong", false) {
-    transport::fastdds::to_idl(bench_belief(0), belief_);
+    transport::fastdds::to_idl(bench_sample<T>(0), sample_);
   }
   bool wait_ready(std::chrono::milliseconds t) override { return dds_.matched(t); }
   bool round_trip(std::chrono::milliseconds t) override {
-    belief_.seq(belief_.seq() + 1);
-    return dds_.write_and_wait(belief_, t);
+    sample_.seq(sample_.seq() + 1);
+    return dds_.write_and_wait(sample_, t);
   }
 
  private:
-  RawFast dds_;
-  idl::Belief belief_;
+  RawFast<T> dds_;
+  typename FastWire<T>::Idl sample_;
 };
 
+template <class T>
 class RawFastPonger final : public Ponger {
  public:
   explicit RawFastPonger(const PingPongConfig& c)
       : dds_(c, c.prefix + "/pong", c.prefix + "/ping", true) {}
 
  private:
-  RawFast dds_;
+  RawFast<T> dds_;
 };
+
+template <class T>
+std::unique_ptr<Pinger> pinger_of(const PingPongConfig& c) {
+  if (c.impl == Impl::kApi) return std::make_unique<ApiPinger<T>>(c);
+  if (c.backend == transport::Backend::kFastDds) return std::make_unique<RawFastPinger<T>>(c);
+  return make_raw_cyclone_pinger(c);
+}
+
+template <class T>
+std::unique_ptr<Ponger> ponger_of(const PingPongConfig& c) {
+  if (c.impl == Impl::kApi) return std::make_unique<ApiPonger<T>>(c);
+  if (c.backend == transport::Backend::kFastDds) return std::make_unique<RawFastPonger<T>>(c);
+  return make_raw_cyclone_ponger(c);
+}
 
 }  // namespace
 
@@ -186,20 +214,38 @@ msg::Belief bench_belief(std::uint64_t seq) {
   return b;
 }
 
-std::unique_ptr<Pinger> make_pinger(const PingPongConfig& c) {
-  if (c.impl == Impl::kApi) return std::make_unique<ApiPinger>(c);
-  if (c.backend == transport::Backend::kFastDds) {
-    return std::make_unique<RawFastPinger>(c);
+msg::MeasurementBatch bench_batch(std::uint64_t seq) {
+  msg::MeasurementBatch b;
+  b.robot_id = 1;
+  b.seq = seq;
+  b.keyframe = 12;
+  b.stamp = 12.0;
+  b.has_imu = true;
+  b.imu.delta_t = 1.0;
+  b.imu.delta_p = {15.0, 0.1, -0.2};
+  b.imu.delta_v = {0.01, 0.02, 0.0};
+  b.imu.covariance = 1e-6 * msg::Matrix15::Identity();
+  b.imu.bias_jacobian.setConstant(1e-3);
+  for (std::uint32_t i = 0; i < 45; ++i) {
+    b.observations.push_back({1000 + i, {320.0 + i, 240.0 - i}});
   }
-  return make_raw_cyclone_pinger(c);
+  msg::RelativePose r;
+  r.other_robot_id = 2;
+  r.other_keyframe = 12;
+  r.p_AB = {0.0, -60.0, 0.0};
+  r.covariance = Eigen::Matrix<double, 6, 1>(1e-6, 1e-6, 1e-6, 1e-2, 1e-2, 1e-2).asDiagonal();
+  b.relative_poses.push_back(r);
+  return b;
+}
+
+std::unique_ptr<Pinger> make_pinger(const PingPongConfig& c) {
+  return c.payload == Payload::kBelief ? pinger_of<msg::Belief>(c)
+                                       : pinger_of<msg::MeasurementBatch>(c);
 }
 
 std::unique_ptr<Ponger> make_ponger(const PingPongConfig& c) {
-  if (c.impl == Impl::kApi) return std::make_unique<ApiPonger>(c);
-  if (c.backend == transport::Backend::kFastDds) {
-    return std::make_unique<RawFastPonger>(c);
-  }
-  return make_raw_cyclone_ponger(c);
+  return c.payload == Payload::kBelief ? ponger_of<msg::Belief>(c)
+                                       : ponger_of<msg::MeasurementBatch>(c);
 }
 
 }  // namespace cobsp::bench

@@ -1,5 +1,7 @@
-// Ping-pong over one DDS domain: a pinger writes a Belief on <prefix>/ping
-// and waits for its echo on <prefix>/pong; a ponger echoes every ping.
+// Ping-pong over one DDS domain: a pinger writes a Belief (or a keyframe's
+// MeasurementBatch) on <prefix>/ping and waits for its echo on
+// <prefix>/pong; a ponger echoes every ping. Half a round trip is one
+// transport hop (write to remote delivery).
 // Two implementations per vendor: through cobsp's transport API (with
 // conversion and validation), and raw vendor API on the generated types
 // (the baseline the API is measured against, in the same run).
@@ -14,9 +16,13 @@
 namespace cobsp::bench {
 
 enum class Impl { kApi, kRaw };
+// What travels: a ~2 KB Belief on the belief topic's QoS, or a robot's
+// keyframe batch on the measurement log's.
+enum class Payload { kBelief, kBatch };
 
 struct PingPongConfig {
   Impl impl = Impl::kApi;
+  Payload payload = Payload::kBelief;
   transport::Backend backend = transport::Backend::kFastDds;
   std::uint32_t domain_id = 0;
   std::string prefix = "cobsp_bench";
@@ -45,5 +51,9 @@ std::unique_ptr<Ponger> make_raw_cyclone_ponger(const PingPongConfig& config);
 
 // The ~2 KB belief that travels (15x15 covariance, no cross-covariances).
 msg::Belief bench_belief(std::uint64_t seq);
+// A keyframe's batch as an E5 robot sends it: the pre-integrated IMU with
+// its 15x15 covariance and bias Jacobian, 45 landmark observations, one
+// relative pose (~3.8 KB of CDR).
+msg::MeasurementBatch bench_batch(std::uint64_t seq);
 
 }  // namespace cobsp::bench

@@ -3,14 +3,30 @@
 
 #include <condition_variable>
 #include <mutex>
+#include <type_traits>
 
 #include "pingpong.hpp"
 #include "transport/qos.hpp"
 
 namespace cobsp::bench::detail {
 
-inline const transport::QosSettings kQos =
-    transport::qos_settings(transport::QosProfile::kBeliefState);
+template <class T>
+inline constexpr transport::QosProfile kProfile = std::is_same_v<T, msg::Belief>
+                                                      ? transport::QosProfile::kBeliefState
+                                                      : transport::QosProfile::kMeasurementLog;
+template <class T>
+inline transport::QosSettings qos() {
+  return transport::qos_settings(kProfile<T>);
+}
+
+template <class T>
+T bench_sample(std::uint64_t seq) {
+  if constexpr (std::is_same_v<T, msg::Belief>) {
+    return bench_belief(seq);
+  } else {
+    return bench_batch(seq);
+  }
+}
 
 inline transport::ParticipantOptions options(const PingPongConfig& c) {
   transport::ParticipantOptions o;

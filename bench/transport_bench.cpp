@@ -1,7 +1,9 @@
-// Round-trip latency of a ~2 KB Belief: cobsp's transport API against the
-// raw vendor API on the same generated types, measured in the same run, on
-// each backend, in one process and across processes. docs/performance.md
-// holds the results and bench/report.py turns the JSON into ratios.
+// Round-trip latency of a ~2 KB Belief and of a keyframe's MeasurementBatch
+// (half of it: the transport hop of a batch, write to remote delivery):
+// cobsp's transport API against the raw vendor API on the same generated
+// types, measured in the same run, on each backend, in one process and
+// across processes (loopback / shared memory). docs/performance.md holds the
+// results and bench/report.py turns the JSON into ratios.
 #include <benchmark/benchmark.h>
 #include <unistd.h>
 
@@ -20,9 +22,11 @@ constexpr std::uint32_t kDomain = 31;
 
 enum class Where { kInProcess, kCrossProcess };
 
-void round_trip(benchmark::State& state, Impl impl, Backend backend, Where where) {
+void round_trip(benchmark::State& state, Impl impl, Backend backend, Where where,
+                Payload payload) {
   static int run = 0;
   PingPongConfig c;
+  c.payload = payload;
   c.impl = impl;
   c.backend = backend;
   c.domain_id = kDomain;
@@ -35,7 +39,7 @@ void round_trip(benchmark::State& state, Impl impl, Backend backend, Where where
   } else {
     pong_process = std::make_unique<ChildProcess>(std::vector<std::string>{
         COBSP_BENCH_PONG, impl == Impl::kApi ? "api" : "raw", std::string(to_string(backend)),
-        std::to_string(kDomain), c.prefix});
+        std::to_string(kDomain), c.prefix, payload == Payload::kBatch ? "batch" : "belief"});
     if (!pong_process->wait_for_line("READY", 20s)) {
       state.SkipWithError("pong process did not start");
       return;
@@ -56,14 +60,16 @@ void round_trip(benchmark::State& state, Impl impl, Backend backend, Where where
 }
 
 void register_all() {
+  for (Payload payload : {Payload::kBelief, Payload::kBatch}) {
   for (Where where : {Where::kInProcess, Where::kCrossProcess}) {
     for (Backend backend : {Backend::kFastDds, Backend::kCycloneDds}) {
       for (Impl impl : {Impl::kRaw, Impl::kApi}) {
-        const std::string name = std::string("RoundTrip2KB/") +
+        const std::string name = std::string(payload == Payload::kBelief ? "RoundTrip2KB/"
+                                                                         : "RoundTripBatch/") +
                                  (where == Where::kInProcess ? "in_process/" : "cross_process/") +
                                  std::string(to_string(backend)) +
                                  (impl == Impl::kApi ? "/cobsp_api" : "/raw_vendor");
-        benchmark::RegisterBenchmark(name.c_str(), round_trip, impl, backend, where)
+        benchmark::RegisterBenchmark(name.c_str(), round_trip, impl, backend, where, payload)
             ->Unit(benchmark::kMicrosecond)
             ->UseRealTime()
             ->Iterations(3000)
@@ -76,6 +82,7 @@ void register_all() {
             });
       }
     }
+  }
   }
 }
 

@@ -100,19 +100,24 @@ Result<std::unique_ptr<transport::Participant>> participant(Backend backend,
 }
 
 // The team's estimate and joint marginal at a keyframe, from its Beliefs.
+// A Belief's own state and calibration at its keyframe.
+void insert_estimate(const msg::Belief& b, graph::Values& estimate) {
+  geometry::NavState x;
+  x.R_WB = b.q_WB.toRotationMatrix();
+  x.p_WB = b.p_WB;
+  x.v_WB = b.v_WB;
+  estimate.insert_or_assign(Key::nav_state(b.robot_id, b.keyframe), x);
+  estimate.insert_or_assign(Key::calibration(b.robot_id, b.keyframe),
+                            geometry::ImuCalibration{b.gyro_drift, b.accel_bias});
+}
+
 void from_beliefs(const std::vector<msg::Belief>& beliefs, graph::Values& estimate,
                   Eigen::MatrixXd& joint) {
   const auto n = static_cast<Eigen::Index>(beliefs.size());
   joint.setZero(15 * n, 15 * n);
   for (Eigen::Index i = 0; i < n; ++i) {
     const msg::Belief& b = beliefs[static_cast<std::size_t>(i)];
-    geometry::NavState x;
-    x.R_WB = b.q_WB.toRotationMatrix();
-    x.p_WB = b.p_WB;
-    x.v_WB = b.v_WB;
-    estimate.insert_or_assign(Key::nav_state(b.robot_id, b.keyframe), x);
-    estimate.insert_or_assign(Key::calibration(b.robot_id, b.keyframe),
-                              geometry::ImuCalibration{b.gyro_drift, b.accel_bias});
+    insert_estimate(b, estimate);
     joint.block<15, 15>(15 * i, 15 * i) = b.covariance;
     Eigen::Index j = 0;
     for (const msg::CrossCovariance& c : b.cross) {
@@ -319,13 +324,7 @@ void record_belief(const sim::Scenario& scenario, const sim::SimulatedKeyframe& 
                    const std::vector<std::uint32_t>& arrived, sim::RunResult& run) {
   const auto n = static_cast<Eigen::Index>(scenario.robots.size());
   graph::Values estimate;
-  geometry::NavState x;
-  x.R_WB = b.q_WB.toRotationMatrix();
-  x.p_WB = b.p_WB;
-  x.v_WB = b.v_WB;
-  estimate.insert_or_assign(Key::nav_state(b.robot_id, b.keyframe), x);
-  estimate.insert_or_assign(Key::calibration(b.robot_id, b.keyframe),
-                            geometry::ImuCalibration{b.gyro_drift, b.accel_bias});
+  insert_estimate(b, estimate);
   Eigen::MatrixXd joint = Eigen::MatrixXd::Zero(15 * n, 15 * n);
   const auto o = static_cast<Eigen::Index>(15 * slot);
   joint.block<15, 15>(o, o) = b.covariance;

@@ -307,11 +307,18 @@ TEST(TeamStatus, SeesTheRunningTeam) {
   dds->domain_id = 36;
   dds->run_id = "status_check";
   std::atomic<int> keyframes{0};
-  std::atomic<bool> finished{false};
+  std::atomic<bool> finished{false}, observed{false};
   Result<TeamRun> team = Status(StatusCode::kInternal, "not run");
   std::thread runner([&] {
-    team = run_team_over_dds(d.scenario, d.world, d.seed, d.options, *dds,
-                             [&](int done, int) { keyframes = done; });
+    // The team holds after keyframe 5 (lockstep: nothing moves while the
+    // progress callback runs) until the observers are done: a fast machine
+    // ran the whole 40 s before the echo began.
+    team = run_team_over_dds(d.scenario, d.world, d.seed, d.options, *dds, [&](int done, int) {
+      keyframes = done;
+      for (int waited = 0; done == 6 && !observed && waited < 12000; ++waited) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(10));
+      }
+    });
     finished = true;
   });
   while (keyframes < 5 && !finished) {
@@ -347,6 +354,7 @@ TEST(TeamStatus, SeesTheRunningTeam) {
   truth_echo.robot = 1;
   std::vector<nlohmann::json> truth;
   auto n_truth = echo_topic(truth_echo, [&](const nlohmann::json& j) { truth.push_back(j); });
+  observed = true;
   runner.join();
   ASSERT_TRUE(n_echoed) << n_echoed.status().to_string();
   ASSERT_EQ(*n_echoed, 3);
