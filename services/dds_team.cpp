@@ -505,6 +505,7 @@ Result<TeamRun> run_team_over_dds(const sim::Scenario& scenario, const sim::Worl
   if (!batches) return batches.status();
   std::set<std::pair<std::uint32_t, std::uint64_t>> batches_seen;
   long out_batches = 0, out_batch_copies = 0;
+  std::map<std::uint32_t, long> copies_by_robot;
   std::map<std::uint32_t, int> batches_of_keyframe;  // distinct, per keyframe
   std::optional<std::chrono::steady_clock::time_point> crash_batches_seen;
   const auto count_batches = [&] {
@@ -514,6 +515,7 @@ Result<TeamRun> run_team_over_dds(const sim::Scenario& scenario, const sim::Worl
         ++batches_of_keyframe[b.keyframe];
       } else {
         ++out_batch_copies;
+        ++copies_by_robot[b.robot_id];
       }
     }
   };
@@ -565,6 +567,7 @@ Result<TeamRun> run_team_over_dds(const sim::Scenario& scenario, const sim::Worl
     count_batches();
     out.counters.batches = out_batches;
     out.counters.batches_replayed = out_batch_copies;
+    out.counters.batch_copies = copies_by_robot;
     out.counters.beliefs_replayed = static_cast<long>(beliefs->stats().rejected_replay);
     out.run.seconds =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - start_time).count();
@@ -760,6 +763,7 @@ Result<TeamRun> run_team_over_dds(const sim::Scenario& scenario, const sim::Worl
   count_batches();
   out.counters.batches = out_batches;
   out.counters.batches_replayed = out_batch_copies;
+  out.counters.batch_copies = copies_by_robot;
   out.counters.beliefs_replayed = static_cast<long>(beliefs->stats().rejected_replay);
   out.counters.decisions_replayed = static_cast<long>(decisions->stats().rejected_replay);
   out.run.seconds =

@@ -109,6 +109,10 @@ struct TeamRunCounters {
   // decisions); batches: copies of a (robot, seq) it had, which include
   // the answers to repair requests.
   long batches_replayed = 0, beliefs_replayed = 0, decisions_replayed = 0;
+  // The batch copies by the robot whose batches they are: a restarted
+  // estimator's republished journal counts under its robot, repair answers
+  // under the robots asked for.
+  std::map<std::uint32_t, long> batch_copies;
   // The late replica: keyframes it fused, and whether its digest at the
   // end equals every estimator's.
   int late_replica_keyframes = 0;

@@ -156,10 +156,12 @@ TEST(DdsTeamRecovery, EstimatorKilledAndRestartedChangesNothing) {
   auto journal = BatchJournal::read((journals / "robot_2.journal").string());
   ASSERT_TRUE(journal) << journal.status().to_string();
   EXPECT_EQ(journal->size(), c.memory.run.records.size() / 2);  // every keyframe, once
-  // Every copy the runner saw is the restarted estimator's journal, sent
-  // again (no repair was needed: every writer's durable history lived).
-  EXPECT_GE(c.team.counters.batches_replayed, 40);
-  EXPECT_LE(c.team.counters.batches_replayed, 41);
+  // The copies of robot 2's batches the runner saw are its journal, sent
+  // again (0..39, maybe 40). Copies of robot 1's are repair answers: under
+  // load the restarted replica asks for what the durable history has not
+  // brought within the grace (seen in CI: keyframes 11..38).
+  EXPECT_GE(c.team.counters.batch_copies[2], 40);
+  EXPECT_LE(c.team.counters.batch_copies[2], 41);
   // One batch per keyframe in order; those before the crash from the first
   // incarnation, those after it from the second (which the restarted
   // process, started with the same command line, took from its journal).

@@ -89,11 +89,17 @@ TEST_P(MalformedInput, IsRefusedCountedAndGoodSamplesKeepFlowing) {
 
   // Writes one sample and waits until the subscriber has handled it (or,
   // where the vendor drops it before us, until a short timeout).
+  // Handled, not only received: `received` counts a sample as it arrives,
+  // before the checks that set last_error (waiting on it raced them).
+  const auto handled_count = [&] {
+    const SubscriberStats s = sub->stats();
+    return s.delivered + s.rejected_malformed + s.rejected_replay + s.dropped_queue_full;
+  };
   const auto send = [&](idl::Belief sample, bool reaches_us = true) {
-    const std::uint64_t before = sub->stats().received;
+    const std::uint64_t before = handled_count();
     hostile.write(sample);
     const bool handled =
-        detail::wait_until([&] { return sub->stats().received > before; }, reaches_us ? 10s : 1s);
+        detail::wait_until([&] { return handled_count() > before; }, reaches_us ? 10s : 1s);
     EXPECT_EQ(handled, reaches_us) << "seq " << sample.seq();
   };
 
