@@ -558,10 +558,9 @@ Result<TeamRun> run_team_over_dds(const sim::Scenario& scenario, const sim::Worl
     if (Status s = p.peer_error(); !s) return s;
     return nodes.error();
   };
-  if (options.live) {
-    const LiveSide side{scenario,   dds,           keyframe_period, *sensors, *frames, *truth,
-                        *beliefs,   *decisions,    count_batches,   service_error, progress};
-    if (Status s = run_live(side, out); !s) return s;
+  // The end of a run, live or lockstep: CPU per node, the services
+  // stopped, the last batches counted, the replays.
+  const auto finish = [&] {
     out.counters.cpu_seconds = nodes.cpu_seconds();
     nodes.stop();
     count_batches();
@@ -569,8 +568,15 @@ Result<TeamRun> run_team_over_dds(const sim::Scenario& scenario, const sim::Worl
     out.counters.batches_replayed = out_batch_copies;
     out.counters.batch_copies = copies_by_robot;
     out.counters.beliefs_replayed = static_cast<long>(beliefs->stats().rejected_replay);
+    out.counters.decisions_replayed = static_cast<long>(decisions->stats().rejected_replay);
     out.run.seconds =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - start_time).count();
+  };
+  if (options.live) {
+    const LiveSide side{scenario,   dds,           keyframe_period, *sensors, *frames, *truth,
+                        *beliefs,   *decisions,    count_batches,   service_error, progress};
+    if (Status s = run_live(side, out); !s) return s;
+    finish();
     return out;
   }
   std::map<std::pair<std::uint32_t, std::uint32_t>, msg::Belief> held_beliefs;  // (keyframe, robot)
@@ -758,16 +764,7 @@ Result<TeamRun> run_team_over_dds(const sim::Scenario& scenario, const sim::Worl
     out.counters.late_replica_digest_equal = late->replica->digest() == team_digest;
   }
   if (Status s = service_error(); !s) return s;
-  out.counters.cpu_seconds = nodes.cpu_seconds();
-  nodes.stop();
-  count_batches();
-  out.counters.batches = out_batches;
-  out.counters.batches_replayed = out_batch_copies;
-  out.counters.batch_copies = copies_by_robot;
-  out.counters.beliefs_replayed = static_cast<long>(beliefs->stats().rejected_replay);
-  out.counters.decisions_replayed = static_cast<long>(decisions->stats().rejected_replay);
-  out.run.seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - start_time).count();
+  finish();
   return out;
 }
 
