@@ -104,6 +104,30 @@ TEST(Publisher, RefusesAnInvalidMessageWithoutSending) {
   }
 }
 
+// A process that creates and deletes participants in turn (a runner
+// starting team after team, a benchmark's repetitions) keeps discovering:
+// more pairs in turn than the 32 participant ids per host that unicast
+// discovery reaches.
+TEST(Participant, PairsCreatedInTurnInOneProcessKeepMatching) {
+  constexpr int kPairs = 40;
+  for (Backend backend : testing::kBackends) {
+    SCOPED_TRACE(std::string(to_string(backend)));
+    for (int i = 0; i < kPairs; ++i) {
+      SCOPED_TRACE("pair " + std::to_string(i));
+      auto a = Participant::create(testing::local_options(backend, kDomain));
+      auto b = Participant::create(testing::local_options(backend, kDomain));
+      ASSERT_TRUE(a && b);
+      const std::string topic = testing::unique_topic("in_turn");
+      auto sub = b.value()->create_subscriber<msg::Belief>(topic, QosProfile::kBeliefState);
+      auto pub = a.value()->create_publisher<msg::Belief>(topic, QosProfile::kBeliefState);
+      ASSERT_TRUE(sub && pub);
+      ASSERT_TRUE(pub->wait_for_subscribers(1, kMatchTimeout));
+      ASSERT_TRUE(pub->write(testing::make_belief(1, 1, SampleSize::kTypical)));
+      ASSERT_TRUE(sub->wait_for_samples(1, kReceiveTimeout));
+    }
+  }
+}
+
 // A subscriber callback may publish to a reader in the same process
 // (Fast DDS would deadlock with synchronous intra-process delivery).
 TEST(Subscriber, CallbackMayPublishInTheSameProcess) {

@@ -414,7 +414,13 @@ Result<dds::DomainParticipantQos> participant_qos(const ParticipantOptions& o) {
   auto& builtin = qos.wire_protocol().builtin;
   builtin.avoid_builtin_multicast = true;
   builtin.metatrafficMulticastLocatorList.clear();
-  auto meta = ipv4_locator(interface, 0);
+  // Discovery listens on the lowest participant slot's port that is free on
+  // this host (Fast DDS moves a busy port up by one slot), not on the port
+  // of the participant's id: the id grows with every participant a process
+  // ever created, and peers only probe the ports of ids below
+  // kMaxParticipantsPerHost, so a process that had created 32 participants
+  // (a runner starting team after team) made ones nobody discovered.
+  auto meta = ipv4_locator(interface, qos.wire_protocol().port.getUnicastPort(o.domain_id, 0));
   if (!meta) return meta.status();
   builtin.metatrafficUnicastLocatorList.push_back(*meta);
   for (const std::string& peer : peers) {
