@@ -194,6 +194,8 @@ TEST(CobspSim, E5ClosedLoopExpendableMrSendsTheStrategicRobotStraight) {
 // integer, string, array, object, boolean, name) and one that is not JSON:
 // exit code 2 and an error naming the file and the field.
 TEST(CobspSim, MalformedScenarioFieldIsAClearErrorWithExitCode2) {
+  // The files are written first (the tool's runs write nothing here).
+  std::filesystem::create_directories(kOut);
   std::ifstream in(kScenarios + "/e1_known_region.json");
   ASSERT_TRUE(in);
   const json base = json::parse(in);
