@@ -1,5 +1,6 @@
-// cobsp_bench_pong IMPL BACKEND DOMAIN PREFIX [belief|batch]: echoes pings
-// until SIGTERM.
+// cobsp_bench_pong IMPL BACKEND DOMAIN PREFIX [belief|batch [TEAM-HOSTS]]:
+// echoes pings until SIGTERM. TEAM-HOSTS (A,B,...): the unicast-peer scope
+// instead of localhost (the veth rows of bench/transport_bench.cpp).
 #include <csignal>
 #include <cstdio>
 #include <string>
@@ -13,9 +14,10 @@ void on_signal(int) { g_stop = 1; }
 }  // namespace
 
 int main(int argc, char** argv) {
-  if (argc != 5 && argc != 6) {
+  if (argc < 5 || argc > 7) {
     std::fprintf(stderr,
-                 "usage: cobsp_bench_pong api|raw fastdds|cyclonedds DOMAIN PREFIX [belief|batch]\n");
+                 "usage: cobsp_bench_pong api|raw fastdds|cyclonedds DOMAIN PREFIX "
+                 "[belief|batch [TEAM-HOSTS]]\n");
     return 2;
   }
   cobsp::bench::PingPongConfig c;
@@ -28,9 +30,20 @@ int main(int argc, char** argv) {
   c.backend = *backend;
   c.domain_id = static_cast<std::uint32_t>(std::stoul(argv[3]));
   c.prefix = argv[4];
-  if (argc == 6) {
+  if (argc >= 6) {
     c.payload = std::string(argv[5]) == "batch" ? cobsp::bench::Payload::kBatch
                                                 : cobsp::bench::Payload::kBelief;
+  }
+  if (argc == 7) {
+    auto hosts = cobsp::transport::parse_address_list(argv[6]);
+    if (hosts) {
+      if (auto scope = cobsp::transport::unicast_peers_scope(*hosts); !scope) hosts = scope.status();
+    }
+    if (!hosts) {
+      std::fprintf(stderr, "cobsp_bench_pong: %s\n", hosts.status().to_string().c_str());
+      return 2;
+    }
+    c.team_hosts = *hosts;
   }
   std::signal(SIGTERM, on_signal);
   auto ponger = cobsp::bench::make_ponger(c);

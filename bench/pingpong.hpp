@@ -10,6 +10,7 @@
 #include <chrono>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "transport/participant.hpp"
 
@@ -26,6 +27,10 @@ struct PingPongConfig {
   transport::Backend backend = transport::Backend::kFastDds;
   std::uint32_t domain_id = 0;
   std::string prefix = "cobsp_bench";
+  // Empty: localhost only. Else the unicast-peer scope over these hosts
+  // (the pinger's and the ponger's, e.g. two network namespaces on a veth
+  // link: bench/run_all.sh transport_veth).
+  std::vector<std::string> team_hosts;
 };
 
 class Pinger {

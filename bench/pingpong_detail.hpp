@@ -33,6 +33,7 @@ inline transport::ParticipantOptions options(const PingPongConfig& c) {
   o.backend = c.backend;
   o.domain_id = c.domain_id;
   o.name = "cobsp-bench";
+  if (!c.team_hosts.empty()) o.network = transport::unicast_peers_scope(c.team_hosts).value();
   return o;
 }
 

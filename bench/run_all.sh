@@ -3,7 +3,7 @@
 # every table of docs/performance.md. Run on a quiet machine, one benchmark
 # binary at a time (each table's ratios come from one run).
 # usage: bench/run_all.sh [BUILD_DIR] [NAME...]   (default build/release, all;
-# `wire` only when named: it needs root)
+# `wire` and `transport_veth` only when named: they need root)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 build=${1:-build/release}
@@ -16,7 +16,8 @@ for name in "${names[@]}"; do
     # Bytes on the wire (needs root: network namespaces): the E5 team of
     # tests/network/netns_team_test.cpp across three namespaces, clean and
     # at 20% loss, mixed vendors and Fast DDS alone; `cobsp wire` on the
-    # bridge-port captures, per robot-keyframe (2 robots x 26 keyframes).
+    # bridge-port captures, per robot-keyframe (2 robots x 26 keyframes),
+    # and the steady state: from 10 s after the first datagram to the end.
     run=(sim/scenarios/e5_expendable_vs_bsp_mr.json --variant dark_corridor
          --plan Expendable-MR --runs 1 --duration 25 --replan 10)
     for c in "clean mixed" "loss20 mixed --loss 20" "clean fastdds" "clean cyclone"; do
@@ -26,10 +27,20 @@ for name in "${names[@]}"; do
       echo "run_all.sh: wire $tag $backend" >&2
       deploy/netns-team.sh --out-dir "$dir/net" "$@" -- "$build/tools/cobsp" run --backend \
         "$backend" --domain 60 "${run[@]}" --out "$dir/run" >/dev/null
-      "$build/tools/cobsp" wire "$dir"/net/link_h*.pcap --per 52 \
+      "$build/tools/cobsp" wire "$dir"/net/link_h*.pcap --per 52 --steady-after 10 \
         > "bench/results/wire_${tag}_${backend}.json"
       rm -rf "$dir"
     done
+    continue
+  fi
+  if [ "$name" = transport_veth ]; then
+    # The cross-process round trips with the pong process on another
+    # network namespace, over a veth link and a bridge (deploy/netns-team.sh,
+    # private /dev/shm per host: no shared memory), unicast peers.
+    echo "run_all.sh: transport_veth" >&2
+    deploy/netns-team.sh --hosts 2 --exec -- "$PWD/$build/bench/cobsp_transport_bench" \
+      --pong-via @on-h2 --team-hosts @team-hosts \
+      --benchmark_out="$PWD/bench/results/transport_veth.json" --benchmark_out_format=json
     continue
   fi
   if [ "$name" = scenario_full ]; then

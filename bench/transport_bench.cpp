@@ -4,10 +4,19 @@
 // types, measured in the same run, on each backend, in one process and
 // across processes (loopback / shared memory). docs/performance.md holds the
 // results and bench/report.py turns the JSON into ratios.
+//
+// --pong-via CMD --team-hosts A,B: the cross-process rows only, the pong
+// process started as `CMD cobsp_bench_pong ...` (a command that runs it on
+// another network namespace: deploy/netns-team.sh --exec), both sides in
+// the unicast-peer scope over A,B; named .../veth/... (bench/run_all.sh
+// transport_veth).
 #include <benchmark/benchmark.h>
 #include <unistd.h>
 
+#include <cstdio>
 #include <memory>
+#include <string>
+#include <vector>
 
 #include "core/child_process.hpp"
 #include "pingpong.hpp"
@@ -22,6 +31,13 @@ constexpr std::uint32_t kDomain = 31;
 
 enum class Where { kInProcess, kCrossProcess };
 
+// From --pong-via and --team-hosts (empty: loopback).
+struct Link {
+  std::string pong_via;
+  std::vector<std::string> team_hosts;
+};
+Link g_link;
+
 void round_trip(benchmark::State& state, Impl impl, Backend backend, Where where,
                 Payload payload) {
   static int run = 0;
@@ -31,15 +47,26 @@ void round_trip(benchmark::State& state, Impl impl, Backend backend, Where where
   c.backend = backend;
   c.domain_id = kDomain;
   c.prefix = "cobsp_bench_" + std::to_string(getpid()) + "_" + std::to_string(++run);
+  c.team_hosts = g_link.team_hosts;
 
   std::unique_ptr<Ponger> ponger;
   std::unique_ptr<ChildProcess> pong_process;
   if (where == Where::kInProcess) {
     ponger = make_ponger(c);
   } else {
-    pong_process = std::make_unique<ChildProcess>(std::vector<std::string>{
-        COBSP_BENCH_PONG, impl == Impl::kApi ? "api" : "raw", std::string(to_string(backend)),
-        std::to_string(kDomain), c.prefix, payload == Payload::kBatch ? "batch" : "belief"});
+    std::vector<std::string> argv{COBSP_BENCH_PONG,
+                                  impl == Impl::kApi ? "api" : "raw",
+                                  std::string(to_string(backend)),
+                                  std::to_string(kDomain),
+                                  c.prefix,
+                                  payload == Payload::kBatch ? "batch" : "belief"};
+    if (!g_link.pong_via.empty()) {
+      argv.insert(argv.begin(), g_link.pong_via);
+      std::string hosts;
+      for (const auto& h : g_link.team_hosts) hosts += (hosts.empty() ? "" : ",") + h;
+      argv.push_back(hosts);
+    }
+    pong_process = std::make_unique<ChildProcess>(argv);
     if (!pong_process->wait_for_line("READY", 20s)) {
       state.SkipWithError("pong process did not start");
       return;
@@ -62,11 +89,15 @@ void round_trip(benchmark::State& state, Impl impl, Backend backend, Where where
 void register_all() {
   for (Payload payload : {Payload::kBelief, Payload::kBatch}) {
   for (Where where : {Where::kInProcess, Where::kCrossProcess}) {
+    if (!g_link.pong_via.empty() && where == Where::kInProcess) continue;
+    const std::string where_name = where == Where::kInProcess ? "in_process/"
+                                   : g_link.pong_via.empty()  ? "cross_process/"
+                                                              : "veth/";
     for (Backend backend : {Backend::kFastDds, Backend::kCycloneDds}) {
       for (Impl impl : {Impl::kRaw, Impl::kApi}) {
         const std::string name = std::string(payload == Payload::kBelief ? "RoundTrip2KB/"
                                                                          : "RoundTripBatch/") +
-                                 (where == Where::kInProcess ? "in_process/" : "cross_process/") +
+                                 where_name +
                                  std::string(to_string(backend)) +
                                  (impl == Impl::kApi ? "/cobsp_api" : "/raw_vendor");
         benchmark::RegisterBenchmark(name.c_str(), round_trip, impl, backend, where, payload)
@@ -89,7 +120,41 @@ void register_all() {
 }  // namespace
 }  // namespace cobsp::bench
 
+// Takes --pong-via and --team-hosts out of argv (the rest is Google
+// Benchmark's); false with a message on a bad value.
+bool parse_link(int& argc, char** argv) {
+  using cobsp::bench::g_link;
+  int kept = 1;
+  std::string hosts;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if ((a == "--pong-via" || a == "--team-hosts") && i + 1 < argc) {
+      (a == "--pong-via" ? g_link.pong_via : hosts) = argv[++i];
+    } else {
+      argv[kept++] = argv[i];
+    }
+  }
+  argc = kept;
+  if (g_link.pong_via.empty() != hosts.empty()) {
+    std::fprintf(stderr, "cobsp_transport_bench: --pong-via and --team-hosts go together\n");
+    return false;
+  }
+  if (hosts.empty()) return true;
+  auto list = cobsp::transport::parse_address_list(hosts);
+  if (list) {
+    if (auto scope = cobsp::transport::unicast_peers_scope(*list); !scope) list = scope.status();
+  }
+  if (!list) {
+    std::fprintf(stderr, "cobsp_transport_bench: --team-hosts: %s\n",
+                 list.status().to_string().c_str());
+    return false;
+  }
+  g_link.team_hosts = *list;
+  return true;
+}
+
 int main(int argc, char** argv) {
+  if (!parse_link(argc, argv)) return 2;
   benchmark::Initialize(&argc, argv);
   cobsp::bench::register_all();
   benchmark::RunSpecifiedBenchmarks();

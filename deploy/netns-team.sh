@@ -7,6 +7,13 @@
 #   deploy/netns-team.sh --attach TOOLDIR --place NODE=HOST... [same options]
 #                        -- FILE SERVICE-ARGS...
 #
+#   deploy/netns-team.sh --exec [--hosts N] [same options] -- COMMAND...
+#
+# The third form runs any COMMAND on host 1, its arguments "@on-hN"
+# replaced by a command that runs its own arguments on host N, and
+# "@team-hosts" by the host list (the transport hop over the link:
+# bench/run_all.sh transport_veth).
+#
 # The second form is a team of units: every service started on its host as
 # its own command with the same SERVICE-ARGS (services/service_main.hpp;
 # what deploy/systemd/team.env holds), cobsp-sensors on host 1 writing the
@@ -44,7 +51,7 @@
 # everything it creates is removed on exit.
 set -u
 
-hosts=3; loss=0; partition=""; out_dir=""; attach=""
+hosts=3; loss=0; partition=""; out_dir=""; attach=""; exec_mode=false
 declare -A place=()
 while [ $# -gt 0 ]; do
   case "$1" in
@@ -54,11 +61,18 @@ while [ $# -gt 0 ]; do
     --partition) partition=$2; shift 2 ;;
     --out-dir) out_dir=$2; shift 2 ;;
     --attach) attach=$2; shift 2 ;;
+    --exec) exec_mode=true; shift ;;
     --) shift; break ;;
     *) echo "netns-team.sh: unknown option '$1' (see the header of $0)" >&2; exit 2 ;;
   esac
 done
-if [ $# -lt 2 ]; then echo "netns-team.sh: give -- COBSP run FILE ... (or --attach DIR -- FILE ...)" >&2; exit 2; fi
+if [ $# -lt 1 ] || { [ "$exec_mode" = false ] && [ $# -lt 2 ]; }; then
+  echo "netns-team.sh: give -- COBSP run FILE ... (or --attach DIR -- FILE ..., or --exec -- COMMAND ...)" >&2
+  exit 2
+fi
+if [ "$exec_mode" = true ] && { [ -n "$attach" ] || [ ${#place[@]} != 0 ]; }; then
+  echo "netns-team.sh: --exec takes neither --attach nor --place" >&2; exit 2
+fi
 if [ -n "$attach" ] && [ ${#place[@]} = 0 ]; then
   echo "netns-team.sh: --attach needs --place NODE=HOST for every service" >&2; exit 2
 fi
@@ -177,6 +191,19 @@ if [ -n "$attach" ]; then
   done
   "$work/on-h1" "$attach/cobsp-sensors" "$@" --team-hosts "$team_hosts" \
     --out "$out_dir/sensors" 2>"$out_dir/run.log" &
+elif [ "$exec_mode" = true ]; then
+  args=()
+  for a in "$@"; do
+    case "$a" in
+      @team-hosts) args+=("$team_hosts") ;;
+      @on-h[0-9]*)
+        h=${a#@on-h}
+        [ -x "$work/on-h$h" ] || fail "$a: no such host"
+        args+=("$work/on-h$h") ;;
+      *) args+=("$a") ;;
+    esac
+  done
+  "$work/on-h1" "${args[@]}" 2> >(tee "$out_dir/run.log" >&2) &
 else
   "$work/on-h1" "$@" --processes --team-hosts "$team_hosts" "${launch[@]}" 2>"$out_dir/run.log" &
 fi
