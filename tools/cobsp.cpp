@@ -37,16 +37,19 @@
 //       decisions, repair, truth), the durable history first, one JSON line each, every
 //       field (services/message_json.hpp), until K samples, S seconds or
 //       Ctrl-C; options as `cobsp status`.
-//   cobsp wire PCAP... [--per N]
+//   cobsp wire PCAP... [--per N] [--steady-after S]
 //       bytes on the wire in packet captures (tcpdump's pcap files), split
 //       into discovery, data and reliability traffic and per topic
 //       (tools/rtps_capture.hpp), as JSON; --per N also divides each by N
-//       (e.g. robots x keyframes).
+//       (e.g. robots x keyframes); --steady-after S also splits what was
+//       sent from S seconds after the captures' first datagram to the end
+//       (the steady state, without start-up), with its shares of data.
 //   cobsp sim FILE ...        the same scenarios in memory (as cobsp-sim)
 //   cobsp reference DIR ...   the estimator on reference data (as cobsp-reference)
 // Exit codes as the commands': 0, 1 when a run failed, 2 for bad arguments.
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <csignal>
@@ -57,6 +60,7 @@
 #include <filesystem>
 #include <map>
 #include <memory>
+#include <optional>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -212,20 +216,35 @@ int status_command(int argc, char** argv) {
 int wire_command(int argc, char** argv) {
   tools::CaptureAnalyzer analyzer;
   double per = 0;
-  int files = 0;
+  std::optional<double> steady_after;
+  std::vector<std::string> files;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--per" && i + 1 < argc) {
       per = std::atof(argv[++i]);
       if (!(per > 0)) return fail_usage("cobsp wire: --per must be > 0");
+    } else if (a == "--steady-after" && i + 1 < argc) {
+      steady_after = std::atof(argv[++i]);
+      if (!(*steady_after >= 0)) return fail_usage("cobsp wire: --steady-after must be >= 0");
     } else if (a.rfind("--", 0) == 0) {
       return fail_usage("cobsp wire: unknown argument '" + a + "'");
     } else {
-      if (Status s = analyzer.add_file(a); !s) return fail_usage("cobsp wire: " + s.message());
-      ++files;
+      files.push_back(a);
     }
   }
-  if (files == 0) return fail_usage("cobsp wire: give one or more pcap files");
+  if (files.empty()) return fail_usage("cobsp wire: give one or more pcap files");
+  std::optional<double> first;
+  if (steady_after) {
+    for (const std::string& f : files) {
+      auto t = tools::CaptureAnalyzer::first_time(f);
+      if (!t) return fail_usage("cobsp wire: " + t.status().message());
+      first = first ? std::min(*first, *t) : *t;
+    }
+    analyzer.set_window(*first + *steady_after);
+  }
+  for (const std::string& f : files) {
+    if (Status s = analyzer.add_file(f); !s) return fail_usage("cobsp wire: " + s.message());
+  }
   const tools::WireBytes b = analyzer.bytes();
   nlohmann::json topics = nlohmann::json::object();
   for (const auto& [t, n] : b.data_by_topic) topics[t]["data"] = n;
@@ -255,6 +274,22 @@ int wire_command(int argc, char** argv) {
     }
     out["per"] = per;
     out["bytes_per"] = divided;
+  }
+  if (steady_after) {
+    const auto& w = b.window;
+    const auto share = [&](std::uint64_t n) {
+      return w.data ? static_cast<double>(n) / static_cast<double>(w.data) : 0.0;
+    };
+    out["steady"] = {{"after_s", *steady_after},
+                     {"seconds", w.set ? w.last_s - w.first_s : 0.0},
+                     {"datagrams", w.datagrams},
+                     {"bytes",
+                      {{"discovery", w.discovery},
+                       {"data", w.data},
+                       {"reliability", w.reliability},
+                       {"repairs", w.repairs}}},
+                     {"discovery_over_data", share(w.discovery)},
+                     {"reliability_over_data", share(w.reliability)}};
   }
   std::printf("%s\n", out.dump(2).c_str());
   return 0;

@@ -79,10 +79,21 @@ void CaptureAnalyzer::add_sedp_fragment(const Guid& writer, std::uint64_t sn, st
   }
 }
 
+void CaptureAnalyzer::set_window(double start_s) { window_start_ = start_s; }
+
 void CaptureAnalyzer::add_datagram(const std::uint8_t* m, std::size_t size,
-                                   std::size_t wire_bytes, std::uint64_t destination) {
+                                   std::size_t wire_bytes, std::uint64_t destination,
+                                   double time_s) {
   if (size < 20 || std::memcmp(m, "RTPS", 4) != 0) return;
   ++totals_.datagrams;
+  WireBytes::Window* window = nullptr;
+  if (window_start_ && time_s >= *window_start_) {
+    window = &totals_.window;
+    if (!window->set || time_s < window->first_s) window->first_s = time_s;
+    if (!window->set || time_s > window->last_s) window->last_s = time_s;
+    window->set = true;
+    ++window->datagrams;
+  }
   std::string src(reinterpret_cast<const char*>(m + 8), 12), dst;
   // The datagram's category and writer: of its first classified submessage.
   enum Kind { kNone, kDiscovery, kUserData, kUserReliability } first = kNone;
@@ -95,15 +106,18 @@ void CaptureAnalyzer::add_datagram(const std::uint8_t* m, std::size_t size,
     switch (kind) {
       case kDiscovery:
         totals_.discovery += bytes;
+        if (window) window->discovery += bytes;
         break;
       case kUserData:
         totals_.data += bytes;
         data_of_[writer] += bytes;
+        if (window) window->data += bytes;
         break;
       case kUserReliability:
         totals_.reliability += bytes;
         totals_.repairs += repair ? bytes : 0;
         reliability_of_[writer] += bytes;
+        if (window) window->reliability += bytes, window->repairs += repair ? bytes : 0;
         break;
       case kNone:
         break;
@@ -186,27 +200,58 @@ void CaptureAnalyzer::add_datagram(const std::uint8_t* m, std::size_t size,
   count(first == kNone ? kDiscovery : first, first_writer, rest, first_repair);
 }
 
-Status CaptureAnalyzer::add_file(const std::string& path) {
+namespace {
+
+// A pcap file read whole: its byte order and time unit from the magic.
+struct Pcap {
+  std::vector<std::uint8_t> file;
+  bool little = true;
+  double fraction_unit = 1e-6;  // 1e-9 for the nanosecond format
+  double time(std::size_t record) const {
+    return u32(file.data() + record, little) +
+           fraction_unit * u32(file.data() + record + 4, little);
+  }
+};
+
+Result<Pcap> read_pcap(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) return invalid_argument("capture '" + path + "' cannot be read");
-  const std::vector<std::uint8_t> file((std::istreambuf_iterator<char>(in)),
-                                       std::istreambuf_iterator<char>());
-  if (file.size() < 24) return invalid_argument("capture '" + path + "': no pcap header");
-  const std::uint32_t magic = u32(file.data(), true);
-  bool little;
+  Pcap p;
+  p.file.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  if (p.file.size() < 24) return invalid_argument("capture '" + path + "': no pcap header");
+  const std::uint32_t magic = u32(p.file.data(), true);
   if (magic == 0xa1b2c3d4 || magic == 0xa1b23c4d) {
-    little = true;
+    p.little = true;
   } else if (magic == 0xd4c3b2a1 || magic == 0x4d3cb2a1) {
-    little = false;
+    p.little = false;
   } else {
     return invalid_argument("capture '" + path + "': not a pcap file (magic)");
   }
-  const std::uint32_t link = u32(file.data() + 20, little);
+  if (magic == 0xa1b23c4d || magic == 0x4d3cb2a1) p.fraction_unit = 1e-9;
+  const std::uint32_t link = u32(p.file.data() + 20, p.little);
   if (link != 1) {
     return invalid_argument("capture '" + path + "': link type " + std::to_string(link) +
                             ", expected Ethernet (1)");
   }
+  return p;
+}
+
+}  // namespace
+
+Result<double> CaptureAnalyzer::first_time(const std::string& path) {
+  auto p = read_pcap(path);
+  if (!p) return p.status();
+  if (p->file.size() < 24 + 16) return invalid_argument("capture '" + path + "': no records");
+  return p->time(24);
+}
+
+Status CaptureAnalyzer::add_file(const std::string& path) {
+  auto pcap = read_pcap(path);
+  if (!pcap) return pcap.status();
+  const std::vector<std::uint8_t>& file = pcap->file;
+  const bool little = pcap->little;
   for (std::size_t at = 24; at + 16 <= file.size();) {
+    const double time_s = pcap->time(at);
     const std::uint32_t captured = u32(file.data() + at + 8, little);
     const std::uint32_t on_wire = u32(file.data() + at + 12, little);
     if (at + 16 + captured > file.size()) break;  // torn last record
@@ -222,7 +267,7 @@ Status CaptureAnalyzer::add_file(const std::string& path) {
     const std::size_t udp_length = u16(udp + 4, false);
     if (udp_length < 8 || 14 + ihl + udp_length > captured) continue;
     add_datagram(udp + 8, udp_length - 8, on_wire,
-                 std::uint64_t(u32(ip + 16, false)) << 16 | u16(udp + 2, false));
+                 std::uint64_t(u32(ip + 16, false)) << 16 | u16(udp + 2, false), time_s);
   }
   return Status::ok();
 }

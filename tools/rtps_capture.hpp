@@ -15,6 +15,7 @@
 
 #include <cstdint>
 #include <map>
+#include <optional>
 #include <set>
 #include <string>
 #include <vector>
@@ -34,6 +35,13 @@ struct WireBytes {
   // (first transmissions to each participant): data / copies is what one
   // sample costs to deliver once.
   std::map<std::string, std::uint64_t> samples_by_topic, copies_by_topic;
+  // The same split of the datagrams sent at or after the window's start
+  // (CaptureAnalyzer::set_window): the steady state, start-up left out.
+  struct Window {
+    bool set = false;
+    double first_s = 0, last_s = 0;  // capture times of its first and last datagram
+    std::uint64_t datagrams = 0, discovery = 0, data = 0, reliability = 0, repairs = 0;
+  } window;
 };
 
 // Reads captures (several: one per link or direction) and attributes at
@@ -47,9 +55,15 @@ class CaptureAnalyzer {
   // `destination` (IPv4 address and UDP port, i.e. a participant: a sample
   // sent to each of two participants is two first transmissions, one sent
   // twice to a participant is a repair).
+  // `time_s`: when it was captured (pcap time, seconds).
   void add_datagram(const std::uint8_t* rtps, std::size_t size, std::size_t wire_bytes,
-                    std::uint64_t destination);
+                    std::uint64_t destination, double time_s = 0);
+  // Datagrams captured at or after `start_s` (pcap time) are also counted
+  // in WireBytes::window. Set before adding files.
+  void set_window(double start_s);
   WireBytes bytes() const;
+  // The capture time of a file's first record; an error names the file.
+  static Result<double> first_time(const std::string& path);
 
  private:
   using Guid = std::string;  // 16 bytes: prefix and entity id
@@ -63,6 +77,7 @@ class CaptureAnalyzer {
                          const std::uint8_t* payload, std::size_t size);
 
   WireBytes totals_;
+  std::optional<double> window_start_;
   std::map<Guid, std::string> topic_of_;              // user writer -> topic
   std::map<Guid, std::uint64_t> data_of_, reliability_of_;  // per user writer
   std::map<Guid, std::set<std::uint64_t>> samples_of_;       // sequence numbers

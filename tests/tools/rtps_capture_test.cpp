@@ -112,6 +112,34 @@ TEST(CaptureAnalyzer, SplitsDiscoveryDataAndReliabilityExactly) {
   EXPECT_EQ(b.copies_by_topic.at(topic), 2u);
 }
 
+// The steady-state window counts exactly what was sent from its start on
+// (start-up's announcements and first samples left out); the totals stay
+// whole.
+TEST(CaptureAnalyzer, WindowCountsOnlyWhatWasSentFromItsStart) {
+  CaptureAnalyzer a;
+  a.set_window(100.0);
+  const Bytes sedp = [&] { Bytes m = header(); append(m, data(kSedpWriter, 1, announcement("cobsp/x/measurements/w2"))); return m; }();
+  const Bytes first = [&] { Bytes m = header(); append(m, data(kUserWriter, 1, Bytes(100, 0xab))); return m; }();
+  const Bytes second = [&] { Bytes m = header(); append(m, data(kUserWriter, 2, Bytes(60, 0xcd))); return m; }();
+  const Bytes beat = [&] { Bytes m = header(); append(m, heartbeat(kUserWriter)); return m; }();
+  a.add_datagram(sedp.data(), sedp.size(), sedp.size(), 1, 98.0);
+  a.add_datagram(first.data(), first.size(), first.size(), 1, 99.5);
+  a.add_datagram(second.data(), second.size(), second.size(), 1, 100.0);  // the start: in
+  a.add_datagram(first.data(), first.size(), first.size(), 1, 101.0);     // a repair
+  a.add_datagram(beat.data(), beat.size(), beat.size(), 1, 104.0);
+  const WireBytes b = a.bytes();
+  EXPECT_EQ(b.datagrams, 5u);
+  EXPECT_EQ(b.data, first.size() + second.size());
+  ASSERT_TRUE(b.window.set);
+  EXPECT_EQ(b.window.datagrams, 3u);
+  EXPECT_EQ(b.window.first_s, 100.0);
+  EXPECT_EQ(b.window.last_s, 104.0);
+  EXPECT_EQ(b.window.discovery, 0u);
+  EXPECT_EQ(b.window.data, second.size());
+  EXPECT_EQ(b.window.repairs, first.size());
+  EXPECT_EQ(b.window.reliability, first.size() + beat.size());
+}
+
 TEST(CaptureAnalyzer, WritersNeverAnnouncedAreUnattributedAndBadFilesRefused) {
   CaptureAnalyzer a;
   const Bytes sample = [&] { Bytes m = header(); append(m, data(kUserWriter, 1, Bytes(10, 1))); return m; }();
