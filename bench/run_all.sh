@@ -14,12 +14,14 @@ mkdir -p bench/results
 for name in "${names[@]}"; do
   if [ "$name" = wire ]; then
     # Bytes on the wire (needs root: network namespaces): the E5 team of
-    # tests/network/netns_team_test.cpp across three namespaces, clean and
+    # tests/network/netns_team_test.cpp, live (on the sensor clock, as a team
+    # flies: discovery's share is per second, data per keyframe), across
+    # three namespaces, clean and
     # at 20% loss, mixed vendors and Fast DDS alone; `cobsp wire` on the
     # bridge-port captures, per robot-keyframe (2 robots x 26 keyframes),
     # and the steady state: from 10 s after the first datagram to the end.
     run=(sim/scenarios/e5_expendable_vs_bsp_mr.json --variant dark_corridor
-         --plan Expendable-MR --runs 1 --duration 25 --replan 10)
+         --plan Expendable-MR --runs 1 --duration 25 --replan 10 --live)
     for c in "clean mixed" "loss20 mixed --loss 20" "clean fastdds" "clean cyclone"; do
       set -- $c
       tag=$1 backend=$2; shift 2

@@ -61,6 +61,10 @@ Status NetworkOptions::validate() const {
         return invalid_argument("network.max_message_bytes " + std::to_string(max_message_bytes) +
                                 " is outside 576..65500");
       }
+      if (participants_per_host < 1 || participants_per_host > kLocalhostParticipantSlots) {
+        return invalid_argument("network.participants_per_host " +
+                                std::to_string(participants_per_host) + " is outside 1..32");
+      }
       return Status::ok();
     case Scope::kVendorProfile:
       if (vendor_profile.empty()) {

@@ -51,8 +51,25 @@ struct NetworkOptions {
   // costs one fragment of a sample (resent alone), not the whole datagram
   // (a 64 KB datagram is ~45 IP fragments: at 20% loss almost none arrive).
   std::uint32_t max_message_bytes = 1400;
+  // kUnicastPeers: participant slots probed on every peer host, i.e. at most
+  // this many cobsp participants per host are discovered. Each participant
+  // announces itself to every slot's port of every host, periodically and
+  // for as long as it lives (most slots empty), so this multiplies the
+  // steady-state discovery traffic: 32 slots made discovery ~30% of a team's
+  // data in steady state, 8 (a host runs a robot's estimator, the planner,
+  // the sensors and a monitor or two) a quarter of that. Localhost: 32.
+  std::uint32_t participants_per_host = 8;
   Status validate() const;
 };
+
+// Participant slots on this host in the localhost scope (tests and
+// benchmarks run dozens of participants; loopback traffic costs no link).
+inline constexpr std::uint32_t kLocalhostParticipantSlots = 32;
+// Participant slots probed per peer host in the scope of these options.
+inline std::uint32_t participant_slots(const NetworkOptions& n) {
+  return n.scope == NetworkOptions::Scope::kLocalhost ? kLocalhostParticipantSlots
+                                                      : n.participants_per_host;
+}
 
 // The unicast-peer scope from the team's host list (every host, this one
 // included, as the same list on every host): the interface is the one

@@ -15,10 +15,6 @@
 namespace cobsp::transport {
 namespace {
 
-// Participant indices probed on each peer; matches Fast DDS's
-// maxInitialPeersRange in fastdds_participant.cpp.
-constexpr int kMaxParticipantsPerHost = 32;
-
 Status from_cyclone(dds_return_t rc, const std::string& what) {
   if (rc >= 0) return Status::ok();  // entity handles are positive
   const std::string where = "Cyclone DDS: " + what + ": " + dds_strretcode(rc);
@@ -392,7 +388,9 @@ std::string domain_config(const ParticipantOptions& o) {
   }
   xml << "</General>"
       << "<Discovery><ParticipantIndex>auto</ParticipantIndex>"
-      << "<MaxAutoParticipantIndex>" << (kMaxParticipantsPerHost - 1)
+      // Participant indices probed on each peer (as Fast DDS's
+      // maxInitialPeersRange in fastdds_participant.cpp).
+      << "<MaxAutoParticipantIndex>" << (participant_slots(o.network) - 1)
       << "</MaxAutoParticipantIndex><Peers>";
   if (localhost) {
     xml << "<Peer address=\"127.0.0.1\"/>";

@@ -36,10 +36,6 @@ namespace rtps = eprosima::fastdds::rtps;
 namespace rtps_legacy = eprosima::fastrtps::rtps;
 using eprosima::fastrtps::types::ReturnCode_t;
 
-// Participant ids probed on each initial peer; matches Cyclone's
-// MaxAutoParticipantIndex in cyclone_participant.cpp.
-constexpr std::uint32_t kMaxParticipantsPerHost = 32;
-
 Status from_fastdds(const ReturnCode_t& rc, const std::string& what) {
   if (rc == ReturnCode_t::RETCODE_OK) return Status::ok();
   const std::string where = "Fast DDS: " + what;
@@ -402,7 +398,9 @@ Result<dds::DomainParticipantQos> participant_qos(const ParticipantOptions& o) {
   transport.use_builtin_transports = false;
   auto udp = std::make_shared<rtps::UDPv4TransportDescriptor>();
   udp->interfaceWhiteList = {interface};
-  udp->maxInitialPeersRange = kMaxParticipantsPerHost;
+  // Participant slots probed on each initial peer (as Cyclone's
+  // MaxAutoParticipantIndex in cyclone_participant.cpp).
+  udp->maxInitialPeersRange = participant_slots(o.network);
   if (!localhost) udp->maxMessageSize = o.network.max_message_bytes;
   if (localhost) {
     // Shared memory between processes of this host. Not in the peer scope,
@@ -417,8 +415,8 @@ Result<dds::DomainParticipantQos> participant_qos(const ParticipantOptions& o) {
   // Discovery listens on the lowest participant slot's port that is free on
   // this host (Fast DDS moves a busy port up by one slot), not on the port
   // of the participant's id: the id grows with every participant a process
-  // ever created, and peers only probe the ports of ids below
-  // kMaxParticipantsPerHost, so a process that had created 32 participants
+  // ever created, and peers only probe the ports of the first
+  // participant_slots(), so a process that had created 32 participants
   // (a runner starting team after team) made ones nobody discovered.
   auto meta = ipv4_locator(interface, qos.wire_protocol().port.getUnicastPort(o.domain_id, 0));
   if (!meta) return meta.status();
@@ -428,7 +426,12 @@ Result<dds::DomainParticipantQos> participant_qos(const ParticipantOptions& o) {
     if (!loc) return loc.status();
     builtin.initialPeersList.push_back(*loc);
   }
-  auto data = ipv4_locator(interface, 0);
+  // Data likewise on the lowest free slot's port (within the ports
+  // docs/deploy.md opens), not on the one of the growing id.
+  const auto& ports = qos.wire_protocol().port;
+  auto data = ipv4_locator(interface, ports.portBase + ports.domainIDGain * o.domain_id +
+                                          ports.offsetd3);
+  if (!data) return data.status();
   qos.wire_protocol().default_unicast_locator_list.push_back(*data);
   return qos;
 }
