@@ -180,6 +180,17 @@ TEST(ParticipantOptions, BadOptionsAreRefusedWithAReason) {
   ASSERT_FALSE(p);
   EXPECT_NE(p.status().message().find("max_message_bytes 100 is outside"), std::string::npos);
 
+  o.network.max_message_bytes = 1400;
+  for (std::uint32_t slots : {0u, 33u}) {
+    o.network.participants_per_host = slots;
+    p = Participant::create(o);
+    ASSERT_FALSE(p);
+    EXPECT_NE(p.status().message().find("participants_per_host " + std::to_string(slots) +
+                                        " is outside 1..32"),
+              std::string::npos)
+        << p.status().message();
+  }
+
   EXPECT_FALSE(parse_backend("opendds"));
   EXPECT_EQ(parse_backend("cyclonedds").value(), Backend::kCycloneDds);
 }
