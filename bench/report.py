@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """Turns cobsp_transport_bench JSON output into the docs/performance.md table.
 
-usage: bench/report.py bench.json
+usage: bench/report.py bench.json   (transport.json, or transport_veth.json:
+the cross-process rows over a veth link, bench/run_all.sh transport_veth)
 Ratios are cobsp API / raw vendor, from medians measured in the same run;
 one table per payload (the ~2 KB Belief, a keyframe's MeasurementBatch), the
 batch's with its hop (half the round trip).
@@ -30,7 +31,7 @@ def main(path):
         print("| where | backend | raw vendor (µs) | cobsp API (µs) | API / raw |"
               + (" hop, cobsp API (µs) |" if hop else ""))
         print("|---|---|---:|---:|---:|" + ("---:|" if hop else ""))
-        for where in ("in_process", "cross_process"):
+        for where in ("in_process", "cross_process", "veth"):
             for backend in ("fastdds", "cyclonedds"):
                 raw = medians.get((payload, where, backend, "raw_vendor"))
                 api = medians.get((payload, where, backend, "cobsp_api"))
