@@ -65,6 +65,32 @@ void in_memory(benchmark::State& state, sim::ClosedLoopOptions::Replicas replica
   per_keyframe(state, records);
 }
 
+// The in-memory counterpart of the over-DDS Belief latency: a replica per
+// node, every robot's Belief formed after each keyframe (the estimators'
+// belief(): the joint marginal the services publish), from the SensorFrame
+// handed over to the Belief held, over every robot-keyframe. The loop runs
+// the nodes one after the other on one thread, so robot 2's includes robot
+// 1's work; a plan runs after the keyframe's beliefs.
+void BM_InMemoryBeliefLatency(benchmark::State& state) {
+  const Run& r = e5();
+  sim::ClosedLoopOptions options = r.options;
+  options.replicas = sim::ClosedLoopOptions::Replicas::kPerNode;
+  options.measure_belief_latency = true;
+  std::vector<double> latency;
+  std::size_t records = 0;
+  for (auto _ : state) {
+    auto run = sim::run_closed_loop(r.scenario, r.world, r.seed, options);
+    COBSP_CHECK(static_cast<bool>(run), "closed loop runs");
+    records = run->run.records.size();
+    COBSP_CHECK(run->belief_latency_ms.size() == records, "a latency per robot-keyframe");
+    latency.insert(latency.end(), run->belief_latency_ms.begin(), run->belief_latency_ms.end());
+  }
+  per_keyframe(state, records);
+  state.counters["belief_p50_ms"] = services::percentile(latency, 0.50);
+  state.counters["belief_p95_ms"] = services::percentile(latency, 0.95);
+  state.counters["belief_p99_ms"] = services::percentile(latency, 0.99);
+}
+
 void BM_InMemorySharedReplica(benchmark::State& state) {
   in_memory(state, sim::ClosedLoopOptions::Replicas::kShared);
 }
@@ -171,6 +197,7 @@ void BM_LockstepTeam8(benchmark::State& state) { team_of(state, "team_8", false,
 
 BENCHMARK(BM_InMemorySharedReplica)->Unit(benchmark::kSecond)->Iterations(3)->UseRealTime();
 BENCHMARK(BM_InMemoryReplicaPerNode)->Unit(benchmark::kSecond)->Iterations(3)->UseRealTime();
+BENCHMARK(BM_InMemoryBeliefLatency)->Unit(benchmark::kSecond)->Iterations(3)->UseRealTime();
 BENCHMARK(BM_DdsInProcess)->Unit(benchmark::kSecond)->Iterations(3)->UseRealTime();
 BENCHMARK(BM_DdsProcesses)->Unit(benchmark::kSecond)->Iterations(3)->UseRealTime();
 BENCHMARK(BM_LiveTeam2)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();

@@ -272,7 +272,16 @@ Result<ClosedLoopResult> run_closed_loop(const Scenario& scenario, const World& 
   for (int k = 0; k < keyframes; ++k) {
     auto frame = sensors->sense(k);
     if (!frame) return frame.status();
+    const auto handed_over = std::chrono::steady_clock::now();
     if (Status s = fuse_keyframe(*frame, estimators, *planner, shared); !s) return s;
+    if (options.measure_belief_latency) {
+      for (const estimation::RobotEstimator& e : estimators) {
+        if (auto belief = e.belief(); !belief) return belief.status();
+        out.belief_latency_ms.push_back(std::chrono::duration<double, std::milli>(
+                                            std::chrono::steady_clock::now() - handed_over)
+                                            .count());
+      }
+    }
     auto decision = planner->decide(k);
     if (!decision) return decision.status();
     record_keyframe(*frame, decision->estimate, decision->joint, decision->arrived, out.run);

@@ -65,6 +65,12 @@ struct ClosedLoopOptions {
   // arrive (estimation::TeamReplicaOptions::live) and the planner plans at
   // the newest complete keyframe. run_closed_loop is lockstep: it refuses it.
   bool live = false;
+  // Evaluation only (docs/performance.md, "Belief latency"): after each
+  // keyframe every robot's estimator also forms its Belief, and the wall
+  // time from handing its SensorFrame over to holding that Belief is
+  // recorded (ClosedLoopResult::belief_latency_ms): the in-memory
+  // counterpart of the team over DDS's latency. Changes no result.
+  bool measure_belief_latency = false;
   Status validate() const;
 };
 
@@ -94,6 +100,9 @@ struct PlanRecord {
 struct ClosedLoopResult {
   RunResult run;
   std::vector<PlanRecord> plans;
+  // With measure_belief_latency: per robot-keyframe, in keyframe and team
+  // order (ms, wall clock).
+  std::vector<double> belief_latency_ms;
 };
 
 // The planning problem of the robots planned at a keyframe: their

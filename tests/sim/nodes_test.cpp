@@ -6,6 +6,8 @@
 // without changing what it holds.
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 #include <random>
 
 #include "cobsp_sim/passive_run.hpp"
@@ -403,7 +405,10 @@ namespace cobsp::sim {
 namespace {
 
 // The closed loop with a replica per node (as the services run) equals the
-// one whose nodes share a replica, record for record and plan for plan.
+// one whose nodes share a replica, record for record and plan for plan;
+// measuring the Belief latency on the way (every estimator forms its
+// Belief after each keyframe) changes nothing either, and gives one
+// latency per robot-keyframe.
 TEST(ClosedLoopNodes, ReplicaPerNodeEqualsSharedReplica) {
   auto base = load_scenario(std::string(COBSP_SCENARIO_DIR) + "/e5_expendable_vs_bsp_mr.json");
   ASSERT_TRUE(base) << base.status().to_string();
@@ -414,9 +419,13 @@ TEST(ClosedLoopNodes, ReplicaPerNodeEqualsSharedReplica) {
   options.replan_period = 10.0;
   auto shared = run_closed_loop(e5, world, run_seed(e5, 0), options);
   options.replicas = ClosedLoopOptions::Replicas::kPerNode;
+  options.measure_belief_latency = true;
   auto per_node = run_closed_loop(e5, world, run_seed(e5, 0), options);
   ASSERT_TRUE(shared) << shared.status().to_string();
   ASSERT_TRUE(per_node) << per_node.status().to_string();
+  EXPECT_TRUE(shared->belief_latency_ms.empty());
+  ASSERT_EQ(per_node->belief_latency_ms.size(), per_node->run.records.size());
+  for (double ms : per_node->belief_latency_ms) EXPECT_TRUE(ms > 0 && std::isfinite(ms)) << ms;
   ASSERT_EQ(shared->run.records.size(), per_node->run.records.size());
   ASSERT_GE(shared->run.records.size(), 2u * 20u);
   for (std::size_t i = 0; i < shared->run.records.size(); ++i) {
