@@ -18,6 +18,8 @@ packages=(
   # network tests: namespaces and veth (ip), packet capture (tcpdump),
   # packet loss and partitions inside a namespace (nft; the kernel has no netem)
   iproute2 tcpdump nftables
+  # analysis scripts behind docs tables (bench/report.py, tools/bracket_widths.py)
+  python3
 )
 
 if [ "$(id -u)" != 0 ]; then

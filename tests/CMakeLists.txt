@@ -71,6 +71,12 @@ target_compile_definitions(tools_cobsp_sim_test PRIVATE
   COBSP_SIM_TOOL="$<TARGET_FILE:cobsp-sim>"
   COBSP_SCENARIO_DIR="${PROJECT_SOURCE_DIR}/sim/scenarios"
   COBSP_TEST_OUTPUT_DIR="${CMAKE_BINARY_DIR}/sim_results")
+# The analysis behind docs/planning.md's bracket table, on plans whose
+# brackets are known by hand (python3: deploy/install-deps.sh).
+find_package(Python3 REQUIRED COMPONENTS Interpreter)
+add_test(NAME tools.bracket_widths
+  COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/tools/bracket_widths_test.py
+          ${PROJECT_SOURCE_DIR}/tools/bracket_widths.py)
 add_dependencies(tools_cobsp_reference_test cobsp-reference)
 add_dependencies(tools_cobsp_sim_test cobsp-sim)
 
