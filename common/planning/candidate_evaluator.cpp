@@ -1,10 +1,13 @@
 #include "planning/candidate_evaluator.hpp"
 
 #include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <functional>
+#include <numeric>
 #include <optional>
 #include <set>
+#include <sstream>
 #include <unordered_map>
 
 #include "core/parallel.hpp"
@@ -820,7 +823,32 @@ Result<Eigen::MatrixXd> CandidateEvaluator::final_covariance(
   const Eigen::VectorXd sc = H.diagonal().cwiseMax(1e-300).cwiseSqrt().cwiseInverse();
   const Eigen::LLT<Eigen::MatrixXd> llt(sc.asDiagonal() * H * sc.asDiagonal());
   if (llt.info() != Eigen::Success) {
-    return invalid_argument("evaluator: the future information matrix is not positive definite");
+    // Which part is indefinite (only on failure: eigenvalues of each part,
+    // scaled as the whole): the current belief's information, or a
+    // candidate's summary.
+    const auto smallest = [&](const Eigen::MatrixXd& part, const std::vector<int>& idx) {
+      const Eigen::VectorXd s = sc(idx);
+      return Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(s.asDiagonal() * part * s.asDiagonal(),
+                                                            Eigen::EigenvaluesOnly)
+          .eigenvalues()(0);
+    };
+    std::vector<int> all(static_cast<std::size_t>(dim)), prior_rows(static_cast<std::size_t>(prior_dim));
+    std::iota(all.begin(), all.end(), 0);
+    std::iota(prior_rows.begin(), prior_rows.end(), 0);
+    Eigen::MatrixXd prior(prior_dim, prior_dim);
+    (void)prior_information(base, rest, prior);
+    std::ostringstream why;
+    why.precision(3);
+    why << "evaluator: the future information matrix is not positive definite (smallest "
+           "eigenvalue, Jacobi-scaled: "
+        << smallest(H, all) << " of " << dim << " dimensions; the current belief's information "
+        << smallest(prior, prior_rows);
+    for (std::size_t r = 0; r < choice.size(); ++r) {
+      why << "; robot #" << r << " candidate " << choice[r] << "'s summary "
+          << smallest(*information[r], layout.indices(*boundary[r]));
+    }
+    why << ")";
+    return invalid_argument(why.str());
   }
   // A = L L^T with the targets last: their marginal information is
   // L_tt L_tt^T, so their covariance is L_tt^-T L_tt^-1 (scaled back).
