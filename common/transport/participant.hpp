@@ -55,9 +55,10 @@ struct NetworkOptions {
   // this many cobsp participants per host are discovered. Each participant
   // announces itself to every slot's port of every host, periodically and
   // for as long as it lives (most slots empty), so this multiplies the
-  // steady-state discovery traffic: 32 slots made discovery ~30% of a team's
-  // data in steady state, 8 (a host runs a robot's estimator, the planner,
-  // the sensors and a monitor or two) a quarter of that. Localhost: 32.
+  // steady-state discovery traffic: 32 slots made discovery 30% of a live
+  // 2-robot team's data in steady state, 8 (a host runs a robot's
+  // estimator, the planner, the sensors and a monitor or two) 9%
+  // (docs/performance.md, "Bytes on the wire"). Localhost: 32.
   std::uint32_t participants_per_host = 8;
   Status validate() const;
 };
