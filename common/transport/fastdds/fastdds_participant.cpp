@@ -359,6 +359,12 @@ void apply_endpoint_qos(const QosSettings& q, Qos& qos) {
                               : dds::VOLATILE_DURABILITY_QOS;
   qos.history().kind = dds::KEEP_LAST_HISTORY_QOS;
   qos.history().depth = q.depth;
+  // Payloads sized to each sample and reused, not preallocated at the
+  // type's bound: with the default policy every write until the history was
+  // full took a fresh bound-sized buffer and zero-filled it (a batch's
+  // round trip 509 µs with the measurement log's 4096-deep history, 103 µs
+  // with 64; docs/performance.md).
+  qos.endpoint().history_memory_policy = eprosima::fastrtps::rtps::DYNAMIC_REUSABLE_MEMORY_MODE;
   qos.resource_limits().max_instances = q.max_instances;
   qos.resource_limits().max_samples_per_instance = q.depth;
   qos.resource_limits().max_samples = q.depth * q.max_instances;
