@@ -4,6 +4,7 @@
 #include <cstring>
 #include <fstream>
 #include <iterator>
+#include <limits>
 #include <set>
 
 namespace cobsp::tools {
@@ -213,11 +214,19 @@ struct Pcap {
   }
 };
 
-Result<Pcap> read_pcap(const std::string& path) {
+// The file whole, or only its first `max_bytes`.
+Result<Pcap> read_pcap(const std::string& path,
+                       std::size_t max_bytes = std::numeric_limits<std::size_t>::max()) {
   std::ifstream in(path, std::ios::binary);
   if (!in) return invalid_argument("capture '" + path + "' cannot be read");
   Pcap p;
-  p.file.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  if (max_bytes == std::numeric_limits<std::size_t>::max()) {
+    p.file.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  } else {
+    p.file.resize(max_bytes);
+    in.read(reinterpret_cast<char*>(p.file.data()), static_cast<std::streamsize>(max_bytes));
+    p.file.resize(static_cast<std::size_t>(in.gcount()));
+  }
   if (p.file.size() < 24) return invalid_argument("capture '" + path + "': no pcap header");
   const std::uint32_t magic = u32(p.file.data(), true);
   if (magic == 0xa1b2c3d4 || magic == 0xa1b23c4d) {
@@ -239,7 +248,7 @@ Result<Pcap> read_pcap(const std::string& path) {
 }  // namespace
 
 Result<double> CaptureAnalyzer::first_time(const std::string& path) {
-  auto p = read_pcap(path);
+  auto p = read_pcap(path, 24 + 16);  // the file header and the first record's
   if (!p) return p.status();
   if (p->file.size() < 24 + 16) return invalid_argument("capture '" + path + "': no records");
   return p->time(24);

@@ -832,17 +832,21 @@ Result<Eigen::MatrixXd> CandidateEvaluator::final_covariance(
                                                             Eigen::EigenvaluesOnly)
           .eigenvalues()(0);
     };
-    std::vector<int> all(static_cast<std::size_t>(dim)), prior_rows(static_cast<std::size_t>(prior_dim));
+    std::vector<int> all(static_cast<std::size_t>(dim));
     std::iota(all.begin(), all.end(), 0);
-    std::iota(prior_rows.begin(), prior_rows.end(), 0);
-    Eigen::MatrixXd prior(prior_dim, prior_dim);
-    (void)prior_information(base, rest, prior);
+    const std::vector<int> prior_rows(all.begin(), all.begin() + prior_dim);
+    Eigen::MatrixXd prior(prior_dim, prior_dim);  // as added above (the same cached numbers)
+    const Status prior_ok = prior_information(base, rest, prior);
     std::ostringstream why;
     why.precision(3);
     why << "evaluator: the future information matrix is not positive definite (smallest "
            "eigenvalue, Jacobi-scaled: "
-        << smallest(H, all) << " of " << dim << " dimensions; the current belief's information "
-        << smallest(prior, prior_rows);
+        << smallest(H, all) << " of " << dim << " dimensions; the current belief's information ";
+    if (prior_ok) {
+      why << smallest(prior, prior_rows);
+    } else {
+      why << "not available (" << prior_ok.message() << ")";
+    }
     for (std::size_t r = 0; r < choice.size(); ++r) {
       why << "; robot #" << r << " candidate " << choice[r] << "'s summary "
           << smallest(*information[r], layout.indices(*boundary[r]));
