@@ -35,10 +35,7 @@ int main(int argc, char** argv) {
                                                 : cobsp::bench::Payload::kBelief;
   }
   if (argc == 7) {
-    auto hosts = cobsp::transport::parse_address_list(argv[6]);
-    if (hosts) {
-      if (auto scope = cobsp::transport::unicast_peers_scope(*hosts); !scope) hosts = scope.status();
-    }
+    auto hosts = cobsp::bench::parse_team_hosts(argv[6]);
     if (!hosts) {
       std::fprintf(stderr, "cobsp_bench_pong: %s\n", hosts.status().to_string().c_str());
       return 2;

@@ -238,6 +238,13 @@ msg::MeasurementBatch bench_batch(std::uint64_t seq) {
   return b;
 }
 
+Result<std::vector<std::string>> parse_team_hosts(std::string_view list) {
+  auto hosts = transport::parse_address_list(list);
+  if (!hosts) return hosts.status();
+  if (auto scope = transport::unicast_peers_scope(*hosts); !scope) return scope.status();
+  return hosts;
+}
+
 std::unique_ptr<Pinger> make_pinger(const PingPongConfig& c) {
   return c.payload == Payload::kBelief ? pinger_of<msg::Belief>(c)
                                        : pinger_of<msg::MeasurementBatch>(c);

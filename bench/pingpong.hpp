@@ -10,6 +10,7 @@
 #include <chrono>
 #include <memory>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "transport/participant.hpp"
@@ -49,6 +50,10 @@ class Ponger {
 
 std::unique_ptr<Pinger> make_pinger(const PingPongConfig& config);
 std::unique_ptr<Ponger> make_ponger(const PingPongConfig& config);
+
+// "A,B,..." as PingPongConfig::team_hosts: an address list with exactly
+// one address of this host (transport::unicast_peers_scope's check).
+Result<std::vector<std::string>> parse_team_hosts(std::string_view list);
 
 // Raw Cyclone implementations (pingpong_cyclone.cpp).
 std::unique_ptr<Pinger> make_raw_cyclone_pinger(const PingPongConfig& config);

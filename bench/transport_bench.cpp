@@ -35,6 +35,7 @@ enum class Where { kInProcess, kCrossProcess };
 struct Link {
   std::string pong_via;
   std::vector<std::string> team_hosts;
+  std::string team_hosts_arg;  // as given, for the pong process
 };
 Link g_link;
 
@@ -62,9 +63,7 @@ void round_trip(benchmark::State& state, Impl impl, Backend backend, Where where
                                   payload == Payload::kBatch ? "batch" : "belief"};
     if (!g_link.pong_via.empty()) {
       argv.insert(argv.begin(), g_link.pong_via);
-      std::string hosts;
-      for (const auto& h : g_link.team_hosts) hosts += (hosts.empty() ? "" : ",") + h;
-      argv.push_back(hosts);
+      argv.push_back(g_link.team_hosts_arg);
     }
     pong_process = std::make_unique<ChildProcess>(argv);
     if (!pong_process->wait_for_line("READY", 20s)) {
@@ -140,16 +139,14 @@ bool parse_link(int& argc, char** argv) {
     return false;
   }
   if (hosts.empty()) return true;
-  auto list = cobsp::transport::parse_address_list(hosts);
-  if (list) {
-    if (auto scope = cobsp::transport::unicast_peers_scope(*list); !scope) list = scope.status();
-  }
+  auto list = cobsp::bench::parse_team_hosts(hosts);
   if (!list) {
     std::fprintf(stderr, "cobsp_transport_bench: --team-hosts: %s\n",
                  list.status().to_string().c_str());
     return false;
   }
   g_link.team_hosts = *list;
+  g_link.team_hosts_arg = hosts;
   return true;
 }
 
