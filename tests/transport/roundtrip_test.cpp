@@ -224,11 +224,14 @@ TEST(WireVersion, PeersOfAnotherVersionRefuseEachOtherAndSayWhy) {
       ASSERT_TRUE(sub && old_pub && peer_pub);
       ASSERT_TRUE(detail::wait_until(
           [&] {
+            // Discovery is asynchronous: wait for `now` to have seen both
+            // (CI once checked before it had seen the peer).
             return (*now)->peer_stats().refused >= 1 && (*old)->peer_stats().refused >= 2 &&
-                   (*peer)->peer_stats().refused >= 1;
+                   (*peer)->peer_stats().refused >= 1 && (*now)->peer_stats().discovered >= 2;
           },
           kMatchTimeout))
-          << (*now)->peer_stats().refused << " " << (*old)->peer_stats().refused;
+          << (*now)->peer_stats().refused << " " << (*old)->peer_stats().refused << " "
+          << (*now)->peer_stats().discovered;
       const Status now_error = (*now)->peer_error();
       EXPECT_NE(now_error.message().find("participant 'cobsp-old' speaks cobsp wire version " +
                                          std::to_string(kWireVersion - 1) +
