@@ -11,7 +11,6 @@
 #include <benchmark/benchmark.h>
 
 #include <cstdio>
-#include <cstdlib>
 #include <map>
 #include <memory>
 
@@ -22,13 +21,7 @@ namespace {
 
 using namespace cobsp;
 
-struct E5 {
-  sim::Scenario scenario;
-  sim::World world;
-  std::unique_ptr<estimation::TeamEstimator> team;
-  sim::PlanningProblem problem;
-  std::map<std::uint32_t, estimation::RobotOptions> robots;
-};
+using E5 = sim::PlanningSnapshot;
 
 // E5 with both robots planned at `keyframe`: keyframe 0 is every robot's
 // prior and first observations; later ones come after the scenario's
@@ -38,34 +31,13 @@ const E5& e5(int keyframe = 0) {
   static std::map<int, std::unique_ptr<E5>> built;  // benchmarks run one at a time
   auto& slot = built[keyframe];
   if (slot) return *slot;
-  slot = std::make_unique<E5>();
-  E5& s = *slot;
   auto base = sim::load_scenario(std::string(COBSP_SCENARIO_DIR) + "/e5_expendable_vs_bsp_mr.json");
   COBSP_CHECK(static_cast<bool>(base), "E5 scenario loads");
-  s.scenario = *sim::with_variant(*base, "full");
-  s.world = *sim::generate_world(s.scenario.world, s.scenario.seed);
-  // Batch: the naive evaluator re-linearises at the estimate, as the
-  // batch marginals are (the incremental smoother's are at its
-  // linearisation point).
-  s.scenario.estimator.incremental = false;
-  const std::uint64_t seed = sim::run_seed(s.scenario, 0);
-  auto team = keyframe == 0 ? sim::team_at_start(s.scenario, s.world, seed)
-                            : sim::team_after_passive(s.scenario, s.world, seed, keyframe);
-  COBSP_CHECK(static_cast<bool>(team), "E5 belief at keyframe " + std::to_string(keyframe));
-  s.team = std::move(*team);
-  const sim::ClosedLoopOptions options;
-  auto planner = sim::ScenarioPlanner::create(s.scenario, s.world, options);
-  COBSP_CHECK(static_cast<bool>(planner), "planner");
-  std::vector<sim::PlannedRobot> planned;
-  for (std::size_t i = 0; i < s.scenario.robots.size(); ++i) {
-    const auto& r = s.scenario.robots[i];
-    planned.push_back({&r, s.world.spec.region("goal"), i});
-    s.robots[r.id] = sim::robot_options(s.scenario, r);
-  }
-  auto problem = planner->problem(s.team->estimate(), keyframe, planned);
-  COBSP_CHECK(problem && problem->invalid_start.empty(), "E5 planning problem");
-  s.problem = std::move(*problem);
-  return s;
+  auto snapshot = sim::planning_snapshot(*sim::with_variant(*base, "full"), keyframe);
+  COBSP_CHECK(static_cast<bool>(snapshot),
+              "E5 planning problem at keyframe " + std::to_string(keyframe));
+  slot = std::move(*snapshot);
+  return *slot;
 }
 
 // The keyframes the evaluators are measured at.
@@ -90,7 +62,7 @@ void BM_FastAllCombinations(benchmark::State& state) {
       for (std::size_t b = 0; b < ev->candidate_count(1); ++b) {
         auto P = ev->final_covariance({a, b});
         COBSP_CHECK(static_cast<bool>(P), "combination");
-        benchmark::DoNotOptimize(P->data());
+        benchmark::DoNotOptimize(P->covariance.data());
         ++combos;
       }
     }
@@ -158,8 +130,9 @@ void BM_NaivePerCombination(benchmark::State& state) {
       for (int r = 0; r < 2; ++r) {
         for (int o : {0, 12}) {
           const double t = naive->block<3, 3>(15 * r + o, 15 * r + o).trace();
-          worst =
-              std::max(worst, std::abs(fast->block<3, 3>(15 * r + o, 15 * r + o).trace() - t) / t);
+          worst = std::max(
+              worst,
+              std::abs(fast->covariance.block<3, 3>(15 * r + o, 15 * r + o).trace() - t) / t);
         }
       }
       state.ResumeTiming();
@@ -175,18 +148,13 @@ BENCHMARK(BM_NaivePerCombination)
     ->Unit(benchmark::kMillisecond)
     ->Iterations(1);
 
-// Both evaluators against the whole graph's information matrix factored in
-// extended precision (long double, Jacobi-scaled; as the unit test's
-// reference), on four combinations (straight / via for each robot). H is
-// formed in double, so this tells how far double-precision factoring takes
-// each, not the model's exact value. ~3 minutes: opt in with
-// COBSP_EXTENDED_REFERENCE=1. Prints the relative error of each robot's
-// position and accelerometer-bias trace.
+// Both evaluators against the extended-precision reference
+// (reference_final_covariance: the combination's whitened Jacobians, square
+// root, long double), on four combinations (straight / via for each robot).
+// Prints the relative error of each robot's position and
+// accelerometer-bias trace (the test sim/evaluator_accuracy_test.cpp checks
+// them against the bound).
 void BM_AgainstExtendedPrecision(benchmark::State& state) {
-  if (std::getenv("COBSP_EXTENDED_REFERENCE") == nullptr) {
-    state.SkipWithError("slow (~3 min): set COBSP_EXTENDED_REFERENCE=1 to run");
-    return;
-  }
   const E5& s = e5();
   auto ev = make_evaluator(s);
   COBSP_CHECK(static_cast<bool>(ev), "evaluator");
@@ -196,8 +164,9 @@ void BM_AgainstExtendedPrecision(benchmark::State& state) {
       const std::vector<const planning::CandidatePath*> paths = {&ev->candidate(0, a),
                                                                  &ev->candidate(1, b)};
       const graph::Values current = s.team->estimate();
-      auto reference = planning::extended_precision_final_covariance(
-          s.team->graph(), current, paths, s.robots, s.problem.future);
+      auto reference = planning::reference_final_covariance(
+          [&](const std::vector<graph::Key>& keys) { return s.team->joint_marginal(keys); },
+          current, paths, s.robots, s.problem.future);
       COBSP_CHECK(static_cast<bool>(reference), "extended-precision reference");
       const Eigen::MatrixXd& ref = *reference;
       auto fast = ev->final_covariance({a, b});
@@ -211,7 +180,8 @@ void BM_AgainstExtendedPrecision(benchmark::State& state) {
           };
           const double t = trace(ref);
           std::printf("combination (%zu, %zu), robot %d %s trace: fast %.1e, naive %.1e\n", a, b,
-                      r + 1, name, std::abs(trace(*fast) - t) / t, std::abs(trace(*naive) - t) / t);
+                      r + 1, name, std::abs(trace(fast->covariance) - t) / t,
+                      std::abs(trace(*naive) - t) / t);
         }
       }
     }

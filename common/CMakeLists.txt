@@ -20,7 +20,8 @@ cobsp_configure_target(cobsp_imu)
 add_library(cobsp_graph
   graph/values.cpp graph/factor.cpp graph/factors.cpp graph/factor_graph.cpp
   graph/sparse_cholesky.cpp graph/batch_solver.cpp graph/marginalization.cpp
-  graph/incremental_smoother.cpp graph/keyframe_updates.cpp graph/dense_inverse.cpp)
+  graph/incremental_smoother.cpp graph/keyframe_updates.cpp graph/dense_inverse.cpp
+  graph/sqrt_elimination.cpp)
 target_link_libraries(cobsp_graph PUBLIC cobsp_imu PRIVATE CHOLMOD::CHOLMOD)
 cobsp_configure_target(cobsp_graph)
 

@@ -31,6 +31,8 @@ cobsp_add_test(imu_preintegration_test SOURCES imu/preintegration_test.cpp LIBS 
 cobsp_add_test(graph_factors_test SOURCES graph/factors_test.cpp LIBS cobsp_graph)
 cobsp_add_test(graph_sparse_cholesky_test SOURCES graph/sparse_cholesky_test.cpp LIBS cobsp_graph)
 cobsp_add_test(graph_dense_inverse_test SOURCES graph/dense_inverse_test.cpp LIBS cobsp_graph)
+cobsp_add_test(graph_sqrt_elimination_test SOURCES graph/sqrt_elimination_test.cpp
+  LIBS cobsp_graph)
 cobsp_add_test(graph_reference_test SOURCES graph/reference_test.cpp LIBS cobsp_io)
 cobsp_add_test(graph_marginalization_test SOURCES graph/marginalization_test.cpp LIBS cobsp_io)
 cobsp_add_test(graph_incremental_smoother_test SOURCES graph/incremental_smoother_test.cpp
@@ -42,7 +44,10 @@ cobsp_add_test(sim_scenario_test SOURCES sim/scenario_test.cpp LIBS cobsp_sim)
 cobsp_add_test(sim_experiments_test SOURCES sim/experiments_test.cpp LIBS cobsp_sim)
 cobsp_add_test(sim_closed_loop_test SOURCES sim/closed_loop_test.cpp LIBS cobsp_sim)
 cobsp_add_test(sim_nodes_test SOURCES sim/nodes_test.cpp LIBS cobsp_sim)
-foreach(t sim_scenario_test sim_experiments_test sim_closed_loop_test sim_nodes_test)
+cobsp_add_test(sim_evaluator_accuracy_test SOURCES sim/evaluator_accuracy_test.cpp
+  LIBS cobsp_sim)
+foreach(t sim_scenario_test sim_experiments_test sim_closed_loop_test sim_nodes_test
+    sim_evaluator_accuracy_test)
   target_compile_definitions(${t} PRIVATE COBSP_SCENARIO_DIR="${PROJECT_SOURCE_DIR}/sim/scenarios")
 endforeach()
 cobsp_add_test(planning_future_belief_test SOURCES planning/future_belief_test.cpp

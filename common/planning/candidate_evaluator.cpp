@@ -13,6 +13,7 @@
 #include "core/parallel.hpp"
 #include "graph/batch_solver.hpp"
 #include "graph/dense_inverse.hpp"
+#include "graph/sqrt_elimination.hpp"
 
 namespace cobsp::planning {
 
@@ -60,47 +61,27 @@ Result<Eigen::MatrixXd> naive_final_covariance(
   return marginals->joint(final_keys(paths));
 }
 
-Result<Eigen::MatrixXd> extended_precision_final_covariance(
-    const graph::FactorGraph& graph, const graph::Values& current,
+Result<Eigen::MatrixXd> reference_final_covariance(
+    const CandidateEvaluator::JointMarginal& joint_marginal, const graph::Values& current,
     const std::vector<const CandidatePath*>& paths,
     const std::map<std::uint32_t, estimation::RobotOptions>& robots,
     const FutureBeliefOptions& options) {
-  auto full = with_future(graph, current, paths, robots, options);
-  if (!full) return full.status();
-  const graph::Ordering o = graph::Ordering::of(full->values);
-  const graph::LinearSystem sys = graph::linearize(full->graph, full->values, o);
-  using MatrixL = Eigen::Matrix<long double, Eigen::Dynamic, Eigen::Dynamic>;
-  const MatrixL H =
-      Eigen::MatrixXd(Eigen::MatrixXd(sys.H).selfadjointView<Eigen::Upper>()).cast<long double>();
-  const Eigen::Matrix<long double, Eigen::Dynamic, 1> sc = H.diagonal().cwiseSqrt().cwiseInverse();
-  std::vector<int> rows;
-  for (Key k : final_keys(paths)) {
-    for (int i = 0; i < graph::dim_of(k.kind()); ++i) rows.push_back(o.offset(k) + i);
-  }
-  const auto n = static_cast<Eigen::Index>(rows.size());
-  MatrixL E = MatrixL::Zero(H.rows(), n);
-  for (Eigen::Index i = 0; i < n; ++i) E(rows[i], i) = sc(rows[i]);
-  const Eigen::LLT<MatrixL> llt(sc.asDiagonal() * H * sc.asDiagonal());
-  if (llt.info() != Eigen::Success) {
-    return invalid_argument(
-        "extended-precision reference: the information matrix is not "
-        "positive definite");
-  }
-  const MatrixL X = llt.solve(E);
-  Eigen::MatrixXd out(n, n);
-  for (Eigen::Index i = 0; i < n; ++i) {
-    for (Eigen::Index j = 0; j < n; ++j)
-      out(i, j) = static_cast<double>(sc(rows[i]) * X(rows[i], j));
-  }
-  return out;
+  if (Status s = options.validate(); !s) return s;
+  const FutureFactors future = future_factors(paths, robots, current, options);
+  auto joint = joint_marginal(future.touched_current);
+  if (!joint) return joint.status().with_context("reference: current joint marginal");
+  return extended_precision_future_covariance(future.touched_current, *joint, current, future,
+                                              final_keys(paths));
 }
 
 namespace {
 
-// A dense information matrix over a growing and shrinking set of variables,
-// each with its current dimension (a future state kept for relative poses
-// keeps only its pose: kPoseComponents). Stored in a buffer with room to
-// grow; eliminations compact it in place (no copies of the matrix).
+// A dense information matrix over variables, each with its dimension (a
+// future state kept for relative poses keeps only its pose), from which
+// some are eliminated in place by a Schur complement: a summary's known
+// landmarks with their priors. There the information form is safe: the
+// eliminated block is dominated by the stiff prior, so what is subtracted
+// is small (unlike along an IMU chain; see summarise).
 class Frontier {
  public:
   Frontier() = default;
@@ -117,77 +98,15 @@ class Frontier {
     const auto it = index_.find(k);
     return it == index_.end() ? -1 : offsets_[it->second];
   }
-  int add(Key k) {
-    if (const int o = offset(k); o >= 0) return o;
-    return append(k, graph::dim_of(k.kind()));
-  }
-  Status add_factor(const graph::Factor& f, const graph::Values& values) {
-    (void)f.evaluate_error(values, &jacobians_);
-    // The blocks side by side, whitened and multiplied at once (one product
-    // of the factor's whole Jacobian instead of one per pair of blocks).
-    Eigen::Index cols = 0;
-    for (const Eigen::MatrixXd& J : jacobians_) cols += J.cols();
-    stacked_.resize(jacobians_.front().rows(), cols);
-    at_.clear();
-    cols = 0;
-    for (std::size_t a = 0; a < jacobians_.size(); ++a) {
-      const Key k = f.keys()[a];
-      if (!jacobians_[a].allFinite()) {
-        return invalid_argument("future factor on " + k.str() + " has a non-finite Jacobian");
-      }
-      const int o = add(k);
-      COBSP_CHECK(dims_[index_.at(k)] == jacobians_[a].cols(), "a factor on a whole variable");
-      at_.push_back(o);
-      stacked_.middleCols(cols, jacobians_[a].cols()) = jacobians_[a];
-      cols += jacobians_[a].cols();
-    }
-    f.noise().whiten(stacked_);
-    product_.noalias() = stacked_.transpose() * stacked_;
-    Eigen::Index ca = 0;
-    for (std::size_t a = 0; a < jacobians_.size(); ++a) {
-      Eigen::Index cb = 0;
-      for (std::size_t b = 0; b < jacobians_.size(); ++b) {
-        buffer_.block(at_[a], at_[b], jacobians_[a].cols(), jacobians_[b].cols()) +=
-            product_.block(ca, cb, jacobians_[a].cols(), jacobians_[b].cols());
-        cb += jacobians_[b].cols();
-      }
-      ca += jacobians_[a].cols();
-    }
-    return Status::ok();
-  }
-  // Schur complement: eliminates `keys` (whole) and the velocity of the
-  // (9-dimensional) states `velocity_of`, which keep their pose (relative
-  // poses do not touch the velocity).
-  Status eliminate(const std::vector<Key>& keys, const std::vector<Key>& velocity_of = {}) {
+  // Schur complement: eliminates `keys` (whole).
+  Status eliminate(const std::vector<Key>& keys) {
     std::vector<char> out(static_cast<std::size_t>(n_), 0);
     for (Key k : keys) {
       const int o = offset(k);
       COBSP_CHECK(o >= 0, "an eliminated key is in the frontier");
       std::fill_n(out.begin() + o, dims_[index_.at(k)], 1);
     }
-    for (Key k : velocity_of) {
-      const int o = offset(k);
-      COBSP_CHECK(o >= 0 && dims_[index_.at(k)] == 9, "a whole future state in the frontier");
-      std::fill_n(out.begin() + o + 3, 3, 1);  // tangent [dp, dv, dtheta]
-    }
-    return schur(out, keys.empty() ? velocity_of.front() : keys.front());
-  }
-  // Adds another frontier's information (its keys whole, added if absent).
-  void add_information(const Frontier& other) {
-    std::vector<int> at;
-    for (std::size_t a = 0; a < other.keys_.size(); ++a) {
-      const Key k = other.keys_[a];
-      int o = offset(k);
-      if (o < 0) o = append(k, other.dims_[a]);
-      COBSP_CHECK(dims_[index_.at(k)] == other.dims_[a], "frontiers agree on a key's dimension");
-      at.push_back(o);
-    }
-    for (std::size_t a = 0; a < at.size(); ++a) {
-      for (std::size_t b = 0; b < at.size(); ++b) {
-        buffer_.block(at[a], at[b], other.dims_[a], other.dims_[b]) += other.buffer_.block(
-            other.offsets_[a], other.offsets_[b], other.dims_[a], other.dims_[b]);
-      }
-    }
+    return schur(out, keys.front());
   }
   const std::vector<Key>& keys() const { return keys_; }
   const std::vector<int>& dims() const { return dims_; }
@@ -232,7 +151,7 @@ class Frontier {
     }
     const Eigen::LLT<Eigen::Ref<Eigen::MatrixXd>> llt(Hbb);  // in place
     if (llt.info() != Eigen::Success) {
-      return invalid_argument("future state " + named.str() + " is not determined by its factors");
+      return invalid_argument(named.str() + " is not determined by its factors");
     }
     llt.matrixL().solveInPlace(W);
     // Compact the kept rows and columns to the top left: every target
@@ -277,11 +196,8 @@ class Frontier {
   std::unordered_map<Key, int, graph::KeyHash> index_;
   Eigen::MatrixXd buffer_;  // the information is its top-left n_ x n_
   int n_ = 0;
-  std::vector<Eigen::MatrixXd> jacobians_;  // scratch of add_factor
-  Eigen::MatrixXd stacked_, product_;
   std::vector<int> drop_, keep_;  // scratch of schur
   Eigen::MatrixXd hbb_, w_;
-  std::vector<int> at_;
 };
 
 // Where each variable of a dense system starts, and its dimension.
@@ -354,52 +270,138 @@ Result<CandidateEvaluator::Summary> CandidateEvaluator::summarise(
   const auto calibration = [&](std::size_t k) {
     return Key::calibration(path.robot, static_cast<std::uint64_t>(path.first_keyframe) + k);
   };
-  // The chain condensed by bisection: condense(i, j) holds the factors at
-  // keyframes i+1 .. j with the states strictly between eliminated (a kept
-  // state keeps its pose: relative poses touch neither its velocity nor
-  // the calibration), on the states i and j, the landmarks seen there and
-  // the kept poses. Two halves merge by eliminating the state between
-  // them; ranges of up to kLeaf keyframes are swept. A sweep along the
-  // whole path carries every landmark seen so far through each later
-  // elimination (a via-region candidate's ~45 known landmarks across every
-  // keyframe to the start); here a landmark meets only the eliminations of
-  // the ranges that contain its observations. Same algebra, another order;
-  // on E5's 40 candidates the sweep from the end took 890 Mflop, this 380
-  // (kLeaf 8 measured best of 1, 4, 8, 16, 32 in instructions).
-  const auto eliminate_state = [&](Frontier& f, std::size_t k) {
-    return keep.count(static_cast<int>(k)) != 0 ? f.eliminate({calibration(k)}, {state(k)})
-                                                : f.eliminate({state(k), calibration(k)});
-  };
+  // The future states are eliminated in square-root form (QR of the
+  // whitened Jacobians, graph::SqrtEliminator): along an IMU chain the
+  // information form subtracts nearly equal large terms (the calibration's
+  // random walk) while the position's information shrinks with dead
+  // reckoning, and its rounding reached the smallest eigenvalues (E5 dark
+  // corridor: an indefinite summary; a 250x worse bias trace at keyframe 0).
+  //
+  // Order: nested dissection of the chain. Ranges of up to kLeaf keyframes
+  // are swept, then two halves meet at the state between them. A sweep
+  // along the whole path would carry every landmark seen so far through
+  // each later elimination (a via-region candidate's ~45 known landmarks
+  // across every keyframe); here a landmark meets only the eliminations of
+  // the ranges holding its observations (kLeaf 8: best of 1, 4, 8, 16, 32
+  // measured in instructions with the information form).
   constexpr std::size_t kLeaf = 8;
-  std::function<Result<Frontier>(std::size_t, std::size_t)> condense =
-      [&](std::size_t i, std::size_t j) -> Result<Frontier> {
-    if (j <= i + kLeaf) {  // short ranges by a sweep
-      Frontier f;
-      for (std::size_t k = i + 1; k <= j; ++k) {
-        for (const graph::Factor* factor : at[k]) {
-          if (Status st = f.add_factor(*factor, values); !st) return st;
-        }
-        if (k >= i + 2) {
-          if (Status st = eliminate_state(f, k - 1); !st) return st;
-        }
-      }
-      return f;
+  std::vector<std::size_t> interior;
+  std::function<void(std::size_t, std::size_t)> dissect = [&](std::size_t i, std::size_t j) {
+    if (j <= i + kLeaf) {
+      for (std::size_t k = i + 1; k < j; ++k) interior.push_back(k);
+      return;
     }
     const std::size_t m = (i + j) / 2;
-    auto left = condense(i, m);
-    if (!left) return left;
-    auto right = condense(m, j);
-    if (!right) return right;
-    left->add_information(*right);
-    if (Status st = eliminate_state(*left, m); !st) return st;
-    return left;
+    dissect(i, m);
+    dissect(m, j);
+    interior.push_back(m);
   };
-  auto condensed = condense(0, K);
-  if (!condensed) return condensed.status();
-  const Frontier& frontier = *condensed;
-  s.boundary = frontier.keys();
-  s.dims = frontier.dims();
-  s.information = frontier.information();
+  dissect(0, K);
+  // Variables, in elimination order: an interior state (its velocity only
+  // when kept for relative poses: its pose stays) and calibration; then the
+  // boundary: the current and final keys, the kept poses, the landmarks.
+  // A variable: components of one key, or (an interior keyframe's) of its
+  // state and calibration together (one QR for both).
+  struct Part {
+    Key key;
+    std::vector<int> components;  // of the key's tangent
+    int offset;                   // in the variable
+  };
+  struct Var {
+    std::vector<Part> parts;
+    int dim = 0;
+  };
+  std::vector<Var> vars;
+  std::unordered_map<Key, std::vector<std::pair<int, int>>, graph::KeyHash> parts_of;  // var, part
+  const auto all_of = [](Key k) {
+    std::vector<int> c(static_cast<std::size_t>(graph::dim_of(k.kind())));
+    std::iota(c.begin(), c.end(), 0);
+    return c;
+  };
+  const auto place = [&](const std::vector<std::pair<Key, std::vector<int>>>& parts) {
+    Var v;
+    for (const auto& [k, components] : parts) {
+      parts_of[k].emplace_back(static_cast<int>(vars.size()), static_cast<int>(v.parts.size()));
+      v.parts.push_back({k, components, v.dim});
+      v.dim += static_cast<int>(components.size());
+    }
+    vars.push_back(std::move(v));
+  };
+  const std::vector<int> velocity = {3, 4, 5}, pose = {0, 1, 2, 6, 7, 8};  // [dp, dv, dtheta]
+  for (std::size_t k : interior) {
+    place({{state(k), keep.count(static_cast<int>(k)) != 0 ? velocity : all_of(state(k))},
+           {calibration(k), all_of(calibration(k))}});
+  }
+  const auto eliminated = static_cast<int>(vars.size());
+  for (Key k : {state(0), calibration(0)}) place({{k, all_of(k)}});
+  for (int k : kept) place({{state(static_cast<std::size_t>(k)), pose}});
+  for (std::size_t k = 1; k <= K; ++k) {
+    for (const graph::Factor* f : at[k]) {
+      for (Key key : f->keys()) {
+        if (key.kind() == graph::VariableKind::kLandmark && !parts_of.count(key)) {
+          place({{key, all_of(key)}});
+        }
+      }
+    }
+  }
+  for (Key k : {state(K), calibration(K)}) place({{k, all_of(k)}});
+  std::vector<int> dims;
+  for (const Var& v : vars) dims.push_back(v.dim);
+  graph::SqrtEliminator<double> eliminator(dims);
+  std::vector<int> ids, id_offset;
+  for (std::size_t k = 1; k <= K; ++k) {
+    for (const graph::Factor* f : at[k]) {
+      const Eigen::MatrixXd J = graph::whitened_jacobian<double>(*f, values);
+      // The factor's rows on the variables it touches (zero where a
+      // variable holds a key the factor does not).
+      ids.clear();
+      id_offset.clear();
+      int cols = 0;
+      for (Key key : f->keys()) {
+        const auto it = parts_of.find(key);
+        COBSP_CHECK(it != parts_of.end(), "a future factor's key " + key.str() + " is a variable");
+        for (const auto& [id, part] : it->second) {
+          if (std::find(ids.begin(), ids.end(), id) != ids.end()) continue;
+          ids.push_back(id);
+          id_offset.push_back(cols);
+          cols += dims[static_cast<std::size_t>(id)];
+        }
+      }
+      Eigen::MatrixXd rows = Eigen::MatrixXd::Zero(J.rows(), cols);
+      Eigen::Index c = 0;
+      for (Key key : f->keys()) {
+        for (const auto& [id, part] : parts_of.at(key)) {
+          const Part& p = vars[static_cast<std::size_t>(id)].parts[static_cast<std::size_t>(part)];
+          const int o = id_offset[static_cast<std::size_t>(std::find(ids.begin(), ids.end(), id) -
+                                                           ids.begin())] +
+                        p.offset;
+          for (std::size_t i = 0; i < p.components.size(); ++i) {
+            rows.col(o + static_cast<int>(i)) = J.col(c + p.components[i]);
+          }
+        }
+        c += graph::dim_of(key.kind());
+      }
+      if (Status st = eliminator.add(ids, rows); !st) {
+        return st.with_context("future factor on " + f->keys().front().str());
+      }
+    }
+  }
+  for (int id = 0; id < eliminated; ++id) {
+    const Var& v = vars[static_cast<std::size_t>(id)];
+    const std::string name = "future state " +
+                             std::string(v.parts[0].components.size() == 3 ? "(velocity) " : "") +
+                             v.parts[0].key.str() + " with " + v.parts[1].key.str();
+    if (Status st = eliminator.eliminate_next(name); !st) return st;
+  }
+  std::vector<int> boundary(vars.size() - static_cast<std::size_t>(eliminated));
+  std::iota(boundary.begin(), boundary.end(), eliminated);
+  auto information = eliminator.information_on(boundary);
+  if (!information) return information.status();
+  for (int id : boundary) {
+    s.boundary.push_back(vars[static_cast<std::size_t>(id)].parts[0].key);
+    s.dims.push_back(dims[static_cast<std::size_t>(id)]);
+  }
+  s.information = std::move(*information);
   return s;
 }
 
@@ -590,8 +592,8 @@ Status CandidateEvaluator::prior_information(const std::vector<Key>& base,
         whole = hit->second.get();
       } else if (prior_cache_->combinations < kMaxCachedCombinations) {
         ++prior_cache_->combinations;
-        whole = entries.emplace(std::move(keys), std::make_unique<PriorEntry>())
-                    .first->second.get();
+        whole =
+            entries.emplace(std::move(keys), std::make_unique<PriorEntry>()).first->second.get();
       }
     }
   }
@@ -657,7 +659,7 @@ Status CandidateEvaluator::block_prior_information(const PriorEntry& base,
   return Status::ok();
 }
 
-Result<Eigen::MatrixXd> CandidateEvaluator::final_covariance(
+Result<CombinationCovariance> CandidateEvaluator::final_covariance(
     const std::vector<std::size_t>& choice) const {
   if (choice.size() != candidates_.size()) {
     return invalid_argument("evaluator: a choice needs one candidate per robot (" +
@@ -862,7 +864,7 @@ Result<Eigen::MatrixXd> CandidateEvaluator::final_covariance(
       L_tt.triangularView<Eigen::Lower>().solve(Eigen::MatrixXd::Identity(nt, nt));
   const Eigen::VectorXd st = sc.tail(nt);
   Eigen::MatrixXd out = st.asDiagonal() * (Li.transpose() * Li) * st.asDiagonal();
-  return Eigen::MatrixXd(0.5 * (out + out.transpose()));
+  return CombinationCovariance{0.5 * (out + out.transpose()), 1.0 / llt.rcond()};
 }
 
 }  // namespace cobsp::planning

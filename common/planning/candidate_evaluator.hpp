@@ -8,8 +8,9 @@
 //     factor touches (every robot's current state and calibration, the
 //     mapped landmarks in view of some candidate): one joint marginal;
 //  2. each candidate's own future factors (IMU, expected observations) are
-//     linearised once and its future states eliminated (Schur complement,
-//     by bisection of the path's keyframes) onto its boundary: the robot's
+//     linearised once and its future states eliminated in square-root form
+//     (QR of the whitened Jacobians, in an order bisecting the path's
+//     keyframes) onto its boundary: the robot's
 //     current variables, the landmarks it observes, its final state and
 //     calibration, and the poses of the keyframes where a relative pose
 //     with another robot's candidate may arise;
@@ -27,7 +28,8 @@
 //
 // Naive (naive_final_covariance): copy the current graph, add the future
 // factors, linearise and factor the whole graph, recover the marginal. The
-// reference the fast one is tested and benchmarked against.
+// baseline the fast one is benchmarked against; both are measured against
+// reference_final_covariance (extended precision, square-root form).
 #pragma once
 
 #include <functional>
@@ -51,16 +53,14 @@ Result<Eigen::MatrixXd> naive_final_covariance(
     const std::map<std::uint32_t, estimation::RobotOptions>& robots,
     const FutureBeliefOptions& options);
 
-// The same joint covariance as naive_final_covariance from the whole graph's
-// information matrix factored densely in extended precision (long double,
-// Jacobi-scaled). H itself is formed in double, so this is what
-// double-precision normal equations can reach at best. A reference for tests
-// and benchmarks: cubic in the whole graph's dimension.
-Result<Eigen::MatrixXd> extended_precision_final_covariance(
-    const graph::FactorGraph& graph, const graph::Values& current,
-    const std::vector<const CandidatePath*>& paths,
-    const std::map<std::uint32_t, estimation::RobotOptions>& robots,
-    const FutureBeliefOptions& options);
+// A combination's joint final covariance, and an estimate of the 1-norm
+// condition number of the Jacobi-scaled system it was solved from (Eigen's
+// LLT::rcond, Higham's estimator): its rounding error is about condition
+// times the unit roundoff, the bound the accuracy tests apply.
+struct CombinationCovariance {
+  Eigen::MatrixXd covariance;
+  double condition = 0.0;
+};
 
 class CandidateEvaluator {
  public:
@@ -83,8 +83,9 @@ class CandidateEvaluator {
     return candidates_[robot][i];
   }
   // Joint covariance of the final keys of the chosen candidates (choice[i]
-  // for robot i), as final_keys orders them.
-  Result<Eigen::MatrixXd> final_covariance(const std::vector<std::size_t>& choice) const;
+  // for robot i), as final_keys orders them, and the condition of the
+  // system it came from.
+  Result<CombinationCovariance> final_covariance(const std::vector<std::size_t>& choice) const;
   // The current belief's covariance of robot i's current state and
   // calibration, [x (9), c (6)].
   Eigen::Matrix<double, 15, 15> current_covariance(std::size_t robot) const;
@@ -151,5 +152,16 @@ class CandidateEvaluator {
                                  Eigen::Ref<Eigen::MatrixXd> out) const;
   std::shared_ptr<PriorCache> prior_cache_ = std::make_shared<PriorCache>();
 };
+
+// The reference for both: the same joint covariance from the combination's
+// whitened Jacobians and the current belief's joint marginal on the keys its
+// future factors touch, in extended precision and square-root form
+// (extended_precision_future_covariance). Its cost grows with the paths'
+// length and the landmarks they carry, not with the graph: usable on E5.
+Result<Eigen::MatrixXd> reference_final_covariance(
+    const CandidateEvaluator::JointMarginal& joint_marginal, const graph::Values& current,
+    const std::vector<const CandidatePath*>& paths,
+    const std::map<std::uint32_t, estimation::RobotOptions>& robots,
+    const FutureBeliefOptions& options);
 
 }  // namespace cobsp::planning

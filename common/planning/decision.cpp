@@ -252,19 +252,20 @@ Result<TeamPlan> plan(const CandidateEvaluator& evaluator, const std::vector<Tea
   for (std::size_t r = 0; r < team.size(); ++r) sizes.push_back(evaluator.candidate_count(r));
   std::vector<Eigen::Matrix<double, 15, 15>> current;
   for (std::size_t r = 0; r < team.size(); ++r) current.push_back(evaluator.current_covariance(r));
-  auto outcomes_of =
-      [&](const std::vector<std::size_t>& c) -> Result<std::vector<CandidateOutcome>> {
-    std::vector<CandidateOutcome> out;
+  auto evaluate = [&](const std::vector<std::size_t>& c) -> Result<EvaluatedCombination> {
+    EvaluatedCombination out{c, {}, 0.0, 0.0};
     if (method == PlanningMethod::kShortestPath) {  // no belief needed
-      out.push_back(outcome_of(evaluator.candidate(0, c[0]), Eigen::MatrixXd::Zero(15, 15), 0,
-                               team[0].goal, current[0]));
+      out.outcomes.push_back(outcome_of(evaluator.candidate(0, c[0]), Eigen::MatrixXd::Zero(15, 15),
+                                        0, team[0].goal, current[0]));
       return out;
     }
     auto P = evaluator.final_covariance(c);
     if (!P) return P.status();
     for (std::size_t r = 0; r < c.size(); ++r) {
-      out.push_back(outcome_of(evaluator.candidate(r, c[r]), *P, r, team[r].goal, current[r]));
+      out.outcomes.push_back(
+          outcome_of(evaluator.candidate(r, c[r]), P->covariance, r, team[r].goal, current[r]));
     }
+    out.condition = P->condition;
     return out;
   };
   TeamPlan out;
@@ -273,11 +274,12 @@ Result<TeamPlan> plan(const CandidateEvaluator& evaluator, const std::vector<Tea
   std::mutex mutex;
   std::map<std::vector<std::size_t>, EvaluatedCombination> recorded;
   auto cost = [&](const std::vector<std::size_t>& c) -> Result<double> {
-    auto o = outcomes_of(c);
-    if (!o) return o.status();
-    const double v = method_cost(method, team, *o, options.objective);
+    auto e = evaluate(c);
+    if (!e) return e.status();
+    e->cost = method_cost(method, team, e->outcomes, options.objective);
+    const double v = e->cost;
     const std::lock_guard<std::mutex> lock(mutex);
-    recorded.insert_or_assign(c, EvaluatedCombination{c, std::move(*o), v});
+    recorded.insert_or_assign(c, std::move(*e));
     return v;
   };
   out.search = search_combinations(sizes, cost, options);

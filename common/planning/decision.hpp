@@ -71,6 +71,7 @@ struct EvaluatedCombination {
   std::vector<std::size_t> choice;         // candidate index per robot
   std::vector<CandidateOutcome> outcomes;  // per robot
   double cost = 0.0;
+  double condition = 0.0;  // of its system (CombinationCovariance), 0 when none was solved
 };
 
 struct TeamPlan {

@@ -4,10 +4,12 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <numeric>
 #include <set>
 #include <unordered_map>
 
 #include "graph/dense_inverse.hpp"
+#include "graph/sqrt_elimination.hpp"
 
 namespace cobsp::planning {
 
@@ -323,6 +325,102 @@ Result<Eigen::MatrixXd> future_covariance(const CondensedBelief& prior, const Fu
   for (std::size_t i = 0; i < rows.size(); ++i) {
     out.row(static_cast<Eigen::Index>(i)) = sc(rows[i]) * X.row(rows[i]);
   }
+  return Eigen::MatrixXd(0.5 * (out + out.transpose()));
+}
+
+Result<Eigen::MatrixXd> extended_precision_future_covariance(
+    const std::vector<Key>& prior_keys, const Eigen::MatrixXd& prior_covariance,
+    const graph::Values& values, const FutureFactors& future, const std::vector<Key>& targets) {
+  using MatrixL = Eigen::Matrix<long double, Eigen::Dynamic, Eigen::Dynamic>;
+  graph::Values at = values;
+  std::set<Key> variables(prior_keys.begin(), prior_keys.end());
+  for (const auto& [k, v] : future.nominal) at.insert_or_assign(k, v);
+  for (const graph::FactorPtr& f : future.factors) {
+    for (Key k : f->keys()) {
+      if (!at.contains(k)) {
+        return invalid_argument("extended-precision reference: a future factor uses " + k.str() +
+                                ", which has no value");
+      }
+      variables.insert(k);
+    }
+  }
+  for (Key k : targets) {
+    if (!variables.count(k)) {
+      return invalid_argument("extended-precision reference: target " + k.str() +
+                              " is in no factor");
+    }
+  }
+  // Elimination order: future states from the last keyframe back (each
+  // meets its neighbours and the landmarks seen after it), then landmarks,
+  // then current keys; the targets last.
+  const std::set<Key> is_target(targets.begin(), targets.end());
+  const auto is_landmark = [](Key k) { return k.kind() == graph::VariableKind::kLandmark; };
+  std::vector<Key> order;
+  for (Key k : variables) {
+    if (!is_target.count(k) && !is_landmark(k) && future.nominal.contains(k)) order.push_back(k);
+  }
+  std::stable_sort(order.begin(), order.end(), [](Key a, Key b) { return a.index() > b.index(); });
+  for (Key k : variables) {
+    if (!is_target.count(k) && is_landmark(k)) order.push_back(k);
+  }
+  for (Key k : variables) {
+    if (!is_target.count(k) && !is_landmark(k) && !future.nominal.contains(k)) order.push_back(k);
+  }
+  const auto eliminated = static_cast<int>(order.size());
+  order.insert(order.end(), targets.begin(), targets.end());
+  std::map<Key, int> var;
+  std::vector<int> dims;
+  for (Key k : order) {
+    var[k] = static_cast<int>(dims.size());
+    dims.push_back(graph::dim_of(k.kind()));
+  }
+  const auto vars_of = [&](const std::vector<Key>& keys) {
+    std::vector<int> v;
+    for (Key k : keys) v.push_back(var.at(k));
+    return v;
+  };
+  graph::SqrtEliminator<long double> eliminator(dims);
+  const int prior_dim = [&] {
+    int d = 0;
+    for (Key k : prior_keys) d += graph::dim_of(k.kind());
+    return d;
+  }();
+  if (prior_covariance.rows() != prior_dim || prior_covariance.cols() != prior_dim) {
+    return invalid_argument("extended-precision reference: the prior covariance is not " +
+                            std::to_string(prior_dim) + "x" + std::to_string(prior_dim));
+  }
+  if (prior_dim > 0) {
+    // Sigma = D S D, S = L L^T: Sigma^-1 = (L^-1 D^-1)^T (L^-1 D^-1).
+    const MatrixL sigma = prior_covariance.cast<long double>();
+    const char* not_pd =
+        "extended-precision reference: the prior covariance is not positive definite";
+    if (!(sigma.diagonal().array() > 0).all()) return invalid_argument(not_pd);
+    const Eigen::Matrix<long double, Eigen::Dynamic, 1> d_inv =
+        sigma.diagonal().cwiseSqrt().cwiseInverse();
+    const Eigen::LLT<MatrixL> llt(d_inv.asDiagonal() * sigma * d_inv.asDiagonal());
+    if (llt.info() != Eigen::Success) return invalid_argument(not_pd);
+    const MatrixL root = llt.matrixL().solve(MatrixL(d_inv.asDiagonal()));
+    if (Status s = eliminator.add(vars_of(prior_keys), root); !s) return s;
+  }
+  for (const graph::FactorPtr& f : future.factors) {
+    if (Status s =
+            eliminator.add(vars_of(f->keys()), graph::whitened_jacobian<long double>(*f, at));
+        !s) {
+      return s.with_context("extended-precision reference");
+    }
+  }
+  for (int i = 0; i < eliminated; ++i) {
+    if (Status s = eliminator.eliminate_next(order[static_cast<std::size_t>(i)].str()); !s) {
+      return s.with_context("extended-precision reference");
+    }
+  }
+  std::vector<int> target_vars(targets.size());
+  std::iota(target_vars.begin(), target_vars.end(), eliminated);
+  auto root = eliminator.root_on(target_vars);
+  if (!root) return root.status().with_context("extended-precision reference");
+  const auto cov = graph::covariance_from_root(*root);
+  if (!cov) return cov.status().with_context("extended-precision reference");
+  const Eigen::MatrixXd out = cov->cast<double>();
   return Eigen::MatrixXd(0.5 * (out + out.transpose()));
 }
 

@@ -102,4 +102,19 @@ struct CondensedBelief {
 Result<Eigen::MatrixXd> future_covariance(const CondensedBelief& prior, const FutureFactors& future,
                                           const std::vector<graph::Key>& targets);
 
+// The same joint covariance from the whitened Jacobians, in extended
+// precision (long double) and square-root form, never forming normal
+// equations: the prior enters as a square root of its covariance's inverse
+// (Jacobi-scaled Cholesky of `prior_covariance` on `prior_keys`, tangent
+// layouts in key order), each future factor as its Jacobian rows whitened in
+// long double; the future states are eliminated by Householder QR from the
+// last keyframe back, then the landmarks and the current keys. `values`
+// holds the prior keys' linearisation point. What double-precision
+// evaluators are measured against: its own error follows the Jacobian's
+// condition number times long double's unit roundoff (5.4e-20).
+Result<Eigen::MatrixXd> extended_precision_future_covariance(
+    const std::vector<graph::Key>& prior_keys, const Eigen::MatrixXd& prior_covariance,
+    const graph::Values& values, const FutureFactors& future,
+    const std::vector<graph::Key>& targets);
+
 }  // namespace cobsp::planning

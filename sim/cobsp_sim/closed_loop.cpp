@@ -108,8 +108,9 @@ Result<PlanningProblem> ScenarioPlanner::problem(const graph::Values& estimate, 
       return out;
     }
     std::vector<std::optional<Result<planning::CandidatePath>>> flown(rs->size());
-    parallel_for(rs->size(), threads_,
-                 [&](std::size_t i) { flown[i].emplace(path_of((*rs)[i], estimate, keyframe, r)); });
+    parallel_for(rs->size(), threads_, [&](std::size_t i) {
+      flown[i].emplace(path_of((*rs)[i], estimate, keyframe, r));
+    });
     std::vector<planning::CandidatePath> list;
     for (auto& p : flown) {
       if (!*p) return p->status();
@@ -133,6 +134,35 @@ Result<planning::CandidatePath> ScenarioPlanner::path_of(const planning::Candida
   return planning::discretise(route, {r.robot->id, keyframe, x.p_WB.head<2>(), heading_of(x)},
                               r.robot->motion, box(r.goal->area), c,
                               scenario_->imu.noise_model().gravity_W, candidates_);
+}
+
+Result<std::unique_ptr<PlanningSnapshot>> planning_snapshot(Scenario scenario, int keyframe,
+                                                            int run) {
+  auto s = std::make_unique<PlanningSnapshot>();
+  s->scenario = std::move(scenario);
+  s->scenario.estimator.incremental = false;
+  auto world = generate_world(s->scenario.world, s->scenario.seed);
+  if (!world) return world.status();
+  s->world = std::move(*world);
+  const std::uint64_t seed = run_seed(s->scenario, run);
+  auto team = keyframe == 0 ? team_at_start(s->scenario, s->world, seed)
+                            : team_after_passive(s->scenario, s->world, seed, keyframe);
+  if (!team)
+    return team.status().with_context("planning snapshot at keyframe " + std::to_string(keyframe));
+  s->team = std::move(*team);
+  auto planner = ScenarioPlanner::create(s->scenario, s->world, ClosedLoopOptions{});
+  if (!planner) return planner.status();
+  std::vector<PlannedRobot> planned;
+  for (std::size_t i = 0; i < s->scenario.robots.size(); ++i) {
+    const RobotScenario& r = s->scenario.robots[i];
+    planned.push_back({&r, s->world.spec.region("goal"), i});
+    s->robots[r.id] = robot_options(s->scenario, r);
+  }
+  auto problem = planner->problem(s->team->estimate(), keyframe, planned);
+  if (!problem) return problem.status();
+  if (!problem->invalid_start.empty()) return invalid_argument(problem->invalid_start);
+  s->problem = std::move(*problem);
+  return s;
 }
 
 Result<std::unique_ptr<estimation::TeamEstimator>> team_at_start(const Scenario& scenario,

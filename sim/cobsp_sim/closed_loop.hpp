@@ -150,6 +150,22 @@ Result<std::unique_ptr<estimation::TeamEstimator>> team_at_start(const Scenario&
                                                                  const World& world,
                                                                  std::uint64_t seed);
 
+// Every robot of a scenario planned at `keyframe` toward its "goal" region,
+// as the closed loop builds the problem, on the belief at that keyframe (0:
+// every robot's prior and first observations; later: after the passive
+// flight so far) solved in batch, so that the naive evaluator re-linearises
+// at the same estimate: for benchmarks and tests of the evaluators. Held by
+// pointer (the problem points into the scenario and the world).
+struct PlanningSnapshot {
+  Scenario scenario;
+  World world;
+  std::unique_ptr<estimation::TeamEstimator> team;
+  PlanningProblem problem;
+  std::map<std::uint32_t, estimation::RobotOptions> robots;
+};
+Result<std::unique_ptr<PlanningSnapshot>> planning_snapshot(Scenario scenario, int keyframe,
+                                                            int run = 0);
+
 struct SimulatedKeyframe;
 // A keyframe's records (the truth against the team's estimate and the
 // joint marginal of every robot's [x, c], team order), the paths flown, and

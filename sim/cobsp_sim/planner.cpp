@@ -253,12 +253,13 @@ Result<planning::CandidateRoute> Planner::refine(int k, const graph::Values& est
                                                    problem.future, marginals());
     if (!ev) return ev.status();
     auto P = options_.method == planning::PlanningMethod::kShortestPath
-                 ? Result<Eigen::MatrixXd>(Eigen::MatrixXd::Zero(15, 15))
+                 ? Result<planning::CombinationCovariance>(
+                       planning::CombinationCovariance{Eigen::MatrixXd::Zero(15, 15), 0.0})
                  : ev->final_covariance({0});
     if (!P) return P.status();
     return planning::method_cost(
         options_.method, problem.members,
-        {planning::outcome_of(ev->candidate(0, 0), *P, 0, problem.members[0].goal,
+        {planning::outcome_of(ev->candidate(0, 0), P->covariance, 0, problem.members[0].goal,
                               ev->current_covariance(0))},
         options_.decision.objective);
   };

@@ -357,7 +357,7 @@ nlohmann::json plan_record_json(const PlanRecord& p) {
   j["predicted"] = predicted;
   nlohmann::json alternatives = nlohmann::json::array();
   for (const planning::EvaluatedCombination& c : p.alternatives) {
-    nlohmann::json a = {{"cost", c.cost}};
+    nlohmann::json a = {{"cost", c.cost}, {"condition", c.condition}};
     for (std::size_t r = 0; r < c.choice.size(); ++r) {
       const planning::CandidateOutcome& o = c.outcomes[r];
       a["candidates"].push_back(

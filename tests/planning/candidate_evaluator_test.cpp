@@ -56,10 +56,34 @@ std::vector<const CandidatePath*> expect_choice_equals_naive(
       naive_final_covariance(team.graph(), team.estimate(), paths, p.flight.robots, p.future);
   EXPECT_TRUE(naive) << naive.status().to_string();
   if (fast && naive) {
-    EXPECT_EQ(fast->rows(), static_cast<Eigen::Index>(15 * choice.size()));
-    EXPECT_LT((*fast - *naive).norm() / naive->norm(), 2e-6) << ::testing::PrintToString(choice);
+    EXPECT_EQ(fast->covariance.rows(), static_cast<Eigen::Index>(15 * choice.size()));
+    EXPECT_LT((fast->covariance - *naive).norm() / naive->norm(), 2e-6)
+        << ::testing::PrintToString(choice);
   }
   return paths;
+}
+
+constexpr double kUnit = std::numeric_limits<double>::epsilon() / 2;  // unit roundoff
+
+// The worst relative error of the traces the objectives use (position,
+// accelerometer and gyro bias, each robot) against the reference.
+struct AccuracyAgainstReference {
+  double fast = 0, naive = 0;
+};
+AccuracyAgainstReference accuracy(const CombinationCovariance& fast, const Eigen::MatrixXd& naive,
+                                  const Eigen::MatrixXd& reference) {
+  AccuracyAgainstReference out;
+  for (Eigen::Index r = 0; r < reference.rows() / 15; ++r) {
+    for (int o : {0, 9, 12}) {  // [dp, dv, dtheta | gyro drift, accel bias]
+      const auto trace = [&](const Eigen::MatrixXd& P) {
+        return P.block<3, 3>(15 * r + o, 15 * r + o).trace();
+      };
+      const double t = trace(reference);
+      out.fast = std::max(out.fast, std::abs(trace(fast.covariance) - t) / t);
+      out.naive = std::max(out.naive, std::abs(trace(naive) - t) / t);
+    }
+  }
+  return out;
 }
 
 double position_trace(const Eigen::MatrixXd& P, int robot_slot) {
@@ -102,6 +126,8 @@ void expect_fast_equals_naive(double relative_pose_distance) {
     return out;
   };
   int neither_covers = 0;
+  double worst_fast = 0, worst_naive = 0, worst_ratio = 0, worst_bound_share = 0,
+         worst_condition = 0;
   auto cost_error = [](const Eigen::MatrixXd& a, const Eigen::MatrixXd& b) {
     double worst = 0;
     for (int r = 0; r < 2; ++r) {
@@ -135,27 +161,28 @@ void expect_fast_equals_naive(double relative_pose_distance) {
       }
       auto naive = naive_final_covariance(team.graph(), current, paths, p.flight.robots, p.future);
       ASSERT_TRUE(naive) << naive.status().to_string();
-      worst_cov = std::max(worst_cov, (*fast - *naive).norm() / naive->norm());
-      worst_cost = std::max(worst_cost, cost_error(*fast, *naive));
-      if (a == b && a % 3 == 0) {  // two against the extended-precision reference
-        auto ref_or = extended_precision_final_covariance(team.graph(), current, paths,
-                                                          p.flight.robots, p.future);
-        ASSERT_TRUE(ref_or) << ref_or.status().to_string();
-        const Eigen::MatrixXd& ref = *ref_or;
-        const double e_fast = cost_error(*fast, ref), e_naive = cost_error(*naive, ref);
-        std::printf(
-            "  combination (%zu, %zu): cost error vs extended precision: fast %.2e, naive %.2e\n",
-            a, b, e_fast, e_naive);
-        // Measured: fast 1.5e-8 ... 2.2e-7, naive 3e-9 ... 8e-8. Not the 1e-9
-        // the issue asks: H formed in double has condition ~1e9, and the
-        // fast one also inverts the condensed marginal (docs/planning.md);
-        // the algebra's 1e-9 is checked on a well-conditioned flight
-        // (EqualsNaiveToOneInABillionWhenWellConditioned).
-        EXPECT_LT(e_fast, 5e-7);
-        EXPECT_LT(e_naive, 5e-7);
-      }
+      worst_cov = std::max(worst_cov, (fast->covariance - *naive).norm() / naive->norm());
+      worst_cost = std::max(worst_cost, cost_error(fast->covariance, *naive));
+      // Both against the extended-precision reference, every combination.
+      auto ref_or = reference_final_covariance(
+          [&](const std::vector<Key>& keys) { return team.joint_marginal(keys); }, current, paths,
+          p.flight.robots, p.future);
+      ASSERT_TRUE(ref_or) << ref_or.status().to_string();
+      const AccuracyAgainstReference acc = accuracy(*fast, *naive, *ref_or);
+      worst_bound_share = std::max(worst_bound_share, acc.fast / (10 * fast->condition * kUnit));
+      worst_fast = std::max(worst_fast, acc.fast);
+      worst_naive = std::max(worst_naive, acc.naive);
+      worst_ratio = std::max(worst_ratio, acc.fast / acc.naive);
+      worst_condition = std::max(worst_condition, fast->condition);
+      EXPECT_LE(acc.fast, 10 * fast->condition * kUnit) << "combination " << a << ", " << b;
+      EXPECT_LE(acc.fast, 3 * acc.naive) << "combination " << a << ", " << b;
     }
   }
+  std::printf(
+      "against the extended-precision reference, every combination: fast %.1e, naive %.1e "
+      "(worst trace error; fast/naive at most %.2f); fast at most %.1e of its 10 kappa u bound "
+      "(kappa up to %.1e)\n",
+      worst_fast, worst_naive, worst_ratio, worst_bound_share, worst_condition);
   if (relative_pose_distance > 0) {
     EXPECT_GT(relative_pairs, 0);
   }
@@ -200,12 +227,13 @@ TEST(CandidateEvaluator, EqualsNaiveToOneInABillionWhenWellConditioned) {
       auto naive =
           naive_final_covariance(team.graph(), team.estimate(), paths, p.flight.robots, p.future);
       ASSERT_TRUE(fast && naive);
-      worst_cov = std::max(worst_cov, (*fast - *naive).norm() / naive->norm());
+      worst_cov = std::max(worst_cov, (fast->covariance - *naive).norm() / naive->norm());
       for (int r = 0; r < 2; ++r) {
         for (int o : {0, 12}) {  // position, accelerometer bias
           const double t = naive->block<3, 3>(15 * r + o, 15 * r + o).trace();
           worst_trace = std::max(
-              worst_trace, std::abs(fast->block<3, 3>(15 * r + o, 15 * r + o).trace() - t) / t);
+              worst_trace,
+              std::abs(fast->covariance.block<3, 3>(15 * r + o, 15 * r + o).trace() - t) / t);
         }
       }
     }

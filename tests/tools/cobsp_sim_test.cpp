@@ -140,9 +140,9 @@ TEST(CobspSim, E4IndirectUpdateOnlyThroughCorrelation) {
 // worse localised when the route is dark.
 TEST(CobspSim, E5DarkCorridorDriftsOnTheDirectRoute) {
   // The two variants compared, not all four (half the test's time).
-  const ToolRun run = run_sim("e5_expendable_vs_bsp_mr",
-                              {"--variant", "dark_corridor", "--variant", "full", "--ci", "--out",
-                               kOut + "/e5_passive"});
+  const ToolRun run = run_sim(
+      "e5_expendable_vs_bsp_mr",
+      {"--variant", "dark_corridor", "--variant", "full", "--ci", "--out", kOut + "/e5_passive"});
   EXPECT_GT(robot_value(summary_of(run, "dark_corridor"), 1, "/goal/position_sigma_at_goal_m"),
             3 * robot_value(summary_of(run, "full"), 1, "/goal/position_sigma_at_goal_m"));
 }
@@ -188,6 +188,31 @@ TEST(CobspSim, E5ClosedLoopExpendableMrSendsTheStrategicRobotStraight) {
             0.2 * robot_value(s, 1, "/final/position_sigma_m"));
   EXPECT_LT(robot_value(s, 1, "/final/accel_bias_sigma_m_s2"), 0.01 * 9.80665 / 10);
   EXPECT_EQ(run.rest.find("FAILED"), std::string::npos) << run.rest;
+}
+
+// The plan that had combinations the fast evaluator could not evaluate
+// (issue 20: E5 dark corridor, Expendable-MR, seed 0, keyframe 120: a
+// candidate flying the corridor on the IMU alone had an indefinite summary
+// in information form): every plan of the first 122 s evaluates all 400.
+TEST(CobspSim, E5DarkCorridorPlansEvaluateEveryCombination) {
+  const std::string out = kOut + "/e5_dark_corridor_plans";
+  const ToolRun run =
+      run_sim("e5_expendable_vs_bsp_mr", {"--variant", "dark_corridor", "--plan", "Expendable-MR",
+                                          "--runs", "1", "--duration", "122", "--out", out});
+  std::ifstream in(out + "/dark_corridor/Expendable-MR/plans.json");
+  ASSERT_TRUE(in);
+  const json runs = json::parse(in);  // per run, its plans
+  ASSERT_TRUE(runs.is_array() && runs.size() == 1u && runs[0].is_array());
+  bool at_120 = false;
+  for (const json& plan : runs[0]) {
+    const int keyframe = plan.value("keyframe", -1);
+    at_120 = at_120 || keyframe == 120;
+    EXPECT_EQ(plan.value("status", ""), "solved") << "keyframe " << keyframe;
+    EXPECT_EQ(plan.value("message", "?"), "") << "keyframe " << keyframe;
+    EXPECT_EQ(plan.value("evaluated", 0), 400) << "keyframe " << keyframe;
+    EXPECT_EQ(plan["alternatives"].size(), 400u) << "keyframe " << keyframe;
+  }
+  EXPECT_TRUE(at_120);
 }
 
 // A malformed copy of a scenario file, one per kind of field (number,
