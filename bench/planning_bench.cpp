@@ -148,6 +148,46 @@ BENCHMARK(BM_NaivePerCombination)
     ->Unit(benchmark::kMillisecond)
     ->Iterations(1);
 
+// A whole decision, set-up included (the evaluator made from the belief,
+// then the plan): the certified search (trace bounds, best-first) against
+// exhaustive search of every combination, in the same run. Counters: the
+// combinations evaluated, and whether both chose the same.
+void BM_Decision(benchmark::State& state) {
+  const E5& s = e5(static_cast<int>(state.range(0)));
+  const auto method = static_cast<planning::PlanningMethod>(state.range(1));
+  planning::DecisionOptions options;
+  options.objective = s.scenario.planning.objective;
+  options.time_limit = 3600;
+  options.certified = state.range(2) != 0;
+  planning::DecisionOptions exhaustive = options;
+  exhaustive.certified = false;
+  long evaluated = 0;
+  bool same = true;
+  for (auto _ : state) {
+    auto ev = make_evaluator(s);
+    COBSP_CHECK(static_cast<bool>(ev), "evaluator");
+    auto plan = planning::plan(*ev, s.problem.members, method, options);
+    COBSP_CHECK(plan && plan->search.status == planning::PlanStatus::kSolved, "a solved plan");
+    evaluated = plan->search.evaluated;
+    state.PauseTiming();
+    auto all = planning::plan(*ev, s.problem.members, method, exhaustive);
+    COBSP_CHECK(static_cast<bool>(all), "exhaustive plan");
+    same = same && all->search.choice == plan->search.choice;
+    state.counters["ties"] = static_cast<double>(plan->search.ties.size());
+    state.ResumeTiming();
+  }
+  state.counters["evaluated"] = static_cast<double>(evaluated);
+  state.counters["same_choice"] = same ? 1 : 0;
+}
+BENCHMARK(BM_Decision)
+    ->ArgNames({"keyframe", "method", "certified"})
+    ->ArgsProduct({{0, 60, 120},
+                   {static_cast<long>(planning::PlanningMethod::kExpendableMr),
+                    static_cast<long>(planning::PlanningMethod::kBspMr)},
+                   {1, 0}})
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(1);
+
 // Both evaluators against the extended-precision reference
 // (reference_final_covariance: the combination's whitened Jacobians, square
 // root, long double), on four combinations (straight / via for each robot).

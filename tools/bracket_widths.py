@@ -3,7 +3,8 @@
 
 usage: tools/bracket_widths.py [--csv FILE] RESULTS_DIR...
 RESULTS_DIR: what `cobsp sim` / `cobsp run` wrote for a scenario with --plan
-(every <variant>/<method>/plans.json below it is read).
+and --exhaustive (every <variant>/<method>/plans.json below it is read; the
+default certified search lists only the combinations it evaluated).
 
 For every two-robot plan with its evaluated combinations (plans.json's
 `alternatives`: cost and per-robot outcome of each (i, j), i robot 1's

@@ -1,7 +1,7 @@
 // `cobsp sim` / cobsp-sim, and `cobsp run` with a runner over DDS:
 // SCENARIO.json [--variant NAME | --all-variants] [--runs N | --ci]
 //           [--plan METHOD]... [--duration S] [--replan S] [--batch] [--threads N]
-//           [--out DIR]
+//           [--exhaustive] [--out DIR]
 // Runs a scenario file's Monte Carlo and writes CSV, JSON and SVG plots per
 // variant into DIR/<variant>, and the variants side by side into
 // DIR/compare_*.svg; prints the summaries as JSON. Without --plan the runs
@@ -11,16 +11,18 @@
 // table of the strategic robots' outcomes is printed last. --ci uses the
 // file's reduced ci_runs count; --batch solves in batch at every keyframe
 // whatever the file says; --threads sets the planner's threads (default:
-// the machine's; the plans are the same for any count, only faster).
+// the machine's; the plans are the same for any count, only faster);
+// --exhaustive evaluates every combination of a team plan instead of the
+// certified search (the same choices; plans.json then lists all of them).
 // Exit code 0, 1 when a run failed, 2 for bad arguments or a scenario file
 // that cannot be read (the error names the file and the field).
+#include "sim_command.hpp"
+
 #include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
 #include <string>
-
-#include "sim_command.hpp"
 
 #include "cobsp_sim/closed_loop.hpp"
 #include "cobsp_sim/report.hpp"
@@ -34,7 +36,8 @@ using namespace cobsp;
 int usage(const char* program) {
   std::fprintf(stderr,
                "usage: %s SCENARIO.json [--variant NAME | --all-variants] [--runs N | --ci] "
-               "[--plan METHOD]... [--duration S] [--replan S] [--batch] [--threads N] [--out DIR]\n"
+               "[--plan METHOD]... [--duration S] [--replan S] [--batch] [--threads N] "
+               "[--exhaustive] [--out DIR]\n"
                "  METHOD: Shortest-Path, BSP, BSP-Calib (one robot), BSP-MR, Expendable-MR\n",
                program);
   return 2;
@@ -66,7 +69,7 @@ int sim_command(int argc, char** argv, const char* program, const ClosedLoopRunn
   int runs = 0;
   std::vector<planning::PlanningMethod> methods;
   double duration = 0, replan = 0;
-  bool batch = false;
+  bool batch = false, exhaustive = false;
   int threads = hardware_threads();
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -95,6 +98,8 @@ int sim_command(int argc, char** argv, const char* program, const ClosedLoopRunn
       if (threads < 1) return usage(program);
     } else if (a == "--batch") {
       batch = true;
+    } else if (a == "--exhaustive") {
+      exhaustive = true;
     } else if (a == "--ci") {
       ci = true;
     } else if (a == "--out" && i + 1 < argc) {
@@ -125,7 +130,8 @@ int sim_command(int argc, char** argv, const char* program, const ClosedLoopRunn
     }
     auto world = sim::generate_world(scenario->world, scenario->seed);
     if (!world) {
-      std::fprintf(stderr, "%s: %s: %s\n", program, path.c_str(), world.status().to_string().c_str());
+      std::fprintf(stderr, "%s: %s: %s\n", program, path.c_str(),
+                   world.status().to_string().c_str());
       return 1;
     }
     // Closed loop: the file's planning.duration_s unless --duration says.
@@ -141,6 +147,7 @@ int sim_command(int argc, char** argv, const char* program, const ClosedLoopRunn
         sim::ClosedLoopOptions options = sim::closed_loop_options(*scenario, method);
         if (replan > 0) options.replan_period = replan;
         options.decision.threads = std::min(threads, planning::DecisionOptions::kMaxThreads);
+        if (exhaustive) options.decision.certified = false;
         const std::string name = label + "/" + planning::to_string(method);
         std::vector<sim::RunResult> runs_done;
         nlohmann::json plans = nlohmann::json::array();

@@ -217,6 +217,46 @@ struct Layout {
   }
 };
 
+// The information J^T J of relative poses between `paths` added to H at
+// `layout`, where a state kept for relative poses has its pose only (6:
+// tangent components [dp, dtheta]) and a final state (a candidate no longer
+// than the relative-pose horizon) is whole.
+void add_relative_poses(const std::vector<graph::FactorPtr>& relative,
+                        const std::vector<const CandidatePath*>& paths, const Layout& layout,
+                        Eigen::MatrixXd& H) {
+  if (relative.empty()) return;
+  graph::Values nominal;
+  for (const CandidatePath* path : paths) {
+    for (std::size_t k = 1; k < path->keyframes.size(); ++k) {
+      nominal.insert_or_assign(
+          Key::nav_state(path->robot, static_cast<std::uint64_t>(path->first_keyframe) + k),
+          path->keyframes[k].x);
+    }
+  }
+  std::vector<Eigen::MatrixXd> J;
+  const std::vector<int> pose = {0, 1, 2, 6, 7, 8};
+  for (const auto& f : relative) {
+    (void)f->evaluate_error(nominal, &J);
+    std::vector<int> at;
+    for (std::size_t a = 0; a < J.size(); ++a) {
+      f->noise().whiten(J[a]);
+      const Key k = f->keys()[a];
+      const auto it = layout.at.find(k);
+      COBSP_CHECK(it != layout.at.end() && (it->second.second == 6 || it->second.second == 9),
+                  "relative-pose keyframe " + k.str() +
+                      " kept on the boundary with its pose, or a final state");
+      COBSP_CHECK(J[a].middleCols<3>(3).isZero(0.0), "relative poses do not touch velocity");
+      if (it->second.second == 6) J[a] = Eigen::MatrixXd(J[a](Eigen::all, pose));
+      at.push_back(it->second.first);
+    }
+    for (std::size_t a = 0; a < J.size(); ++a) {
+      for (std::size_t b = 0; b < J.size(); ++b) {
+        H.block(at[a], at[b], J[a].cols(), J[b].cols()).noalias() += J[a].transpose() * J[b];
+      }
+    }
+  }
+}
+
 // A summary's information with some of its known landmarks eliminated,
 // their priors added first.
 struct WithoutKnown {
@@ -532,6 +572,7 @@ Result<CandidateEvaluator> CandidateEvaluator::create(
                             std::to_string(dim) + "x" + std::to_string(dim) + " matrix");
   }
   e.prior_covariance_ = std::move(*joint);
+  e.copy_cache_ = make_copy_cache(e.candidates_);
   return e;
 }
 
@@ -666,16 +707,315 @@ Result<CombinationCovariance> CandidateEvaluator::final_covariance(
                             std::to_string(candidates_.size()) + "), got " +
                             std::to_string(choice.size()));
   }
-  Layout layout;
-  std::vector<const CandidatePath*> paths;
-  std::set<std::uint64_t> new_known;
+  std::vector<Member> chosen;
   for (std::size_t r = 0; r < choice.size(); ++r) {
     if (choice[r] >= candidates_[r].size()) {
       return invalid_argument("evaluator: robot #" + std::to_string(r) + " has no candidate " +
                               std::to_string(choice[r]));
     }
-    paths.push_back(&candidates_[r][choice[r]]);
+    chosen.push_back({r, choice[r]});
   }
+  return solve(chosen);
+}
+
+namespace {
+// A summary's information on its boundary without its known landmarks (they
+// are conditioned on: known exactly), keys and dims to match.
+struct Conditioned {
+  std::vector<Key> keys;
+  std::vector<int> dims;
+  Eigen::MatrixXd information;
+};
+Conditioned without_known(const std::vector<Key>& boundary, const std::vector<int>& dims,
+                          const Eigen::MatrixXd& information,
+                          const std::vector<std::uint64_t>& known) {
+  const std::set<std::uint64_t> is_known(known.begin(), known.end());
+  Conditioned out;
+  std::vector<int> idx;
+  int o = 0;
+  for (std::size_t a = 0; a < boundary.size(); ++a) {
+    const Key k = boundary[a];
+    if (k.kind() != graph::VariableKind::kLandmark || !is_known.count(k.index())) {
+      out.keys.push_back(k);
+      out.dims.push_back(dims[a]);
+      for (int i = 0; i < dims[a]; ++i) idx.push_back(o + i);
+    }
+    o += dims[a];
+  }
+  out.information = information(idx, idx);
+  return out;
+}
+
+// The trace of the 3x3 position block of a covariance whose information is
+// H with the position first among its last `tail` dimensions (Jacobi-scaled
+// Cholesky), and the condition estimate; nullopt when H is not positive
+// definite.
+std::optional<std::pair<double, double>> position_trace_of_tail(const Eigen::MatrixXd& H,
+                                                                int tail) {
+  const Eigen::VectorXd sc = H.diagonal().cwiseMax(1e-300).cwiseSqrt().cwiseInverse();
+  const Eigen::LLT<Eigen::MatrixXd> llt(sc.asDiagonal() * H * sc.asDiagonal());
+  if (llt.info() != Eigen::Success) return std::nullopt;
+  const Eigen::MatrixXd L_tt = llt.matrixLLT().bottomRightCorner(tail, tail);
+  const Eigen::MatrixXd Li =
+      L_tt.triangularView<Eigen::Lower>().solve(Eigen::MatrixXd::Identity(tail, tail));
+  const Eigen::VectorXd st = sc.tail(tail);
+  double trace = 0;
+  for (int i = 0; i < 3; ++i) trace += st(i) * st(i) * Li.col(i).squaredNorm();
+  return std::make_pair(trace, 1.0 / llt.rcond());
+}
+// The information a copy of another robot's candidate leaves on the keys
+// of a bound's system (`layout`): its summary (known landmarks conditioned
+// on) and its relative poses with the candidate, its own future keys
+// eliminated. Not ok when those are not determined.
+struct CopyInformation {
+  bool ok = false;
+  std::vector<Key> keys;
+  std::vector<int> dims;
+  Eigen::MatrixXd information;
+};
+CopyInformation copy_information(const Conditioned& copy,
+                                 const std::vector<graph::FactorPtr>& relative,
+                                 const std::vector<const CandidatePath*>& pair,
+                                 const std::function<int(Key)>& dim_shared) {
+  // Shared (dim_shared >= 0: the dimension it has there): the copy's keys in
+  // the bound's system (current keys) and the candidate's keys its relative
+  // poses touch; private: its future keys.
+  CopyInformation out;
+  Layout local;
+  std::vector<Key> private_keys;
+  std::vector<int> private_dims;
+  for (std::size_t a = 0; a < copy.keys.size(); ++a) {
+    const Key k = copy.keys[a];
+    if (dim_shared(k) >= 0) {
+      out.keys.push_back(k);
+    } else {
+      private_keys.push_back(k);
+      private_dims.push_back(copy.dims[a]);
+    }
+  }
+  for (const auto& f : relative) {
+    for (Key k : f->keys()) {
+      if (dim_shared(k) >= 0 && std::find(out.keys.begin(), out.keys.end(), k) == out.keys.end()) {
+        out.keys.push_back(k);
+      }
+    }
+  }
+  for (Key k : out.keys) {
+    local.place(k, dim_shared(k));
+    out.dims.push_back(dim_shared(k));
+  }
+  const int shared_dim = local.size;
+  for (std::size_t a = 0; a < private_keys.size(); ++a)
+    local.place(private_keys[a], private_dims[a]);
+  Eigen::MatrixXd Hc = Eigen::MatrixXd::Zero(local.size, local.size);
+  const std::vector<int> idx = local.indices(copy.keys);
+  Hc(idx, idx) += copy.information;
+  add_relative_poses(relative, pair, local, Hc);
+  // The Schur complement onto the shared keys.
+  const int np = local.size - shared_dim;
+  const Eigen::LLT<Eigen::MatrixXd> llt(Hc.bottomRightCorner(np, np));
+  if (llt.info() != Eigen::Success) return out;  // not ok
+  Eigen::MatrixXd W = Hc.bottomLeftCorner(np, shared_dim);
+  llt.matrixL().solveInPlace(W);
+  out.information = Hc.topLeftCorner(shared_dim, shared_dim);
+  out.information.selfadjointView<Eigen::Lower>().rankUpdate(W.transpose(), -1.0);
+  graph::copy_lower_to_upper(out.information);
+  out.ok = true;
+  return out;
+}
+
+}  // namespace
+
+struct CandidateEvaluator::CopyCache {
+  struct Entry {
+    std::once_flag once;
+    CopyInformation value;
+  };
+  std::vector<std::vector<std::unique_ptr<Entry>>> entries;  // per robot, per candidate
+};
+
+std::shared_ptr<CandidateEvaluator::CopyCache> CandidateEvaluator::make_copy_cache(
+    const std::vector<std::vector<CandidatePath>>& candidates) {
+  auto cache = std::make_shared<CopyCache>();
+  for (const auto& list : candidates) {
+    cache->entries.emplace_back();
+    for (std::size_t i = 0; i < list.size(); ++i) {
+      cache->entries.back().push_back(std::make_unique<CopyCache::Entry>());
+    }
+  }
+  return cache;
+}
+
+Result<const Eigen::MatrixXd*> CandidateEvaluator::whole_prior_information() const {
+  PriorCache& cache = *prior_cache_;
+  std::call_once(cache.whole_once, [&] {
+    auto prior = CondensedBelief::from_marginal(prior_keys_, prior_covariance_, values_);
+    if (!prior) {
+      cache.whole_status = prior.status();
+    } else {
+      cache.whole = std::move(prior->information);
+    }
+  });
+  if (!cache.whole_status) return cache.whole_status;
+  return &cache.whole;
+}
+
+Result<CandidateEvaluator::TraceBounds> CandidateEvaluator::position_trace_bounds(
+    std::size_t robot, std::size_t candidate) const {
+  auto out = position_trace_lower_bound(robot, candidate);
+  if (!out) return out.status();
+  auto alone = solve({{robot, candidate}});
+  if (!alone) return alone.status().with_context("upper bound");
+  out->upper = alone->covariance.block<3, 3>(0, 0).trace();
+  out->upper_condition = alone->condition;
+  return out;
+}
+
+Result<CandidateEvaluator::TraceBounds> CandidateEvaluator::position_trace_lower_bound(
+    std::size_t robot, std::size_t candidate) const {
+  if (robot >= candidates_.size() || candidate >= candidates_[robot].size()) {
+    return invalid_argument("evaluator: no candidate " + std::to_string(candidate) + " of robot #" +
+                            std::to_string(robot));
+  }
+  TraceBounds out;  // upper not computed
+  // Three or more robots: relative poses between two others' candidates
+  // leave the relaxation (lower stays 0).
+  const CandidatePath& own_path = candidates_[robot][candidate];
+  for (std::size_t q = 0; q < candidates_.size(); ++q) {
+    for (std::size_t q2 = q + 1; q2 < candidates_.size(); ++q2) {
+      if (q == robot || q2 == robot) continue;
+      for (const CandidatePath& a : candidates_[q]) {
+        for (const CandidatePath& b : candidates_[q2]) {
+          if (!future_relative_poses({&a, &b}, options_).empty()) return out;
+        }
+      }
+    }
+  }
+  // The candidate's summary and every copy's, their known landmarks
+  // conditioned on.
+  const Summary& own_summary = summaries_[robot][candidate];
+  const Conditioned own = without_known(own_summary.boundary, own_summary.dims,
+                                        own_summary.information, own_summary.new_known);
+  struct Copy {
+    std::size_t robot, index;
+    const CandidatePath* path;
+    Conditioned summary;
+  };
+  std::vector<Copy> copies;
+  for (std::size_t q = 0; q < candidates_.size(); ++q) {
+    if (q == robot) continue;
+    for (std::size_t j = 0; j < candidates_[q].size(); ++j) {
+      const Summary& sj = summaries_[q][j];
+      copies.push_back({q, j, &candidates_[q][j],
+                        without_known(sj.boundary, sj.dims, sj.information, sj.new_known)});
+    }
+  }
+  // Layout: the current keys (every robot's state and calibration, the
+  // mapped landmarks the candidate sees), its other keys, its final state
+  // and calibration last. The mapped landmarks only copies see are
+  // conditioned on too (known exactly: more information, still a
+  // relaxation), so the system stays the candidate's size however many
+  // landmarks the copies carry: the current belief's information on the
+  // rest is then a sub-block of the whole belief's (computed once).
+  const std::set<Key> own_keys(own.keys.begin(), own.keys.end());
+  std::vector<Key> base;
+  for (Key k : prior_keys_) {
+    if (k.kind() != graph::VariableKind::kLandmark || own_keys.count(k)) base.push_back(k);
+  }
+  Layout layout;
+  for (Key k : base) layout.place(k, graph::dim_of(k.kind()));
+  const int prior_dim = layout.size;
+  const std::vector<Key> targets = final_keys({&own_path});
+  const std::set<Key> is_target(targets.begin(), targets.end());
+  for (std::size_t a = 0; a < own.keys.size(); ++a) {
+    if (!is_target.count(own.keys[a])) layout.place(own.keys[a], own.dims[a]);
+  }
+  for (Key k : targets) layout.place(k, graph::dim_of(k.kind()));
+  Eigen::MatrixXd H = Eigen::MatrixXd::Zero(layout.size, layout.size);
+  {
+    auto whole = whole_prior_information();
+    if (!whole) return whole.status().with_context("lower bound");
+    std::vector<int> rows;
+    for (Key k : base) {
+      for (int i = 0; i < graph::dim_of(k.kind()); ++i) rows.push_back(prior_offset_.at(k) + i);
+    }
+    H.topLeftCorner(prior_dim, prior_dim) = (**whole)(rows, rows);
+  }
+  {
+    const std::vector<int> idx = layout.indices(own.keys);
+    H(idx, idx) += own.information;
+  }
+  // Each copy: the information its future leaves on the current keys (and
+  // on the candidate's kept poses, with relative poses between them), its
+  // conditioned landmarks' rows and columns dropped (eliminating and then
+  // conditioning is conditioning and then eliminating). Without relative
+  // poses the same for every candidate: computed once on every current key.
+  const auto prior_dim_of = [&](Key k) {
+    return prior_offset_.count(k) ? graph::dim_of(k.kind()) : -1;
+  };
+  const auto layout_dim_of = [&](Key k) {
+    const auto it = layout.at.find(k);
+    return it == layout.at.end() ? -1 : it->second.second;
+  };
+  for (const Copy& c : copies) {
+    const std::vector<const CandidatePath*> pair =
+        own_path.robot < c.path->robot ? std::vector<const CandidatePath*>{&own_path, c.path}
+                                       : std::vector<const CandidatePath*>{c.path, &own_path};
+    const auto relative = future_relative_poses(pair, options_);
+    const CopyInformation* info = nullptr;
+    CopyInformation paired;
+    if (relative.empty()) {
+      CopyCache::Entry& e = *copy_cache_->entries[c.robot][c.index];
+      std::call_once(e.once,
+                     [&] { e.value = copy_information(c.summary, {}, pair, prior_dim_of); });
+      info = &e.value;
+    } else {
+      // The conditioned landmarks are fixed: the copy keeps its other keys.
+      Conditioned kept;
+      int o = 0;
+      std::vector<int> idx;
+      for (std::size_t a = 0; a < c.summary.keys.size(); ++a) {
+        const Key k = c.summary.keys[a];
+        if (k.kind() != graph::VariableKind::kLandmark || layout.at.count(k)) {
+          kept.keys.push_back(k);
+          kept.dims.push_back(c.summary.dims[a]);
+          for (int i = 0; i < c.summary.dims[a]; ++i) idx.push_back(o + i);
+        }
+        o += c.summary.dims[a];
+      }
+      kept.information = c.summary.information(idx, idx);
+      paired = copy_information(kept, relative, pair, layout_dim_of);
+      info = &paired;
+    }
+    if (!info->ok) return out;  // lower stays 0
+    // Its keys in this system (the conditioned landmarks left out).
+    std::vector<int> from, to;
+    int o = 0;
+    for (std::size_t a = 0; a < info->keys.size(); ++a) {
+      const int d = info->dims[a];
+      if (const auto it = layout.at.find(info->keys[a]); it != layout.at.end()) {
+        COBSP_CHECK(it->second.second == d, "a copy's key has its dimension in the bound");
+        for (int i = 0; i < d; ++i) {
+          from.push_back(o + i);
+          to.push_back(it->second.first + i);
+        }
+      }
+      o += d;
+    }
+    H(to, to) += info->information(from, from);
+  }
+  const auto trace = position_trace_of_tail(H, 15);  // [x (9), c (6)]
+  if (!trace) return out;                            // lower stays 0
+  out.lower = trace->first;
+  out.lower_condition = trace->second;
+  return out;
+}
+
+Result<CombinationCovariance> CandidateEvaluator::solve(const std::vector<Member>& chosen) const {
+  Layout layout;
+  std::vector<const CandidatePath*> paths;
+  std::set<std::uint64_t> new_known;
+  for (const Member& m : chosen) paths.push_back(&candidates_[m.robot][m.candidate]);
   // Known landmarks a single chosen candidate sees are private to it: they
   // enter already eliminated with their priors (the same algebra in another
   // order, on a smaller combination): in advance when none of its known
@@ -683,15 +1023,16 @@ Result<CombinationCovariance> CandidateEvaluator::final_covariance(
   // alone. Only the shared ones stay in the combination, with their priors
   // added once.
   std::map<std::uint64_t, int> seen_by;
-  for (std::size_t r = 0; r < choice.size(); ++r) {
-    for (std::uint64_t id : summaries_[r][choice[r]].new_known) ++seen_by[id];
+  for (std::size_t r = 0; r < chosen.size(); ++r) {
+    for (std::uint64_t id : summaries_[chosen[r].robot][chosen[r].candidate].new_known)
+      ++seen_by[id];
   }
-  std::vector<const std::vector<Key>*> boundary(choice.size());
-  std::vector<const std::vector<int>*> dims(choice.size());
-  std::vector<const Eigen::MatrixXd*> information(choice.size());
-  std::vector<WithoutKnown> partly_reduced(choice.size());
-  for (std::size_t r = 0; r < choice.size(); ++r) {
-    const Summary& s = summaries_[r][choice[r]];
+  std::vector<const std::vector<Key>*> boundary(chosen.size());
+  std::vector<const std::vector<int>*> dims(chosen.size());
+  std::vector<const Eigen::MatrixXd*> information(chosen.size());
+  std::vector<WithoutKnown> partly_reduced(chosen.size());
+  for (std::size_t r = 0; r < chosen.size(); ++r) {
+    const Summary& s = summaries_[chosen[r].robot][chosen[r].candidate];
     std::vector<Key> private_known;
     for (std::uint64_t id : s.new_known) {
       if (seen_by.at(id) == 1) {
@@ -722,14 +1063,14 @@ Result<CombinationCovariance> CandidateEvaluator::final_covariance(
   // past) and the mapped landmarks its candidates see, as [base, rest] for
   // the prior's block inversion. The base: the chosen candidate's current
   // keys that cover most of them.
-  std::vector<std::set<Key>> own(choice.size());
-  for (std::size_t r = 0; r < choice.size(); ++r) {
+  std::vector<std::set<Key>> own(chosen.size());
+  for (std::size_t r = 0; r < chosen.size(); ++r) {
     own[r].insert(boundary[r]->begin(), boundary[r]->end());
   }
   std::vector<Key> base;
   std::size_t base_robot = 0;
   int base_dim = -1;
-  for (std::size_t r = 0; r < choice.size(); ++r) {
+  for (std::size_t r = 0; r < chosen.size(); ++r) {
     std::vector<Key> keys;
     int d = 0;
     for (Key k : prior_keys_) {
@@ -747,7 +1088,7 @@ Result<CombinationCovariance> CandidateEvaluator::final_covariance(
   std::vector<Key> rest;
   for (Key k : prior_keys_) {
     if (k.kind() != graph::VariableKind::kLandmark || own[base_robot].count(k)) continue;
-    for (std::size_t r = 0; r < choice.size(); ++r) {
+    for (std::size_t r = 0; r < chosen.size(); ++r) {
       if (own[r].count(k)) {
         rest.push_back(k);
         break;
@@ -762,7 +1103,7 @@ Result<CombinationCovariance> CandidateEvaluator::final_covariance(
   // solve with the whole factor).
   const std::vector<Key> targets = final_keys(paths);
   const std::set<Key> is_target(targets.begin(), targets.end());
-  for (std::size_t r = 0; r < choice.size(); ++r) {
+  for (std::size_t r = 0; r < chosen.size(); ++r) {
     for (std::size_t a = 0; a < boundary[r]->size(); ++a) {
       const Key k = (*boundary[r])[a];
       if (!is_target.count(k)) layout.place(k, (*dims[r])[a]);
@@ -775,7 +1116,7 @@ Result<CombinationCovariance> CandidateEvaluator::final_covariance(
   if (Status s = prior_information(base, rest, H.topLeftCorner(prior_dim, prior_dim)); !s) {
     return s.with_context("evaluator");
   }
-  for (std::size_t r = 0; r < choice.size(); ++r) {
+  for (std::size_t r = 0; r < chosen.size(); ++r) {
     const std::vector<int> idx = layout.indices(*boundary[r]);
     H(idx, idx) += *information[r];
   }
@@ -784,43 +1125,7 @@ Result<CombinationCovariance> CandidateEvaluator::final_covariance(
     const double sigma = options_.landmarks.at(id).prior_sigma;
     H.block<3, 3>(o, o).diagonal().array() += 1.0 / (sigma * sigma);
   }
-  const auto relative = future_relative_poses(paths, options_);
-  if (!relative.empty()) {
-    graph::Values nominal;
-    for (const CandidatePath* path : paths) {
-      for (std::size_t k = 1; k < path->keyframes.size(); ++k) {
-        nominal.insert_or_assign(
-            Key::nav_state(path->robot, static_cast<std::uint64_t>(path->first_keyframe) + k),
-            path->keyframes[k].x);
-      }
-    }
-    std::vector<Eigen::MatrixXd> J;
-    // The kept states' poses: tangent components [dp (0-2), dtheta (6-8)].
-    // A relative pose can also touch a final state (a candidate no longer
-    // than the relative-pose horizon), which is on the boundary whole.
-    const std::vector<int> pose = {0, 1, 2, 6, 7, 8};
-    for (const auto& f : relative) {
-      (void)f->evaluate_error(nominal, &J);
-      std::vector<int> at;
-      for (std::size_t a = 0; a < J.size(); ++a) {
-        f->noise().whiten(J[a]);
-        const Key k = f->keys()[a];
-        const auto it = layout.at.find(k);
-        COBSP_CHECK(it != layout.at.end() &&
-                        (it->second.second == 6 || (it->second.second == 9 && is_target.count(k))),
-                    "relative-pose keyframe " + k.str() +
-                        " kept on the boundary with its pose, or a final state");
-        COBSP_CHECK(J[a].middleCols<3>(3).isZero(0.0), "relative poses do not touch velocity");
-        if (it->second.second == 6) J[a] = Eigen::MatrixXd(J[a](Eigen::all, pose));
-        at.push_back(it->second.first);
-      }
-      for (std::size_t a = 0; a < J.size(); ++a) {
-        for (std::size_t b = 0; b < J.size(); ++b) {
-          H.block(at[a], at[b], J[a].cols(), J[b].cols()).noalias() += J[a].transpose() * J[b];
-        }
-      }
-    }
-  }
+  add_relative_poses(future_relative_poses(paths, options_), paths, layout, H);
   // Jacobi-scaled Cholesky, as future_covariance.
   const Eigen::VectorXd sc = H.diagonal().cwiseMax(1e-300).cwiseSqrt().cwiseInverse();
   const Eigen::LLT<Eigen::MatrixXd> llt(sc.asDiagonal() * H * sc.asDiagonal());
@@ -849,8 +1154,8 @@ Result<CombinationCovariance> CandidateEvaluator::final_covariance(
     } else {
       why << "not available (" << prior_ok.message() << ")";
     }
-    for (std::size_t r = 0; r < choice.size(); ++r) {
-      why << "; robot #" << r << " candidate " << choice[r] << "'s summary "
+    for (std::size_t r = 0; r < chosen.size(); ++r) {
+      why << "; robot #" << chosen[r].robot << " candidate " << chosen[r].candidate << "'s summary "
           << smallest(*information[r], layout.indices(*boundary[r]));
     }
     why << ")";

@@ -74,8 +74,7 @@ class CandidateEvaluator {
                                            std::map<std::uint32_t, estimation::RobotOptions> robots,
                                            const graph::Values& current,
                                            FutureBeliefOptions options,
-                                           const JointMarginal& joint_marginal,
-                                           int threads = 1);
+                                           const JointMarginal& joint_marginal, int threads = 1);
 
   std::size_t robot_count() const { return candidates_.size(); }
   std::size_t candidate_count(std::size_t robot) const { return candidates_[robot].size(); }
@@ -86,6 +85,27 @@ class CandidateEvaluator {
   // for robot i), as final_keys orders them, and the condition of the
   // system it came from.
   Result<CombinationCovariance> final_covariance(const std::vector<std::size_t>& choice) const;
+  // Bounds on robot `robot`'s final position-covariance trace with its
+  // candidate `candidate`, over every choice of the other robots'
+  // candidates (adding information can only shrink a marginal covariance):
+  //  - upper: the other robots' future factors absent (their current states
+  //    stay in the belief);
+  //  - lower: a relaxation that only adds information: every other robot's
+  //    candidates at once, each a separate copy of its future sharing the
+  //    robot's current keys, the relative poses between this candidate and
+  //    each copy, and every a-priori known landmark known exactly
+  //    (conditioned on). With three or more robots, relative poses between
+  //    two other robots' candidates do not fit the relaxation: where any
+  //    arise, lower is 0 (still a bound, pruning nothing).
+  // Each with its system's condition estimate (rounding ~ condition x u).
+  struct TraceBounds {
+    double lower = 0, upper = 0;
+    double lower_condition = 0, upper_condition = 0;
+  };
+  Result<TraceBounds> position_trace_bounds(std::size_t robot, std::size_t candidate) const;
+  // The lower bound alone (upper and upper_condition 0): what a certified
+  // search needs.
+  Result<TraceBounds> position_trace_lower_bound(std::size_t robot, std::size_t candidate) const;
   // The current belief's covariance of robot i's current state and
   // calibration, [x (9), c (6)].
   Eigen::Matrix<double, 15, 15> current_covariance(std::size_t robot) const;
@@ -107,6 +127,12 @@ class CandidateEvaluator {
     std::vector<int> reduced_dims;
     Eigen::MatrixXd reduced_information;
   };
+  struct Member {
+    std::size_t robot, candidate;
+  };
+  // The joint final covariance of the chosen candidates (one per robot, of
+  // some robots: the others' future factors are absent).
+  Result<CombinationCovariance> solve(const std::vector<Member>& chosen) const;
   // The current belief's information on base + rest (keys of prior_keys_,
   // in that order), written into `out`: the inverse of their covariance
   // sub-block. `base` (a chosen candidate's current keys) is inverted once
@@ -145,12 +171,24 @@ class CandidateEvaluator {
     std::mutex mutex;
     std::map<std::vector<graph::Key>, std::unique_ptr<PriorEntry>> entries;
     std::size_t combinations = 0;
+    // The information on every condensed key (the lower trace bounds'
+    // prior, conditioned on what they leave out: a sub-block of it).
+    std::once_flag whole_once;
+    Status whole_status;
+    Eigen::MatrixXd whole;
   };
+  Result<const Eigen::MatrixXd*> whole_prior_information() const;
   // The prior information on base + rest into `out` (no cache).
   Status block_prior_information(const PriorEntry& base, const std::vector<int>& a_rows,
                                  const std::vector<int>& b_rows,
                                  Eigen::Ref<Eigen::MatrixXd> out) const;
   std::shared_ptr<PriorCache> prior_cache_ = std::make_shared<PriorCache>();
+  // What each candidate leaves on the current keys as a copy in another
+  // robot's lower trace bound, without relative poses: computed once.
+  struct CopyCache;
+  static std::shared_ptr<CopyCache> make_copy_cache(
+      const std::vector<std::vector<CandidatePath>>& candidates);
+  std::shared_ptr<CopyCache> copy_cache_;
 };
 
 // The reference for both: the same joint covariance from the combination's

@@ -1,5 +1,6 @@
 #include "planning/decision.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -63,22 +64,46 @@ Status DecisionOptions::validate() const {
     return invalid_argument("DecisionOptions.threads must be in [1, " +
                             std::to_string(kMaxThreads) + "], got " + std::to_string(threads));
   }
+  if (max_certified < 1 || certified_batch < 1) {
+    return invalid_argument("DecisionOptions: max_certified and certified_batch must be >= 1");
+  }
   return Status::ok();
 }
+
+namespace {
+// Why a search cannot start (empty: it can).
+std::string refusal(const std::vector<std::size_t>& sizes, const DecisionOptions& options) {
+  if (Status s = options.validate(); !s) return s.message();
+  for (std::size_t n : sizes) {
+    if (n == 0) return "a robot has no candidates";
+  }
+  return "";
+}
+
+// A search's status and message from what it found: a choice or none,
+// whether it ran to the end, the first failure.
+void conclude(SearchResult& out, bool complete, const std::string& failure) {
+  if (out.choice.empty()) {
+    out.status = PlanStatus::kTimeout;
+    out.message = failure.empty() ? "time limit reached before any evaluation"
+                                  : "no combination could be evaluated: " + failure;
+    return;
+  }
+  out.status = complete ? PlanStatus::kSolved : PlanStatus::kApproximate;
+  out.message = complete ? "" : "time limit reached: best of the combinations evaluated";
+  if (!failure.empty()) {
+    out.message += (out.message.empty() ? "" : "; ") + ("some failed: " + failure);
+  }
+}
+}  // namespace
 
 SearchResult search_combinations(const std::vector<std::size_t>& sizes, const CombinationCost& cost,
                                  const DecisionOptions& options) {
   SearchResult out;
-  if (Status s = options.validate(); !s) {
-    out.message = s.message();
-    return out;
-  }
+  out.message = refusal(sizes, options);
+  if (!out.message.empty()) return out;
   long total = 1;
   for (std::size_t n : sizes) {
-    if (n == 0) {
-      out.message = "a robot has no candidates";
-      return out;
-    }
     total = total > options.max_exhaustive ? total : total * static_cast<long>(n);
   }
   const auto start = std::chrono::steady_clock::now();
@@ -162,15 +187,98 @@ SearchResult search_combinations(const std::vector<std::size_t>& sizes, const Co
       }
     }
   }
-  if (out.choice.empty()) {
-    out.status = PlanStatus::kTimeout;
-    out.message = failure.empty() ? "time limit reached before any evaluation"
-                                  : "no combination could be evaluated: " + failure;
-  } else {
-    out.status = complete ? PlanStatus::kSolved : PlanStatus::kApproximate;
-    out.message = complete ? "" : "time limit reached: best of the combinations evaluated";
-    if (!failure.empty())
-      out.message += (out.message.empty() ? "" : "; ") + ("some failed: " + failure);
+  conclude(out, complete, failure);
+  return out;
+}
+
+SearchResult certified_search(const std::vector<std::size_t>& sizes, const CombinationBound& lower,
+                              const CertifiedCost& cost, const DecisionOptions& options) {
+  SearchResult out;
+  out.exhaustive = false;
+  out.message = refusal(sizes, options);
+  if (!out.message.empty()) return out;
+  long total = 1;
+  for (std::size_t n : sizes) {
+    total *= static_cast<long>(n);
+    if (total > options.max_certified) {
+      out.message = "more than max_certified (" + std::to_string(options.max_certified) +
+                    ") combinations to bound";
+      return out;
+    }
+  }
+  const auto start = std::chrono::steady_clock::now();
+  auto out_of_time = [&] {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() >=
+           options.time_limit;
+  };
+  // Every combination in exhaustive search's order, its bound, and the
+  // order of increasing bound (ties by that order).
+  std::vector<std::vector<std::size_t>> all;
+  std::vector<BoundedCost> bound;
+  std::vector<std::size_t> c(sizes.size(), 0);
+  double margin = 0;
+  for (long n = 0; n < total; ++n) {
+    all.push_back(c);
+    bound.push_back(lower(c));
+    margin = std::max(margin, bound.back().error);
+    for (std::size_t r = 0; r < c.size(); ++r) {  // odometer
+      if (++c[r] < sizes[r]) break;
+      c[r] = 0;
+    }
+  }
+  std::vector<std::size_t> by_bound(all.size());
+  for (std::size_t i = 0; i < by_bound.size(); ++i) by_bound[i] = i;
+  std::stable_sort(by_bound.begin(), by_bound.end(),
+                   [&](std::size_t a, std::size_t b) { return bound[a].cost < bound[b].cost; });
+  out.cost = std::numeric_limits<double>::infinity();
+  std::size_t best = all.size();
+  std::vector<std::pair<std::size_t, double>> costs;  // evaluated: index, cost
+  std::string failure;
+  bool complete = true;
+  // Beyond the best by more than both errors: cannot be the minimum.
+  const auto prunable = [&](std::size_t i) {
+    return best < all.size() && bound[i].cost * (1 - margin) > out.cost * (1 + margin);
+  };
+  std::size_t next = 0;
+  while (next < by_bound.size() && !prunable(by_bound[next])) {
+    if (out_of_time()) {
+      complete = false;
+      break;
+    }
+    std::vector<std::size_t> batch;
+    while (next < by_bound.size() &&
+           batch.size() < static_cast<std::size_t>(options.certified_batch) &&
+           !prunable(by_bound[next])) {
+      batch.push_back(by_bound[next++]);
+    }
+    std::vector<std::optional<Result<BoundedCost>>> results(batch.size());
+    parallel_for(batch.size(), options.threads,
+                 [&](std::size_t k) { results[k].emplace(cost(all[batch[k]])); });
+    for (std::size_t k = 0; k < batch.size(); ++k) {
+      const std::size_t i = batch[k];
+      ++out.evaluated;
+      out.order.push_back(all[i]);
+      Result<BoundedCost>& v = *results[k];
+      if (!v) {
+        if (failure.empty()) failure = v.status().message();
+        continue;
+      }
+      margin = std::max(margin, v->error);
+      costs.emplace_back(i, v->cost);
+      if (v->cost < out.cost || (v->cost == out.cost && i < best)) {
+        out.cost = v->cost;
+        best = i;
+      }
+    }
+  }
+  out.margin = margin;
+  out.pruned = total - out.evaluated;
+  if (best < all.size()) out.choice = all[best];
+  out.certified = complete && best < all.size();
+  conclude(out, complete, failure);
+  if (best == all.size()) return out;
+  for (const auto& [i, v] : costs) {
+    if (i != best && v <= out.cost * (1 + 2 * margin)) out.ties.push_back(all[i]);
   }
   return out;
 }
@@ -237,6 +345,87 @@ double method_cost(PlanningMethod method, const std::vector<TeamMember>& team,
   return 0;
 }
 
+namespace {
+constexpr double kUnitRoundoff = std::numeric_limits<double>::epsilon() / 2;
+
+// Team costs are monotone in each robot's position trace when the adaptive
+// weights come from the current belief (non-negative weights, the rest of
+// the cost fixed by the candidate).
+bool certifiable(PlanningMethod method, const DecisionOptions& options) {
+  return options.certified &&
+         (method == PlanningMethod::kBspMr || method == PlanningMethod::kExpendableMr) &&
+         options.objective.alpha_from == AlphaFrom::kCurrentBelief &&
+         (!options.objective.bsp_mr_fixed_weights || options.objective.bsp_mr_position_weight >= 0);
+}
+
+// certified_search with every robot's trace bounds per candidate: a
+// combination's lower bound is its cost with each robot's lower trace
+// bound (the cost is monotone in them). Errors: 10 kappa u of the systems
+// solved (the accuracy tests' bound).
+Result<SearchResult> certified_plan_search(
+    const CandidateEvaluator& evaluator, const std::vector<TeamMember>& team, PlanningMethod method,
+    const DecisionOptions& options, const std::vector<Eigen::Matrix<double, 15, 15>>& current,
+    const std::function<Result<EvaluatedCombination>(const std::vector<std::size_t>&)>& evaluate,
+    const std::function<void(EvaluatedCombination)>& record) {
+  struct Item {
+    std::size_t robot, candidate;
+  };
+  // Only the robots whose trace the cost weighs need a bound (Expendable-MR:
+  // the strategic ones); for the others 0 is one.
+  const auto weighed = [&](std::size_t r) {
+    return method == PlanningMethod::kBspMr || team[r].strategic;
+  };
+  std::vector<Item> items;
+  std::vector<std::size_t> sizes;
+  for (std::size_t r = 0; r < team.size(); ++r) {
+    sizes.push_back(evaluator.candidate_count(r));
+    for (std::size_t i = 0; i < evaluator.candidate_count(r); ++i) {
+      if (weighed(r)) items.push_back({r, i});
+    }
+  }
+  std::vector<std::optional<Result<CandidateEvaluator::TraceBounds>>> found(items.size());
+  parallel_for(items.size(), options.threads, [&](std::size_t k) {
+    found[k].emplace(evaluator.position_trace_lower_bound(items[k].robot, items[k].candidate));
+  });
+  std::vector<std::vector<CandidateOutcome>> base(team.size());
+  std::vector<std::vector<CandidateEvaluator::TraceBounds>> bounds(team.size());
+  for (std::size_t r = 0; r < team.size(); ++r) {
+    bounds[r].resize(sizes[r]);
+    for (std::size_t i = 0; i < sizes[r]; ++i) {
+      base[r].push_back(outcome_of(evaluator.candidate(r, i), Eigen::MatrixXd::Zero(15, 15), 0,
+                                   team[r].goal, current[r]));
+    }
+  }
+  for (std::size_t k = 0; k < items.size(); ++k) {
+    const auto [r, i] = items[k];
+    if (!*found[k]) {
+      return found[k]->status().with_context("trace bounds of robot #" + std::to_string(r) +
+                                             " candidate " + std::to_string(i));
+    }
+    bounds[r][i] = **found[k];
+  }
+  const auto lower = [&](const std::vector<std::size_t>& c) {
+    std::vector<CandidateOutcome> o;
+    double kappa = 0;
+    for (std::size_t r = 0; r < c.size(); ++r) {
+      o.push_back(base[r][c[r]]);
+      o.back().position_trace = bounds[r][c[r]].lower;
+      kappa = std::max(kappa, bounds[r][c[r]].lower_condition);
+    }
+    return BoundedCost{method_cost(method, team, o, options.objective), 10 * kappa * kUnitRoundoff};
+  };
+  const auto cost = [&](const std::vector<std::size_t>& c) -> Result<BoundedCost> {
+    auto e = evaluate(c);
+    if (!e) return e.status();
+    e->cost = method_cost(method, team, e->outcomes, options.objective);
+    const BoundedCost v{e->cost, 10 * e->condition * kUnitRoundoff};
+    record(std::move(*e));
+    return v;
+  };
+  return certified_search(sizes, lower, cost, options);
+}
+}  // namespace
+
 Result<TeamPlan> plan(const CandidateEvaluator& evaluator, const std::vector<TeamMember>& team,
                       PlanningMethod method, const DecisionOptions& options) {
   if (Status s = options.validate(); !s) return s;
@@ -282,7 +471,23 @@ Result<TeamPlan> plan(const CandidateEvaluator& evaluator, const std::vector<Tea
     recorded.insert_or_assign(c, std::move(*e));
     return v;
   };
-  out.search = search_combinations(sizes, cost, options);
+  if (certifiable(method, options)) {
+    auto searched = certified_plan_search(evaluator, team, method, options, current, evaluate,
+                                          [&](EvaluatedCombination e) {
+                                            const std::lock_guard<std::mutex> lock(mutex);
+                                            const std::vector<std::size_t> c = e.choice;
+                                            recorded.insert_or_assign(c, std::move(e));
+                                          });
+    if (searched) {
+      out.search = std::move(*searched);
+    } else {  // bounds unavailable: searched without them, and said so
+      out.search = search_combinations(sizes, cost, options);
+      out.search.message += (out.search.message.empty() ? "" : "; ") +
+                            ("not certified: " + searched.status().message());
+    }
+  } else {
+    out.search = search_combinations(sizes, cost, options);
+  }
   for (const std::vector<std::size_t>& c : out.search.order) {
     if (auto it = recorded.find(c); it != recorded.end()) out.evaluated.push_back(it->second);
   }

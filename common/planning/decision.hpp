@@ -1,4 +1,7 @@
-// Choosing one candidate per robot. Two robots (20 x 20 by default) are
+// Choosing one candidate per robot. Team methods search by certified
+// branch and bound (certified_search on trace bounds: the exhaustive optimum
+// with a certificate, docs/planning.md) where their cost allows; otherwise,
+// or with `certified` off: two robots (20 x 20 by default) are
 // searched exhaustively; above `max_exhaustive` combinations (three robots
 // with 20 candidates each, 8000, would take ~20 s a plan), coordinate
 // descent: from every robot's first candidate (the direct route), sweep the
@@ -32,14 +35,24 @@ Result<PlanningMethod> planning_method_from_string(const std::string& name);
 
 struct DecisionOptions {
   ObjectiveOptions objective;
-  double time_limit = 30.0;     // s
-  long max_exhaustive = 1000;   // combinations searched exhaustively, at most
-  int max_sweeps = 20;          // coordinate descent
+  double time_limit = 30.0;    // s
+  long max_exhaustive = 1000;  // combinations searched exhaustively, at most
+  int max_sweeps = 20;         // coordinate descent
   // Combinations evaluated at once (the same plan for any count: results
   // are taken in search order). Above 1 the cost must be safe to call
   // concurrently; plan()'s is.
   int threads = 1;
   static constexpr int kMaxThreads = 256;
+  // Team methods whose cost is monotone in the robots' position traces (the
+  // adaptive weights from the current belief): best-first search on exact
+  // trace bounds (certified_search), the exhaustive optimum for any robot
+  // count. Off: exhaustive, or coordinate descent above max_exhaustive.
+  bool certified = true;
+  // Combinations a certified search enumerates bounds for, at most; and
+  // how many it evaluates between two pruning checks (a fixed number, so
+  // that the search does not depend on `threads`).
+  long max_certified = 1000000;
+  int certified_batch = 4;
   Status validate() const;
 };
 
@@ -54,11 +67,36 @@ struct SearchResult {
   // The combinations evaluated, in search order (`evaluated` of them).
   std::vector<std::vector<std::size_t>> order;
   bool exhaustive = true;
+  // certified_search: every combination not evaluated has a lower bound
+  // above the best cost by more than the error margin, so the choice is
+  // exhaustive search's (when status is kSolved).
+  bool certified = false;
+  long pruned = 0;
+  double margin = 0.0;  // relative: the evaluator's and the bounds' error, 10 kappa u
+  // Other evaluated combinations within the margin of the best: ties the
+  // evaluator cannot order.
+  std::vector<std::vector<std::size_t>> ties;
 };
 
 // Minimises cost over one index per robot (sizes[i] candidates for robot i).
 SearchResult search_combinations(const std::vector<std::size_t>& sizes, const CombinationCost& cost,
                                  const DecisionOptions& options);
+
+// Best-first branch and bound: `lower(c)` bounds combination c's cost from
+// below (exactly, up to a relative error `margin` it reports with it, as
+// `cost` reports its own through `error`); combinations are evaluated in
+// increasing lower bound, in batches of options.threads, until the next
+// lower bound exceeds the best cost by more than both errors: the result is
+// the minimum exhaustive search finds (ties in cost broken as it breaks
+// them, by the first in its order), certified. Time limit as above.
+struct BoundedCost {
+  double cost = 0.0;
+  double error = 0.0;  // relative
+};
+using CombinationBound = std::function<BoundedCost(const std::vector<std::size_t>&)>;
+using CertifiedCost = std::function<Result<BoundedCost>(const std::vector<std::size_t>&)>;
+SearchResult certified_search(const std::vector<std::size_t>& sizes, const CombinationBound& lower,
+                              const CertifiedCost& cost, const DecisionOptions& options);
 
 // A robot's part in the plan.
 struct TeamMember {

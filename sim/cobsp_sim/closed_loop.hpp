@@ -92,6 +92,12 @@ struct PlanRecord {
   double cost = 0.0;
   double refined_cost = 0.0;  // after refinement (single robot), else = cost
   long evaluated = 0;
+  // Certified search (planning::certified_search): the combinations pruned
+  // by bounds, the relative error margin, and the ties within it.
+  bool certified = false;
+  long pruned = 0;
+  double margin = 0.0;
+  std::vector<std::vector<std::size_t>> ties;
   double seconds = 0.0;         // planning time, of which:
   double setup_seconds = 0.0;   // candidates and the evaluator (condensed belief, summaries)
   double search_seconds = 0.0;  // evaluating and choosing among the combinations

@@ -107,7 +107,8 @@ Result<PlannerOutput> Planner::decide(int k) {
   // would start robots where they no longer are).
   const bool live = replica_->options().live;
   const bool behind = live && replica_->keyframes_complete() > k + 1;
-  if (replica_->keyframes_complete() < k + 1 || (!live && replica_->keyframes_complete() != k + 1)) {
+  if (replica_->keyframes_complete() < k + 1 ||
+      (!live && replica_->keyframes_complete() != k + 1)) {
     return invalid_argument("planner: keyframe " + std::to_string(k) + " is not fused (" +
                             std::to_string(replica_->keyframes_complete()) + " are)");
   }
@@ -160,7 +161,9 @@ Status Planner::plan(int k, const graph::Values& estimate, PlanRecord& record,
   const auto plan_start = std::chrono::steady_clock::now();
   const std::string at = "plan at keyframe " + std::to_string(k);
   record.keyframe = k;
-  record.t = static_cast<double>(static_cast<std::size_t>(k) * static_cast<std::size_t>(per_keyframe_)) * dt_;
+  record.t =
+      static_cast<double>(static_cast<std::size_t>(k) * static_cast<std::size_t>(per_keyframe_)) *
+      dt_;
   std::vector<PlannedRobot> planned;
   for (std::size_t i = 0; i < members_.size(); ++i) {
     if (members_[i].planned) planned.push_back({members_[i].spec, members_[i].goal, i});
@@ -192,6 +195,10 @@ Status Planner::plan(int k, const graph::Values& estimate, PlanRecord& record,
     record.message = plan->search.message;
     record.cost = plan->search.cost;
     record.evaluated = plan->search.evaluated;
+    record.certified = plan->search.certified;
+    record.pruned = plan->search.pruned;
+    record.margin = plan->search.margin;
+    record.ties = plan->search.ties;
     record.predicted = plan->outcomes;
     record.alternatives = std::move(plan->evaluated);
     for (const auto& robot_routes : routes) {

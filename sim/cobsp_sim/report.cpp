@@ -343,16 +343,19 @@ nlohmann::json plan_record_json(const PlanRecord& p) {
                       {"cost", p.cost},
                       {"refined_cost", p.refined_cost},
                       {"evaluated", p.evaluated},
+                      {"certified", p.certified},
+                      {"pruned", p.pruned},
+                      {"margin", p.margin},
+                      {"ties", p.ties},
                       {"seconds", p.seconds},
                       {"setup_seconds", p.setup_seconds},
                       {"search_seconds", p.search_seconds}};
   nlohmann::json predicted = nlohmann::json::array();
   for (const auto& o : p.predicted) {
-    predicted.push_back(
-        {{"path_length_m", o.path_length},
-         {"goal_distance_m", o.goal_distance},
-         {"position_sigma_m", std::sqrt(o.position_trace / 3)},
-         {"accel_bias_sigma_mg", std::sqrt(o.accel_bias_trace / 3) / kMilliG}});
+    predicted.push_back({{"path_length_m", o.path_length},
+                         {"goal_distance_m", o.goal_distance},
+                         {"position_sigma_m", std::sqrt(o.position_trace / 3)},
+                         {"accel_bias_sigma_mg", std::sqrt(o.accel_bias_trace / 3) / kMilliG}});
   }
   j["predicted"] = predicted;
   nlohmann::json alternatives = nlohmann::json::array();

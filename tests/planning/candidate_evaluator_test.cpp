@@ -311,6 +311,70 @@ TEST(CandidateEvaluator, ThreeRobotsEqualNaive) {
   EXPECT_GE(related.size(), 2u);  // robot 1 with both others
 }
 
+// Every robot's position-trace bounds per candidate bracket its trace in
+// every combination (within the rounding both sides carry), and are not
+// vacuous: the lower bound is positive where the relaxation applies (it
+// does not with relative poses between two other robots) and does not
+// exceed the candidate alone. Prints how tight they are.
+void expect_bounds_bracket_every_combination(const Problem& p, bool relaxation_applies = true) {
+  auto evaluator = make_evaluator(p);
+  ASSERT_TRUE(evaluator) << evaluator.status().to_string();
+  const std::size_t robots = evaluator->robot_count();
+  std::vector<std::vector<CandidateEvaluator::TraceBounds>> bounds(robots);
+  for (std::size_t r = 0; r < robots; ++r) {
+    for (std::size_t i = 0; i < evaluator->candidate_count(r); ++i) {
+      auto b = evaluator->position_trace_bounds(r, i);
+      ASSERT_TRUE(b) << b.status().to_string();
+      bounds[r].push_back(*b);
+      if (relaxation_applies) {
+        EXPECT_GT(b->lower, 0.0) << "robot " << r << " candidate " << i;
+      }
+      EXPECT_LE(b->lower, b->upper * (1 + 1e-9)) << "robot " << r << " candidate " << i;
+    }
+  }
+  std::vector<std::size_t> c(robots, 0);
+  double tightest_low = 1, tightest_high = 1e300;
+  int combinations = 0;
+  for (bool more = true; more; ++combinations) {
+    auto P = evaluator->final_covariance(c);
+    ASSERT_TRUE(P) << P.status().to_string();
+    for (std::size_t r = 0; r < robots; ++r) {
+      const double t = position_trace(P->covariance, static_cast<int>(r));
+      const CandidateEvaluator::TraceBounds& b = bounds[r][c[r]];
+      const double slack =
+          10 * kUnit * std::max({P->condition, b.lower_condition, b.upper_condition});
+      EXPECT_LE(b.lower, t * (1 + slack)) << "robot " << r << ", " << ::testing::PrintToString(c);
+      EXPECT_LE(t, b.upper * (1 + slack)) << "robot " << r << ", " << ::testing::PrintToString(c);
+      tightest_low = std::min(tightest_low, b.lower / t);
+      tightest_high = std::min(tightest_high, b.upper / t);
+    }
+    more = false;
+    for (std::size_t r = 0; r < robots && !more; ++r) {  // odometer
+      if (++c[r] < evaluator->candidate_count(r)) {
+        more = true;
+      } else {
+        c[r] = 0;
+      }
+    }
+  }
+  std::printf("bounds over %d combinations: lower / trace >= %.3f, upper / trace >= %.3f\n",
+              combinations, tightest_low, tightest_high);
+}
+
+TEST(CandidateEvaluator, TraceBoundsBracketEveryCombination) {
+  expect_bounds_bracket_every_combination(make_problem(0.0));
+}
+
+TEST(CandidateEvaluator, TraceBoundsBracketEveryCombinationWithRelativePoses) {
+  expect_bounds_bracket_every_combination(make_problem(80.0));
+}
+
+TEST(CandidateEvaluator, TraceBoundsBracketEveryCombinationOfThreeRobots) {
+  expect_bounds_bracket_every_combination(make_problem(0.0, {.robots = 3}));
+  // With relative poses between every pair: robot 1's lower bounds are 0.
+  expect_bounds_bracket_every_combination(make_problem(80.0, {.robots = 3}), false);
+}
+
 TEST(CandidateEvaluator, BadChoicesAreErrors) {
   Problem p = make_problem(0.0);
   const estimation::TeamEstimator& team = *p.flight.team;

@@ -14,10 +14,18 @@
 namespace cobsp::planning {
 namespace {
 
-// No time limit to hit in a slow (sanitizer, debug) build.
+// No time limit to hit in a slow (sanitizer, debug) build; exhaustive
+// search (the reference the others are held to).
 DecisionOptions unhurried() {
   DecisionOptions o;
   o.time_limit = 3600;  // s
+  o.certified = false;
+  return o;
+}
+
+DecisionOptions certified() {
+  DecisionOptions o = unhurried();
+  o.certified = true;
   return o;
 }
 
@@ -58,7 +66,7 @@ TEST(Search, ThreadsGiveTheSameSearch) {
     if (c[0] == 3 && c[1] == 1) return invalid_argument("refused");
     return table[36 * c[0] + 6 * c[1] + c[2]];
   };
-  for (DecisionOptions options : {unhurried(), descent()}) {
+  for (DecisionOptions options : {unhurried(), descent(), certified()}) {
     const SearchResult serial = search_combinations({6, 6, 6}, cost, options);
     options.threads = 4;
     const SearchResult parallel = search_combinations({6, 6, 6}, cost, options);
@@ -138,6 +146,71 @@ TEST(Plan, CoordinateDescentMatchesExhaustiveOnATeam) {
   EXPECT_NE(wrong.status().message().find("single robot"), std::string::npos);
 }
 
+// The certified search chooses what exhaustive search chooses, at the same
+// cost to the bit (the same evaluations of the chosen combination), with a
+// certificate: what it did not evaluate was pruned by bounds. Returns the
+// most combinations it evaluated.
+long expect_certified_matches_exhaustive(const CandidateEvaluator& evaluator,
+                                         const std::vector<TeamMember>& team, long combinations) {
+  long most = 0;
+  for (PlanningMethod m : {PlanningMethod::kBspMr, PlanningMethod::kExpendableMr}) {
+    auto all = plan(evaluator, team, m, unhurried());
+    auto bb = plan(evaluator, team, m, certified());
+    EXPECT_TRUE(all && bb);
+    if (!all || !bb) continue;
+    EXPECT_TRUE(all->search.exhaustive);
+    EXPECT_EQ(bb->search.status, PlanStatus::kSolved) << bb->search.message;
+    EXPECT_TRUE(bb->search.certified) << to_string(m);
+    EXPECT_EQ(bb->search.choice, all->search.choice) << to_string(m);
+    EXPECT_EQ(bb->search.cost, all->search.cost) << to_string(m);
+    EXPECT_EQ(bb->search.evaluated + bb->search.pruned, combinations);
+    EXPECT_EQ(static_cast<long>(bb->evaluated.size()), bb->search.evaluated);
+    // What exhaustive search found within the margin of the best is a tie.
+    for (const EvaluatedCombination& e : all->evaluated) {
+      if (e.choice == all->search.choice) continue;
+      if (e.cost <= all->search.cost * (1 + 2 * bb->search.margin)) {
+        EXPECT_NE(std::find(bb->search.ties.begin(), bb->search.ties.end(), e.choice),
+                  bb->search.ties.end());
+      }
+    }
+    most = std::max(most, bb->search.evaluated);
+    std::printf(
+        "%s, %zu robots: choice %s; certified search evaluated %ld of %ld (margin %.1e, "
+        "%zu ties)\n",
+        to_string(m), team.size(), ::testing::PrintToString(bb->search.choice).c_str(),
+        bb->search.evaluated, combinations, bb->search.margin, bb->search.ties.size());
+  }
+  return most;
+}
+
+TEST(Plan, CertifiedSearchMatchesExhaustiveOnATeam) {
+  for (double relative_pose_distance : {0.0, 80.0}) {
+    test::TeamFlight s = test::make_setup();
+    test::FlightPlanning p = test::flight_candidates(s, relative_pose_distance);
+    auto evaluator = CandidateEvaluator::create(
+        p.candidates, s.robots, s.team->estimate(), p.future,
+        [&](const std::vector<graph::Key>& keys) { return s.team->joint_marginal(keys); });
+    ASSERT_TRUE(evaluator) << evaluator.status().to_string();
+    const Eigen::Vector2d goal = p.goal.center();
+    expect_certified_matches_exhaustive(*evaluator, {{true, goal}, {false, goal}}, 36);
+    expect_certified_matches_exhaustive(*evaluator, {{true, goal}, {true, goal}}, 36);
+  }
+}
+
+TEST(Plan, CertifiedSearchMatchesExhaustiveOnAThreeRobotTeam) {
+  for (double relative_pose_distance : {0.0, 80.0}) {
+    test::TeamFlight s = test::make_setup({.robots = 3});
+    test::FlightPlanning p = test::flight_candidates(s, relative_pose_distance);
+    auto evaluator = CandidateEvaluator::create(
+        p.candidates, s.robots, s.team->estimate(), p.future,
+        [&](const std::vector<graph::Key>& keys) { return s.team->joint_marginal(keys); });
+    ASSERT_TRUE(evaluator) << evaluator.status().to_string();
+    const Eigen::Vector2d goal = p.goal.center();
+    expect_certified_matches_exhaustive(*evaluator, {{true, goal}, {false, goal}, {false, goal}},
+                                        216);
+  }
+}
+
 // Three robots, 216 combinations: coordinate descent reaches exhaustive
 // search's plan with fewer exact evaluations.
 TEST(Plan, CoordinateDescentMatchesExhaustiveOnAThreeRobotTeam) {
@@ -171,7 +244,7 @@ TEST(Plan, TheSamePlanOnAnyNumberOfThreads) {
   EXPECT_FALSE(CandidateEvaluator::create(p.candidates, s.robots, current, p.future, marginal, 0));
   const Eigen::Vector2d goal = p.goal.center();
   const std::vector<TeamMember> team = {{true, goal}, {false, goal}, {false, goal}};
-  for (DecisionOptions options : {unhurried(), descent()}) {
+  for (DecisionOptions options : {unhurried(), descent(), certified()}) {
     DecisionOptions threaded = options;
     threaded.threads = 3;
     for (PlanningMethod m : {PlanningMethod::kBspMr, PlanningMethod::kExpendableMr}) {

@@ -100,8 +100,15 @@ std::vector<std::string> first_plan(const Loaded& l, planning::PlanningMethod me
   const PlanRecord& p = run->plans.front();
   EXPECT_EQ(p.status, planning::PlanStatus::kSolved);
   // What plans.json's "alternatives" shows: every combination the search
-  // evaluated, the chosen one the cheapest, with the recorded outcomes.
-  EXPECT_GE(static_cast<long>(p.alternatives.size()), p.robots.size() == 2 ? 400 : 20);
+  // evaluated, the chosen one the cheapest, with the recorded outcomes; the
+  // rest pruned by the certified search's bounds (team methods).
+  if (p.robots.size() == 2) {
+    EXPECT_EQ(static_cast<long>(p.alternatives.size()), p.evaluated);
+    EXPECT_EQ(p.evaluated + p.pruned, 400);
+    EXPECT_TRUE(p.certified);
+  } else {  // and the refinement's evaluations
+    EXPECT_GE(static_cast<long>(p.alternatives.size()), 20);
+  }
   const auto best = std::min_element(p.alternatives.begin(), p.alternatives.end(),
                                      [](const auto& a, const auto& b) { return a.cost < b.cost; });
   if (best == p.alternatives.end()) return {};
@@ -259,12 +266,13 @@ TEST(ClosedLoop, ExpendableRobotStopsOnceTheStrategicOneIsLocalised) {
   ASSERT_TRUE(run) << run.status().to_string();
   ASSERT_EQ(run->plans.size(), 3u);
   EXPECT_EQ(run->plans[0].robots, (std::vector<std::uint32_t>{1, 2}));
-  EXPECT_EQ(run->plans[0].evaluated, 400);
+  EXPECT_EQ(run->plans[0].evaluated + run->plans[0].pruned, 400);
+  EXPECT_TRUE(run->plans[0].certified);
   EXPECT_GT(std::sqrt(run->plans[0].predicted.at(0).position_trace / 3), 90);
   EXPECT_LT(std::sqrt(run->plans[1].predicted.at(0).position_trace / 3), 90);
   EXPECT_EQ(run->plans[1].robots, (std::vector<std::uint32_t>{1, 2}));
   EXPECT_EQ(run->plans[2].robots, (std::vector<std::uint32_t>{1})) << "robot 2 has stopped";
-  EXPECT_EQ(run->plans[2].evaluated, 20);
+  EXPECT_EQ(run->plans[2].evaluated + run->plans[2].pruned, 20);
   ClosedLoopOptions never = options;
   never.expendable_stop_sigma = 0;
   never.decision.threads = 2;  // and planned on two threads: the same plans
@@ -286,9 +294,9 @@ TEST(ClosedLoop, ExpendableRobotStopsOnceTheStrategicOneIsLocalised) {
 
 // A larger team: E5 with a second expendable robot (60 m north of robot
 // 1, mirroring robot 2's detour). With 20 candidates each (8000
-// combinations) the planner searches by coordinate descent; with 10 each
-// (1000, exhaustive by default) descent reaches exhaustive search's optimum
-// on the same belief.
+// combinations) the certified search finds the optimum (coordinate descent
+// without it); with 10 each (1000) descent and the certified search reach
+// exhaustive search's optimum on the same belief.
 TEST(ClosedLoop, ThreeRobotTeamPlansByCoordinateDescent) {
   auto base = load_scenario(std::string(COBSP_SCENARIO_DIR) + "/e5_expendable_vs_bsp_mr.json");
   ASSERT_TRUE(base);
@@ -311,22 +319,35 @@ TEST(ClosedLoop, ThreeRobotTeamPlansByCoordinateDescent) {
     EXPECT_EQ(run->plans[0].status, planning::PlanStatus::kSolved);
     return run->plans[0];
   };
-  const PlanRecord twenty = first_plan(options);
+  const PlanRecord certified_twenty = first_plan(options);
+  EXPECT_TRUE(certified_twenty.certified);
+  EXPECT_EQ(certified_twenty.evaluated + certified_twenty.pruned, 8000);
+  ClosedLoopOptions uncertified = options;
+  uncertified.decision.certified = false;
+  const PlanRecord twenty = first_plan(uncertified);
   EXPECT_LT(twenty.evaluated, 400) << "coordinate descent, not 8000 combinations";
-  options.candidates.straight = 5;
-  options.candidates.per_via_region = 5;
-  const PlanRecord all = first_plan(options);
+  EXPECT_LE(certified_twenty.cost, twenty.cost) << "the optimum, at most descent's";
+  options.candidates.straight = uncertified.candidates.straight = 5;
+  options.candidates.per_via_region = uncertified.candidates.per_via_region = 5;
+  const PlanRecord all = first_plan(uncertified);
   EXPECT_EQ(all.evaluated, 1000);
-  options.decision.max_exhaustive = 1;
-  const PlanRecord descent = first_plan(options);
+  const PlanRecord certified = first_plan(options);
+  EXPECT_TRUE(certified.certified);
+  EXPECT_EQ(certified.families, all.families);
+  EXPECT_EQ(certified.cost, all.cost);  // the same evaluation of the same combination
+  uncertified.decision.max_exhaustive = 1;
+  const PlanRecord descent = first_plan(uncertified);
   EXPECT_LT(descent.evaluated, 1000);
   EXPECT_EQ(descent.families, all.families);
   EXPECT_NEAR(descent.cost, all.cost, 1e-12 * std::abs(all.cost));
   std::printf(
-      "E5 with three robots, 20 candidates each: %s / %s / %s after %ld evaluations; 10 each: "
-      "descent %ld evaluations, cost %.6f, exhaustive 1000, cost %.6f\n",
-      twenty.families[0].c_str(), twenty.families[1].c_str(), twenty.families[2].c_str(),
-      twenty.evaluated, descent.evaluated, descent.cost, all.cost);
+      "E5 with three robots, 20 candidates each: certified %s / %s / %s after %ld of 8000 "
+      "evaluations (%.2f s), cost %.6f; descent %ld evaluations, cost %.6f; 10 each: certified "
+      "%ld evaluations, descent %ld, cost %.6f, exhaustive 1000, cost %.6f\n",
+      certified_twenty.families[0].c_str(), certified_twenty.families[1].c_str(),
+      certified_twenty.families[2].c_str(), certified_twenty.evaluated,
+      certified_twenty.search_seconds, certified_twenty.cost, twenty.evaluated, twenty.cost,
+      certified.evaluated, descent.evaluated, descent.cost, all.cost);
 }
 
 }  // namespace

@@ -193,12 +193,13 @@ TEST(CobspSim, E5ClosedLoopExpendableMrSendsTheStrategicRobotStraight) {
 // The plan that had combinations the fast evaluator could not evaluate
 // (issue 20: E5 dark corridor, Expendable-MR, seed 0, keyframe 120: a
 // candidate flying the corridor on the IMU alone had an indefinite summary
-// in information form): every plan of the first 122 s evaluates all 400.
+// in information form): every plan of the first 122 s, searched
+// exhaustively, evaluates all 400.
 TEST(CobspSim, E5DarkCorridorPlansEvaluateEveryCombination) {
   const std::string out = kOut + "/e5_dark_corridor_plans";
-  const ToolRun run =
-      run_sim("e5_expendable_vs_bsp_mr", {"--variant", "dark_corridor", "--plan", "Expendable-MR",
-                                          "--runs", "1", "--duration", "122", "--out", out});
+  const ToolRun run = run_sim("e5_expendable_vs_bsp_mr",
+                              {"--variant", "dark_corridor", "--plan", "Expendable-MR", "--runs",
+                               "1", "--duration", "122", "--exhaustive", "--out", out});
   std::ifstream in(out + "/dark_corridor/Expendable-MR/plans.json");
   ASSERT_TRUE(in);
   const json runs = json::parse(in);  // per run, its plans
@@ -210,6 +211,7 @@ TEST(CobspSim, E5DarkCorridorPlansEvaluateEveryCombination) {
     EXPECT_EQ(plan.value("status", ""), "solved") << "keyframe " << keyframe;
     EXPECT_EQ(plan.value("message", "?"), "") << "keyframe " << keyframe;
     EXPECT_EQ(plan.value("evaluated", 0), 400) << "keyframe " << keyframe;
+    EXPECT_EQ(plan.value("pruned", -1), 0) << "keyframe " << keyframe;
     EXPECT_EQ(plan["alternatives"].size(), 400u) << "keyframe " << keyframe;
   }
   EXPECT_TRUE(at_120);
