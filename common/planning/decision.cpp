@@ -220,7 +220,10 @@ SearchResult certified_search(const std::vector<std::size_t>& sizes, const Combi
   for (long n = 0; n < total; ++n) {
     all.push_back(c);
     bound.push_back(lower(c));
-    margin = std::max(margin, bound.back().error);
+    // A bound that is not a number bounds nothing: -inf (never pruned, first
+    // in the order), not an undefined sort.
+    if (std::isnan(bound.back().cost)) bound.back().cost = -std::numeric_limits<double>::infinity();
+    margin = std::max(margin, std::isfinite(bound.back().error) ? bound.back().error : 0.0);
     for (std::size_t r = 0; r < c.size(); ++r) {  // odometer
       if (++c[r] < sizes[r]) break;
       c[r] = 0;

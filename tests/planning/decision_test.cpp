@@ -107,6 +107,64 @@ TEST(Search, TimeLimitAndFailuresAreStatuses) {
   EXPECT_EQ(*planning_method_from_string("Expendable-MR"), PlanningMethod::kExpendableMr);
 }
 
+// Certified search on a synthetic cost (c0 + 10 c1 - 3 [c == (2, 0)], with
+// lower bounds c0 + 10 c1 - 3): the exhaustive minimum with few
+// evaluations, equal costs as ties, bounds that are not numbers never
+// pruned, statuses as search_combinations gives them.
+TEST(Search, CertifiedSearchFindsTheMinimumAndSaysWhy) {
+  auto cost = [](const std::vector<std::size_t>& c) -> Result<BoundedCost> {
+    const double v =
+        static_cast<double>(c[0] + 10 * c[1]) - (c == std::vector<std::size_t>{2, 0} ? 3.0 : 0.0);
+    return BoundedCost{v, 1e-12};
+  };
+  auto lower = [](const std::vector<std::size_t>& c) {
+    return BoundedCost{static_cast<double>(c[0] + 10 * c[1]) - 3.0, 1e-12};
+  };
+  DecisionOptions o;
+  o.certified_batch = 1;
+  const SearchResult r = certified_search({5, 5}, lower, cost, o);
+  EXPECT_EQ(r.status, PlanStatus::kSolved);
+  EXPECT_TRUE(r.certified);
+  EXPECT_EQ(r.choice, (std::vector<std::size_t>{2, 0}));
+  EXPECT_EQ(r.cost, -1.0);
+  EXPECT_LT(r.evaluated, 5);  // bounds below -1 only in robot 2's first row
+  EXPECT_EQ(r.evaluated + r.pruned, 25);
+  // Equal best costs: the first in exhaustive order, the other a tie.
+  auto flat = [](const std::vector<std::size_t>& c) -> Result<BoundedCost> {
+    return BoundedCost{c[1] == 0 ? 1.0 : 2.0, 1e-12};
+  };
+  auto zero = [](const std::vector<std::size_t>&) { return BoundedCost{0.0, 0.0}; };
+  const SearchResult tie = certified_search({2, 2}, zero, flat, o);
+  EXPECT_EQ(tie.choice, (std::vector<std::size_t>{0, 0}));
+  ASSERT_EQ(tie.ties.size(), 1u);
+  EXPECT_EQ(tie.ties[0], (std::vector<std::size_t>{1, 0}));
+  // A bound that is NaN is never pruned: the minimum behind it is found.
+  auto nan_at_min = [&](const std::vector<std::size_t>& c) {
+    return c == std::vector<std::size_t>{2, 0} ? BoundedCost{std::nan(""), 0.0} : lower(c);
+  };
+  EXPECT_EQ(certified_search({5, 5}, nan_at_min, cost, o).choice, (std::vector<std::size_t>{2, 0}));
+  DecisionOptions now = o;
+  now.time_limit = 0;
+  const SearchResult t = certified_search({4, 4}, lower, cost, now);
+  EXPECT_EQ(t.status, PlanStatus::kTimeout);
+  EXPECT_FALSE(t.certified);
+  auto failing = [](const std::vector<std::size_t>&) -> Result<BoundedCost> {
+    return invalid_argument("boom");
+  };
+  const SearchResult f = certified_search({2, 2}, lower, failing, o);
+  EXPECT_EQ(f.status, PlanStatus::kTimeout);
+  EXPECT_NE(f.message.find("boom"), std::string::npos);
+  DecisionOptions small = o;
+  small.max_certified = 10;
+  EXPECT_NE(certified_search({4, 4}, lower, cost, small).message.find("max_certified"),
+            std::string::npos);
+  EXPECT_NE(certified_search({2, 0}, lower, cost, o).message.find("no candidates"),
+            std::string::npos);
+  DecisionOptions bad = o;
+  bad.certified_batch = 0;
+  EXPECT_NE(bad.validate().message().find("certified_batch"), std::string::npos);
+}
+
 // Both methods on a team: coordinate descent chooses what exhaustive search
 // over all `combinations` chooses; the most evaluations descent took.
 long expect_descent_matches_exhaustive(const CandidateEvaluator& evaluator,
