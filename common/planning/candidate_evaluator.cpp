@@ -503,6 +503,9 @@ Result<CandidateEvaluator> CandidateEvaluator::create(
   }
   std::vector<std::optional<Result<Summary>>> summaries(items.size());
   std::vector<std::vector<Key>> touched_by(items.size());
+  // Per item, the robots some candidate of which has relative poses with it.
+  std::vector<std::vector<char>> related_to(items.size(),
+                                            std::vector<char>(e.candidates_.size(), 0));
   parallel_for(items.size(), threads, [&](std::size_t item) {
     const std::size_t a = items[item].robot;
     const CandidatePath& c = e.candidates_[a][items[item].index];
@@ -520,7 +523,9 @@ Result<CandidateEvaluator> CandidateEvaluator::create(
           const std::vector<const CandidatePath*> pair =
               b < a ? std::vector<const CandidatePath*>{&o, &c}
                     : std::vector<const CandidatePath*>{&c, &o};
-          for (const auto& f : future_relative_poses(pair, e.options_)) {
+          const auto relative = future_relative_poses(pair, e.options_);
+          if (!relative.empty()) related_to[item][b] = 1;
+          for (const auto& f : relative) {
             for (Key k : f->keys()) {
               if (k.robot() != c.robot) continue;
               const long step = static_cast<long>(k.index()) - c.first_keyframe;
@@ -557,6 +562,15 @@ Result<CandidateEvaluator> CandidateEvaluator::create(
     }
     touched.insert(touched_by[item].begin(), touched_by[item].end());
     e.summaries_[items[item].robot].push_back(std::move(*s));
+  }
+  e.related_.assign(e.candidates_.size(), std::vector<bool>(e.candidates_.size(), false));
+  for (std::size_t item = 0; item < items.size(); ++item) {
+    for (std::size_t b = 0; b < e.candidates_.size(); ++b) {
+      if (related_to[item][b]) {
+        e.related_[items[item].robot][b] = true;
+        e.related_[b][items[item].robot] = true;
+      }
+    }
   }
   e.prior_keys_.assign(touched.begin(), touched.end());
   int dim = 0;
@@ -883,12 +897,7 @@ Result<CandidateEvaluator::TraceBounds> CandidateEvaluator::position_trace_lower
   const CandidatePath& own_path = candidates_[robot][candidate];
   for (std::size_t q = 0; q < candidates_.size(); ++q) {
     for (std::size_t q2 = q + 1; q2 < candidates_.size(); ++q2) {
-      if (q == robot || q2 == robot) continue;
-      for (const CandidatePath& a : candidates_[q]) {
-        for (const CandidatePath& b : candidates_[q2]) {
-          if (!future_relative_poses({&a, &b}, options_).empty()) return out;
-        }
-      }
+      if (q != robot && q2 != robot && related_[q][q2]) return out;
     }
   }
   // The candidate's summary and every copy's, their known landmarks

@@ -155,6 +155,8 @@ class CandidateEvaluator {
   std::unordered_map<graph::Key, int, graph::KeyHash> prior_offset_;
   Eigen::MatrixXd prior_covariance_;
   std::vector<std::vector<Summary>> summaries_;
+  // related_[a][b]: some candidates of robots a and b have relative poses.
+  std::vector<std::vector<bool>> related_;
   // The information form of the current belief by key set: the bases (one
   // per candidate) always, combinations' key sets (at keyframe 0 they
   // mostly share one) up to kMaxCachedCombinations of them (late in a

@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <random>
 
 #include "planning/candidates.hpp"
@@ -165,27 +166,41 @@ TEST(Search, CertifiedSearchFindsTheMinimumAndSaysWhy) {
   EXPECT_NE(bad.validate().message().find("certified_batch"), std::string::npos);
 }
 
-// Both methods on a team: coordinate descent chooses what exhaustive search
-// over all `combinations` chooses; the most evaluations descent took.
-long expect_descent_matches_exhaustive(const CandidateEvaluator& evaluator,
-                                       const std::vector<TeamMember>& team, long combinations) {
+// Both team methods planned by exhaustive search over all `combinations`
+// and with `other`; `check` compares the two plans. Returns the most
+// evaluations `other` took.
+long against_exhaustive(
+    const CandidateEvaluator& evaluator, const std::vector<TeamMember>& team, long combinations,
+    const DecisionOptions& other,
+    const std::function<void(PlanningMethod, const TeamPlan&, const TeamPlan&)>& check) {
   long most = 0;
   for (PlanningMethod m : {PlanningMethod::kBspMr, PlanningMethod::kExpendableMr}) {
     auto all = plan(evaluator, team, m, unhurried());
-    auto cd = plan(evaluator, team, m, descent());
-    EXPECT_TRUE(all && cd);
-    if (!all || !cd) continue;
+    auto o = plan(evaluator, team, m, other);
+    EXPECT_TRUE(all && o);
+    if (!all || !o) continue;
+    EXPECT_TRUE(all->search.exhaustive);
     EXPECT_EQ(all->search.status, PlanStatus::kSolved);
     EXPECT_EQ(all->search.evaluated, combinations);
-    EXPECT_EQ(cd->search.choice, all->search.choice) << to_string(m);
+    EXPECT_EQ(o->search.choice, all->search.choice) << to_string(m);
     EXPECT_EQ(all->outcomes.size(), team.size());
     EXPECT_GT(all->outcomes[0].position_trace, 0);
-    most = std::max(most, cd->search.evaluated);
-    std::printf("%s, %zu robots: choice %s, cost %.6f; coordinate descent %ld evaluations\n",
-                to_string(m), team.size(), ::testing::PrintToString(all->search.choice).c_str(),
-                all->search.cost, cd->search.evaluated);
+    check(m, *all, *o);
+    most = std::max(most, o->search.evaluated);
   }
   return most;
+}
+
+// Coordinate descent chooses what exhaustive search chooses.
+long expect_descent_matches_exhaustive(const CandidateEvaluator& evaluator,
+                                       const std::vector<TeamMember>& team, long combinations) {
+  return against_exhaustive(
+      evaluator, team, combinations, descent(),
+      [&](PlanningMethod m, const TeamPlan& all, const TeamPlan& cd) {
+        std::printf("%s, %zu robots: choice %s, cost %.6f; coordinate descent %ld evaluations\n",
+                    to_string(m), team.size(), ::testing::PrintToString(all.search.choice).c_str(),
+                    all.search.cost, cd.search.evaluated);
+      });
 }
 
 TEST(Plan, CoordinateDescentMatchesExhaustiveOnATeam) {
@@ -206,39 +221,31 @@ TEST(Plan, CoordinateDescentMatchesExhaustiveOnATeam) {
 
 // The certified search chooses what exhaustive search chooses, at the same
 // cost to the bit (the same evaluations of the chosen combination), with a
-// certificate: what it did not evaluate was pruned by bounds. Returns the
-// most combinations it evaluated.
+// certificate: what it did not evaluate was pruned by bounds; what
+// exhaustive search found within the margin of the best is a tie.
 long expect_certified_matches_exhaustive(const CandidateEvaluator& evaluator,
                                          const std::vector<TeamMember>& team, long combinations) {
-  long most = 0;
-  for (PlanningMethod m : {PlanningMethod::kBspMr, PlanningMethod::kExpendableMr}) {
-    auto all = plan(evaluator, team, m, unhurried());
-    auto bb = plan(evaluator, team, m, certified());
-    EXPECT_TRUE(all && bb);
-    if (!all || !bb) continue;
-    EXPECT_TRUE(all->search.exhaustive);
-    EXPECT_EQ(bb->search.status, PlanStatus::kSolved) << bb->search.message;
-    EXPECT_TRUE(bb->search.certified) << to_string(m);
-    EXPECT_EQ(bb->search.choice, all->search.choice) << to_string(m);
-    EXPECT_EQ(bb->search.cost, all->search.cost) << to_string(m);
-    EXPECT_EQ(bb->search.evaluated + bb->search.pruned, combinations);
-    EXPECT_EQ(static_cast<long>(bb->evaluated.size()), bb->search.evaluated);
-    // What exhaustive search found within the margin of the best is a tie.
-    for (const EvaluatedCombination& e : all->evaluated) {
-      if (e.choice == all->search.choice) continue;
-      if (e.cost <= all->search.cost * (1 + 2 * bb->search.margin)) {
-        EXPECT_NE(std::find(bb->search.ties.begin(), bb->search.ties.end(), e.choice),
-                  bb->search.ties.end());
-      }
-    }
-    most = std::max(most, bb->search.evaluated);
-    std::printf(
-        "%s, %zu robots: choice %s; certified search evaluated %ld of %ld (margin %.1e, "
-        "%zu ties)\n",
-        to_string(m), team.size(), ::testing::PrintToString(bb->search.choice).c_str(),
-        bb->search.evaluated, combinations, bb->search.margin, bb->search.ties.size());
-  }
-  return most;
+  return against_exhaustive(
+      evaluator, team, combinations, certified(),
+      [&](PlanningMethod m, const TeamPlan& all, const TeamPlan& bb) {
+        EXPECT_EQ(bb.search.status, PlanStatus::kSolved) << bb.search.message;
+        EXPECT_TRUE(bb.search.certified) << to_string(m);
+        EXPECT_EQ(bb.search.cost, all.search.cost) << to_string(m);
+        EXPECT_EQ(bb.search.evaluated + bb.search.pruned, combinations);
+        EXPECT_EQ(static_cast<long>(bb.evaluated.size()), bb.search.evaluated);
+        for (const EvaluatedCombination& e : all.evaluated) {
+          if (e.choice == all.search.choice) continue;
+          if (e.cost <= all.search.cost * (1 + 2 * bb.search.margin)) {
+            EXPECT_NE(std::find(bb.search.ties.begin(), bb.search.ties.end(), e.choice),
+                      bb.search.ties.end());
+          }
+        }
+        std::printf(
+            "%s, %zu robots: choice %s; certified search evaluated %ld of %ld (margin %.1e, "
+            "%zu ties)\n",
+            to_string(m), team.size(), ::testing::PrintToString(bb.search.choice).c_str(),
+            bb.search.evaluated, combinations, bb.search.margin, bb.search.ties.size());
+      });
 }
 
 TEST(Plan, CertifiedSearchMatchesExhaustiveOnATeam) {
