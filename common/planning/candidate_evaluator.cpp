@@ -908,15 +908,13 @@ Result<CandidateEvaluator::TraceBounds> CandidateEvaluator::position_trace_lower
   struct Copy {
     std::size_t robot, index;
     const CandidatePath* path;
-    Conditioned summary;
+    const Summary* summary;
   };
   std::vector<Copy> copies;
   for (std::size_t q = 0; q < candidates_.size(); ++q) {
     if (q == robot) continue;
     for (std::size_t j = 0; j < candidates_[q].size(); ++j) {
-      const Summary& sj = summaries_[q][j];
-      copies.push_back({q, j, &candidates_[q][j],
-                        without_known(sj.boundary, sj.dims, sj.information, sj.new_known)});
+      copies.push_back({q, j, &candidates_[q][j], &summaries_[q][j]});
     }
   }
   // Layout: the current keys (every robot's state and calibration, the
@@ -973,26 +971,31 @@ Result<CandidateEvaluator::TraceBounds> CandidateEvaluator::position_trace_lower
     const auto relative = future_relative_poses(pair, options_);
     const CopyInformation* info = nullptr;
     CopyInformation paired;
+    const Summary& sc = *c.summary;
     if (relative.empty()) {
       CopyCache::Entry& e = *copy_cache_->entries[c.robot][c.index];
-      std::call_once(e.once,
-                     [&] { e.value = copy_information(c.summary, {}, pair, prior_dim_of); });
+      std::call_once(e.once, [&] {
+        e.value =
+            copy_information(without_known(sc.boundary, sc.dims, sc.information, sc.new_known), {},
+                             pair, prior_dim_of);
+      });
       info = &e.value;
     } else {
-      // The conditioned landmarks are fixed: the copy keeps its other keys.
+      // The conditioned landmarks are fixed: the copy keeps its other keys
+      // (known landmarks are never in the layout: they are not current).
       Conditioned kept;
       int o = 0;
       std::vector<int> idx;
-      for (std::size_t a = 0; a < c.summary.keys.size(); ++a) {
-        const Key k = c.summary.keys[a];
+      for (std::size_t a = 0; a < sc.boundary.size(); ++a) {
+        const Key k = sc.boundary[a];
         if (k.kind() != graph::VariableKind::kLandmark || layout.at.count(k)) {
           kept.keys.push_back(k);
-          kept.dims.push_back(c.summary.dims[a]);
-          for (int i = 0; i < c.summary.dims[a]; ++i) idx.push_back(o + i);
+          kept.dims.push_back(sc.dims[a]);
+          for (int i = 0; i < sc.dims[a]; ++i) idx.push_back(o + i);
         }
-        o += c.summary.dims[a];
+        o += sc.dims[a];
       }
-      kept.information = c.summary.information(idx, idx);
+      kept.information = sc.information(idx, idx);
       paired = copy_information(kept, relative, pair, layout_dim_of);
       info = &paired;
     }
