@@ -248,31 +248,26 @@ long expect_certified_matches_exhaustive(const CandidateEvaluator& evaluator,
       });
 }
 
-TEST(Plan, CertifiedSearchMatchesExhaustiveOnATeam) {
-  for (double relative_pose_distance : {0.0, 80.0}) {
-    test::TeamFlight s = test::make_setup();
-    test::FlightPlanning p = test::flight_candidates(s, relative_pose_distance);
-    auto evaluator = CandidateEvaluator::create(
-        p.candidates, s.robots, s.team->estimate(), p.future,
-        [&](const std::vector<graph::Key>& keys) { return s.team->joint_marginal(keys); });
-    ASSERT_TRUE(evaluator) << evaluator.status().to_string();
-    const Eigen::Vector2d goal = p.goal.center();
-    expect_certified_matches_exhaustive(*evaluator, {{true, goal}, {false, goal}}, 36);
-    expect_certified_matches_exhaustive(*evaluator, {{true, goal}, {true, goal}}, 36);
-  }
-}
-
-TEST(Plan, CertifiedSearchMatchesExhaustiveOnAThreeRobotTeam) {
-  for (double relative_pose_distance : {0.0, 80.0}) {
-    test::TeamFlight s = test::make_setup({.robots = 3});
-    test::FlightPlanning p = test::flight_candidates(s, relative_pose_distance);
-    auto evaluator = CandidateEvaluator::create(
-        p.candidates, s.robots, s.team->estimate(), p.future,
-        [&](const std::vector<graph::Key>& keys) { return s.team->joint_marginal(keys); });
-    ASSERT_TRUE(evaluator) << evaluator.status().to_string();
-    const Eigen::Vector2d goal = p.goal.center();
-    expect_certified_matches_exhaustive(*evaluator, {{true, goal}, {false, goal}, {false, goal}},
-                                        216);
+// Two robots (one or two strategic) and three, with and without relative
+// poses.
+TEST(Plan, CertifiedSearchMatchesExhaustiveOnTeamsOfTwoAndThree) {
+  for (int robots : {2, 3}) {
+    for (double relative_pose_distance : {0.0, 80.0}) {
+      test::TeamFlight s = test::make_setup({.robots = robots});
+      test::FlightPlanning p = test::flight_candidates(s, relative_pose_distance);
+      auto evaluator = CandidateEvaluator::create(
+          p.candidates, s.robots, s.team->estimate(), p.future,
+          [&](const std::vector<graph::Key>& keys) { return s.team->joint_marginal(keys); });
+      ASSERT_TRUE(evaluator) << evaluator.status().to_string();
+      const Eigen::Vector2d goal = p.goal.center();
+      if (robots == 2) {
+        expect_certified_matches_exhaustive(*evaluator, {{true, goal}, {false, goal}}, 36);
+        expect_certified_matches_exhaustive(*evaluator, {{true, goal}, {true, goal}}, 36);
+      } else {
+        expect_certified_matches_exhaustive(*evaluator,
+                                            {{true, goal}, {false, goal}, {false, goal}}, 216);
+      }
+    }
   }
 }
 
