@@ -45,17 +45,22 @@ void at_keyframes(benchmark::internal::Benchmark* b) {
   b->ArgName("keyframe")->Arg(0)->Arg(60)->Arg(120);
 }
 
-Result<planning::CandidateEvaluator> make_evaluator(const E5& s) {
+Result<planning::CandidateEvaluator> make_evaluator(
+    const E5& s, planning::CandidateEvaluator::Route route =
+                     planning::CandidateEvaluator::Route::kConditionals) {
   return planning::CandidateEvaluator::create(
       s.problem.candidates, s.robots, s.team->estimate(), s.problem.future,
-      [&](const std::vector<graph::Key>& keys) { return s.team->joint_marginal(keys); });
+      [&](const std::vector<graph::Key>& keys) { return s.team->joint_marginal(keys); }, 1, route);
 }
 
+// Every combination, set-up included, by either route (route 0: the
+// candidates' conditionals, the default; 1: the whole boundary system).
 void BM_FastAllCombinations(benchmark::State& state) {
   const E5& s = e5(static_cast<int>(state.range(0)));
+  const auto route = static_cast<planning::CandidateEvaluator::Route>(state.range(1));
   std::size_t combos = 0;
   for (auto _ : state) {
-    auto ev = make_evaluator(s);
+    auto ev = make_evaluator(s, route);
     COBSP_CHECK(static_cast<bool>(ev), "evaluator");
     combos = 0;
     for (std::size_t a = 0; a < ev->candidate_count(0); ++a) {
@@ -71,7 +76,8 @@ void BM_FastAllCombinations(benchmark::State& state) {
   state.counters["combinations"] = static_cast<double>(combos);
 }
 BENCHMARK(BM_FastAllCombinations)
-    ->Apply(at_keyframes)
+    ->ArgNames({"keyframe", "route"})
+    ->ArgsProduct({{0, 60, 120}, {0, 1}})
     ->Unit(benchmark::kMillisecond)
     ->Iterations(3);
 

@@ -2,7 +2,9 @@
 
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
+#include <Eigen/LU>
 #include <algorithm>
+#include <array>
 #include <functional>
 #include <numeric>
 #include <optional>
@@ -217,14 +219,9 @@ struct Layout {
   }
 };
 
-// The information J^T J of relative poses between `paths` added to H at
-// `layout`, where a state kept for relative poses has its pose only (6:
-// tangent components [dp, dtheta]) and a final state (a candidate no longer
-// than the relative-pose horizon) is whole.
-void add_relative_poses(const std::vector<graph::FactorPtr>& relative,
-                        const std::vector<const CandidatePath*>& paths, const Layout& layout,
-                        Eigen::MatrixXd& H) {
-  if (relative.empty()) return;
+// The paths' future states at their nominal values (what relative poses
+// are linearised at).
+graph::Values nominal_poses(const std::vector<const CandidatePath*>& paths) {
   graph::Values nominal;
   for (const CandidatePath* path : paths) {
     for (std::size_t k = 1; k < path->keyframes.size(); ++k) {
@@ -233,6 +230,38 @@ void add_relative_poses(const std::vector<graph::FactorPtr>& relative,
           path->keyframes[k].x);
     }
   }
+  return nominal;
+}
+
+// A relative pose r = A da + B db as a prediction of its second pose from
+// its first: r = B (db - y), y = M da with M = -B^-1 A ([dp_W, dtheta_B]
+// both), where B (`second_jacobian`, from the second pose alone) is what
+// the factor's Jacobian on it is at the nominal point (checked).
+struct Prediction {
+  Key first;
+  Eigen::Matrix<double, 6, 6> M;
+};
+Prediction as_prediction(const graph::Factor& relative, const graph::Values& nominal,
+                         const Eigen::Matrix<double, 6, 6>& second_jacobian) {
+  const Eigen::MatrixXd J = graph::whitened_jacobian<double>(relative, nominal);
+  const std::vector<int> pose_a = {0, 1, 2, 6, 7, 8}, pose_b = {9, 10, 11, 15, 16, 17};
+  COBSP_CHECK(J.middleCols<3>(3).isZero(0.0) && J.middleCols<3>(12).isZero(0.0),
+              "relative poses do not touch velocity");
+  const Eigen::Matrix<double, 6, 6> B = J(Eigen::all, pose_b);
+  COBSP_CHECK((B - second_jacobian).norm() <= 1e-9 * second_jacobian.norm(),
+              "a relative pose's Jacobian on its second pose depends on that pose alone");
+  return {relative.keys()[0], -(second_jacobian.partialPivLu().solve(J(Eigen::all, pose_a)))};
+}
+
+// The information J^T J of relative poses between `paths` added to H at
+// `layout`, where a state kept for relative poses has its pose only (6:
+// tangent components [dp, dtheta]) and a final state (a candidate no longer
+// than the relative-pose horizon) is whole.
+void add_relative_poses(const std::vector<graph::FactorPtr>& relative,
+                        const std::vector<const CandidatePath*>& paths, const Layout& layout,
+                        Eigen::MatrixXd& H) {
+  if (relative.empty()) return;
+  const graph::Values nominal = nominal_poses(paths);
   std::vector<Eigen::MatrixXd> J;
   const std::vector<int> pose = {0, 1, 2, 6, 7, 8};
   for (const auto& f : relative) {
@@ -277,7 +306,102 @@ Result<WithoutKnown> eliminate_known(const std::vector<Key>& keys, const std::ve
   return WithoutKnown{f.keys(), f.dims(), f.information()};
 }
 
+// A summary (keys, dims, information) split into a conditional of its
+// final state and calibration (`finals`, whole) and the kept poses in
+// `predicted` (each with W = B^T B of its relative pose), given its other
+// keys and one prediction y per predicted pose, with the factor
+// (db - y)^T W (db - y) (see candidate_evaluator.hpp):
+//   the eliminated block E (predicted poses, finals last) factored
+//   Jacobi-scaled, s H_EE s = L L^T; V = L^-1 s H_Ez;
+//   information on z: H_zz - V^T V; with the finals' rows of L (L_FF) and
+//   of V (V_F): gain = -s_F L_FF^-T V_F, noise = s_F L_FF^-T L_FF^-1 s_F.
+struct ConditionalParts {
+  std::vector<Key> keys;
+  std::vector<int> dims;
+  Eigen::MatrixXd information, gain;
+  Eigen::Matrix<double, 15, 15> noise;
+  double condition = 0;
+};
+Result<ConditionalParts> split_conditional(
+    const std::vector<Key>& keys, const std::vector<int>& dims, const Eigen::MatrixXd& information,
+    const std::vector<Key>& finals,
+    const std::vector<std::pair<Key, Eigen::Matrix<double, 6, 6>>>& predicted) {
+  std::unordered_map<Key, int, graph::KeyHash> eliminated_at;  // offset within E
+  const auto ny = static_cast<int>(6 * predicted.size());
+  for (std::size_t i = 0; i < predicted.size(); ++i) {
+    eliminated_at[predicted[i].first] = static_cast<int>(6 * i);
+  }
+  eliminated_at[finals[0]] = ny;
+  eliminated_at[finals[1]] = ny + 9;
+  ConditionalParts out;
+  int nx = 0;
+  for (std::size_t a = 0; a < keys.size(); ++a) {
+    if (eliminated_at.count(keys[a])) continue;
+    out.keys.push_back(keys[a]);
+    out.dims.push_back(dims[a]);
+    nx += dims[a];
+  }
+  const int nz = nx + ny, ne = ny + 15, n = nz + ne;
+  std::vector<int> to;  // summary index -> system index
+  int x_at = 0;
+  for (std::size_t a = 0; a < keys.size(); ++a) {
+    const auto it = eliminated_at.find(keys[a]);
+    const int base = it == eliminated_at.end() ? x_at : nz + it->second;
+    if (it == eliminated_at.end()) x_at += dims[a];
+    if (it != eliminated_at.end()) {
+      COBSP_CHECK(dims[a] == (it->second < ny        ? 6
+                              : keys[a] == finals[0] ? 9
+                                                     : 6),
+                  "a conditional's eliminated key " + keys[a].str() + " has its dimension");
+    }
+    for (int i = 0; i < dims[a]; ++i) to.push_back(base + i);
+  }
+  COBSP_CHECK(static_cast<int>(to.size()) == information.rows(),
+              "a summary's keys cover its information");
+  Eigen::MatrixXd H = Eigen::MatrixXd::Zero(n, n);
+  H(to, to) = information;
+  for (std::size_t i = 0; i < predicted.size(); ++i) {
+    const Eigen::Matrix<double, 6, 6> W = predicted[i].second.transpose() * predicted[i].second;
+    const int e = nz + static_cast<int>(6 * i), y = nx + static_cast<int>(6 * i);
+    H.block<6, 6>(e, e) += W;
+    H.block<6, 6>(y, y) += W;
+    H.block<6, 6>(e, y) -= W;
+    H.block<6, 6>(y, e) -= W;
+  }
+  const Eigen::VectorXd se =
+      H.bottomRightCorner(ne, ne).diagonal().cwiseMax(1e-300).cwiseSqrt().cwiseInverse();
+  const Eigen::LLT<Eigen::MatrixXd> llt(se.asDiagonal() * H.bottomRightCorner(ne, ne) *
+                                        se.asDiagonal());
+  if (llt.info() != Eigen::Success) {
+    return invalid_argument("the final state and kept poses are not determined by the summary");
+  }
+  Eigen::MatrixXd V = se.asDiagonal() * H.bottomLeftCorner(ne, nz);
+  llt.matrixL().solveInPlace(V);
+  out.information = H.topLeftCorner(nz, nz);
+  out.information.selfadjointView<Eigen::Lower>().rankUpdate(V.transpose(), -1.0);
+  graph::copy_lower_to_upper(out.information);
+  const Eigen::MatrixXd L_ff = llt.matrixLLT().bottomRightCorner(15, 15);
+  const Eigen::MatrixXd Li =
+      L_ff.triangularView<Eigen::Lower>().solve(Eigen::MatrixXd::Identity(15, 15));
+  const Eigen::VectorXd s_f = se.tail(15);
+  out.gain = -(s_f.asDiagonal() * (Li.transpose() * V.bottomRows(15)));
+  out.noise = s_f.asDiagonal() * (Li.transpose() * Li) * s_f.asDiagonal();
+  out.noise = 0.5 * (out.noise + out.noise.transpose()).eval();
+  out.condition = 1.0 / llt.rcond();
+  return out;
+}
+
 }  // namespace
+
+struct CandidateEvaluator::ConditionalCache {
+  struct Entry {
+    std::once_flag once;
+    Status status;
+    Conditional value;
+  };
+  // Per robot, per candidate: [variant (as it is, reduced)][predicting].
+  std::vector<std::vector<std::array<std::array<Entry, 2>, 2>>> entries;
+};
 
 Result<CandidateEvaluator::Summary> CandidateEvaluator::summarise(
     const CandidatePath& path, const FutureFactors& future, const std::vector<int>& kept,
@@ -385,6 +509,21 @@ Result<CandidateEvaluator::Summary> CandidateEvaluator::summarise(
     }
   }
   for (Key k : {state(K), calibration(K)}) place({{k, all_of(k)}});
+  // Each kept pose's relative-pose Jacobian as the second robot's, from the
+  // factor itself at zero error (its value at any nominal pair).
+  for (int k : kept) {
+    const Key x = state(static_cast<std::size_t>(k));
+    const Key twin = Key::nav_state(path.robot, static_cast<std::uint64_t>(path.first_keyframe) +
+                                                    K + 1 + static_cast<std::uint64_t>(k));
+    const graph::RelativePoseFactor self(
+        twin, x, Eigen::Vector3d::Zero(), Eigen::Matrix3d::Identity(),
+        graph::NoiseModel::from_sigmas(options_.relative_pose_sigmas));
+    graph::Values at_pose;
+    at_pose.insert_or_assign(x, path.keyframes[static_cast<std::size_t>(k)].x);
+    at_pose.insert_or_assign(twin, path.keyframes[static_cast<std::size_t>(k)].x);
+    const Eigen::MatrixXd J = graph::whitened_jacobian<double>(self, at_pose);
+    s.relative_jacobians.emplace_back(x, J(Eigen::all, {9, 10, 11, 15, 16, 17}));
+  }
   std::vector<int> dims;
   for (const Var& v : vars) dims.push_back(v.dim);
   graph::SqrtEliminator<double> eliminator(dims);
@@ -448,7 +587,7 @@ Result<CandidateEvaluator::Summary> CandidateEvaluator::summarise(
 Result<CandidateEvaluator> CandidateEvaluator::create(
     std::vector<std::vector<CandidatePath>> candidates,
     std::map<std::uint32_t, estimation::RobotOptions> robots, const graph::Values& current,
-    FutureBeliefOptions options, const JointMarginal& joint_marginal, int threads) {
+    FutureBeliefOptions options, const JointMarginal& joint_marginal, int threads, Route route) {
   if (candidates.empty()) return invalid_argument("evaluator: no robots");
   if (threads < 1) {
     return invalid_argument("evaluator: threads must be >= 1, got " + std::to_string(threads));
@@ -482,6 +621,7 @@ Result<CandidateEvaluator> CandidateEvaluator::create(
   }
   CandidateEvaluator e;
   e.candidates_ = std::move(candidates);
+  e.route_ = route;
   e.robots_ = std::move(robots);
   e.options_ = std::move(options);
   // Each candidate's summary, from its own future factors (dropped once
@@ -587,6 +727,8 @@ Result<CandidateEvaluator> CandidateEvaluator::create(
   }
   e.prior_covariance_ = std::move(*joint);
   e.copy_cache_ = make_copy_cache(e.candidates_);
+  e.conditional_cache_ = std::make_shared<ConditionalCache>();
+  for (const auto& list : e.candidates_) e.conditional_cache_->entries.emplace_back(list.size());
   return e;
 }
 
@@ -716,6 +858,13 @@ Status CandidateEvaluator::block_prior_information(const PriorEntry& base,
 
 Result<CombinationCovariance> CandidateEvaluator::final_covariance(
     const std::vector<std::size_t>& choice) const {
+  auto chosen = members_of(choice);
+  if (!chosen) return chosen.status();
+  return solve(*chosen);
+}
+
+Result<std::vector<CandidateEvaluator::Member>> CandidateEvaluator::members_of(
+    const std::vector<std::size_t>& choice) const {
   if (choice.size() != candidates_.size()) {
     return invalid_argument("evaluator: a choice needs one candidate per robot (" +
                             std::to_string(candidates_.size()) + "), got " +
@@ -729,7 +878,7 @@ Result<CombinationCovariance> CandidateEvaluator::final_covariance(
     }
     chosen.push_back({r, choice[r]});
   }
-  return solve(chosen);
+  return chosen;
 }
 
 namespace {
@@ -834,6 +983,65 @@ CopyInformation copy_information(const Conditioned& copy,
   out.information = Hc.topLeftCorner(shared_dim, shared_dim);
   out.information.selfadjointView<Eigen::Lower>().rankUpdate(W.transpose(), -1.0);
   graph::copy_lower_to_upper(out.information);
+  out.ok = true;
+  return out;
+}
+
+// The same from a copy's predicting conditional (keys, dims, predicted
+// poses, information on them; see split_conditional): its keys outside the
+// bound's system conditioned on (landmarks only: dropped), each prediction
+// with a relative pose mapped onto the candidate's pose (y = M da), the
+// others free variables (eliminated: a free prediction adds nothing).
+CopyInformation predicted_copy_information(
+    const std::vector<Key>& keys, const std::vector<int>& dims, const std::vector<Key>& predicted,
+    const Eigen::MatrixXd& information,
+    const std::unordered_map<Key, Prediction, graph::KeyHash>& predictions,
+    const std::function<int(Key)>& dim_shared) {
+  CopyInformation out;
+  std::vector<int> kept, free;
+  int o = 0;
+  for (std::size_t a = 0; a < keys.size(); ++a) {
+    if (dim_shared(keys[a]) >= 0) {
+      COBSP_CHECK(dim_shared(keys[a]) == dims[a], "a copy's key has its dimension in the bound");
+      out.keys.push_back(keys[a]);
+      out.dims.push_back(dims[a]);
+      for (int i = 0; i < dims[a]; ++i) kept.push_back(o + i);
+    } else {
+      COBSP_CHECK(keys[a].kind() == graph::VariableKind::kLandmark,
+                  "what a bound conditions a copy on is landmarks");
+    }
+    o += dims[a];
+  }
+  std::vector<const Eigen::Matrix<double, 6, 6>*> maps;
+  for (std::size_t i = 0; i < predicted.size(); ++i, o += 6) {
+    const auto it = predictions.find(predicted[i]);
+    std::vector<int>& to = it == predictions.end() ? free : kept;
+    for (int j = 0; j < 6; ++j) to.push_back(o + j);
+    if (it == predictions.end()) continue;
+    COBSP_CHECK(dim_shared(it->second.first) == 6, "a predicting pose is kept in the bound");
+    out.keys.push_back(it->second.first);
+    out.dims.push_back(6);
+    maps.push_back(&it->second.M);
+  }
+  out.information = information(kept, kept);
+  if (!free.empty()) {
+    const Eigen::LLT<Eigen::MatrixXd> llt(information(free, free));
+    if (llt.info() != Eigen::Success) return out;  // not ok
+    Eigen::MatrixXd W = information(free, kept);
+    llt.matrixL().solveInPlace(W);
+    out.information.selfadjointView<Eigen::Lower>().rankUpdate(W.transpose(), -1.0);
+    graph::copy_lower_to_upper(out.information);
+  }
+  const auto first_y = static_cast<Eigen::Index>(out.information.rows() - 6 * maps.size());
+  for (std::size_t i = 0; i < maps.size(); ++i) {
+    const Eigen::Index y = first_y + static_cast<Eigen::Index>(6 * i);
+    out.information.middleCols<6>(y) = (out.information.middleCols<6>(y) * *maps[i]).eval();
+  }
+  for (std::size_t i = 0; i < maps.size(); ++i) {
+    const Eigen::Index y = first_y + static_cast<Eigen::Index>(6 * i);
+    out.information.middleRows<6>(y) =
+        (maps[i]->transpose() * out.information.middleRows<6>(y)).eval();
+  }
   out.ok = true;
   return out;
 }
@@ -964,6 +1172,32 @@ Result<CandidateEvaluator::TraceBounds> CandidateEvaluator::position_trace_lower
     const auto it = layout.at.find(k);
     return it == layout.at.end() ? -1 : it->second.second;
   };
+  // A copy's relative poses with the candidate as predictions of its kept
+  // poses from the candidate's (when the candidate is the first robot of
+  // each and both poses are kept ones): its predicting conditional then
+  // serves every candidate.
+  std::set<Key> own_kept;
+  for (const auto& [k, B] : summaries_[robot][candidate].relative_jacobians) own_kept.insert(k);
+  const auto copy_predictions = [&](const CandidatePath& own_candidate, const Member& copy,
+                                    const std::vector<graph::FactorPtr>& relative)
+      -> std::optional<std::unordered_map<Key, Prediction, graph::KeyHash>> {
+    const CandidatePath& copy_path = candidates_[copy.robot][copy.candidate];
+    if (route_ != Route::kConditionals || own_candidate.robot > copy_path.robot) {
+      return std::nullopt;
+    }
+    const graph::Values nominal = nominal_poses({&own_candidate, &copy_path});
+    std::unordered_map<Key, Prediction, graph::KeyHash> out;
+    const auto& copy_kept = summaries_[copy.robot][copy.candidate].relative_jacobians;
+    for (const auto& f : relative) {
+      const Key a = f->keys()[0], b = f->keys()[1];
+      const bool b_kept = std::any_of(copy_kept.begin(), copy_kept.end(),
+                                      [&](const auto& p) { return p.first == b; });
+      if (!own_kept.count(a) || !b_kept) return std::nullopt;
+      COBSP_CHECK(out.emplace(b, as_prediction(*f, nominal, kept_jacobian(copy, b))).second,
+                  "one relative pose per predicted pose");
+    }
+    return out;
+  };
   for (const Copy& c : copies) {
     const std::vector<const CandidatePath*> pair =
         own_path.robot < c.path->robot ? std::vector<const CandidatePath*>{&own_path, c.path}
@@ -980,6 +1214,14 @@ Result<CandidateEvaluator::TraceBounds> CandidateEvaluator::position_trace_lower
                              pair, prior_dim_of);
       });
       info = &e.value;
+    } else if (const auto predictions = copy_predictions(own_path, {c.robot, c.index}, relative)) {
+      // The copy's predicting conditional, computed once.
+      auto conditional = conditional_of({c.robot, c.index}, 0, true);
+      if (!conditional) return out;  // lower stays 0
+      const Conditional& cc = **conditional;
+      paired = predicted_copy_information(cc.keys, cc.dims, cc.predicted, cc.information,
+                                          *predictions, layout_dim_of);
+      info = &paired;
     } else {
       // The conditioned landmarks are fixed: the copy keeps its other keys
       // (known landmarks are never in the layout: they are not current).
@@ -1023,66 +1265,77 @@ Result<CandidateEvaluator::TraceBounds> CandidateEvaluator::position_trace_lower
   return out;
 }
 
-Result<CombinationCovariance> CandidateEvaluator::solve(const std::vector<Member>& chosen) const {
-  Layout layout;
-  std::vector<const CandidatePath*> paths;
-  std::set<std::uint64_t> new_known;
-  for (const Member& m : chosen) paths.push_back(&candidates_[m.robot][m.candidate]);
+CandidateEvaluator::KnownSplit CandidateEvaluator::split_known(
+    const std::vector<Member>& chosen) const {
   // Known landmarks a single chosen candidate sees are private to it: they
   // enter already eliminated with their priors (the same algebra in another
   // order, on a smaller combination): in advance when none of its known
-  // landmarks is shared (its reduced summary), else here, on its summary
-  // alone. Only the shared ones stay in the combination, with their priors
-  // added once.
+  // landmarks is shared (its reduced summary), else per combination. Only
+  // the shared ones stay in the combination, with their priors added once.
   std::map<std::uint64_t, int> seen_by;
-  for (std::size_t r = 0; r < chosen.size(); ++r) {
-    for (std::uint64_t id : summaries_[chosen[r].robot][chosen[r].candidate].new_known)
-      ++seen_by[id];
+  for (const Member& m : chosen) {
+    for (std::uint64_t id : summaries_[m.robot][m.candidate].new_known) ++seen_by[id];
   }
-  std::vector<const std::vector<Key>*> boundary(chosen.size());
-  std::vector<const std::vector<int>*> dims(chosen.size());
-  std::vector<const Eigen::MatrixXd*> information(chosen.size());
-  std::vector<WithoutKnown> partly_reduced(chosen.size());
+  KnownSplit out;
+  out.private_known.resize(chosen.size());
+  out.variant.resize(chosen.size(), 0);
   for (std::size_t r = 0; r < chosen.size(); ++r) {
     const Summary& s = summaries_[chosen[r].robot][chosen[r].candidate];
-    std::vector<Key> private_known;
     for (std::uint64_t id : s.new_known) {
       if (seen_by.at(id) == 1) {
-        private_known.push_back(Key::landmark(id));
+        out.private_known[r].push_back(Key::landmark(id));
       } else {
-        new_known.insert(id);
+        out.shared.insert(id);
       }
     }
-    if (!s.new_known.empty() && private_known.size() == s.new_known.size()) {
-      boundary[r] = &s.reduced_boundary;
-      dims[r] = &s.reduced_dims;
-      information[r] = &s.reduced_information;
-    } else if (!private_known.empty()) {
-      auto reduced = eliminate_known(s.boundary, s.dims, s.information, private_known, options_);
+    if (out.private_known[r].empty()) continue;
+    out.variant[r] = out.private_known[r].size() == s.new_known.size() ? 1 : 2;
+  }
+  return out;
+}
+
+Result<std::vector<CandidateEvaluator::MemberSummary>> CandidateEvaluator::member_summaries(
+    const std::vector<Member>& chosen, const KnownSplit& split) const {
+  std::vector<MemberSummary> out(chosen.size());
+  for (std::size_t r = 0; r < chosen.size(); ++r) {
+    const Summary& s = summaries_[chosen[r].robot][chosen[r].candidate];
+    MemberSummary& m = out[r];
+    if (split.variant[r] == 1) {
+      m.boundary = &s.reduced_boundary;
+      m.dims = &s.reduced_dims;
+      m.information = &s.reduced_information;
+    } else if (split.variant[r] == 2) {
+      auto reduced =
+          eliminate_known(s.boundary, s.dims, s.information, split.private_known[r], options_);
       if (!reduced) return reduced.status().with_context("evaluator");
-      partly_reduced[r] = std::move(*reduced);
-      boundary[r] = &partly_reduced[r].keys;
-      dims[r] = &partly_reduced[r].dims;
-      information[r] = &partly_reduced[r].information;
+      m.own_boundary = std::move(reduced->keys);
+      m.own_dims = std::move(reduced->dims);
+      m.own_information = std::move(reduced->information);
+      m.boundary = &m.own_boundary;
+      m.dims = &m.own_dims;
+      m.information = &m.own_information;
     } else {
-      boundary[r] = &s.boundary;
-      dims[r] = &s.dims;
-      information[r] = &s.information;
+      m.boundary = &s.boundary;
+      m.dims = &s.dims;
+      m.information = &s.information;
     }
   }
-  // The current belief on this combination's current keys, first in the
-  // system: every robot's state and calibration (correlated through the
-  // past) and the mapped landmarks its candidates see, as [base, rest] for
-  // the prior's block inversion. The base: the chosen candidate's current
-  // keys that cover most of them.
-  std::vector<std::set<Key>> own(chosen.size());
-  for (std::size_t r = 0; r < chosen.size(); ++r) {
-    own[r].insert(boundary[r]->begin(), boundary[r]->end());
+  return out;
+}
+
+void CandidateEvaluator::prior_keys_of(const std::vector<const std::vector<Key>*>& keys_of,
+                                       std::vector<Key>& base, std::vector<Key>& rest) const {
+  // The current belief on a combination's current keys: every robot's state
+  // and calibration (correlated through the past) and the mapped landmarks
+  // its candidates see, as [base, rest] for the prior's block inversion.
+  // The base: the chosen candidate's current keys that cover most of them.
+  std::vector<std::set<Key>> own(keys_of.size());
+  for (std::size_t r = 0; r < keys_of.size(); ++r) {
+    own[r].insert(keys_of[r]->begin(), keys_of[r]->end());
   }
-  std::vector<Key> base;
   std::size_t base_robot = 0;
   int base_dim = -1;
-  for (std::size_t r = 0; r < chosen.size(); ++r) {
+  for (std::size_t r = 0; r < keys_of.size(); ++r) {
     std::vector<Key> keys;
     int d = 0;
     for (Key k : prior_keys_) {
@@ -1097,16 +1350,287 @@ Result<CombinationCovariance> CandidateEvaluator::solve(const std::vector<Member
       base_dim = d;
     }
   }
-  std::vector<Key> rest;
+  rest.clear();
   for (Key k : prior_keys_) {
     if (k.kind() != graph::VariableKind::kLandmark || own[base_robot].count(k)) continue;
-    for (std::size_t r = 0; r < chosen.size(); ++r) {
+    for (std::size_t r = 0; r < keys_of.size(); ++r) {
       if (own[r].count(k)) {
         rest.push_back(k);
         break;
       }
     }
   }
+}
+
+Result<CombinationCovariance> CandidateEvaluator::solve(const std::vector<Member>& chosen) const {
+  const KnownSplit split = split_known(chosen);
+  if (route_ == Route::kConditionals) {
+    if (auto by_conditionals = solve_by_conditionals(chosen, split)) {
+      return std::move(*by_conditionals);
+    }
+  }
+  auto members = member_summaries(chosen, split);
+  if (!members) return members.status();
+  return solve_whole(chosen, *members, split.shared);
+}
+
+Result<const CandidateEvaluator::Conditional*> CandidateEvaluator::conditional_of(
+    const Member& m, int variant, bool predicting) const {
+  COBSP_CHECK(variant == 0 || variant == 1,
+              "a cached conditional is of a summary or its reduction");
+  const Summary& s = summaries_[m.robot][m.candidate];
+  auto& e =
+      conditional_cache_
+          ->entries[m.robot][m.candidate][static_cast<std::size_t>(variant)][predicting ? 1 : 0];
+  std::call_once(e.once, [&] {
+    std::vector<std::pair<Key, Eigen::Matrix<double, 6, 6>>> predicted;
+    if (predicting) predicted = s.relative_jacobians;
+    auto parts =
+        variant == 0
+            ? split_conditional(s.boundary, s.dims, s.information,
+                                final_keys({&candidates_[m.robot][m.candidate]}), predicted)
+            : split_conditional(s.reduced_boundary, s.reduced_dims, s.reduced_information,
+                                final_keys({&candidates_[m.robot][m.candidate]}), predicted);
+    if (!parts) {
+      e.status = parts.status();
+      return;
+    }
+    Conditional& c = e.value;
+    c.keys = std::move(parts->keys);
+    c.dims = std::move(parts->dims);
+    for (const auto& p : predicted) c.predicted.push_back(p.first);
+    c.information = std::move(parts->information);
+    c.gain = std::move(parts->gain);
+    c.noise = parts->noise;
+    c.condition = parts->condition;
+  });
+  if (!e.status) return e.status;
+  return &e.value;
+}
+
+Result<CandidateEvaluator::Conditional> CandidateEvaluator::with_known_eliminated(
+    const Conditional& c, const std::vector<Key>& known) const {
+  // z = [z', l]: with the priors added, l | z' = -I_ll^-1 I_lz' z' + noise of
+  // covariance I_ll^-1, so (W = Lc^-1 I_lz', Wg = Lc^-1 G_l^T, I_ll = Lc Lc^T)
+  //   information on z': I_z'z' - W^T W; gain: G_z' - Wg^T W;
+  //   noise: Q + Wg^T Wg.
+  std::vector<int> drop, keep;
+  Conditional out;
+  int o = 0;
+  const std::set<Key> is_known(known.begin(), known.end());
+  for (std::size_t a = 0; a < c.keys.size(); ++a) {
+    std::vector<int>& to = is_known.count(c.keys[a]) ? drop : keep;
+    for (int i = 0; i < c.dims[a]; ++i) to.push_back(o + i);
+    if (!is_known.count(c.keys[a])) {
+      out.keys.push_back(c.keys[a]);
+      out.dims.push_back(c.dims[a]);
+    }
+    o += c.dims[a];
+  }
+  for (int i = o; i < c.information.rows(); ++i) keep.push_back(i);  // the predictions
+  COBSP_CHECK(drop.size() == 3 * known.size(), "eliminated known landmarks are in the conditional");
+  out.predicted = c.predicted;
+  Eigen::MatrixXd I_ll = c.information(drop, drop);
+  for (std::size_t i = 0; i < known.size(); ++i) {
+    const double sigma = options_.landmarks.at(known[i].index()).prior_sigma;
+    I_ll.block<3, 3>(static_cast<Eigen::Index>(3 * i), static_cast<Eigen::Index>(3 * i))
+        .diagonal()
+        .array() += 1.0 / (sigma * sigma);
+  }
+  const Eigen::LLT<Eigen::MatrixXd> llt(I_ll);
+  if (llt.info() != Eigen::Success) {
+    return invalid_argument("known landmarks are not determined by their priors and the summary");
+  }
+  Eigen::MatrixXd W = c.information(drop, keep);
+  llt.matrixL().solveInPlace(W);
+  Eigen::MatrixXd Wg = c.gain(Eigen::all, drop).transpose();
+  llt.matrixL().solveInPlace(Wg);
+  out.information = c.information(keep, keep);
+  out.information.selfadjointView<Eigen::Lower>().rankUpdate(W.transpose(), -1.0);
+  graph::copy_lower_to_upper(out.information);
+  out.gain = c.gain(Eigen::all, keep);
+  out.gain.noalias() -= Wg.transpose() * W;
+  out.noise = c.noise;
+  out.noise.noalias() += Wg.transpose() * Wg;
+  out.condition = c.condition;
+  return out;
+}
+
+const Eigen::Matrix<double, 6, 6>& CandidateEvaluator::kept_jacobian(const Member& m,
+                                                                     Key pose) const {
+  const auto& jacobians = summaries_[m.robot][m.candidate].relative_jacobians;
+  const auto it = std::find_if(jacobians.begin(), jacobians.end(),
+                               [&](const auto& p) { return p.first == pose; });
+  COBSP_CHECK(it != jacobians.end(),
+              "a kept pose " + pose.str() + " has its relative-pose Jacobian");
+  return it->second;
+}
+
+std::optional<CombinationCovariance> CandidateEvaluator::solve_by_conditionals(
+    const std::vector<Member>& chosen, const KnownSplit& split) const {
+  std::vector<const CandidatePath*> paths;
+  for (const Member& m : chosen) paths.push_back(&candidates_[m.robot][m.candidate]);
+  // The first member keeps its poses; every other member's kept poses are
+  // predicted from them. Each relative pose must join the first member's
+  // kept pose (keys()[0]: robot order) and another's kept pose.
+  const std::uint32_t first_robot = paths.front()->robot;
+  std::vector<std::set<Key>> kept_of(chosen.size());
+  for (std::size_t r = 0; r < chosen.size(); ++r) {
+    for (const auto& [k, B] : summaries_[chosen[r].robot][chosen[r].candidate].relative_jacobians) {
+      kept_of[r].insert(k);
+    }
+  }
+  const auto member_of = [&](std::uint32_t robot) {
+    for (std::size_t r = 0; r < paths.size(); ++r) {
+      if (paths[r]->robot == robot) return r;
+    }
+    return paths.size();
+  };
+  // Each other member's predicted poses -> (the first member's pose, M).
+  std::unordered_map<Key, Prediction, graph::KeyHash> predictions;
+  const auto relative = future_relative_poses(paths, options_);
+  if (!relative.empty()) {
+    const graph::Values nominal = nominal_poses(paths);
+    for (const auto& f : relative) {
+      const Key a = f->keys()[0], b = f->keys()[1];
+      const std::size_t rb = member_of(b.robot());
+      if (a.robot() != first_robot || rb >= paths.size() || !kept_of[0].count(a) ||
+          !kept_of[rb].count(b)) {
+        return std::nullopt;
+      }
+      COBSP_CHECK(
+          predictions.emplace(b, as_prediction(*f, nominal, kept_jacobian(chosen[rb], b))).second,
+          "one relative pose per predicted pose");
+    }
+  }
+  // The members' conditionals: cached, or (some known landmarks shared)
+  // the cached one with the others eliminated.
+  std::vector<Conditional> partly(chosen.size());
+  std::vector<const Conditional*> conditional(chosen.size());
+  std::vector<const std::vector<Key>*> keys_of(chosen.size());
+  double condition = 0;
+  for (std::size_t r = 0; r < chosen.size(); ++r) {
+    auto c = conditional_of(chosen[r], split.variant[r] == 1 ? 1 : 0, r > 0);
+    if (!c) return std::nullopt;
+    conditional[r] = *c;
+    if (split.variant[r] == 2) {
+      auto reduced = with_known_eliminated(**c, split.private_known[r]);
+      if (!reduced) return std::nullopt;
+      partly[r] = std::move(*reduced);
+      conditional[r] = &partly[r];
+    }
+    keys_of[r] = &conditional[r]->keys;
+    condition = std::max(condition, conditional[r]->condition);
+  }
+  // The system: the current keys, then the members' other keys (the first
+  // member's kept poses, the shared known landmarks), then one free
+  // variable per prediction without a relative pose here.
+  std::vector<Key> base, rest;
+  prior_keys_of(keys_of, base, rest);
+  Layout layout;
+  for (Key k : base) layout.place(k, graph::dim_of(k.kind()));
+  for (Key k : rest) layout.place(k, graph::dim_of(k.kind()));
+  const int prior_dim = layout.size;
+  for (std::size_t r = 0; r < chosen.size(); ++r) {
+    for (std::size_t a = 0; a < conditional[r]->keys.size(); ++a) {
+      layout.place(conditional[r]->keys[a], conditional[r]->dims[a]);
+    }
+  }
+  // Where each member's z lands, and the maps of its predictions.
+  std::vector<std::vector<int>> to(chosen.size());
+  std::vector<std::vector<const Eigen::Matrix<double, 6, 6>*>> maps(chosen.size());
+  for (std::size_t r = 0; r < chosen.size(); ++r) {
+    to[r] = layout.indices(conditional[r]->keys);
+    for (Key b : conditional[r]->predicted) {
+      const auto it = predictions.find(b);
+      int o = 0;
+      if (it != predictions.end()) {
+        o = layout.at.at(it->second.first).first;
+        maps[r].push_back(&it->second.M);
+      } else {
+        o = layout.size;
+        layout.size += 6;
+        maps[r].push_back(nullptr);
+      }
+      for (int i = 0; i < 6; ++i) to[r].push_back(o + i);
+    }
+  }
+  const int dim = layout.size;
+  const auto nf = static_cast<Eigen::Index>(15 * chosen.size());
+  Eigen::MatrixXd H = Eigen::MatrixXd::Zero(dim, dim);
+  Eigen::MatrixXd Gt = Eigen::MatrixXd::Zero(dim, nf);  // the gains, transposed, on the system
+  if (Status s = prior_information(base, rest, H.topLeftCorner(prior_dim, prior_dim)); !s) {
+    return std::nullopt;
+  }
+  for (std::size_t r = 0; r < chosen.size(); ++r) {
+    const Conditional& c = *conditional[r];
+    // z = T x on the system's variables: T the identity but for each
+    // prediction with a relative pose (y = M da): information T^T I T and
+    // gain G T, applied by blocks.
+    const auto z_pred = static_cast<Eigen::Index>(c.information.rows() - 6 * c.predicted.size());
+    if (std::none_of(maps[r].begin(), maps[r].end(), [](const auto* M) { return M != nullptr; })) {
+      H(to[r], to[r]) += c.information;
+      Gt(to[r], Eigen::seqN(15 * r, 15)) += c.gain.transpose();
+      continue;
+    }
+    Eigen::MatrixXd I = c.information;
+    Eigen::MatrixXd G = c.gain;
+    for (std::size_t i = 0; i < maps[r].size(); ++i) {
+      if (maps[r][i] == nullptr) continue;
+      const Eigen::Index o = z_pred + static_cast<Eigen::Index>(6 * i);
+      I.middleCols<6>(o) = (I.middleCols<6>(o) * *maps[r][i]).eval();
+      G.middleCols<6>(o) = (G.middleCols<6>(o) * *maps[r][i]).eval();
+    }
+    for (std::size_t i = 0; i < maps[r].size(); ++i) {
+      if (maps[r][i] == nullptr) continue;
+      const Eigen::Index o = z_pred + static_cast<Eigen::Index>(6 * i);
+      I.middleRows<6>(o) = (maps[r][i]->transpose() * I.middleRows<6>(o)).eval();
+    }
+    H(to[r], to[r]) += I;
+    Gt(to[r], Eigen::seqN(15 * r, 15)) += G.transpose();
+  }
+  for (std::uint64_t id : split.shared) {
+    const int o = layout.at.at(Key::landmark(id)).first;
+    const double sigma = options_.landmarks.at(id).prior_sigma;
+    H.block<3, 3>(o, o).diagonal().array() += 1.0 / (sigma * sigma);
+  }
+  // Jacobi-scaled: s H s = L L^T, so G Cov G^T = C^T C with C = L^-1 s G^T.
+  const Eigen::VectorXd sc = H.diagonal().cwiseMax(1e-300).cwiseSqrt().cwiseInverse();
+  const Eigen::LLT<Eigen::MatrixXd> llt(sc.asDiagonal() * H * sc.asDiagonal());
+  if (llt.info() != Eigen::Success) return std::nullopt;
+  Eigen::MatrixXd C = sc.asDiagonal() * Gt;
+  llt.matrixL().solveInPlace(C);
+  CombinationCovariance out;
+  out.covariance = Eigen::MatrixXd::Zero(nf, nf);
+  out.covariance.selfadjointView<Eigen::Lower>().rankUpdate(C.transpose());
+  graph::copy_lower_to_upper(out.covariance);
+  for (std::size_t r = 0; r < chosen.size(); ++r) {
+    out.covariance.block<15, 15>(15 * static_cast<Eigen::Index>(r),
+                                 15 * static_cast<Eigen::Index>(r)) += conditional[r]->noise;
+  }
+  out.condition = std::max(condition, 1.0 / llt.rcond());
+  out.conditional = true;
+  return out;
+}
+
+Result<CombinationCovariance> CandidateEvaluator::solve_whole(
+    const std::vector<Member>& chosen, const std::vector<MemberSummary>& members,
+    const std::set<std::uint64_t>& new_known) const {
+  std::vector<const CandidatePath*> paths;
+  for (const Member& m : chosen) paths.push_back(&candidates_[m.robot][m.candidate]);
+  std::vector<const std::vector<Key>*> boundary(chosen.size());
+  std::vector<const std::vector<int>*> dims(chosen.size());
+  std::vector<const Eigen::MatrixXd*> information(chosen.size());
+  for (std::size_t r = 0; r < chosen.size(); ++r) {
+    boundary[r] = members[r].boundary;
+    dims[r] = members[r].dims;
+    information[r] = members[r].information;
+  }
+  std::vector<Key> base, rest;
+  std::vector<const std::vector<Key>*> keys_of;
+  for (const MemberSummary& m : members) keys_of.push_back(m.boundary);
+  prior_keys_of(keys_of, base, rest);
+  Layout layout;
   for (Key k : base) layout.place(k, graph::dim_of(k.kind()));
   for (Key k : rest) layout.place(k, graph::dim_of(k.kind()));
   const int prior_dim = layout.size;

@@ -14,14 +14,28 @@
 //     current variables, the landmarks it observes, its final state and
 //     calibration, and the poses of the keyframes where a relative pose
 //     with another robot's candidate may arise;
-//  3. a combination condenses that marginal further onto the keys its
+//  3. each summary is split once into a conditional: its final state and
+//     calibration (and, for every robot but the first of a combination, its
+//     poses kept for relative poses) given the rest. A relative pose's
+//     whitened Jacobian on the second robot's pose is, at the nominal
+//     point, a function of that pose alone (B), so the factor is
+//     ||B (db - y)||^2 with y = -B^-1 A da a prediction of that pose from
+//     the first robot's: the second robot's kept poses are eliminated once
+//     per candidate against predictions y, whatever the first robot flies;
+//     a combination maps y onto the first robot's poses (y = M da, M =
+//     -B^-1 A) and a prediction without a relative pose in it stays a free
+//     variable (which adds nothing);
+//  4. a combination condenses that marginal further onto the keys its
 //     candidates touch (a sub-block of the covariance, inverted by blocks
 //     around one candidate's keys, whose inverse is cached), adds the chosen
-//     candidates' summaries (known landmarks only one of them sees
-//     eliminated with their priors), the priors of the shared known
-//     landmarks, and the relative poses between the chosen candidates, and
-//     factors that dense system with the final keys last (their
-//     covariance: the last block's inverse).
+//     candidates' conditionals' information (known landmarks only one of
+//     them sees eliminated with their priors), the priors of the shared
+//     known landmarks, and factors that system (the current keys, the first
+//     robot's kept poses, the shared landmarks): with the final keys
+//     F = G z + e, their covariance is Q + (L^-1 G^T)^T (L^-1 G^T). Where
+//     the relative poses are not of that form (between two robots other
+//     than the first, or at a final state) the summaries and relative poses
+//     are factored together, the final keys last.
 // So the current graph is never re-factored, a candidate's factors are
 // linearised once however many combinations use it, and the work per
 // combination is dense algebra on its boundaries.
@@ -36,6 +50,8 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <optional>
+#include <set>
 #include <unordered_map>
 #include <vector>
 
@@ -60,6 +76,10 @@ Result<Eigen::MatrixXd> naive_final_covariance(
 struct CombinationCovariance {
   Eigen::MatrixXd covariance;
   double condition = 0.0;
+  // Solved on the interface of the candidates' conditionals (the default,
+  // see CandidateEvaluator); false: on the whole boundary system (relative
+  // poses the conditionals do not cover, or a conditional failed).
+  bool conditional = false;
 };
 
 class CandidateEvaluator {
@@ -70,11 +90,16 @@ class CandidateEvaluator {
   // candidates are summarised on `threads` threads (the same evaluator for
   // any count). final_covariance may be called from several threads.
   using JointMarginal = std::function<Result<Eigen::MatrixXd>(const std::vector<graph::Key>&)>;
+  // How combinations are solved: by the candidates' conditionals where the
+  // relative poses allow (the default), or always on the whole boundary
+  // system (the other route: tests and benchmarks compare the two).
+  enum class Route { kConditionals, kWholeSystem };
   static Result<CandidateEvaluator> create(std::vector<std::vector<CandidatePath>> candidates,
                                            std::map<std::uint32_t, estimation::RobotOptions> robots,
                                            const graph::Values& current,
                                            FutureBeliefOptions options,
-                                           const JointMarginal& joint_marginal, int threads = 1);
+                                           const JointMarginal& joint_marginal, int threads = 1,
+                                           Route route = Route::kConditionals);
 
   std::size_t robot_count() const { return candidates_.size(); }
   std::size_t candidate_count(std::size_t robot) const { return candidates_[robot].size(); }
@@ -126,13 +151,73 @@ class CandidateEvaluator {
     std::vector<graph::Key> reduced_boundary;
     std::vector<int> reduced_dims;
     Eigen::MatrixXd reduced_information;
+    // Per pose kept for relative poses, a relative pose's whitened
+    // Jacobian on it ([dp_W, dtheta_B]) when it is the second robot's: at
+    // the nominal point it depends on that pose alone.
+    std::vector<std::pair<graph::Key, Eigen::Matrix<double, 6, 6>>> relative_jacobians;
   };
   struct Member {
     std::size_t robot, candidate;
   };
+  Result<std::vector<Member>> members_of(const std::vector<std::size_t>& choice) const;
+  // A summary as a conditional: final [x, c] = gain * z + noise, z its
+  // other boundary keys and, after them, one prediction (6) per eliminated
+  // kept pose; `information` on z.
+  struct Conditional {
+    std::vector<graph::Key> keys;
+    std::vector<int> dims;
+    std::vector<graph::Key> predicted;  // the kept poses eliminated
+    Eigen::MatrixXd information;
+    Eigen::MatrixXd gain;  // 15 x dim(z)
+    Eigen::Matrix<double, 15, 15> noise;
+    double condition = 0;
+  };
+  // Per chosen candidate, the known landmarks only it sees (eliminated
+  // with their priors before the combination) and so which form of its
+  // summary enters: 0 as it is, 1 reduced (all of them private), 2 partly
+  // reduced; the known landmarks shared (their priors added once).
+  struct KnownSplit {
+    std::vector<std::vector<graph::Key>> private_known;
+    std::vector<int> variant;
+    std::set<std::uint64_t> shared;
+  };
+  KnownSplit split_known(const std::vector<Member>& chosen) const;
+  // A chosen candidate's summary in that form.
+  struct MemberSummary {
+    const std::vector<graph::Key>* boundary = nullptr;
+    const std::vector<int>* dims = nullptr;
+    const Eigen::MatrixXd* information = nullptr;
+    std::vector<graph::Key> own_boundary;  // partly reduced: its storage
+    std::vector<int> own_dims;
+    Eigen::MatrixXd own_information;
+  };
   // The joint final covariance of the chosen candidates (one per robot, of
-  // some robots: the others' future factors are absent).
+  // some robots: the others' future factors are absent): by conditionals
+  // where the relative poses allow, else on the whole boundary system.
   Result<CombinationCovariance> solve(const std::vector<Member>& chosen) const;
+  // By conditionals; nullopt where the relative poses do not allow it or a
+  // system is not positive definite (the whole system then says which).
+  std::optional<CombinationCovariance> solve_by_conditionals(const std::vector<Member>& chosen,
+                                                             const KnownSplit& split) const;
+  Result<CombinationCovariance> solve_whole(const std::vector<Member>& chosen,
+                                            const std::vector<MemberSummary>& members,
+                                            const std::set<std::uint64_t>& shared_known) const;
+  Result<std::vector<MemberSummary>> member_summaries(const std::vector<Member>& chosen,
+                                                      const KnownSplit& split) const;
+  // The current keys of a combination's prior (the members' boundaries:
+  // keys_of), as [base, rest] for prior_information.
+  void prior_keys_of(const std::vector<const std::vector<graph::Key>*>& keys_of,
+                     std::vector<graph::Key>& base, std::vector<graph::Key>& rest) const;
+  // A member's conditional of its summary as it is (variant 0) or reduced
+  // (1); `predicting`: its kept poses eliminated against predictions.
+  // Computed once per candidate.
+  Result<const Conditional*> conditional_of(const Member& m, int variant, bool predicting) const;
+  // A candidate's relative-pose Jacobian on its kept pose `pose`.
+  const Eigen::Matrix<double, 6, 6>& kept_jacobian(const Member& m, graph::Key pose) const;
+  // A conditional with some of its known landmarks eliminated with their
+  // priors.
+  Result<Conditional> with_known_eliminated(const Conditional& c,
+                                            const std::vector<graph::Key>& known) const;
   // The current belief's information on base + rest (keys of prior_keys_,
   // in that order), written into `out`: the inverse of their covariance
   // sub-block. `base` (a chosen candidate's current keys) is inverted once
@@ -145,6 +230,7 @@ class CandidateEvaluator {
                             const std::vector<int>& kept, const graph::Values& current) const;
 
   std::vector<std::vector<CandidatePath>> candidates_;
+  Route route_ = Route::kConditionals;
   std::map<std::uint32_t, estimation::RobotOptions> robots_;
   FutureBeliefOptions options_;
   graph::Values values_;  // current estimate of the condensed keys
@@ -191,6 +277,8 @@ class CandidateEvaluator {
   static std::shared_ptr<CopyCache> make_copy_cache(
       const std::vector<std::vector<CandidatePath>>& candidates);
   std::shared_ptr<CopyCache> copy_cache_;
+  struct ConditionalCache;
+  std::shared_ptr<ConditionalCache> conditional_cache_;
 };
 
 // The reference for both: the same joint covariance from the combination's

@@ -33,18 +33,22 @@ Problem make_problem(double relative_pose_distance, test::TeamFlightSpec flight 
   return p;
 }
 
-// The fast evaluator on the problem, condensing the team's current belief.
-Result<CandidateEvaluator> make_evaluator(const Problem& p) {
+// The fast evaluator on the problem, condensing the team's current belief;
+// by default solving combinations by conditionals.
+Result<CandidateEvaluator> make_evaluator(
+    const Problem& p, CandidateEvaluator::Route route = CandidateEvaluator::Route::kConditionals) {
   const estimation::TeamEstimator& team = *p.flight.team;
   return CandidateEvaluator::create(
       p.candidates, p.flight.robots, team.estimate(), p.future,
-      [&](const std::vector<Key>& keys) { return team.joint_marginal(keys); });
+      [&](const std::vector<Key>& keys) { return team.joint_marginal(keys); }, 1, route);
 }
+constexpr auto kWholeSystem = CandidateEvaluator::Route::kWholeSystem;
 
 // The chosen candidates' paths, after checking the fast evaluator's joint
 // final covariance against the naive one for that choice.
 std::vector<const CandidatePath*> expect_choice_equals_naive(
-    const Problem& p, const CandidateEvaluator& evaluator, const std::vector<std::size_t>& choice) {
+    const Problem& p, const CandidateEvaluator& evaluator, const CandidateEvaluator& whole_system,
+    const std::vector<std::size_t>& choice) {
   std::vector<const CandidatePath*> paths;
   for (std::size_t r = 0; r < choice.size(); ++r) {
     paths.push_back(&evaluator.candidate(r, choice[r]));
@@ -55,10 +59,24 @@ std::vector<const CandidatePath*> expect_choice_equals_naive(
   auto naive =
       naive_final_covariance(team.graph(), team.estimate(), paths, p.flight.robots, p.future);
   EXPECT_TRUE(naive) << naive.status().to_string();
-  if (fast && naive) {
+  auto whole = whole_system.final_covariance(choice);
+  EXPECT_TRUE(whole) << whole.status().to_string();
+  if (fast && naive && whole) {
     EXPECT_EQ(fast->covariance.rows(), static_cast<Eigen::Index>(15 * choice.size()));
     EXPECT_LT((fast->covariance - *naive).norm() / naive->norm(), 2e-6)
         << ::testing::PrintToString(choice);
+    EXPECT_LT((whole->covariance - *naive).norm() / naive->norm(), 2e-6)
+        << ::testing::PrintToString(choice);
+    // By conditionals exactly when every relative pose joins the first
+    // robot's pose to another's, neither a final state.
+    const std::vector<Key> finals = final_keys(paths);
+    bool fits = true;
+    for (const auto& f : future_relative_poses(paths, p.future)) {
+      fits = fits && f->keys()[0].robot() == paths[0]->robot;
+      for (Key k : f->keys())
+        fits = fits && std::find(finals.begin(), finals.end(), k) == finals.end();
+    }
+    EXPECT_EQ(fast->conditional, fits) << ::testing::PrintToString(choice);
   }
   return paths;
 }
@@ -96,6 +114,8 @@ void expect_fast_equals_naive(double relative_pose_distance) {
   const graph::Values current = team.estimate();
   auto evaluator = make_evaluator(p);
   ASSERT_TRUE(evaluator) << evaluator.status().to_string();
+  auto whole_system = make_evaluator(p, kWholeSystem);
+  ASSERT_TRUE(whole_system) << whole_system.status().to_string();
   ASSERT_EQ(evaluator->candidate_count(0), 6u);
   double worst_cov = 0, worst_cost = 0;
   int relative_pairs = 0;
@@ -127,7 +147,8 @@ void expect_fast_equals_naive(double relative_pose_distance) {
   };
   int neither_covers = 0;
   double worst_fast = 0, worst_naive = 0, worst_ratio = 0, worst_bound_share = 0,
-         worst_condition = 0;
+         worst_condition = 0, worst_whole = 0;
+  int by_conditionals = 0;
   auto cost_error = [](const Eigen::MatrixXd& a, const Eigen::MatrixXd& b) {
     double worst = 0;
     for (int r = 0; r < 2; ++r) {
@@ -176,8 +197,21 @@ void expect_fast_equals_naive(double relative_pose_distance) {
       worst_condition = std::max(worst_condition, fast->condition);
       EXPECT_LE(acc.fast, 10 * fast->condition * kUnit) << "combination " << a << ", " << b;
       EXPECT_LE(acc.fast, 3 * acc.naive) << "combination " << a << ", " << b;
+      // The other route (the whole boundary system) to the same bound.
+      by_conditionals += fast->conditional;
+      auto whole = whole_system->final_covariance({a, b});
+      ASSERT_TRUE(whole) << whole.status().to_string();
+      EXPECT_FALSE(whole->conditional);
+      const AccuracyAgainstReference whole_acc = accuracy(*whole, *naive, *ref_or);
+      worst_whole = std::max(worst_whole, whole_acc.fast);
+      EXPECT_LE(whole_acc.fast, 10 * whole->condition * kUnit) << "combination " << a << ", " << b;
     }
   }
+  std::printf("%d of 36 by conditionals; the whole boundary system's worst trace error %.1e\n",
+              by_conditionals, worst_whole);
+  // Every combination here fits the conditionals (no relative pose at a
+  // final state, two robots).
+  EXPECT_EQ(by_conditionals, 36);
   std::printf(
       "against the extended-precision reference, every combination: fast %.1e, naive %.1e "
       "(worst trace error; fast/naive at most %.2f); fast at most %.1e of its 10 kappa u bound "
@@ -259,10 +293,12 @@ TEST(CandidateEvaluator, RelativePosesAtTheFinalKeyframesEqualNaive) {
   }
   auto evaluator = make_evaluator(p);
   ASSERT_TRUE(evaluator) << evaluator.status().to_string();
+  auto whole_system = make_evaluator(p, kWholeSystem);
+  ASSERT_TRUE(whole_system) << whole_system.status().to_string();
   int at_final = 0;
   for (std::size_t a = 0; a < evaluator->candidate_count(0); a += 2) {
     for (std::size_t b = 0; b < evaluator->candidate_count(1); b += 2) {
-      const auto paths = expect_choice_equals_naive(p, *evaluator, {a, b});
+      const auto paths = expect_choice_equals_naive(p, *evaluator, *whole_system, {a, b});
       const std::vector<Key> finals = final_keys(paths);
       for (const auto& f : future_relative_poses(paths, p.future)) {
         at_final += std::find(finals.begin(), finals.end(), f->keys()[0]) != finals.end();
@@ -280,11 +316,13 @@ TEST(CandidateEvaluator, RobotsAtDifferentKeyframesEqualNaive) {
   p.future.relative_pose_keyframes = 4;
   auto evaluator = make_evaluator(p);
   ASSERT_TRUE(evaluator) << evaluator.status().to_string();
+  auto whole_system = make_evaluator(p, kWholeSystem);
+  ASSERT_TRUE(whole_system) << whole_system.status().to_string();
   ASSERT_NE(evaluator->candidate(0, 0).first_keyframe, evaluator->candidate(1, 0).first_keyframe);
   int relative = 0;
   for (std::size_t a = 0; a < evaluator->candidate_count(0); ++a) {
     for (std::size_t b = 0; b < evaluator->candidate_count(1); ++b) {
-      const auto paths = expect_choice_equals_naive(p, *evaluator, {a, b});
+      const auto paths = expect_choice_equals_naive(p, *evaluator, *whole_system, {a, b});
       relative += static_cast<int>(future_relative_poses(paths, p.future).size());
     }
   }
@@ -297,12 +335,15 @@ TEST(CandidateEvaluator, ThreeRobotsEqualNaive) {
   Problem p = make_problem(80.0, {.robots = 3});
   auto evaluator = make_evaluator(p);
   ASSERT_TRUE(evaluator) << evaluator.status().to_string();
+  auto whole_system = make_evaluator(p, kWholeSystem);
+  ASSERT_TRUE(whole_system) << whole_system.status().to_string();
   ASSERT_EQ(evaluator->robot_count(), 3u);
   std::set<std::pair<std::uint32_t, std::uint32_t>> related;
   // A sample of the 216 combinations (each naive solve re-factors the graph).
   for (std::size_t a = 0; a < 6; a += 1) {
     for (std::size_t b = (a + 1) % 6, n = 0; n < 2; b = (b + 3) % 6, ++n) {
-      const auto paths = expect_choice_equals_naive(p, *evaluator, {a, b, (a + b) % 6});
+      const auto paths =
+          expect_choice_equals_naive(p, *evaluator, *whole_system, {a, b, (a + b) % 6});
       for (const auto& f : future_relative_poses(paths, p.future)) {
         related.insert({f->keys()[0].robot(), f->keys()[1].robot()});
       }
@@ -319,6 +360,8 @@ TEST(CandidateEvaluator, ThreeRobotsEqualNaive) {
 void expect_bounds_bracket_every_combination(const Problem& p, bool relaxation_applies = true) {
   auto evaluator = make_evaluator(p);
   ASSERT_TRUE(evaluator) << evaluator.status().to_string();
+  auto whole_system = make_evaluator(p, kWholeSystem);
+  ASSERT_TRUE(whole_system) << whole_system.status().to_string();
   const std::size_t robots = evaluator->robot_count();
   std::vector<std::vector<CandidateEvaluator::TraceBounds>> bounds(robots);
   for (std::size_t r = 0; r < robots; ++r) {
@@ -332,11 +375,28 @@ void expect_bounds_bracket_every_combination(const Problem& p, bool relaxation_a
       EXPECT_LE(b->lower, b->upper * (1 + 1e-9)) << "robot " << r << " candidate " << i;
     }
   }
+  // The same bounds by the other route (copies without conditionals).
+  double worst_route = 0;
+  for (std::size_t r = 0; r < robots; ++r) {
+    for (std::size_t i = 0; i < evaluator->candidate_count(r); ++i) {
+      auto b = whole_system->position_trace_bounds(r, i);
+      ASSERT_TRUE(b) << b.status().to_string();
+      const CandidateEvaluator::TraceBounds& a = bounds[r][i];
+      const double slack =
+          10 * kUnit *
+          std::max({a.lower_condition, a.upper_condition, b->lower_condition, b->upper_condition});
+      EXPECT_NEAR(a.lower, b->lower, slack * b->lower) << "robot " << r << " candidate " << i;
+      EXPECT_NEAR(a.upper, b->upper, slack * b->upper) << "robot " << r << " candidate " << i;
+      if (b->lower > 0)
+        worst_route = std::max(worst_route, std::abs(a.lower - b->lower) / b->lower);
+    }
+  }
   std::vector<std::size_t> c(robots, 0);
   double tightest_low = 1, tightest_high = 1e300;
   int combinations = 0;
   for (bool more = true; more; ++combinations) {
-    auto P = evaluator->final_covariance(c);
+    // Against the other route's trace (the whole boundary system).
+    auto P = whole_system->final_covariance(c);
     ASSERT_TRUE(P) << P.status().to_string();
     for (std::size_t r = 0; r < robots; ++r) {
       const double t = position_trace(P->covariance, static_cast<int>(r));
@@ -357,8 +417,10 @@ void expect_bounds_bracket_every_combination(const Problem& p, bool relaxation_a
       }
     }
   }
-  std::printf("bounds over %d combinations: lower / trace >= %.3f, upper / trace >= %.3f\n",
-              combinations, tightest_low, tightest_high);
+  std::printf(
+      "bounds over %d combinations: lower / trace >= %.3f, upper / trace >= %.3f; the two "
+      "routes' lower bounds within %.1e\n",
+      combinations, tightest_low, tightest_high, worst_route);
 }
 
 TEST(CandidateEvaluator, TraceBoundsBracketEveryCombination) {

@@ -29,6 +29,11 @@ TEST(EvaluatorAccuracy, E5FastWithinItsRoundoffBoundOfTheReferenceAndNoWorseThan
   auto ev = planning::CandidateEvaluator::create(s.problem.candidates, s.robots, s.team->estimate(),
                                                  s.problem.future, marginal);
   ASSERT_TRUE(ev) << ev.status().to_string();
+  // The other route: every combination on its whole boundary system.
+  auto whole = planning::CandidateEvaluator::create(
+      s.problem.candidates, s.robots, s.team->estimate(), s.problem.future, marginal, 1,
+      planning::CandidateEvaluator::Route::kWholeSystem);
+  ASSERT_TRUE(whole) << whole.status().to_string();
   ASSERT_EQ(ev->candidate_count(0), 20u);
   ASSERT_EQ(ev->candidate_count(1), 20u);
   constexpr double kUnit = std::numeric_limits<double>::epsilon() / 2;
@@ -39,12 +44,14 @@ TEST(EvaluatorAccuracy, E5FastWithinItsRoundoffBoundOfTheReferenceAndNoWorseThan
     const std::vector<const planning::CandidatePath*> paths = {&ev->candidate(0, a),
                                                                &ev->candidate(1, b)};
     auto fast = ev->final_covariance({a, b});
+    auto fast_whole = whole->final_covariance({a, b});
     auto naive = planning::naive_final_covariance(s.team->graph(), current, paths, s.robots,
                                                   s.problem.future);
     auto reference =
         planning::reference_final_covariance(marginal, current, paths, s.robots, s.problem.future);
-    ASSERT_TRUE(fast && naive && reference);
-    double e_fast = 0, e_naive = 0;
+    ASSERT_TRUE(fast && fast_whole && naive && reference);
+    EXPECT_TRUE(fast->conditional) << a << ", " << b;  // E5's relative poses fit them
+    double e_fast = 0, e_whole = 0, e_naive = 0;
     for (int r = 0; r < 2; ++r) {
       for (int o : {0, 9, 12}) {  // position, gyro drift, accelerometer bias
         const auto trace = [&](const Eigen::MatrixXd& P) {
@@ -52,15 +59,18 @@ TEST(EvaluatorAccuracy, E5FastWithinItsRoundoffBoundOfTheReferenceAndNoWorseThan
         };
         const double t = trace(*reference);
         e_fast = std::max(e_fast, std::abs(trace(fast->covariance) - t) / t);
+        e_whole = std::max(e_whole, std::abs(trace(fast_whole->covariance) - t) / t);
         e_naive = std::max(e_naive, std::abs(trace(*naive) - t) / t);
       }
     }
     std::printf(
-        "combination (%zu, %zu): kappa %.1e; worst trace error: fast %.1e (bound %.1e), "
-        "naive %.1e\n",
-        a, b, fast->condition, e_fast, 10 * fast->condition * kUnit, e_naive);
+        "combination (%zu, %zu): kappa %.1e; worst trace error: fast %.1e (bound %.1e; on the "
+        "whole boundary system %.1e), naive %.1e\n",
+        a, b, fast->condition, e_fast, 10 * fast->condition * kUnit, e_whole, e_naive);
     EXPECT_LE(e_fast, 10 * fast->condition * kUnit) << a << ", " << b;
     EXPECT_LE(e_fast, 3 * e_naive) << a << ", " << b;
+    EXPECT_LE(e_whole, 10 * fast_whole->condition * kUnit) << a << ", " << b;
+    EXPECT_LE(e_whole, 3 * e_naive) << a << ", " << b;
   }
 }
 
