@@ -16,6 +16,7 @@
 
 #include "cobsp_sim/closed_loop.hpp"
 #include "core/parallel.hpp"
+#include "graph/dense_kernels.hpp"
 
 namespace {
 
@@ -53,11 +54,31 @@ Result<planning::CandidateEvaluator> make_evaluator(
       [&](const std::vector<graph::Key>& keys) { return s.team->joint_marginal(keys); }, 1, route);
 }
 
+// The dense kernels a benchmark runs on: 0 the baseline (any x86-64), 1
+// AVX2 + FMA (the dispatched module; the default where the CPU has both).
+// False when they are not available here.
+bool use_kernels(benchmark::State& state, long which) {
+  if (which == 0) {
+    graph::set_dense_kernels(graph::baseline_dense_kernels());
+    return true;
+  }
+  std::string why;
+  const CobspDenseKernels* fast = graph::avx2_dense_kernels(&why);
+  if (fast == nullptr) {
+    state.SkipWithError(("AVX2 + FMA kernels: " + why).c_str());
+    return false;
+  }
+  graph::set_dense_kernels(*fast);
+  return true;
+}
+
 // Every combination, set-up included, by either route (route 0: the
-// candidates' conditionals, the default; 1: the whole boundary system).
+// candidates' conditionals, the default; 1: the whole boundary system) on
+// either kernels.
 void BM_FastAllCombinations(benchmark::State& state) {
   const E5& s = e5(static_cast<int>(state.range(0)));
   const auto route = static_cast<planning::CandidateEvaluator::Route>(state.range(1));
+  if (!use_kernels(state, state.range(2))) return;
   std::size_t combos = 0;
   for (auto _ : state) {
     auto ev = make_evaluator(s, route);
@@ -74,10 +95,11 @@ void BM_FastAllCombinations(benchmark::State& state) {
     state.counters["largest_boundary"] = ev->largest_boundary();
   }
   state.counters["combinations"] = static_cast<double>(combos);
+  graph::set_dense_kernels(graph::default_dense_kernels());
 }
 BENCHMARK(BM_FastAllCombinations)
-    ->ArgNames({"keyframe", "route"})
-    ->ArgsProduct({{0, 60, 120}, {0, 1}})
+    ->ArgNames({"keyframe", "route", "avx2"})
+    ->ArgsProduct({{0, 60, 120}, {0, 1}, {0, 1}})
     ->Unit(benchmark::kMillisecond)
     ->Iterations(3);
 

@@ -21,9 +21,23 @@ add_library(cobsp_graph
   graph/values.cpp graph/factor.cpp graph/factors.cpp graph/factor_graph.cpp
   graph/sparse_cholesky.cpp graph/batch_solver.cpp graph/marginalization.cpp
   graph/incremental_smoother.cpp graph/keyframe_updates.cpp graph/dense_inverse.cpp
-  graph/sqrt_elimination.cpp)
-target_link_libraries(cobsp_graph PUBLIC cobsp_imu PRIVATE CHOLMOD::CHOLMOD)
+  graph/sqrt_elimination.cpp graph/dense_kernels.cpp)
+target_link_libraries(cobsp_graph PUBLIC cobsp_imu PRIVATE CHOLMOD::CHOLMOD ${CMAKE_DL_LIBS})
 cobsp_configure_target(cobsp_graph)
+# The dense kernels again for AVX2 + FMA, in a module of their own (hidden
+# visibility: its Eigen instantiations never mix with the baseline's),
+# loaded at run time on CPUs that have both (graph/dense_kernels.hpp).
+add_library(cobsp_dense_avx2 MODULE graph/dense_kernels_avx2.cpp)
+target_include_directories(cobsp_dense_avx2 PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(cobsp_dense_avx2 PRIVATE Eigen3::Eigen)
+target_compile_options(cobsp_dense_avx2 PRIVATE -mavx2 -mfma)
+set_target_properties(cobsp_dense_avx2 PROPERTIES CXX_VISIBILITY_PRESET hidden
+                                                  VISIBILITY_INLINES_HIDDEN ON)
+cobsp_configure_target(cobsp_dense_avx2)
+add_dependencies(cobsp_graph cobsp_dense_avx2)
+target_compile_definitions(cobsp_graph PRIVATE
+  COBSP_DENSE_AVX2_MODULE="$<TARGET_FILE:cobsp_dense_avx2>")
+install(TARGETS cobsp_dense_avx2 LIBRARY DESTINATION lib/cobsp)
 
 add_library(cobsp_estimation estimation/team_estimator.cpp estimation/visual_inertial_estimator.cpp
   estimation/team_replica.cpp estimation/robot_estimator.cpp estimation/replica_repair.cpp)

@@ -15,6 +15,7 @@
 #include "core/parallel.hpp"
 #include "graph/batch_solver.hpp"
 #include "graph/dense_inverse.hpp"
+#include "graph/dense_kernels.hpp"
 #include "graph/sqrt_elimination.hpp"
 
 namespace cobsp::planning {
@@ -308,9 +309,10 @@ Result<WithoutKnown> eliminate_known(const std::vector<Key>& keys, const std::ve
 
 // A summary (keys, dims, information) split into a conditional of its
 // final state and calibration (`finals`, whole) and the kept poses in
-// `predicted` (each with W = B^T B of its relative pose), given its other
-// keys and one prediction y per predicted pose, with the factor
-// (db - y)^T W (db - y) (see candidate_evaluator.hpp):
+// `poses`, given its other keys and, when `predicted`, one prediction y per
+// pose with the factor (db - y)^T W (db - y), W = B^T B of its relative
+// pose (see candidate_evaluator.hpp; without predictions the poses are
+// eliminated as they are):
 //   the eliminated block E (predicted poses, finals last) factored
 //   Jacobi-scaled, s H_EE s = L L^T; V = L^-1 s H_Ez;
 //   information on z: H_zz - V^T V; with the finals' rows of L (L_FF) and
@@ -325,14 +327,15 @@ struct ConditionalParts {
 Result<ConditionalParts> split_conditional(
     const std::vector<Key>& keys, const std::vector<int>& dims, const Eigen::MatrixXd& information,
     const std::vector<Key>& finals,
-    const std::vector<std::pair<Key, Eigen::Matrix<double, 6, 6>>>& predicted) {
+    const std::vector<std::pair<Key, Eigen::Matrix<double, 6, 6>>>& poses, bool predicted) {
   std::unordered_map<Key, int, graph::KeyHash> eliminated_at;  // offset within E
-  const auto ny = static_cast<int>(6 * predicted.size());
-  for (std::size_t i = 0; i < predicted.size(); ++i) {
-    eliminated_at[predicted[i].first] = static_cast<int>(6 * i);
+  const auto np = static_cast<int>(6 * poses.size());
+  const int ny = predicted ? np : 0;
+  for (std::size_t i = 0; i < poses.size(); ++i) {
+    eliminated_at[poses[i].first] = static_cast<int>(6 * i);
   }
-  eliminated_at[finals[0]] = ny;
-  eliminated_at[finals[1]] = ny + 9;
+  eliminated_at[finals[0]] = np;
+  eliminated_at[finals[1]] = np + 9;
   ConditionalParts out;
   int nx = 0;
   for (std::size_t a = 0; a < keys.size(); ++a) {
@@ -341,7 +344,7 @@ Result<ConditionalParts> split_conditional(
     out.dims.push_back(dims[a]);
     nx += dims[a];
   }
-  const int nz = nx + ny, ne = ny + 15, n = nz + ne;
+  const int nz = nx + ny, ne = np + 15, n = nz + ne;
   std::vector<int> to;  // summary index -> system index
   int x_at = 0;
   for (std::size_t a = 0; a < keys.size(); ++a) {
@@ -349,7 +352,7 @@ Result<ConditionalParts> split_conditional(
     const int base = it == eliminated_at.end() ? x_at : nz + it->second;
     if (it == eliminated_at.end()) x_at += dims[a];
     if (it != eliminated_at.end()) {
-      COBSP_CHECK(dims[a] == (it->second < ny        ? 6
+      COBSP_CHECK(dims[a] == (it->second < np        ? 6
                               : keys[a] == finals[0] ? 9
                                                      : 6),
                   "a conditional's eliminated key " + keys[a].str() + " has its dimension");
@@ -360,8 +363,8 @@ Result<ConditionalParts> split_conditional(
               "a summary's keys cover its information");
   Eigen::MatrixXd H = Eigen::MatrixXd::Zero(n, n);
   H(to, to) = information;
-  for (std::size_t i = 0; i < predicted.size(); ++i) {
-    const Eigen::Matrix<double, 6, 6> W = predicted[i].second.transpose() * predicted[i].second;
+  for (std::size_t i = 0; predicted && i < poses.size(); ++i) {
+    const Eigen::Matrix<double, 6, 6> W = poses[i].second.transpose() * poses[i].second;
     const int e = nz + static_cast<int>(6 * i), y = nx + static_cast<int>(6 * i);
     H.block<6, 6>(e, e) += W;
     H.block<6, 6>(y, y) += W;
@@ -399,8 +402,8 @@ struct CandidateEvaluator::ConditionalCache {
     Status status;
     Conditional value;
   };
-  // Per robot, per candidate: [variant (as it is, reduced)][predicting].
-  std::vector<std::vector<std::array<std::array<Entry, 2>, 2>>> entries;
+  // Per robot, per candidate: [variant (as it is, reduced)][poses].
+  std::vector<std::vector<std::array<std::array<Entry, 3>, 2>>> entries;
 };
 
 Result<CandidateEvaluator::Summary> CandidateEvaluator::summarise(
@@ -807,52 +810,64 @@ Status CandidateEvaluator::prior_information(const std::vector<Key>& base,
     out = at_base->information;
     return Status::ok();
   }
-  if (whole == nullptr) return block_prior_information(*at_base, a_rows, b_rows, out);
+  if (whole == nullptr) return block_prior_information(*at_base, a_rows, rest, b_rows, out);
   std::call_once(whole->once, [&] {
     whole->information.resize(na + nb, na + nb);
-    whole->status = block_prior_information(*at_base, a_rows, b_rows, whole->information);
+    whole->status = block_prior_information(*at_base, a_rows, rest, b_rows, whole->information);
   });
   if (!whole->status) return whole->status;
   out = whole->information;
   return Status::ok();
 }
 
-Status CandidateEvaluator::block_prior_information(const PriorEntry& base,
-                                                   const std::vector<int>& a_rows,
+Status CandidateEvaluator::block_prior_information(PriorEntry& base, const std::vector<int>& a_rows,
+                                                   const std::vector<Key>& rest,
                                                    const std::vector<int>& b_rows,
                                                    Eigen::Ref<Eigen::MatrixXd> out) const {
   const auto na = static_cast<Eigen::Index>(a_rows.size());
   const auto nb = static_cast<Eigen::Index>(b_rows.size());
   const Eigen::MatrixXd& info_a = base.information;
-  out.topLeftCorner(na, na) = info_a;
+  const Eigen::MatrixXd cov_ab = prior_covariance_(a_rows, b_rows);
+  Eigen::MatrixXd X(na, nb);
+  Eigen::Index at = 0;
+  for (Key k : rest) {
+    const int d = graph::dim_of(k.kind()), o = prior_offset_.at(k);
+    {
+      const std::lock_guard<std::mutex> lock(base.columns_mutex);
+      if (const auto it = base.columns.find(k); it != base.columns.end()) {
+        X.middleCols(at, d) = it->second;
+        at += d;
+        continue;
+      }
+    }
+    {
+      const Eigen::MatrixXd cov_ak = prior_covariance_(a_rows, Eigen::seqN(o, d));
+      graph::dense_kernels().multiply(static_cast<int>(na), static_cast<int>(na), d, info_a.data(),
+                                      cov_ak.data(), X.middleCols(at, d).data());
+    }
+    {
+      const std::lock_guard<std::mutex> cache_lock(prior_cache_->mutex);
+      if (prior_cache_->column_doubles + static_cast<std::size_t>(na * d) <= kMaxColumnDoubles) {
+        const std::lock_guard<std::mutex> lock(base.columns_mutex);
+        if (base.columns.emplace(k, X.middleCols(at, d)).second) {
+          prior_cache_->column_doubles += static_cast<std::size_t>(na * d);
+        }
+      }
+    }
+    at += d;
+  }
+  COBSP_CHECK(at == nb, "the rest's keys cover its rows");
   // Block inversion, keys = [A (base), B (rest)], with A's inverse known:
   //   X = Cov_AA^-1 Cov_AB,  S = Cov_BB - Cov_BA X (the Schur complement),
-  //   inverse = [[Cov_AA^-1 + X S^-1 X^T, -X S^-1], [-S^-1 X^T, S^-1]].
-  // S is factored Jacobi-scaled (as from_marginal does): with its scale s
-  // and s S s = L L^T, S^-1 = V^T V for V = L^-1 s, and X S^-1 = W V,
-  // X S^-1 X^T = W W^T for W = X s L^-T.
-  const Eigen::MatrixXd cov_ab = prior_covariance_(a_rows, b_rows);
-  const Eigen::MatrixXd X = info_a * cov_ab;
-  Eigen::MatrixXd S = prior_covariance_(b_rows, b_rows);
-  S.noalias() -= cov_ab.transpose() * X;
-  if (!(S.diagonal().array() > 0).all()) {
+  //   inverse = [[Cov_AA^-1 + X S^-1 X^T, -X S^-1], [-S^-1 X^T, S^-1]],
+  // S factored Jacobi-scaled (as from_marginal does): the dispatched dense
+  // kernel.
+  const Eigen::MatrixXd cov_bb = prior_covariance_(b_rows, b_rows);
+  if (graph::dense_kernels().prior_block_inverse(
+          static_cast<int>(na), static_cast<int>(nb), info_a.data(), X.data(), cov_ab.data(),
+          cov_bb.data(), out.data(), static_cast<int>(out.outerStride())) == 0) {
     return invalid_argument("condensed belief: the marginal covariance is not positive definite");
   }
-  const Eigen::VectorXd scale = S.diagonal().cwiseSqrt().cwiseInverse();
-  const Eigen::LLT<Eigen::MatrixXd> llt(scale.asDiagonal() * S * scale.asDiagonal());
-  if (llt.info() != Eigen::Success) {
-    return invalid_argument("condensed belief: the marginal covariance is not positive definite");
-  }
-  Eigen::MatrixXd W = X * scale.asDiagonal();
-  llt.matrixU().solveInPlace<Eigen::OnTheRight>(W);
-  Eigen::MatrixXd V = scale.asDiagonal();
-  llt.matrixL().solveInPlace(V);
-  auto AA = out.topLeftCorner(na, na);
-  AA.selfadjointView<Eigen::Lower>().rankUpdate(W);
-  graph::copy_lower_to_upper(AA);
-  out.topRightCorner(na, nb).noalias() = -W * V;
-  out.bottomLeftCorner(nb, na) = out.topRightCorner(na, nb).transpose();
-  out.bottomRightCorner(nb, nb).noalias() = V.transpose() * V;
   return Status::ok();
 }
 
@@ -1216,7 +1231,7 @@ Result<CandidateEvaluator::TraceBounds> CandidateEvaluator::position_trace_lower
       info = &e.value;
     } else if (const auto predictions = copy_predictions(own_path, {c.robot, c.index}, relative)) {
       // The copy's predicting conditional, computed once.
-      auto conditional = conditional_of({c.robot, c.index}, 0, true);
+      auto conditional = conditional_of({c.robot, c.index}, 0, Poses::kPredicted);
       if (!conditional) return out;  // lower stays 0
       const Conditional& cc = **conditional;
       paired = predicted_copy_information(cc.keys, cc.dims, cc.predicted, cc.information,
@@ -1375,22 +1390,22 @@ Result<CombinationCovariance> CandidateEvaluator::solve(const std::vector<Member
 }
 
 Result<const CandidateEvaluator::Conditional*> CandidateEvaluator::conditional_of(
-    const Member& m, int variant, bool predicting) const {
+    const Member& m, int variant, Poses poses) const {
   COBSP_CHECK(variant == 0 || variant == 1,
               "a cached conditional is of a summary or its reduction");
   const Summary& s = summaries_[m.robot][m.candidate];
-  auto& e =
-      conditional_cache_
-          ->entries[m.robot][m.candidate][static_cast<std::size_t>(variant)][predicting ? 1 : 0];
+  auto& e = conditional_cache_->entries[m.robot][m.candidate][static_cast<std::size_t>(variant)]
+                                       [static_cast<std::size_t>(poses)];
   std::call_once(e.once, [&] {
-    std::vector<std::pair<Key, Eigen::Matrix<double, 6, 6>>> predicted;
-    if (predicting) predicted = s.relative_jacobians;
+    std::vector<std::pair<Key, Eigen::Matrix<double, 6, 6>>> eliminated;
+    if (poses != Poses::kKept) eliminated = s.relative_jacobians;
+    const bool predicted = poses == Poses::kPredicted;
+    const std::vector<Key> finals = final_keys({&candidates_[m.robot][m.candidate]});
     auto parts =
         variant == 0
-            ? split_conditional(s.boundary, s.dims, s.information,
-                                final_keys({&candidates_[m.robot][m.candidate]}), predicted)
-            : split_conditional(s.reduced_boundary, s.reduced_dims, s.reduced_information,
-                                final_keys({&candidates_[m.robot][m.candidate]}), predicted);
+            ? split_conditional(s.boundary, s.dims, s.information, finals, eliminated, predicted)
+            : split_conditional(s.reduced_boundary, s.reduced_dims, s.reduced_information, finals,
+                                eliminated, predicted);
     if (!parts) {
       e.status = parts.status();
       return;
@@ -1398,7 +1413,9 @@ Result<const CandidateEvaluator::Conditional*> CandidateEvaluator::conditional_o
     Conditional& c = e.value;
     c.keys = std::move(parts->keys);
     c.dims = std::move(parts->dims);
-    for (const auto& p : predicted) c.predicted.push_back(p.first);
+    if (predicted) {
+      for (const auto& p : eliminated) c.predicted.push_back(p.first);
+    }
     c.information = std::move(parts->information);
     c.gain = std::move(parts->gain);
     c.noise = parts->noise;
@@ -1509,8 +1526,19 @@ std::optional<CombinationCovariance> CandidateEvaluator::solve_by_conditionals(
   std::vector<const Conditional*> conditional(chosen.size());
   std::vector<const std::vector<Key>*> keys_of(chosen.size());
   double condition = 0;
+  // The first member keeps its poses where some relative pose joins them,
+  // another member predicts its poses where some of it does; else they
+  // are eliminated with the rest of the future.
+  std::vector<bool> related(chosen.size(), false);
+  for (const auto& [b, p] : predictions) {
+    related[0] = true;
+    related[member_of(b.robot())] = true;
+  }
   for (std::size_t r = 0; r < chosen.size(); ++r) {
-    auto c = conditional_of(chosen[r], split.variant[r] == 1 ? 1 : 0, r > 0);
+    const Poses poses = !related[r] ? Poses::kEliminated
+                        : r == 0    ? Poses::kKept
+                                    : Poses::kPredicted;
+    auto c = conditional_of(chosen[r], split.variant[r] == 1 ? 1 : 0, poses);
     if (!c) return std::nullopt;
     conditional[r] = *c;
     if (split.variant[r] == 2) {
@@ -1594,21 +1622,20 @@ std::optional<CombinationCovariance> CandidateEvaluator::solve_by_conditionals(
     const double sigma = options_.landmarks.at(id).prior_sigma;
     H.block<3, 3>(o, o).diagonal().array() += 1.0 / (sigma * sigma);
   }
-  // Jacobi-scaled: s H s = L L^T, so G Cov G^T = C^T C with C = L^-1 s G^T.
-  const Eigen::VectorXd sc = H.diagonal().cwiseMax(1e-300).cwiseSqrt().cwiseInverse();
-  const Eigen::LLT<Eigen::MatrixXd> llt(sc.asDiagonal() * H * sc.asDiagonal());
-  if (llt.info() != Eigen::Success) return std::nullopt;
-  Eigen::MatrixXd C = sc.asDiagonal() * Gt;
-  llt.matrixL().solveInPlace(C);
+  // Jacobi-scaled: s H s = L L^T, so G Cov G^T = C^T C with C = L^-1 s G^T
+  // (the dispatched dense kernel).
   CombinationCovariance out;
-  out.covariance = Eigen::MatrixXd::Zero(nf, nf);
-  out.covariance.selfadjointView<Eigen::Lower>().rankUpdate(C.transpose());
-  graph::copy_lower_to_upper(out.covariance);
+  out.covariance.resize(nf, nf);
+  double system_condition = 0;
+  if (graph::dense_kernels().projected_inverse(dim, H.data(), static_cast<int>(nf), Gt.data(),
+                                               out.covariance.data(), &system_condition) == 0) {
+    return std::nullopt;
+  }
   for (std::size_t r = 0; r < chosen.size(); ++r) {
     out.covariance.block<15, 15>(15 * static_cast<Eigen::Index>(r),
                                  15 * static_cast<Eigen::Index>(r)) += conditional[r]->noise;
   }
-  out.condition = std::max(condition, 1.0 / llt.rcond());
+  out.condition = std::max(condition, system_condition);
   out.conditional = true;
   return out;
 }

@@ -209,9 +209,10 @@ class CandidateEvaluator {
   void prior_keys_of(const std::vector<const std::vector<graph::Key>*>& keys_of,
                      std::vector<graph::Key>& base, std::vector<graph::Key>& rest) const;
   // A member's conditional of its summary as it is (variant 0) or reduced
-  // (1); `predicting`: its kept poses eliminated against predictions.
-  // Computed once per candidate.
-  Result<const Conditional*> conditional_of(const Member& m, int variant, bool predicting) const;
+  // (1), its kept poses kept, eliminated against predictions, or
+  // eliminated as they are. Computed once per candidate.
+  enum class Poses { kKept, kPredicted, kEliminated };
+  Result<const Conditional*> conditional_of(const Member& m, int variant, Poses poses) const;
   // A candidate's relative-pose Jacobian on its kept pose `pose`.
   const Eigen::Matrix<double, 6, 6>& kept_jacobian(const Member& m, graph::Key pose) const;
   // A conditional with some of its known landmarks eliminated with their
@@ -254,11 +255,17 @@ class CandidateEvaluator {
     std::once_flag once;
     Status status;
     Eigen::MatrixXd information;
+    // For a base: its information times the covariance of the base with
+    // each other key (the block inversion's costliest product, the same in
+    // every combination on this base), as combinations need them.
+    std::mutex columns_mutex;
+    std::unordered_map<graph::Key, Eigen::MatrixXd, graph::KeyHash> columns;
   };
   struct PriorCache {
     std::mutex mutex;
     std::map<std::vector<graph::Key>, std::unique_ptr<PriorEntry>> entries;
     std::size_t combinations = 0;
+    std::size_t column_doubles = 0;  // in every base's columns (under mutex)
     // The information on every condensed key (the lower trace bounds'
     // prior, conditioned on what they leave out: a sub-block of it).
     std::once_flag whole_once;
@@ -266,8 +273,11 @@ class CandidateEvaluator {
     Eigen::MatrixXd whole;
   };
   Result<const Eigen::MatrixXd*> whole_prior_information() const;
-  // The prior information on base + rest into `out` (no cache).
-  Status block_prior_information(const PriorEntry& base, const std::vector<int>& a_rows,
+  // The prior information on base + rest into `out` (only the base's
+  // columns cached, up to kMaxColumnDoubles in all).
+  static constexpr std::size_t kMaxColumnDoubles = std::size_t{1} << 22;  // 32 MiB
+  Status block_prior_information(PriorEntry& base, const std::vector<int>& a_rows,
+                                 const std::vector<graph::Key>& rest,
                                  const std::vector<int>& b_rows,
                                  Eigen::Ref<Eigen::MatrixXd> out) const;
   std::shared_ptr<PriorCache> prior_cache_ = std::make_shared<PriorCache>();

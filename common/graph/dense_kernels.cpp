@@ -1,0 +1,96 @@
+#include "graph/dense_kernels.hpp"
+
+#include <dlfcn.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "graph/dense_kernels_impl.hpp"
+
+namespace cobsp::graph {
+namespace {
+
+// Where the module may be: beside the build tree's library, or installed
+// under <prefix>/lib/cobsp next to <prefix>/bin.
+std::vector<std::string> module_paths() {
+  std::vector<std::string> paths = {COBSP_DENSE_AVX2_MODULE};
+  std::error_code ec;
+  const auto exe = std::filesystem::read_symlink("/proc/self/exe", ec);
+  if (!ec) {
+    paths.push_back(
+        (exe.parent_path().parent_path() / "lib" / "cobsp" / "libcobsp_dense_avx2.so").string());
+  }
+  return paths;
+}
+
+struct Loaded {
+  const CobspDenseKernels* kernels = nullptr;
+  std::string why;
+};
+
+Loaded load_avx2() {
+  Loaded out;
+  __builtin_cpu_init();
+  if (!__builtin_cpu_supports("avx2") || !__builtin_cpu_supports("fma")) {
+    out.why = "this CPU has no AVX2 + FMA";
+    return out;
+  }
+  for (const std::string& path : module_paths()) {
+    // Kept loaded for the process (never closed).
+    void* handle = dlopen(path.c_str(), RTLD_NOW | RTLD_LOCAL);
+    if (handle == nullptr) {
+      out.why += std::string(out.why.empty() ? "" : "; ") + dlerror();
+      continue;
+    }
+    using Entry = const CobspDenseKernels* (*)();
+    auto entry = reinterpret_cast<Entry>(dlsym(handle, "cobsp_dense_kernels_avx2"));
+    if (entry == nullptr) {
+      out.why += "; " + path + " has no cobsp_dense_kernels_avx2";
+      continue;
+    }
+    out.kernels = entry();
+    out.why.clear();
+    return out;
+  }
+  return out;
+}
+
+const Loaded& avx2() {
+  static const Loaded loaded = load_avx2();
+  return loaded;
+}
+
+std::atomic<const CobspDenseKernels*> chosen{nullptr};
+
+}  // namespace
+
+const CobspDenseKernels& baseline_dense_kernels() {
+  static const CobspDenseKernels table = kernel_table("baseline");
+  return table;
+}
+
+const CobspDenseKernels* avx2_dense_kernels(std::string* why) {
+  if (why != nullptr) *why = avx2().why;
+  return avx2().kernels;
+}
+
+const CobspDenseKernels& default_dense_kernels() {
+  const CobspDenseKernels* fast = avx2_dense_kernels();
+  return fast != nullptr ? *fast : baseline_dense_kernels();
+}
+
+const CobspDenseKernels& dense_kernels() {
+  if (const CobspDenseKernels* k = chosen.load(std::memory_order_acquire)) return *k;
+  const CobspDenseKernels* expected = nullptr;
+  chosen.compare_exchange_strong(expected, &default_dense_kernels(), std::memory_order_acq_rel);
+  return *chosen.load(std::memory_order_acquire);
+}
+
+void set_dense_kernels(const CobspDenseKernels& kernels) {
+  chosen.store(&kernels, std::memory_order_release);
+}
+
+}  // namespace cobsp::graph

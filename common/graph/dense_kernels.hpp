@@ -1,0 +1,50 @@
+// Dense kernels of the planner's per-combination algebra, compiled twice:
+// for any x86-64 (in cobsp_graph) and for AVX2 + FMA (a separate module
+// with hidden visibility, loaded at run time when the CPU has both; the
+// default build still runs anywhere). The same Eigen code in two instruction
+// sets: results agree to rounding, not bitwise (FMA contracts products).
+//
+// The table is plain C so that it crosses the module boundary; matrices are
+// column-major doubles, `ld` a leading dimension.
+#pragma once
+
+#include <Eigen/Core>
+#include <string>
+
+extern "C" {
+struct CobspDenseKernels {
+  const char* name;
+  // Jacobi-scaled Cholesky s H s = L L^T of the n x n symmetric H, and with
+  // C = L^-1 s Gt (Gt n x m): cov = C^T C (m x m) and the condition
+  // estimate 1 / rcond. 0 when H is not positive definite, else 1.
+  int (*projected_inverse)(int n, const double* H, int m, const double* Gt, double* cov,
+                           double* condition);
+  // The information on [A, B] from the covariance blocks cov_ab (na x nb),
+  // cov_bb (nb x nb), A's information info_a (na x na) and X = info_a cov_ab
+  // (na x nb), by block inversion (see CandidateEvaluator): written into
+  // out ((na + nb) square, leading dimension ld). 0 when the Schur
+  // complement is not positive definite, else 1.
+  int (*prior_block_inverse)(int na, int nb, const double* info_a, const double* X,
+                             const double* cov_ab, const double* cov_bb, double* out, int ld);
+  // C = A B, A r x k, B k x c.
+  void (*multiply)(int r, int k, int c, const double* A, const double* B, double* C);
+};
+// The module's entry point (dense_kernels_avx2.cpp).
+const CobspDenseKernels* cobsp_dense_kernels_avx2();
+}
+
+namespace cobsp::graph {
+
+// For any x86-64.
+const CobspDenseKernels& baseline_dense_kernels();
+// The AVX2 + FMA kernels, or nullptr when this CPU lacks either or the
+// module does not load (`why` then says which, when given).
+const CobspDenseKernels* avx2_dense_kernels(std::string* why = nullptr);
+// AVX2 + FMA where available, else the baseline.
+const CobspDenseKernels& default_dense_kernels();
+// What the planner uses: the default, unless set_dense_kernels chose others
+// for this process (benchmarks measure both).
+const CobspDenseKernels& dense_kernels();
+void set_dense_kernels(const CobspDenseKernels& kernels);
+
+}  // namespace cobsp::graph

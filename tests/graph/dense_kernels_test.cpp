@@ -1,0 +1,130 @@
+// Every table of dense kernels (the baseline and, on a CPU with AVX2 + FMA,
+// the dispatched module) against the same algebra in long double, on
+// matrices with column scales over six decades; not positive definite
+// inputs are reported, not factored.
+#include "graph/dense_kernels.hpp"
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Cholesky>
+#include <Eigen/LU>
+#include <cstdio>
+#include <limits>
+#include <random>
+#include <string>
+#include <vector>
+
+namespace cobsp::graph {
+namespace {
+
+using MatrixL = Eigen::Matrix<long double, Eigen::Dynamic, Eigen::Dynamic>;
+
+std::vector<const CobspDenseKernels*> every_table() {
+  std::vector<const CobspDenseKernels*> out = {&baseline_dense_kernels()};
+  if (const CobspDenseKernels* fast = avx2_dense_kernels()) out.push_back(fast);
+  return out;
+}
+
+// A symmetric positive definite matrix with scales over six decades.
+Eigen::MatrixXd spd(int n, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> normal;
+  Eigen::MatrixXd J(n + 5, n);
+  for (int i = 0; i < J.rows(); ++i) {
+    for (int j = 0; j < n; ++j) J(i, j) = normal(rng);
+  }
+  Eigen::VectorXd scale(n);
+  for (int j = 0; j < n; ++j) scale(j) = std::pow(10.0, 6.0 * j / n - 3.0);
+  J = J * scale.asDiagonal();
+  return J.transpose() * J;
+}
+
+MatrixL inverse_l(const MatrixL& A) { return A.llt().solve(MatrixL::Identity(A.rows(), A.cols())); }
+
+double relative(const Eigen::MatrixXd& a, const MatrixL& b) {
+  return static_cast<double>((a.cast<long double>() - b).norm() / b.norm());
+}
+// The same, Jacobi-scaled by b's diagonal (each entry against its own
+// row's and column's scale: the scales span twelve decades here).
+double scaled_relative(const Eigen::MatrixXd& a, const MatrixL& b) {
+  const Eigen::Matrix<long double, Eigen::Dynamic, 1> s =
+      b.diagonal().cwiseAbs().cwiseSqrt().cwiseInverse();
+  return relative((s.asDiagonal() * a.cast<long double>() * s.asDiagonal()).cast<double>(),
+                  s.asDiagonal() * b * s.asDiagonal());
+}
+
+TEST(DenseKernels, TheModuleLoadsWhereTheCpuHasAvx2AndFma) {
+  __builtin_cpu_init();
+  std::string why;
+  const CobspDenseKernels* fast = avx2_dense_kernels(&why);
+  if (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma")) {
+    ASSERT_NE(fast, nullptr) << why;
+    EXPECT_STREQ(fast->name, "avx2-fma");
+    EXPECT_EQ(&dense_kernels(), fast);  // what the planner uses by default
+  } else {
+    EXPECT_EQ(fast, nullptr);
+    EXPECT_FALSE(why.empty());
+    EXPECT_EQ(&dense_kernels(), &baseline_dense_kernels());
+  }
+}
+
+TEST(DenseKernels, EveryTableEqualsTheExtendedPrecisionAlgebra) {
+  for (const CobspDenseKernels* k : every_table()) {
+    SCOPED_TRACE(k->name);
+    const int n = 120, m = 30;
+    const Eigen::MatrixXd H = spd(n, 1);
+    const Eigen::MatrixXd Gt = Eigen::MatrixXd::Random(n, m);
+    Eigen::MatrixXd cov(m, m);
+    double condition = 0;
+    ASSERT_EQ(k->projected_inverse(n, H.data(), m, Gt.data(), cov.data(), &condition), 1);
+    const MatrixL expected = Gt.cast<long double>().transpose() * inverse_l(H.cast<long double>()) *
+                             Gt.cast<long double>();
+    const double e_cov = scaled_relative(cov, expected);
+    std::printf("%s: projected inverse within %.1e (Jacobi-scaled; condition %.1e)\n", k->name,
+                e_cov, condition);
+    EXPECT_LT(e_cov, 10 * condition * std::numeric_limits<double>::epsilon() / 2);
+    EXPECT_GT(condition, 1.0);
+
+    // The information on [A, B] from a covariance: its inverse.
+    const int na = 70, nb = 50;
+    // Inputs rounded from long double (their own error is then u).
+    const Eigen::MatrixXd P = inverse_l(spd(na + nb, 2).cast<long double>()).cast<double>();
+    const Eigen::MatrixXd info_a =
+        inverse_l(P.topLeftCorner(na, na).cast<long double>()).cast<double>();
+    const Eigen::MatrixXd cov_ab = P.topRightCorner(na, nb), cov_bb = P.bottomRightCorner(nb, nb);
+    Eigen::MatrixXd X(na, nb);
+    k->multiply(na, na, nb, info_a.data(), cov_ab.data(), X.data());
+    EXPECT_LT(relative(X, info_a.cast<long double>() * cov_ab.cast<long double>()), 1e-12);
+    Eigen::MatrixXd out = Eigen::MatrixXd::Constant(na + nb + 3, na + nb, -1.0);  // ld > rows
+    ASSERT_EQ(k->prior_block_inverse(na, nb, info_a.data(), X.data(), cov_ab.data(), cov_bb.data(),
+                                     out.data(), static_cast<int>(out.rows())),
+              1);
+    const double e = scaled_relative(out.topRows(na + nb), inverse_l(P.cast<long double>()));
+    std::printf("%s: information from the covariance blocks within %.1e (Jacobi-scaled)\n", k->name,
+                e);
+    EXPECT_LT(e, 1e-10);
+    EXPECT_TRUE((out.bottomRows(3).array() == -1.0).all()) << "writes only its block";
+  }
+}
+
+TEST(DenseKernels, NotPositiveDefiniteIsReported) {
+  for (const CobspDenseKernels* k : every_table()) {
+    SCOPED_TRACE(k->name);
+    Eigen::MatrixXd H = spd(10, 3);
+    H(4, 4) = -1.0;
+    const Eigen::MatrixXd Gt = Eigen::MatrixXd::Random(10, 2);
+    Eigen::MatrixXd cov(2, 2);
+    double condition = 0;
+    EXPECT_EQ(k->projected_inverse(10, H.data(), 2, Gt.data(), cov.data(), &condition), 0);
+    const Eigen::MatrixXd info_a = Eigen::MatrixXd::Identity(3, 3);
+    const Eigen::MatrixXd cov_ab = Eigen::MatrixXd::Constant(3, 2, 1.0);
+    const Eigen::MatrixXd cov_bb = Eigen::MatrixXd::Identity(2, 2);  // S = I - 3 J: indefinite
+    Eigen::MatrixXd out(5, 5);
+    EXPECT_EQ(k->prior_block_inverse(3, 2, info_a.data(), cov_ab.data(), cov_ab.data(),
+                                     cov_bb.data(), out.data(), 5),
+              0);
+  }
+}
+
+}  // namespace
+}  // namespace cobsp::graph
