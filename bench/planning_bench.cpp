@@ -106,13 +106,19 @@ BENCHMARK(BM_FastAllCombinations)
 // The evaluator's set-up alone (condensed belief + 40 summaries).
 void BM_FastSetUp(benchmark::State& state) {
   const E5& s = e5(static_cast<int>(state.range(0)));
+  if (!use_kernels(state, state.range(1))) return;
   for (auto _ : state) {
     auto ev = make_evaluator(s);
     COBSP_CHECK(static_cast<bool>(ev), "evaluator");
     benchmark::DoNotOptimize(&ev);
   }
+  graph::set_dense_kernels(graph::default_dense_kernels());
 }
-BENCHMARK(BM_FastSetUp)->Apply(at_keyframes)->Unit(benchmark::kMillisecond)->Iterations(3);
+BENCHMARK(BM_FastSetUp)
+    ->ArgNames({"keyframe", "avx2"})
+    ->ArgsProduct({{0, 60, 120}, {0, 1}})
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(3);
 
 // A whole BSP-MR plan (set-up + the 400 combinations through the decision
 // layer) on 1 and on 2 threads, same run: the plan is the same (tested);
@@ -179,7 +185,8 @@ BENCHMARK(BM_NaivePerCombination)
 // A whole decision, set-up included (the evaluator made from the belief,
 // then the plan): the certified search (trace bounds, best-first) against
 // exhaustive search of every combination, in the same run. Counters: the
-// combinations evaluated, and whether both chose the same.
+// combinations evaluated, and whether both chose the same; on either
+// dense kernels (avx2 0: the baseline, 1: the dispatched AVX2 + FMA).
 void BM_Decision(benchmark::State& state) {
   const E5& s = e5(static_cast<int>(state.range(0)));
   const auto method = static_cast<planning::PlanningMethod>(state.range(1));
@@ -189,6 +196,7 @@ void BM_Decision(benchmark::State& state) {
   options.certified = state.range(2) != 0;
   planning::DecisionOptions exhaustive = options;
   exhaustive.certified = false;
+  if (!use_kernels(state, state.range(3))) return;
   long evaluated = 0;
   bool same = true;
   for (auto _ : state) {
@@ -206,13 +214,15 @@ void BM_Decision(benchmark::State& state) {
   }
   state.counters["evaluated"] = static_cast<double>(evaluated);
   state.counters["same_choice"] = same ? 1 : 0;
+  graph::set_dense_kernels(graph::default_dense_kernels());
 }
 BENCHMARK(BM_Decision)
-    ->ArgNames({"keyframe", "method", "certified"})
+    ->ArgNames({"keyframe", "method", "certified", "avx2"})
     ->ArgsProduct({{0, 60, 120},
                    {static_cast<long>(planning::PlanningMethod::kExpendableMr),
                     static_cast<long>(planning::PlanningMethod::kBspMr)},
-                   {1, 0}})
+                   {1, 0},
+                   {0, 1}})
     ->Unit(benchmark::kMillisecond)
     ->Iterations(1);
 

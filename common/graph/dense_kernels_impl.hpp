@@ -6,6 +6,7 @@
 #include <Eigen/Cholesky>
 
 #include "graph/dense_kernels.hpp"
+#include "graph/householder.hpp"
 
 namespace cobsp::graph {
 namespace {
@@ -62,9 +63,15 @@ void multiply_impl(int r, int k, int c, const double* A, const double* B, double
   Map(C, r, c).noalias() = ConstMap(A, r, k) * ConstMap(B, k, c);
 }
 
+void triangularise_impl(int rows, int cols, double* M, int ld) {
+  Eigen::Map<Eigen::MatrixXd, 0, Eigen::OuterStride<>> block(M, rows, cols,
+                                                             Eigen::OuterStride<>(ld));
+  householder_triangularise(block);
+}
+
 CobspDenseKernels kernel_table(const char* name) {
-  return CobspDenseKernels{name, &projected_inverse_impl, &prior_block_inverse_impl,
-                           &multiply_impl};
+  return CobspDenseKernels{name, &projected_inverse_impl, &prior_block_inverse_impl, &multiply_impl,
+                           &triangularise_impl};
 }
 
 }  // namespace

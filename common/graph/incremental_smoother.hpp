@@ -194,7 +194,7 @@ class IncrementalSmoother {
   int capacity_ = 0;  // rows of A
   SparseCholesky cholesky_;
   bool factor_ok_ = false;
-  Eigen::VectorXd g_;      // J^T r, A's rows
+  Eigen::VectorXd g_;  // J^T r, A's rows
   // The Gauss-Newton step, A's rows: whole when delta_full_, else only the
   // factor's forward half is done (solve_step) and step() or estimate(key)
   // back-substitute what they need.

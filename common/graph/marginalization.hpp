@@ -16,8 +16,7 @@ namespace cobsp::graph {
 class LinearizedPriorFactor final : public Factor {
  public:
   LinearizedPriorFactor(std::vector<Key> keys, Values x0, Eigen::MatrixXd R, Eigen::VectorXd r);
-  Eigen::VectorXd evaluate_error(const Values& v,
-                                 std::vector<Eigen::MatrixXd>* J) const override;
+  Eigen::VectorXd evaluate_error(const Values& v, std::vector<Eigen::MatrixXd>* J) const override;
 
  private:
   Values x0_;
@@ -27,8 +26,8 @@ class LinearizedPriorFactor final : public Factor {
 };
 
 struct MarginalizationResult {
-  FactorGraph graph;          // the kept factors and the new prior
-  Values values;              // without the removed variables
+  FactorGraph graph;  // the kept factors and the new prior
+  Values values;      // without the removed variables
   std::size_t removed_factors = 0;
   std::vector<Key> separator;
 };

@@ -8,25 +8,21 @@
 #include <string>
 #include <type_traits>
 
+#include "graph/dense_kernels.hpp"
+#include "graph/householder.hpp"
+
 namespace cobsp::graph {
 
 namespace {
-// M <- R of its Householder QR, in place (zeros below R), unblocked: the
-// blocks here are tens of rows, where Eigen's blocked HouseholderQR spent
-// as long building its block reflectors as applying them.
+// M <- R of its Householder QR, in place: the dispatched kernel for
+// double, the same algorithm in long double.
 template <typename Derived>
 void triangularise(Eigen::MatrixBase<Derived>& M) {
-  using Scalar = typename Derived::Scalar;
-  const Eigen::Index rows = M.rows(), cols = M.cols();
-  Eigen::Matrix<Scalar, 1, Eigen::Dynamic> work(cols);
-  for (Eigen::Index k = 0; k < std::min(rows - 1, cols); ++k) {
-    const Eigen::Index below = rows - k;
-    Scalar tau, beta;
-    M.col(k).tail(below).makeHouseholderInPlace(tau, beta);
-    M.block(k, k + 1, below, cols - k - 1)
-        .applyHouseholderOnTheLeft(M.col(k).tail(below - 1), tau, work.data());
-    M(k, k) = beta;
-    M.col(k).tail(below - 1).setZero();
+  if constexpr (std::is_same_v<typename Derived::Scalar, double>) {
+    dense_kernels().triangularise(static_cast<int>(M.rows()), static_cast<int>(M.cols()),
+                                  M.derived().data(), static_cast<int>(M.derived().outerStride()));
+  } else {
+    householder_triangularise(M);
   }
 }
 

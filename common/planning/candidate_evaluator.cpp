@@ -925,21 +925,21 @@ Conditioned without_known(const std::vector<Key>& boundary, const std::vector<in
 }
 
 // The trace of the 3x3 position block of a covariance whose information is
-// H with the position first among its last `tail` dimensions (Jacobi-scaled
-// Cholesky), and the condition estimate; nullopt when H is not positive
-// definite.
+// H with the position first among its last `tail` dimensions (the
+// dispatched projected inverse onto those three), and the condition
+// estimate; nullopt when H is not positive definite.
 std::optional<std::pair<double, double>> position_trace_of_tail(const Eigen::MatrixXd& H,
                                                                 int tail) {
-  const Eigen::VectorXd sc = H.diagonal().cwiseMax(1e-300).cwiseSqrt().cwiseInverse();
-  const Eigen::LLT<Eigen::MatrixXd> llt(sc.asDiagonal() * H * sc.asDiagonal());
-  if (llt.info() != Eigen::Success) return std::nullopt;
-  const Eigen::MatrixXd L_tt = llt.matrixLLT().bottomRightCorner(tail, tail);
-  const Eigen::MatrixXd Li =
-      L_tt.triangularView<Eigen::Lower>().solve(Eigen::MatrixXd::Identity(tail, tail));
-  const Eigen::VectorXd st = sc.tail(tail);
-  double trace = 0;
-  for (int i = 0; i < 3; ++i) trace += st(i) * st(i) * Li.col(i).squaredNorm();
-  return std::make_pair(trace, 1.0 / llt.rcond());
+  const auto n = static_cast<int>(H.rows());
+  Eigen::MatrixXd select = Eigen::MatrixXd::Zero(n, 3);
+  for (int i = 0; i < 3; ++i) select(n - tail + i, i) = 1.0;
+  Eigen::Matrix3d position;
+  double condition = 0;
+  if (graph::dense_kernels().projected_inverse(n, H.data(), 3, select.data(), position.data(),
+                                               &condition) == 0) {
+    return std::nullopt;
+  }
+  return std::make_pair(position.trace(), condition);
 }
 // The information a copy of another robot's candidate leaves on the keys
 // of a bound's system (`layout`): its summary (known landmarks conditioned

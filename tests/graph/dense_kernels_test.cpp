@@ -107,6 +107,24 @@ TEST(DenseKernels, EveryTableEqualsTheExtendedPrecisionAlgebra) {
   }
 }
 
+TEST(DenseKernels, EveryTableTriangularisesToTheSameInformation) {
+  for (const CobspDenseKernels* k : every_table()) {
+    SCOPED_TRACE(k->name);
+    const int rows = 40, cols = 25;
+    Eigen::MatrixXd M = Eigen::MatrixXd::Random(rows + 2, cols);  // ld = rows + 2
+    for (int j = 0; j < cols; ++j) M.col(j) *= std::pow(10.0, 6.0 * j / cols - 3.0);
+    const MatrixL information =
+        M.topRows(rows).cast<long double>().transpose() * M.topRows(rows).cast<long double>();
+    const Eigen::MatrixXd below = M.bottomRows(2);
+    k->triangularise(rows, cols, M.data(), static_cast<int>(M.rows()));
+    const Eigen::MatrixXd R = M.topRows(rows);
+    EXPECT_TRUE(R.bottomRows(rows - cols).isZero(0.0));
+    EXPECT_TRUE(R.topRows(cols).triangularView<Eigen::StrictlyLower>().toDenseMatrix().isZero(0.0));
+    EXPECT_LT(scaled_relative(R.transpose() * R, information), 1e-13);
+    EXPECT_EQ(M.bottomRows(2), below) << "writes only its block";
+  }
+}
+
 TEST(DenseKernels, NotPositiveDefiniteIsReported) {
   for (const CobspDenseKernels* k : every_table()) {
     SCOPED_TRACE(k->name);

@@ -1,0 +1,30 @@
+// Householder triangularisation of a dense block, for any scalar: the
+// square-root elimination's kernel (graph/sqrt_elimination.cpp; for double
+// through the dispatched dense kernels, graph/dense_kernels.hpp).
+#pragma once
+
+#include <Eigen/Householder>
+#include <algorithm>
+
+namespace cobsp::graph {
+
+// M <- R of its Householder QR, in place (zeros below R), unblocked: the
+// blocks here are tens of rows, where Eigen's blocked HouseholderQR spent
+// as long building its block reflectors as applying them.
+template <typename Derived>
+inline void householder_triangularise(Eigen::MatrixBase<Derived>& M) {
+  using Scalar = typename Derived::Scalar;
+  const Eigen::Index rows = M.rows(), cols = M.cols();
+  Eigen::Matrix<Scalar, 1, Eigen::Dynamic> work(cols);
+  for (Eigen::Index k = 0; k < std::min(rows - 1, cols); ++k) {
+    const Eigen::Index below = rows - k;
+    Scalar tau, beta;
+    M.col(k).tail(below).makeHouseholderInPlace(tau, beta);
+    M.block(k, k + 1, below, cols - k - 1)
+        .applyHouseholderOnTheLeft(M.col(k).tail(below - 1), tau, work.data());
+    M(k, k) = beta;
+    M.col(k).tail(below - 1).setZero();
+  }
+}
+
+}  // namespace cobsp::graph
