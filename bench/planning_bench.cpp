@@ -129,6 +129,7 @@ void BM_PlanThreads(benchmark::State& state) {
   planning::DecisionOptions options;
   options.time_limit = 3600;  // s
   options.threads = threads;
+  options.certified = false;  // every combination: what threads share
   for (auto _ : state) {
     auto ev = planning::CandidateEvaluator::create(
         s.problem.candidates, s.robots, s.team->estimate(), s.problem.future,

@@ -4,6 +4,7 @@
 #include <unistd.h>
 
 #include <atomic>
+#include <cstdlib>
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -78,6 +79,10 @@ const CobspDenseKernels* avx2_dense_kernels(std::string* why) {
 }
 
 const CobspDenseKernels& default_dense_kernels() {
+  // COBSP_DENSE_KERNELS=baseline keeps the baseline (to compare, or on a
+  // machine where the module misbehaves).
+  const char* forced = std::getenv("COBSP_DENSE_KERNELS");
+  if (forced != nullptr && std::string(forced) == "baseline") return baseline_dense_kernels();
   const CobspDenseKernels* fast = avx2_dense_kernels();
   return fast != nullptr ? *fast : baseline_dense_kernels();
 }

@@ -43,7 +43,8 @@ const CobspDenseKernels& baseline_dense_kernels();
 // The AVX2 + FMA kernels, or nullptr when this CPU lacks either or the
 // module does not load (`why` then says which, when given).
 const CobspDenseKernels* avx2_dense_kernels(std::string* why = nullptr);
-// AVX2 + FMA where available, else the baseline.
+// AVX2 + FMA where available, else the baseline; the baseline when the
+// environment says COBSP_DENSE_KERNELS=baseline.
 const CobspDenseKernels& default_dense_kernels();
 // What the planner uses: the default, unless set_dense_kernels chose others
 // for this process (benchmarks measure both).

@@ -9,6 +9,7 @@
 #include <Eigen/Cholesky>
 #include <Eigen/LU>
 #include <cstdio>
+#include <cstdlib>
 #include <limits>
 #include <random>
 #include <string>
@@ -60,7 +61,10 @@ TEST(DenseKernels, TheModuleLoadsWhereTheCpuHasAvx2AndFma) {
   if (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma")) {
     ASSERT_NE(fast, nullptr) << why;
     EXPECT_STREQ(fast->name, "avx2-fma");
-    EXPECT_EQ(&dense_kernels(), fast);  // what the planner uses by default
+    const char* forced = std::getenv("COBSP_DENSE_KERNELS");
+    const bool baseline_forced = forced != nullptr && std::string(forced) == "baseline";
+    // What the planner uses by default.
+    EXPECT_EQ(&dense_kernels(), baseline_forced ? &baseline_dense_kernels() : fast);
   } else {
     EXPECT_EQ(fast, nullptr);
     EXPECT_FALSE(why.empty());
