@@ -220,18 +220,42 @@ struct Layout {
   }
 };
 
-// The paths' future states at their nominal values (what relative poses
-// are linearised at).
-graph::Values nominal_poses(const std::vector<const CandidatePath*>& paths) {
+// The nominal states of the future keys `relative` (relative poses between
+// `paths`) touch: what they are linearised at.
+graph::Values nominal_poses(const std::vector<const CandidatePath*>& paths,
+                            const std::vector<graph::FactorPtr>& relative) {
   graph::Values nominal;
-  for (const CandidatePath* path : paths) {
-    for (std::size_t k = 1; k < path->keyframes.size(); ++k) {
-      nominal.insert_or_assign(
-          Key::nav_state(path->robot, static_cast<std::uint64_t>(path->first_keyframe) + k),
-          path->keyframes[k].x);
+  for (const auto& f : relative) {
+    for (Key k : f->keys()) {
+      const auto path = std::find_if(paths.begin(), paths.end(),
+                                     [&](const CandidatePath* p) { return p->robot == k.robot(); });
+      COBSP_CHECK(path != paths.end(), "a relative pose joins two of the paths");
+      const long step = static_cast<long>(k.index()) - (*path)->first_keyframe;
+      COBSP_CHECK(step >= 1 && step < static_cast<long>((*path)->keyframes.size()),
+                  "a relative pose's key " + k.str() + " is a future keyframe of its path");
+      nominal.insert_or_assign(k, (*path)->keyframes[static_cast<std::size_t>(step)].x);
     }
   }
   return nominal;
+}
+
+// An information matrix (and a gain, when given) on z = T x, T the identity
+// but for the 6-dimensional blocks at `offsets` with their map M (y = M da):
+// information T^T I T and gain G T, by blocks (nullptr: identity).
+void map_predictions(const std::vector<Eigen::Index>& offsets,
+                     const std::vector<const Eigen::Matrix<double, 6, 6>*>& maps,
+                     Eigen::MatrixXd& information, Eigen::MatrixXd* gain) {
+  for (std::size_t i = 0; i < maps.size(); ++i) {
+    if (maps[i] == nullptr) continue;
+    const Eigen::Index o = offsets[i];
+    information.middleCols<6>(o) = (information.middleCols<6>(o) * *maps[i]).eval();
+    if (gain != nullptr) gain->middleCols<6>(o) = (gain->middleCols<6>(o) * *maps[i]).eval();
+  }
+  for (std::size_t i = 0; i < maps.size(); ++i) {
+    if (maps[i] == nullptr) continue;
+    const Eigen::Index o = offsets[i];
+    information.middleRows<6>(o) = (maps[i]->transpose() * information.middleRows<6>(o)).eval();
+  }
 }
 
 // A relative pose r = A da + B db as a prediction of its second pose from
@@ -262,7 +286,7 @@ void add_relative_poses(const std::vector<graph::FactorPtr>& relative,
                         const std::vector<const CandidatePath*>& paths, const Layout& layout,
                         Eigen::MatrixXd& H) {
   if (relative.empty()) return;
-  const graph::Values nominal = nominal_poses(paths);
+  const graph::Values nominal = nominal_poses(paths, relative);
   std::vector<Eigen::MatrixXd> J;
   const std::vector<int> pose = {0, 1, 2, 6, 7, 8};
   for (const auto& f : relative) {
@@ -1048,15 +1072,11 @@ CopyInformation predicted_copy_information(
     graph::copy_lower_to_upper(out.information);
   }
   const auto first_y = static_cast<Eigen::Index>(out.information.rows() - 6 * maps.size());
+  std::vector<Eigen::Index> offsets;
   for (std::size_t i = 0; i < maps.size(); ++i) {
-    const Eigen::Index y = first_y + static_cast<Eigen::Index>(6 * i);
-    out.information.middleCols<6>(y) = (out.information.middleCols<6>(y) * *maps[i]).eval();
+    offsets.push_back(first_y + static_cast<Eigen::Index>(6 * i));
   }
-  for (std::size_t i = 0; i < maps.size(); ++i) {
-    const Eigen::Index y = first_y + static_cast<Eigen::Index>(6 * i);
-    out.information.middleRows<6>(y) =
-        (maps[i]->transpose() * out.information.middleRows<6>(y)).eval();
-  }
+  map_predictions(offsets, maps, out.information, nullptr);
   out.ok = true;
   return out;
 }
@@ -1200,7 +1220,7 @@ Result<CandidateEvaluator::TraceBounds> CandidateEvaluator::position_trace_lower
     if (route_ != Route::kConditionals || own_candidate.robot > copy_path.robot) {
       return std::nullopt;
     }
-    const graph::Values nominal = nominal_poses({&own_candidate, &copy_path});
+    const graph::Values nominal = nominal_poses({&own_candidate, &copy_path}, relative);
     std::unordered_map<Key, Prediction, graph::KeyHash> out;
     const auto& copy_kept = summaries_[copy.robot][copy.candidate].relative_jacobians;
     for (const auto& f : relative) {
@@ -1507,7 +1527,7 @@ std::optional<CombinationCovariance> CandidateEvaluator::solve_by_conditionals(
   std::unordered_map<Key, Prediction, graph::KeyHash> predictions;
   const auto relative = future_relative_poses(paths, options_);
   if (!relative.empty()) {
-    const graph::Values nominal = nominal_poses(paths);
+    const graph::Values nominal = nominal_poses(paths, relative);
     for (const auto& f : relative) {
       const Key a = f->keys()[0], b = f->keys()[1];
       const std::size_t rb = member_of(b.robot());
@@ -1592,28 +1612,21 @@ std::optional<CombinationCovariance> CandidateEvaluator::solve_by_conditionals(
   }
   for (std::size_t r = 0; r < chosen.size(); ++r) {
     const Conditional& c = *conditional[r];
-    // z = T x on the system's variables: T the identity but for each
-    // prediction with a relative pose (y = M da): information T^T I T and
-    // gain G T, applied by blocks.
-    const auto z_pred = static_cast<Eigen::Index>(c.information.rows() - 6 * c.predicted.size());
+    // z = T x on the system's variables: each prediction with a relative
+    // pose mapped (y = M da).
     if (std::none_of(maps[r].begin(), maps[r].end(), [](const auto* M) { return M != nullptr; })) {
       H(to[r], to[r]) += c.information;
       Gt(to[r], Eigen::seqN(15 * r, 15)) += c.gain.transpose();
       continue;
     }
+    const auto z_pred = static_cast<Eigen::Index>(c.information.rows() - 6 * c.predicted.size());
+    std::vector<Eigen::Index> offsets;
+    for (std::size_t i = 0; i < maps[r].size(); ++i) {
+      offsets.push_back(z_pred + static_cast<Eigen::Index>(6 * i));
+    }
     Eigen::MatrixXd I = c.information;
     Eigen::MatrixXd G = c.gain;
-    for (std::size_t i = 0; i < maps[r].size(); ++i) {
-      if (maps[r][i] == nullptr) continue;
-      const Eigen::Index o = z_pred + static_cast<Eigen::Index>(6 * i);
-      I.middleCols<6>(o) = (I.middleCols<6>(o) * *maps[r][i]).eval();
-      G.middleCols<6>(o) = (G.middleCols<6>(o) * *maps[r][i]).eval();
-    }
-    for (std::size_t i = 0; i < maps[r].size(); ++i) {
-      if (maps[r][i] == nullptr) continue;
-      const Eigen::Index o = z_pred + static_cast<Eigen::Index>(6 * i);
-      I.middleRows<6>(o) = (maps[r][i]->transpose() * I.middleRows<6>(o)).eval();
-    }
+    map_predictions(offsets, maps[r], I, &G);
     H(to[r], to[r]) += I;
     Gt(to[r], Eigen::seqN(15 * r, 15)) += G.transpose();
   }
