@@ -28,9 +28,10 @@ struct CobspDenseKernels {
                              const double* cov_ab, const double* cov_bb, double* out, int ld);
   // C = A B, A r x k, B k x c.
   void (*multiply)(int r, int k, int c, const double* A, const double* B, double* C);
-  // M (rows x cols, leading dimension ld) <- R of its Householder QR, zeros
-  // below (graph/householder.hpp).
-  void (*triangularise)(int rows, int cols, double* M, int ld);
+  // M (rows x cols, leading dimension ld) <- Q^T M, Q the Householder
+  // reflectors that zero its first `pivots` columns below the diagonal
+  // (pivots >= cols: R of its QR, zeros below R; graph/householder.hpp).
+  void (*triangularise)(int rows, int cols, int pivots, double* M, int ld);
 };
 // The module's entry point (dense_kernels_avx2.cpp).
 const CobspDenseKernels* cobsp_dense_kernels_avx2();

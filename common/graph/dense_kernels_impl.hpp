@@ -63,10 +63,10 @@ void multiply_impl(int r, int k, int c, const double* A, const double* B, double
   Map(C, r, c).noalias() = ConstMap(A, r, k) * ConstMap(B, k, c);
 }
 
-void triangularise_impl(int rows, int cols, double* M, int ld) {
+void triangularise_impl(int rows, int cols, int pivots, double* M, int ld) {
   Eigen::Map<Eigen::MatrixXd, 0, Eigen::OuterStride<>> block(M, rows, cols,
                                                              Eigen::OuterStride<>(ld));
-  householder_triangularise(block);
+  householder_triangularise(block, pivots);
 }
 
 CobspDenseKernels kernel_table(const char* name) {

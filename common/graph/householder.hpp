@@ -8,15 +8,18 @@
 
 namespace cobsp::graph {
 
-// M <- R of its Householder QR, in place (zeros below R), unblocked: the
-// blocks here are tens of rows, where Eigen's blocked HouseholderQR spent
-// as long building its block reflectors as applying them.
+// M <- Q^T M for the Householder reflectors Q that zero its first
+// `pivots` columns below the diagonal (all columns when pivots < 0: M <- R
+// of its QR, zeros below R), in place, unblocked: the blocks here are tens
+// of rows, where Eigen's blocked HouseholderQR spent as long building its
+// block reflectors as applying them.
 template <typename Derived>
-inline void householder_triangularise(Eigen::MatrixBase<Derived>& M) {
+inline void householder_triangularise(Eigen::MatrixBase<Derived>& M, Eigen::Index pivots = -1) {
   using Scalar = typename Derived::Scalar;
   const Eigen::Index rows = M.rows(), cols = M.cols();
+  const Eigen::Index reduced = pivots < 0 ? cols : std::min(pivots, cols);
   Eigen::Matrix<Scalar, 1, Eigen::Dynamic> work(cols);
-  for (Eigen::Index k = 0; k < std::min(rows - 1, cols); ++k) {
+  for (Eigen::Index k = 0; k < std::min(rows - 1, reduced); ++k) {
     const Eigen::Index below = rows - k;
     Scalar tau, beta;
     M.col(k).tail(below).makeHouseholderInPlace(tau, beta);

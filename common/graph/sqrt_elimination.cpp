@@ -14,22 +14,24 @@
 namespace cobsp::graph {
 
 namespace {
-// M <- R of its Householder QR, in place: the dispatched kernel for
-// double, the same algorithm in long double.
+// M <- Q^T M with its first `pivots` columns reduced (all: R of its QR),
+// in place: the dispatched kernel for double, the same algorithm in long
+// double.
 template <typename Derived>
-void triangularise(Eigen::MatrixBase<Derived>& M) {
+void triangularise(Eigen::MatrixBase<Derived>& M, Eigen::Index pivots) {
   if constexpr (std::is_same_v<typename Derived::Scalar, double>) {
     dense_kernels().triangularise(static_cast<int>(M.rows()), static_cast<int>(M.cols()),
-                                  M.derived().data(), static_cast<int>(M.derived().outerStride()));
+                                  static_cast<int>(pivots), M.derived().data(),
+                                  static_cast<int>(M.derived().outerStride()));
   } else {
-    householder_triangularise(M);
+    householder_triangularise(M, pivots);
   }
 }
 
 // The same information, upper trapezoidal: min(rows, cols) rows.
 template <typename Matrix>
 Matrix trapezoidal(Matrix M) {
-  triangularise(M);
+  triangularise(M, M.cols());
   if (M.rows() > M.cols()) M.conservativeResize(M.cols(), Eigen::NoChange);
   return M;
 }
@@ -75,11 +77,15 @@ Status SqrtEliminator<Scalar>::add(const std::vector<int>& vars, const Matrix& r
     b.vars.push_back(v);
     c += d;
   }
-  // Rows no more than the first variable's columns are all taken when it
-  // is eliminated: trapezoidal as they are.
-  b.rows = sorted.rows() <= dims_[static_cast<std::size_t>(b.vars.front())]
-               ? std::move(sorted)
-               : trapezoidal(std::move(sorted));
+  // More rows than columns are reduced to as many; the rest stay as they
+  // are (all of them join the elimination of the first variable).
+  b.trapezoidal = sorted.rows() <= dims_[static_cast<std::size_t>(b.vars.front())];
+  if (sorted.rows() > sorted.cols()) {
+    b.rows = trapezoidal(std::move(sorted));
+    b.trapezoidal = true;
+  } else {
+    b.rows = std::move(sorted);
+  }
   for (int v : b.vars)
     blocks_of_[static_cast<std::size_t>(v)].push_back(static_cast<int>(blocks_.size()));
   blocks_.push_back(std::move(b));
@@ -104,7 +110,7 @@ Status SqrtEliminator<Scalar>::eliminate_next(const std::string& name) {
     std::set_union(vars.begin(), vars.end(), b.vars.begin(), b.vars.end(),
                    std::back_inserter(merged));
     vars.swap(merged);
-    m += std::min<Eigen::Index>(b.rows.rows(), dv);
+    m += taken(b, dv);
   }
   if (touching.empty()) {
     return invalid_argument("square-root elimination: " + name + " is in no factor");
@@ -116,7 +122,7 @@ Status SqrtEliminator<Scalar>::eliminate_next(const std::string& name) {
   Eigen::Index r = 0;
   for (int bi : touching) {
     const Block& b = blocks_[static_cast<std::size_t>(bi)];
-    const Eigen::Index t = std::min<Eigen::Index>(b.rows.rows(), dv);
+    const Eigen::Index t = taken(b, dv);
     int c = 0;
     for (int u : b.vars) {
       const int d = dims_[static_cast<std::size_t>(u)];
@@ -127,7 +133,12 @@ Status SqrtEliminator<Scalar>::eliminate_next(const std::string& name) {
     r += t;
   }
   const Eigen::Matrix<Scalar, 1, Eigen::Dynamic> norms = M.leftCols(dv).colwise().norm();
-  triangularise(M);
+  // Only v's columns are reduced: the rows left below them are left as they
+  // come out (reduced further only where they are more than their columns,
+  // or by the eliminations that take them), since triangularising them here
+  // is the same work again on rows that, for the boundary, nothing reduces.
+  const bool whole = m > cols;
+  triangularise(M, whole ? cols : dv);
   const Scalar tolerance = Scalar(100) * std::numeric_limits<Scalar>::epsilon();
   for (Eigen::Index i = 0; i < dv; ++i) {
     if (!(i < m && std::abs(M(i, i)) > tolerance * norms(i))) {
@@ -138,7 +149,7 @@ Status SqrtEliminator<Scalar>::eliminate_next(const std::string& name) {
   // Each block without its top rows and v's columns (still trapezoidal).
   for (int bi : touching) {
     Block& b = blocks_[static_cast<std::size_t>(bi)];
-    const Eigen::Index t = std::min<Eigen::Index>(b.rows.rows(), dv);
+    const Eigen::Index t = taken(b, dv);
     if (b.rows.rows() == t || b.vars.size() == 1) {
       b.rows.resize(0, 0);
       b.vars.clear();
@@ -153,6 +164,7 @@ Status SqrtEliminator<Scalar>::eliminate_next(const std::string& name) {
     Block rest;
     rest.vars.assign(vars.begin() + 1, vars.end());
     rest.rows = M.block(dv, dv, left, cols - dv);
+    rest.trapezoidal = whole || left <= dims_[static_cast<std::size_t>(rest.vars.front())];
     for (int u : rest.vars) {
       blocks_of_[static_cast<std::size_t>(u)].push_back(static_cast<int>(blocks_.size()));
     }
@@ -161,6 +173,11 @@ Status SqrtEliminator<Scalar>::eliminate_next(const std::string& name) {
   blocks_of_[static_cast<std::size_t>(v)].clear();
   ++next_;
   return Status::ok();
+}
+
+template <typename Scalar>
+Eigen::Index SqrtEliminator<Scalar>::taken(const Block& b, int dv) {
+  return b.trapezoidal ? std::min<Eigen::Index>(b.rows.rows(), dv) : b.rows.rows();
 }
 
 template <typename Scalar>

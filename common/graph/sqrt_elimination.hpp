@@ -7,10 +7,12 @@
 // what is left is a sum of B^T B (positive semidefinite by construction).
 //
 // Variables are numbered by the caller in elimination order (0, 1, ...,
-// those never eliminated last) and eliminated in that order. Every block is
-// kept upper trapezoidal with its variables in that order, so the rows that
-// touch the next variable are only the top rows of the blocks that hold it:
-// an elimination costs about what it would in information form.
+// those never eliminated last) and eliminated in that order, each by
+// reducing its own columns only. A block is upper trapezoidal with its
+// variables in that order (then only its top rows touch its first
+// variable), or any rows no more than its columns (all of them join its
+// first variable's elimination): rows are reduced when they come to be
+// eliminated, never beforehand, and never more than their columns are kept.
 //
 // Templated on the scalar: long double gives the planning evaluators'
 // extended-precision reference; double the same algebra at speed.
@@ -48,9 +50,12 @@ class SqrtEliminator {
 
  private:
   struct Block {
-    std::vector<int> vars;  // increasing
-    Matrix rows;            // upper trapezoidal in that column order
+    std::vector<int> vars;     // increasing
+    Matrix rows;               // no more rows than columns
+    bool trapezoidal = false;  // rows upper trapezoidal in that column order
   };
+  // Its rows that touch its first variable (of dimension dv).
+  static Eigen::Index taken(const Block& b, int dv);
   // Columns of `vars` (increasing) in a stack over `vars`; offsets of each.
   std::vector<int> offsets(const std::vector<int>& vars) const;
   Status check_on(const std::vector<int>& vars) const;

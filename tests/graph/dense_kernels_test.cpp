@@ -120,12 +120,24 @@ TEST(DenseKernels, EveryTableTriangularisesToTheSameInformation) {
     const MatrixL information =
         M.topRows(rows).cast<long double>().transpose() * M.topRows(rows).cast<long double>();
     const Eigen::MatrixXd below = M.bottomRows(2);
-    k->triangularise(rows, cols, M.data(), static_cast<int>(M.rows()));
+    Eigen::MatrixXd partial = M;
+    k->triangularise(rows, cols, cols, M.data(), static_cast<int>(M.rows()));
     const Eigen::MatrixXd R = M.topRows(rows);
     EXPECT_TRUE(R.bottomRows(rows - cols).isZero(0.0));
     EXPECT_TRUE(R.topRows(cols).triangularView<Eigen::StrictlyLower>().toDenseMatrix().isZero(0.0));
     EXPECT_LT(scaled_relative(R.transpose() * R, information), 1e-13);
     EXPECT_EQ(M.bottomRows(2), below) << "writes only its block";
+    // The first 7 columns only: zeros below their diagonal, the rest of the
+    // rows left dense, the same information; R's first rows the same.
+    const int pivots = 7;
+    k->triangularise(rows, cols, pivots, partial.data(), static_cast<int>(partial.rows()));
+    const Eigen::MatrixXd P = partial.topRows(rows);
+    EXPECT_TRUE(
+        P.leftCols(pivots).triangularView<Eigen::StrictlyLower>().toDenseMatrix().isZero(0.0));
+    EXPECT_FALSE(P.bottomRightCorner(rows - pivots, cols - pivots).isZero(1e-3));
+    EXPECT_LT(scaled_relative(P.transpose() * P, information), 1e-13);
+    EXPECT_LT((P.topRows(pivots) - R.topRows(pivots)).norm() / R.topRows(pivots).norm(), 1e-13);
+    EXPECT_EQ(partial.bottomRows(2), below) << "writes only its block";
   }
 }
 
