@@ -13,6 +13,7 @@
 #include <cstdio>
 #include <map>
 #include <memory>
+#include <optional>
 
 #include "cobsp_sim/closed_loop.hpp"
 #include "core/parallel.hpp"
@@ -225,6 +226,59 @@ BENCHMARK(BM_Decision)
                    {1, 0},
                    {0, 1}})
     ->Unit(benchmark::kMillisecond)
+    ->Iterations(1);
+
+// The naive baseline of the decision: exhaustive search with every
+// combination by the naive evaluator (the whole graph re-factored per
+// combination), timed; then the certified decision against it
+// (planning::compare_decisions: where they differ, the extended-precision
+// reference judges). Counters: verdict (0 same, 1 tie, 2 naive wrong,
+// 3 certified wrong), the reference gap and the naive error on the two.
+void BM_NaiveExhaustiveDecision(benchmark::State& state) {
+  const E5& s = e5(static_cast<int>(state.range(0)));
+  const auto method = static_cast<planning::PlanningMethod>(state.range(1));
+  planning::DecisionOptions options;
+  options.objective = s.scenario.planning.objective;
+  options.time_limit = 3600;
+  auto ev = make_evaluator(s);
+  COBSP_CHECK(static_cast<bool>(ev), "evaluator");
+  const graph::Values current = s.team->estimate();
+  const auto paths = [&](const std::vector<std::size_t>& c) {
+    std::vector<const planning::CandidatePath*> out;
+    for (std::size_t r = 0; r < c.size(); ++r) out.push_back(&ev->candidate(r, c[r]));
+    return out;
+  };
+  const planning::FinalCovariance naive = [&](const std::vector<std::size_t>& c) {
+    return planning::naive_final_covariance(s.team->graph(), current, paths(c), s.robots,
+                                            s.problem.future);
+  };
+  std::optional<planning::TeamPlan> by_naive;
+  for (auto _ : state) {
+    auto p = planning::plan_with(*ev, s.problem.members, method, options, naive);
+    COBSP_CHECK(p && p->search.status == planning::PlanStatus::kSolved, "the naive plan");
+    by_naive = std::move(*p);
+  }
+  auto decision = planning::plan(*ev, s.problem.members, method, options);
+  COBSP_CHECK(decision && decision->search.certified, "a certified decision");
+  const planning::FinalCovariance reference = [&](const std::vector<std::size_t>& c) {
+    return planning::reference_final_covariance(
+        [&](const std::vector<graph::Key>& keys) { return s.team->joint_marginal(keys); }, current,
+        paths(c), s.robots, s.problem.future);
+  };
+  auto agreement = planning::compare_decisions(*ev, s.problem.members, method, options.objective,
+                                               *decision, *by_naive, reference);
+  COBSP_CHECK(static_cast<bool>(agreement), "the decisions compared");
+  state.counters["evaluated"] = static_cast<double>(by_naive->search.evaluated);
+  state.counters["verdict"] = static_cast<double>(agreement->verdict);
+  state.counters["reference_gap"] = agreement->reference_gap;
+  state.counters["naive_error"] = agreement->other_error;
+}
+BENCHMARK(BM_NaiveExhaustiveDecision)
+    ->ArgNames({"keyframe", "method"})
+    ->ArgsProduct({{0, 60, 120},
+                   {static_cast<long>(planning::PlanningMethod::kExpendableMr),
+                    static_cast<long>(planning::PlanningMethod::kBspMr)}})
+    ->Unit(benchmark::kSecond)
     ->Iterations(1);
 
 // Both evaluators against the extended-precision reference

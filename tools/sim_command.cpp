@@ -1,7 +1,7 @@
 // `cobsp sim` / cobsp-sim, and `cobsp run` with a runner over DDS:
 // SCENARIO.json [--variant NAME | --all-variants] [--runs N | --ci]
 //           [--plan METHOD]... [--duration S] [--replan S] [--batch] [--threads N]
-//           [--exhaustive] [--out DIR]
+//           [--exhaustive] [--check-naive] [--out DIR]
 // Runs a scenario file's Monte Carlo and writes CSV, JSON and SVG plots per
 // variant into DIR/<variant>, and the variants side by side into
 // DIR/compare_*.svg; prints the summaries as JSON. Without --plan the runs
@@ -13,7 +13,10 @@
 // whatever the file says; --threads sets the planner's threads (default:
 // the machine's; the plans are the same for any count, only faster);
 // --exhaustive evaluates every combination of a team plan instead of the
-// certified search (the same choices; plans.json then lists all of them).
+// certified search (the same choices; plans.json then lists all of them);
+// --check-naive also decides every team plan by exhaustive search on the
+// naive evaluator and compares (ClosedLoopOptions::check_against_naive: slow;
+// the verdicts per method in the summary, a wrong decision a failed run).
 // Exit code 0, 1 when a run failed, 2 for bad arguments or a scenario file
 // that cannot be read (the error names the file and the field).
 #include "sim_command.hpp"
@@ -37,7 +40,7 @@ int usage(const char* program) {
   std::fprintf(stderr,
                "usage: %s SCENARIO.json [--variant NAME | --all-variants] [--runs N | --ci] "
                "[--plan METHOD]... [--duration S] [--replan S] [--batch] [--threads N] "
-               "[--exhaustive] [--out DIR]\n"
+               "[--exhaustive] [--check-naive] [--out DIR]\n"
                "  METHOD: Shortest-Path, BSP, BSP-Calib (one robot), BSP-MR, Expendable-MR\n",
                program);
   return 2;
@@ -69,7 +72,7 @@ int sim_command(int argc, char** argv, const char* program, const ClosedLoopRunn
   int runs = 0;
   std::vector<planning::PlanningMethod> methods;
   double duration = 0, replan = 0;
-  bool batch = false, exhaustive = false;
+  bool batch = false, exhaustive = false, check_naive = false;
   int threads = hardware_threads();
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -100,6 +103,8 @@ int sim_command(int argc, char** argv, const char* program, const ClosedLoopRunn
       batch = true;
     } else if (a == "--exhaustive") {
       exhaustive = true;
+    } else if (a == "--check-naive") {
+      check_naive = true;
     } else if (a == "--ci") {
       ci = true;
     } else if (a == "--out" && i + 1 < argc) {
@@ -148,6 +153,7 @@ int sim_command(int argc, char** argv, const char* program, const ClosedLoopRunn
         if (replan > 0) options.replan_period = replan;
         options.decision.threads = std::min(threads, planning::DecisionOptions::kMaxThreads);
         if (exhaustive) options.decision.certified = false;
+        options.check_against_naive = check_naive;
         const std::string name = label + "/" + planning::to_string(method);
         std::vector<sim::RunResult> runs_done;
         nlohmann::json plans = nlohmann::json::array();
@@ -178,6 +184,22 @@ int sim_command(int argc, char** argv, const char* program, const ClosedLoopRunn
         nlohmann::json summary = sim::summarize(*scenario, mc);
         summary["output"] = dir;
         summary["method"] = planning::to_string(method);
+        if (check_naive) {
+          nlohmann::json verdicts = nlohmann::json::object();
+          for (const auto& run_plans : plans) {
+            for (const auto& p : run_plans) {
+              if (!p.contains("naive_check")) continue;
+              const std::string v = p["naive_check"]["verdict"];
+              verdicts[v] = verdicts.value(v, 0) + 1;
+              if (v == planning::to_string(planning::DecisionAgreement::Verdict::kDecisionWrong)) {
+                failures.push_back(name + ": the plan at keyframe " +
+                                   std::to_string(p["keyframe"].get<int>()) +
+                                   " is worse than the naive exhaustive search's");
+              }
+            }
+          }
+          summary["naive_check"] = verdicts;
+        }
         summaries.push_back(summary);
         // The strategic robots at their goal: path flown, position sigma and error.
         for (const sim::RobotScenario& r : scenario->robots) {

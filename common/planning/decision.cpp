@@ -427,10 +427,23 @@ Result<SearchResult> certified_plan_search(
   };
   return certified_search(sizes, lower, cost, options);
 }
-}  // namespace
 
-Result<TeamPlan> plan(const CandidateEvaluator& evaluator, const std::vector<TeamMember>& team,
-                      PlanningMethod method, const DecisionOptions& options) {
+// Each robot's outcome in a combination with joint final covariance P.
+std::vector<CandidateOutcome> outcomes_of(
+    const CandidateEvaluator& evaluator, const std::vector<TeamMember>& team,
+    const std::vector<std::size_t>& c, const Eigen::MatrixXd& P,
+    const std::vector<Eigen::Matrix<double, 15, 15>>& current) {
+  std::vector<CandidateOutcome> out;
+  for (std::size_t r = 0; r < c.size(); ++r) {
+    out.push_back(outcome_of(evaluator.candidate(r, c[r]), P, r, team[r].goal, current[r]));
+  }
+  return out;
+}
+
+// plan() on the fast evaluator (other null), or plan_with() on another.
+Result<TeamPlan> plan_on(const CandidateEvaluator& evaluator, const std::vector<TeamMember>& team,
+                         PlanningMethod method, const DecisionOptions& options,
+                         const FinalCovariance* other) {
   if (Status s = options.validate(); !s) return s;
   if (team.size() != evaluator.robot_count()) {
     return invalid_argument("plan: " + std::to_string(team.size()) + " team members for " +
@@ -451,12 +464,15 @@ Result<TeamPlan> plan(const CandidateEvaluator& evaluator, const std::vector<Tea
                                         0, team[0].goal, current[0]));
       return out;
     }
+    if (other != nullptr) {
+      auto P = (*other)(c);
+      if (!P) return P.status();
+      out.outcomes = outcomes_of(evaluator, team, c, *P, current);
+      return out;
+    }
     auto P = evaluator.final_covariance(c);
     if (!P) return P.status();
-    for (std::size_t r = 0; r < c.size(); ++r) {
-      out.outcomes.push_back(
-          outcome_of(evaluator.candidate(r, c[r]), P->covariance, r, team[r].goal, current[r]));
-    }
+    out.outcomes = outcomes_of(evaluator, team, c, P->covariance, current);
     out.condition = P->condition;
     return out;
   };
@@ -474,7 +490,7 @@ Result<TeamPlan> plan(const CandidateEvaluator& evaluator, const std::vector<Tea
     recorded.insert_or_assign(c, std::move(*e));
     return v;
   };
-  if (certifiable(method, options)) {
+  if (other == nullptr && certifiable(method, options)) {
     auto searched = certified_plan_search(evaluator, team, method, options, current, evaluate,
                                           [&](EvaluatedCombination e) {
                                             const std::lock_guard<std::mutex> lock(mutex);
@@ -498,6 +514,100 @@ Result<TeamPlan> plan(const CandidateEvaluator& evaluator, const std::vector<Tea
   // recorded (not evaluated a second time).
   if (!out.search.choice.empty()) out.outcomes = recorded.at(out.search.choice).outcomes;
   out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return out;
+}
+}  // namespace
+
+Result<TeamPlan> plan(const CandidateEvaluator& evaluator, const std::vector<TeamMember>& team,
+                      PlanningMethod method, const DecisionOptions& options) {
+  return plan_on(evaluator, team, method, options, nullptr);
+}
+
+Result<TeamPlan> plan_with(const CandidateEvaluator& evaluator, const std::vector<TeamMember>& team,
+                           PlanningMethod method, const DecisionOptions& options,
+                           const FinalCovariance& covariance) {
+  return plan_on(evaluator, team, method, options, &covariance);
+}
+
+Result<double> combination_cost(const CandidateEvaluator& evaluator,
+                                const std::vector<TeamMember>& team, PlanningMethod method,
+                                const ObjectiveOptions& options,
+                                const std::vector<std::size_t>& choice,
+                                const FinalCovariance& covariance) {
+  if (team.size() != evaluator.robot_count() || choice.size() != team.size()) {
+    return invalid_argument("combination cost: " + std::to_string(choice.size()) + " indices and " +
+                            std::to_string(team.size()) + " team members for " +
+                            std::to_string(evaluator.robot_count()) + " robots");
+  }
+  for (std::size_t r = 0; r < choice.size(); ++r) {
+    if (choice[r] >= evaluator.candidate_count(r)) {
+      return invalid_argument("combination cost: robot #" + std::to_string(r) +
+                              " has no candidate " + std::to_string(choice[r]));
+    }
+  }
+  auto P = covariance(choice);
+  if (!P) return P.status();
+  std::vector<Eigen::Matrix<double, 15, 15>> current;
+  for (std::size_t r = 0; r < team.size(); ++r) current.push_back(evaluator.current_covariance(r));
+  return method_cost(method, team, outcomes_of(evaluator, team, choice, *P, current), options);
+}
+
+const char* to_string(DecisionAgreement::Verdict verdict) {
+  switch (verdict) {
+    case DecisionAgreement::Verdict::kSame:
+      return "same";
+    case DecisionAgreement::Verdict::kTie:
+      return "tie";
+    case DecisionAgreement::Verdict::kOtherWrong:
+      return "other wrong";
+    case DecisionAgreement::Verdict::kDecisionWrong:
+      return "decision wrong";
+  }
+  return "?";
+}
+
+Result<DecisionAgreement> compare_decisions(const CandidateEvaluator& evaluator,
+                                            const std::vector<TeamMember>& team,
+                                            PlanningMethod method, const ObjectiveOptions& options,
+                                            const TeamPlan& decision, const TeamPlan& other,
+                                            const FinalCovariance& reference) {
+  if (decision.search.choice.empty() || other.search.choice.empty()) {
+    return invalid_argument("compare decisions: a plan without a choice");
+  }
+  DecisionAgreement out;
+  out.other_choice = other.search.choice;
+  if (decision.search.choice == other.search.choice) return out;
+  const auto cost_of = [&](const std::vector<std::size_t>& c) {
+    return combination_cost(evaluator, team, method, options, c, reference);
+  };
+  auto mine = cost_of(decision.search.choice);
+  if (!mine) return mine.status().with_context("compare decisions: the decision's reference cost");
+  auto theirs = cost_of(other.search.choice);
+  if (!theirs) return theirs.status().with_context("compare decisions: the other's reference cost");
+  // The other evaluator's own costs of both choices, from its plan (both
+  // were evaluated by its exhaustive search).
+  const auto evaluated_cost = [&](const std::vector<std::size_t>& c) -> Result<double> {
+    for (const EvaluatedCombination& e : other.evaluated) {
+      if (e.choice == c) return e.cost;
+    }
+    return invalid_argument(
+        "compare decisions: the other plan did not evaluate the decision's "
+        "choice (not an exhaustive search)");
+  };
+  auto other_mine = evaluated_cost(decision.search.choice);
+  if (!other_mine) return other_mine.status();
+  const double scale = std::max(std::abs(*mine), std::abs(*theirs));
+  out.reference_gap = (*mine - *theirs) / scale;
+  out.other_error =
+      std::max(std::abs(*other_mine - *mine), std::abs(other.search.cost - *theirs)) / scale;
+  // The decision's margin bounds each cost's error; the reference's
+  // own (long double) is a thousandth of that.
+  if (std::abs(out.reference_gap) <= 2 * decision.search.margin) {
+    out.verdict = DecisionAgreement::Verdict::kTie;
+  } else {
+    out.verdict = out.reference_gap < 0 ? DecisionAgreement::Verdict::kOtherWrong
+                                        : DecisionAgreement::Verdict::kDecisionWrong;
+  }
   return out;
 }
 

@@ -146,4 +146,47 @@ double method_cost(PlanningMethod method, const std::vector<TeamMember>& team,
 Result<TeamPlan> plan(const CandidateEvaluator& evaluator, const std::vector<TeamMember>& team,
                       PlanningMethod method, const DecisionOptions& options);
 
+// A combination's joint final covariance (final_keys order) from another
+// evaluator than the fast one: the naive one, the extended-precision
+// reference.
+using FinalCovariance =
+    std::function<Result<Eigen::MatrixXd>(const std::vector<std::size_t>& choice)>;
+// The same plan with every combination's covariance from `covariance`, by
+// exhaustive search (options.certified ignored: the bounds are the fast
+// evaluator's); the evaluator gives the candidates and current covariances.
+Result<TeamPlan> plan_with(const CandidateEvaluator& evaluator, const std::vector<TeamMember>& team,
+                           PlanningMethod method, const DecisionOptions& options,
+                           const FinalCovariance& covariance);
+// The method's cost of one combination from its covariance (what both
+// plans minimise).
+Result<double> combination_cost(const CandidateEvaluator& evaluator,
+                                const std::vector<TeamMember>& team, PlanningMethod method,
+                                const ObjectiveOptions& options,
+                                const std::vector<std::size_t>& choice,
+                                const FinalCovariance& covariance);
+
+// A decision against another's (the certified plan against the naive
+// evaluator's exhaustive search), judged by a reference evaluator (extended
+// precision) where they differ: the same choice; a tie (the reference costs
+// of the two choices within twice the decision's margin of each other); the
+// other wrong (the decision's choice better by more than that: the other
+// evaluator's error, at least half the gap, ordered them otherwise); or the
+// decision wrong.
+struct DecisionAgreement {
+  enum class Verdict : std::uint8_t { kSame, kTie, kOtherWrong, kDecisionWrong };
+  Verdict verdict = Verdict::kSame;
+  std::vector<std::size_t> other_choice;
+  // Where they differ: the reference cost of the decision's choice less the
+  // other's, relative to it, and the other evaluator's largest relative
+  // error against the reference on the two.
+  double reference_gap = 0.0;
+  double other_error = 0.0;
+};
+const char* to_string(DecisionAgreement::Verdict verdict);
+Result<DecisionAgreement> compare_decisions(const CandidateEvaluator& evaluator,
+                                            const std::vector<TeamMember>& team,
+                                            PlanningMethod method, const ObjectiveOptions& options,
+                                            const TeamPlan& decision, const TeamPlan& other,
+                                            const FinalCovariance& reference);
+
 }  // namespace cobsp::planning

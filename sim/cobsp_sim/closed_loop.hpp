@@ -23,6 +23,7 @@
 #pragma once
 
 #include <memory>
+#include <optional>
 
 #include "cobsp_sim/passive_run.hpp"
 #include "planning/decision.hpp"
@@ -71,6 +72,13 @@ struct ClosedLoopOptions {
   // recorded (ClosedLoopResult::belief_latency_ms): the in-memory
   // counterpart of the team over DDS's latency. Changes no result.
   bool measure_belief_latency = false;
+  // Evaluation only (the decision checks, docs/planning.md): every team
+  // decision is also made by exhaustive search on the naive evaluator (the
+  // whole graph re-factored per combination: ~5 s a plan at E5's start) and
+  // the two compared (planning::compare_decisions, the extended-precision
+  // reference judging where they differ; PlanRecord::naive_check). Changes
+  // no plan.
+  bool check_against_naive = false;
   Status validate() const;
 };
 
@@ -101,6 +109,10 @@ struct PlanRecord {
   double seconds = 0.0;         // planning time, of which:
   double setup_seconds = 0.0;   // candidates and the evaluator (condensed belief, summaries)
   double search_seconds = 0.0;  // evaluating and choosing among the combinations
+  // With ClosedLoopOptions::check_against_naive: the decision against the
+  // naive evaluator's exhaustive search, and that search's time (s).
+  std::optional<planning::DecisionAgreement> naive_check;
+  double naive_seconds = 0.0;
 };
 
 struct ClosedLoopResult {

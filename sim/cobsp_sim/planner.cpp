@@ -200,6 +200,13 @@ Status Planner::plan(int k, const graph::Values& estimate, PlanRecord& record,
     record.margin = plan->search.margin;
     record.ties = plan->search.ties;
     record.predicted = plan->outcomes;
+    if (options_.check_against_naive &&
+        options_.method != planning::PlanningMethod::kShortestPath) {
+      if (Status s = check_against_naive(*evaluator, members, *plan, estimate, future, record);
+          !s) {
+        return s.with_context(at);
+      }
+    }
     record.alternatives = std::move(plan->evaluated);
     for (const auto& robot_routes : routes) {
       auto& names = record.candidate_families.emplace_back();
@@ -240,6 +247,39 @@ Status Planner::plan(int k, const graph::Values& estimate, PlanRecord& record,
   }
   record.seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - plan_start).count();
+  return Status::ok();
+}
+
+Status Planner::check_against_naive(const planning::CandidateEvaluator& evaluator,
+                                    const std::vector<planning::TeamMember>& members,
+                                    const planning::TeamPlan& decision,
+                                    const graph::Values& estimate,
+                                    const planning::FutureBeliefOptions& future,
+                                    PlanRecord& record) const {
+  const auto start = std::chrono::steady_clock::now();
+  const auto paths = [&](const std::vector<std::size_t>& c) {
+    std::vector<const planning::CandidatePath*> out;
+    for (std::size_t r = 0; r < c.size(); ++r) out.push_back(&evaluator.candidate(r, c[r]));
+    return out;
+  };
+  const graph::FactorGraph& graph = replica_->estimator().graph();
+  const planning::FinalCovariance naive = [&](const std::vector<std::size_t>& c) {
+    return planning::naive_final_covariance(graph, estimate, paths(c), robot_options_, future);
+  };
+  auto by_naive =
+      planning::plan_with(evaluator, members, options_.method, options_.decision, naive);
+  if (!by_naive) return by_naive.status().with_context("the naive exhaustive search");
+  record.naive_seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  const planning::FinalCovariance reference = [&](const std::vector<std::size_t>& c) {
+    return planning::reference_final_covariance(marginals(), estimate, paths(c), robot_options_,
+                                                future);
+  };
+  auto agreement =
+      planning::compare_decisions(evaluator, members, options_.method, options_.decision.objective,
+                                  decision, *by_naive, reference);
+  if (!agreement) return agreement.status();
+  record.naive_check = std::move(*agreement);
   return Status::ok();
 }
 

@@ -61,6 +61,11 @@ class Planner {
                                           const planning::CandidateRoute& chosen,
                                           PlanRecord& record) const;
   planning::CandidateEvaluator::JointMarginal marginals() const;
+  // ClosedLoopOptions::check_against_naive, into the record.
+  Status check_against_naive(const planning::CandidateEvaluator& evaluator,
+                             const std::vector<planning::TeamMember>& members,
+                             const planning::TeamPlan& decision, const graph::Values& estimate,
+                             const planning::FutureBeliefOptions& future, PlanRecord& record) const;
 
   const Scenario* scenario_;
   ClosedLoopOptions options_;

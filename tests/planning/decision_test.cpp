@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cmath>
 #include <functional>
+#include <limits>
 #include <random>
 
 #include "planning/candidates.hpp"
@@ -330,6 +331,136 @@ TEST(Plan, TheSamePlanOnAnyNumberOfThreads) {
   DecisionOptions bad;
   bad.threads = 0;
   EXPECT_NE(bad.validate().message().find("threads"), std::string::npos);
+}
+
+// The certified plan against the naive evaluator's exhaustive search (the
+// whole graph re-factored per combination), judged where they differ by
+// the extended-precision reference: the same choice or a tie, both teams,
+// with and without relative poses. Then the verdicts themselves, on
+// disagreements made on purpose.
+// The default scales make the test flight's small position traces weigh
+// nearly nothing beside path lengths (every method then takes the shortest
+// paths); these make them matter.
+DecisionOptions weighing_uncertainty() {
+  DecisionOptions o = certified();
+  o.objective.beta_x = 1.0;  // m^2
+  o.objective.position_scale = o.objective.beta_x;
+  return o;
+}
+
+TEST(Plan, CertifiedDecisionAgreesWithNaiveExhaustiveSearch) {
+  for (double relative_pose_distance : {0.0, 80.0}) {
+    test::TeamFlight s = test::make_setup();
+    const graph::Values current = s.team->estimate();
+    test::FlightPlanning p = test::flight_candidates(s, relative_pose_distance);
+    const auto marginal = [&](const std::vector<graph::Key>& keys) {
+      return s.team->joint_marginal(keys);
+    };
+    auto ev = CandidateEvaluator::create(p.candidates, s.robots, current, p.future, marginal);
+    ASSERT_TRUE(ev) << ev.status().to_string();
+    const auto paths = [&](const std::vector<std::size_t>& c) {
+      std::vector<const CandidatePath*> out;
+      for (std::size_t r = 0; r < c.size(); ++r) out.push_back(&ev->candidate(r, c[r]));
+      return out;
+    };
+    const FinalCovariance naive = [&](const std::vector<std::size_t>& c) {
+      return naive_final_covariance(s.team->graph(), current, paths(c), s.robots, p.future);
+    };
+    const FinalCovariance reference = [&](const std::vector<std::size_t>& c) {
+      return reference_final_covariance(marginal, current, paths(c), s.robots, p.future);
+    };
+    const Eigen::Vector2d goal = p.goal.center();
+    for (const std::vector<TeamMember>& team :
+         {std::vector<TeamMember>{{true, goal}, {false, goal}},
+          std::vector<TeamMember>{{true, goal}, {true, goal}}}) {
+      for (PlanningMethod m : {PlanningMethod::kBspMr, PlanningMethod::kExpendableMr}) {
+        SCOPED_TRACE(std::string(to_string(m)) + ", relative poses within " +
+                     std::to_string(relative_pose_distance));
+        auto decision = plan(*ev, team, m, weighing_uncertainty());
+        auto by_naive = plan_with(*ev, team, m, weighing_uncertainty(), naive);
+        ASSERT_TRUE(decision && by_naive);
+        ASSERT_TRUE(decision->search.certified);
+        EXPECT_FALSE(by_naive->search.certified);
+        EXPECT_EQ(by_naive->search.evaluated, 36);
+        auto agreement = compare_decisions(*ev, team, m, weighing_uncertainty().objective,
+                                           *decision, *by_naive, reference);
+        ASSERT_TRUE(agreement) << agreement.status().to_string();
+        std::printf("%s: %s (naive %s, reference gap %.1e, naive error %.1e)\n", to_string(m),
+                    to_string(agreement->verdict),
+                    ::testing::PrintToString(agreement->other_choice).c_str(),
+                    agreement->reference_gap, agreement->other_error);
+        EXPECT_TRUE(agreement->verdict == DecisionAgreement::Verdict::kSame ||
+                    agreement->verdict == DecisionAgreement::Verdict::kTie)
+            << to_string(agreement->verdict);
+      }
+    }
+  }
+  // Made to disagree: an "other" evaluator whose covariances are the fast
+  // one's but a millionth of it on the runner-up chooses the runner-up;
+  // the reference (the fast evaluator) says the decision was right, and,
+  // the plans swapped, that it was wrong.
+  test::TeamFlight s = test::make_setup();
+  test::FlightPlanning p = test::flight_candidates(s, 0.0);
+  auto ev = CandidateEvaluator::create(
+      p.candidates, s.robots, s.team->estimate(), p.future,
+      [&](const std::vector<graph::Key>& keys) { return s.team->joint_marginal(keys); });
+  ASSERT_TRUE(ev);
+  const std::vector<TeamMember> team = {{true, p.goal.center()}, {false, p.goal.center()}};
+  const FinalCovariance fast = [&](const std::vector<std::size_t>& c) -> Result<Eigen::MatrixXd> {
+    auto P = ev->final_covariance(c);
+    if (!P) return P.status();
+    return P->covariance;
+  };
+  auto decision = plan(*ev, team, PlanningMethod::kBspMr, weighing_uncertainty());
+  DecisionOptions all = weighing_uncertainty();
+  all.certified = false;
+  auto exhaustive = plan(*ev, team, PlanningMethod::kBspMr, all);
+  ASSERT_TRUE(decision && exhaustive);
+  std::vector<std::size_t> target;
+  double runner_up = std::numeric_limits<double>::infinity();
+  for (const EvaluatedCombination& e : exhaustive->evaluated) {
+    if (e.choice != decision->search.choice && e.cost < runner_up) {
+      runner_up = e.cost;
+      target = e.choice;
+    }
+  }
+  const FinalCovariance skewed = [&](const std::vector<std::size_t>& c) -> Result<Eigen::MatrixXd> {
+    auto P = fast(c);
+    if (P && c == target) *P *= 1e-6;
+    return P;
+  };
+  auto other = plan_with(*ev, team, PlanningMethod::kBspMr, weighing_uncertainty(), skewed);
+  ASSERT_TRUE(other);
+  ASSERT_EQ(other->search.choice, target);
+  const ObjectiveOptions objective = weighing_uncertainty().objective;
+  auto right =
+      compare_decisions(*ev, team, PlanningMethod::kBspMr, objective, *decision, *other, fast);
+  ASSERT_TRUE(right);
+  EXPECT_EQ(right->verdict, DecisionAgreement::Verdict::kOtherWrong);
+  EXPECT_LT(right->reference_gap, 0.0);
+  EXPECT_GT(right->other_error, -right->reference_gap / 2);  // its error explains its choice
+  // Swapped: the skewed plan against the fast exhaustive one.
+  auto wrong =
+      compare_decisions(*ev, team, PlanningMethod::kBspMr, objective, *other, *exhaustive, fast);
+  ASSERT_TRUE(wrong);
+  EXPECT_EQ(wrong->verdict, DecisionAgreement::Verdict::kDecisionWrong);
+  // Within twice the decision's margin a tie, beyond it not.
+  std::printf("the runner-up's gap: %.2e\n", wrong->reference_gap);
+  for (double half : {0.51, 0.49}) {
+    TeamPlan loose = *other;
+    loose.search.margin = half * wrong->reference_gap;
+    auto tie =
+        compare_decisions(*ev, team, PlanningMethod::kBspMr, objective, loose, *exhaustive, fast);
+    ASSERT_TRUE(tie);
+    EXPECT_EQ(tie->verdict, half > 0.5 ? DecisionAgreement::Verdict::kTie
+                                       : DecisionAgreement::Verdict::kDecisionWrong);
+  }
+  // The other plan must be exhaustive (it holds the decision's choice).
+  TeamPlan partial = *exhaustive;
+  partial.evaluated.clear();
+  EXPECT_FALSE(
+      compare_decisions(*ev, team, PlanningMethod::kBspMr, objective, *other, partial, fast));
+  EXPECT_FALSE(combination_cost(*ev, team, PlanningMethod::kBspMr, objective, {0, 99}, fast));
 }
 
 }  // namespace

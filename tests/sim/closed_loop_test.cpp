@@ -13,6 +13,8 @@
 #include <cmath>
 #include <cstdio>
 
+#include "cobsp_sim/report.hpp"
+
 namespace cobsp::sim {
 namespace {
 
@@ -289,6 +291,44 @@ TEST(ClosedLoop, ExpendableRobotStopsOnceTheStrategicOneIsLocalised) {
       EXPECT_EQ(b.alternatives[j].choice, a.alternatives[j].choice);
       EXPECT_EQ(b.alternatives[j].cost, a.alternatives[j].cost);
     }
+  }
+}
+
+// The decision check of the closed loop: E5's first team plan, both
+// methods, also decided by the naive evaluator's exhaustive search; the
+// same choice (or a tie the reference cannot order), recorded in plans.json,
+// and the plan itself unchanged by the check.
+TEST(ClosedLoop, TeamDecisionsAgreeWithNaiveExhaustiveSearch) {
+  auto base = load_scenario(std::string(COBSP_SCENARIO_DIR) + "/e5_expendable_vs_bsp_mr.json");
+  ASSERT_TRUE(base);
+  Scenario e5 = *with_variant(*base, "full");
+  e5.duration = 1;  // the plan at 0 s
+  const World world = *generate_world(e5.world, e5.seed);
+  for (planning::PlanningMethod method :
+       {planning::PlanningMethod::kExpendableMr, planning::PlanningMethod::kBspMr}) {
+    ClosedLoopOptions options = closed_loop_options(e5, method);
+    options.decision.time_limit = 3600;  // s
+    options.decision.threads = 2;
+    auto plain = run_closed_loop(e5, world, run_seed(e5, 0), options);
+    options.check_against_naive = true;
+    auto checked = run_closed_loop(e5, world, run_seed(e5, 0), options);
+    ASSERT_TRUE(plain && checked) << checked.status().to_string();
+    ASSERT_EQ(checked->plans.size(), 1u);
+    const PlanRecord& p = checked->plans[0];
+    EXPECT_FALSE(plain->plans[0].naive_check);
+    ASSERT_TRUE(p.naive_check);
+    std::printf("%s at keyframe 0: %s (naive exhaustive search %.1f s; certified %ld of 400)\n",
+                planning::to_string(method), planning::to_string(p.naive_check->verdict),
+                p.naive_seconds, p.evaluated);
+    EXPECT_TRUE(p.naive_check->verdict == planning::DecisionAgreement::Verdict::kSame ||
+                p.naive_check->verdict == planning::DecisionAgreement::Verdict::kTie);
+    EXPECT_GT(p.naive_seconds, 0.0);
+    EXPECT_EQ(p.cost, plain->plans[0].cost);  // bitwise: the check changes no plan
+    EXPECT_EQ(p.families, plain->plans[0].families);
+    const nlohmann::json j = plan_record_json(p);
+    EXPECT_EQ(j.at("naive_check").at("verdict"), planning::to_string(p.naive_check->verdict));
+    EXPECT_EQ(j.at("naive_check").at("naive_choice").size(), 2u);
+    EXPECT_FALSE(plan_record_json(plain->plans[0]).contains("naive_check"));
   }
 }
 
