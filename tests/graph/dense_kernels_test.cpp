@@ -58,18 +58,28 @@ TEST(DenseKernels, TheModuleLoadsWhereTheCpuHasAvx2AndFma) {
   __builtin_cpu_init();
   std::string why;
   const CobspDenseKernels* fast = avx2_dense_kernels(&why);
+  const char* forced = std::getenv("COBSP_DENSE_KERNELS");
+  const bool baseline_forced = forced != nullptr && std::string(forced) == "baseline";
   if (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma")) {
     ASSERT_NE(fast, nullptr) << why;
     EXPECT_STREQ(fast->name, "avx2-fma");
-    const char* forced = std::getenv("COBSP_DENSE_KERNELS");
-    const bool baseline_forced = forced != nullptr && std::string(forced) == "baseline";
-    // What the planner uses by default.
+    // What the planner uses by default, and says it uses.
     EXPECT_EQ(&dense_kernels(), baseline_forced ? &baseline_dense_kernels() : fast);
+    EXPECT_EQ(dense_kernels_description(),
+              baseline_forced ? "baseline: COBSP_DENSE_KERNELS=baseline" : "avx2-fma");
   } else {
     EXPECT_EQ(fast, nullptr);
     EXPECT_FALSE(why.empty());
     EXPECT_EQ(&dense_kernels(), &baseline_dense_kernels());
+    EXPECT_EQ(dense_kernels_description(), "baseline: " + why);
   }
+  // Chosen for the process: said so, then back to the default.
+  const CobspDenseKernels& before = dense_kernels();
+  set_dense_kernels(baseline_dense_kernels());
+  if (fast != nullptr && !baseline_forced) {
+    EXPECT_EQ(dense_kernels_description(), "baseline: chosen by set_dense_kernels");
+  }
+  set_dense_kernels(before);
 }
 
 TEST(DenseKernels, EveryTableEqualsTheExtendedPrecisionAlgebra) {
@@ -111,33 +121,42 @@ TEST(DenseKernels, EveryTableEqualsTheExtendedPrecisionAlgebra) {
   }
 }
 
+// Shapes below and above the size where a panel of reflectors is applied
+// at once (graph/householder.hpp), each with a partial reduction.
 TEST(DenseKernels, EveryTableTriangularisesToTheSameInformation) {
+  struct Shape {
+    int rows, cols, pivots;
+  };
   for (const CobspDenseKernels* k : every_table()) {
-    SCOPED_TRACE(k->name);
-    const int rows = 40, cols = 25;
-    Eigen::MatrixXd M = Eigen::MatrixXd::Random(rows + 2, cols);  // ld = rows + 2
-    for (int j = 0; j < cols; ++j) M.col(j) *= std::pow(10.0, 6.0 * j / cols - 3.0);
-    const MatrixL information =
-        M.topRows(rows).cast<long double>().transpose() * M.topRows(rows).cast<long double>();
-    const Eigen::MatrixXd below = M.bottomRows(2);
-    Eigen::MatrixXd partial = M;
-    k->triangularise(rows, cols, cols, M.data(), static_cast<int>(M.rows()));
-    const Eigen::MatrixXd R = M.topRows(rows);
-    EXPECT_TRUE(R.bottomRows(rows - cols).isZero(0.0));
-    EXPECT_TRUE(R.topRows(cols).triangularView<Eigen::StrictlyLower>().toDenseMatrix().isZero(0.0));
-    EXPECT_LT(scaled_relative(R.transpose() * R, information), 1e-13);
-    EXPECT_EQ(M.bottomRows(2), below) << "writes only its block";
-    // The first 7 columns only: zeros below their diagonal, the rest of the
-    // rows left dense, the same information; R's first rows the same.
-    const int pivots = 7;
-    k->triangularise(rows, cols, pivots, partial.data(), static_cast<int>(partial.rows()));
-    const Eigen::MatrixXd P = partial.topRows(rows);
-    EXPECT_TRUE(
-        P.leftCols(pivots).triangularView<Eigen::StrictlyLower>().toDenseMatrix().isZero(0.0));
-    EXPECT_FALSE(P.bottomRightCorner(rows - pivots, cols - pivots).isZero(1e-3));
-    EXPECT_LT(scaled_relative(P.transpose() * P, information), 1e-13);
-    EXPECT_LT((P.topRows(pivots) - R.topRows(pivots)).norm() / R.topRows(pivots).norm(), 1e-13);
-    EXPECT_EQ(partial.bottomRows(2), below) << "writes only its block";
+    for (const Shape shape : {Shape{40, 25, 7}, Shape{130, 100, 37}, Shape{70, 60, 60}}) {
+      SCOPED_TRACE(std::string(k->name) + ", " + std::to_string(shape.rows) + " x " +
+                   std::to_string(shape.cols));
+      const int rows = shape.rows, cols = shape.cols;
+      Eigen::MatrixXd M = Eigen::MatrixXd::Random(rows + 2, cols);  // ld = rows + 2
+      for (int j = 0; j < cols; ++j) M.col(j) *= std::pow(10.0, 6.0 * j / cols - 3.0);
+      const MatrixL information =
+          M.topRows(rows).cast<long double>().transpose() * M.topRows(rows).cast<long double>();
+      const Eigen::MatrixXd below = M.bottomRows(2);
+      Eigen::MatrixXd partial = M;
+      k->triangularise(rows, cols, cols, M.data(), static_cast<int>(M.rows()));
+      const Eigen::MatrixXd R = M.topRows(rows);
+      EXPECT_TRUE(R.bottomRows(rows - cols).isZero(0.0));
+      EXPECT_TRUE(
+          R.topRows(cols).triangularView<Eigen::StrictlyLower>().toDenseMatrix().isZero(0.0));
+      EXPECT_LT(scaled_relative(R.transpose() * R, information), 1e-13);
+      EXPECT_EQ(M.bottomRows(2), below) << "writes only its block";
+      // The first columns only: zeros below their diagonal, the rest of the
+      // rows left dense, the same information; R's first rows the same.
+      const int pivots = std::min(shape.pivots, cols - 5);
+      k->triangularise(rows, cols, pivots, partial.data(), static_cast<int>(partial.rows()));
+      const Eigen::MatrixXd P = partial.topRows(rows);
+      EXPECT_TRUE(
+          P.leftCols(pivots).triangularView<Eigen::StrictlyLower>().toDenseMatrix().isZero(0.0));
+      EXPECT_FALSE(P.bottomRightCorner(rows - pivots, cols - pivots).isZero(1e-3));
+      EXPECT_LT(scaled_relative(P.transpose() * P, information), 1e-13);
+      EXPECT_LT((P.topRows(pivots) - R.topRows(pivots)).norm() / R.topRows(pivots).norm(), 1e-13);
+      EXPECT_EQ(partial.bottomRows(2), below) << "writes only its block";
+    }
   }
 }
 
