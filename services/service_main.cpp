@@ -4,14 +4,15 @@
 
 #include <algorithm>
 #include <cstdio>
-#include <fstream>
 #include <cstdlib>
 #include <ctime>
+#include <fstream>
 #include <map>
 
 #include "cobsp_sim/monte_carlo.hpp"
 #include "cobsp_sim/report.hpp"
 #include "dds_team.hpp"
+#include "graph/dense_kernels.hpp"
 #include "team_services.hpp"
 
 namespace cobsp::services {
@@ -26,9 +27,9 @@ std::string full_precision(double x) {
 struct ServiceArgs {
   std::string file, variant, run_id, backend = "fastdds", method, journal, out;
   std::vector<std::string> team_hosts;  // empty: localhost only
-  std::uint64_t seed = 0;  // with has_seed; else run_seed(scenario, run)
-  double duration = 0;     // s; 0: the file's closed-loop duration
-  double replan = 0;       // s; 0: the file's
+  std::uint64_t seed = 0;               // with has_seed; else run_seed(scenario, run)
+  double duration = 0;                  // s; 0: the file's closed-loop duration
+  double replan = 0;                    // s; 0: the file's
   bool batch = false, has_seed = false, live = false;
   int run = 0, threads = 1, domain = 0, robot = 0, incarnation = 0;
 };
@@ -197,6 +198,8 @@ int planner_main(int argc, char** argv) {
   auto service = PlannerService::start(std::move(*participant), l->topics, l->scenario, l->world,
                                        l->seed, options);
   if (!service) return fail(program, service.status(), 1);
+  std::fprintf(stderr, "%s: dense kernels: %s\n", program,
+               graph::dense_kernels_description().c_str());
   return serve(**service, stop, program);
 }
 

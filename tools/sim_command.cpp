@@ -31,6 +31,7 @@
 #include "cobsp_sim/report.hpp"
 #include "core/allocator.hpp"
 #include "core/parallel.hpp"
+#include "graph/dense_kernels.hpp"
 
 namespace {
 
@@ -122,6 +123,8 @@ int sim_command(int argc, char** argv, const char* program, const ClosedLoopRunn
     return 2;
   }
   if (all) variants = base->variants;
+  std::fprintf(stderr, "%s: dense kernels: %s\n", program,
+               graph::dense_kernels_description().c_str());
   if (variants.empty()) variants.emplace_back("");
   nlohmann::json summaries = nlohmann::json::array();
   std::vector<sim::MonteCarloResult> results;
@@ -184,6 +187,7 @@ int sim_command(int argc, char** argv, const char* program, const ClosedLoopRunn
         nlohmann::json summary = sim::summarize(*scenario, mc);
         summary["output"] = dir;
         summary["method"] = planning::to_string(method);
+        summary["dense_kernels"] = graph::dense_kernels_description();
         if (check_naive) {
           nlohmann::json verdicts = nlohmann::json::object();
           for (const auto& run_plans : plans) {

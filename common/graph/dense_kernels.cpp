@@ -98,4 +98,16 @@ void set_dense_kernels(const CobspDenseKernels& kernels) {
   chosen.store(&kernels, std::memory_order_release);
 }
 
+std::string dense_kernels_description() {
+  const CobspDenseKernels& k = dense_kernels();
+  if (&k != &baseline_dense_kernels()) return k.name;
+  const char* forced = std::getenv("COBSP_DENSE_KERNELS");
+  if (forced != nullptr && std::string(forced) == "baseline") {
+    return "baseline: COBSP_DENSE_KERNELS=baseline";
+  }
+  std::string why;
+  if (avx2_dense_kernels(&why) != nullptr) return "baseline: chosen by set_dense_kernels";
+  return "baseline: " + why;
+}
+
 }  // namespace cobsp::graph

@@ -51,5 +51,10 @@ const CobspDenseKernels& default_dense_kernels();
 // for this process (benchmarks measure both).
 const CobspDenseKernels& dense_kernels();
 void set_dense_kernels(const CobspDenseKernels& kernels);
+// Which table dense_kernels() runs and, for the baseline, why ("avx2+fma";
+// "baseline: this CPU has no AVX2 + FMA", "baseline: <dlopen's error>",
+// "baseline: COBSP_DENSE_KERNELS=baseline"): what a program reports once,
+// since a module that fails to load costs speed, not results.
+std::string dense_kernels_description();
 
 }  // namespace cobsp::graph
