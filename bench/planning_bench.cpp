@@ -17,6 +17,7 @@
 
 #include "cobsp_sim/closed_loop.hpp"
 #include "core/parallel.hpp"
+#include "graph/batch_solver.hpp"
 #include "graph/dense_kernels.hpp"
 
 namespace {
@@ -24,6 +25,25 @@ namespace {
 using namespace cobsp;
 
 using E5 = sim::PlanningSnapshot;
+
+// The snapshot's belief factored once, as the closed loop's incremental
+// smoother holds its factor: the evaluator's joint marginal is then the
+// same selected inversion (SparseCholesky::inverse_block) the closed loop
+// runs, without the batch re-factorisation TeamEstimator::joint_marginal
+// makes per call in batch mode (the snapshot is batch so that the naive
+// evaluator re-linearises at its estimate).
+planning::CandidateEvaluator::JointMarginal factored_marginal(const E5& s) {
+  static std::map<const E5*, std::shared_ptr<const graph::Marginals>> factored;
+  auto& slot = factored[&s];
+  if (!slot) {
+    auto m = graph::Marginals::compute(s.team->graph(), s.team->estimate());
+    COBSP_CHECK(static_cast<bool>(m), "the snapshot's marginals");
+    slot = std::make_shared<const graph::Marginals>(std::move(*m));
+  }
+  return [m = slot](const std::vector<graph::Key>& keys) -> Result<Eigen::MatrixXd> {
+    return m->joint(keys);
+  };
+}
 
 // E5 with both robots planned at `keyframe`: keyframe 0 is every robot's
 // prior and first observations; later ones come after the scenario's
@@ -39,6 +59,7 @@ const E5& e5(int keyframe = 0) {
   COBSP_CHECK(static_cast<bool>(snapshot),
               "E5 planning problem at keyframe " + std::to_string(keyframe));
   slot = std::move(*snapshot);
+  (void)factored_marginal(*slot);  // factored here, outside any timing
   return *slot;
 }
 
@@ -50,9 +71,8 @@ void at_keyframes(benchmark::internal::Benchmark* b) {
 Result<planning::CandidateEvaluator> make_evaluator(
     const E5& s, planning::CandidateEvaluator::Route route =
                      planning::CandidateEvaluator::Route::kConditionals) {
-  return planning::CandidateEvaluator::create(
-      s.problem.candidates, s.robots, s.team->estimate(), s.problem.future,
-      [&](const std::vector<graph::Key>& keys) { return s.team->joint_marginal(keys); }, 1, route);
+  return planning::CandidateEvaluator::create(s.problem.candidates, s.robots, s.team->estimate(),
+                                              s.problem.future, factored_marginal(s), 1, route);
 }
 
 // The dense kernels a benchmark runs on: 0 the baseline (any x86-64), 1
@@ -132,9 +152,9 @@ void BM_PlanThreads(benchmark::State& state) {
   options.threads = threads;
   options.certified = false;  // every combination: what threads share
   for (auto _ : state) {
-    auto ev = planning::CandidateEvaluator::create(
-        s.problem.candidates, s.robots, s.team->estimate(), s.problem.future,
-        [&](const std::vector<graph::Key>& keys) { return s.team->joint_marginal(keys); }, threads);
+    auto ev =
+        planning::CandidateEvaluator::create(s.problem.candidates, s.robots, s.team->estimate(),
+                                             s.problem.future, factored_marginal(s), threads);
     COBSP_CHECK(static_cast<bool>(ev), "evaluator");
     auto p = planning::plan(*ev, s.problem.members, planning::PlanningMethod::kBspMr, options);
     COBSP_CHECK(p && p->search.evaluated == 400, "plan of 400 combinations");
