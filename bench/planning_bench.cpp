@@ -204,6 +204,14 @@ BENCHMARK(BM_NaivePerCombination)
     ->Unit(benchmark::kMillisecond)
     ->Iterations(1);
 
+// The scenario's objective, no time limit to hit.
+planning::DecisionOptions decision_options(const E5& s) {
+  planning::DecisionOptions options;
+  options.objective = s.scenario.planning.objective;
+  options.time_limit = 3600;  // s
+  return options;
+}
+
 // A whole decision, set-up included (the evaluator made from the belief,
 // then the plan): the certified search (trace bounds, best-first) against
 // exhaustive search of every combination, in the same run. Counters: the
@@ -212,9 +220,7 @@ BENCHMARK(BM_NaivePerCombination)
 void BM_Decision(benchmark::State& state) {
   const E5& s = e5(static_cast<int>(state.range(0)));
   const auto method = static_cast<planning::PlanningMethod>(state.range(1));
-  planning::DecisionOptions options;
-  options.objective = s.scenario.planning.objective;
-  options.time_limit = 3600;
+  planning::DecisionOptions options = decision_options(s);
   options.certified = state.range(2) != 0;
   planning::DecisionOptions exhaustive = options;
   exhaustive.certified = false;
@@ -257,19 +263,12 @@ BENCHMARK(BM_Decision)
 void BM_NaiveExhaustiveDecision(benchmark::State& state) {
   const E5& s = e5(static_cast<int>(state.range(0)));
   const auto method = static_cast<planning::PlanningMethod>(state.range(1));
-  planning::DecisionOptions options;
-  options.objective = s.scenario.planning.objective;
-  options.time_limit = 3600;
+  planning::DecisionOptions options = decision_options(s);
   auto ev = make_evaluator(s);
   COBSP_CHECK(static_cast<bool>(ev), "evaluator");
   const graph::Values current = s.team->estimate();
-  const auto paths = [&](const std::vector<std::size_t>& c) {
-    std::vector<const planning::CandidatePath*> out;
-    for (std::size_t r = 0; r < c.size(); ++r) out.push_back(&ev->candidate(r, c[r]));
-    return out;
-  };
   const planning::FinalCovariance naive = [&](const std::vector<std::size_t>& c) {
-    return planning::naive_final_covariance(s.team->graph(), current, paths(c), s.robots,
+    return planning::naive_final_covariance(s.team->graph(), current, ev->paths(c), s.robots,
                                             s.problem.future);
   };
   std::optional<planning::TeamPlan> by_naive;
@@ -283,7 +282,7 @@ void BM_NaiveExhaustiveDecision(benchmark::State& state) {
   const planning::FinalCovariance reference = [&](const std::vector<std::size_t>& c) {
     return planning::reference_final_covariance(
         [&](const std::vector<graph::Key>& keys) { return s.team->joint_marginal(keys); }, current,
-        paths(c), s.robots, s.problem.future);
+        ev->paths(c), s.robots, s.problem.future);
   };
   auto agreement = planning::compare_decisions(*ev, s.problem.members, method, options.objective,
                                                *decision, *by_naive, reference);

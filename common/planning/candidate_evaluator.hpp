@@ -106,6 +106,13 @@ class CandidateEvaluator {
   const CandidatePath& candidate(std::size_t robot, std::size_t i) const {
     return candidates_[robot][i];
   }
+  // The chosen candidates' paths (choice[i] for robot i): what the naive
+  // evaluator and the reference take for the same combination.
+  std::vector<const CandidatePath*> paths(const std::vector<std::size_t>& choice) const {
+    std::vector<const CandidatePath*> out;
+    for (std::size_t r = 0; r < choice.size(); ++r) out.push_back(&candidates_[r][choice[r]]);
+    return out;
+  }
   // Joint covariance of the final keys of the chosen candidates (choice[i]
   // for robot i), as final_keys orders them, and the condition of the
   // system it came from.

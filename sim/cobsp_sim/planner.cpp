@@ -257,14 +257,10 @@ Status Planner::check_against_naive(const planning::CandidateEvaluator& evaluato
                                     const planning::FutureBeliefOptions& future,
                                     PlanRecord& record) const {
   const auto start = std::chrono::steady_clock::now();
-  const auto paths = [&](const std::vector<std::size_t>& c) {
-    std::vector<const planning::CandidatePath*> out;
-    for (std::size_t r = 0; r < c.size(); ++r) out.push_back(&evaluator.candidate(r, c[r]));
-    return out;
-  };
   const graph::FactorGraph& graph = replica_->estimator().graph();
   const planning::FinalCovariance naive = [&](const std::vector<std::size_t>& c) {
-    return planning::naive_final_covariance(graph, estimate, paths(c), robot_options_, future);
+    return planning::naive_final_covariance(graph, estimate, evaluator.paths(c), robot_options_,
+                                            future);
   };
   auto by_naive =
       planning::plan_with(evaluator, members, options_.method, options_.decision, naive);
@@ -272,8 +268,8 @@ Status Planner::check_against_naive(const planning::CandidateEvaluator& evaluato
   record.naive_seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   const planning::FinalCovariance reference = [&](const std::vector<std::size_t>& c) {
-    return planning::reference_final_covariance(marginals(), estimate, paths(c), robot_options_,
-                                                future);
+    return planning::reference_final_covariance(marginals(), estimate, evaluator.paths(c),
+                                                robot_options_, future);
   };
   auto agreement =
       planning::compare_decisions(evaluator, members, options_.method, options_.decision.objective,

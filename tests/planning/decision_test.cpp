@@ -358,16 +358,11 @@ TEST(Plan, CertifiedDecisionAgreesWithNaiveExhaustiveSearch) {
     };
     auto ev = CandidateEvaluator::create(p.candidates, s.robots, current, p.future, marginal);
     ASSERT_TRUE(ev) << ev.status().to_string();
-    const auto paths = [&](const std::vector<std::size_t>& c) {
-      std::vector<const CandidatePath*> out;
-      for (std::size_t r = 0; r < c.size(); ++r) out.push_back(&ev->candidate(r, c[r]));
-      return out;
-    };
     const FinalCovariance naive = [&](const std::vector<std::size_t>& c) {
-      return naive_final_covariance(s.team->graph(), current, paths(c), s.robots, p.future);
+      return naive_final_covariance(s.team->graph(), current, ev->paths(c), s.robots, p.future);
     };
     const FinalCovariance reference = [&](const std::vector<std::size_t>& c) {
-      return reference_final_covariance(marginal, current, paths(c), s.robots, p.future);
+      return reference_final_covariance(marginal, current, ev->paths(c), s.robots, p.future);
     };
     const Eigen::Vector2d goal = p.goal.center();
     for (const std::vector<TeamMember>& team :
