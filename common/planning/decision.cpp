@@ -596,10 +596,15 @@ Result<DecisionAgreement> compare_decisions(const CandidateEvaluator& evaluator,
   };
   auto other_mine = evaluated_cost(decision.search.choice);
   if (!other_mine) return other_mine.status();
+  if (!std::isfinite(*mine) || !std::isfinite(*theirs) || !std::isfinite(*other_mine)) {
+    return invalid_argument("compare decisions: a cost is not finite");
+  }
+  // Relative to the larger cost (both 0: equal, a tie).
   const double scale = std::max(std::abs(*mine), std::abs(*theirs));
-  out.reference_gap = (*mine - *theirs) / scale;
+  const auto relative = [&](double d) { return scale > 0 ? d / scale : 0.0; };
+  out.reference_gap = relative(*mine - *theirs);
   out.other_error =
-      std::max(std::abs(*other_mine - *mine), std::abs(other.search.cost - *theirs)) / scale;
+      relative(std::max(std::abs(*other_mine - *mine), std::abs(other.search.cost - *theirs)));
   // The decision's margin bounds each cost's error; the reference's
   // own (long double) is a thousandth of that.
   if (std::abs(out.reference_gap) <= 2 * decision.search.margin) {

@@ -456,6 +456,16 @@ TEST(Plan, CertifiedDecisionAgreesWithNaiveExhaustiveSearch) {
   EXPECT_FALSE(
       compare_decisions(*ev, team, PlanningMethod::kBspMr, objective, *other, partial, fast));
   EXPECT_FALSE(combination_cost(*ev, team, PlanningMethod::kBspMr, objective, {0, 99}, fast));
+  // A reference that is not finite is an error, not a verdict.
+  const FinalCovariance not_finite = [&](const std::vector<std::size_t>& c) {
+    auto P = fast(c);
+    if (P) P->setConstant(std::numeric_limits<double>::quiet_NaN());
+    return P;
+  };
+  auto nan = compare_decisions(*ev, team, PlanningMethod::kBspMr, objective, *decision, *other,
+                               not_finite);
+  ASSERT_FALSE(nan);
+  EXPECT_NE(nan.status().message().find("not finite"), std::string::npos);
 }
 
 }  // namespace
