@@ -16,7 +16,8 @@
 // certified search (the same choices; plans.json then lists all of them);
 // --check-naive also decides every team plan by exhaustive search on the
 // naive evaluator and compares (ClosedLoopOptions::check_against_naive: slow;
-// the verdicts per method in the summary, a wrong decision a failed run).
+// the verdicts per method in the summary; a wrong decision, or a check that
+// could not be made, is reported as a failure).
 // Exit code 0, 1 when a run failed, 2 for bad arguments or a scenario file
 // that cannot be read (the error names the file and the field).
 #include "sim_command.hpp"
@@ -195,10 +196,13 @@ int sim_command(int argc, char** argv, const char* program, const ClosedLoopRunn
               if (!p.contains("naive_check")) continue;
               const std::string v = p["naive_check"]["verdict"];
               verdicts[v] = verdicts.value(v, 0) + 1;
+              const std::string at = std::to_string(p["keyframe"].get<int>());
               if (v == planning::to_string(planning::DecisionAgreement::Verdict::kDecisionWrong)) {
-                failures.push_back(name + ": the plan at keyframe " +
-                                   std::to_string(p["keyframe"].get<int>()) +
+                failures.push_back(name + ": the plan at keyframe " + at +
                                    " is worse than the naive exhaustive search's");
+              } else if (v == "error") {
+                failures.push_back(name + ": the naive check at keyframe " + at + ": " +
+                                   p["naive_check"]["error"].get<std::string>());
               }
             }
           }

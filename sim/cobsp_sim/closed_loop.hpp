@@ -110,9 +110,12 @@ struct PlanRecord {
   double setup_seconds = 0.0;   // candidates and the evaluator (condensed belief, summaries)
   double search_seconds = 0.0;  // evaluating and choosing among the combinations
   // With ClosedLoopOptions::check_against_naive: the decision against the
-  // naive evaluator's exhaustive search, and that search's time (s).
+  // naive evaluator's exhaustive search, and that search's time (s); or why
+  // they could not be compared (a plan without a choice, a combination the
+  // naive evaluator failed on): recorded, the run goes on.
   std::optional<planning::DecisionAgreement> naive_check;
   double naive_seconds = 0.0;
+  std::string naive_check_error;
 };
 
 struct ClosedLoopResult {

@@ -204,7 +204,7 @@ Status Planner::plan(int k, const graph::Values& estimate, PlanRecord& record,
         options_.method != planning::PlanningMethod::kShortestPath) {
       if (Status s = check_against_naive(*evaluator, members, *plan, estimate, future, record);
           !s) {
-        return s.with_context(at);
+        record.naive_check_error = s.message();  // a check, not the plan: the run goes on
       }
     }
     record.alternatives = std::move(plan->evaluated);

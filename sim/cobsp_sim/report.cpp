@@ -374,7 +374,9 @@ nlohmann::json plan_record_json(const PlanRecord& p) {
     alternatives.push_back(a);
   }
   j["alternatives"] = alternatives;
-  if (p.naive_check) {
+  if (!p.naive_check_error.empty()) {
+    j["naive_check"] = {{"verdict", "error"}, {"error", p.naive_check_error}};
+  } else if (p.naive_check) {
     j["naive_check"] = {{"verdict", planning::to_string(p.naive_check->verdict)},
                         {"naive_choice", p.naive_check->other_choice},
                         {"reference_gap", p.naive_check->reference_gap},

@@ -330,6 +330,12 @@ TEST(ClosedLoop, TeamDecisionsAgreeWithNaiveExhaustiveSearch) {
     EXPECT_EQ(j.at("naive_check").at("naive_choice").size(), 2u);
     EXPECT_FALSE(plan_record_json(plain->plans[0]).contains("naive_check"));
   }
+  // A check that could not be made is recorded as such.
+  PlanRecord failed;
+  failed.naive_check_error = "the naive exhaustive search: no combination evaluated";
+  const nlohmann::json j = plan_record_json(failed);
+  EXPECT_EQ(j.at("naive_check").at("verdict"), "error");
+  EXPECT_EQ(j.at("naive_check").at("error"), failed.naive_check_error);
 }
 
 // A larger team: E5 with a second expendable robot (60 m north of robot
