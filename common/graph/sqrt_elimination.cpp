@@ -146,7 +146,8 @@ Status SqrtEliminator<Scalar>::eliminate_next(const std::string& name) {
                               " is not determined by its factors");
     }
   }
-  // Each block without its top rows and v's columns (still trapezoidal).
+  // A trapezoidal block keeps its rows below the top ones, without v's
+  // columns (still trapezoidal); a block whose rows all joined is used up.
   for (int bi : touching) {
     Block& b = blocks_[static_cast<std::size_t>(bi)];
     const Eigen::Index t = taken(b, dv);
