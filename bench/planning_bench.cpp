@@ -113,7 +113,7 @@ void BM_FastAllCombinations(benchmark::State& state) {
         ++combos;
       }
     }
-    state.counters["largest_boundary"] = ev->largest_boundary();
+    state.counters["largest_boundary"] = ev->largest_boundary().value();
   }
   state.counters["combinations"] = static_cast<double>(combos);
   graph::set_dense_kernels(graph::default_dense_kernels());
@@ -124,20 +124,25 @@ BENCHMARK(BM_FastAllCombinations)
     ->Unit(benchmark::kMillisecond)
     ->Iterations(3);
 
-// The evaluator's set-up alone (condensed belief + 40 summaries).
+// The evaluator's set-up alone: the condensed belief (the current joint
+// marginal on every key a candidate touches) and, with summaries 1, all 40
+// candidates' summaries (made on first need otherwise: what a certified
+// search does not prune).
 void BM_FastSetUp(benchmark::State& state) {
   const E5& s = e5(static_cast<int>(state.range(0)));
   if (!use_kernels(state, state.range(1))) return;
+  const bool summaries = state.range(2) != 0;
   for (auto _ : state) {
     auto ev = make_evaluator(s);
     COBSP_CHECK(static_cast<bool>(ev), "evaluator");
+    if (summaries) COBSP_CHECK(ev->summarise_all().is_ok(), "summaries");
     benchmark::DoNotOptimize(&ev);
   }
   graph::set_dense_kernels(graph::default_dense_kernels());
 }
 BENCHMARK(BM_FastSetUp)
-    ->ArgNames({"keyframe", "avx2"})
-    ->ArgsProduct({{0, 60, 120}, {0, 1}})
+    ->ArgNames({"keyframe", "avx2", "summaries"})
+    ->ArgsProduct({{0, 60, 120}, {0, 1}, {1, 0}})
     ->Unit(benchmark::kMillisecond)
     ->Iterations(3);
 
@@ -226,6 +231,8 @@ void BM_Decision(benchmark::State& state) {
   exhaustive.certified = false;
   if (!use_kernels(state, state.range(3))) return;
   long evaluated = 0;
+  std::size_t summarised = 0;
+  int route = -1;
   bool same = true;
   for (auto _ : state) {
     auto ev = make_evaluator(s);
@@ -233,6 +240,8 @@ void BM_Decision(benchmark::State& state) {
     auto plan = planning::plan(*ev, s.problem.members, method, options);
     COBSP_CHECK(plan && plan->search.status == planning::PlanStatus::kSolved, "a solved plan");
     evaluated = plan->search.evaluated;
+    summarised = ev->summaries_made();
+    route = plan->search.bounds == "traces at zero" ? 0 : 1;
     state.PauseTiming();
     auto all = planning::plan(*ev, s.problem.members, method, exhaustive);
     COBSP_CHECK(static_cast<bool>(all), "exhaustive plan");
@@ -241,6 +250,10 @@ void BM_Decision(benchmark::State& state) {
     state.ResumeTiming();
   }
   state.counters["evaluated"] = static_cast<double>(evaluated);
+  // Candidates summarised by the decision (of 40), and its bounds: 0 traces
+  // at zero, 1 the trace lower bounds (-1: exhaustive).
+  state.counters["summarised"] = static_cast<double>(summarised);
+  state.counters["bounds"] = options.certified ? route : -1;
   state.counters["same_choice"] = same ? 1 : 0;
   graph::set_dense_kernels(graph::default_dense_kernels());
 }

@@ -651,16 +651,15 @@ Result<CandidateEvaluator> CandidateEvaluator::create(
   e.route_ = route;
   e.robots_ = std::move(robots);
   e.options_ = std::move(options);
-  // Each candidate's summary, from its own future factors (dropped once
-  // summarised), and the condensed keys: current states and calibrations,
-  // and the mapped landmarks some candidate sees.
+  // Per candidate, eagerly (cheap: no IMU pre-integrated, nothing
+  // eliminated): the current keys its future factors touch (the condensed
+  // keys: current states and calibrations, the mapped landmarks some
+  // candidate sees), and its keyframes where a relative pose with another
+  // robot's candidate may arise. Its summary is made on first need
+  // (summary_of): a certified search needs only the candidates its bounds
+  // do not prune. On `threads` threads, the same result for any count.
   std::set<Key> touched;
-  FutureBeliefOptions own = e.options_;
-  own.relative_pose_distance = 0;  // pair-specific: added per combination
-  // Keyframes where a relative pose with another robot's candidate may arise.
   const double d = e.options_.relative_pose_distance;
-  // Candidates are summarised independently, on `threads` threads, and
-  // taken in order (the first failure in that order is the one reported).
   struct Item {
     std::size_t robot, index;
   };
@@ -668,16 +667,15 @@ Result<CandidateEvaluator> CandidateEvaluator::create(
   for (std::size_t a = 0; a < e.candidates_.size(); ++a) {
     for (std::size_t ci = 0; ci < e.candidates_[a].size(); ++ci) items.push_back({a, ci});
   }
-  std::vector<std::optional<Result<Summary>>> summaries(items.size());
   std::vector<std::vector<Key>> touched_by(items.size());
+  std::vector<std::vector<int>> kept_by(items.size());
   // Per item, the robots some candidate of which has relative poses with it.
   std::vector<std::vector<char>> related_to(items.size(),
                                             std::vector<char>(e.candidates_.size(), 0));
   parallel_for(items.size(), threads, [&](std::size_t item) {
     const std::size_t a = items[item].robot;
     const CandidatePath& c = e.candidates_[a][items[item].index];
-    const FutureFactors future = future_factors({&c}, e.robots_, current, own);
-    touched_by[item] = future.touched_current;
+    touched_by[item] = future_touched_current(c, e.robots_.at(c.robot), current, e.options_);
     // Its keyframes where a relative pose with some candidate of another
     // robot arises (the final one is on the boundary whole anyway): the
     // same rule the combinations apply, from the same function.
@@ -704,31 +702,15 @@ Result<CandidateEvaluator> CandidateEvaluator::create(
         }
       }
     }
-    const std::vector<int> kept(kept_set.begin(), kept_set.end());
-    auto s = e.summarise(c, future, kept, current);
-    if (s && !s->new_known.empty()) {
-      std::vector<Key> known;
-      for (std::uint64_t id : s->new_known) known.push_back(Key::landmark(id));
-      auto reduced = eliminate_known(s->boundary, s->dims, s->information, known, e.options_);
-      if (!reduced) {
-        summaries[item].emplace(reduced.status());
-        return;
-      }
-      s->reduced_boundary = std::move(reduced->keys);
-      s->reduced_dims = std::move(reduced->dims);
-      s->reduced_information = std::move(reduced->information);
-    }
-    summaries[item].emplace(std::move(s));
+    kept_by[item].assign(kept_set.begin(), kept_set.end());
   });
-  e.summaries_.resize(e.candidates_.size());
+  e.summary_cache_ = std::make_shared<SummaryCache>();
+  e.summary_cache_->entries.resize(e.candidates_.size());
   for (std::size_t item = 0; item < items.size(); ++item) {
-    Result<Summary>& s = *summaries[item];
-    if (!s) {
-      const std::uint32_t robot = e.candidates_[items[item].robot].front().robot;
-      return s.status().with_context("evaluator: robot " + std::to_string(robot));
-    }
     touched.insert(touched_by[item].begin(), touched_by[item].end());
-    e.summaries_[items[item].robot].push_back(std::move(*s));
+    auto entry = std::make_unique<SummaryCache::Entry>();
+    entry->kept = std::move(kept_by[item]);
+    e.summary_cache_->entries[items[item].robot].push_back(std::move(entry));
   }
   e.related_.assign(e.candidates_.size(), std::vector<bool>(e.candidates_.size(), false));
   for (std::size_t item = 0; item < items.size(); ++item) {
@@ -777,12 +759,68 @@ Eigen::Matrix<double, 15, 15> CandidateEvaluator::current_covariance(std::size_t
   return P;
 }
 
-int CandidateEvaluator::largest_boundary() const {
+Result<int> CandidateEvaluator::largest_boundary() const {
+  if (Status st = summarise_all(1); !st) return st;
   long n = 0;
-  for (const auto& list : summaries_) {
-    for (const Summary& s : list) n = std::max(n, static_cast<long>(s.information.rows()));
+  for (std::size_t r = 0; r < candidates_.size(); ++r) {
+    for (std::size_t i = 0; i < candidates_[r].size(); ++i) {
+      n = std::max(n, static_cast<long>(summary(r, i).information.rows()));
+    }
   }
   return static_cast<int>(n);
+}
+
+Status CandidateEvaluator::summary_of(std::size_t robot, std::size_t candidate) const {
+  SummaryCache::Entry& entry = *summary_cache_->entries.at(robot).at(candidate);
+  std::call_once(entry.once, [&] {
+    const CandidatePath& c = candidates_[robot][candidate];
+    const FutureFactors future = future_factors({&c}, robots_, values_, options_);
+    auto s = summarise(c, future, entry.kept, values_);
+    if (s && !s->new_known.empty()) {
+      std::vector<Key> known;
+      for (std::uint64_t id : s->new_known) known.push_back(Key::landmark(id));
+      auto reduced = eliminate_known(s->boundary, s->dims, s->information, known, options_);
+      if (!reduced) {
+        entry.value.emplace(reduced.status());
+      } else {
+        s->reduced_boundary = std::move(reduced->keys);
+        s->reduced_dims = std::move(reduced->dims);
+        s->reduced_information = std::move(reduced->information);
+      }
+    }
+    if (!entry.value) entry.value.emplace(std::move(s));
+    ++summary_cache_->made;
+  });
+  if (!*entry.value) {
+    return entry.value->status().with_context("evaluator: robot " +
+                                              std::to_string(candidates_[robot][candidate].robot) +
+                                              " candidate " + std::to_string(candidate));
+  }
+  return Status::ok();
+}
+
+const CandidateEvaluator::Summary& CandidateEvaluator::summary(std::size_t robot,
+                                                               std::size_t candidate) const {
+  const SummaryCache::Entry& entry = *summary_cache_->entries[robot][candidate];
+  COBSP_CHECK(entry.value.has_value() && entry.value->is_ok(),
+              "a summary is used after summary_of made it");
+  return entry.value->value();
+}
+
+std::size_t CandidateEvaluator::summaries_made() const { return summary_cache_->made.load(); }
+
+Status CandidateEvaluator::summarise_all(int threads) const {
+  std::vector<std::pair<std::size_t, std::size_t>> items;
+  for (std::size_t r = 0; r < candidates_.size(); ++r) {
+    for (std::size_t i = 0; i < candidates_[r].size(); ++i) items.emplace_back(r, i);
+  }
+  std::vector<Status> made(items.size());
+  parallel_for(items.size(), threads,
+               [&](std::size_t k) { made[k] = summary_of(items[k].first, items[k].second); });
+  for (const Status& st : made) {
+    if (!st) return st;
+  }
+  return Status::ok();
 }
 
 Status CandidateEvaluator::prior_information(const std::vector<Key>& base,
@@ -1145,7 +1183,13 @@ Result<CandidateEvaluator::TraceBounds> CandidateEvaluator::position_trace_lower
   }
   // The candidate's summary and every copy's, their known landmarks
   // conditioned on.
-  const Summary& own_summary = summaries_[robot][candidate];
+  for (std::size_t q = 0; q < candidates_.size(); ++q) {
+    for (std::size_t j = 0; j < candidates_[q].size(); ++j) {
+      if (q == robot && j != candidate) continue;  // the candidate and every copy
+      if (Status st = summary_of(q, j); !st) return st.with_context("lower bound");
+    }
+  }
+  const Summary& own_summary = summary(robot, candidate);
   const Conditioned own = without_known(own_summary.boundary, own_summary.dims,
                                         own_summary.information, own_summary.new_known);
   struct Copy {
@@ -1157,7 +1201,7 @@ Result<CandidateEvaluator::TraceBounds> CandidateEvaluator::position_trace_lower
   for (std::size_t q = 0; q < candidates_.size(); ++q) {
     if (q == robot) continue;
     for (std::size_t j = 0; j < candidates_[q].size(); ++j) {
-      copies.push_back({q, j, &candidates_[q][j], &summaries_[q][j]});
+      copies.push_back({q, j, &candidates_[q][j], &summary(q, j)});
     }
   }
   // Layout: the current keys (every robot's state and calibration, the
@@ -1212,7 +1256,7 @@ Result<CandidateEvaluator::TraceBounds> CandidateEvaluator::position_trace_lower
   // each and both poses are kept ones): its predicting conditional then
   // serves every candidate.
   std::set<Key> own_kept;
-  for (const auto& [k, B] : summaries_[robot][candidate].relative_jacobians) own_kept.insert(k);
+  for (const auto& [k, B] : summary(robot, candidate).relative_jacobians) own_kept.insert(k);
   const auto copy_predictions = [&](const CandidatePath& own_candidate, const Member& copy,
                                     const std::vector<graph::FactorPtr>& relative)
       -> std::optional<std::unordered_map<Key, Prediction, graph::KeyHash>> {
@@ -1222,7 +1266,7 @@ Result<CandidateEvaluator::TraceBounds> CandidateEvaluator::position_trace_lower
     }
     const graph::Values nominal = nominal_poses({&own_candidate, &copy_path}, relative);
     std::unordered_map<Key, Prediction, graph::KeyHash> out;
-    const auto& copy_kept = summaries_[copy.robot][copy.candidate].relative_jacobians;
+    const auto& copy_kept = summary(copy.robot, copy.candidate).relative_jacobians;
     for (const auto& f : relative) {
       const Key a = f->keys()[0], b = f->keys()[1];
       const bool b_kept = std::any_of(copy_kept.begin(), copy_kept.end(),
@@ -1309,13 +1353,13 @@ CandidateEvaluator::KnownSplit CandidateEvaluator::split_known(
   // the shared ones stay in the combination, with their priors added once.
   std::map<std::uint64_t, int> seen_by;
   for (const Member& m : chosen) {
-    for (std::uint64_t id : summaries_[m.robot][m.candidate].new_known) ++seen_by[id];
+    for (std::uint64_t id : summary(m.robot, m.candidate).new_known) ++seen_by[id];
   }
   KnownSplit out;
   out.private_known.resize(chosen.size());
   out.variant.resize(chosen.size(), 0);
   for (std::size_t r = 0; r < chosen.size(); ++r) {
-    const Summary& s = summaries_[chosen[r].robot][chosen[r].candidate];
+    const Summary& s = summary(chosen[r].robot, chosen[r].candidate);
     for (std::uint64_t id : s.new_known) {
       if (seen_by.at(id) == 1) {
         out.private_known[r].push_back(Key::landmark(id));
@@ -1333,7 +1377,7 @@ Result<std::vector<CandidateEvaluator::MemberSummary>> CandidateEvaluator::membe
     const std::vector<Member>& chosen, const KnownSplit& split) const {
   std::vector<MemberSummary> out(chosen.size());
   for (std::size_t r = 0; r < chosen.size(); ++r) {
-    const Summary& s = summaries_[chosen[r].robot][chosen[r].candidate];
+    const Summary& s = summary(chosen[r].robot, chosen[r].candidate);
     MemberSummary& m = out[r];
     if (split.variant[r] == 1) {
       m.boundary = &s.reduced_boundary;
@@ -1398,6 +1442,9 @@ void CandidateEvaluator::prior_keys_of(const std::vector<const std::vector<Key>*
 }
 
 Result<CombinationCovariance> CandidateEvaluator::solve(const std::vector<Member>& chosen) const {
+  for (const Member& m : chosen) {
+    if (Status st = summary_of(m.robot, m.candidate); !st) return st;
+  }
   const KnownSplit split = split_known(chosen);
   if (route_ == Route::kConditionals) {
     if (auto by_conditionals = solve_by_conditionals(chosen, split)) {
@@ -1413,7 +1460,7 @@ Result<const CandidateEvaluator::Conditional*> CandidateEvaluator::conditional_o
     const Member& m, int variant, Poses poses) const {
   COBSP_CHECK(variant == 0 || variant == 1,
               "a cached conditional is of a summary or its reduction");
-  const Summary& s = summaries_[m.robot][m.candidate];
+  const Summary& s = summary(m.robot, m.candidate);
   auto& e = conditional_cache_->entries[m.robot][m.candidate][static_cast<std::size_t>(variant)]
                                        [static_cast<std::size_t>(poses)];
   std::call_once(e.once, [&] {
@@ -1495,7 +1542,7 @@ Result<CandidateEvaluator::Conditional> CandidateEvaluator::with_known_eliminate
 
 const Eigen::Matrix<double, 6, 6>& CandidateEvaluator::kept_jacobian(const Member& m,
                                                                      Key pose) const {
-  const auto& jacobians = summaries_[m.robot][m.candidate].relative_jacobians;
+  const auto& jacobians = summary(m.robot, m.candidate).relative_jacobians;
   const auto it = std::find_if(jacobians.begin(), jacobians.end(),
                                [&](const auto& p) { return p.first == pose; });
   COBSP_CHECK(it != jacobians.end(),
@@ -1513,7 +1560,7 @@ std::optional<CombinationCovariance> CandidateEvaluator::solve_by_conditionals(
   const std::uint32_t first_robot = paths.front()->robot;
   std::vector<std::set<Key>> kept_of(chosen.size());
   for (std::size_t r = 0; r < chosen.size(); ++r) {
-    for (const auto& [k, B] : summaries_[chosen[r].robot][chosen[r].candidate].relative_jacobians) {
+    for (const auto& [k, B] : summary(chosen[r].robot, chosen[r].candidate).relative_jacobians) {
       kept_of[r].insert(k);
     }
   }

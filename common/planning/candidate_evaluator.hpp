@@ -8,7 +8,9 @@
 //     factor touches (every robot's current state and calibration, the
 //     mapped landmarks in view of some candidate): one joint marginal;
 //  2. each candidate's own future factors (IMU, expected observations) are
-//     linearised once and its future states eliminated in square-root form
+//     linearised once, when a combination or a bound first needs the
+//     candidate (a certified search leaves the candidates its bounds prune
+//     unsummarised), and its future states eliminated in square-root form
 //     (QR of the whitened Jacobians, in an order bisecting the path's
 //     keyframes) onto its boundary: the robot's
 //     current variables, the landmarks it observes, its final state and
@@ -46,6 +48,7 @@
 // reference_final_covariance (extended precision, square-root form).
 #pragma once
 
+#include <atomic>
 #include <functional>
 #include <map>
 #include <memory>
@@ -86,9 +89,11 @@ class CandidateEvaluator {
  public:
   // candidates[i]: robot i's candidates (all with that robot's id and its
   // current keyframe as first_keyframe). `joint_marginal` gives the joint
-  // covariance of the current belief (e.g. the team estimator's). The
-  // candidates are summarised on `threads` threads (the same evaluator for
-  // any count). final_covariance may be called from several threads.
+  // covariance of the current belief (e.g. the team estimator's). What
+  // every candidate touches (the condensed keys) is found on `threads`
+  // threads (the same evaluator for any count); its summary is made when
+  // first needed (summary_of). final_covariance may be called from several
+  // threads.
   using JointMarginal = std::function<Result<Eigen::MatrixXd>(const std::vector<graph::Key>&)>;
   // How combinations are solved: by the candidates' conditionals where the
   // relative poses allow (the default), or always on the whole boundary
@@ -141,8 +146,18 @@ class CandidateEvaluator {
   // The current belief's covariance of robot i's current state and
   // calibration, [x (9), c (6)].
   Eigen::Matrix<double, 15, 15> current_covariance(std::size_t robot) const;
-  // Largest boundary of a candidate (tangent dimension), for the docs.
-  int largest_boundary() const;
+  // Largest boundary of a candidate (tangent dimension), for the docs
+  // (every summary made).
+  Result<int> largest_boundary() const;
+  // Each candidate's summary (its future states eliminated onto its
+  // boundary) is made on first need, once, by whichever thread needs it;
+  // summary_of makes it (or says why it cannot be made: every combination
+  // with that candidate then fails with it). summarise_all makes them all
+  // on `threads` threads, the first failure in candidate order reported.
+  Status summary_of(std::size_t robot, std::size_t candidate) const;
+  Status summarise_all(int threads = 1) const;
+  // How many summaries have been made (or failed) so far.
+  std::size_t summaries_made() const;
 
  private:
   struct Summary {
@@ -248,7 +263,19 @@ class CandidateEvaluator {
   std::vector<graph::Key> prior_keys_;
   std::unordered_map<graph::Key, int, graph::KeyHash> prior_offset_;
   Eigen::MatrixXd prior_covariance_;
-  std::vector<std::vector<Summary>> summaries_;
+  // Made by summary_of: per robot, per candidate.
+  struct SummaryCache {
+    struct Entry {
+      std::vector<int> kept;  // keyframe steps kept for relative poses (set at create)
+      std::once_flag once;
+      std::optional<Result<Summary>> value;
+    };
+    std::vector<std::vector<std::unique_ptr<Entry>>> entries;
+    std::atomic<std::size_t> made{0};
+  };
+  std::shared_ptr<SummaryCache> summary_cache_;
+  // A summary summary_of has made (a broken invariant otherwise).
+  const Summary& summary(std::size_t robot, std::size_t candidate) const;
   // related_[a][b]: some candidates of robots a and b have relative poses.
   std::vector<std::vector<bool>> related_;
   // The information form of the current belief by key set: the bases (one

@@ -7,6 +7,7 @@
 #include <map>
 #include <mutex>
 #include <optional>
+#include <set>
 
 #include "core/parallel.hpp"
 
@@ -361,44 +362,65 @@ bool certifiable(PlanningMethod method, const DecisionOptions& options) {
          (!options.objective.bsp_mr_fixed_weights || options.objective.bsp_mr_position_weight >= 0);
 }
 
-// certified_search with every robot's trace bounds per candidate: a
-// combination's lower bound is its cost with each robot's lower trace
-// bound (the cost is monotone in them). Errors: 10 kappa u of the systems
-// solved (the accuracy tests' bound).
-Result<SearchResult> certified_plan_search(
+// Whether a certified search on `lower` (bounds that need no summary) can
+// leave candidates unsummarised: `lower`'s least combination (the first of
+// them in exhaustive order) evaluated, true when the combinations its
+// bound does not prune against that cost leave some candidate out; nullopt
+// when that evaluation fails (the caller decides without it).
+std::optional<bool> zero_trace_route(const std::vector<std::size_t>& sizes, std::size_t candidates,
+                                     const CombinationBound& lower, const CertifiedCost& cost) {
+  std::vector<std::size_t> c(sizes.size(), 0), least;
+  std::vector<std::pair<std::vector<std::size_t>, double>> all;
+  double least_bound = std::numeric_limits<double>::infinity();
+  for (bool more = true; more;) {
+    const double b = lower(c).cost;
+    all.emplace_back(c, b);
+    if (b < least_bound) {
+      least_bound = b;
+      least = c;
+    }
+    more = false;
+    for (std::size_t r = 0; r < c.size(); ++r) {  // odometer
+      if (++c[r] < sizes[r]) {
+        more = true;
+        break;
+      }
+      c[r] = 0;
+    }
+  }
+  if (least.empty()) return std::nullopt;  // no finite bound
+  const auto v = cost(least);
+  if (!v) return std::nullopt;
+  const double m = v->error;
+  std::set<std::pair<std::size_t, std::size_t>> needed;  // (robot, candidate)
+  for (const auto& [combination, b] : all) {
+    if (!(b * (1 - m) > v->cost * (1 + m))) {
+      for (std::size_t r = 0; r < combination.size(); ++r) needed.emplace(r, combination[r]);
+    }
+  }
+  return needed.size() < candidates;
+}
+
+// Every candidate's lower trace bound (position_trace_lower_bound), on
+// `threads` threads; only the robots whose trace the cost weighs need one
+// (Expendable-MR: the strategic ones), for the others 0 is one.
+Result<std::vector<std::vector<CandidateEvaluator::TraceBounds>>> trace_lower_bounds(
     const CandidateEvaluator& evaluator, const std::vector<TeamMember>& team, PlanningMethod method,
-    const DecisionOptions& options, const std::vector<Eigen::Matrix<double, 15, 15>>& current,
-    const std::function<Result<EvaluatedCombination>(const std::vector<std::size_t>&)>& evaluate,
-    const std::function<void(EvaluatedCombination)>& record) {
+    int threads) {
   struct Item {
     std::size_t robot, candidate;
   };
-  // Only the robots whose trace the cost weighs need a bound (Expendable-MR:
-  // the strategic ones); for the others 0 is one.
-  const auto weighed = [&](std::size_t r) {
-    return method == PlanningMethod::kBspMr || team[r].strategic;
-  };
   std::vector<Item> items;
-  std::vector<std::size_t> sizes;
-  for (std::size_t r = 0; r < team.size(); ++r) {
-    sizes.push_back(evaluator.candidate_count(r));
-    for (std::size_t i = 0; i < evaluator.candidate_count(r); ++i) {
-      if (weighed(r)) items.push_back({r, i});
-    }
-  }
-  std::vector<std::optional<Result<CandidateEvaluator::TraceBounds>>> found(items.size());
-  parallel_for(items.size(), options.threads, [&](std::size_t k) {
-    found[k].emplace(evaluator.position_trace_lower_bound(items[k].robot, items[k].candidate));
-  });
-  std::vector<std::vector<CandidateOutcome>> base(team.size());
   std::vector<std::vector<CandidateEvaluator::TraceBounds>> bounds(team.size());
   for (std::size_t r = 0; r < team.size(); ++r) {
-    bounds[r].resize(sizes[r]);
-    for (std::size_t i = 0; i < sizes[r]; ++i) {
-      base[r].push_back(outcome_of(evaluator.candidate(r, i), Eigen::MatrixXd::Zero(15, 15), 0,
-                                   team[r].goal, current[r]));
-    }
+    bounds[r].resize(evaluator.candidate_count(r));
+    if (method != PlanningMethod::kBspMr && !team[r].strategic) continue;
+    for (std::size_t i = 0; i < evaluator.candidate_count(r); ++i) items.push_back({r, i});
   }
+  std::vector<std::optional<Result<CandidateEvaluator::TraceBounds>>> found(items.size());
+  parallel_for(items.size(), threads, [&](std::size_t k) {
+    found[k].emplace(evaluator.position_trace_lower_bound(items[k].robot, items[k].candidate));
+  });
   for (std::size_t k = 0; k < items.size(); ++k) {
     const auto [r, i] = items[k];
     if (!*found[k]) {
@@ -407,6 +429,74 @@ Result<SearchResult> certified_plan_search(
     }
     bounds[r][i] = **found[k];
   }
+  return bounds;
+}
+
+// certified_search on one of two lower bounds of a combination's cost (the
+// cost is monotone in the robots' position traces): its cost with every
+// trace at zero (free), where that leaves candidates out; else with each
+// robot's lower trace bound. Errors: 10 kappa u of the systems solved (the
+// accuracy tests' bound).
+Result<SearchResult> certified_plan_search(
+    const CandidateEvaluator& evaluator, const std::vector<TeamMember>& team, PlanningMethod method,
+    const DecisionOptions& options, const std::vector<Eigen::Matrix<double, 15, 15>>& current,
+    const std::function<Result<EvaluatedCombination>(const std::vector<std::size_t>&)>& evaluate,
+    const std::function<void(EvaluatedCombination)>& record) {
+  std::vector<std::size_t> sizes;
+  std::size_t candidates = 0;
+  for (std::size_t r = 0; r < team.size(); ++r) {
+    sizes.push_back(evaluator.candidate_count(r));
+    candidates += evaluator.candidate_count(r);
+  }
+  // Every outcome with its traces 0: the cost of a combination there is a
+  // lower bound (traces are >= 0, the cost monotone in them) that needs no
+  // belief, so no candidate's summary.
+  std::vector<std::vector<CandidateOutcome>> base(team.size());
+  for (std::size_t r = 0; r < team.size(); ++r) {
+    for (std::size_t i = 0; i < sizes[r]; ++i) {
+      base[r].push_back(outcome_of(evaluator.candidate(r, i), Eigen::MatrixXd::Zero(15, 15), 0,
+                                   team[r].goal, current[r]));
+    }
+  }
+  const auto lower_at_zero = [&](const std::vector<std::size_t>& c) {
+    std::vector<CandidateOutcome> o;
+    for (std::size_t r = 0; r < c.size(); ++r) o.push_back(base[r][c[r]]);
+    return BoundedCost{method_cost(method, team, o, options.objective), 0.0};
+  };
+  // Evaluations are kept: the first one below is asked for again by the
+  // search it decides.
+  std::mutex mutex;
+  std::map<std::vector<std::size_t>, BoundedCost> evaluated;
+  const auto cost = [&](const std::vector<std::size_t>& c) -> Result<BoundedCost> {
+    {
+      const std::lock_guard<std::mutex> lock(mutex);
+      if (const auto it = evaluated.find(c); it != evaluated.end()) return it->second;
+    }
+    auto e = evaluate(c);
+    if (!e) return e.status();
+    e->cost = method_cost(method, team, e->outcomes, options.objective);
+    const BoundedCost v{e->cost, 10 * e->condition * kUnitRoundoff};
+    record(std::move(*e));
+    const std::lock_guard<std::mutex> lock(mutex);
+    evaluated.emplace(c, v);
+    return v;
+  };
+  // Which bounds: the combination lowest at zero traces is evaluated; where
+  // the combinations those bounds cannot prune against it leave some
+  // candidate out (Expendable-MR: the strategic robot's longer routes; late
+  // in a flight, most of both robots'), the search runs on them alone and
+  // never summarises the others. Otherwise the trace lower bounds below,
+  // which need every candidate's summary.
+  if (const auto route = zero_trace_route(sizes, candidates, lower_at_zero, cost)) {
+    if (*route) {
+      SearchResult out = certified_search(sizes, lower_at_zero, cost, options);
+      out.bounds = "traces at zero";
+      return out;
+    }
+  }
+  auto found = trace_lower_bounds(evaluator, team, method, options.threads);
+  if (!found) return found.status();
+  const auto& bounds = *found;
   const auto lower = [&](const std::vector<std::size_t>& c) {
     std::vector<CandidateOutcome> o;
     double kappa = 0;
@@ -417,15 +507,9 @@ Result<SearchResult> certified_plan_search(
     }
     return BoundedCost{method_cost(method, team, o, options.objective), 10 * kappa * kUnitRoundoff};
   };
-  const auto cost = [&](const std::vector<std::size_t>& c) -> Result<BoundedCost> {
-    auto e = evaluate(c);
-    if (!e) return e.status();
-    e->cost = method_cost(method, team, e->outcomes, options.objective);
-    const BoundedCost v{e->cost, 10 * e->condition * kUnitRoundoff};
-    record(std::move(*e));
-    return v;
-  };
-  return certified_search(sizes, lower, cost, options);
+  SearchResult out = certified_search(sizes, lower, cost, options);
+  out.bounds = "trace lower bounds";
+  return out;
 }
 
 // Each robot's outcome in a combination with joint final covariance P.

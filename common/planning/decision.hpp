@@ -73,6 +73,10 @@ struct SearchResult {
   bool certified = false;
   long pruned = 0;
   double margin = 0.0;  // relative: the evaluator's and the bounds' error, 10 kappa u
+  // A team plan's certified search: the lower bounds it pruned by, "traces
+  // at zero" (no belief needed: candidates it pruned are never summarised)
+  // or "trace lower bounds" (CandidateEvaluator::position_trace_lower_bound).
+  std::string bounds;
   // Other evaluated combinations within the margin of the best: ties the
   // evaluator cannot order.
   std::vector<std::vector<std::size_t>> ties;

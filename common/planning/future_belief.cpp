@@ -84,6 +84,42 @@ class LandmarkGrid {
   double z_min_ = std::numeric_limits<double>::infinity();
 };
 
+// The planning landmarks a path's keyframe k is expected to observe: those
+// in view, within the budget (the ones `tracked` from the keyframe before
+// first); `tracked` becomes this keyframe's.
+std::vector<std::pair<std::uint64_t, Eigen::Vector2d>> expected_observations(
+    const graph::PinholeCamera& cam, const NavState& x, LandmarkGrid& grid,
+    const FutureBeliefOptions& options, std::set<std::uint64_t>& tracked) {
+  std::vector<std::pair<std::uint64_t, Eigen::Vector2d>> in_view;
+  for (const auto& [id, lm_ptr] : grid.near(cam, x, options.image_width, options.image_height)) {
+    const Eigen::Vector3d p_C = cam.point_in_camera(x.R_WB, x.p_WB, lm_ptr->p_W);
+    if (p_C.z() <= 0) continue;
+    const Eigen::Vector2d uv = cam.pixel(p_C);
+    if (uv.x() < 0 || uv.x() >= options.image_width || uv.y() < 0 ||
+        uv.y() >= options.image_height) {
+      continue;
+    }
+    in_view.emplace_back(id, uv);
+  }
+  const std::size_t budget = options.max_observations_per_keyframe > 0
+                                 ? static_cast<std::size_t>(options.max_observations_per_keyframe)
+                                 : in_view.size();
+  if (in_view.size() > budget) {
+    std::stable_partition(in_view.begin(), in_view.end(),
+                          [&](const auto& v) { return tracked.count(v.first) != 0; });
+    in_view.resize(budget);
+  }
+  tracked.clear();
+  for (const auto& [id, uv] : in_view) tracked.insert(id);
+  return in_view;
+}
+
+// Whether an observed planning landmark is a current variable (mapped, or
+// known without a prior) rather than a known one entering with its prior.
+bool observes_current(const PlanningLandmark& lm, Key l, const graph::Values& current) {
+  return !(lm.prior_sigma > 0 && !current.contains(l));
+}
+
 }  // namespace
 
 Status FutureBeliefOptions::validate() const {
@@ -149,47 +185,18 @@ FutureFactors future_factors(const std::vector<const CandidatePath*>& paths,
       const NavState& x = path->keyframes[k].x;
       out.nominal.insert_or_assign(xj, x);
       out.nominal.insert_or_assign(cj, calibration);
-      // Expected observations: the planning landmarks in view, within the
-      // budget (tracked ones first).
-      const auto& cam = o.camera;
-      std::vector<std::pair<std::uint64_t, Eigen::Vector2d>> in_view;
-      for (const auto& [id, lm_ptr] :
-           grid.near(cam, x, options.image_width, options.image_height)) {
-        const PlanningLandmark& lm = *lm_ptr;
-        const Eigen::Vector3d p_C = cam.point_in_camera(x.R_WB, x.p_WB, lm.p_W);
-        if (p_C.z() <= 0) continue;
-        const Eigen::Vector2d uv = cam.pixel(p_C);
-        if (uv.x() < 0 || uv.x() >= options.image_width || uv.y() < 0 ||
-            uv.y() >= options.image_height) {
-          continue;
-        }
-        in_view.emplace_back(id, uv);
-      }
-      const std::size_t budget =
-          options.max_observations_per_keyframe > 0
-              ? static_cast<std::size_t>(options.max_observations_per_keyframe)
-              : in_view.size();
-      if (in_view.size() > budget) {
-        std::stable_partition(in_view.begin(), in_view.end(),
-                              [&](const auto& v) { return tracked.count(v.first) != 0; });
-        in_view.resize(budget);
-      }
-      tracked.clear();
-      for (const auto& [id, uv] : in_view) {
-        tracked.insert(id);
+      for (const auto& [id, uv] : expected_observations(o.camera, x, grid, options, tracked)) {
         const PlanningLandmark& lm = options.landmarks.at(id);
         const Key l = Key::landmark(id);
-        if (lm.prior_sigma > 0 && !current.contains(l)) {
-          if (new_known.insert(id).second) {
-            out.nominal.insert_or_assign(l, graph::Point3{lm.p_W});
-            out.factors.push_back(std::make_shared<const graph::LandmarkPriorFactor>(
-                l, lm.p_W, NoiseModel::isotropic(3, lm.prior_sigma)));
-          }
-        } else {
+        if (observes_current(lm, l, current)) {
           touched.insert(l);
+        } else if (new_known.insert(id).second) {
+          out.nominal.insert_or_assign(l, graph::Point3{lm.p_W});
+          out.factors.push_back(std::make_shared<const graph::LandmarkPriorFactor>(
+              l, lm.p_W, NoiseModel::isotropic(3, lm.prior_sigma)));
         }
         out.factors.push_back(
-            std::make_shared<const graph::ProjectionFactor>(xj, l, uv, cam, pixel));
+            std::make_shared<const graph::ProjectionFactor>(xj, l, uv, o.camera, pixel));
       }
     }
   }
@@ -197,6 +204,25 @@ FutureFactors future_factors(const std::vector<const CandidatePath*>& paths,
   out.factors.insert(out.factors.end(), relative.begin(), relative.end());
   out.touched_current.assign(touched.begin(), touched.end());
   return out;
+}
+
+std::vector<Key> future_touched_current(const CandidatePath& path,
+                                        const estimation::RobotOptions& robot,
+                                        const graph::Values& current,
+                                        const FutureBeliefOptions& options) {
+  LandmarkGrid grid(options.landmarks);
+  std::set<Key> touched = {
+      Key::nav_state(path.robot, static_cast<std::uint64_t>(path.first_keyframe)),
+      Key::calibration(path.robot, static_cast<std::uint64_t>(path.first_keyframe))};
+  std::set<std::uint64_t> tracked;
+  for (std::size_t k = 1; k < path.keyframes.size(); ++k) {
+    for (const auto& [id, uv] :
+         expected_observations(robot.camera, path.keyframes[k].x, grid, options, tracked)) {
+      const Key l = Key::landmark(id);
+      if (observes_current(options.landmarks.at(id), l, current)) touched.insert(l);
+    }
+  }
+  return {touched.begin(), touched.end()};
 }
 
 std::vector<graph::FactorPtr> future_relative_poses(const std::vector<const CandidatePath*>& paths,

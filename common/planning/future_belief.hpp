@@ -79,6 +79,13 @@ FutureFactors future_factors(const std::vector<const CandidatePath*>& paths,
                              const std::map<std::uint32_t, estimation::RobotOptions>& robots,
                              const graph::Values& current, const FutureBeliefOptions& options);
 
+// Its touched_current for one path alone, without the factors (no IMU
+// pre-integrated, no Jacobian): the same keys, from the same rule.
+std::vector<graph::Key> future_touched_current(const CandidatePath& path,
+                                               const estimation::RobotOptions& robot,
+                                               const graph::Values& current,
+                                               const FutureBeliefOptions& options);
+
 // The relative poses alone (a subset of future_factors' output): between
 // robots at the same keyframe index, within both candidates' first
 // options.relative_pose_keyframes future keyframes, where their nominal

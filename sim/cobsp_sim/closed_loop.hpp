@@ -106,9 +106,13 @@ struct PlanRecord {
   long pruned = 0;
   double margin = 0.0;
   std::vector<std::vector<std::size_t>> ties;
+  // The bounds it pruned by (SearchResult::bounds) and the candidates it
+  // summarised (CandidateEvaluator::summaries_made: those the bounds left).
+  std::string bounds;
+  std::size_t summarised = 0;
   double seconds = 0.0;         // planning time, of which:
-  double setup_seconds = 0.0;   // candidates and the evaluator (condensed belief, summaries)
-  double search_seconds = 0.0;  // evaluating and choosing among the combinations
+  double setup_seconds = 0.0;   // candidates and the evaluator (condensed belief)
+  double search_seconds = 0.0;  // summarising candidates as needed, evaluating, choosing
   // With ClosedLoopOptions::check_against_naive: the decision against the
   // naive evaluator's exhaustive search, and that search's time (s); or why
   // they could not be compared (a plan without a choice, a combination the

@@ -199,6 +199,8 @@ Status Planner::plan(int k, const graph::Values& estimate, PlanRecord& record,
     record.pruned = plan->search.pruned;
     record.margin = plan->search.margin;
     record.ties = plan->search.ties;
+    record.bounds = plan->search.bounds;
+    record.summarised = evaluator->summaries_made();
     record.predicted = plan->outcomes;
     if (options_.check_against_naive &&
         options_.method != planning::PlanningMethod::kShortestPath) {

@@ -347,6 +347,8 @@ nlohmann::json plan_record_json(const PlanRecord& p) {
                       {"pruned", p.pruned},
                       {"margin", p.margin},
                       {"ties", p.ties},
+                      {"bounds", p.bounds},
+                      {"summarised", p.summarised},
                       {"seconds", p.seconds},
                       {"setup_seconds", p.setup_seconds},
                       {"search_seconds", p.search_seconds}};

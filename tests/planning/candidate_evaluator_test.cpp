@@ -230,7 +230,7 @@ void expect_fast_equals_naive(double relative_pose_distance) {
       "where each candidate sees mapped landmarks the other does not): covariance "
       "%.2e, position and bias traces %.2e relative; largest boundary %d\n",
       relative_pairs, disjoint_known, shared_known, shared_and_private_known, neither_covers,
-      worst_cov, worst_cost, evaluator->largest_boundary());
+      worst_cov, worst_cost, evaluator->largest_boundary().value());
   // Both are double-precision normal equations of a problem of condition
   // ~1e9: they agree to what that allows (docs/planning.md).
   EXPECT_LT(worst_cost, 2e-6);

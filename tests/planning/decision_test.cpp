@@ -348,6 +348,63 @@ DecisionOptions weighing_uncertainty() {
   return o;
 }
 
+// A certified search bounds first with every trace at zero (no belief
+// needed): where the combinations those bounds leave against the lowest
+// one's cost do not need every candidate, only those are summarised, and
+// the plan is exhaustive search's to the bit (choice and cost). With the
+// default objective the traces weigh little (alpha_x ~ 1): route lengths
+// prune; weighing uncertainty (beta_x = 1 m^2), the zero bounds leave every
+// candidate and the trace lower bounds run.
+TEST(Plan, CertifiedSearchSummarisesOnlyTheCandidatesItsBoundsLeave) {
+  test::TeamFlight s = test::make_setup();
+  const graph::Values current = s.team->estimate();
+  test::FlightPlanning p = test::flight_candidates(s, 80.0);
+  const auto fresh = [&] {
+    auto ev = CandidateEvaluator::create(
+        p.candidates, s.robots, current, p.future,
+        [&](const std::vector<graph::Key>& keys) { return s.team->joint_marginal(keys); });
+    EXPECT_TRUE(ev) << ev.status().to_string();
+    return std::move(*ev);
+  };
+  const Eigen::Vector2d goal = p.goal.center();
+  const std::size_t all = p.candidates[0].size() + p.candidates[1].size();
+  struct Case {
+    PlanningMethod method;
+    DecisionOptions options;
+    const char* bounds;
+  };
+  for (const Case& c :
+       {Case{PlanningMethod::kExpendableMr, certified(), "traces at zero"},
+        Case{PlanningMethod::kBspMr, certified(), "traces at zero"},
+        Case{PlanningMethod::kBspMr, weighing_uncertainty(), "trace lower bounds"}}) {
+    const std::vector<TeamMember> team = {{true, goal}, {c.method == PlanningMethod::kBspMr, goal}};
+    const CandidateEvaluator ev = fresh();
+    EXPECT_EQ(ev.summaries_made(), 0u);
+    auto bb = plan(ev, team, c.method, c.options);
+    ASSERT_TRUE(bb) << bb.status().to_string();
+    EXPECT_EQ(bb->search.status, PlanStatus::kSolved) << bb->search.message;
+    EXPECT_TRUE(bb->search.certified);
+    EXPECT_EQ(bb->search.bounds, c.bounds) << to_string(c.method);
+    const std::size_t made = ev.summaries_made();
+    if (std::string(c.bounds) == "traces at zero") {
+      EXPECT_LT(made, all) << to_string(c.method);
+    } else {
+      EXPECT_EQ(made, all);
+    }
+    DecisionOptions exhaustive = c.options;
+    exhaustive.certified = false;
+    const CandidateEvaluator other = fresh();
+    auto ex = plan(other, team, c.method, exhaustive);
+    ASSERT_TRUE(ex);
+    EXPECT_EQ(ex->search.evaluated, 36);
+    EXPECT_EQ(other.summaries_made(), all);
+    EXPECT_EQ(bb->search.choice, ex->search.choice) << to_string(c.method);
+    EXPECT_EQ(bb->search.cost, ex->search.cost) << to_string(c.method);
+    std::printf("%s: bounds %s, %zu of %zu candidates summarised, %ld of 36 evaluated\n",
+                to_string(c.method), bb->search.bounds.c_str(), made, all, bb->search.evaluated);
+  }
+}
+
 TEST(Plan, CertifiedDecisionAgreesWithNaiveExhaustiveSearch) {
   for (double relative_pose_distance : {0.0, 80.0}) {
     test::TeamFlight s = test::make_setup();
