@@ -366,9 +366,16 @@ bool certifiable(PlanningMethod method, const DecisionOptions& options) {
 // leave candidates unsummarised: `lower`'s least combination (the first of
 // them in exhaustive order) evaluated, true when the combinations its
 // bound does not prune against that cost leave some candidate out; nullopt
-// when that evaluation fails (the caller decides without it).
+// when that evaluation fails or there are more than `max_combinations`
+// (the caller decides without it).
 std::optional<bool> zero_trace_route(const std::vector<std::size_t>& sizes, std::size_t candidates,
-                                     const CombinationBound& lower, const CertifiedCost& cost) {
+                                     const CombinationBound& lower, const CertifiedCost& cost,
+                                     long max_combinations) {
+  long total = 1;
+  for (std::size_t n : sizes) {
+    total *= static_cast<long>(n);
+    if (n == 0 || total > max_combinations) return std::nullopt;  // the search refuses it
+  }
   std::vector<std::size_t> c(sizes.size(), 0), least;
   std::vector<std::pair<std::vector<std::size_t>, double>> all;
   double least_bound = std::numeric_limits<double>::infinity();
@@ -487,7 +494,8 @@ Result<SearchResult> certified_plan_search(
   // in a flight, most of both robots'), the search runs on them alone and
   // never summarises the others. Otherwise the trace lower bounds below,
   // which need every candidate's summary.
-  if (const auto route = zero_trace_route(sizes, candidates, lower_at_zero, cost)) {
+  if (const auto route =
+          zero_trace_route(sizes, candidates, lower_at_zero, cost, options.max_certified)) {
     if (*route) {
       SearchResult out = certified_search(sizes, lower_at_zero, cost, options);
       out.bounds = "traces at zero";
