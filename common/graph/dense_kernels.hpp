@@ -32,6 +32,9 @@ struct CobspDenseKernels {
   // reflectors that zero its first `pivots` columns below the diagonal
   // (pivots >= cols: R of its QR, zeros below R; graph/householder.hpp).
   void (*triangularise)(int rows, int cols, int pivots, double* M, int ld);
+  // G <- M^T M, its lower triangle (G cols x cols, leading dimension cols;
+  // its strict upper triangle zero), M rows x cols (leading dimension ld).
+  void (*gram)(int rows, int cols, const double* M, int ld, double* G);
 };
 // The module's entry point (dense_kernels_avx2.cpp).
 const CobspDenseKernels* cobsp_dense_kernels_avx2();

@@ -63,6 +63,14 @@ void multiply_impl(int r, int k, int c, const double* A, const double* B, double
   Map(C, r, c).noalias() = ConstMap(A, r, k) * ConstMap(B, k, c);
 }
 
+void gram_impl(int rows, int cols, const double* M_data, int ld, double* G_data) {
+  const Eigen::Map<const Eigen::MatrixXd, 0, Eigen::OuterStride<>> M(M_data, rows, cols,
+                                                                     Eigen::OuterStride<>(ld));
+  Map G(G_data, cols, cols);
+  G.setZero();
+  G.selfadjointView<Eigen::Lower>().rankUpdate(M.transpose());
+}
+
 void triangularise_impl(int rows, int cols, int pivots, double* M, int ld) {
   Eigen::Map<Eigen::MatrixXd, 0, Eigen::OuterStride<>> block(M, rows, cols,
                                                              Eigen::OuterStride<>(ld));
@@ -70,8 +78,8 @@ void triangularise_impl(int rows, int cols, int pivots, double* M, int ld) {
 }
 
 CobspDenseKernels kernel_table(const char* name) {
-  return CobspDenseKernels{name, &projected_inverse_impl, &prior_block_inverse_impl, &multiply_impl,
-                           &triangularise_impl};
+  return CobspDenseKernels{name,           &projected_inverse_impl, &prior_block_inverse_impl,
+                           &multiply_impl, &triangularise_impl,     &gram_impl};
 }
 
 }  // namespace

@@ -35,6 +35,23 @@ Matrix trapezoidal(Matrix M) {
   if (M.rows() > M.cols()) M.conservativeResize(M.cols(), Eigen::NoChange);
   return M;
 }
+
+// M^T M's lower triangle (strict upper zero): the dispatched kernel for
+// double, Eigen's rank update in long double.
+template <typename Scalar>
+Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic> gram_lower(
+    const Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic>& M) {
+  Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic> G(M.cols(), M.cols());
+  if constexpr (std::is_same_v<Scalar, double>) {
+    dense_kernels().gram(static_cast<int>(M.rows()), static_cast<int>(M.cols()), M.data(),
+                         static_cast<int>(M.rows()), G.data());
+  } else {
+    G.setZero();
+    G.template selfadjointView<Eigen::Lower>().rankUpdate(M.transpose());
+  }
+  return G;
+}
+
 }  // namespace
 
 template <typename Scalar>
@@ -238,8 +255,7 @@ Result<typename SqrtEliminator<Scalar>::Matrix> SqrtEliminator<Scalar>::informat
     // Its lower triangle (block columns before rows: vars increase, and so
     // does their place in H only if `vars` does; both triangles are
     // written where it does not, the upper rebuilt below from the lower).
-    Matrix G = Matrix::Zero(b.rows.cols(), b.rows.cols());
-    G.template selfadjointView<Eigen::Lower>().rankUpdate(b.rows.transpose());
+    const Matrix G = gram_lower(b.rows);
     int ca = 0;
     for (int u : b.vars) {
       const int du = dims_[static_cast<std::size_t>(u)];

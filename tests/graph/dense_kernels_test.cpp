@@ -160,6 +160,26 @@ TEST(DenseKernels, EveryTableTriangularisesToTheSameInformation) {
   }
 }
 
+// The Gram matrix a square-root summary's information comes from: its
+// lower triangle, the strict upper left zero, M read through its leading
+// dimension only.
+TEST(DenseKernels, EveryTableFormsTheGramMatrix) {
+  for (const CobspDenseKernels* k : every_table()) {
+    SCOPED_TRACE(k->name);
+    const int rows = 90, cols = 70;
+    Eigen::MatrixXd M = Eigen::MatrixXd::Random(rows + 3, cols);  // ld = rows + 3
+    for (int j = 0; j < cols; ++j) M.col(j) *= std::pow(10.0, 6.0 * j / cols - 3.0);
+    M.bottomRows(3).setConstant(std::numeric_limits<double>::quiet_NaN());  // never read
+    Eigen::MatrixXd G = Eigen::MatrixXd::Constant(cols, cols, -1.0);
+    k->gram(rows, cols, M.data(), static_cast<int>(M.rows()), G.data());
+    const MatrixL expected =
+        M.topRows(rows).cast<long double>().transpose() * M.topRows(rows).cast<long double>();
+    EXPECT_TRUE(G.triangularView<Eigen::StrictlyUpper>().toDenseMatrix().isZero(0.0));
+    const Eigen::MatrixXd full = G.selfadjointView<Eigen::Lower>();
+    EXPECT_LT(scaled_relative(full, expected), 1e-14);
+  }
+}
+
 TEST(DenseKernels, NotPositiveDefiniteIsReported) {
   for (const CobspDenseKernels* k : every_table()) {
     SCOPED_TRACE(k->name);
