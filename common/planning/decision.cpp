@@ -96,6 +96,25 @@ void conclude(SearchResult& out, bool complete, const std::string& failure) {
     out.message += (out.message.empty() ? "" : "; ") + ("some failed: " + failure);
   }
 }
+
+// Every combination of one candidate per robot (sizes[r] for robot r), in
+// exhaustive search's order: robot 0's index fastest.
+std::vector<std::vector<std::size_t>> all_combinations(const std::vector<std::size_t>& sizes) {
+  std::vector<std::vector<std::size_t>> all;
+  std::vector<std::size_t> c(sizes.size(), 0);
+  for (bool more = true; more;) {
+    all.push_back(c);
+    more = false;
+    for (std::size_t r = 0; r < c.size(); ++r) {  // odometer
+      if (++c[r] < sizes[r]) {
+        more = true;
+        break;
+      }
+      c[r] = 0;
+    }
+  }
+  return all;
+}
 }  // namespace
 
 SearchResult search_combinations(const std::vector<std::size_t>& sizes, const CombinationCost& cost,
@@ -148,16 +167,7 @@ SearchResult search_combinations(const std::vector<std::size_t>& sizes, const Co
   };
   if (total <= options.max_exhaustive) {
     out.exhaustive = true;
-    std::vector<std::vector<std::size_t>> all;
-    std::vector<std::size_t> c(sizes.size(), 0);
-    for (long n = 0; n < total; ++n) {
-      all.push_back(c);
-      for (std::size_t r = 0; r < c.size(); ++r) {  // odometer
-        if (++c[r] < sizes[r]) break;
-        c[r] = 0;
-      }
-    }
-    (void)evaluate(all);
+    (void)evaluate(all_combinations(sizes));
   } else {
     out.exhaustive = false;
     std::vector<std::size_t> c(sizes.size(), 0);
@@ -214,21 +224,15 @@ SearchResult certified_search(const std::vector<std::size_t>& sizes, const Combi
   };
   // Every combination in exhaustive search's order, its bound, and the
   // order of increasing bound (ties by that order).
-  std::vector<std::vector<std::size_t>> all;
+  const std::vector<std::vector<std::size_t>> all = all_combinations(sizes);
   std::vector<BoundedCost> bound;
-  std::vector<std::size_t> c(sizes.size(), 0);
   double margin = 0;
-  for (long n = 0; n < total; ++n) {
-    all.push_back(c);
+  for (const std::vector<std::size_t>& c : all) {
     bound.push_back(lower(c));
     // A bound that is not a number bounds nothing: -inf (never pruned, first
     // in the order), not an undefined sort.
     if (std::isnan(bound.back().cost)) bound.back().cost = -std::numeric_limits<double>::infinity();
     margin = std::max(margin, std::isfinite(bound.back().error) ? bound.back().error : 0.0);
-    for (std::size_t r = 0; r < c.size(); ++r) {  // odometer
-      if (++c[r] < sizes[r]) break;
-      c[r] = 0;
-    }
   }
   std::vector<std::size_t> by_bound(all.size());
   for (std::size_t i = 0; i < by_bound.size(); ++i) by_bound[i] = i;
@@ -376,33 +380,23 @@ std::optional<bool> zero_trace_route(const std::vector<std::size_t>& sizes, std:
     total *= static_cast<long>(n);
     if (n == 0 || total > max_combinations) return std::nullopt;  // the search refuses it
   }
-  std::vector<std::size_t> c(sizes.size(), 0), least;
-  std::vector<std::pair<std::vector<std::size_t>, double>> all;
-  double least_bound = std::numeric_limits<double>::infinity();
-  for (bool more = true; more;) {
-    const double b = lower(c).cost;
-    all.emplace_back(c, b);
-    if (b < least_bound) {
-      least_bound = b;
-      least = c;
-    }
-    more = false;
-    for (std::size_t r = 0; r < c.size(); ++r) {  // odometer
-      if (++c[r] < sizes[r]) {
-        more = true;
-        break;
-      }
-      c[r] = 0;
+  const std::vector<std::vector<std::size_t>> all = all_combinations(sizes);
+  std::vector<double> bound;
+  std::size_t least = all.size();
+  for (std::size_t i = 0; i < all.size(); ++i) {
+    bound.push_back(lower(all[i]).cost);
+    if (bound[i] < (least < all.size() ? bound[least] : std::numeric_limits<double>::infinity())) {
+      least = i;
     }
   }
-  if (least.empty()) return std::nullopt;  // no finite bound
-  const auto v = cost(least);
+  if (least == all.size()) return std::nullopt;  // no finite bound
+  const auto v = cost(all[least]);
   if (!v) return std::nullopt;
   const double m = v->error;
   std::set<std::pair<std::size_t, std::size_t>> needed;  // (robot, candidate)
-  for (const auto& [combination, b] : all) {
-    if (!(b * (1 - m) > v->cost * (1 + m))) {
-      for (std::size_t r = 0; r < combination.size(); ++r) needed.emplace(r, combination[r]);
+  for (std::size_t i = 0; i < all.size(); ++i) {
+    if (!(bound[i] * (1 - m) > v->cost * (1 + m))) {
+      for (std::size_t r = 0; r < all[i].size(); ++r) needed.emplace(r, all[i][r]);
     }
   }
   return needed.size() < candidates;
