@@ -76,26 +76,29 @@ Result<planning::CandidateEvaluator> make_evaluator(
 }
 
 // The dense kernels a benchmark runs on: 0 the baseline (any x86-64), 1
-// AVX2 + FMA (the dispatched module; the default where the CPU has both).
-// False when they are not available here.
+// AVX2 + FMA (the dispatched module; the default where the CPU has both),
+// 2 OpenBLAS (loaded at run time). False when they are not available here.
 bool use_kernels(benchmark::State& state, long which) {
   if (which == 0) {
     graph::set_dense_kernels(graph::baseline_dense_kernels());
     return true;
   }
   std::string why;
-  const CobspDenseKernels* fast = graph::avx2_dense_kernels(&why);
-  if (fast == nullptr) {
-    state.SkipWithError(("AVX2 + FMA kernels: " + why).c_str());
+  const CobspDenseKernels* table =
+      which == 1 ? graph::avx2_dense_kernels(&why) : graph::openblas_dense_kernels(&why);
+  if (table == nullptr) {
+    state.SkipWithError(
+        (std::string(which == 1 ? "AVX2 + FMA" : "OpenBLAS") + " kernels: " + why).c_str());
     return false;
   }
-  graph::set_dense_kernels(*fast);
+  graph::set_dense_kernels(*table);
+  state.SetLabel(table->name);
   return true;
 }
 
 // Every combination, set-up included, by either route (route 0: the
 // candidates' conditionals, the default; 1: the whole boundary system) on
-// either kernels.
+// any of the kernels.
 void BM_FastAllCombinations(benchmark::State& state) {
   const E5& s = e5(static_cast<int>(state.range(0)));
   const auto route = static_cast<planning::CandidateEvaluator::Route>(state.range(1));
@@ -119,8 +122,8 @@ void BM_FastAllCombinations(benchmark::State& state) {
   graph::set_dense_kernels(graph::default_dense_kernels());
 }
 BENCHMARK(BM_FastAllCombinations)
-    ->ArgNames({"keyframe", "route", "avx2"})
-    ->ArgsProduct({{0, 60, 120}, {0, 1}, {0, 1}})
+    ->ArgNames({"keyframe", "route", "kernels"})
+    ->ArgsProduct({{0, 60, 120}, {0, 1}, {0, 1, 2}})
     ->Unit(benchmark::kMillisecond)
     ->Iterations(3);
 
@@ -141,8 +144,8 @@ void BM_FastSetUp(benchmark::State& state) {
   graph::set_dense_kernels(graph::default_dense_kernels());
 }
 BENCHMARK(BM_FastSetUp)
-    ->ArgNames({"keyframe", "avx2", "summaries"})
-    ->ArgsProduct({{0, 60, 120}, {0, 1}, {1, 0}})
+    ->ArgNames({"keyframe", "kernels", "summaries"})
+    ->ArgsProduct({{0, 60, 120}, {0, 1, 2}, {1, 0}})
     ->Unit(benchmark::kMillisecond)
     ->Iterations(3);
 
@@ -220,8 +223,9 @@ planning::DecisionOptions decision_options(const E5& s) {
 // A whole decision, set-up included (the evaluator made from the belief,
 // then the plan): the certified search (trace bounds, best-first) against
 // exhaustive search of every combination, in the same run. Counters: the
-// combinations evaluated, and whether both chose the same; on either
-// dense kernels (avx2 0: the baseline, 1: the dispatched AVX2 + FMA).
+// combinations evaluated, and whether both chose the same; on each of the
+// dense kernels (kernels 0: the baseline, 1: the dispatched AVX2 + FMA,
+// 2: OpenBLAS).
 void BM_Decision(benchmark::State& state) {
   const E5& s = e5(static_cast<int>(state.range(0)));
   const auto method = static_cast<planning::PlanningMethod>(state.range(1));
@@ -258,12 +262,12 @@ void BM_Decision(benchmark::State& state) {
   graph::set_dense_kernels(graph::default_dense_kernels());
 }
 BENCHMARK(BM_Decision)
-    ->ArgNames({"keyframe", "method", "certified", "avx2"})
+    ->ArgNames({"keyframe", "method", "certified", "kernels"})
     ->ArgsProduct({{0, 60, 120},
                    {static_cast<long>(planning::PlanningMethod::kExpendableMr),
                     static_cast<long>(planning::PlanningMethod::kBspMr)},
                    {1, 0},
-                   {0, 1}})
+                   {0, 1, 2}})
     ->Unit(benchmark::kMillisecond)
     ->Iterations(1);
 

@@ -1,6 +1,10 @@
 #!/usr/bin/env bash
 # Installs the Debian 12 packages cobsp builds and tests with. Idempotent:
-# packages already present are left alone, and nothing else is changed.
+# packages already present are left alone. One system setting is kept: the
+# libblas.so.3 / liblapack.so.3 alternatives stay on the reference BLAS
+# that CHOLMOD was tested with (installing OpenBLAS would switch them; the
+# planner loads OpenBLAS by its own name instead). An alternative set by
+# hand (manual mode) is left as it is.
 set -euo pipefail
 
 packages=(
@@ -11,6 +15,9 @@ packages=(
   libfastrtps-dev fastddsgen fastdds-tools cyclonedds-dev cyclonedds-tools
   # math: Eigen, CHOLMOD (SuiteSparse); JSON for reference data and results
   libeigen3-dev libsuitesparse-dev nlohmann-json3-dev
+  # OpenBLAS, one thread: the planner's dense kernels measured on it
+  # (graph/dense_kernels.hpp), loaded at run time, never linked
+  libopenblas0-serial
   # planning: OMPL (PRM roadmaps)
   libompl-dev
   # tests and benchmarks
@@ -27,6 +34,18 @@ if [ "$(id -u)" != 0 ]; then
   exit 1
 fi
 
+# Keeps an alternative in auto mode on the reference library when that is
+# installed.
+keep_reference() {
+  local name="$1" reference="$2"
+  [ -e "$reference" ] || return 0
+  update-alternatives --query "$name" 2>/dev/null | grep -q "^Status: auto" || return 0
+  if [ "$(readlink -f "/etc/alternatives/$name")" != "$(readlink -f "$reference")" ]; then
+    echo "install-deps.sh: $name kept on $reference (the reference BLAS CHOLMOD is tested with)"
+    update-alternatives --quiet --set "$name" "$reference"
+  fi
+}
+
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
@@ -34,11 +53,13 @@ done
 
 if [ ${#missing[@]} -eq 0 ]; then
   echo "install-deps.sh: all ${#packages[@]} packages already installed"
-  exit 0
+else
+  echo "install-deps.sh: installing ${missing[*]}"
+  export DEBIAN_FRONTEND=noninteractive
+  apt-get update -qq
+  apt-get install -y -qq --no-install-recommends "${missing[@]}"
 fi
-
-echo "install-deps.sh: installing ${missing[*]}"
-export DEBIAN_FRONTEND=noninteractive
-apt-get update -qq
-apt-get install -y -qq --no-install-recommends "${missing[@]}"
+lib=/usr/lib/x86_64-linux-gnu
+keep_reference libblas.so.3-x86_64-linux-gnu "$lib/blas/libblas.so.3"
+keep_reference liblapack.so.3-x86_64-linux-gnu "$lib/lapack/liblapack.so.3"
 echo "install-deps.sh: done"

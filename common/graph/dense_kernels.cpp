@@ -78,11 +78,21 @@ const CobspDenseKernels* avx2_dense_kernels(std::string* why) {
   return avx2().kernels;
 }
 
+std::vector<const CobspDenseKernels*> available_dense_kernels() {
+  std::vector<const CobspDenseKernels*> out = {&baseline_dense_kernels()};
+  if (const CobspDenseKernels* fast = avx2_dense_kernels()) out.push_back(fast);
+  if (const CobspDenseKernels* openblas = openblas_dense_kernels()) out.push_back(openblas);
+  return out;
+}
+
 const CobspDenseKernels& default_dense_kernels() {
   // COBSP_DENSE_KERNELS=baseline keeps the baseline (to compare, or on a
   // machine where the module misbehaves).
   const char* forced = std::getenv("COBSP_DENSE_KERNELS");
   if (forced != nullptr && std::string(forced) == "baseline") return baseline_dense_kernels();
+  if (forced != nullptr && std::string(forced) == "openblas") {
+    if (const CobspDenseKernels* openblas = openblas_dense_kernels()) return *openblas;
+  }
   const CobspDenseKernels* fast = avx2_dense_kernels();
   return fast != nullptr ? *fast : baseline_dense_kernels();
 }
@@ -100,8 +110,13 @@ void set_dense_kernels(const CobspDenseKernels& kernels) {
 
 std::string dense_kernels_description() {
   const CobspDenseKernels& k = dense_kernels();
-  if (&k != &baseline_dense_kernels()) return k.name;
   const char* forced = std::getenv("COBSP_DENSE_KERNELS");
+  std::string why_not_openblas;
+  if (forced != nullptr && std::string(forced) == "openblas" &&
+      openblas_dense_kernels(&why_not_openblas) == nullptr) {
+    return std::string(k.name) + " (COBSP_DENSE_KERNELS=openblas: " + why_not_openblas + ")";
+  }
+  if (&k != &baseline_dense_kernels()) return k.name;
   if (forced != nullptr && std::string(forced) == "baseline") {
     return "baseline: COBSP_DENSE_KERNELS=baseline";
   }

@@ -3,6 +3,8 @@
 // with hidden visibility, loaded at run time when the CPU has both; the
 // default build still runs anywhere). The same Eigen code in two instruction
 // sets: results agree to rounding, not bitwise (FMA contracts products).
+// A third table calls OpenBLAS, loaded at run time where it is installed
+// (dense_kernels_openblas.cpp), to measure against.
 //
 // The table is plain C so that it crosses the module boundary; matrices are
 // column-major doubles, `ld` a leading dimension.
@@ -10,6 +12,7 @@
 
 #include <Eigen/Core>
 #include <string>
+#include <vector>
 
 extern "C" {
 struct CobspDenseKernels {
@@ -47,14 +50,22 @@ const CobspDenseKernels& baseline_dense_kernels();
 // The AVX2 + FMA kernels, or nullptr when this CPU lacks either or the
 // module does not load (`why` then says which, when given).
 const CobspDenseKernels* avx2_dense_kernels(std::string* why = nullptr);
+// The kernels on OpenBLAS (libopenblas.so.0, loaded locally: CHOLMOD keeps
+// its BLAS), or nullptr when it does not load (`why` then says why).
+const CobspDenseKernels* openblas_dense_kernels(std::string* why = nullptr);
+// Every table that runs here: the baseline, then AVX2 + FMA and OpenBLAS
+// where they load (what tests and benchmarks compare).
+std::vector<const CobspDenseKernels*> available_dense_kernels();
 // AVX2 + FMA where available, else the baseline; the baseline when the
-// environment says COBSP_DENSE_KERNELS=baseline.
+// environment says COBSP_DENSE_KERNELS=baseline, OpenBLAS when it says
+// COBSP_DENSE_KERNELS=openblas and OpenBLAS loads.
 const CobspDenseKernels& default_dense_kernels();
 // What the planner uses: the default, unless set_dense_kernels chose others
 // for this process (benchmarks measure both).
 const CobspDenseKernels& dense_kernels();
 void set_dense_kernels(const CobspDenseKernels& kernels);
-// Which table dense_kernels() runs and, for the baseline, why ("avx2+fma";
+// Which table dense_kernels() runs and, for the baseline, why ("avx2-fma";
+// "openblas Haswell";
 // "baseline: this CPU has no AVX2 + FMA", "baseline: <dlopen's error>",
 // "baseline: COBSP_DENSE_KERNELS=baseline"): what a program reports once,
 // since a module that fails to load costs speed, not results.

@@ -1,29 +1,38 @@
-// Every table of dense kernels (the baseline and, on a CPU with AVX2 + FMA,
-// the dispatched module) against the same algebra in long double, on
+// Every table of dense kernels (the baseline, on a CPU with AVX2 + FMA the
+// dispatched module, and OpenBLAS) against the same algebra in long double, on
 // matrices with column scales over six decades; not positive definite
 // inputs are reported, not factored.
 #include "graph/dense_kernels.hpp"
 
+#include <dlfcn.h>
 #include <gtest/gtest.h>
 
 #include <Eigen/Cholesky>
 #include <Eigen/LU>
 #include <cstdio>
 #include <cstdlib>
+#include <filesystem>
 #include <limits>
 #include <random>
 #include <string>
 #include <vector>
+
+#include "graph/sparse_cholesky.hpp"
 
 namespace cobsp::graph {
 namespace {
 
 using MatrixL = Eigen::Matrix<long double, Eigen::Dynamic, Eigen::Dynamic>;
 
-std::vector<const CobspDenseKernels*> every_table() {
-  std::vector<const CobspDenseKernels*> out = {&baseline_dense_kernels()};
-  if (const CobspDenseKernels* fast = avx2_dense_kernels()) out.push_back(fast);
-  return out;
+// The library that defines a BLAS symbol for the process (what CHOLMOD was
+// bound to), its real path.
+std::string global_blas_of(const char* symbol) {
+  void* fn = dlsym(RTLD_DEFAULT, symbol);
+  Dl_info info{};
+  if (fn == nullptr || dladdr(fn, &info) == 0 || info.dli_fname == nullptr) return "";
+  std::error_code ec;
+  const auto path = std::filesystem::canonical(info.dli_fname, ec);
+  return ec ? std::string(info.dli_fname) : path.string();
 }
 
 // A symmetric positive definite matrix with scales over six decades.
@@ -82,8 +91,41 @@ TEST(DenseKernels, TheModuleLoadsWhereTheCpuHasAvx2AndFma) {
   set_dense_kernels(before);
 }
 
+// A solve by CHOLMOD (graph::SparseCholesky) of a small SPD system.
+Eigen::VectorXd cholmod_solve() {
+  const Eigen::MatrixXd A = spd(12, 4);
+  const Eigen::MatrixXd upper_dense = A.triangularView<Eigen::Upper>();
+  SparseMatrix upper = upper_dense.sparseView();
+  upper.makeCompressed();
+  SparseCholesky chol;
+  EXPECT_TRUE(chol.factorize(upper).is_ok());
+  const Eigen::VectorXd b = Eigen::VectorXd::LinSpaced(12, -1.0, 1.0);
+  return chol.solve(b);
+}
+
+// deploy/install-deps.sh installs OpenBLAS and keeps the system's BLAS the
+// reference one; loading the table changes neither, nor what CHOLMOD
+// computes (to the bit).
+TEST(DenseKernels, OpenBlasLoadsWithoutChangingCholmodsBlas) {
+  const Eigen::VectorXd solved_before = cholmod_solve();
+  const std::string before = global_blas_of("dgemm_");
+  ASSERT_FALSE(before.empty()) << "no BLAS in the process (CHOLMOD links one)";
+  std::string why;
+  const CobspDenseKernels* openblas = openblas_dense_kernels(&why);
+  ASSERT_NE(openblas, nullptr) << why;
+  EXPECT_EQ(std::string(openblas->name).rfind("openblas", 0), 0u) << openblas->name;
+  EXPECT_EQ(global_blas_of("dgemm_"), before);
+  EXPECT_EQ(cholmod_solve(), solved_before);
+  EXPECT_EQ(global_blas_of("dpotrf_").find("openblas"), std::string::npos)
+      << global_blas_of("dpotrf_");
+  EXPECT_EQ(before.find("openblas"), std::string::npos)
+      << "CHOLMOD runs on " << before << ": the libblas.so.3 alternative is not the reference";
+  std::printf("CHOLMOD's BLAS: %s; the planner's third table: %s\n", before.c_str(),
+              openblas->name);
+}
+
 TEST(DenseKernels, EveryTableEqualsTheExtendedPrecisionAlgebra) {
-  for (const CobspDenseKernels* k : every_table()) {
+  for (const CobspDenseKernels* k : available_dense_kernels()) {
     SCOPED_TRACE(k->name);
     const int n = 120, m = 30;
     const Eigen::MatrixXd H = spd(n, 1);
@@ -127,7 +169,7 @@ TEST(DenseKernels, EveryTableTriangularisesToTheSameInformation) {
   struct Shape {
     int rows, cols, pivots;
   };
-  for (const CobspDenseKernels* k : every_table()) {
+  for (const CobspDenseKernels* k : available_dense_kernels()) {
     for (const Shape shape : {Shape{40, 25, 7}, Shape{130, 100, 37}, Shape{70, 60, 60}}) {
       SCOPED_TRACE(std::string(k->name) + ", " + std::to_string(shape.rows) + " x " +
                    std::to_string(shape.cols));
@@ -164,7 +206,7 @@ TEST(DenseKernels, EveryTableTriangularisesToTheSameInformation) {
 // lower triangle, the strict upper left zero, M read through its leading
 // dimension only.
 TEST(DenseKernels, EveryTableFormsTheGramMatrix) {
-  for (const CobspDenseKernels* k : every_table()) {
+  for (const CobspDenseKernels* k : available_dense_kernels()) {
     SCOPED_TRACE(k->name);
     const int rows = 90, cols = 70;
     Eigen::MatrixXd M = Eigen::MatrixXd::Random(rows + 3, cols);  // ld = rows + 3
@@ -181,7 +223,7 @@ TEST(DenseKernels, EveryTableFormsTheGramMatrix) {
 }
 
 TEST(DenseKernels, NotPositiveDefiniteIsReported) {
-  for (const CobspDenseKernels* k : every_table()) {
+  for (const CobspDenseKernels* k : available_dense_kernels()) {
     SCOPED_TRACE(k->name);
     Eigen::MatrixXd H = spd(10, 3);
     H(4, 4) = -1.0;

@@ -8,8 +8,10 @@
 #include <cmath>
 #include <functional>
 #include <limits>
+#include <optional>
 #include <random>
 
+#include "graph/dense_kernels.hpp"
 #include "planning/candidates.hpp"
 #include "team_flight.hpp"
 
@@ -403,6 +405,73 @@ TEST(Plan, CertifiedSearchSummarisesOnlyTheCandidatesItsBoundsLeave) {
     std::printf("%s: bounds %s, %zu of %zu candidates summarised, %ld of 36 evaluated\n",
                 to_string(c.method), bb->search.bounds.c_str(), made, all, bb->search.evaluated);
   }
+}
+
+// Every table of dense kernels (baseline, AVX2 + FMA, OpenBLAS: they agree
+// to rounding, graph/dense_kernels.hpp) makes the same certified plans on
+// the test flight: the same choices; costs within the decisions' margins,
+// the chosen combination's traces within 10 kappa u of the reference each
+// (so within twice that of each other; kappa ~1e8 here: ~1e-8 relative).
+TEST(Plan, EveryDenseKernelTableMakesTheSamePlans) {
+  test::TeamFlight s = test::make_setup();
+  const graph::Values current = s.team->estimate();
+  test::FlightPlanning p = test::flight_candidates(s, 80.0);
+  const Eigen::Vector2d goal = p.goal.center();
+  const CobspDenseKernels& before = graph::dense_kernels();
+  const auto tables = graph::available_dense_kernels();
+  EXPECT_GE(tables.size(), 2u) << "only the baseline loads here";
+  const auto chosen_condition = [](const TeamPlan& t) {
+    for (const EvaluatedCombination& e : t.evaluated) {
+      if (e.choice == t.search.choice) return e.condition;
+    }
+    ADD_FAILURE() << "the choice was not evaluated";
+    return 0.0;
+  };
+  struct Case {
+    PlanningMethod method;
+    DecisionOptions options;
+  };
+  for (const Case& c : {Case{PlanningMethod::kExpendableMr, weighing_uncertainty()},
+                        Case{PlanningMethod::kBspMr, weighing_uncertainty()},
+                        Case{PlanningMethod::kBspMr, certified()}}) {
+    const std::vector<TeamMember> team = {{true, goal}, {c.method == PlanningMethod::kBspMr, goal}};
+    std::optional<TeamPlan> first;
+    for (const CobspDenseKernels* k : tables) {
+      SCOPED_TRACE(std::string(k->name) + ", " + to_string(c.method));
+      graph::set_dense_kernels(*k);
+      auto ev = CandidateEvaluator::create(
+          p.candidates, s.robots, current, p.future,
+          [&](const std::vector<graph::Key>& keys) { return s.team->joint_marginal(keys); });
+      ASSERT_TRUE(ev) << ev.status().to_string();
+      auto made = plan(*ev, team, c.method, c.options);
+      ASSERT_TRUE(made) << made.status().to_string();
+      EXPECT_EQ(made->search.status, PlanStatus::kSolved) << made->search.message;
+      if (!first) {
+        first = std::move(*made);
+        continue;
+      }
+      EXPECT_EQ(made->search.choice, first->search.choice);
+      const double margin = std::max(made->search.margin, first->search.margin);
+      EXPECT_GT(margin, 0);
+      EXPECT_NEAR(made->search.cost, first->search.cost, 2 * margin * std::abs(first->search.cost));
+      const double kappa = std::max(chosen_condition(*made), chosen_condition(*first));
+      const double traces = 2 * 10 * kappa * std::numeric_limits<double>::epsilon() / 2;
+      EXPECT_GT(kappa, 1);
+      ASSERT_EQ(made->outcomes.size(), first->outcomes.size());
+      for (std::size_t r = 0; r < first->outcomes.size(); ++r) {
+        EXPECT_NEAR(made->outcomes[r].position_trace, first->outcomes[r].position_trace,
+                    traces * first->outcomes[r].position_trace);
+      }
+      std::printf(
+          "%s, %s: the baseline's choice; cost within %.1e, traces within %.1e (kappa %.1e)\n",
+          k->name, to_string(c.method),
+          std::abs(made->search.cost - first->search.cost) / std::abs(first->search.cost),
+          std::abs(made->outcomes[0].position_trace - first->outcomes[0].position_trace) /
+              first->outcomes[0].position_trace,
+          kappa);
+    }
+  }
+  graph::set_dense_kernels(before);
 }
 
 TEST(Plan, CertifiedDecisionAgreesWithNaiveExhaustiveSearch) {
