@@ -131,11 +131,11 @@ Result<imu::PreintegratedImu> TeamEstimator::integrate(const Track& track,
 }
 
 Result<imu::PreintegratedImu> TeamEstimator::preintegrate(std::uint32_t robot,
-                                                         const RawImuSamples& samples) const {
+                                                          const RawImuSamples& samples) const {
   auto it = tracks_.find(robot);
   if (it == tracks_.end()) {
-    return Status(StatusCode::kNotFound, "preintegrate: robot " + std::to_string(robot) +
-                                             " is not in the team");
+    return Status(StatusCode::kNotFound,
+                  "preintegrate: robot " + std::to_string(robot) + " is not in the team");
   }
   const Track& t = it->second;
   if (samples.empty()) {
@@ -165,18 +165,18 @@ Status TeamEstimator::add_keyframe(std::uint32_t robot, const imu::Preintegrated
   auto tr = track(robot);
   if (!tr) return tr.status().with_context("add_keyframe");
   Track& t = **tr;
-  if (!pim.has_combined_covariance()) {
-    return invalid_argument("keyframe " + std::to_string(t.keyframe + 1) + " of robot " +
-                            std::to_string(robot) +
-                            ": the pre-integrated IMU has no combined covariance");
-  }
   const int i = t.keyframe, j = t.keyframe + 1;
   const Key xi = Key::nav_state(robot, i), xj = Key::nav_state(robot, j);
   const Key ci = Key::calibration(robot, i), cj = Key::calibration(robot, j);
+  auto factor = graph::CombinedImuFactor::create(xi, xj, ci, cj, pim);
+  if (!factor) {
+    return factor.status().with_context("keyframe " + std::to_string(j) + " of robot " +
+                                        std::to_string(robot));
+  }
   Interval interval;
   interval.samples = std::move(raw);
   interval.bias_hat = pim.bias_hat();
-  interval.factor = std::make_shared<const graph::CombinedImuFactor>(xi, xj, ci, cj, pim);
+  interval.factor = std::move(*factor);
   graph_.add(interval.factor);
   add_value(xj, pim.predict(current<NavState>(xi), interval.bias_hat));
   t.intervals.push_back(std::move(interval));
@@ -200,8 +200,8 @@ Status TeamEstimator::add_relative_pose(std::uint32_t robot_a, std::uint32_t rob
 }
 
 Status TeamEstimator::add_relative_pose(std::uint32_t robot_a, int keyframe_a,
-                                        std::uint32_t robot_b, int keyframe_b,
-                                        const Vector3& p_AB, const geometry::Matrix3& R_AB,
+                                        std::uint32_t robot_b, int keyframe_b, const Vector3& p_AB,
+                                        const geometry::Matrix3& R_AB,
                                         const graph::NoiseModel& noise) {
   auto a = track(robot_a);
   auto b = track(robot_b);
@@ -218,8 +218,7 @@ Status TeamEstimator::add_relative_pose(std::uint32_t robot_a, int keyframe_a,
                             " is not in the graph");
   }
   graph_.emplace<graph::RelativePoseFactor>(Key::nav_state(robot_a, keyframe_a),
-                                            Key::nav_state(robot_b, keyframe_b), p_AB, R_AB,
-                                            noise);
+                                            Key::nav_state(robot_b, keyframe_b), p_AB, R_AB, noise);
   return flush_retiring();
 }
 
@@ -391,13 +390,18 @@ Result<int> TeamEstimator::refine() {
                                          " keyframes " + std::to_string(k) + "-" +
                                          std::to_string(k + 1));
       }
-      auto factor = std::make_shared<const graph::CombinedImuFactor>(
+      auto factor = graph::CombinedImuFactor::create(
           Key::nav_state(robot, k), Key::nav_state(robot, k + 1), Key::calibration(robot, k),
           Key::calibration(robot, k + 1), *pim);
-      COBSP_CHECK(graph_.replace(interval.factor, factor),
+      if (!factor) {
+        return factor.status().with_context("re-integrating robot " + std::to_string(robot) +
+                                            " keyframes " + std::to_string(k) + "-" +
+                                            std::to_string(k + 1));
+      }
+      COBSP_CHECK(graph_.replace(interval.factor, *factor),
                   "an interval's IMU factor is not in the graph");
-      replaced.emplace_back(interval.factor, factor);
-      interval.factor = factor;
+      replaced.emplace_back(interval.factor, *factor);
+      interval.factor = *factor;
       ++reintegrated;
     }
   }

@@ -82,6 +82,13 @@ Status TeamReplica::offer(const msg::MeasurementBatch& batch) {
     return invalid_argument(what + " refused: " + why);
   };
   if (Status s = msg::validate(batch); !s) return refuse(s.message());
+  // Fusion needs a noise model from it (positive definite, not only semi-):
+  // refused now, not held where it would fail every fusion after.
+  if (!batch.has_initial_state) {
+    if (auto n = graph::NoiseModel::from_covariance(batch.imu.covariance); !n) {
+      return refuse("imu.covariance cannot weigh an IMU factor: " + n.status().message());
+    }
+  }
   const std::optional<std::size_t> robot_slot = slot(batch.robot_id);
   if (!robot_slot) return refuse("robot " + std::to_string(batch.robot_id) + " is not in the team");
   for (const msg::RelativePose& r : batch.relative_poses) {

@@ -112,15 +112,29 @@ Eigen::VectorXd CalibrationBetweenFactor::evaluate_error(const Values& v,
 }
 
 namespace {
-NoiseModel imu_noise(const Eigen::MatrixXd& cov) {
+// The noise of a pre-integration's factor on `keys`, or why it has none.
+Result<NoiseModel> imu_noise(const Eigen::MatrixXd& cov, const std::vector<Key>& keys,
+                             const imu::PreintegratedImu& pim) {
   auto n = NoiseModel::from_covariance(cov);
-  COBSP_CHECK(n.is_ok(), "pre-integration covariance: " + n.status().message());
-  return n.value();
+  if (n) return n;
+  std::string on;
+  for (const Key& k : keys) on += (on.empty() ? "" : ", ") + k.str();
+  return n.status().with_context("IMU factor on " + on + " (pre-integrated over " +
+                                 std::to_string(pim.delta_t()) + " s)");
 }
 }  // namespace
 
-ImuFactor::ImuFactor(Key x_i, Key x_j, Key c_i, const imu::PreintegratedImu& pim)
-    : Factor({x_i, x_j, c_i}, imu_noise(pim.covariance())), pim_(pim) {}
+Result<std::shared_ptr<const ImuFactor>> ImuFactor::create(Key x_i, Key x_j, Key c_i,
+                                                           const imu::PreintegratedImu& pim) {
+  if (!pim.has_delta_covariance()) {
+    return invalid_argument("IMU factor on " + x_i.str() + ", " + x_j.str() +
+                            ": the pre-integration has no delta covariance");
+  }
+  std::vector<Key> keys = {x_i, x_j, c_i};
+  auto noise = imu_noise(pim.covariance(), keys, pim);
+  if (!noise) return noise.status();
+  return std::shared_ptr<const ImuFactor>(new ImuFactor(std::move(keys), std::move(*noise), pim));
+}
 
 ImuFactor::ImuFactor(std::vector<Key> keys, NoiseModel noise, const imu::PreintegratedImu& pim)
     : Factor(std::move(keys), std::move(noise)), pim_(pim) {}
@@ -184,9 +198,18 @@ Eigen::VectorXd ImuFactor::evaluate_error(const Values& v, std::vector<Eigen::Ma
   return navigation_error(xi, xj, ci, &(*J)[0], &(*J)[1], &(*J)[2]);
 }
 
-CombinedImuFactor::CombinedImuFactor(Key x_i, Key x_j, Key c_i, Key c_j,
-                                     const imu::PreintegratedImu& pim)
-    : ImuFactor({x_i, x_j, c_i, c_j}, imu_noise(pim.combined_covariance()), pim) {}
+Result<std::shared_ptr<const CombinedImuFactor>> CombinedImuFactor::create(
+    Key x_i, Key x_j, Key c_i, Key c_j, const imu::PreintegratedImu& pim) {
+  if (!pim.has_combined_covariance()) {
+    return invalid_argument("IMU factor on " + x_i.str() + ", " + x_j.str() +
+                            ": the pre-integration has no combined covariance");
+  }
+  std::vector<Key> keys = {x_i, x_j, c_i, c_j};
+  auto noise = imu_noise(pim.combined_covariance(), keys, pim);
+  if (!noise) return noise.status();
+  return std::shared_ptr<const CombinedImuFactor>(
+      new CombinedImuFactor(std::move(keys), std::move(*noise), pim));
+}
 
 Eigen::VectorXd CombinedImuFactor::evaluate_error(const Values& v,
                                                   std::vector<Eigen::MatrixXd>* J) const {

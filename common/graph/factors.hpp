@@ -3,6 +3,8 @@
 // tests/graph/factors_test.cpp. Tangent layouts: geometry/nav_state.hpp.
 #pragma once
 
+#include <memory>
+
 #include "graph/factor.hpp"
 #include "imu/preintegrated_imu.hpp"
 
@@ -91,9 +93,13 @@ class CalibrationBetweenFactor final : public Factor {
 //   e_p = R_j^T (p_i + v_i T + g T^2/2 + R_i dp_c - p_j)
 //   e_v = R_j^T (v_i + g T + R_i dv_c - v_j)
 // Keys (x_i, x_j, c_i), noise: the 9x9 pre-integration covariance.
+// Made by create(), which refuses a covariance that cannot weigh a factor
+// (not finite, not positive definite: e.g. no samples integrated, or a
+// pre-integration from the wire), naming the keys.
 class ImuFactor : public Factor {
  public:
-  ImuFactor(Key x_i, Key x_j, Key c_i, const imu::PreintegratedImu& pim);
+  static Result<std::shared_ptr<const ImuFactor>> create(Key x_i, Key x_j, Key c_i,
+                                                         const imu::PreintegratedImu& pim);
   Eigen::VectorXd evaluate_error(const Values& v, std::vector<Eigen::MatrixXd>* J) const override;
   const imu::PreintegratedImu& preintegrated() const { return pim_; }
 
@@ -111,8 +117,13 @@ class ImuFactor : public Factor {
 // 15x15 combined covariance (calibration random walk included).
 class CombinedImuFactor final : public ImuFactor {
  public:
-  CombinedImuFactor(Key x_i, Key x_j, Key c_i, Key c_j, const imu::PreintegratedImu& pim);
+  // As ImuFactor::create, on the combined covariance.
+  static Result<std::shared_ptr<const CombinedImuFactor>> create(Key x_i, Key x_j, Key c_i, Key c_j,
+                                                                 const imu::PreintegratedImu& pim);
   Eigen::VectorXd evaluate_error(const Values& v, std::vector<Eigen::MatrixXd>* J) const override;
+
+ private:
+  using ImuFactor::ImuFactor;
 };
 
 struct PinholeCamera {

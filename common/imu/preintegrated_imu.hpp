@@ -86,6 +86,7 @@ class PreintegratedImu {
   // only with Covariance::kDeltaAndCombined.
   const Matrix15& combined_covariance() const;
   bool has_combined_covariance() const { return mode_ != Covariance::kDelta; }
+  bool has_delta_covariance() const { return mode_ != Covariance::kCombined; }
   const ImuNoise& noise() const { return noise_; }
 
   // The state at keyframe j predicted from the state at i and the

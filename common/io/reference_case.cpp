@@ -450,8 +450,10 @@ Status add_factor(const std::string& type, std::istringstream& ls, const FactorI
     if (list == in.pims.end() || i >= list->second.size()) {
       return invalid_argument("pre-integration index " + std::to_string(i) + " out of range");
     }
-    graph.emplace<graph::CombinedImuFactor>(to_key(k[0]), to_key(k[2]), to_key(k[4]), to_key(k[5]),
-                                            list->second[i]);
+    auto factor = graph::CombinedImuFactor::create(to_key(k[0]), to_key(k[2]), to_key(k[4]),
+                                                   to_key(k[5]), list->second[i]);
+    if (!factor) return factor.status().with_context("pre-integration '" + ref + "'");
+    graph.add(std::move(*factor));
     return Status::ok();
   }
   if (type == "prior_point") {

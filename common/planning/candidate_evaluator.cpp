@@ -44,10 +44,11 @@ Result<GraphWithFuture> with_future(const graph::FactorGraph& graph, const graph
                                     const std::map<std::uint32_t, estimation::RobotOptions>& robots,
                                     const FutureBeliefOptions& options) {
   if (Status s = options.validate(); !s) return s;
-  const FutureFactors future = future_factors(paths, robots, current, options);
+  auto future = future_factors(paths, robots, current, options);
+  if (!future) return future.status();
   GraphWithFuture out{graph, current};
-  for (const auto& f : future.factors) out.graph.add(f);
-  for (const auto& [k, v] : future.nominal) out.values.insert_or_assign(k, v);
+  for (const auto& f : future->factors) out.graph.add(f);
+  for (const auto& [k, v] : future->nominal) out.values.insert_or_assign(k, v);
   return out;
 }
 }  // namespace
@@ -70,10 +71,11 @@ Result<Eigen::MatrixXd> reference_final_covariance(
     const std::map<std::uint32_t, estimation::RobotOptions>& robots,
     const FutureBeliefOptions& options) {
   if (Status s = options.validate(); !s) return s;
-  const FutureFactors future = future_factors(paths, robots, current, options);
-  auto joint = joint_marginal(future.touched_current);
+  auto future = future_factors(paths, robots, current, options);
+  if (!future) return future.status().with_context("reference");
+  auto joint = joint_marginal(future->touched_current);
   if (!joint) return joint.status().with_context("reference: current joint marginal");
-  return extended_precision_future_covariance(future.touched_current, *joint, current, future,
+  return extended_precision_future_covariance(future->touched_current, *joint, current, *future,
                                               final_keys(paths));
 }
 
@@ -632,12 +634,15 @@ Result<CandidateEvaluator> CandidateEvaluator::create(
     if (!robots.count(id)) {
       return invalid_argument("evaluator: no options for robot " + std::to_string(id));
     }
-    for (const CandidatePath& c : candidates[r]) {
-      if (c.robot != id || c.first_keyframe != candidates[r].front().first_keyframe ||
-          c.keyframes.size() < 2) {
+    for (std::size_t i = 0; i < candidates[r].size(); ++i) {
+      const CandidatePath& c = candidates[r][i];
+      if (c.robot != id || c.first_keyframe != candidates[r].front().first_keyframe) {
         return invalid_argument("evaluator: robot " + std::to_string(id) +
-                                "'s candidates must share its id and current keyframe and have "
-                                ">= 2 keyframes");
+                                "'s candidates must share its id and current keyframe");
+      }
+      if (Status s = c.validate(); !s) {
+        return s.with_context("evaluator: robot " + std::to_string(id) + " candidate " +
+                              std::to_string(i));
       }
       const Key x0 = Key::nav_state(id, static_cast<std::uint64_t>(c.first_keyframe));
       if (!current.contains(x0) ||
@@ -774,8 +779,8 @@ Status CandidateEvaluator::summary_of(std::size_t robot, std::size_t candidate) 
   SummaryCache::Entry& entry = *summary_cache_->entries.at(robot).at(candidate);
   std::call_once(entry.once, [&] {
     const CandidatePath& c = candidates_[robot][candidate];
-    const FutureFactors future = future_factors({&c}, robots_, values_, options_);
-    auto s = summarise(c, future, entry.kept, values_);
+    auto future = future_factors({&c}, robots_, values_, options_);
+    auto s = future ? summarise(c, *future, entry.kept, values_) : Result<Summary>(future.status());
     if (s && !s->new_known.empty()) {
       std::vector<Key> known;
       for (std::uint64_t id : s->new_known) known.push_back(Key::landmark(id));

@@ -152,15 +152,44 @@ double CandidatePath::length() const {
   return len;
 }
 
-FutureFactors future_factors(const std::vector<const CandidatePath*>& paths,
-                             const std::map<std::uint32_t, estimation::RobotOptions>& robots,
-                             const graph::Values& current, const FutureBeliefOptions& options) {
+Status CandidatePath::validate() const {
+  const std::string what = "candidate path of robot " + std::to_string(robot);
+  if (keyframes.size() < 2) return invalid_argument(what + " has fewer than 2 keyframes");
+  for (std::size_t k = 0; k < keyframes.size(); ++k) {
+    const NominalKeyframe& kf = keyframes[k];
+    const std::string at =
+        what + ", keyframe " + std::to_string(first_keyframe + static_cast<long>(k));
+    if (!kf.x.R_WB.allFinite() || !kf.x.p_WB.allFinite() || !kf.x.v_WB.allFinite()) {
+      return invalid_argument(at + ": the nominal state is not finite");
+    }
+    if (k == 0) continue;
+    if (kf.imu.empty()) return invalid_argument(at + ": no IMU samples since the keyframe before");
+    for (std::size_t n = 0; n < kf.imu.size(); ++n) {
+      if (!kf.imu[n].allFinite() || !(kf.imu[n](6) > 0)) {
+        return invalid_argument(at + ": IMU sample " + std::to_string(n) +
+                                " is not finite or its dt is not > 0");
+      }
+    }
+  }
+  return Status::ok();
+}
+
+Result<FutureFactors> future_factors(
+    const std::vector<const CandidatePath*>& paths,
+    const std::map<std::uint32_t, estimation::RobotOptions>& robots, const graph::Values& current,
+    const FutureBeliefOptions& options) {
   FutureFactors out;
   std::set<Key> touched;
   std::set<std::uint64_t> new_known;
   LandmarkGrid grid(options.landmarks);
   for (const CandidatePath* path : paths) {
-    const estimation::RobotOptions& o = robots.at(path->robot);
+    if (Status s = path->validate(); !s) return s;
+    const auto found = robots.find(path->robot);
+    if (found == robots.end()) {
+      return invalid_argument("future factors: no options for robot " +
+                              std::to_string(path->robot));
+    }
+    const estimation::RobotOptions& o = found->second;
     const std::uint32_t r = path->robot;
     const int k0 = path->first_keyframe;
     const Key c0 = Key::calibration(r, static_cast<std::uint64_t>(k0));
@@ -174,14 +203,17 @@ FutureFactors future_factors(const std::vector<const CandidatePath*>& paths,
       const Key xi = Key::nav_state(r, i), xj = Key::nav_state(r, j);
       const Key ci = Key::calibration(r, i), cj = Key::calibration(r, j);
       imu::PreintegratedImu pim(o.imu, calibration, imu::PreintegratedImu::Covariance::kCombined);
-      // The candidates' samples are the planner's own (noise-free, from the
-      // nominal path): one it cannot integrate is a broken invariant.
+      const auto where = [&] {
+        return "candidate path of robot " + std::to_string(r) + ", keyframe " + std::to_string(j);
+      };
       for (const auto& s : path->keyframes[k].imu) {
-        const Status integrated = pim.integrate(s.head<3>(), s.segment<3>(3), s(6));
-        COBSP_CHECK(integrated.is_ok(), "candidate path of robot " + std::to_string(r) +
-                                            ": IMU sample not integrable: " + integrated.message());
+        if (Status integrated = pim.integrate(s.head<3>(), s.segment<3>(3), s(6)); !integrated) {
+          return integrated.with_context(where());
+        }
       }
-      out.factors.push_back(std::make_shared<const graph::CombinedImuFactor>(xi, xj, ci, cj, pim));
+      auto imu_factor = graph::CombinedImuFactor::create(xi, xj, ci, cj, pim);
+      if (!imu_factor) return imu_factor.status().with_context(where());
+      out.factors.push_back(std::move(*imu_factor));
       const NavState& x = path->keyframes[k].x;
       out.nominal.insert_or_assign(xj, x);
       out.nominal.insert_or_assign(cj, calibration);

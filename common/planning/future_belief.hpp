@@ -36,6 +36,10 @@ struct CandidatePath {
   int first_keyframe = 0;  // the current keyframe's index
   std::vector<NominalKeyframe> keyframes;
   double length() const;  // m, along the nominal positions
+  // At least two keyframes, every state finite, every keyframe after the
+  // first with IMU samples, each finite with dt > 0; the message names the
+  // first keyframe (and sample) that is not.
+  Status validate() const;
 };
 
 // A landmark the robots can be expected to observe: a mapped one (a current
@@ -74,10 +78,13 @@ struct FutureFactors {
 
 // Robot options give the IMU noise, camera and pixel noise of each robot.
 // Known landmarks not mapped yet get their prior factor once, however many
-// paths see them.
-FutureFactors future_factors(const std::vector<const CandidatePath*>& paths,
-                             const std::map<std::uint32_t, estimation::RobotOptions>& robots,
-                             const graph::Values& current, const FutureBeliefOptions& options);
+// paths see them. An error when a path's IMU samples do not pre-integrate
+// into a factor (CandidatePath::validate passed, yet e.g. samples so large
+// that the covariance overflows), naming the robot and keyframe.
+Result<FutureFactors> future_factors(
+    const std::vector<const CandidatePath*>& paths,
+    const std::map<std::uint32_t, estimation::RobotOptions>& robots, const graph::Values& current,
+    const FutureBeliefOptions& options);
 
 // Its touched_current for one path alone, without the factors (no IMU
 // pre-integrated, no Jacobian): the same keys, from the same rule.

@@ -3,6 +3,7 @@
 
 #include <cmath>
 
+#include "estimation/team_estimator.hpp"
 #include "estimation/visual_inertial_estimator.hpp"
 
 namespace cobsp::estimation {
@@ -27,6 +28,25 @@ TEST(VisualInertialEstimator, RefusesBadInputAndKeepsItsState) {
   EXPECT_EQ(est.keyframes(), 2);
   // Level flight at 15 m/s with a bias-free IMU: keyframe 1 is 15 m ahead.
   EXPECT_NEAR(est.estimate().get<NavState>(est.nav_key(1)).p_WB.x(), 15.0, 1e-9);
+}
+
+// A pre-integration from elsewhere whose covariance cannot weigh a factor
+// (none integrated: zero): an error naming the keyframe, nothing added.
+TEST(TeamEstimator, RefusesAPreintegrationWithoutACovariance) {
+  TeamEstimator team(SmootherOptions{}, {});
+  RobotOptions robot;
+  NavState x0;
+  x0.p_WB = {0, 0, 100};
+  ASSERT_TRUE(team.add_robot(robot, x0, {}));
+  const imu::PreintegratedImu none(robot.imu, geometry::ImuCalibration{},
+                                   imu::PreintegratedImu::Covariance::kCombined);
+  const std::size_t factors = team.graph().size();
+  const Status s = team.add_keyframe(robot.robot, none, {});
+  EXPECT_FALSE(s);
+  EXPECT_NE(s.message().find("keyframe 1 of robot 1"), std::string::npos) << s.message();
+  EXPECT_NE(s.message().find("not positive definite"), std::string::npos) << s.message();
+  EXPECT_EQ(team.keyframes(robot.robot), 1);
+  EXPECT_EQ(team.graph().size(), factors);
 }
 
 TEST(EstimatorOptions, InvalidOptionsAreNamed) {

@@ -90,13 +90,37 @@ TEST(Factors, Priors) {
 }
 
 TEST(Factors, Imu) {
-  const ImuFactor f(x0, x1, c0, tumbling_preintegration());
-  EXPECT_TRUE(factor_jacobians_match(f, values_for(f.keys()), 1e-9, 1e-5));
+  const auto f = ImuFactor::create(x0, x1, c0, tumbling_preintegration()).value();
+  EXPECT_TRUE(factor_jacobians_match(*f, values_for(f->keys()), 1e-9, 1e-5));
 }
 
 TEST(Factors, CombinedImu) {
-  const CombinedImuFactor f(x0, x1, c0, c1, tumbling_preintegration());
-  EXPECT_TRUE(factor_jacobians_match(f, values_for(f.keys()), 1e-9, 1e-5));
+  const auto f = CombinedImuFactor::create(x0, x1, c0, c1, tumbling_preintegration()).value();
+  EXPECT_TRUE(factor_jacobians_match(*f, values_for(f->keys()), 1e-9, 1e-5));
+}
+
+// Nothing integrated: a zero covariance, no noise model; refused, named.
+TEST(Factors, ImuFactorsRefuseACovarianceThatCannotWeigh) {
+  const imu::PreintegratedImu none(imu::ImuNoise{}, ImuCalibration{});
+  const auto imu = ImuFactor::create(x0, x1, c0, none);
+  ASSERT_FALSE(imu);
+  EXPECT_NE(imu.status().message().find("IMU factor on " + x0.str()), std::string::npos)
+      << imu.status().message();
+  EXPECT_NE(imu.status().message().find("not positive definite"), std::string::npos);
+  const auto combined = CombinedImuFactor::create(x0, x1, c0, c1, none);
+  ASSERT_FALSE(combined);
+  EXPECT_NE(combined.status().message().find(c1.str()), std::string::npos)
+      << combined.status().message();
+  const imu::PreintegratedImu delta_only(imu::ImuNoise{}, ImuCalibration{},
+                                         imu::PreintegratedImu::Covariance::kDelta);
+  const auto no_combined = CombinedImuFactor::create(x0, x1, c0, c1, delta_only);
+  ASSERT_FALSE(no_combined);
+  EXPECT_NE(no_combined.status().message().find("no combined covariance"), std::string::npos);
+  const imu::PreintegratedImu combined_only(imu::ImuNoise{}, ImuCalibration{},
+                                            imu::PreintegratedImu::Covariance::kCombined);
+  const auto no_delta = ImuFactor::create(x0, x1, c0, combined_only);
+  ASSERT_FALSE(no_delta);
+  EXPECT_NE(no_delta.status().message().find("no delta covariance"), std::string::npos);
 }
 
 TEST(Factors, ImuErrorIsZeroOnTheMotionItIntegrated) {
@@ -112,8 +136,8 @@ TEST(Factors, ImuErrorIsZeroOnTheMotionItIntegrated) {
   v.insert_or_assign(x0, xi);
   v.insert_or_assign(x1, xj);
   v.insert_or_assign(c0, c);
-  const ImuFactor f(x0, x1, c0, pim);
-  EXPECT_LT(f.evaluate_error(v, nullptr).norm(), 1e-12);
+  const auto f = ImuFactor::create(x0, x1, c0, pim).value();
+  EXPECT_LT(f->evaluate_error(v, nullptr).norm(), 1e-12);
 }
 
 TEST(Factors, Projection) {

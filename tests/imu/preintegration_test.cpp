@@ -124,10 +124,11 @@ TEST(Preintegration, ImuFactorErrorsAreGtsamsAtItsTestStates) {
     v.insert_or_assign(xj, state_from(c["test_state_j"]));
     v.insert_or_assign(ci, calibration_from_gtsam(c["test_state_i"]["bias_acc_gyro"]));
     v.insert_or_assign(cj, calibration_from_gtsam(c["test_state_j"]["bias_acc_gyro"]));
-    const Eigen::VectorXd e9 = graph::ImuFactor(xi, xj, ci, pim).evaluate_error(v, nullptr);
+    const Eigen::VectorXd e9 =
+        graph::ImuFactor::create(xi, xj, ci, pim).value()->evaluate_error(v, nullptr);
     EXPECT_LT(relative_error(e9, to_matrix(c["ImuFactor_error9"])), 1e-9);
     const Eigen::VectorXd e15 =
-        graph::CombinedImuFactor(xi, xj, ci, cj, pim).evaluate_error(v, nullptr);
+        graph::CombinedImuFactor::create(xi, xj, ci, cj, pim).value()->evaluate_error(v, nullptr);
     const Eigen::VectorXd g15 = to_matrix(c["CombinedImuFactor_error15"]);
     Eigen::VectorXd expected(15);
     expected << g15.head<9>(), g15.tail<3>(), g15.segment<3>(9);  // [acc, gyro] -> [drift, bias]

@@ -127,7 +127,8 @@ void expect_fast_equals_naive(double relative_pose_distance) {
     std::set<std::uint64_t> ids;
     FutureBeliefOptions own = p.future;
     own.relative_pose_distance = 0;
-    for (const auto& f : future_factors({&c}, p.flight.robots, current, own).factors) {
+    const FutureFactors future = future_factors({&c}, p.flight.robots, current, own).value();
+    for (const auto& f : future.factors) {
       if (dynamic_cast<const graph::LandmarkPriorFactor*>(f.get()))
         ids.insert(f->keys()[0].index());
     }
@@ -138,7 +139,8 @@ void expect_fast_equals_naive(double relative_pose_distance) {
   // does not has a prior neither candidate's keys cover alone (the fast
   // evaluator inverts it by blocks from one of them).
   auto mapped_of = [&](const CandidatePath& c) {
-    const auto touched = future_factors({&c}, p.flight.robots, current, p.future).touched_current;
+    const auto touched =
+        future_factors({&c}, p.flight.robots, current, p.future).value().touched_current;
     std::set<Key> out;
     for (Key k : touched) {
       if (k.kind() == graph::VariableKind::kLandmark) out.insert(k);

@@ -474,6 +474,114 @@ TEST(Plan, EveryDenseKernelTableMakesTheSamePlans) {
   graph::set_dense_kernels(before);
 }
 
+// Candidates that are not paths are refused when the evaluator is made,
+// naming the robot, candidate and keyframe: no IMU samples into a keyframe,
+// a state that is not finite, a sample with dt <= 0.
+TEST(Plan, TheEvaluatorRefusesCandidatesThatAreNotPaths) {
+  test::TeamFlight s = test::make_setup();
+  const graph::Values current = s.team->estimate();
+  const test::FlightPlanning p = test::flight_candidates(s, 80.0);
+  const auto marginal = [&](const std::vector<graph::Key>& keys) {
+    return s.team->joint_marginal(keys);
+  };
+  const std::uint32_t robot = p.candidates[1][2].robot;
+  const long keyframe = p.candidates[1][2].first_keyframe + 3;
+  const std::string where = "robot " + std::to_string(robot) +
+                            " candidate 2: candidate path of robot " + std::to_string(robot) +
+                            ", keyframe " + std::to_string(keyframe);
+  struct Case {
+    std::function<void(NominalKeyframe&)> spoil;
+    std::string why;
+  };
+  for (const Case& c :
+       {Case{[](NominalKeyframe& k) { k.imu.clear(); }, "no IMU samples"},
+        Case{[](NominalKeyframe& k) { k.x.p_WB.y() = std::numeric_limits<double>::quiet_NaN(); },
+             "the nominal state is not finite"},
+        Case{[](NominalKeyframe& k) { k.imu[4](6) = 0.0; }, "IMU sample 4 is not finite or"}}) {
+    auto candidates = p.candidates;
+    c.spoil(candidates[1][2].keyframes[3]);
+    auto ev = CandidateEvaluator::create(candidates, s.robots, current, p.future, marginal);
+    ASSERT_FALSE(ev) << c.why;
+    EXPECT_NE(ev.status().message().find(where), std::string::npos) << ev.status().message();
+    EXPECT_NE(ev.status().message().find(c.why), std::string::npos) << ev.status().message();
+  }
+}
+
+// A candidate whose summary fails (finite samples so large that the
+// pre-integrated covariance overflows: found only when it is summarised)
+// fails the combinations holding it, with its error in the plan's message;
+// the plan goes on with the others: exhaustive search's choice and cost to
+// the bit among them, by either search.
+TEST(Plan, ACandidateWhoseSummaryFailsFailsOnlyItsCombinations) {
+  test::TeamFlight s = test::make_setup();
+  const graph::Values current = s.team->estimate();
+  const test::FlightPlanning p = test::flight_candidates(s, 80.0);
+  const auto marginal = [&](const std::vector<graph::Key>& keys) {
+    return s.team->joint_marginal(keys);
+  };
+  const std::size_t broken = 1;  // of robot slot 1
+  auto candidates = p.candidates;
+  for (int n = 1; n < 3; ++n)
+    candidates[1][broken].keyframes[3].imu[n].head<3>().setConstant(1e200);
+  const Eigen::Vector2d goal = p.goal.center();
+  for (const bool weighing : {false, true}) {
+    const DecisionOptions options = weighing ? weighing_uncertainty() : certified();
+    for (PlanningMethod m : {PlanningMethod::kExpendableMr, PlanningMethod::kBspMr}) {
+      SCOPED_TRACE(std::string(to_string(m)) + (weighing ? ", weighing uncertainty" : ""));
+      const std::vector<TeamMember> team = {{true, goal}, {m == PlanningMethod::kBspMr, goal}};
+      DecisionOptions exhaustive = options;
+      exhaustive.certified = false;
+      // The healthy evaluator's exhaustive search, without the broken
+      // candidate's combinations: what both searches must find.
+      auto healthy =
+          CandidateEvaluator::create(p.candidates, s.robots, current, p.future, marginal);
+      ASSERT_TRUE(healthy);
+      auto all = plan(*healthy, team, m, exhaustive);
+      ASSERT_TRUE(all);
+      const EvaluatedCombination* best = nullptr;
+      for (const EvaluatedCombination& e : all->evaluated) {
+        if (e.choice[1] != broken && (best == nullptr || e.cost < best->cost)) best = &e;
+      }
+      ASSERT_NE(best, nullptr);
+      auto ev = CandidateEvaluator::create(candidates, s.robots, current, p.future, marginal);
+      ASSERT_TRUE(ev) << ev.status().to_string();
+      auto without = plan(*ev, team, m, exhaustive);
+      ASSERT_TRUE(without) << without.status().to_string();
+      EXPECT_EQ(without->search.status, PlanStatus::kSolved);
+      EXPECT_EQ(without->search.evaluated, 36);
+      EXPECT_EQ(without->evaluated.size(), 30u) << "the broken candidate's 6 failed";
+      EXPECT_NE(without->search.message.find("some failed: evaluator: robot " +
+                                             std::to_string(candidates[1][broken].robot) +
+                                             " candidate 1"),
+                std::string::npos)
+          << without->search.message;
+      EXPECT_NE(without->search.message.find("noise covariance is not finite"), std::string::npos)
+          << without->search.message;
+      EXPECT_EQ(without->search.choice, best->choice);
+      EXPECT_EQ(without->search.cost, best->cost);
+      // The certified search: by zero-trace bounds it may prune the broken
+      // candidate unsummarised; trace bounds need its summary, so it
+      // searches without bounds and says why.
+      auto fresh = CandidateEvaluator::create(candidates, s.robots, current, p.future, marginal);
+      ASSERT_TRUE(fresh);
+      auto bb = plan(*fresh, team, m, options);
+      ASSERT_TRUE(bb) << bb.status().to_string();
+      EXPECT_EQ(bb->search.status, PlanStatus::kSolved) << bb->search.message;
+      EXPECT_EQ(bb->search.choice, best->choice);
+      EXPECT_EQ(bb->search.cost, best->cost);
+      if (!bb->search.certified) {
+        EXPECT_NE(bb->search.message.find("not certified: "), std::string::npos)
+            << bb->search.message;
+        EXPECT_NE(bb->search.message.find("noise covariance is not finite"), std::string::npos)
+            << bb->search.message;
+      }
+      std::printf("%s%s: %s; %s\n", to_string(m), weighing ? " weighing uncertainty" : "",
+                  bb->search.certified ? "certified" : "not certified",
+                  bb->search.message.empty() ? "(no message)" : bb->search.message.c_str());
+    }
+  }
+}
+
 TEST(Plan, CertifiedDecisionAgreesWithNaiveExhaustiveSearch) {
   for (double relative_pose_distance : {0.0, 80.0}) {
     test::TeamFlight s = test::make_setup();

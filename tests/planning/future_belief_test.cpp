@@ -6,10 +6,9 @@
 
 #include <gtest/gtest.h>
 
+#include <Eigen/Dense>
 #include <map>
 #include <set>
-
-#include <Eigen/Dense>
 
 #include "graph/batch_solver.hpp"
 #include "team_flight.hpp"
@@ -39,7 +38,7 @@ void future_belief_against_smoother(test::TeamFlightSpec spec, bool every_landma
   options.landmarks = test::planning_landmarks(s, every_landmark);
   options.relative_pose_distance = 80;
   const CandidatePath p1 = nominal_path(s, 1, 25), p2 = nominal_path(s, 2, 25);
-  const FutureFactors future = future_factors({&p1, &p2}, s.robots, current, options);
+  const FutureFactors future = future_factors({&p1, &p2}, s.robots, current, options).value();
   ASSERT_GT(future.factors.size(), 100u);
   int known_priors = 0, relative = 0;
   for (const auto& f : future.factors) {
@@ -141,10 +140,10 @@ TEST(FutureBelief, ExpectedObservationsAreEveryLandmarkInView) {
   const double rolls[] = {0.0, 0.4, -0.4, 1.4, 0.0};  // rad
   for (std::size_t k = 1; k < p.keyframes.size(); ++k) {
     const double roll = rolls[k % 5];
-    p.keyframes[k].x.R_WB =
-        p.keyframes[k].x.R_WB * Eigen::AngleAxisd(roll, Eigen::Vector3d::UnitX()).toRotationMatrix();
+    p.keyframes[k].x.R_WB = p.keyframes[k].x.R_WB *
+                            Eigen::AngleAxisd(roll, Eigen::Vector3d::UnitX()).toRotationMatrix();
   }
-  const FutureFactors future = future_factors({&p}, s.robots, current, options);
+  const FutureFactors future = future_factors({&p}, s.robots, current, options).value();
   std::map<std::uint64_t, std::set<std::uint64_t>> seen;  // keyframe -> landmarks
   for (const auto& f : future.factors) {
     if (dynamic_cast<const graph::ProjectionFactor*>(f.get()) != nullptr) {
@@ -176,7 +175,7 @@ TEST(FutureBelief, RefusesFactorsOutsideTheCondensedBelief) {
   TeamFlight s = make_setup();
   const graph::Values current = s.team->estimate();
   const CandidatePath p1 = nominal_path(s, 1, 3);
-  const FutureFactors future = future_factors({&p1}, s.robots, current, {});
+  const FutureFactors future = future_factors({&p1}, s.robots, current, {}).value();
   // Condense onto too few keys: the calibration is missing.
   const std::vector<Key> keys = {future.touched_current.front()};
   auto joint = s.team->joint_marginal(keys);

@@ -7,12 +7,11 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
-
 #include <random>
 
 #include "cobsp_sim/passive_run.hpp"
-#include "cobsp_sim/sensor_simulator.hpp"
 #include "cobsp_sim/planner.hpp"
+#include "cobsp_sim/sensor_simulator.hpp"
 #include "estimation/replica_repair.hpp"
 #include "msg/digest.hpp"
 
@@ -31,8 +30,7 @@ struct Loaded {
 // E4's robots beside each other (shared landmarks, mutual observations),
 // shortened.
 Loaded highest_correlation(double duration) {
-  auto base =
-      load_scenario(std::string(COBSP_SCENARIO_DIR) + "/e4_indirect_cooperation.json");
+  auto base = load_scenario(std::string(COBSP_SCENARIO_DIR) + "/e4_indirect_cooperation.json");
   EXPECT_TRUE(base) << base.status().to_string();
   Loaded l{*with_variant(*base, "highest_correlation"), {}};
   l.scenario.duration = duration;
@@ -259,6 +257,8 @@ TEST(TeamReplica, RefusesWhatItMustAndKeepsWhatItHolds) {
   b.keyframe = 3;
   b.imu.covariance(0, 0) = -1.0;
   expect_refused(b, "imu.covariance is not positive semi-definite");
+  b.imu.covariance.setZero();  // semi-definite, so valid as a message, yet no noise model
+  expect_refused(b, "imu.covariance cannot weigh an IMU factor");
   b = team.log[4];
   b.robot_id = 9;
   expect_refused(b, "robot 9 is not in the team");
@@ -350,7 +350,8 @@ TEST(TeamReplica, RelativePoseNoiseIsTheSigmasExactly) {
     msg::Matrix6 c = sigmas.array().square().matrix().asDiagonal();
     auto noise = estimation::relative_pose_noise(c);
     ASSERT_TRUE(noise);
-    ASSERT_TRUE(noise->sqrt_information() == graph::NoiseModel::from_sigmas(sigmas).sqrt_information())
+    ASSERT_TRUE(noise->sqrt_information() ==
+                graph::NoiseModel::from_sigmas(sigmas).sqrt_information())
         << sigmas.transpose();
   }
   // A full covariance goes through its Cholesky factor.
@@ -371,8 +372,8 @@ TEST(TeamReplica, PreintegratedImuCrossesTheWireExactly) {
   std::mt19937_64 g(3);
   std::normal_distribution<double> n;
   for (int i = 0; i < 200; ++i) {
-    ASSERT_TRUE(pim.integrate({n(g), n(g), 9.81 + n(g)}, {0.1 * n(g), 0.1 * n(g), 0.1 * n(g)},
-                              0.005));
+    ASSERT_TRUE(
+        pim.integrate({n(g), n(g), 9.81 + n(g)}, {0.1 * n(g), 0.1 * n(g), 0.1 * n(g)}, 0.005));
   }
   const imu::PreintegratedImu back = estimation::from_message(estimation::to_message(pim), noise);
   EXPECT_EQ(back.delta_t(), pim.delta_t());
@@ -391,8 +392,10 @@ TEST(TeamReplica, PreintegratedImuCrossesTheWireExactly) {
   ASSERT_TRUE(v.insert(ci, bias));
   ASSERT_TRUE(v.insert(cj, geometry::ImuCalibration{}));
   std::vector<Eigen::MatrixXd> Ja, Jb;
-  const Eigen::VectorXd ea = graph::CombinedImuFactor(xi, xj, ci, cj, pim).evaluate_error(v, &Ja);
-  const Eigen::VectorXd eb = graph::CombinedImuFactor(xi, xj, ci, cj, back).evaluate_error(v, &Jb);
+  const Eigen::VectorXd ea =
+      graph::CombinedImuFactor::create(xi, xj, ci, cj, pim).value()->evaluate_error(v, &Ja);
+  const Eigen::VectorXd eb =
+      graph::CombinedImuFactor::create(xi, xj, ci, cj, back).value()->evaluate_error(v, &Jb);
   EXPECT_TRUE(ea == eb);
   ASSERT_EQ(Ja.size(), Jb.size());
   for (std::size_t i = 0; i < Ja.size(); ++i) EXPECT_TRUE(Ja[i] == Jb[i]) << i;
