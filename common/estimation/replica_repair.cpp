@@ -8,8 +8,9 @@
 namespace cobsp::estimation {
 
 Status RepairOptions::validate() const {
-  if (grace.count() < 0 || retry.count() <= 0) {
-    return invalid_argument("RepairOptions: grace must be >= 0 ms and retry > 0 ms");
+  if (grace.count() < 0 || retry.count() <= 0 || max_retry < retry) {
+    return invalid_argument(
+        "RepairOptions: grace must be >= 0 ms, retry > 0 ms and max_retry >= retry");
   }
   return Status::ok();
 }
@@ -46,7 +47,7 @@ std::vector<msg::RepairRequest> ReplicaRepair::due(const TeamReplica& replica,
     gap.first = static_cast<std::uint32_t>(first);
     gap.last = static_cast<std::uint32_t>(last);
     if (now - gap.seen < options_.grace) continue;
-    if (gap.sent && now - gap.sent_at < options_.retry) continue;
+    if (gap.sent && now - gap.sent_at < wait_after(gap.attempt)) continue;
     if (gap.sent) ++gap.attempt;
     msg::RepairRequest q;
     q.requester_id = requester_id_;
@@ -64,14 +65,19 @@ std::vector<msg::RepairRequest> ReplicaRepair::due(const TeamReplica& replica,
   return out;
 }
 
+std::chrono::milliseconds ReplicaRepair::wait_after(std::uint32_t attempt) const {
+  // retry * 2^attempt, capped (the shift bounded so that it cannot overflow).
+  const auto doubled = options_.retry.count() << std::min<std::uint32_t>(attempt, 20);
+  return std::min(std::chrono::milliseconds(doubled), options_.max_retry);
+}
+
 std::vector<msg::MeasurementBatch> ReplicaRepair::answer(const TeamReplica& replica,
                                                          const msg::RepairRequest& request) {
   std::vector<msg::MeasurementBatch> out;
   if (request.requester_id == requester_id_) return out;
   if (request.attempt == 0 && request.robot_id != own_robot_) return out;
   for (std::uint64_t k = request.first_keyframe; k <= request.last_keyframe; ++k) {
-    const msg::MeasurementBatch* b =
-        replica.held(request.robot_id, static_cast<std::uint32_t>(k));
+    const msg::MeasurementBatch* b = replica.held(request.robot_id, static_cast<std::uint32_t>(k));
     if (b != nullptr) out.push_back(*b);
   }
   if (!out.empty()) {

@@ -26,14 +26,18 @@ struct RepairOptions {
   // A gap is asked for once it is this old: the batch may be in flight
   // from a writer farther away than the one that revealed the gap.
   std::chrono::milliseconds grace{300};
-  // Asked again (the next attempt: every holder answers) after this.
+  // Asked again (the next attempt: every holder answers) after this, then
+  // after twice as long at each attempt, never more than max_retry apart: a
+  // robot gone for good is asked after less and less often, not every
+  // second for ever.
   std::chrono::milliseconds retry{1000};
+  std::chrono::milliseconds max_retry{8000};
   Status validate() const;
 };
 
 struct RepairCounters {
-  long requests = 0;  // sent
-  long answered = 0;  // requests this replica answered
+  long requests = 0;      // sent
+  long answered = 0;      // requests this replica answered
   long batches_sent = 0;  // batches it sent in answers
 };
 
@@ -66,6 +70,8 @@ class ReplicaRepair {
     bool sent = false;
     Clock::time_point sent_at;
   };
+  // How long after attempt `attempt` was sent the next one is due.
+  std::chrono::milliseconds wait_after(std::uint32_t attempt) const;
   std::uint32_t own_robot_;
   std::uint32_t requester_id_;
   std::string requester_;

@@ -339,6 +339,75 @@ TEST(ReplicaRepair, AsksForWhatItMissesAndHoldersAnswer) {
   EXPECT_EQ(asker.counters().requests, 4);
 }
 
+// Nobody answers (the robot is gone, and so is every holder): the gap is
+// asked for after retry, then twice as long at each attempt up to
+// max_retry; once it closes and opens again, from the start.
+TEST(ReplicaRepair, AsksAGoneRobotLessAndLessOften) {
+  using estimation::ReplicaRepair;
+  using namespace std::chrono_literals;
+  Loaded l = highest_correlation(4.0);
+  const std::uint64_t seed = run_seed(l.scenario, 0);
+  auto sim = SensorSimulator::create(l.scenario, l.world, seed, 12.0);
+  ASSERT_TRUE(sim);
+  Team team = make_team(l.scenario, l.world, seed);
+  for (int k = 0; k < 3; ++k) {
+    lockstep(team, *sim->sense(k));
+    if (HasFatalFailure()) return;
+  }
+  auto late = TeamReplica::create(team_replica_options(l.scenario, l.world, seed));
+  ASSERT_TRUE(late);
+  for (const msg::MeasurementBatch& b : team.log) {
+    if (b.keyframe == 2) {
+      ASSERT_TRUE(late->offer(b));
+    }
+  }
+  ASSERT_TRUE(late->advance());
+  ReplicaRepair asker(0, 7, "late replica",
+                      {.grace = 300ms, .retry = 1000ms, .max_retry = 10000ms});
+  const auto t0 = ReplicaRepair::Clock::now();
+  std::vector<long> sent_ms;
+  std::vector<std::uint32_t> attempts;
+  for (long ms = 0; ms <= 60000; ms += 100) {
+    for (const msg::RepairRequest& q : asker.due(*late, t0 + std::chrono::milliseconds(ms))) {
+      if (q.robot_id != team.estimators[0].robot()) continue;
+      sent_ms.push_back(ms);
+      attempts.push_back(q.attempt);
+    }
+  }
+  // Waits 1, 2, 4, 8 s, then 10 s (the cap).
+  const std::vector<long> expected = {300, 1300, 3300, 7300, 15300, 25300, 35300, 45300, 55300};
+  EXPECT_EQ(sent_ms, expected);
+  for (std::size_t i = 0; i < attempts.size(); ++i) EXPECT_EQ(attempts[i], i);
+  // The gap closes (what it missed arrives), then another opens: asked
+  // after the grace period and one retry again.
+  for (const msg::MeasurementBatch& b : team.log) {
+    if (b.keyframe < 2) {
+      ASSERT_TRUE(late->offer(b));
+    }
+  }
+  ASSERT_TRUE(late->advance());
+  EXPECT_EQ(late->keyframes_complete(), 3);
+  EXPECT_TRUE(asker.due(*late, t0 + 61s).empty());
+  lockstep(team, *sim->sense(3));
+  lockstep(team, *sim->sense(4));
+  if (HasFatalFailure()) return;
+  for (const msg::MeasurementBatch& b : team.log) {
+    if (b.keyframe == 4) {
+      ASSERT_TRUE(late->offer(b));
+    }
+  }
+  ASSERT_TRUE(late->advance());
+  EXPECT_TRUE(asker.due(*late, t0 + 61s).empty());  // the grace period
+  auto again = asker.due(*late, t0 + 61300ms);
+  ASSERT_FALSE(again.empty());
+  EXPECT_EQ(again[0].attempt, 0u);
+  EXPECT_TRUE(asker.due(*late, t0 + 62200ms).empty());
+  EXPECT_FALSE(asker.due(*late, t0 + 62300ms).empty());
+  estimation::RepairOptions bad;
+  bad.max_retry = 500ms;
+  EXPECT_NE(bad.validate().message().find("max_retry"), std::string::npos);
+}
+
 TEST(TeamReplica, RelativePoseNoiseIsTheSigmasExactly) {
   // sqrt(fl(s^2)) == s for binary64: the diagonal covariance on the wire
   // gives back the sigmas' noise model bit for bit.
