@@ -1187,11 +1187,14 @@ Result<CandidateEvaluator::TraceBounds> CandidateEvaluator::position_trace_lower
     }
   }
   // The candidate's summary and every copy's, their known landmarks
-  // conditioned on.
+  // conditioned on; a copy whose summary fails is left out (no combination
+  // with it can be evaluated).
+  if (Status st = summary_of(robot, candidate); !st) return st.with_context("lower bound");
+  std::vector<std::vector<char>> summarised(candidates_.size());
   for (std::size_t q = 0; q < candidates_.size(); ++q) {
+    if (q == robot) continue;
     for (std::size_t j = 0; j < candidates_[q].size(); ++j) {
-      if (q == robot && j != candidate) continue;  // the candidate and every copy
-      if (Status st = summary_of(q, j); !st) return st.with_context("lower bound");
+      summarised[q].push_back(summary_of(q, j).is_ok() ? 1 : 0);
     }
   }
   const Summary& own_summary = summary(robot, candidate);
@@ -1206,7 +1209,7 @@ Result<CandidateEvaluator::TraceBounds> CandidateEvaluator::position_trace_lower
   for (std::size_t q = 0; q < candidates_.size(); ++q) {
     if (q == robot) continue;
     for (std::size_t j = 0; j < candidates_[q].size(); ++j) {
-      copies.push_back({q, j, &candidates_[q][j], &summary(q, j)});
+      if (summarised[q][j]) copies.push_back({q, j, &candidates_[q][j], &summary(q, j)});
     }
   }
   // Layout: the current keys (every robot's state and calibration, the

@@ -134,6 +134,10 @@ class CandidateEvaluator {
   //    (conditioned on). With three or more robots, relative poses between
   //    two other robots' candidates do not fit the relaxation: where any
   //    arise, lower is 0 (still a bound, pruning nothing).
+  //    Another robot's candidate whose summary fails is left out of the
+  //    copies: the combinations holding it cannot be evaluated, so the
+  //    bound is over the ones that can. This candidate's own summary
+  //    failing is an error (summary_of's).
   // Each with its system's condition estimate (rounding ~ condition x u).
   struct TraceBounds {
     double lower = 0, upper = 0;

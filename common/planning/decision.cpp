@@ -404,10 +404,13 @@ std::optional<bool> zero_trace_route(const std::vector<std::size_t>& sizes, std:
 
 // Every candidate's lower trace bound (position_trace_lower_bound), on
 // `threads` threads; only the robots whose trace the cost weighs need one
-// (Expendable-MR: the strategic ones), for the others 0 is one.
+// (Expendable-MR: the strategic ones), for the others 0 is one. A candidate
+// whose summary fails gets an infinite bound: none of its combinations can
+// be evaluated (exhaustive search fails them too), so the search leaves
+// them out; `unsummarised` says which and why.
 Result<std::vector<std::vector<CandidateEvaluator::TraceBounds>>> trace_lower_bounds(
     const CandidateEvaluator& evaluator, const std::vector<TeamMember>& team, PlanningMethod method,
-    int threads) {
+    int threads, std::string& unsummarised) {
   struct Item {
     std::size_t robot, candidate;
   };
@@ -425,6 +428,11 @@ Result<std::vector<std::vector<CandidateEvaluator::TraceBounds>>> trace_lower_bo
   for (std::size_t k = 0; k < items.size(); ++k) {
     const auto [r, i] = items[k];
     if (!*found[k]) {
+      if (Status own = evaluator.summary_of(r, i); !own) {
+        bounds[r][i].lower = std::numeric_limits<double>::infinity();
+        if (unsummarised.empty()) unsummarised = own.message();
+        continue;
+      }
       return found[k]->status().with_context("trace bounds of robot #" + std::to_string(r) +
                                              " candidate " + std::to_string(i));
     }
@@ -496,7 +504,8 @@ Result<SearchResult> certified_plan_search(
       return out;
     }
   }
-  auto found = trace_lower_bounds(evaluator, team, method, options.threads);
+  std::string unsummarised;
+  auto found = trace_lower_bounds(evaluator, team, method, options.threads, unsummarised);
   if (!found) return found.status();
   const auto& bounds = *found;
   const auto lower = [&](const std::vector<std::size_t>& c) {
@@ -511,6 +520,10 @@ Result<SearchResult> certified_plan_search(
   };
   SearchResult out = certified_search(sizes, lower, cost, options);
   out.bounds = "trace lower bounds";
+  if (!unsummarised.empty()) {
+    out.message += (out.message.empty() ? "" : "; ") +
+                   ("some failed (left out by their bounds): " + unsummarised);
+  }
   return out;
 }
 

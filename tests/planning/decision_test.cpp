@@ -511,7 +511,7 @@ TEST(Plan, TheEvaluatorRefusesCandidatesThatAreNotPaths) {
 // pre-integrated covariance overflows: found only when it is summarised)
 // fails the combinations holding it, with its error in the plan's message;
 // the plan goes on with the others: exhaustive search's choice and cost to
-// the bit among them, by either search.
+// the bit among them, by either search, the certified one still certified.
 TEST(Plan, ACandidateWhoseSummaryFailsFailsOnlyItsCombinations) {
   test::TeamFlight s = test::make_setup();
   const graph::Values current = s.team->estimate();
@@ -559,19 +559,22 @@ TEST(Plan, ACandidateWhoseSummaryFailsFailsOnlyItsCombinations) {
           << without->search.message;
       EXPECT_EQ(without->search.choice, best->choice);
       EXPECT_EQ(without->search.cost, best->cost);
-      // The certified search: by zero-trace bounds it may prune the broken
-      // candidate unsummarised; trace bounds need its summary, so it
-      // searches without bounds and says why.
+      // The certified search, certified still: by zero-trace bounds it may
+      // prune the broken candidate unsummarised; the trace bounds leave it
+      // out of the others' relaxations and bound its own combinations at
+      // infinity (or evaluate them, for a robot whose trace is not
+      // weighed), and say why.
       auto fresh = CandidateEvaluator::create(candidates, s.robots, current, p.future, marginal);
       ASSERT_TRUE(fresh);
       auto bb = plan(*fresh, team, m, options);
       ASSERT_TRUE(bb) << bb.status().to_string();
       EXPECT_EQ(bb->search.status, PlanStatus::kSolved) << bb->search.message;
+      EXPECT_TRUE(bb->search.certified) << bb->search.message;
       EXPECT_EQ(bb->search.choice, best->choice);
       EXPECT_EQ(bb->search.cost, best->cost);
-      if (!bb->search.certified) {
-        EXPECT_NE(bb->search.message.find("not certified: "), std::string::npos)
-            << bb->search.message;
+      EXPECT_EQ(bb->search.evaluated + bb->search.pruned, 36);
+      if (weighing) {
+        EXPECT_EQ(bb->search.bounds, "trace lower bounds");
         EXPECT_NE(bb->search.message.find("noise covariance is not finite"), std::string::npos)
             << bb->search.message;
       }
