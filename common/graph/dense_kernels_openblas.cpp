@@ -16,6 +16,7 @@
 #include <string>
 #include <vector>
 
+#include "core/status.hpp"
 #include "graph/dense_kernels.hpp"
 
 namespace cobsp::graph {
@@ -109,13 +110,22 @@ void mirror_lower(double* data, int n, int ld) {
   A.triangularView<Eigen::StrictlyUpper>() = A.transpose();
 }
 
+// LAPACK's info, the one place it is read: < 0 names an argument passed
+// wrong (a bug here: fails loudly), > 0 is the routine's own outcome
+// (dpotrf: a leading minor not positive definite), 0 success.
+bool lapack_succeeded(const char* routine, int info) {
+  COBSP_CHECK(info >= 0, std::string(routine) + ": argument " + std::to_string(-info) +
+                             " is invalid (OpenBLAS kernels)");
+  return info == 0;
+}
+
 // In place: the lower Cholesky factor of A (n x n); false when A is not
 // positive definite.
 bool cholesky_lower(double* A, int n) {
   int info = 0;
   const int ld = ld_of(n);
   blas().dpotrf("L", &n, A, &ld, &info, 1);
-  return info == 0;
+  return lapack_succeeded("dpotrf", info);
 }
 
 int projected_inverse(int n, const double* H_data, int m, const double* Gt_data, double* cov_data,
@@ -138,6 +148,7 @@ int projected_inverse(int n, const double* H_data, int m, const double* Gt_data,
     std::vector<int> iwork(static_cast<std::size_t>(n));
     int info = 0;
     b.dpocon("L", &n, A.data(), &ldn, &norm1, &rcond, work.data(), iwork.data(), &info, 1);
+    lapack_succeeded("dpocon", info);
   }
   *condition = 1.0 / rcond;
   return 1;
@@ -207,9 +218,11 @@ void triangularise(int rows, int cols, int pivots, double* M, int ld) {
   tau.resize(static_cast<std::size_t>(p));
   int info = 0;
   b.dgeqrf(&rows, &p, M, &ld, tau.data(), work.data(), &lwork, &info);
+  lapack_succeeded("dgeqrf", info);
   if (rest > 0) {
     b.dormqr("L", "T", &rows, &rest, &p, M, &ld, tau.data(),
              M + static_cast<std::ptrdiff_t>(p) * ld, &ld, work.data(), &lwork, &info, 1, 1);
+    lapack_succeeded("dormqr", info);
   }
   StridedMap block(M, rows, p, Eigen::OuterStride<>(ld));
   block.triangularView<Eigen::StrictlyLower>().setZero();
