@@ -1186,17 +1186,9 @@ Result<CandidateEvaluator::TraceBounds> CandidateEvaluator::position_trace_lower
       if (q != robot && q2 != robot && related_[q][q2]) return out;
     }
   }
-  // The candidate's summary and every copy's, their known landmarks
-  // conditioned on; a copy whose summary fails is left out (no combination
-  // with it can be evaluated).
+  // The candidate's summary and every copy's (below), their known
+  // landmarks conditioned on.
   if (Status st = summary_of(robot, candidate); !st) return st.with_context("lower bound");
-  std::vector<std::vector<char>> summarised(candidates_.size());
-  for (std::size_t q = 0; q < candidates_.size(); ++q) {
-    if (q == robot) continue;
-    for (std::size_t j = 0; j < candidates_[q].size(); ++j) {
-      summarised[q].push_back(summary_of(q, j).is_ok() ? 1 : 0);
-    }
-  }
   const Summary& own_summary = summary(robot, candidate);
   const Conditioned own = without_known(own_summary.boundary, own_summary.dims,
                                         own_summary.information, own_summary.new_known);
@@ -1209,7 +1201,9 @@ Result<CandidateEvaluator::TraceBounds> CandidateEvaluator::position_trace_lower
   for (std::size_t q = 0; q < candidates_.size(); ++q) {
     if (q == robot) continue;
     for (std::size_t j = 0; j < candidates_[q].size(); ++j) {
-      if (summarised[q][j]) copies.push_back({q, j, &candidates_[q][j], &summary(q, j)});
+      // A copy whose summary fails is left out: no combination with it can
+      // be evaluated.
+      if (summary_of(q, j)) copies.push_back({q, j, &candidates_[q][j], &summary(q, j)});
     }
   }
   // Layout: the current keys (every robot's state and calibration, the

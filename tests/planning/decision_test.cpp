@@ -27,6 +27,11 @@ DecisionOptions unhurried() {
   return o;
 }
 
+// The flight's current joint marginal, as an evaluator asks for it.
+CandidateEvaluator::JointMarginal marginal_of(const test::TeamFlight& s) {
+  return [&s](const std::vector<graph::Key>& keys) { return s.team->joint_marginal(keys); };
+}
+
 DecisionOptions certified() {
   DecisionOptions o = unhurried();
   o.certified = true;
@@ -211,9 +216,8 @@ TEST(Plan, CoordinateDescentMatchesExhaustiveOnATeam) {
   const graph::Values current = s.team->estimate();
   test::FlightPlanning p = test::flight_candidates(s, 0.0);
   const Eigen::AlignedBox2d goal = p.goal;
-  auto evaluator = CandidateEvaluator::create(
-      p.candidates, s.robots, current, p.future,
-      [&](const std::vector<graph::Key>& keys) { return s.team->joint_marginal(keys); });
+  auto evaluator =
+      CandidateEvaluator::create(p.candidates, s.robots, current, p.future, marginal_of(s));
   ASSERT_TRUE(evaluator) << evaluator.status().to_string();
   const std::vector<TeamMember> team = {{true, goal.center()}, {false, goal.center()}};
   EXPECT_LE(expect_descent_matches_exhaustive(*evaluator, team, 36), 36);
@@ -258,9 +262,8 @@ TEST(Plan, CertifiedSearchMatchesExhaustiveOnTeamsOfTwoAndThree) {
     for (double relative_pose_distance : {0.0, 80.0}) {
       test::TeamFlight s = test::make_setup({.robots = robots});
       test::FlightPlanning p = test::flight_candidates(s, relative_pose_distance);
-      auto evaluator = CandidateEvaluator::create(
-          p.candidates, s.robots, s.team->estimate(), p.future,
-          [&](const std::vector<graph::Key>& keys) { return s.team->joint_marginal(keys); });
+      auto evaluator = CandidateEvaluator::create(p.candidates, s.robots, s.team->estimate(),
+                                                  p.future, marginal_of(s));
       ASSERT_TRUE(evaluator) << evaluator.status().to_string();
       const Eigen::Vector2d goal = p.goal.center();
       if (robots == 2) {
@@ -280,9 +283,8 @@ TEST(Plan, CoordinateDescentMatchesExhaustiveOnAThreeRobotTeam) {
   test::TeamFlight s = test::make_setup({.robots = 3});
   const graph::Values current = s.team->estimate();
   test::FlightPlanning p = test::flight_candidates(s, 80.0);
-  auto evaluator = CandidateEvaluator::create(
-      p.candidates, s.robots, current, p.future,
-      [&](const std::vector<graph::Key>& keys) { return s.team->joint_marginal(keys); });
+  auto evaluator =
+      CandidateEvaluator::create(p.candidates, s.robots, current, p.future, marginal_of(s));
   ASSERT_TRUE(evaluator) << evaluator.status().to_string();
   const Eigen::Vector2d goal = p.goal.center();
   for (const std::vector<TeamMember>& team :
@@ -300,7 +302,7 @@ TEST(Plan, TheSamePlanOnAnyNumberOfThreads) {
   test::TeamFlight s = test::make_setup({.robots = 3});
   const graph::Values current = s.team->estimate();
   test::FlightPlanning p = test::flight_candidates(s, 80.0);
-  auto marginal = [&](const std::vector<graph::Key>& keys) { return s.team->joint_marginal(keys); };
+  const auto marginal = marginal_of(s);
   auto one = CandidateEvaluator::create(p.candidates, s.robots, current, p.future, marginal, 1);
   auto three = CandidateEvaluator::create(p.candidates, s.robots, current, p.future, marginal, 3);
   ASSERT_TRUE(one && three);
@@ -362,9 +364,7 @@ TEST(Plan, CertifiedSearchSummarisesOnlyTheCandidatesItsBoundsLeave) {
   const graph::Values current = s.team->estimate();
   test::FlightPlanning p = test::flight_candidates(s, 80.0);
   const auto fresh = [&] {
-    auto ev = CandidateEvaluator::create(
-        p.candidates, s.robots, current, p.future,
-        [&](const std::vector<graph::Key>& keys) { return s.team->joint_marginal(keys); });
+    auto ev = CandidateEvaluator::create(p.candidates, s.robots, current, p.future, marginal_of(s));
     EXPECT_TRUE(ev) << ev.status().to_string();
     return std::move(*ev);
   };
@@ -439,9 +439,8 @@ TEST(Plan, EveryDenseKernelTableMakesTheSamePlans) {
     for (const CobspDenseKernels* k : tables) {
       SCOPED_TRACE(std::string(k->name) + ", " + to_string(c.method));
       graph::set_dense_kernels(*k);
-      auto ev = CandidateEvaluator::create(
-          p.candidates, s.robots, current, p.future,
-          [&](const std::vector<graph::Key>& keys) { return s.team->joint_marginal(keys); });
+      auto ev =
+          CandidateEvaluator::create(p.candidates, s.robots, current, p.future, marginal_of(s));
       ASSERT_TRUE(ev) << ev.status().to_string();
       auto made = plan(*ev, team, c.method, c.options);
       ASSERT_TRUE(made) << made.status().to_string();
@@ -481,9 +480,7 @@ TEST(Plan, TheEvaluatorRefusesCandidatesThatAreNotPaths) {
   test::TeamFlight s = test::make_setup();
   const graph::Values current = s.team->estimate();
   const test::FlightPlanning p = test::flight_candidates(s, 80.0);
-  const auto marginal = [&](const std::vector<graph::Key>& keys) {
-    return s.team->joint_marginal(keys);
-  };
+  const auto marginal = marginal_of(s);
   const std::uint32_t robot = p.candidates[1][2].robot;
   const long keyframe = p.candidates[1][2].first_keyframe + 3;
   const std::string where = "robot " + std::to_string(robot) +
@@ -516,9 +513,7 @@ TEST(Plan, ACandidateWhoseSummaryFailsFailsOnlyItsCombinations) {
   test::TeamFlight s = test::make_setup();
   const graph::Values current = s.team->estimate();
   const test::FlightPlanning p = test::flight_candidates(s, 80.0);
-  const auto marginal = [&](const std::vector<graph::Key>& keys) {
-    return s.team->joint_marginal(keys);
-  };
+  const auto marginal = marginal_of(s);
   const std::size_t broken = 1;  // of robot slot 1
   auto candidates = p.candidates;
   for (int n = 1; n < 3; ++n)
@@ -590,9 +585,7 @@ TEST(Plan, CertifiedDecisionAgreesWithNaiveExhaustiveSearch) {
     test::TeamFlight s = test::make_setup();
     const graph::Values current = s.team->estimate();
     test::FlightPlanning p = test::flight_candidates(s, relative_pose_distance);
-    const auto marginal = [&](const std::vector<graph::Key>& keys) {
-      return s.team->joint_marginal(keys);
-    };
+    const auto marginal = marginal_of(s);
     auto ev = CandidateEvaluator::create(p.candidates, s.robots, current, p.future, marginal);
     ASSERT_TRUE(ev) << ev.status().to_string();
     const FinalCovariance naive = [&](const std::vector<std::size_t>& c) {
@@ -633,9 +626,8 @@ TEST(Plan, CertifiedDecisionAgreesWithNaiveExhaustiveSearch) {
   // the plans swapped, that it was wrong.
   test::TeamFlight s = test::make_setup();
   test::FlightPlanning p = test::flight_candidates(s, 0.0);
-  auto ev = CandidateEvaluator::create(
-      p.candidates, s.robots, s.team->estimate(), p.future,
-      [&](const std::vector<graph::Key>& keys) { return s.team->joint_marginal(keys); });
+  auto ev = CandidateEvaluator::create(p.candidates, s.robots, s.team->estimate(), p.future,
+                                       marginal_of(s));
   ASSERT_TRUE(ev);
   const std::vector<TeamMember> team = {{true, p.goal.center()}, {false, p.goal.center()}};
   const FinalCovariance fast = [&](const std::vector<std::size_t>& c) -> Result<Eigen::MatrixXd> {
