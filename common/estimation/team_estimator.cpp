@@ -368,8 +368,15 @@ graph::SolveSummary TeamEstimator::solve() {
 }
 
 Result<int> TeamEstimator::refine() {
-  int reintegrated = 0;
-  std::vector<std::pair<graph::FactorPtr, graph::FactorPtr>> replaced;
+  // Every interval that moved is re-integrated first; only when all of
+  // them could be is anything replaced (smoother first, which keeps
+  // nothing of an update it refuses), so an error changes nothing held.
+  struct Reintegration {
+    Interval* interval;
+    ImuCalibration bias_hat;
+    graph::FactorPtr factor;
+  };
+  std::vector<Reintegration> planned;
   for (auto& [robot, t] : tracks_) {
     const Eigen::Matrix<double, 6, 1> scale = t.options.calibration_prior_sigmas.cwiseInverse();
     for (std::size_t n = 0; n < t.intervals.size(); ++n) {
@@ -378,41 +385,38 @@ Result<int> TeamEstimator::refine() {
       const ImuCalibration now = current<ImuCalibration>(Key::calibration(robot, k));
       const double moved = (now.vector() - interval.bias_hat.vector()).cwiseProduct(scale).norm();
       if (moved <= t.options.reintegrate_threshold) continue;
+      const std::string where = "robot " + std::to_string(robot) + " keyframes " +
+                                std::to_string(k) + "-" + std::to_string(k + 1);
       if (interval.samples.empty()) {
-        return invalid_argument("refine: robot " + std::to_string(robot) + " keyframes " +
-                                std::to_string(k) + "-" + std::to_string(k + 1) +
+        return invalid_argument("refine: " + where +
                                 " must be re-integrated, and its raw IMU samples were not given");
       }
-      interval.bias_hat = now;
-      auto pim = integrate(t, interval);
-      if (!pim) {
-        return pim.status().with_context("re-integrating robot " + std::to_string(robot) +
-                                         " keyframes " + std::to_string(k) + "-" +
-                                         std::to_string(k + 1));
-      }
+      Interval again = interval;  // samples and the new calibration
+      again.bias_hat = now;
+      auto pim = integrate(t, again);
+      if (!pim) return pim.status().with_context("re-integrating " + where);
       auto factor = graph::CombinedImuFactor::create(
           Key::nav_state(robot, k), Key::nav_state(robot, k + 1), Key::calibration(robot, k),
           Key::calibration(robot, k + 1), *pim);
-      if (!factor) {
-        return factor.status().with_context("re-integrating robot " + std::to_string(robot) +
-                                            " keyframes " + std::to_string(k) + "-" +
-                                            std::to_string(k + 1));
-      }
-      COBSP_CHECK(graph_.replace(interval.factor, *factor),
-                  "an interval's IMU factor is not in the graph");
-      replaced.emplace_back(interval.factor, *factor);
-      interval.factor = *factor;
-      ++reintegrated;
+      if (!factor) return factor.status().with_context("re-integrating " + where);
+      planned.push_back({&interval, now, std::move(*factor)});
     }
   }
-  if (options_.incremental && !replaced.empty()) {
+  if (planned.empty()) return 0;
+  std::vector<std::pair<graph::FactorPtr, graph::FactorPtr>> replaced;
+  for (const Reintegration& r : planned) replaced.emplace_back(r.interval->factor, r.factor);
+  if (options_.incremental) {
     if (Status s = flush(replaced); !s) return s.with_context("refine");
   }
-  if (reintegrated > 0) {
-    const graph::SolveSummary solved = solve();
-    if (!solved.ok()) return invalid_argument("refine: solve failed: " + solved.message);
+  for (const Reintegration& r : planned) {
+    COBSP_CHECK(graph_.replace(r.interval->factor, r.factor),
+                "an interval's IMU factor is not in the graph");
+    r.interval->factor = r.factor;
+    r.interval->bias_hat = r.bias_hat;
   }
-  return reintegrated;
+  const graph::SolveSummary solved = solve();
+  if (!solved.ok()) return invalid_argument("refine: solve failed: " + solved.message);
+  return static_cast<int>(planned.size());
 }
 
 Status TeamEstimator::solve_keyframe(int keyframe) {

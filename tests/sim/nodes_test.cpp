@@ -14,6 +14,7 @@
 #include "cobsp_sim/sensor_simulator.hpp"
 #include "estimation/replica_repair.hpp"
 #include "msg/digest.hpp"
+#include "same_values.hpp"
 
 namespace cobsp::sim {
 namespace {
@@ -21,6 +22,7 @@ namespace {
 using estimation::RobotEstimator;
 using estimation::TeamReplica;
 using graph::Key;
+using testing::expect_same_estimate;
 
 struct Loaded {
   Scenario scenario;
@@ -36,31 +38,6 @@ Loaded highest_correlation(double duration) {
   l.scenario.duration = duration;
   l.world = *generate_world(l.scenario.world, l.scenario.seed);
   return l;
-}
-
-bool same_variable(const graph::Variable& a, const graph::Variable& b) {
-  if (a.index() != b.index()) return false;
-  if (const auto* x = std::get_if<geometry::NavState>(&a)) {
-    const auto& y = std::get<geometry::NavState>(b);
-    return x->R_WB == y.R_WB && x->p_WB == y.p_WB && x->v_WB == y.v_WB;
-  }
-  if (const auto* c = std::get_if<geometry::ImuCalibration>(&a)) {
-    return c->vector() == std::get<geometry::ImuCalibration>(b).vector();
-  }
-  return std::get<graph::Point3>(a).p_W == std::get<graph::Point3>(b).p_W;
-}
-
-// Every variable bitwise equal.
-void expect_same_estimate(const graph::Values& a, const graph::Values& b, const std::string& what) {
-  ASSERT_EQ(a.size(), b.size()) << what;
-  int differing = 0;
-  for (const auto& [key, value] : a) {
-    ASSERT_TRUE(b.contains(key)) << what << ": " << key.str();
-    if (!same_variable(value, b.at(key)) && differing++ < 3) {
-      ADD_FAILURE() << what << ": " << key.str() << " differs";
-    }
-  }
-  EXPECT_EQ(differing, 0) << what;
 }
 
 // The raw path: what the closed loop did before its split into nodes.
