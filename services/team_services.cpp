@@ -6,14 +6,13 @@
 #include <unistd.h>
 
 #include <cerrno>
-#include <cstdio>
 #include <chrono>
+#include <cstdio>
 #include <cstring>
 #include <fstream>
 
-#include "msg/digest.hpp"
-
 #include "cobsp_sim/report.hpp"
+#include "msg/digest.hpp"
 #include "transport/topics.hpp"
 
 namespace cobsp::services {
@@ -43,11 +42,11 @@ Status offer_batch(Node& node, const msg::MeasurementBatch& b, const std::string
 
 Result<TeamTopics> team_topics(const std::string& run_id) {
   const bool ok = !run_id.empty() && run_id.size() <= 64 &&
-                  run_id.find_first_not_of("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ"
-                                           "0123456789_-") == std::string::npos;
+                  run_id.find_first_not_of(
+                      "abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ"
+                      "0123456789_-") == std::string::npos;
   if (!ok) {
-    return invalid_argument("run id '" + run_id +
-                            "' must be 1..64 letters, digits, '_' or '-'");
+    return invalid_argument("run id '" + run_id + "' must be 1..64 letters, digits, '_' or '-'");
   }
   return TeamTopics{"cobsp/" + run_id + "/"};
 }
@@ -167,8 +166,8 @@ Result<std::vector<msg::MeasurementBatch>> BatchJournal::read(const std::string&
     if (all.size() - at - sizeof n < n) break;  // torn record
     auto b = msg::decode(std::string_view(all).substr(at + sizeof n, n));
     if (!b) {
-      return b.status().with_context("journal " + path + ", record " +
-                                     std::to_string(out.size()) + " at byte " + std::to_string(at));
+      return b.status().with_context("journal " + path + ", record " + std::to_string(out.size()) +
+                                     " at byte " + std::to_string(at));
     }
     out.push_back(std::move(*b));
     at += sizeof n + n;
@@ -184,15 +183,16 @@ Result<ReplicaLink> ReplicaLink::open(transport::Participant& p, const TeamTopic
   auto batches = p.create_subscriber<msg::MeasurementBatch>(topics.measurements(), batch_profile,
                                                             transport::Replays::kDeliver);
   if (!batches) return batches.status();
-  auto in = p.create_subscriber<msg::RepairRequest>(topics.repair(),
-                                                    Topic<msg::RepairRequest>::kProfile);
+  auto in =
+      p.create_subscriber<msg::RepairRequest>(topics.repair(), Topic<msg::RepairRequest>::kProfile);
   if (!in) return in.status();
-  auto out = p.create_publisher<msg::RepairRequest>(topics.repair(),
-                                                    Topic<msg::RepairRequest>::kProfile);
+  auto out =
+      p.create_publisher<msg::RepairRequest>(topics.repair(), Topic<msg::RepairRequest>::kProfile);
   if (!out) return out.status();
-  return ReplicaLink(std::move(*batches), std::move(*in), std::move(*out),
-                     estimation::ReplicaRepair(own_robot, estimation::random_requester_id(),
-                                               requester));
+  auto repair =
+      estimation::ReplicaRepair::create(own_robot, estimation::random_requester_id(), requester);
+  if (!repair) return repair.status();
+  return ReplicaLink(std::move(*batches), std::move(*in), std::move(*out), std::move(*repair));
 }
 
 Result<bool> ReplicaLink::repair(const estimation::TeamReplica& replica,
@@ -285,8 +285,8 @@ Result<std::unique_ptr<EstimatorService>> EstimatorService::start(
   }
   transport::Participant& p = *s->participant_;
   using transport::Topic;
-  auto sensors = p.create_subscriber<msg::SensorFrame>(topics.sensors(),
-                                                       Topic<msg::SensorFrame>::kProfile);
+  auto sensors =
+      p.create_subscriber<msg::SensorFrame>(topics.sensors(), Topic<msg::SensorFrame>::kProfile);
   if (!sensors) return sensors.status();
   auto link = ReplicaLink::open(p, topics, robot, "estimator of robot " + std::to_string(robot));
   if (!link) return link.status();
@@ -372,8 +372,8 @@ Result<std::unique_ptr<PlannerService>> PlannerService::start(
   using transport::Topic;
   auto link = ReplicaLink::open(p, topics, 0, "planner");
   if (!link) return link.status();
-  auto out = p.create_publisher<msg::TeamDecision>(topics.decisions(),
-                                                   Topic<msg::TeamDecision>::kProfile);
+  auto out =
+      p.create_publisher<msg::TeamDecision>(topics.decisions(), Topic<msg::TeamDecision>::kProfile);
   if (!out) return out.status();
   s->link_.emplace(std::move(*link));
   s->decisions_.emplace(std::move(*out));
@@ -396,7 +396,8 @@ Result<bool> PlannerService::step() {
       auto out = node_.decide(decided_);
       if (!out) return out.status().with_context("planner");
       const std::string record = out->plan ? sim::plan_record_json(*out->plan).dump() : "";
-      if (Status s = decisions_->write(to_message(*out, static_cast<std::uint64_t>(decided_), record));
+      if (Status s =
+              decisions_->write(to_message(*out, static_cast<std::uint64_t>(decided_), record));
           !s) {
         return s.with_context("planner");
       }

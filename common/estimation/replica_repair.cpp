@@ -15,6 +15,12 @@ Status RepairOptions::validate() const {
   return Status::ok();
 }
 
+Result<ReplicaRepair> ReplicaRepair::create(std::uint32_t own_robot, std::uint32_t requester_id,
+                                            std::string requester, RepairOptions options) {
+  if (Status s = options.validate(); !s) return s.with_context("repair of " + requester);
+  return ReplicaRepair(own_robot, requester_id, std::move(requester), options);
+}
+
 ReplicaRepair::ReplicaRepair(std::uint32_t own_robot, std::uint32_t requester_id,
                              std::string requester, RepairOptions options)
     : own_robot_(own_robot),

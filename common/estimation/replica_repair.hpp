@@ -46,9 +46,10 @@ class ReplicaRepair {
   using Clock = std::chrono::steady_clock;
   // `own_robot`: the robot whose estimator holds this replica (0: none,
   // e.g. the planner); `requester_id` identifies its requests (random per
-  // start), `requester` names it in logs.
-  ReplicaRepair(std::uint32_t own_robot, std::uint32_t requester_id, std::string requester,
-                RepairOptions options = {});
+  // start), `requester` names it in logs. Options that do not validate are
+  // an error.
+  static Result<ReplicaRepair> create(std::uint32_t own_robot, std::uint32_t requester_id,
+                                      std::string requester, RepairOptions options = {});
 
   // The requests due at `now` for what `replica` misses: per robot one
   // range, from the first keyframe missing to the last (batches held
@@ -63,6 +64,8 @@ class ReplicaRepair {
   std::uint32_t requester_id() const { return requester_id_; }
 
  private:
+  ReplicaRepair(std::uint32_t own_robot, std::uint32_t requester_id, std::string requester,
+                RepairOptions options);
   struct Gap {
     std::uint32_t first = 0, last = 0;
     Clock::time_point seen;

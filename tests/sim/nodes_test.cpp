@@ -274,7 +274,8 @@ TEST(ReplicaRepair, AsksForWhatItMissesAndHoldersAnswer) {
   }
   ASSERT_TRUE(late->advance());
   EXPECT_EQ(late->keyframes_complete(), 0);
-  ReplicaRepair asker(0, 7, "late replica", {.grace = 300ms, .retry = 1000ms});
+  ReplicaRepair asker =
+      ReplicaRepair::create(0, 7, "late replica", {.grace = 300ms, .retry = 1000ms}).value();
   const auto t0 = ReplicaRepair::Clock::now();
   EXPECT_TRUE(asker.due(*late, t0).empty());  // within the grace period
   auto asked = asker.due(*late, t0 + 300ms);
@@ -290,7 +291,7 @@ TEST(ReplicaRepair, AsksForWhatItMissesAndHoldersAnswer) {
   EXPECT_LT(asked[0].seq, asked[1].seq);
   EXPECT_TRUE(asker.due(*late, t0 + 800ms).empty());  // not again before the retry
   // Attempt 0: only the robot's own estimator answers.
-  ReplicaRepair holder1(r1, 8, "estimator of robot 1");
+  ReplicaRepair holder1 = ReplicaRepair::create(r1, 8, "estimator of robot 1").value();
   const TeamReplica& held1 = team.estimators[0].replica();
   EXPECT_EQ(holder1.answer(held1, asked[0]).size(), 5u);
   EXPECT_TRUE(holder1.answer(held1, asked[1]).empty());
@@ -339,8 +340,10 @@ TEST(ReplicaRepair, AsksAGoneRobotLessAndLessOften) {
     }
   }
   ASSERT_TRUE(late->advance());
-  ReplicaRepair asker(0, 7, "late replica",
-                      {.grace = 300ms, .retry = 1000ms, .max_retry = 10000ms});
+  ReplicaRepair asker =
+      ReplicaRepair::create(0, 7, "late replica",
+                            {.grace = 300ms, .retry = 1000ms, .max_retry = 10000ms})
+          .value();
   const auto t0 = ReplicaRepair::Clock::now();
   std::vector<long> sent_ms;
   std::vector<std::uint32_t> attempts;
@@ -382,7 +385,10 @@ TEST(ReplicaRepair, AsksAGoneRobotLessAndLessOften) {
   EXPECT_FALSE(asker.due(*late, t0 + 62300ms).empty());
   estimation::RepairOptions bad;
   bad.max_retry = 500ms;
-  EXPECT_NE(bad.validate().message().find("max_retry"), std::string::npos);
+  const auto refused = ReplicaRepair::create(0, 8, "impatient replica", bad);
+  ASSERT_FALSE(refused);
+  EXPECT_NE(refused.status().message().find("max_retry"), std::string::npos);
+  EXPECT_NE(refused.status().message().find("impatient replica"), std::string::npos);
 }
 
 TEST(TeamReplica, RelativePoseNoiseIsTheSigmasExactly) {
