@@ -711,8 +711,10 @@ Result<CandidateEvaluator> CandidateEvaluator::create(
   });
   e.summary_cache_ = std::make_shared<SummaryCache>();
   e.summary_cache_->entries.resize(e.candidates_.size());
+  e.touched_by_robot_.resize(e.candidates_.size());
   for (std::size_t item = 0; item < items.size(); ++item) {
     touched.insert(touched_by[item].begin(), touched_by[item].end());
+    e.touched_by_robot_[items[item].robot].insert(touched_by[item].begin(), touched_by[item].end());
     auto entry = std::make_unique<SummaryCache::Entry>();
     entry->kept = std::move(kept_by[item]);
     e.summary_cache_->entries[items[item].robot].push_back(std::move(entry));
@@ -794,6 +796,7 @@ Status CandidateEvaluator::summary_of(std::size_t robot, std::size_t candidate) 
       }
     }
     if (!entry.value) entry.value.emplace(std::move(s));
+    entry.ok.store(entry.value->is_ok(), std::memory_order_release);
     ++summary_cache_->made;
   });
   if (!*entry.value) {
@@ -810,6 +813,10 @@ const CandidateEvaluator::Summary& CandidateEvaluator::summary(std::size_t robot
   COBSP_CHECK(entry.value.has_value() && entry.value->is_ok(),
               "a summary is used after summary_of made it");
   return entry.value->value();
+}
+
+bool CandidateEvaluator::has_summary(std::size_t robot, std::size_t candidate) const {
+  return summary_cache_->entries.at(robot).at(candidate)->ok.load(std::memory_order_acquire);
 }
 
 std::size_t CandidateEvaluator::summaries_made() const { return summary_cache_->made.load(); }
@@ -988,6 +995,58 @@ Conditioned without_known(const std::vector<Key>& boundary, const std::vector<in
     o += dims[a];
   }
   out.information = information(idx, idx);
+  return out;
+}
+
+// Adds `information` (on keys with dims) to H at `layout`, the keys the
+// layout does not hold left out (conditioned on: their rows and columns
+// dropped).
+void add_on_layout(const Layout& layout, const std::vector<Key>& keys, const std::vector<int>& dims,
+                   const Eigen::MatrixXd& information, Eigen::MatrixXd& H) {
+  std::vector<int> from, to;
+  int o = 0;
+  for (std::size_t a = 0; a < keys.size(); ++a) {
+    if (const auto it = layout.at.find(keys[a]); it != layout.at.end()) {
+      COBSP_CHECK(it->second.second == dims[a], "a key has its dimension in a bound's system");
+      for (int i = 0; i < dims[a]; ++i) {
+        from.push_back(o + i);
+        to.push_back(it->second.first + i);
+      }
+    }
+    o += dims[a];
+  }
+  H(to, to) += information(from, from);
+}
+
+// A trace bound's system: the current keys `base` first, with the whole
+// belief's information on them (its sub-block: the belief conditioned on
+// every other condensed key), then the candidate's other keys (those
+// `kept` says stay), its final state and calibration last, and the
+// candidate's summary information (known landmarks conditioned on) on them.
+struct BoundSystem {
+  Layout layout;
+  Eigen::MatrixXd H;
+};
+BoundSystem bound_system(const std::vector<Key>& base, const Eigen::MatrixXd& whole,
+                         const std::unordered_map<Key, int, graph::KeyHash>& prior_offset,
+                         const Conditioned& own, const std::vector<Key>& targets,
+                         const std::function<bool(Key)>& kept) {
+  BoundSystem out;
+  Layout& layout = out.layout;
+  std::vector<int> rows;
+  for (Key k : base) {
+    layout.place(k, graph::dim_of(k.kind()));
+    for (int i = 0; i < graph::dim_of(k.kind()); ++i) rows.push_back(prior_offset.at(k) + i);
+  }
+  const int prior_dim = layout.size;
+  const std::set<Key> is_target(targets.begin(), targets.end());
+  for (std::size_t a = 0; a < own.keys.size(); ++a) {
+    if (!is_target.count(own.keys[a]) && kept(own.keys[a])) layout.place(own.keys[a], own.dims[a]);
+  }
+  for (Key k : targets) layout.place(k, graph::dim_of(k.kind()));
+  out.H = Eigen::MatrixXd::Zero(layout.size, layout.size);
+  out.H.topLeftCorner(prior_dim, prior_dim) = whole(rows, rows);
+  add_on_layout(layout, own.keys, own.dims, own.information, out.H);
   return out;
 }
 
@@ -1218,29 +1277,10 @@ Result<CandidateEvaluator::TraceBounds> CandidateEvaluator::position_trace_lower
   for (Key k : prior_keys_) {
     if (k.kind() != graph::VariableKind::kLandmark || own_keys.count(k)) base.push_back(k);
   }
-  Layout layout;
-  for (Key k : base) layout.place(k, graph::dim_of(k.kind()));
-  const int prior_dim = layout.size;
-  const std::vector<Key> targets = final_keys({&own_path});
-  const std::set<Key> is_target(targets.begin(), targets.end());
-  for (std::size_t a = 0; a < own.keys.size(); ++a) {
-    if (!is_target.count(own.keys[a])) layout.place(own.keys[a], own.dims[a]);
-  }
-  for (Key k : targets) layout.place(k, graph::dim_of(k.kind()));
-  Eigen::MatrixXd H = Eigen::MatrixXd::Zero(layout.size, layout.size);
-  {
-    auto whole = whole_prior_information();
-    if (!whole) return whole.status().with_context("lower bound");
-    std::vector<int> rows;
-    for (Key k : base) {
-      for (int i = 0; i < graph::dim_of(k.kind()); ++i) rows.push_back(prior_offset_.at(k) + i);
-    }
-    H.topLeftCorner(prior_dim, prior_dim) = (**whole)(rows, rows);
-  }
-  {
-    const std::vector<int> idx = layout.indices(own.keys);
-    H(idx, idx) += own.information;
-  }
+  auto whole = whole_prior_information();
+  if (!whole) return whole.status().with_context("lower bound");
+  auto [layout, H] = bound_system(base, **whole, prior_offset_, own, final_keys({&own_path}),
+                                  [](Key) { return true; });
   // Each copy: the information its future leaves on the current keys (and
   // on the candidate's kept poses, with relative poses between them), its
   // conditioned landmarks' rows and columns dropped (eliminating and then
@@ -1324,21 +1364,90 @@ Result<CandidateEvaluator::TraceBounds> CandidateEvaluator::position_trace_lower
     }
     if (!info->ok) return out;  // lower stays 0
     // Its keys in this system (the conditioned landmarks left out).
-    std::vector<int> from, to;
-    int o = 0;
-    for (std::size_t a = 0; a < info->keys.size(); ++a) {
-      const int d = info->dims[a];
-      if (const auto it = layout.at.find(info->keys[a]); it != layout.at.end()) {
-        COBSP_CHECK(it->second.second == d, "a copy's key has its dimension in the bound");
-        for (int i = 0; i < d; ++i) {
-          from.push_back(o + i);
-          to.push_back(it->second.first + i);
+    add_on_layout(layout, info->keys, info->dims, info->information, H);
+  }
+  const auto trace = position_trace_of_tail(H, 15);  // [x (9), c (6)]
+  if (!trace) return out;                            // lower stays 0
+  out.lower = trace->first;
+  out.lower_condition = trace->second;
+  return out;
+}
+
+namespace {
+
+// Adds to H at `layout` the information of the relative poses between
+// `path` (robot #`robot`'s) and every candidate of every other robot, their
+// poses known exactly.
+void add_known_partner_relative_poses(const std::vector<std::vector<CandidatePath>>& candidates,
+                                      const FutureBeliefOptions& options, std::size_t robot,
+                                      const CandidatePath& path, const Layout& layout,
+                                      Eigen::MatrixXd& H) {
+  // In a combination each other robot flies one candidate, so a kept pose
+  // has at most one relative pose per other robot: the sum over all their
+  // candidates is at least that information.
+  const std::vector<int> pose = {0, 1, 2, 6, 7, 8};
+  std::vector<Eigen::MatrixXd> J;
+  for (std::size_t q = 0; q < candidates.size(); ++q) {
+    if (q == robot) continue;
+    for (const CandidatePath& other : candidates[q]) {
+      const std::vector<const CandidatePath*> pair =
+          path.robot < other.robot ? std::vector<const CandidatePath*>{&path, &other}
+                                   : std::vector<const CandidatePath*>{&other, &path};
+      const auto relative = future_relative_poses(pair, options);
+      if (relative.empty()) continue;
+      const graph::Values nominal = nominal_poses(pair, relative);
+      for (const auto& f : relative) {
+        (void)f->evaluate_error(nominal, &J);
+        for (std::size_t a = 0; a < J.size(); ++a) {
+          const Key k = f->keys()[a];
+          if (k.robot() != path.robot) continue;
+          const auto it = layout.at.find(k);
+          COBSP_CHECK(it != layout.at.end(),
+                      "a relative pose's keyframe " + k.str() + " is kept on the boundary");
+          const auto [o, d] = it->second;
+          f->noise().whiten(J[a]);
+          const Eigen::MatrixXd Ja = d == 6 ? Eigen::MatrixXd(J[a](Eigen::all, pose)) : J[a];
+          H.block(o, o, d, d).noalias() += Ja.transpose() * Ja;
         }
       }
-      o += d;
     }
-    H(to, to) += info->information(from, from);
   }
+}
+
+}  // namespace
+
+Result<CandidateEvaluator::TraceBounds> CandidateEvaluator::position_trace_own_lower_bound(
+    std::size_t robot, std::size_t candidate) const {
+  if (robot >= candidates_.size() || candidate >= candidates_[robot].size()) {
+    return invalid_argument("evaluator: no candidate " + std::to_string(candidate) + " of robot #" +
+                            std::to_string(robot));
+  }
+  TraceBounds out;  // upper not computed
+  if (Status st = summary_of(robot, candidate); !st) return st.with_context("own lower bound");
+  const Summary& own_summary = summary(robot, candidate);
+  const Conditioned own = without_known(own_summary.boundary, own_summary.dims,
+                                        own_summary.information, own_summary.new_known);
+  const CandidatePath& own_path = candidates_[robot][candidate];
+  // Conditioned on: what any other robot's future could inform through the
+  // belief (its current state and calibration, the landmarks its candidates
+  // see). The rest of the belief is this robot's current keys and the
+  // landmarks only it sees.
+  std::set<Key> conditioned;
+  for (std::size_t q = 0; q < candidates_.size(); ++q) {
+    if (q != robot) conditioned.insert(touched_by_robot_[q].begin(), touched_by_robot_[q].end());
+  }
+  const std::set<Key> own_keys(own.keys.begin(), own.keys.end());
+  std::vector<Key> base;
+  for (Key k : prior_keys_) {
+    const bool mine = k.kind() == graph::VariableKind::kLandmark ? own_keys.count(k) != 0
+                                                                 : k.robot() == own_path.robot;
+    if (mine && !conditioned.count(k)) base.push_back(k);
+  }
+  auto whole = whole_prior_information();
+  if (!whole) return whole.status().with_context("own lower bound");
+  auto [layout, H] = bound_system(base, **whole, prior_offset_, own, final_keys({&own_path}),
+                                  [](Key k) { return k.kind() != graph::VariableKind::kLandmark; });
+  add_known_partner_relative_poses(candidates_, options_, robot, own_path, layout, H);
   const auto trace = position_trace_of_tail(H, 15);  // [x (9), c (6)]
   if (!trace) return out;                            // lower stays 0
   out.lower = trace->first;

@@ -147,6 +147,19 @@ class CandidateEvaluator {
   // The lower bound alone (upper and upper_condition 0): what a certified
   // search needs.
   Result<TraceBounds> position_trace_lower_bound(std::size_t robot, std::size_t candidate) const;
+  // A looser lower bound from this candidate's summary alone (none of the
+  // other robots' summaries made): a relaxation that conditions on (knows
+  // exactly) every other robot's current state and calibration and every
+  // landmark some candidate of theirs sees, so that their futures can add
+  // nothing more through the belief, and gives each of this candidate's
+  // kept poses the information of its relative poses with every other
+  // robot's candidates, their poses known exactly. Its summary failing is
+  // an error (summary_of's); upper and upper_condition 0. Its system is
+  // the candidate's keys with its prior conditioned: a sub-block of the
+  // whole belief's information (an inversion of every condensed key, made
+  // once; see prior_dimension).
+  Result<TraceBounds> position_trace_own_lower_bound(std::size_t robot,
+                                                     std::size_t candidate) const;
   // The current belief's covariance of robot i's current state and
   // calibration, [x (9), c (6)].
   Eigen::Matrix<double, 15, 15> current_covariance(std::size_t robot) const;
@@ -162,6 +175,12 @@ class CandidateEvaluator {
   Status summarise_all(int threads = 1) const;
   // How many summaries have been made (or failed) so far.
   std::size_t summaries_made() const;
+  // Whether that candidate's summary has been made, and could be (without
+  // making it).
+  bool has_summary(std::size_t robot, std::size_t candidate) const;
+  // The tangent dimension of the condensed belief (every current key some
+  // candidate touches).
+  int prior_dimension() const { return static_cast<int>(prior_covariance_.rows()); }
 
  private:
   struct Summary {
@@ -273,6 +292,7 @@ class CandidateEvaluator {
       std::vector<int> kept;  // keyframe steps kept for relative poses (set at create)
       std::once_flag once;
       std::optional<Result<Summary>> value;
+      std::atomic<bool> ok{false};  // value made and ok (has_summary)
     };
     std::vector<std::vector<std::unique_ptr<Entry>>> entries;
     std::atomic<std::size_t> made{0};
@@ -282,6 +302,8 @@ class CandidateEvaluator {
   const Summary& summary(std::size_t robot, std::size_t candidate) const;
   // related_[a][b]: some candidates of robots a and b have relative poses.
   std::vector<std::vector<bool>> related_;
+  // Per robot, the current keys some candidate of it touches.
+  std::vector<std::set<graph::Key>> touched_by_robot_;
   // The information form of the current belief by key set: the bases (one
   // per candidate) always, combinations' key sets (at keyframe 0 they
   // mostly share one) up to kMaxCachedCombinations of them (late in a

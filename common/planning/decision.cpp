@@ -68,6 +68,9 @@ Status DecisionOptions::validate() const {
   if (max_certified < 1 || certified_batch < 1) {
     return invalid_argument("DecisionOptions: max_certified and certified_batch must be >= 1");
   }
+  if (own_bounds_max_prior < 0) {
+    return invalid_argument("DecisionOptions.own_bounds_max_prior must be >= 0 dimensions");
+  }
   return Status::ok();
 }
 
@@ -203,7 +206,8 @@ SearchResult search_combinations(const std::vector<std::size_t>& sizes, const Co
 }
 
 SearchResult certified_search(const std::vector<std::size_t>& sizes, const CombinationBound& lower,
-                              const CertifiedCost& cost, const DecisionOptions& options) {
+                              const CertifiedCost& cost, const DecisionOptions& options,
+                              const CombinationBound* refined) {
   SearchResult out;
   out.exhaustive = false;
   out.message = refusal(sizes, options);
@@ -257,7 +261,16 @@ SearchResult certified_search(const std::vector<std::size_t>& sizes, const Combi
     while (next < by_bound.size() &&
            batch.size() < static_cast<std::size_t>(options.certified_batch) &&
            !prunable(by_bound[next])) {
-      batch.push_back(by_bound[next++]);
+      const std::size_t i = by_bound[next++];
+      if (refined != nullptr && best < all.size()) {
+        const BoundedCost b = (*refined)(all[i]);
+        const double m = std::max(margin, b.error);
+        if (b.cost * (1 - m) > out.cost * (1 + m)) {
+          margin = m;
+          continue;
+        }
+      }
+      batch.push_back(i);
     }
     std::vector<std::optional<Result<BoundedCost>>> results(batch.size());
     parallel_for(batch.size(), options.threads,
@@ -441,6 +454,50 @@ Result<std::vector<std::vector<CandidateEvaluator::TraceBounds>>> trace_lower_bo
   return bounds;
 }
 
+// The zero-trace bound of a combination refined by the own lower trace
+// bounds of its candidates summarised so far (each made once, when first
+// asked for after its summary; 0 before, and where it cannot be made: the
+// first such error kept in `error`): a combination's cost with each
+// counted trace at its bound. Called from the search's thread only.
+struct OwnBounds {
+  struct Bound {
+    bool made = false;
+    double trace = 0, condition = 0;
+  };
+  std::vector<std::vector<Bound>> of;  // per robot, per candidate
+  std::string error;
+};
+CombinationBound own_bounds_refine(const CandidateEvaluator& evaluator,
+                                   const std::vector<TeamMember>& team, PlanningMethod method,
+                                   const DecisionOptions& options,
+                                   const std::vector<std::vector<CandidateOutcome>>& base,
+                                   OwnBounds& own) {
+  own.of.resize(team.size());
+  for (std::size_t r = 0; r < team.size(); ++r) own.of[r].resize(evaluator.candidate_count(r));
+  return [&evaluator, &team, method, &options, &base, &own](const std::vector<std::size_t>& c) {
+    std::vector<CandidateOutcome> o;
+    double kappa = 0;
+    for (std::size_t r = 0; r < c.size(); ++r) {
+      o.push_back(base[r][c[r]]);
+      // Only the traces the method counts (trace_lower_bounds' rule).
+      if (method != PlanningMethod::kBspMr && !team[r].strategic) continue;
+      OwnBounds::Bound& b = own.of[r][c[r]];
+      if (!b.made && evaluator.has_summary(r, c[r])) {
+        b.made = true;
+        if (auto found = evaluator.position_trace_own_lower_bound(r, c[r])) {
+          b.trace = found->lower;
+          b.condition = found->lower_condition;
+        } else if (own.error.empty()) {
+          own.error = found.status().message();
+        }
+      }
+      o.back().position_trace = b.trace;
+      kappa = std::max(kappa, b.condition);
+    }
+    return BoundedCost{method_cost(method, team, o, options.objective), 10 * kappa * kUnitRoundoff};
+  };
+}
+
 // certified_search on one of two lower bounds of a combination's cost (the
 // cost is monotone in the robots' position traces): its cost with every
 // trace at zero (free), where that leaves candidates out; else with each
@@ -499,8 +556,18 @@ Result<SearchResult> certified_plan_search(
   if (const auto route =
           zero_trace_route(sizes, candidates, lower_at_zero, cost, options.max_certified)) {
     if (*route) {
-      SearchResult out = certified_search(sizes, lower_at_zero, cost, options);
+      const bool refine = options.own_bounds_max_prior > 0 &&
+                          evaluator.prior_dimension() <= options.own_bounds_max_prior;
+      OwnBounds own;
+      const CombinationBound refined =
+          own_bounds_refine(evaluator, team, method, options, base, own);
+      SearchResult out =
+          certified_search(sizes, lower_at_zero, cost, options, refine ? &refined : nullptr);
       out.bounds = "traces at zero";
+      if (!own.error.empty()) {
+        out.message += (out.message.empty() ? "" : "; ") +
+                       ("own bounds at zero where they failed: " + own.error);
+      }
       return out;
     }
   }

@@ -53,6 +53,16 @@ struct DecisionOptions {
   // that the search does not depend on `threads`).
   long max_certified = 1000000;
   int certified_batch = 4;
+  // Where the certified search bounds with every trace at zero: a
+  // candidate summarised for an evaluation also gets its own lower trace
+  // bound (CandidateEvaluator::position_trace_own_lower_bound), and a
+  // combination with it that comes up later is not evaluated when that
+  // bound already puts it above the best. Only where the condensed belief
+  // has at most this many dimensions (0: never): the bound needs the
+  // whole belief's information, one inversion of that size (E5 keyframe
+  // 120: 1230 dimensions, 116 ms, ~25 evaluations there; keyframe 60: 156,
+  // under 1 ms).
+  int own_bounds_max_prior = 600;
   Status validate() const;
 };
 
@@ -74,8 +84,10 @@ struct SearchResult {
   long pruned = 0;
   double margin = 0.0;  // relative: the evaluator's and the bounds' error, 10 kappa u
   // A team plan's certified search: the lower bounds it pruned by, "traces
-  // at zero" (no belief needed: candidates it pruned are never summarised)
-  // or "trace lower bounds" (CandidateEvaluator::position_trace_lower_bound).
+  // at zero" (no belief needed: candidates it pruned are never summarised;
+  // refined by the summarised candidates' own bounds, see
+  // DecisionOptions::own_bounds_max_prior) or "trace lower bounds"
+  // (CandidateEvaluator::position_trace_lower_bound).
   std::string bounds;
   // Other evaluated combinations within the margin of the best: ties the
   // evaluator cannot order.
@@ -93,6 +105,11 @@ SearchResult search_combinations(const std::vector<std::size_t>& sizes, const Co
 // lower bound exceeds the best cost by more than both errors: the result is
 // the minimum exhaustive search finds (ties in cost broken as it breaks
 // them, by the first in its order), certified. Time limit as above.
+// `refined` (optional) is asked for a combination's bound again when it
+// comes up for evaluation (once a best cost is known): a valid lower bound
+// too, tighter as the search goes on (it may use what evaluations made);
+// a combination it puts above the best by more than both errors is pruned
+// without evaluation.
 struct BoundedCost {
   double cost = 0.0;
   double error = 0.0;  // relative
@@ -100,7 +117,8 @@ struct BoundedCost {
 using CombinationBound = std::function<BoundedCost(const std::vector<std::size_t>&)>;
 using CertifiedCost = std::function<Result<BoundedCost>(const std::vector<std::size_t>&)>;
 SearchResult certified_search(const std::vector<std::size_t>& sizes, const CombinationBound& lower,
-                              const CertifiedCost& cost, const DecisionOptions& options);
+                              const CertifiedCost& cost, const DecisionOptions& options,
+                              const CombinationBound* refined = nullptr);
 
 // A robot's part in the plan.
 struct TeamMember {

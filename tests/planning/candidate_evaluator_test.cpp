@@ -358,14 +358,17 @@ TEST(CandidateEvaluator, ThreeRobotsEqualNaive) {
 // every combination (within the rounding both sides carry), and are not
 // vacuous: the lower bound is positive where the relaxation applies (it
 // does not with relative poses between two other robots) and does not
-// exceed the candidate alone. Prints how tight they are.
+// exceed the candidate alone. The own lower bound (from the candidate's
+// summary alone) bounds every combination too, is positive, and is no
+// tighter than the lower bound where that applies (its relaxation adds
+// more). Prints how tight they are.
 void expect_bounds_bracket_every_combination(const Problem& p, bool relaxation_applies = true) {
   auto evaluator = make_evaluator(p);
   ASSERT_TRUE(evaluator) << evaluator.status().to_string();
   auto whole_system = make_evaluator(p, kWholeSystem);
   ASSERT_TRUE(whole_system) << whole_system.status().to_string();
   const std::size_t robots = evaluator->robot_count();
-  std::vector<std::vector<CandidateEvaluator::TraceBounds>> bounds(robots);
+  std::vector<std::vector<CandidateEvaluator::TraceBounds>> bounds(robots), own(robots);
   for (std::size_t r = 0; r < robots; ++r) {
     for (std::size_t i = 0; i < evaluator->candidate_count(r); ++i) {
       auto b = evaluator->position_trace_bounds(r, i);
@@ -375,6 +378,14 @@ void expect_bounds_bracket_every_combination(const Problem& p, bool relaxation_a
         EXPECT_GT(b->lower, 0.0) << "robot " << r << " candidate " << i;
       }
       EXPECT_LE(b->lower, b->upper * (1 + 1e-9)) << "robot " << r << " candidate " << i;
+      auto o = evaluator->position_trace_own_lower_bound(r, i);
+      ASSERT_TRUE(o) << o.status().to_string();
+      own[r].push_back(*o);
+      EXPECT_GT(o->lower, 0.0) << "robot " << r << " candidate " << i;
+      if (relaxation_applies) {
+        const double slack = 10 * kUnit * std::max(o->lower_condition, b->lower_condition);
+        EXPECT_LE(o->lower, b->lower * (1 + slack)) << "robot " << r << " candidate " << i;
+      }
     }
   }
   // The same bounds by the other route (copies without conditionals).
@@ -394,7 +405,7 @@ void expect_bounds_bracket_every_combination(const Problem& p, bool relaxation_a
     }
   }
   std::vector<std::size_t> c(robots, 0);
-  double tightest_low = 1, tightest_high = 1e300;
+  double tightest_low = 1, tightest_high = 1e300, tightest_own = 1;
   int combinations = 0;
   for (bool more = true; more; ++combinations) {
     // Against the other route's trace (the whole boundary system).
@@ -407,6 +418,10 @@ void expect_bounds_bracket_every_combination(const Problem& p, bool relaxation_a
           10 * kUnit * std::max({P->condition, b.lower_condition, b.upper_condition});
       EXPECT_LE(b.lower, t * (1 + slack)) << "robot " << r << ", " << ::testing::PrintToString(c);
       EXPECT_LE(t, b.upper * (1 + slack)) << "robot " << r << ", " << ::testing::PrintToString(c);
+      const CandidateEvaluator::TraceBounds& o = own[r][c[r]];
+      EXPECT_LE(o.lower, t * (1 + 10 * kUnit * std::max(P->condition, o.lower_condition)))
+          << "own bound, robot " << r << ", " << ::testing::PrintToString(c);
+      tightest_own = std::min(tightest_own, o.lower / t);
       tightest_low = std::min(tightest_low, b.lower / t);
       tightest_high = std::min(tightest_high, b.upper / t);
     }
@@ -420,9 +435,9 @@ void expect_bounds_bracket_every_combination(const Problem& p, bool relaxation_a
     }
   }
   std::printf(
-      "bounds over %d combinations: lower / trace >= %.3f, upper / trace >= %.3f; the two "
-      "routes' lower bounds within %.1e\n",
-      combinations, tightest_low, tightest_high, worst_route);
+      "bounds over %d combinations: lower / trace >= %.3f, own lower / trace >= %.3f, upper / "
+      "trace >= %.3f; the two routes' lower bounds within %.1e\n",
+      combinations, tightest_low, tightest_own, tightest_high, worst_route);
 }
 
 TEST(CandidateEvaluator, TraceBoundsBracketEveryCombination) {

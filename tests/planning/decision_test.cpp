@@ -152,6 +152,22 @@ TEST(Search, CertifiedSearchFindsTheMinimumAndSaysWhy) {
     return c == std::vector<std::size_t>{2, 0} ? BoundedCost{std::nan(""), 0.0} : lower(c);
   };
   EXPECT_EQ(certified_search({5, 5}, nan_at_min, cost, o).choice, (std::vector<std::size_t>{2, 0}));
+  // A refined bound asked at evaluation time prunes what `lower` left:
+  // exact here, so only the minimum's row is evaluated past the first.
+  const CombinationBound exact = [&](const std::vector<std::size_t>& c) {
+    return BoundedCost{cost(c)->cost, 1e-12};
+  };
+  const SearchResult refined = certified_search({5, 5}, lower, cost, o, &exact);
+  EXPECT_TRUE(refined.certified);
+  EXPECT_EQ(refined.choice, (std::vector<std::size_t>{2, 0}));
+  EXPECT_EQ(refined.evaluated, 2);  // {0, 0}, then {1, 0} pruned, {2, 0}
+  EXPECT_EQ(refined.evaluated + refined.pruned, 25);
+  // It is trusted: one above the minimum's cost prunes the minimum.
+  const CombinationBound wrong = [&](const std::vector<std::size_t>& c) {
+    return c == std::vector<std::size_t>{2, 0} ? BoundedCost{100.0, 0.0} : exact(c);
+  };
+  EXPECT_EQ(certified_search({5, 5}, lower, cost, o, &wrong).choice,
+            (std::vector<std::size_t>{0, 0}));
   DecisionOptions now = o;
   now.time_limit = 0;
   const SearchResult t = certified_search({4, 4}, lower, cost, now);
@@ -388,8 +404,20 @@ TEST(Plan, CertifiedSearchSummarisesOnlyTheCandidatesItsBoundsLeave) {
     EXPECT_TRUE(bb->search.certified);
     EXPECT_EQ(bb->search.bounds, c.bounds) << to_string(c.method);
     const std::size_t made = ev.summaries_made();
+    long without_own = bb->search.evaluated;
     if (std::string(c.bounds) == "traces at zero") {
       EXPECT_LT(made, all) << to_string(c.method);
+      // Without the own bounds: the same plan, no fewer evaluations.
+      DecisionOptions zero_only = c.options;
+      zero_only.own_bounds_max_prior = 0;
+      const CandidateEvaluator plain = fresh();
+      auto z = plan(plain, team, c.method, zero_only);
+      ASSERT_TRUE(z) << z.status().to_string();
+      EXPECT_TRUE(z->search.certified);
+      EXPECT_EQ(z->search.choice, bb->search.choice) << to_string(c.method);
+      EXPECT_EQ(z->search.cost, bb->search.cost) << to_string(c.method);
+      EXPECT_LE(bb->search.evaluated, z->search.evaluated) << to_string(c.method);
+      without_own = z->search.evaluated;
     } else {
       EXPECT_EQ(made, all);
     }
@@ -402,8 +430,11 @@ TEST(Plan, CertifiedSearchSummarisesOnlyTheCandidatesItsBoundsLeave) {
     EXPECT_EQ(other.summaries_made(), all);
     EXPECT_EQ(bb->search.choice, ex->search.choice) << to_string(c.method);
     EXPECT_EQ(bb->search.cost, ex->search.cost) << to_string(c.method);
-    std::printf("%s: bounds %s, %zu of %zu candidates summarised, %ld of 36 evaluated\n",
-                to_string(c.method), bb->search.bounds.c_str(), made, all, bb->search.evaluated);
+    std::printf(
+        "%s: bounds %s, %zu of %zu candidates summarised, %ld of 36 evaluated (%ld without own "
+        "bounds)\n",
+        to_string(c.method), bb->search.bounds.c_str(), made, all, bb->search.evaluated,
+        without_own);
   }
 }
 

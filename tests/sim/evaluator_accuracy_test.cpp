@@ -11,6 +11,7 @@
 
 #include "cobsp_sim/closed_loop.hpp"
 #include "planning/candidate_evaluator.hpp"
+#include "planning/decision.hpp"
 
 namespace cobsp::sim {
 namespace {
@@ -72,6 +73,56 @@ TEST(EvaluatorAccuracy, E5FastWithinItsRoundoffBoundOfTheReferenceAndNoWorseThan
     EXPECT_LE(e_whole, 10 * fast_whole->condition * kUnit) << a << ", " << b;
     EXPECT_LE(e_whole, 3 * e_naive) << a << ", " << b;
   }
+}
+
+// E5 at keyframe 60 (after the passive flight so far), BSP-MR: the
+// certified search on traces at zero, with and without the candidates' own
+// lower bounds, makes exhaustive search's plan, and the own bounds leave
+// fewer combinations to evaluate (212 without them, 75 with, when written).
+TEST(E5Decision, OwnBoundsPruneEvaluationsAndKeepTheCertifiedPlan) {
+  auto base = load_scenario(std::string(COBSP_SCENARIO_DIR) + "/e5_expendable_vs_bsp_mr.json");
+  ASSERT_TRUE(base) << base.status().to_string();
+  auto variant = with_variant(*base, "full");
+  ASSERT_TRUE(variant);
+  auto snapshot = planning_snapshot(*variant, 60);
+  ASSERT_TRUE(snapshot) << snapshot.status().to_string();
+  const PlanningSnapshot& s = **snapshot;
+  const auto marginal = [&](const std::vector<graph::Key>& keys) {
+    return s.team->joint_marginal(keys);
+  };
+  const auto fresh = [&] {
+    auto ev = planning::CandidateEvaluator::create(s.problem.candidates, s.robots,
+                                                   s.team->estimate(), s.problem.future, marginal);
+    EXPECT_TRUE(ev) << ev.status().to_string();
+    return std::move(*ev);
+  };
+  planning::DecisionOptions options;
+  options.objective = s.scenario.planning.objective;
+  options.time_limit = 3600;  // s
+  planning::DecisionOptions zero_only = options, exhaustive = options;
+  zero_only.own_bounds_max_prior = 0;
+  exhaustive.certified = false;
+  const planning::CandidateEvaluator with_own = fresh(), without = fresh(), all = fresh();
+  ASSERT_LE(with_own.prior_dimension(), options.own_bounds_max_prior);
+  const auto method = planning::PlanningMethod::kBspMr;
+  auto own = planning::plan(with_own, s.problem.members, method, options);
+  auto zero = planning::plan(without, s.problem.members, method, zero_only);
+  auto every = planning::plan(all, s.problem.members, method, exhaustive);
+  ASSERT_TRUE(own && zero && every);
+  for (const planning::TeamPlan* p : {&*own, &*zero}) {
+    EXPECT_TRUE(p->search.certified) << p->search.message;
+    EXPECT_EQ(p->search.bounds, "traces at zero");
+    EXPECT_EQ(p->search.choice, every->search.choice);
+    EXPECT_EQ(p->search.cost, every->search.cost);
+  }
+  EXPECT_EQ(every->search.evaluated, 400);
+  EXPECT_LT(own->search.evaluated, zero->search.evaluated);
+  EXPECT_LE(with_own.summaries_made(), without.summaries_made());
+  std::printf(
+      "E5 keyframe 60, BSP-MR: %ld evaluated with own bounds (%zu summarised), %ld "
+      "without (%zu), of 400\n",
+      own->search.evaluated, with_own.summaries_made(), zero->search.evaluated,
+      without.summaries_made());
 }
 
 }  // namespace
