@@ -677,10 +677,19 @@ Result<CandidateEvaluator> CandidateEvaluator::create(
   // Per item, the robots some candidate of which has relative poses with it.
   std::vector<std::vector<char>> related_to(items.size(),
                                             std::vector<char>(e.candidates_.size(), 0));
+  // What each candidate sees, found once (its summary's projections, its
+  // touched keys), in one index of the landmarks.
+  const LandmarkIndex index(e.options_.landmarks);
+  e.observations_.resize(e.candidates_.size());
+  for (std::size_t a = 0; a < e.candidates_.size(); ++a) {
+    e.observations_[a].resize(e.candidates_[a].size());
+  }
   parallel_for(items.size(), threads, [&](std::size_t item) {
     const std::size_t a = items[item].robot;
     const CandidatePath& c = e.candidates_[a][items[item].index];
-    touched_by[item] = future_touched_current(c, e.robots_.at(c.robot), current, e.options_);
+    ExpectedObservations& seen = e.observations_[a][items[item].index];
+    seen = expected_observations(c, e.robots_.at(c.robot).camera, index, e.options_);
+    touched_by[item] = future_touched_current(c, seen, current, e.options_);
     // Its keyframes where a relative pose with some candidate of another
     // robot arises (the final one is on the boundary whole anyway): the
     // same rule the combinations apply, from the same function.
@@ -781,7 +790,8 @@ Status CandidateEvaluator::summary_of(std::size_t robot, std::size_t candidate) 
   SummaryCache::Entry& entry = *summary_cache_->entries.at(robot).at(candidate);
   std::call_once(entry.once, [&] {
     const CandidatePath& c = candidates_[robot][candidate];
-    auto future = future_factors({&c}, robots_, values_, options_);
+    auto future =
+        future_factors({&c}, robots_, values_, options_, {&observations_[robot][candidate]});
     auto s = future ? summarise(c, *future, entry.kept, values_) : Result<Summary>(future.status());
     if (s && !s->new_known.empty()) {
       std::vector<Key> known;

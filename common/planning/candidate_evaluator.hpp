@@ -302,6 +302,8 @@ class CandidateEvaluator {
   const Summary& summary(std::size_t robot, std::size_t candidate) const;
   // related_[a][b]: some candidates of robots a and b have relative poses.
   std::vector<std::vector<bool>> related_;
+  // Per robot, per candidate: what it is expected to observe (found once).
+  std::vector<std::vector<ExpectedObservations>> observations_;
   // Per robot, the current keys some candidate of it touches.
   std::vector<std::set<graph::Key>> touched_by_robot_;
   // The information form of the current belief by key set: the bases (one

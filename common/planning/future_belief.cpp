@@ -5,6 +5,7 @@
 #include <cmath>
 #include <limits>
 #include <numeric>
+#include <optional>
 #include <set>
 #include <unordered_map>
 
@@ -18,80 +19,16 @@ using graph::NoiseModel;
 
 namespace {
 
-// The planning landmarks binned on the ground plane, so that a keyframe's
-// view is searched among those under its camera's footprint instead of
-// projecting all of them (late in a flight thousands are mapped, and every
-// candidate's every keyframe asks). Only a prefilter: the projection test
-// stays exact, and the landmarks come back in id order, as the map gives
-// them.
-class LandmarkGrid {
- public:
-  using Entry = std::pair<std::uint64_t, const PlanningLandmark*>;
-  explicit LandmarkGrid(const std::map<std::uint64_t, PlanningLandmark>& landmarks) {
-    for (const auto& [id, lm] : landmarks) {
-      all_.emplace_back(id, &lm);
-      z_min_ = std::min(z_min_, lm.p_W.z());
-      cells_[cell_key(cell_of(lm.p_W.x()), cell_of(lm.p_W.y()))].emplace_back(id, &lm);
-    }
-  }
-  // The landmarks that a camera at x may see: inside the pyramid from the
-  // camera centre through the image corners, cut at the lowest landmark's
-  // height; all of them when a corner ray does not point down.
-  const std::vector<Entry>& near(const graph::PinholeCamera& cam, const NavState& x, int width,
-                                 int height) {
-    const Eigen::Matrix3d R_WC = x.R_WB * cam.R_BC;
-    const Eigen::Vector3d c = x.p_WB + x.R_WB * cam.p_BC;
-    double x0 = c.x(), x1 = c.x(), y0 = c.y(), y1 = c.y();
-    for (const double u : {0.0, static_cast<double>(width)}) {
-      for (const double v : {0.0, static_cast<double>(height)}) {
-        const Eigen::Vector3d d =
-            R_WC * Eigen::Vector3d((u - cam.cx) / cam.fx, (v - cam.cy) / cam.fy, 1);
-        if (!(d.z() < 0) || !(c.z() > z_min_)) return all_;
-        const Eigen::Vector3d q = c + ((z_min_ - c.z()) / d.z()) * d;
-        x0 = std::min(x0, q.x());
-        x1 = std::max(x1, q.x());
-        y0 = std::min(y0, q.y());
-        y1 = std::max(y1, q.y());
-      }
-    }
-    constexpr double kMargin = 1.0;  // m, for rounding at the footprint's edges
-    const long cx0 = cell_of(x0 - kMargin), cx1 = cell_of(x1 + kMargin);
-    const long cy0 = cell_of(y0 - kMargin), cy1 = cell_of(y1 + kMargin);
-    found_.clear();
-    if (static_cast<double>(cx1 - cx0 + 1) * static_cast<double>(cy1 - cy0 + 1) >
-        static_cast<double>(cells_.size())) {
-      return all_;  // a footprint larger than the map: no gain
-    }
-    for (long i = cx0; i <= cx1; ++i) {
-      for (long j = cy0; j <= cy1; ++j) {
-        const auto it = cells_.find(cell_key(i, j));
-        if (it != cells_.end()) found_.insert(found_.end(), it->second.begin(), it->second.end());
-      }
-    }
-    std::sort(found_.begin(), found_.end(),
-              [](const Entry& a, const Entry& b) { return a.first < b.first; });
-    return found_;
-  }
-
- private:
-  static constexpr double kCell = 50.0;  // m
-  static long cell_of(double v) { return static_cast<long>(std::floor(v / kCell)); }
-  static std::int64_t cell_key(long i, long j) {
-    return (static_cast<std::int64_t>(i) << 32) ^ (static_cast<std::int64_t>(j) & 0xffffffff);
-  }
-  std::vector<Entry> all_, found_;
-  std::unordered_map<std::int64_t, std::vector<Entry>> cells_;
-  double z_min_ = std::numeric_limits<double>::infinity();
-};
-
 // The planning landmarks a path's keyframe k is expected to observe: those
 // in view, within the budget (the ones `tracked` from the keyframe before
 // first); `tracked` becomes this keyframe's.
-std::vector<std::pair<std::uint64_t, Eigen::Vector2d>> expected_observations(
-    const graph::PinholeCamera& cam, const NavState& x, LandmarkGrid& grid,
-    const FutureBeliefOptions& options, std::set<std::uint64_t>& tracked) {
+std::vector<std::pair<std::uint64_t, Eigen::Vector2d>> observations_at(
+    const graph::PinholeCamera& cam, const NavState& x, const LandmarkIndex& index,
+    const FutureBeliefOptions& options, std::set<std::uint64_t>& tracked,
+    std::vector<LandmarkIndex::Entry>& scratch) {
   std::vector<std::pair<std::uint64_t, Eigen::Vector2d>> in_view;
-  for (const auto& [id, lm_ptr] : grid.near(cam, x, options.image_width, options.image_height)) {
+  for (const auto& [id, lm_ptr] :
+       index.near(cam, x, options.image_width, options.image_height, scratch)) {
     const Eigen::Vector3d p_C = cam.point_in_camera(x.R_WB, x.p_WB, lm_ptr->p_W);
     if (p_C.z() <= 0) continue;
     const Eigen::Vector2d uv = cam.pixel(p_C);
@@ -121,6 +58,71 @@ bool observes_current(const PlanningLandmark& lm, Key l, const graph::Values& cu
 }
 
 }  // namespace
+
+LandmarkIndex::LandmarkIndex(const std::map<std::uint64_t, PlanningLandmark>& landmarks) {
+  for (const auto& [id, lm] : landmarks) {
+    all_.emplace_back(id, &lm);
+    z_min_ = std::min(z_min_, lm.p_W.z());
+    cells_[cell_key(cell_of(lm.p_W.x()), cell_of(lm.p_W.y()))].emplace_back(id, &lm);
+  }
+}
+
+long LandmarkIndex::cell_of(double v) { return static_cast<long>(std::floor(v / kCell)); }
+
+std::int64_t LandmarkIndex::cell_key(long i, long j) {
+  return (static_cast<std::int64_t>(i) << 32) ^ (static_cast<std::int64_t>(j) & 0xffffffff);
+}
+
+const std::vector<LandmarkIndex::Entry>& LandmarkIndex::near(const graph::PinholeCamera& cam,
+                                                             const NavState& x, int width,
+                                                             int height,
+                                                             std::vector<Entry>& scratch) const {
+  const Eigen::Matrix3d R_WC = x.R_WB * cam.R_BC;
+  const Eigen::Vector3d c = x.p_WB + x.R_WB * cam.p_BC;
+  double x0 = c.x(), x1 = c.x(), y0 = c.y(), y1 = c.y();
+  for (const double u : {0.0, static_cast<double>(width)}) {
+    for (const double v : {0.0, static_cast<double>(height)}) {
+      const Eigen::Vector3d d =
+          R_WC * Eigen::Vector3d((u - cam.cx) / cam.fx, (v - cam.cy) / cam.fy, 1);
+      if (!(d.z() < 0) || !(c.z() > z_min_)) return all_;
+      const Eigen::Vector3d q = c + ((z_min_ - c.z()) / d.z()) * d;
+      x0 = std::min(x0, q.x());
+      x1 = std::max(x1, q.x());
+      y0 = std::min(y0, q.y());
+      y1 = std::max(y1, q.y());
+    }
+  }
+  constexpr double kMargin = 1.0;  // m, for rounding at the footprint's edges
+  const long cx0 = cell_of(x0 - kMargin), cx1 = cell_of(x1 + kMargin);
+  const long cy0 = cell_of(y0 - kMargin), cy1 = cell_of(y1 + kMargin);
+  scratch.clear();
+  if (static_cast<double>(cx1 - cx0 + 1) * static_cast<double>(cy1 - cy0 + 1) >
+      static_cast<double>(cells_.size())) {
+    return all_;  // a footprint larger than the map: no gain
+  }
+  for (long i = cx0; i <= cx1; ++i) {
+    for (long j = cy0; j <= cy1; ++j) {
+      const auto it = cells_.find(cell_key(i, j));
+      if (it != cells_.end()) scratch.insert(scratch.end(), it->second.begin(), it->second.end());
+    }
+  }
+  std::sort(scratch.begin(), scratch.end(),
+            [](const Entry& a, const Entry& b) { return a.first < b.first; });
+  return scratch;
+}
+
+ExpectedObservations expected_observations(const CandidatePath& path,
+                                           const graph::PinholeCamera& camera,
+                                           const LandmarkIndex& index,
+                                           const FutureBeliefOptions& options) {
+  ExpectedObservations out(path.keyframes.size());
+  std::set<std::uint64_t> tracked;
+  std::vector<LandmarkIndex::Entry> scratch;
+  for (std::size_t k = 1; k < path.keyframes.size(); ++k) {
+    out[k] = observations_at(camera, path.keyframes[k].x, index, options, tracked, scratch);
+  }
+  return out;
+}
 
 Status FutureBeliefOptions::validate() const {
   if (image_width < 1 || image_height < 1) {
@@ -177,12 +179,19 @@ Status CandidatePath::validate() const {
 Result<FutureFactors> future_factors(
     const std::vector<const CandidatePath*>& paths,
     const std::map<std::uint32_t, estimation::RobotOptions>& robots, const graph::Values& current,
-    const FutureBeliefOptions& options) {
+    const FutureBeliefOptions& options,
+    const std::vector<const ExpectedObservations*>& observations) {
+  if (!observations.empty() && observations.size() != paths.size()) {
+    return invalid_argument("future factors: " + std::to_string(observations.size()) +
+                            " expected observations for " + std::to_string(paths.size()) +
+                            " paths");
+  }
   FutureFactors out;
   std::set<Key> touched;
   std::set<std::uint64_t> new_known;
-  LandmarkGrid grid(options.landmarks);
-  for (const CandidatePath* path : paths) {
+  std::optional<LandmarkIndex> index;  // only when some path's are not given
+  for (std::size_t p = 0; p < paths.size(); ++p) {
+    const CandidatePath* path = paths[p];
     if (Status s = path->validate(); !s) return s;
     const auto found = robots.find(path->robot);
     if (found == robots.end()) {
@@ -197,7 +206,18 @@ Result<FutureFactors> future_factors(
     touched.insert(Key::nav_state(r, static_cast<std::uint64_t>(k0)));
     touched.insert(c0);
     const NoiseModel pixel = NoiseModel::isotropic(2, o.pixel_sigma);
-    std::set<std::uint64_t> tracked;
+    ExpectedObservations computed;
+    if (observations.empty()) {
+      if (!index) index.emplace(options.landmarks);
+      computed = expected_observations(*path, o.camera, *index, options);
+    } else if (observations[p] == nullptr || observations[p]->size() != path->keyframes.size()) {
+      return invalid_argument(
+          "future factors: robot " + std::to_string(r) + "'s path has " +
+          std::to_string(path->keyframes.size()) + " keyframes, its expected observations " +
+          (observations[p] == nullptr ? std::string("none")
+                                      : std::to_string(observations[p]->size())));
+    }
+    const ExpectedObservations& seen = observations.empty() ? computed : *observations[p];
     for (std::size_t k = 1; k < path->keyframes.size(); ++k) {
       const auto i = static_cast<std::uint64_t>(k0) + k - 1, j = i + 1;
       const Key xi = Key::nav_state(r, i), xj = Key::nav_state(r, j);
@@ -217,7 +237,7 @@ Result<FutureFactors> future_factors(
       const NavState& x = path->keyframes[k].x;
       out.nominal.insert_or_assign(xj, x);
       out.nominal.insert_or_assign(cj, calibration);
-      for (const auto& [id, uv] : expected_observations(o.camera, x, grid, options, tracked)) {
+      for (const auto& [id, uv] : seen[k]) {
         const PlanningLandmark& lm = options.landmarks.at(id);
         const Key l = Key::landmark(id);
         if (observes_current(lm, l, current)) {
@@ -239,17 +259,14 @@ Result<FutureFactors> future_factors(
 }
 
 std::vector<Key> future_touched_current(const CandidatePath& path,
-                                        const estimation::RobotOptions& robot,
+                                        const ExpectedObservations& observations,
                                         const graph::Values& current,
                                         const FutureBeliefOptions& options) {
-  LandmarkGrid grid(options.landmarks);
   std::set<Key> touched = {
       Key::nav_state(path.robot, static_cast<std::uint64_t>(path.first_keyframe)),
       Key::calibration(path.robot, static_cast<std::uint64_t>(path.first_keyframe))};
-  std::set<std::uint64_t> tracked;
-  for (std::size_t k = 1; k < path.keyframes.size(); ++k) {
-    for (const auto& [id, uv] :
-         expected_observations(robot.camera, path.keyframes[k].x, grid, options, tracked)) {
+  for (const auto& seen : observations) {
+    for (const auto& [id, uv] : seen) {
       const Key l = Key::landmark(id);
       if (observes_current(options.landmarks.at(id), l, current)) touched.insert(l);
     }

@@ -13,7 +13,11 @@
 // future ones (Schur complement). Planning code never needs the full graph.
 #pragma once
 
+#include <cstdint>
+#include <limits>
 #include <map>
+#include <unordered_map>
+#include <utility>
 #include <vector>
 
 #include "estimation/team_estimator.hpp"
@@ -68,6 +72,43 @@ struct FutureBeliefOptions {
   Status validate() const;
 };
 
+// The planning landmarks binned on the ground plane, so that a keyframe's
+// view is searched among those under its camera's footprint instead of
+// projecting all of them (late in a flight thousands are mapped, and every
+// candidate's every keyframe asks). Only a prefilter: the projection test
+// stays exact, and the landmarks come back in id order, as the map gives
+// them. Built once for a set of landmarks (which it points into: they must
+// outlive it); safe to query from several threads.
+class LandmarkIndex {
+ public:
+  using Entry = std::pair<std::uint64_t, const PlanningLandmark*>;
+  explicit LandmarkIndex(const std::map<std::uint64_t, PlanningLandmark>& landmarks);
+  // The landmarks that a camera at x may see: inside the pyramid from the
+  // camera centre through the image corners, cut at the lowest landmark's
+  // height; all of them when a corner ray does not point down. Either all
+  // of them or `scratch`, filled.
+  const std::vector<Entry>& near(const graph::PinholeCamera& cam, const NavState& x, int width,
+                                 int height, std::vector<Entry>& scratch) const;
+
+ private:
+  static constexpr double kCell = 50.0;  // m
+  static long cell_of(double v);
+  static std::int64_t cell_key(long i, long j);
+  std::vector<Entry> all_;
+  std::unordered_map<std::int64_t, std::vector<Entry>> cells_;
+  double z_min_ = std::numeric_limits<double>::infinity();
+};
+
+// The landmarks each keyframe of a path is expected to observe, with their
+// pixels (index k: keyframe k; none at 0): those in view, within the
+// options' budget per keyframe. What future_factors projects; computed once
+// per candidate where several need it.
+using ExpectedObservations = std::vector<std::vector<std::pair<std::uint64_t, Eigen::Vector2d>>>;
+ExpectedObservations expected_observations(const CandidatePath& path,
+                                           const graph::PinholeCamera& camera,
+                                           const LandmarkIndex& index,
+                                           const FutureBeliefOptions& options);
+
 // The future factors of a set of candidates (one per robot, or fewer), with
 // the nominal values of the new variables.
 struct FutureFactors {
@@ -81,15 +122,20 @@ struct FutureFactors {
 // paths see them. An error when a path's IMU samples do not pre-integrate
 // into a factor (CandidatePath::validate passed, yet e.g. samples so large
 // that the covariance overflows), naming the robot and keyframe.
+// `observations` (one per path, from expected_observations with the
+// path's robot's camera and these options): what the paths see, instead of
+// finding it again.
 Result<FutureFactors> future_factors(
     const std::vector<const CandidatePath*>& paths,
     const std::map<std::uint32_t, estimation::RobotOptions>& robots, const graph::Values& current,
-    const FutureBeliefOptions& options);
+    const FutureBeliefOptions& options,
+    const std::vector<const ExpectedObservations*>& observations = {});
 
-// Its touched_current for one path alone, without the factors (no IMU
-// pre-integrated, no Jacobian): the same keys, from the same rule.
+// Its touched_current for one path alone from what it is expected to
+// observe, without the factors (no IMU pre-integrated, no Jacobian): the
+// same keys, from the same rule.
 std::vector<graph::Key> future_touched_current(const CandidatePath& path,
-                                               const estimation::RobotOptions& robot,
+                                               const ExpectedObservations& observations,
                                                const graph::Values& current,
                                                const FutureBeliefOptions& options);
 

@@ -169,6 +169,32 @@ TEST(FutureBelief, ExpectedObservationsAreEveryLandmarkInView) {
     total += expected.size();
   }
   EXPECT_GT(total, 100u);
+  // Found once and given: the same factors (keys and measurements), the
+  // same touched keys.
+  const LandmarkIndex index(options.landmarks);
+  const ExpectedObservations observed = expected_observations(p, cam, index, options);
+  const FutureFactors given = future_factors({&p}, s.robots, current, options, {&observed}).value();
+  ASSERT_EQ(given.factors.size(), future.factors.size());
+  for (std::size_t i = 0; i < given.factors.size(); ++i) {
+    EXPECT_EQ(given.factors[i]->keys(), future.factors[i]->keys()) << i;
+    const auto* a = dynamic_cast<const graph::ProjectionFactor*>(given.factors[i].get());
+    const auto* b = dynamic_cast<const graph::ProjectionFactor*>(future.factors[i].get());
+    ASSERT_EQ(a == nullptr, b == nullptr) << i;
+    if (a != nullptr) {
+      EXPECT_EQ(a->measured(), b->measured()) << i;
+    }
+  }
+  EXPECT_EQ(given.touched_current, future.touched_current);
+  EXPECT_EQ(future_touched_current(p, observed, current, options), future.touched_current);
+  // Observations that are not the paths': an error, not a guess.
+  ExpectedObservations short_of_one = observed;
+  short_of_one.pop_back();
+  auto wrong = future_factors({&p}, s.robots, current, options, {&short_of_one});
+  ASSERT_FALSE(wrong);
+  EXPECT_NE(wrong.status().message().find("path has"), std::string::npos)
+      << wrong.status().message();
+  EXPECT_FALSE(future_factors({&p}, s.robots, current, options, {nullptr}));
+  EXPECT_FALSE(future_factors({&p}, s.robots, current, options, {&observed, &observed}));
 }
 
 TEST(FutureBelief, RefusesFactorsOutsideTheCondensedBelief) {
