@@ -225,12 +225,14 @@ planning::DecisionOptions decision_options(const E5& s) {
 // exhaustive search of every combination, in the same run. Counters: the
 // combinations evaluated, and whether both chose the same; on each of the
 // dense kernels (kernels 0: the baseline, 1: the dispatched AVX2 + FMA,
-// 2: OpenBLAS).
+// 2: OpenBLAS). certified 1: the default (the candidates' own trace lower
+// bounds), 2: the copies' trace lower bounds instead, 0: exhaustive.
 void BM_Decision(benchmark::State& state) {
   const E5& s = e5(static_cast<int>(state.range(0)));
   const auto method = static_cast<planning::PlanningMethod>(state.range(1));
   planning::DecisionOptions options = decision_options(s);
   options.certified = state.range(2) != 0;
+  if (state.range(2) == 2) options.lower_trace_bounds = planning::LowerTraceBounds::kCopies;
   planning::DecisionOptions exhaustive = options;
   exhaustive.certified = false;
   if (!use_kernels(state, state.range(3))) return;
@@ -245,7 +247,9 @@ void BM_Decision(benchmark::State& state) {
     COBSP_CHECK(plan && plan->search.status == planning::PlanStatus::kSolved, "a solved plan");
     evaluated = plan->search.evaluated;
     summarised = ev->summaries_made();
-    route = plan->search.bounds == "traces at zero" ? 0 : 1;
+    route = plan->search.bounds == "traces at zero"     ? 0
+            : plan->search.bounds == "own trace bounds" ? 1
+                                                        : 2;
     state.PauseTiming();
     auto all = planning::plan(*ev, s.problem.members, method, exhaustive);
     COBSP_CHECK(static_cast<bool>(all), "exhaustive plan");
@@ -255,21 +259,29 @@ void BM_Decision(benchmark::State& state) {
   }
   state.counters["evaluated"] = static_cast<double>(evaluated);
   // Candidates summarised by the decision (of 40), and its bounds: 0 traces
-  // at zero, 1 the trace lower bounds (-1: exhaustive).
+  // at zero, 1 the candidates' own trace lower bounds, 2 the copies' (-1:
+  // exhaustive).
   state.counters["summarised"] = static_cast<double>(summarised);
   state.counters["bounds"] = options.certified ? route : -1;
   state.counters["same_choice"] = same ? 1 : 0;
   graph::set_dense_kernels(graph::default_dense_kernels());
 }
-BENCHMARK(BM_Decision)
-    ->ArgNames({"keyframe", "method", "certified", "kernels"})
-    ->ArgsProduct({{0, 60, 120},
-                   {static_cast<long>(planning::PlanningMethod::kExpendableMr),
-                    static_cast<long>(planning::PlanningMethod::kBspMr)},
-                   {1, 0},
-                   {0, 1, 2}})
-    ->Unit(benchmark::kMillisecond)
-    ->Iterations(1);
+// Every keyframe and method: certified and exhaustive on every kernel
+// table, the copies' bounds on the default one.
+void decision_args(benchmark::internal::Benchmark* b) {
+  b->ArgNames({"keyframe", "method", "certified", "kernels"});
+  for (long keyframe : {0, 60, 120}) {
+    for (auto method :
+         {planning::PlanningMethod::kExpendableMr, planning::PlanningMethod::kBspMr}) {
+      const auto m = static_cast<long>(method);
+      for (long certified : {1, 0}) {
+        for (long kernels : {0, 1, 2}) b->Args({keyframe, m, certified, kernels});
+      }
+      b->Args({keyframe, m, 2, 1});
+    }
+  }
+}
+BENCHMARK(BM_Decision)->Apply(decision_args)->Unit(benchmark::kMillisecond)->Iterations(1);
 
 // The naive baseline of the decision: exhaustive search with every
 // combination by the naive evaluator (the whole graph re-factored per

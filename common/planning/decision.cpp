@@ -415,7 +415,7 @@ std::optional<bool> zero_trace_route(const std::vector<std::size_t>& sizes, std:
   return needed.size() < candidates;
 }
 
-// Every candidate's lower trace bound (position_trace_lower_bound), on
+// Every candidate's lower trace bound (its own or the copies', `kind`), on
 // `threads` threads; only the robots whose trace the cost weighs need one
 // (Expendable-MR: the strategic ones), for the others 0 is one. A candidate
 // whose summary fails gets an infinite bound: none of its combinations can
@@ -423,7 +423,7 @@ std::optional<bool> zero_trace_route(const std::vector<std::size_t>& sizes, std:
 // them out; `unsummarised` says which and why.
 Result<std::vector<std::vector<CandidateEvaluator::TraceBounds>>> trace_lower_bounds(
     const CandidateEvaluator& evaluator, const std::vector<TeamMember>& team, PlanningMethod method,
-    int threads, std::string& unsummarised) {
+    LowerTraceBounds kind, int threads, std::string& unsummarised) {
   struct Item {
     std::size_t robot, candidate;
   };
@@ -436,7 +436,10 @@ Result<std::vector<std::vector<CandidateEvaluator::TraceBounds>>> trace_lower_bo
   }
   std::vector<std::optional<Result<CandidateEvaluator::TraceBounds>>> found(items.size());
   parallel_for(items.size(), threads, [&](std::size_t k) {
-    found[k].emplace(evaluator.position_trace_lower_bound(items[k].robot, items[k].candidate));
+    const auto [r, i] = items[k];
+    found[k].emplace(kind == LowerTraceBounds::kOwnSummary
+                         ? evaluator.position_trace_own_lower_bound(r, i)
+                         : evaluator.position_trace_lower_bound(r, i));
   });
   for (std::size_t k = 0; k < items.size(); ++k) {
     const auto [r, i] = items[k];
@@ -551,8 +554,9 @@ Result<SearchResult> certified_plan_search(
   // the combinations those bounds cannot prune against it leave some
   // candidate out (Expendable-MR: the strategic robot's longer routes; late
   // in a flight, most of both robots'), the search runs on them alone and
-  // never summarises the others. Otherwise the trace lower bounds below,
-  // which need every candidate's summary.
+  // never summarises the others. Otherwise the trace lower bounds below
+  // (options.lower_trace_bounds), which need the summary of every candidate
+  // whose trace counts (the copies': of every candidate).
   if (const auto route =
           zero_trace_route(sizes, candidates, lower_at_zero, cost, options.max_certified)) {
     if (*route) {
@@ -572,7 +576,8 @@ Result<SearchResult> certified_plan_search(
     }
   }
   std::string unsummarised;
-  auto found = trace_lower_bounds(evaluator, team, method, options.threads, unsummarised);
+  auto found = trace_lower_bounds(evaluator, team, method, options.lower_trace_bounds,
+                                  options.threads, unsummarised);
   if (!found) return found.status();
   const auto& bounds = *found;
   const auto lower = [&](const std::vector<std::size_t>& c) {
@@ -586,7 +591,8 @@ Result<SearchResult> certified_plan_search(
     return BoundedCost{method_cost(method, team, o, options.objective), 10 * kappa * kUnitRoundoff};
   };
   SearchResult out = certified_search(sizes, lower, cost, options);
-  out.bounds = "trace lower bounds";
+  out.bounds = options.lower_trace_bounds == LowerTraceBounds::kOwnSummary ? "own trace bounds"
+                                                                           : "trace lower bounds";
   if (!unsummarised.empty()) {
     out.message += (out.message.empty() ? "" : "; ") +
                    ("some failed (left out by their bounds): " + unsummarised);

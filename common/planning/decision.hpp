@@ -15,6 +15,7 @@
 // thread count.
 #pragma once
 
+#include <cstdint>
 #include <functional>
 #include <string>
 #include <vector>
@@ -32,6 +33,14 @@ const char* to_string(PlanStatus status);
 enum class PlanningMethod : std::uint8_t { kShortestPath, kBsp, kBspCalib, kBspMr, kExpendableMr };
 const char* to_string(PlanningMethod method);
 Result<PlanningMethod> planning_method_from_string(const std::string& name);
+
+// The trace lower bounds of a certified search where traces at zero prune
+// no candidate (CandidateEvaluator): each candidate's own, from its summary
+// alone (position_trace_own_lower_bound), or every other robot's
+// candidates as copies beside it (position_trace_lower_bound: a little
+// tighter, every summary needed, and 0 where relative poses join two other
+// robots).
+enum class LowerTraceBounds : std::uint8_t { kOwnSummary, kCopies };
 
 struct DecisionOptions {
   ObjectiveOptions objective;
@@ -63,6 +72,10 @@ struct DecisionOptions {
   // 120: 1230 dimensions, 116 ms, ~25 evaluations there; keyframe 60: 156,
   // under 1 ms).
   int own_bounds_max_prior = 600;
+  // Own: on E5 within a few per cent of the copies' bounds and a tenth of
+  // their cost (keyframe 0, BSP-MR: the decision 376 -> 263 ms), and only
+  // the candidates whose traces count are summarised for them.
+  LowerTraceBounds lower_trace_bounds = LowerTraceBounds::kOwnSummary;
   Status validate() const;
 };
 
@@ -86,8 +99,9 @@ struct SearchResult {
   // A team plan's certified search: the lower bounds it pruned by, "traces
   // at zero" (no belief needed: candidates it pruned are never summarised;
   // refined by the summarised candidates' own bounds, see
-  // DecisionOptions::own_bounds_max_prior) or "trace lower bounds"
-  // (CandidateEvaluator::position_trace_lower_bound).
+  // DecisionOptions::own_bounds_max_prior), "own trace bounds"
+  // (CandidateEvaluator::position_trace_own_lower_bound) or "trace lower
+  // bounds" (the copies': position_trace_lower_bound).
   std::string bounds;
   // Other evaluated combinations within the margin of the best: ties the
   // evaluator cannot order.

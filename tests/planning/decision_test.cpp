@@ -38,6 +38,27 @@ DecisionOptions certified() {
   return o;
 }
 
+// The certified plan against the naive evaluator's exhaustive search (the
+// whole graph re-factored per combination), judged where they differ by
+// the extended-precision reference: the same choice or a tie, both teams,
+// with and without relative poses. Then the verdicts themselves, on
+// disagreements made on purpose.
+// The default scales make the test flight's small position traces weigh
+// nearly nothing beside path lengths (every method then takes the shortest
+// paths); these make them matter.
+DecisionOptions weighing_uncertainty() {
+  DecisionOptions o = certified();
+  o.objective.beta_x = 1.0;  // m^2
+  o.objective.position_scale = o.objective.beta_x;
+  return o;
+}
+
+// The same options, the copies' trace lower bounds instead of the own.
+DecisionOptions copies(DecisionOptions o) {
+  o.lower_trace_bounds = LowerTraceBounds::kCopies;
+  return o;
+}
+
 DecisionOptions descent() {
   DecisionOptions o = unhurried();
   o.max_exhaustive = 1;  // forces coordinate descent
@@ -199,7 +220,9 @@ long against_exhaustive(
     const std::function<void(PlanningMethod, const TeamPlan&, const TeamPlan&)>& check) {
   long most = 0;
   for (PlanningMethod m : {PlanningMethod::kBspMr, PlanningMethod::kExpendableMr}) {
-    auto all = plan(evaluator, team, m, unhurried());
+    DecisionOptions exhaustive = unhurried();
+    exhaustive.objective = other.objective;
+    auto all = plan(evaluator, team, m, exhaustive);
     auto o = plan(evaluator, team, m, other);
     EXPECT_TRUE(all && o);
     if (!all || !o) continue;
@@ -247,9 +270,10 @@ TEST(Plan, CoordinateDescentMatchesExhaustiveOnATeam) {
 // certificate: what it did not evaluate was pruned by bounds; what
 // exhaustive search found within the margin of the best is a tie.
 long expect_certified_matches_exhaustive(const CandidateEvaluator& evaluator,
-                                         const std::vector<TeamMember>& team, long combinations) {
+                                         const std::vector<TeamMember>& team, long combinations,
+                                         const DecisionOptions& options) {
   return against_exhaustive(
-      evaluator, team, combinations, certified(),
+      evaluator, team, combinations, options,
       [&](PlanningMethod m, const TeamPlan& all, const TeamPlan& bb) {
         EXPECT_EQ(bb.search.status, PlanStatus::kSolved) << bb.search.message;
         EXPECT_TRUE(bb.search.certified) << to_string(m);
@@ -264,10 +288,11 @@ long expect_certified_matches_exhaustive(const CandidateEvaluator& evaluator,
           }
         }
         std::printf(
-            "%s, %zu robots: choice %s; certified search evaluated %ld of %ld (margin %.1e, "
-            "%zu ties)\n",
+            "%s, %zu robots: choice %s; certified search (%s) evaluated %ld of %ld (margin "
+            "%.1e, %zu ties)\n",
             to_string(m), team.size(), ::testing::PrintToString(bb.search.choice).c_str(),
-            bb.search.evaluated, combinations, bb.search.margin, bb.search.ties.size());
+            bb.search.bounds.c_str(), bb.search.evaluated, combinations, bb.search.margin,
+            bb.search.ties.size());
       });
 }
 
@@ -282,12 +307,17 @@ TEST(Plan, CertifiedSearchMatchesExhaustiveOnTeamsOfTwoAndThree) {
                                                   p.future, marginal_of(s));
       ASSERT_TRUE(evaluator) << evaluator.status().to_string();
       const Eigen::Vector2d goal = p.goal.center();
-      if (robots == 2) {
-        expect_certified_matches_exhaustive(*evaluator, {{true, goal}, {false, goal}}, 36);
-        expect_certified_matches_exhaustive(*evaluator, {{true, goal}, {true, goal}}, 36);
-      } else {
-        expect_certified_matches_exhaustive(*evaluator,
-                                            {{true, goal}, {false, goal}, {false, goal}}, 216);
+      // The default objective (zero-trace bounds), and weighing uncertainty
+      // (the trace lower bounds: the candidates' own, and the copies').
+      for (const DecisionOptions& o :
+           {certified(), weighing_uncertainty(), copies(weighing_uncertainty())}) {
+        if (robots == 2) {
+          expect_certified_matches_exhaustive(*evaluator, {{true, goal}, {false, goal}}, 36, o);
+          expect_certified_matches_exhaustive(*evaluator, {{true, goal}, {true, goal}}, 36, o);
+        } else {
+          expect_certified_matches_exhaustive(*evaluator,
+                                              {{true, goal}, {false, goal}, {false, goal}}, 216, o);
+        }
       }
     }
   }
@@ -353,28 +383,14 @@ TEST(Plan, TheSamePlanOnAnyNumberOfThreads) {
   EXPECT_NE(bad.validate().message().find("threads"), std::string::npos);
 }
 
-// The certified plan against the naive evaluator's exhaustive search (the
-// whole graph re-factored per combination), judged where they differ by
-// the extended-precision reference: the same choice or a tie, both teams,
-// with and without relative poses. Then the verdicts themselves, on
-// disagreements made on purpose.
-// The default scales make the test flight's small position traces weigh
-// nearly nothing beside path lengths (every method then takes the shortest
-// paths); these make them matter.
-DecisionOptions weighing_uncertainty() {
-  DecisionOptions o = certified();
-  o.objective.beta_x = 1.0;  // m^2
-  o.objective.position_scale = o.objective.beta_x;
-  return o;
-}
-
 // A certified search bounds first with every trace at zero (no belief
 // needed): where the combinations those bounds leave against the lowest
 // one's cost do not need every candidate, only those are summarised, and
 // the plan is exhaustive search's to the bit (choice and cost). With the
 // default objective the traces weigh little (alpha_x ~ 1): route lengths
 // prune; weighing uncertainty (beta_x = 1 m^2), the zero bounds leave every
-// candidate and the trace lower bounds run.
+// candidate and the trace lower bounds run (the candidates' own, or the
+// copies').
 TEST(Plan, CertifiedSearchSummarisesOnlyTheCandidatesItsBoundsLeave) {
   test::TeamFlight s = test::make_setup();
   const graph::Values current = s.team->estimate();
@@ -394,7 +410,8 @@ TEST(Plan, CertifiedSearchSummarisesOnlyTheCandidatesItsBoundsLeave) {
   for (const Case& c :
        {Case{PlanningMethod::kExpendableMr, certified(), "traces at zero"},
         Case{PlanningMethod::kBspMr, certified(), "traces at zero"},
-        Case{PlanningMethod::kBspMr, weighing_uncertainty(), "trace lower bounds"}}) {
+        Case{PlanningMethod::kBspMr, weighing_uncertainty(), "own trace bounds"},
+        Case{PlanningMethod::kBspMr, copies(weighing_uncertainty()), "trace lower bounds"}}) {
     const std::vector<TeamMember> team = {{true, goal}, {c.method == PlanningMethod::kBspMr, goal}};
     const CandidateEvaluator ev = fresh();
     EXPECT_EQ(ev.summaries_made(), 0u);
@@ -600,7 +617,7 @@ TEST(Plan, ACandidateWhoseSummaryFailsFailsOnlyItsCombinations) {
       EXPECT_EQ(bb->search.cost, best->cost);
       EXPECT_EQ(bb->search.evaluated + bb->search.pruned, 36);
       if (weighing) {
-        EXPECT_EQ(bb->search.bounds, "trace lower bounds");
+        EXPECT_EQ(bb->search.bounds, "own trace bounds");
         EXPECT_NE(bb->search.message.find("noise covariance is not finite"), std::string::npos)
             << bb->search.message;
       }
