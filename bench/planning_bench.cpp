@@ -371,3 +371,43 @@ void BM_AgainstExtendedPrecision(benchmark::State& state) {
 BENCHMARK(BM_AgainstExtendedPrecision)->Unit(benchmark::kSecond)->Iterations(1);
 
 }  // namespace
+
+// How tight the two lower trace bounds are on E5: per candidate, each bound
+// over the least trace that candidate has in any combination (1: exact),
+// the smallest and largest ratio over all candidates of both robots. Not a
+// timing (one iteration; docs/planning.md quotes the ratios).
+void BM_TraceBoundTightness(benchmark::State& state) {
+  const E5& s = e5(static_cast<int>(state.range(0)));
+  for (auto _ : state) {
+    auto ev = make_evaluator(s);
+    COBSP_CHECK(static_cast<bool>(ev), "evaluator");
+    const std::size_t n0 = ev->candidate_count(0), n1 = ev->candidate_count(1);
+    std::vector<std::vector<double>> least = {std::vector<double>(n0, 1e300),
+                                              std::vector<double>(n1, 1e300)};
+    for (std::size_t a = 0; a < n0; ++a) {
+      for (std::size_t b = 0; b < n1; ++b) {
+        auto P = ev->final_covariance({a, b});
+        COBSP_CHECK(static_cast<bool>(P), "combination");
+        least[0][a] = std::min(least[0][a], P->covariance.block<3, 3>(0, 0).trace());
+        least[1][b] = std::min(least[1][b], P->covariance.block<3, 3>(15, 15).trace());
+      }
+    }
+    double own_lo = 1e300, own_hi = 0, copies_lo = 1e300, copies_hi = 0;
+    for (std::size_t r = 0; r < 2; ++r) {
+      for (std::size_t i = 0; i < least[r].size(); ++i) {
+        auto own = ev->position_trace_own_lower_bound(r, i);
+        auto copies = ev->position_trace_lower_bound(r, i);
+        COBSP_CHECK(own && copies, "both bounds");
+        own_lo = std::min(own_lo, own->lower / least[r][i]);
+        own_hi = std::max(own_hi, own->lower / least[r][i]);
+        copies_lo = std::min(copies_lo, copies->lower / least[r][i]);
+        copies_hi = std::max(copies_hi, copies->lower / least[r][i]);
+      }
+    }
+    state.counters["own_min"] = own_lo;
+    state.counters["own_max"] = own_hi;
+    state.counters["copies_min"] = copies_lo;
+    state.counters["copies_max"] = copies_hi;
+  }
+}
+BENCHMARK(BM_TraceBoundTightness)->Apply(at_keyframes)->Unit(benchmark::kSecond)->Iterations(1);
