@@ -16,12 +16,17 @@
 namespace cobsp::sim {
 namespace {
 
-TEST(EvaluatorAccuracy, E5FastWithinItsRoundoffBoundOfTheReferenceAndNoWorseThanNaive) {
+// E5's full variant planned at `keyframe` (after the passive flight so far).
+Result<std::unique_ptr<PlanningSnapshot>> e5_snapshot(int keyframe) {
   auto base = load_scenario(std::string(COBSP_SCENARIO_DIR) + "/e5_expendable_vs_bsp_mr.json");
-  ASSERT_TRUE(base) << base.status().to_string();
+  if (!base) return base.status();
   auto variant = with_variant(*base, "full");
-  ASSERT_TRUE(variant);
-  auto snapshot = planning_snapshot(*variant, 0);
+  if (!variant) return variant.status();
+  return planning_snapshot(*variant, keyframe);
+}
+
+TEST(EvaluatorAccuracy, E5FastWithinItsRoundoffBoundOfTheReferenceAndNoWorseThanNaive) {
+  auto snapshot = e5_snapshot(0);
   ASSERT_TRUE(snapshot) << snapshot.status().to_string();
   const PlanningSnapshot& s = **snapshot;
   const auto marginal = [&](const std::vector<graph::Key>& keys) {
@@ -80,11 +85,7 @@ TEST(EvaluatorAccuracy, E5FastWithinItsRoundoffBoundOfTheReferenceAndNoWorseThan
 // lower bounds, makes exhaustive search's plan, and the own bounds leave
 // fewer combinations to evaluate (212 without them, 75 with, when written).
 TEST(E5Decision, OwnBoundsPruneEvaluationsAndKeepTheCertifiedPlan) {
-  auto base = load_scenario(std::string(COBSP_SCENARIO_DIR) + "/e5_expendable_vs_bsp_mr.json");
-  ASSERT_TRUE(base) << base.status().to_string();
-  auto variant = with_variant(*base, "full");
-  ASSERT_TRUE(variant);
-  auto snapshot = planning_snapshot(*variant, 60);
+  auto snapshot = e5_snapshot(60);
   ASSERT_TRUE(snapshot) << snapshot.status().to_string();
   const PlanningSnapshot& s = **snapshot;
   const auto marginal = [&](const std::vector<graph::Key>& keys) {
