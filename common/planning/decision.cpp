@@ -746,6 +746,14 @@ Result<DecisionAgreement> compare_decisions(const CandidateEvaluator& evaluator,
   if (decision.search.choice.empty() || other.search.choice.empty()) {
     return invalid_argument("compare decisions: a plan without a choice");
   }
+  // Only a finished exhaustive search is a check (one cut short by its time
+  // limit may not have met the optimum, even when it chose the same).
+  if (other.search.status != PlanStatus::kSolved || !other.search.exhaustive) {
+    return invalid_argument(
+        std::string("compare decisions: the other plan is not a complete exhaustive search (") +
+        to_string(other.search.status) +
+        (other.search.message.empty() ? "" : ": " + other.search.message) + ")");
+  }
   DecisionAgreement out;
   out.other_choice = other.search.choice;
   if (decision.search.choice == other.search.choice) return out;

@@ -2,6 +2,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <limits>
 
 #include "cobsp_sim/passive_run.hpp"
 
@@ -264,8 +265,11 @@ Status Planner::check_against_naive(const planning::CandidateEvaluator& evaluato
     return planning::naive_final_covariance(graph, estimate, evaluator.paths(c), robot_options_,
                                             future);
   };
-  auto by_naive =
-      planning::plan_with(evaluator, members, options_.method, options_.decision, naive);
+  // A check runs to the end: the decision's time limit is not its own (on a
+  // loaded machine the naive search of a late E5 plan passed 30 s).
+  planning::DecisionOptions exhaustive = options_.decision;
+  exhaustive.time_limit = std::numeric_limits<double>::max();
+  auto by_naive = planning::plan_with(evaluator, members, options_.method, exhaustive, naive);
   if (!by_naive) return by_naive.status().with_context("the naive exhaustive search");
   record.naive_seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

@@ -732,6 +732,20 @@ TEST(Plan, CertifiedDecisionAgreesWithNaiveExhaustiveSearch) {
   partial.evaluated.clear();
   EXPECT_FALSE(
       compare_decisions(*ev, team, PlanningMethod::kBspMr, objective, *other, partial, fast));
+  // And finished: one its time limit cut short is no check, even where it
+  // chose the same.
+  DecisionOptions hurried = weighing_uncertainty();
+  hurried.time_limit = 0;
+  auto cut = plan_with(*ev, team, PlanningMethod::kBspMr, hurried, fast);
+  ASSERT_TRUE(cut);
+  EXPECT_NE(cut->search.status, PlanStatus::kSolved);
+  TeamPlan cut_same = *cut;
+  cut_same.search.choice = decision->search.choice;
+  auto refused =
+      compare_decisions(*ev, team, PlanningMethod::kBspMr, objective, *decision, cut_same, fast);
+  ASSERT_FALSE(refused);
+  EXPECT_NE(refused.status().message().find("not a complete exhaustive search"), std::string::npos)
+      << refused.status().message();
   EXPECT_FALSE(combination_cost(*ev, team, PlanningMethod::kBspMr, objective, {0, 99}, fast));
   // A reference that is not finite is an error, not a verdict.
   const FinalCovariance not_finite = [&](const std::vector<std::size_t>& c) {
