@@ -786,8 +786,17 @@ Result<int> CandidateEvaluator::largest_boundary() const {
   return static_cast<int>(n);
 }
 
+Status CandidateEvaluator::check_candidate(std::size_t robot, std::size_t candidate) const {
+  if (robot >= candidates_.size() || candidate >= candidates_[robot].size()) {
+    return invalid_argument("evaluator: no candidate " + std::to_string(candidate) + " of robot #" +
+                            std::to_string(robot));
+  }
+  return Status::ok();
+}
+
 Status CandidateEvaluator::summary_of(std::size_t robot, std::size_t candidate) const {
-  SummaryCache::Entry& entry = *summary_cache_->entries.at(robot).at(candidate);
+  if (Status st = check_candidate(robot, candidate); !st) return st;
+  SummaryCache::Entry& entry = *summary_cache_->entries[robot][candidate];
   std::call_once(entry.once, [&] {
     const CandidatePath& c = candidates_[robot][candidate];
     auto future =
@@ -826,7 +835,8 @@ const CandidateEvaluator::Summary& CandidateEvaluator::summary(std::size_t robot
 }
 
 bool CandidateEvaluator::has_summary(std::size_t robot, std::size_t candidate) const {
-  return summary_cache_->entries.at(robot).at(candidate)->ok.load(std::memory_order_acquire);
+  if (!check_candidate(robot, candidate)) return false;
+  return summary_cache_->entries[robot][candidate]->ok.load(std::memory_order_acquire);
 }
 
 std::size_t CandidateEvaluator::summaries_made() const { return summary_cache_->made.load(); }
@@ -1242,10 +1252,7 @@ Result<CandidateEvaluator::TraceBounds> CandidateEvaluator::position_trace_bound
 
 Result<CandidateEvaluator::TraceBounds> CandidateEvaluator::position_trace_lower_bound(
     std::size_t robot, std::size_t candidate) const {
-  if (robot >= candidates_.size() || candidate >= candidates_[robot].size()) {
-    return invalid_argument("evaluator: no candidate " + std::to_string(candidate) + " of robot #" +
-                            std::to_string(robot));
-  }
+  if (Status st = check_candidate(robot, candidate); !st) return st;
   TraceBounds out;  // upper not computed
   // Three or more robots: relative poses between two others' candidates
   // leave the relaxation (lower stays 0).
@@ -1428,10 +1435,7 @@ void add_known_partner_relative_poses(const std::vector<std::vector<CandidatePat
 
 Result<CandidateEvaluator::TraceBounds> CandidateEvaluator::position_trace_own_lower_bound(
     std::size_t robot, std::size_t candidate) const {
-  if (robot >= candidates_.size() || candidate >= candidates_[robot].size()) {
-    return invalid_argument("evaluator: no candidate " + std::to_string(candidate) + " of robot #" +
-                            std::to_string(robot));
-  }
+  if (Status st = check_candidate(robot, candidate); !st) return st;
   TraceBounds out;  // upper not computed
   if (Status st = summary_of(robot, candidate); !st) return st.with_context("own lower bound");
   const Summary& own_summary = summary(robot, candidate);

@@ -169,14 +169,15 @@ class CandidateEvaluator {
   // Each candidate's summary (its future states eliminated onto its
   // boundary) is made on first need, once, by whichever thread needs it;
   // summary_of makes it (or says why it cannot be made: every combination
-  // with that candidate then fails with it). summarise_all makes them all
-  // on `threads` threads, the first failure in candidate order reported.
+  // with that candidate then fails with it; an index out of range is an
+  // error). summarise_all makes them all on `threads` threads, the first
+  // failure in candidate order reported.
   Status summary_of(std::size_t robot, std::size_t candidate) const;
   Status summarise_all(int threads = 1) const;
   // How many summaries have been made (or failed) so far.
   std::size_t summaries_made() const;
   // Whether that candidate's summary has been made, and could be (without
-  // making it).
+  // making it; false for a candidate out of range).
   bool has_summary(std::size_t robot, std::size_t candidate) const;
   // The tangent dimension of the condensed belief (every current key some
   // candidate touches).
@@ -300,6 +301,8 @@ class CandidateEvaluator {
   std::shared_ptr<SummaryCache> summary_cache_;
   // A summary summary_of has made (a broken invariant otherwise).
   const Summary& summary(std::size_t robot, std::size_t candidate) const;
+  // An error naming them unless robot #robot has that candidate.
+  Status check_candidate(std::size_t robot, std::size_t candidate) const;
   // related_[a][b]: some candidates of robots a and b have relative poses.
   std::vector<std::vector<bool>> related_;
   // Per robot, per candidate: what it is expected to observe (found once).

@@ -461,6 +461,22 @@ TEST(CandidateEvaluator, BadChoicesAreErrors) {
   ASSERT_TRUE(evaluator);
   EXPECT_FALSE(evaluator->final_covariance({0}));
   EXPECT_FALSE(evaluator->final_covariance({0, 99}));
+  // Candidates out of range are errors naming them (summary_of threw
+  // std::out_of_range), and nothing is summarised for them.
+  for (const auto& [robot, candidate] : {std::pair<std::size_t, std::size_t>{0, 99}, {5, 0}}) {
+    const std::string named =
+        "no candidate " + std::to_string(candidate) + " of robot #" + std::to_string(robot);
+    const Status summary = evaluator->summary_of(robot, candidate);
+    ASSERT_FALSE(summary);
+    EXPECT_FALSE(evaluator->has_summary(robot, candidate));
+    EXPECT_NE(summary.message().find(named), std::string::npos) << summary.message();
+    for (const auto& bound : {evaluator->position_trace_lower_bound(robot, candidate),
+                              evaluator->position_trace_own_lower_bound(robot, candidate)}) {
+      ASSERT_FALSE(bound);
+      EXPECT_NE(bound.status().message().find(named), std::string::npos);
+    }
+  }
+  EXPECT_EQ(evaluator->summaries_made(), 0u);
   auto robots = p.flight.robots;
   robots.erase(2);
   auto missing = CandidateEvaluator::create(
