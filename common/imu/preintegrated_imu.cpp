@@ -1,7 +1,9 @@
 #include "imu/preintegrated_imu.hpp"
 
 #include <cmath>
+#include <optional>
 #include <string>
+#include <utility>
 
 namespace cobsp::imu {
 
@@ -76,6 +78,21 @@ PreintegratedImu PreintegratedImu::from_combined_measurement(const ImuNoise& noi
 }
 
 Matrix3 PreintegratedImu::delta_R() const { return so3::exp(theta()); }
+
+namespace {
+// The calibration block of a combined covariance as (g, a) when it is
+// exactly diag(g I3, a I3), g and a > 0: [drift, bias]. (At 0, the first
+// sample's, the dense form's products of zeros have other signs of zero.)
+std::optional<std::pair<double, double>> isotropic_calibration_covariance(
+    const Eigen::Matrix<double, 6, 6>& P22) {
+  const double g = P22(0, 0), a = P22(3, 3);
+  if (!(g > 0 && a > 0)) return std::nullopt;
+  Eigen::Matrix<double, 6, 6> expected = Eigen::Matrix<double, 6, 6>::Zero();
+  expected.diagonal() << g, g, g, a, a, a;
+  if ((P22.array() == expected.array()).all()) return std::pair{g, a};
+  return std::nullopt;
+}
+}  // namespace
 
 Status PreintegratedImu::integrate(const Vector3& specific_force_B, const Vector3& angular_rate_B,
                                    double dt) {
@@ -156,18 +173,36 @@ Status PreintegratedImu::integrate(const Vector3& specific_force_B, const Vector
     apply_A(P12);                // A P12
     // G P22 (9x6) and its products.
     Eigen::Matrix<double, 9, 6> GP22;
-    GP22.topRows<3>() = C_t * P22.topRows<3>();
-    GP22.middleRows<3>(3) = B_p * P22.bottomRows<3>();
-    GP22.bottomRows<3>() = B_v * P22.bottomRows<3>();
+    Eigen::Matrix<double, 9, 9> GP22Gt;
+    if (const auto isotropic = isotropic_calibration_covariance(P22)) {
+      // P22 = diag(g I, a I) (a pre-integration from its start: zero plus
+      // the random walk): G P22 and G P22 G^T have only the blocks below,
+      // each entry the same product as the dense form's (the others add
+      // exact zeros there), for a third of the operations.
+      const auto [g, a] = *isotropic;
+      GP22.setZero();
+      GP22.block<3, 3>(0, 0) = C_t * g;
+      GP22.block<3, 3>(3, 3) = B_p * a;
+      GP22.block<3, 3>(6, 3) = B_v * a;
+      GP22Gt.setZero();
+      GP22Gt.block<3, 3>(0, 0) = GP22.block<3, 3>(0, 0) * C_t.transpose();
+      GP22Gt.block<3, 3>(3, 3) = GP22.block<3, 3>(3, 3) * B_p.transpose();
+      GP22Gt.block<3, 3>(6, 3) = GP22.block<3, 3>(6, 3) * B_p.transpose();
+      GP22Gt.block<3, 3>(3, 6) = GP22.block<3, 3>(3, 3) * B_v.transpose();
+      GP22Gt.block<3, 3>(6, 6) = GP22.block<3, 3>(6, 3) * B_v.transpose();
+    } else {
+      GP22.topRows<3>() = C_t * P22.topRows<3>();
+      GP22.middleRows<3>(3) = B_p * P22.bottomRows<3>();
+      GP22.bottomRows<3>() = B_v * P22.bottomRows<3>();
+      GP22Gt.leftCols<3>() = GP22.leftCols<3>() * C_t.transpose();
+      GP22Gt.middleCols<3>(3) = GP22.rightCols<3>() * B_p.transpose();
+      GP22Gt.rightCols<3>() = GP22.rightCols<3>() * B_v.transpose();
+    }
     // A P12 G^T: columns through G^T's blocks.
     Eigen::Matrix<double, 9, 9> AP12Gt;
     AP12Gt.leftCols<3>() = P12.leftCols<3>() * C_t.transpose();
     AP12Gt.middleCols<3>(3) = P12.rightCols<3>() * B_p.transpose();
     AP12Gt.rightCols<3>() = P12.rightCols<3>() * B_v.transpose();
-    Eigen::Matrix<double, 9, 9> GP22Gt;
-    GP22Gt.leftCols<3>() = GP22.leftCols<3>() * C_t.transpose();
-    GP22Gt.middleCols<3>(3) = GP22.rightCols<3>() * B_p.transpose();
-    GP22Gt.rightCols<3>() = GP22.rightCols<3>() * B_v.transpose();
     P11 += AP12Gt + AP12Gt.transpose() + GP22Gt;
     P12 += GP22;
     cov15_.topLeftCorner<9, 9>() = P11;

@@ -169,6 +169,40 @@ TEST(Preintegration, MatchesGtsamOnEverySmallCaseInterval) {
   }
 }
 
+// A pre-integration from its start keeps the combined covariance's
+// calibration block diag(g I, a I), and integrate propagates it by the
+// blocks that form leaves non-zero; any other calibration block (a
+// pre-integrated measurement integrated further) takes the dense form. The
+// two forms agree where both apply: the same isotropic block, once exact
+// and once with an off-diagonal entry of 1e-300 (dense), within rounding.
+TEST(Preintegration, CalibrationBlockFormsAgree) {
+  ImuNoise noise;
+  const ImuCalibration bias_hat{Vector3(1e-4, -2e-4, 3e-4), Vector3(0.02, -0.01, 0.03)};
+  Matrix15 P = Matrix15::Zero();
+  Eigen::Matrix<double, 15, 15> M = Eigen::Matrix<double, 15, 15>::Random();
+  P.topLeftCorner<9, 9>() = 1e-4 * (M * M.transpose()).topLeftCorner<9, 9>();
+  P.topRightCorner<9, 6>() = 1e-7 * M.topRightCorner<9, 6>();
+  P.bottomLeftCorner<6, 9>() = P.topRightCorner<9, 6>().transpose();
+  P.diagonal().tail<6>() << 4e-6, 4e-6, 4e-6, 9e-4, 9e-4, 9e-4;
+  Vector9 delta;
+  delta << 0.01, -0.02, 0.03, 1.0, 2.0, -0.5, 3.0, -1.0, 0.2;
+  const Matrix9x6 H = 0.1 * Eigen::Matrix<double, 9, 6>::Random();
+  Matrix15 dense_start = P;
+  dense_start(9, 13) = dense_start(13, 9) = 1e-300;
+  auto isotropic = PreintegratedImu::from_combined_measurement(noise, bias_hat, 0.5, delta, H, P);
+  auto dense =
+      PreintegratedImu::from_combined_measurement(noise, bias_hat, 0.5, delta, H, dense_start);
+  for (int k = 0; k < 20; ++k) {
+    const Vector3 f(0.3 * std::sin(k), 0.2 * std::cos(k), 9.81);
+    const Vector3 w(0.05 * std::cos(k), 0.04, 0.1 * std::sin(0.3 * k));
+    ASSERT_TRUE(isotropic.integrate(f, w, 0.05));
+    ASSERT_TRUE(dense.integrate(f, w, 0.05));
+  }
+  EXPECT_LT(relative_error(isotropic.combined_covariance(), dense.combined_covariance()), 1e-14);
+  EXPECT_EQ(isotropic.delta(), dense.delta());
+  EXPECT_EQ(isotropic.bias_jacobian(), dense.bias_jacobian());
+}
+
 TEST(Preintegration, RefusesBadSamples) {
   PreintegratedImu pim(ImuNoise{}, ImuCalibration{});
   EXPECT_FALSE(pim.integrate(Vector3(0, 0, NAN), Vector3::Zero(), 0.01));
