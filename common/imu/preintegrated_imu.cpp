@@ -80,16 +80,17 @@ PreintegratedImu PreintegratedImu::from_combined_measurement(const ImuNoise& noi
 Matrix3 PreintegratedImu::delta_R() const { return so3::exp(theta()); }
 
 namespace {
-// The calibration block of a combined covariance as (g, a) when it is
-// exactly diag(g I3, a I3), g and a > 0: [drift, bias]. (At 0, the first
-// sample's, the dense form's products of zeros have other signs of zero.)
+// The calibration block of a combined covariance as its two variances
+// (drift, bias) when it is exactly diag(drift I3, bias I3), both > 0. (At
+// 0, the first sample's, the dense form's products of zeros have other
+// signs of zero.)
 std::optional<std::pair<double, double>> isotropic_calibration_covariance(
     const Eigen::Matrix<double, 6, 6>& P22) {
-  const double g = P22(0, 0), a = P22(3, 3);
-  if (!(g > 0 && a > 0)) return std::nullopt;
+  const double drift = P22(0, 0), bias = P22(3, 3);
+  if (!(drift > 0 && bias > 0)) return std::nullopt;
   Eigen::Matrix<double, 6, 6> expected = Eigen::Matrix<double, 6, 6>::Zero();
-  expected.diagonal() << g, g, g, a, a, a;
-  if ((P22.array() == expected.array()).all()) return std::pair{g, a};
+  expected.diagonal() << drift, drift, drift, bias, bias, bias;
+  if ((P22.array() == expected.array()).all()) return std::pair{drift, bias};
   return std::nullopt;
 }
 }  // namespace
@@ -175,15 +176,15 @@ Status PreintegratedImu::integrate(const Vector3& specific_force_B, const Vector
     Eigen::Matrix<double, 9, 6> GP22;
     Eigen::Matrix<double, 9, 9> GP22Gt;
     if (const auto isotropic = isotropic_calibration_covariance(P22)) {
-      // P22 = diag(g I, a I) (a pre-integration from its start: zero plus
-      // the random walk): G P22 and G P22 G^T have only the blocks below,
-      // each entry the same product as the dense form's (the others add
-      // exact zeros there), for a third of the operations.
-      const auto [g, a] = *isotropic;
+      // P22 = diag(drift I, bias I) (a pre-integration from its start:
+      // zero plus the random walk): G P22 and G P22 G^T have only the
+      // blocks below, each entry the same product as the dense form's (the
+      // others add exact zeros there).
+      const auto [drift_var, bias_var] = *isotropic;
       GP22.setZero();
-      GP22.block<3, 3>(0, 0) = C_t * g;
-      GP22.block<3, 3>(3, 3) = B_p * a;
-      GP22.block<3, 3>(6, 3) = B_v * a;
+      GP22.block<3, 3>(0, 0) = C_t * drift_var;
+      GP22.block<3, 3>(3, 3) = B_p * bias_var;
+      GP22.block<3, 3>(6, 3) = B_v * bias_var;
       GP22Gt.setZero();
       GP22Gt.block<3, 3>(0, 0) = GP22.block<3, 3>(0, 0) * C_t.transpose();
       GP22Gt.block<3, 3>(3, 3) = GP22.block<3, 3>(3, 3) * B_p.transpose();
