@@ -88,10 +88,12 @@ std::optional<std::pair<double, double>> isotropic_calibration_covariance(
     const Eigen::Matrix<double, 6, 6>& P22) {
   const double drift = P22(0, 0), bias = P22(3, 3);
   if (!(drift > 0 && bias > 0)) return std::nullopt;
-  Eigen::Matrix<double, 6, 6> expected = Eigen::Matrix<double, 6, 6>::Zero();
-  expected.diagonal() << drift, drift, drift, bias, bias, bias;
-  if ((P22.array() == expected.array()).all()) return std::pair{drift, bias};
-  return std::nullopt;
+  for (int j = 0; j < 6; ++j) {
+    for (int i = 0; i < 6; ++i) {
+      if (P22(i, j) != (i != j ? 0.0 : i < 3 ? drift : bias)) return std::nullopt;
+    }
+  }
+  return std::pair{drift, bias};
 }
 }  // namespace
 
@@ -172,40 +174,41 @@ Status PreintegratedImu::integrate(const Vector3& specific_force_B, const Vector
     const Eigen::Matrix<double, 6, 6> P22 = cov15_.bottomRightCorner<6, 6>();
     propagate_delta_block(P11);  // A P11 A^T + sample noise
     apply_A(P12);                // A P12
-    // G P22 (9x6) and its products.
-    Eigen::Matrix<double, 9, 6> GP22;
-    Eigen::Matrix<double, 9, 9> GP22Gt;
-    if (const auto isotropic = isotropic_calibration_covariance(P22)) {
-      // P22 = diag(drift I, bias I) (a pre-integration from its start:
-      // zero plus the random walk): G P22 and G P22 G^T have only the
-      // blocks below, each entry the same product as the dense form's (the
-      // others add exact zeros there).
-      const auto [drift_var, bias_var] = *isotropic;
-      GP22.setZero();
-      GP22.block<3, 3>(0, 0) = C_t * drift_var;
-      GP22.block<3, 3>(3, 3) = B_p * bias_var;
-      GP22.block<3, 3>(6, 3) = B_v * bias_var;
-      GP22Gt.setZero();
-      GP22Gt.block<3, 3>(0, 0) = GP22.block<3, 3>(0, 0) * C_t.transpose();
-      GP22Gt.block<3, 3>(3, 3) = GP22.block<3, 3>(3, 3) * B_p.transpose();
-      GP22Gt.block<3, 3>(6, 3) = GP22.block<3, 3>(6, 3) * B_p.transpose();
-      GP22Gt.block<3, 3>(3, 6) = GP22.block<3, 3>(3, 3) * B_v.transpose();
-      GP22Gt.block<3, 3>(6, 6) = GP22.block<3, 3>(6, 3) * B_v.transpose();
-    } else {
-      GP22.topRows<3>() = C_t * P22.topRows<3>();
-      GP22.middleRows<3>(3) = B_p * P22.bottomRows<3>();
-      GP22.bottomRows<3>() = B_v * P22.bottomRows<3>();
-      GP22Gt.leftCols<3>() = GP22.leftCols<3>() * C_t.transpose();
-      GP22Gt.middleCols<3>(3) = GP22.rightCols<3>() * B_p.transpose();
-      GP22Gt.rightCols<3>() = GP22.rightCols<3>() * B_v.transpose();
-    }
     // A P12 G^T: columns through G^T's blocks.
     Eigen::Matrix<double, 9, 9> AP12Gt;
     AP12Gt.leftCols<3>() = P12.leftCols<3>() * C_t.transpose();
     AP12Gt.middleCols<3>(3) = P12.rightCols<3>() * B_p.transpose();
     AP12Gt.rightCols<3>() = P12.rightCols<3>() * B_v.transpose();
-    P11 += AP12Gt + AP12Gt.transpose() + GP22Gt;
-    P12 += GP22;
+    Matrix9 update = AP12Gt + AP12Gt.transpose();  // + G P22 G^T, below
+    // G P22 (9x6) and G P22 G^T.
+    if (const auto isotropic = isotropic_calibration_covariance(P22)) {
+      // P22 = diag(drift I, bias I) (a pre-integration from its start:
+      // zero plus the random walk): G P22 and G P22 G^T have only the
+      // blocks below, each entry the same product as the dense form's (the
+      // others add exact zeros there, so they are not added at all).
+      const auto [drift_var, bias_var] = *isotropic;
+      const Matrix3 CP = C_t * drift_var, BpP = B_p * bias_var, BvP = B_v * bias_var;
+      update.block<3, 3>(0, 0) += CP * C_t.transpose();
+      update.block<3, 3>(3, 3) += BpP * B_p.transpose();
+      update.block<3, 3>(6, 3) += BvP * B_p.transpose();
+      update.block<3, 3>(3, 6) += BpP * B_v.transpose();
+      update.block<3, 3>(6, 6) += BvP * B_v.transpose();
+      P12.block<3, 3>(0, 0) += CP;
+      P12.block<3, 3>(3, 3) += BpP;
+      P12.block<3, 3>(6, 3) += BvP;
+    } else {
+      Eigen::Matrix<double, 9, 6> GP22;
+      GP22.topRows<3>() = C_t * P22.topRows<3>();
+      GP22.middleRows<3>(3) = B_p * P22.bottomRows<3>();
+      GP22.bottomRows<3>() = B_v * P22.bottomRows<3>();
+      Eigen::Matrix<double, 9, 9> GP22Gt;
+      GP22Gt.leftCols<3>() = GP22.leftCols<3>() * C_t.transpose();
+      GP22Gt.middleCols<3>(3) = GP22.rightCols<3>() * B_p.transpose();
+      GP22Gt.rightCols<3>() = GP22.rightCols<3>() * B_v.transpose();
+      update += GP22Gt;
+      P12 += GP22;
+    }
+    P11 += update;
     cov15_.topLeftCorner<9, 9>() = P11;
     cov15_.topRightCorner<9, 6>() = P12;
     cov15_.bottomLeftCorner<6, 9>() = P12.transpose();
@@ -215,14 +218,10 @@ Status PreintegratedImu::integrate(const Vector3& specific_force_B, const Vector
 
   // Bias Jacobians: H <- A H - [C, B] (the corrected inputs fall with the
   // calibration), columns [drift, bias].
-  {
-    Matrix9x6 H = H_bias_;
-    apply_A(H);
-    H.block<3, 3>(0, 0) -= C_t;
-    H.block<3, 3>(3, 3) -= B_p;
-    H.block<3, 3>(6, 3) -= B_v;
-    H_bias_ = H;
-  }
+  apply_A(H_bias_);
+  H_bias_.block<3, 3>(0, 0) -= C_t;
+  H_bias_.block<3, 3>(3, 3) -= B_p;
+  H_bias_.block<3, 3>(6, 3) -= B_v;
 
   delta_.head<3>() = theta + w_tangent * dt;
   delta_.segment<3>(3) = p + v * dt + a_nav * dt22;
