@@ -21,7 +21,7 @@ add_library(cobsp_graph
   graph/values.cpp graph/factor.cpp graph/factors.cpp graph/factor_graph.cpp
   graph/sparse_cholesky.cpp graph/batch_solver.cpp graph/marginalization.cpp
   graph/incremental_smoother.cpp graph/keyframe_updates.cpp graph/dense_inverse.cpp
-  graph/sqrt_elimination.cpp graph/dense_kernels.cpp graph/dense_kernels_openblas.cpp)
+  graph/sqrt_elimination.cpp graph/index_runs.cpp graph/dense_kernels.cpp graph/dense_kernels_openblas.cpp)
 target_link_libraries(cobsp_graph PUBLIC cobsp_imu PRIVATE CHOLMOD::CHOLMOD ${CMAKE_DL_LIBS})
 cobsp_configure_target(cobsp_graph)
 # The dense kernels again for AVX2 + FMA, in a module of their own (hidden

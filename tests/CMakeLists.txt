@@ -33,6 +33,7 @@ cobsp_add_test(graph_sparse_cholesky_test SOURCES graph/sparse_cholesky_test.cpp
 cobsp_add_test(graph_dense_inverse_test SOURCES graph/dense_inverse_test.cpp LIBS cobsp_graph)
 cobsp_add_test(graph_sqrt_elimination_test SOURCES graph/sqrt_elimination_test.cpp
   LIBS cobsp_graph)
+cobsp_add_test(graph_index_runs_test SOURCES graph/index_runs_test.cpp LIBS cobsp_graph)
 cobsp_add_test(graph_dense_kernels_test SOURCES graph/dense_kernels_test.cpp LIBS cobsp_graph)
 cobsp_add_test(graph_reference_test SOURCES graph/reference_test.cpp LIBS cobsp_io)
 cobsp_add_test(graph_marginalization_test SOURCES graph/marginalization_test.cpp LIBS cobsp_io)
