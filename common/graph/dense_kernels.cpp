@@ -47,9 +47,11 @@ Loaded load_avx2() {
       continue;
     }
     using Entry = const CobspDenseKernels* (*)();
-    auto entry = reinterpret_cast<Entry>(dlsym(handle, "cobsp_dense_kernels_avx2"));
+    constexpr const char* kEntry = "cobsp_dense_kernels_avx2_v2";  // dense_kernels.hpp
+    auto entry = reinterpret_cast<Entry>(dlsym(handle, kEntry));
     if (entry == nullptr) {
-      out.why += "; " + path + " has no cobsp_dense_kernels_avx2";
+      out.why += std::string(out.why.empty() ? "" : "; ") + path + " has no " + kEntry +
+                 " (built for another kernel table)";
       continue;
     }
     out.kernels = entry();

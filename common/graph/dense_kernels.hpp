@@ -17,10 +17,13 @@
 extern "C" {
 struct CobspDenseKernels {
   const char* name;
-  // Jacobi-scaled Cholesky s H s = L L^T of the n x n symmetric H, and with
-  // C = L^-1 s Gt (Gt n x m): cov = C^T C (m x m) and the condition
-  // estimate 1 / rcond. 0 when H is not positive definite, else 1.
-  int (*projected_inverse)(int n, const double* H, int m, const double* Gt, double* cov,
+  // Jacobi-scaled Cholesky s H s = L L^T of the n x n symmetric H (leading
+  // dimension ld), and with C = L^-1 s Gt (Gt n x m): cov = C^T C (m x m)
+  // and the condition estimate 1 / rcond. 0 when H is not positive
+  // definite, else 1. In place: only H's lower triangle is read, and it is
+  // overwritten (by L); its strict upper triangle is neither read nor
+  // written (a caller assembles only the lower one).
+  int (*projected_inverse)(int n, double* H, int ld, int m, const double* Gt, double* cov,
                            double* condition);
   // The information on [A, B] from the covariance blocks cov_ab (na x nb),
   // cov_bb (nb x nb), A's information info_a (na x na) and X = info_a cov_ab
@@ -39,8 +42,12 @@ struct CobspDenseKernels {
   // its strict upper triangle zero), M rows x cols (leading dimension ld).
   void (*gram)(int rows, int cols, const double* M, int ld, double* G);
 };
-// The module's entry point (dense_kernels_avx2.cpp).
-const CobspDenseKernels* cobsp_dense_kernels_avx2();
+// The module's entry point (dense_kernels_avx2.cpp). Its name carries the
+// table's layout version, raised with every change to the table: a module
+// built for another layout (an older build or install beside a newer
+// program) has no such symbol and is not loaded (the baseline runs, and
+// dense_kernels_description() says why) instead of being called wrongly.
+const CobspDenseKernels* cobsp_dense_kernels_avx2_v2();
 }
 
 namespace cobsp::graph {

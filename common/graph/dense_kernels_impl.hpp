@@ -14,11 +14,16 @@ namespace {
 using ConstMap = Eigen::Map<const Eigen::MatrixXd>;
 using Map = Eigen::Map<Eigen::MatrixXd>;
 
-int projected_inverse_impl(int n, const double* H_data, int m, const double* Gt_data,
+int projected_inverse_impl(int n, double* H_data, int ld, int m, const double* Gt_data,
                            double* cov_data, double* condition) {
-  const ConstMap H(H_data, n, n);
+  Eigen::Map<Eigen::MatrixXd, 0, Eigen::OuterStride<>> H(H_data, n, n, Eigen::OuterStride<>(ld));
   const Eigen::VectorXd s = H.diagonal().cwiseMax(1e-300).cwiseSqrt().cwiseInverse();
-  const Eigen::LLT<Eigen::MatrixXd> llt(s.asDiagonal() * H * s.asDiagonal());
+  // s H s, its lower triangle, in place (each entry as (s_i H_ij) s_j).
+  for (int j = 0; j < n; ++j) {
+    H.col(j).tail(n - j) = (s.tail(n - j).array() * H.col(j).tail(n - j).array()) * s(j);
+  }
+  Eigen::Ref<Eigen::MatrixXd> scaled(H);
+  const Eigen::LLT<Eigen::Ref<Eigen::MatrixXd>> llt(scaled);  // in place: reads the lower triangle
   if (llt.info() != Eigen::Success) return 0;
   Eigen::MatrixXd C = s.asDiagonal() * ConstMap(Gt_data, n, m);
   llt.matrixL().solveInPlace(C);

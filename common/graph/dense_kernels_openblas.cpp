@@ -119,26 +119,34 @@ bool lapack_succeeded(const char* routine, int info) {
   return info == 0;
 }
 
-// In place: the lower Cholesky factor of A (n x n); false when A is not
-// positive definite.
-bool cholesky_lower(double* A, int n) {
+// In place: the lower Cholesky factor of A (n x n, leading dimension ld);
+// false when A is not positive definite.
+bool cholesky_lower(double* A, int n, int ld) {
   int info = 0;
-  const int ld = ld_of(n);
   blas().dpotrf("L", &n, A, &ld, &info, 1);
   return lapack_succeeded("dpotrf", info);
 }
+bool cholesky_lower(double* A, int n) { return cholesky_lower(A, n, ld_of(n)); }
 
-int projected_inverse(int n, const double* H_data, int m, const double* Gt_data, double* cov_data,
+int projected_inverse(int n, double* H_data, int ld, int m, const double* Gt_data, double* cov_data,
                       double* condition) {
   const OpenBlas& b = blas();
-  const ConstMap H(H_data, n, n);
-  const Eigen::VectorXd s = H.diagonal().cwiseMax(1e-300).cwiseSqrt().cwiseInverse();
-  Eigen::MatrixXd A = s.asDiagonal() * H * s.asDiagonal();
-  const double norm1 = n > 0 ? A.cwiseAbs().colwise().sum().maxCoeff() : 0.0;
-  if (!cholesky_lower(A.data(), n)) return 0;
+  StridedMap A(H_data, n, n, Eigen::OuterStride<>(ld));
+  const Eigen::VectorXd s = A.diagonal().cwiseMax(1e-300).cwiseSqrt().cwiseInverse();
+  // s H s in place, its lower triangle; the 1-norm of the symmetric whole
+  // from it (column j: its lower part and row j left of the diagonal).
+  for (int j = 0; j < n; ++j) {
+    A.col(j).tail(n - j) = (s.tail(n - j).array() * A.col(j).tail(n - j).array()) * s(j);
+  }
+  double norm1 = 0.0;
+  for (int j = 0; j < n; ++j) {
+    norm1 =
+        std::max(norm1, A.col(j).tail(n - j).cwiseAbs().sum() + A.row(j).head(j).cwiseAbs().sum());
+  }
+  if (!cholesky_lower(A.data(), n, ld_of(ld))) return 0;
   Eigen::MatrixXd C = s.asDiagonal() * ConstMap(Gt_data, n, m);
-  const int ldn = ld_of(n), ldm = ld_of(m);
-  b.dtrsm("L", "L", "N", "N", &n, &m, &kOne, A.data(), &ldn, C.data(), &ldn, 1, 1, 1, 1);
+  const int lda = ld_of(ld), ldn = ld_of(n), ldm = ld_of(m);
+  b.dtrsm("L", "L", "N", "N", &n, &m, &kOne, A.data(), &lda, C.data(), &ldn, 1, 1, 1, 1);
   Map(cov_data, m, m).setZero();
   b.dsyrk("L", "T", &m, &n, &kOne, C.data(), &ldn, &kZero, cov_data, &ldm, 1, 1);
   mirror_lower(cov_data, m, m);
@@ -147,7 +155,7 @@ int projected_inverse(int n, const double* H_data, int m, const double* Gt_data,
     std::vector<double> work(3 * static_cast<std::size_t>(n));
     std::vector<int> iwork(static_cast<std::size_t>(n));
     int info = 0;
-    b.dpocon("L", &n, A.data(), &ldn, &norm1, &rcond, work.data(), iwork.data(), &info, 1);
+    b.dpocon("L", &n, A.data(), &lda, &norm1, &rcond, work.data(), iwork.data(), &info, 1);
     lapack_succeeded("dpocon", info);
   }
   *condition = 1.0 / rcond;

@@ -16,6 +16,7 @@
 #include "graph/batch_solver.hpp"
 #include "graph/dense_inverse.hpp"
 #include "graph/dense_kernels.hpp"
+#include "graph/index_runs.hpp"
 #include "graph/sqrt_elimination.hpp"
 
 namespace cobsp::planning {
@@ -388,7 +389,8 @@ Result<ConditionalParts> split_conditional(
   COBSP_CHECK(static_cast<int>(to.size()) == information.rows(),
               "a summary's keys cover its information");
   Eigen::MatrixXd H = Eigen::MatrixXd::Zero(n, n);
-  H(to, to) = information;
+  const graph::IndexRuns at(to);
+  graph::add_at(at, at, information, H);  // onto zeros: the entries themselves
   for (std::size_t i = 0; predicted && i < poses.size(); ++i) {
     const Eigen::Matrix<double, 6, 6> W = poses[i].second.transpose() * poses[i].second;
     const int e = nz + static_cast<int>(6 * i), y = nx + static_cast<int>(6 * i);
@@ -1074,14 +1076,13 @@ BoundSystem bound_system(const std::vector<Key>& base, const Eigen::MatrixXd& wh
 // H with the position first among its last `tail` dimensions (the
 // dispatched projected inverse onto those three), and the condition
 // estimate; nullopt when H is not positive definite.
-std::optional<std::pair<double, double>> position_trace_of_tail(const Eigen::MatrixXd& H,
-                                                                int tail) {
+std::optional<std::pair<double, double>> position_trace_of_tail(Eigen::MatrixXd H, int tail) {
   const auto n = static_cast<int>(H.rows());
   Eigen::MatrixXd select = Eigen::MatrixXd::Zero(n, 3);
   for (int i = 0; i < 3; ++i) select(n - tail + i, i) = 1.0;
   Eigen::Matrix3d position;
   double condition = 0;
-  if (graph::dense_kernels().projected_inverse(n, H.data(), 3, select.data(), position.data(),
+  if (graph::dense_kernels().projected_inverse(n, H.data(), n, 3, select.data(), position.data(),
                                                &condition) == 0) {
     return std::nullopt;
   }
@@ -1383,8 +1384,8 @@ Result<CandidateEvaluator::TraceBounds> CandidateEvaluator::position_trace_lower
     // Its keys in this system (the conditioned landmarks left out).
     add_on_layout(layout, info->keys, info->dims, info->information, H);
   }
-  const auto trace = position_trace_of_tail(H, 15);  // [x (9), c (6)]
-  if (!trace) return out;                            // lower stays 0
+  const auto trace = position_trace_of_tail(std::move(H), 15);  // [x (9), c (6)]
+  if (!trace) return out;                                       // lower stays 0
   out.lower = trace->first;
   out.lower_condition = trace->second;
   return out;
@@ -1462,8 +1463,8 @@ Result<CandidateEvaluator::TraceBounds> CandidateEvaluator::position_trace_own_l
   auto [layout, H] = bound_system(base, **whole, prior_offset_, own, final_keys({&own_path}),
                                   [](Key k) { return k.kind() != graph::VariableKind::kLandmark; });
   add_known_partner_relative_poses(candidates_, options_, robot, own_path, layout, H);
-  const auto trace = position_trace_of_tail(H, 15);  // [x (9), c (6)]
-  if (!trace) return out;                            // lower stays 0
+  const auto trace = position_trace_of_tail(std::move(H), 15);  // [x (9), c (6)]
+  if (!trace) return out;                                       // lower stays 0
   out.lower = trace->first;
   out.lower_condition = trace->second;
   return out;
@@ -1639,7 +1640,8 @@ Result<CandidateEvaluator::Conditional> CandidateEvaluator::with_known_eliminate
   for (int i = o; i < c.information.rows(); ++i) keep.push_back(i);  // the predictions
   COBSP_CHECK(drop.size() == 3 * known.size(), "eliminated known landmarks are in the conditional");
   out.predicted = c.predicted;
-  Eigen::MatrixXd I_ll = c.information(drop, drop);
+  const graph::IndexRuns drop_at(drop), keep_at(keep);
+  Eigen::MatrixXd I_ll = graph::gather(c.information, drop_at, drop_at);
   for (std::size_t i = 0; i < known.size(); ++i) {
     const double sigma = options_.landmarks.at(known[i].index()).prior_sigma;
     I_ll.block<3, 3>(static_cast<Eigen::Index>(3 * i), static_cast<Eigen::Index>(3 * i))
@@ -1650,14 +1652,15 @@ Result<CandidateEvaluator::Conditional> CandidateEvaluator::with_known_eliminate
   if (llt.info() != Eigen::Success) {
     return invalid_argument("known landmarks are not determined by their priors and the summary");
   }
-  Eigen::MatrixXd W = c.information(drop, keep);
+  const graph::IndexRuns gain_rows = graph::IndexRuns::stretch(0, c.gain.rows());
+  Eigen::MatrixXd W = graph::gather(c.information, drop_at, keep_at);
   llt.matrixL().solveInPlace(W);
-  Eigen::MatrixXd Wg = c.gain(Eigen::all, drop).transpose();
+  Eigen::MatrixXd Wg = graph::gather(c.gain, gain_rows, drop_at).transpose();
   llt.matrixL().solveInPlace(Wg);
-  out.information = c.information(keep, keep);
+  out.information = graph::gather(c.information, keep_at, keep_at);
   out.information.selfadjointView<Eigen::Lower>().rankUpdate(W.transpose(), -1.0);
   graph::copy_lower_to_upper(out.information);
-  out.gain = c.gain(Eigen::all, keep);
+  out.gain = graph::gather(c.gain, gain_rows, keep_at);
   out.gain.noalias() -= Wg.transpose() * W;
   out.noise = c.noise;
   out.noise.noalias() += Wg.transpose() * Wg;
@@ -1777,7 +1780,17 @@ std::optional<CombinationCovariance> CandidateEvaluator::solve_by_conditionals(
   }
   const int dim = layout.size;
   const auto nf = static_cast<Eigen::Index>(15 * chosen.size());
-  Eigen::MatrixXd H = Eigen::MatrixXd::Zero(dim, dim);
+  // The system's lower triangle (all the kernel reads), in a workspace of
+  // this thread's: a decision assembles hundreds of them, and each one
+  // anew cost an allocation and its first-touch page faults (it keeps the
+  // largest system's memory, a few MiB late in a flight).
+  thread_local Eigen::MatrixXd workspace;
+  if (workspace.rows() < dim) workspace.resize(dim, dim);
+  auto H = workspace.topLeftCorner(dim, dim);
+  for (int j = 0; j < dim; ++j) {  // the prior's block is written whole below
+    const int from = std::max(j, j < prior_dim ? prior_dim : 0);
+    H.col(j).segment(from, dim - from).setZero();
+  }
   Eigen::MatrixXd Gt = Eigen::MatrixXd::Zero(dim, nf);  // the gains, transposed, on the system
   if (Status s = prior_information(base, rest, H.topLeftCorner(prior_dim, prior_dim)); !s) {
     return std::nullopt;
@@ -1786,9 +1799,12 @@ std::optional<CombinationCovariance> CandidateEvaluator::solve_by_conditionals(
     const Conditional& c = *conditional[r];
     // z = T x on the system's variables: each prediction with a relative
     // pose mapped (y = M da).
+    const graph::IndexRuns at(to[r]);
+    const graph::IndexRuns gain_cols =
+        graph::IndexRuns::stretch(15 * static_cast<Eigen::Index>(r), 15);
     if (std::none_of(maps[r].begin(), maps[r].end(), [](const auto* M) { return M != nullptr; })) {
-      H(to[r], to[r]) += c.information;
-      Gt(to[r], Eigen::seqN(15 * r, 15)) += c.gain.transpose();
+      graph::add_lower_at(at, c.information, H);
+      graph::add_at(at, gain_cols, c.gain.transpose(), Gt);
       continue;
     }
     const auto z_pred = static_cast<Eigen::Index>(c.information.rows() - 6 * c.predicted.size());
@@ -1799,8 +1815,8 @@ std::optional<CombinationCovariance> CandidateEvaluator::solve_by_conditionals(
     Eigen::MatrixXd I = c.information;
     Eigen::MatrixXd G = c.gain;
     map_predictions(offsets, maps[r], I, &G);
-    H(to[r], to[r]) += I;
-    Gt(to[r], Eigen::seqN(15 * r, 15)) += G.transpose();
+    graph::add_lower_at(at, I, H);
+    graph::add_at(at, gain_cols, G.transpose(), Gt);
   }
   for (std::uint64_t id : split.shared) {
     const int o = layout.at.at(Key::landmark(id)).first;
@@ -1812,7 +1828,8 @@ std::optional<CombinationCovariance> CandidateEvaluator::solve_by_conditionals(
   CombinationCovariance out;
   out.covariance.resize(nf, nf);
   double system_condition = 0;
-  if (graph::dense_kernels().projected_inverse(dim, H.data(), static_cast<int>(nf), Gt.data(),
+  if (graph::dense_kernels().projected_inverse(dim, H.data(), static_cast<int>(H.outerStride()),
+                                               static_cast<int>(nf), Gt.data(),
                                                out.covariance.data(), &system_condition) == 0) {
     return std::nullopt;
   }

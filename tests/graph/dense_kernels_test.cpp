@@ -132,7 +132,18 @@ TEST(DenseKernels, EveryTableEqualsTheExtendedPrecisionAlgebra) {
     const Eigen::MatrixXd Gt = Eigen::MatrixXd::Random(n, m);
     Eigen::MatrixXd cov(m, m);
     double condition = 0;
-    ASSERT_EQ(k->projected_inverse(n, H.data(), m, Gt.data(), cov.data(), &condition), 1);
+    // In place, in a block with ld > n and only its lower triangle set:
+    // the strict upper triangle is neither read nor written.
+    Eigen::MatrixXd in_place = Eigen::MatrixXd::Constant(n + 5, n, -7.0);
+    in_place.topRows(n).triangularView<Eigen::Lower>() = H;
+    const Eigen::MatrixXd untouched = in_place;
+    ASSERT_EQ(k->projected_inverse(n, in_place.data(), n + 5, m, Gt.data(), cov.data(), &condition),
+              1);
+    EXPECT_TRUE(
+        (in_place.topRows(n).triangularView<Eigen::StrictlyUpper>().toDenseMatrix().array() ==
+         untouched.topRows(n).triangularView<Eigen::StrictlyUpper>().toDenseMatrix().array())
+            .all());
+    EXPECT_TRUE((in_place.bottomRows(5).array() == -7.0).all()) << "writes only its block";
     const MatrixL expected = Gt.cast<long double>().transpose() * inverse_l(H.cast<long double>()) *
                              Gt.cast<long double>();
     const double e_cov = scaled_relative(cov, expected);
@@ -230,7 +241,7 @@ TEST(DenseKernels, NotPositiveDefiniteIsReported) {
     const Eigen::MatrixXd Gt = Eigen::MatrixXd::Random(10, 2);
     Eigen::MatrixXd cov(2, 2);
     double condition = 0;
-    EXPECT_EQ(k->projected_inverse(10, H.data(), 2, Gt.data(), cov.data(), &condition), 0);
+    EXPECT_EQ(k->projected_inverse(10, H.data(), 10, 2, Gt.data(), cov.data(), &condition), 0);
     const Eigen::MatrixXd info_a = Eigen::MatrixXd::Identity(3, 3);
     const Eigen::MatrixXd cov_ab = Eigen::MatrixXd::Constant(3, 2, 1.0);
     const Eigen::MatrixXd cov_bb = Eigen::MatrixXd::Identity(2, 2);  // S = I - 3 J: indefinite
