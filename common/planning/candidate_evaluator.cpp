@@ -371,8 +371,8 @@ Result<ConditionalParts> split_conditional(
     out.dims.push_back(dims[a]);
     nx += dims[a];
   }
-  const int nz = nx + ny, ne = np + 15, n = nz + ne;
-  std::vector<int> to;  // summary index -> system index
+  const int nz = nx + ny, ne = np + 15;
+  std::vector<int> to;  // summary index -> system index ([x, y, E]; no y is in the summary)
   int x_at = 0;
   for (std::size_t a = 0; a < keys.size(); ++a) {
     const auto it = eliminated_at.find(keys[a]);
@@ -386,29 +386,36 @@ Result<ConditionalParts> split_conditional(
     }
     for (int i = 0; i < dims[a]; ++i) to.push_back(base + i);
   }
-  COBSP_CHECK(static_cast<int>(to.size()) == information.rows(),
+  COBSP_CHECK(static_cast<int>(to.size()) == information.rows() && information.rows() == nx + ne,
               "a summary's keys cover its information");
-  Eigen::MatrixXd H = Eigen::MatrixXd::Zero(n, n);
-  const graph::IndexRuns at(to);
-  graph::add_at(at, at, information, H);  // onto zeros: the entries themselves
+  // The system's blocks straight from the summary (by the map's runs; the
+  // whole n x n system is never formed): H_zz, H_Ez and H_EE, with the
+  // predictions' factors (their rows and columns in z beyond the x's).
+  std::vector<int> x_from(static_cast<std::size_t>(nx)), e_from(static_cast<std::size_t>(ne));
+  for (std::size_t i = 0; i < to.size(); ++i) {
+    (to[i] < nz ? x_from[static_cast<std::size_t>(to[i])]
+                : e_from[static_cast<std::size_t>(to[i] - nz)]) = static_cast<int>(i);
+  }
+  const graph::IndexRuns x_runs(x_from), e_runs(e_from);
+  Eigen::MatrixXd H_zz = Eigen::MatrixXd::Zero(nz, nz), H_Ez = Eigen::MatrixXd::Zero(ne, nz);
+  H_zz.topLeftCorner(nx, nx) = graph::gather(information, x_runs, x_runs);
+  H_Ez.leftCols(nx) = graph::gather(information, e_runs, x_runs);
+  Eigen::MatrixXd H_EE = graph::gather(information, e_runs, e_runs);
   for (std::size_t i = 0; predicted && i < poses.size(); ++i) {
     const Eigen::Matrix<double, 6, 6> W = poses[i].second.transpose() * poses[i].second;
-    const int e = nz + static_cast<int>(6 * i), y = nx + static_cast<int>(6 * i);
-    H.block<6, 6>(e, e) += W;
-    H.block<6, 6>(y, y) += W;
-    H.block<6, 6>(e, y) -= W;
-    H.block<6, 6>(y, e) -= W;
+    const int e = static_cast<int>(6 * i), y = nx + static_cast<int>(6 * i);
+    H_EE.block<6, 6>(e, e) += W;
+    H_zz.block<6, 6>(y, y) += W;
+    H_Ez.block<6, 6>(e, y) -= W;
   }
-  const Eigen::VectorXd se =
-      H.bottomRightCorner(ne, ne).diagonal().cwiseMax(1e-300).cwiseSqrt().cwiseInverse();
-  const Eigen::LLT<Eigen::MatrixXd> llt(se.asDiagonal() * H.bottomRightCorner(ne, ne) *
-                                        se.asDiagonal());
+  const Eigen::VectorXd se = H_EE.diagonal().cwiseMax(1e-300).cwiseSqrt().cwiseInverse();
+  const Eigen::LLT<Eigen::MatrixXd> llt(se.asDiagonal() * H_EE * se.asDiagonal());
   if (llt.info() != Eigen::Success) {
     return invalid_argument("the final state and kept poses are not determined by the summary");
   }
-  Eigen::MatrixXd V = se.asDiagonal() * H.bottomLeftCorner(ne, nz);
+  Eigen::MatrixXd V = se.asDiagonal() * H_Ez;
   llt.matrixL().solveInPlace(V);
-  out.information = H.topLeftCorner(nz, nz);
+  out.information = std::move(H_zz);
   out.information.selfadjointView<Eigen::Lower>().rankUpdate(V.transpose(), -1.0);
   graph::copy_lower_to_upper(out.information);
   const Eigen::MatrixXd L_ff = llt.matrixLLT().bottomRightCorner(15, 15);
