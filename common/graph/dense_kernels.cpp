@@ -27,6 +27,29 @@ std::vector<std::string> module_paths() {
   return paths;
 }
 
+}  // namespace
+
+const CobspDenseKernels* load_avx2_module(const std::string& path, std::string* why) {
+  // Kept loaded for the process (never closed).
+  void* handle = dlopen(path.c_str(), RTLD_NOW | RTLD_LOCAL);
+  if (handle == nullptr) {
+    const char* error = dlerror();
+    if (why != nullptr) *why = error != nullptr ? error : path + " does not load";
+    return nullptr;
+  }
+  using Entry = const CobspDenseKernels* (*)();
+  constexpr const char* kEntry = "cobsp_dense_kernels_avx2_v2";  // dense_kernels.hpp
+  auto entry = reinterpret_cast<Entry>(dlsym(handle, kEntry));
+  if (entry == nullptr) {
+    dlclose(handle);
+    if (why != nullptr) *why = path + " has no " + kEntry + " (built for another kernel table)";
+    return nullptr;
+  }
+  return entry();
+}
+
+namespace {
+
 struct Loaded {
   const CobspDenseKernels* kernels = nullptr;
   std::string why;
@@ -40,23 +63,13 @@ Loaded load_avx2() {
     return out;
   }
   for (const std::string& path : module_paths()) {
-    // Kept loaded for the process (never closed).
-    void* handle = dlopen(path.c_str(), RTLD_NOW | RTLD_LOCAL);
-    if (handle == nullptr) {
-      out.why += std::string(out.why.empty() ? "" : "; ") + dlerror();
-      continue;
+    std::string why;
+    out.kernels = load_avx2_module(path, &why);
+    if (out.kernels != nullptr) {
+      out.why.clear();
+      return out;
     }
-    using Entry = const CobspDenseKernels* (*)();
-    constexpr const char* kEntry = "cobsp_dense_kernels_avx2_v2";  // dense_kernels.hpp
-    auto entry = reinterpret_cast<Entry>(dlsym(handle, kEntry));
-    if (entry == nullptr) {
-      out.why += std::string(out.why.empty() ? "" : "; ") + path + " has no " + kEntry +
-                 " (built for another kernel table)";
-      continue;
-    }
-    out.kernels = entry();
-    out.why.clear();
-    return out;
+    out.why += (out.why.empty() ? "" : "; ") + why;
   }
   return out;
 }

@@ -60,6 +60,11 @@ const CobspDenseKernels* avx2_dense_kernels(std::string* why = nullptr);
 // The kernels on OpenBLAS (libopenblas.so.0, loaded locally: CHOLMOD keeps
 // its BLAS), or nullptr when it does not load (`why` then says why).
 const CobspDenseKernels* openblas_dense_kernels(std::string* why = nullptr);
+// The AVX2 + FMA table of the module at `path` (what avx2_dense_kernels
+// loads from its usual places; the CPU is not checked here), or nullptr
+// with `why` (when given): the file does not load, or it has no entry
+// point of this table's layout (a module built for another).
+const CobspDenseKernels* load_avx2_module(const std::string& path, std::string* why = nullptr);
 // Every table that runs here: the baseline, then AVX2 + FMA and OpenBLAS
 // where they load (what tests and benchmarks compare).
 std::vector<const CobspDenseKernels*> available_dense_kernels();

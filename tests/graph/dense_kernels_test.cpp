@@ -91,6 +91,25 @@ TEST(DenseKernels, TheModuleLoadsWhereTheCpuHasAvx2AndFma) {
   set_dense_kernels(before);
 }
 
+// A module built for another table layout is refused with the reason (an
+// old module beside a newer program crashed it before the entry point was
+// versioned); a missing file too; the real one loads by path.
+TEST(DenseKernels, AModuleOfAnotherTableIsNotLoaded) {
+  std::string why;
+  EXPECT_EQ(load_avx2_module(COBSP_TEST_STALE_MODULE, &why), nullptr);
+  EXPECT_NE(why.find("has no cobsp_dense_kernels_avx2_v2"), std::string::npos) << why;
+  EXPECT_NE(why.find(COBSP_TEST_STALE_MODULE), std::string::npos) << why;
+  why.clear();
+  EXPECT_EQ(load_avx2_module("/nonexistent/libcobsp_dense_avx2.so", &why), nullptr);
+  EXPECT_FALSE(why.empty());
+  __builtin_cpu_init();
+  if (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma")) {
+    const CobspDenseKernels* real = load_avx2_module(COBSP_TEST_AVX2_MODULE, &why);
+    ASSERT_NE(real, nullptr) << why;
+    EXPECT_STREQ(real->name, "avx2-fma");
+  }
+}
+
 // A solve by CHOLMOD (graph::SparseCholesky) of a small SPD system.
 Eigen::VectorXd cholmod_solve() {
   const Eigen::MatrixXd A = spd(12, 4);
