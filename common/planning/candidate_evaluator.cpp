@@ -372,30 +372,28 @@ Result<ConditionalParts> split_conditional(
     nx += dims[a];
   }
   const int nz = nx + ny, ne = np + 15;
-  std::vector<int> to;  // summary index -> system index ([x, y, E]; no y is in the summary)
-  int x_at = 0;
+  // Where each of the system's x and E components is in the summary (no y
+  // is: the predictions are new variables).
+  std::vector<int> x_from(static_cast<std::size_t>(nx)), e_from(static_cast<std::size_t>(ne));
+  int x_at = 0, from = 0;
   for (std::size_t a = 0; a < keys.size(); ++a) {
     const auto it = eliminated_at.find(keys[a]);
-    const int base = it == eliminated_at.end() ? x_at : nz + it->second;
-    if (it == eliminated_at.end()) x_at += dims[a];
     if (it != eliminated_at.end()) {
       COBSP_CHECK(dims[a] == (it->second < np        ? 6
                               : keys[a] == finals[0] ? 9
                                                      : 6),
                   "a conditional's eliminated key " + keys[a].str() + " has its dimension");
     }
-    for (int i = 0; i < dims[a]; ++i) to.push_back(base + i);
+    int* at = it == eliminated_at.end() ? &x_from[static_cast<std::size_t>(x_at)]
+                                        : &e_from[static_cast<std::size_t>(it->second)];
+    for (int i = 0; i < dims[a]; ++i) at[i] = from++;
+    if (it == eliminated_at.end()) x_at += dims[a];
   }
-  COBSP_CHECK(static_cast<int>(to.size()) == information.rows() && information.rows() == nx + ne,
+  COBSP_CHECK(from == information.rows() && information.rows() == nx + ne,
               "a summary's keys cover its information");
   // The system's blocks straight from the summary (by the map's runs; the
-  // whole n x n system is never formed): H_zz, H_Ez and H_EE, with the
+  // whole system is never formed): H_zz, H_Ez and H_EE, with the
   // predictions' factors (their rows and columns in z beyond the x's).
-  std::vector<int> x_from(static_cast<std::size_t>(nx)), e_from(static_cast<std::size_t>(ne));
-  for (std::size_t i = 0; i < to.size(); ++i) {
-    (to[i] < nz ? x_from[static_cast<std::size_t>(to[i])]
-                : e_from[static_cast<std::size_t>(to[i] - nz)]) = static_cast<int>(i);
-  }
   const graph::IndexRuns x_runs(x_from), e_runs(e_from);
   Eigen::MatrixXd H_zz = Eigen::MatrixXd::Zero(nz, nz), H_Ez = Eigen::MatrixXd::Zero(ne, nz);
   H_zz.topLeftCorner(nx, nx) = graph::gather(information, x_runs, x_runs);
