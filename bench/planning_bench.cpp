@@ -225,14 +225,18 @@ planning::DecisionOptions decision_options(const E5& s) {
 // exhaustive search of every combination, in the same run. Counters: the
 // combinations evaluated, and whether both chose the same; on each of the
 // dense kernels (kernels 0: the baseline, 1: the dispatched AVX2 + FMA,
-// 2: OpenBLAS). certified 1: the default (the candidates' own trace lower
-// bounds), 2: the copies' trace lower bounds instead, 0: exhaustive.
+// 2: OpenBLAS). certified 1: the default (the noiseless lower trace bounds,
+// then the candidates' own, made as combinations come up), 2: the copies'
+// trace lower bounds instead, 3: without the noiseless bounds (the own
+// ones of every candidate made first, the default before 2026-12-24),
+// 0: exhaustive.
 void BM_Decision(benchmark::State& state) {
   const E5& s = e5(static_cast<int>(state.range(0)));
   const auto method = static_cast<planning::PlanningMethod>(state.range(1));
   planning::DecisionOptions options = decision_options(s);
   options.certified = state.range(2) != 0;
   if (state.range(2) == 2) options.lower_trace_bounds = planning::LowerTraceBounds::kCopies;
+  if (state.range(2) == 3) options.noiseless_bounds = false;
   planning::DecisionOptions exhaustive = options;
   exhaustive.certified = false;
   if (!use_kernels(state, state.range(3))) return;
@@ -267,7 +271,8 @@ void BM_Decision(benchmark::State& state) {
   graph::set_dense_kernels(graph::default_dense_kernels());
 }
 // Every keyframe and method: certified and exhaustive on every kernel
-// table, the copies' bounds on the default one.
+// table, the copies' bounds and the own bounds without the noiseless ones
+// on the default one.
 void decision_args(benchmark::internal::Benchmark* b) {
   b->ArgNames({"keyframe", "method", "certified", "kernels"});
   for (long keyframe : {0, 60, 120}) {
@@ -278,6 +283,7 @@ void decision_args(benchmark::internal::Benchmark* b) {
         for (long kernels : {0, 1, 2}) b->Args({keyframe, m, certified, kernels});
       }
       b->Args({keyframe, m, 2, 1});
+      b->Args({keyframe, m, 3, 1});
     }
   }
 }

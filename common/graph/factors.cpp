@@ -144,10 +144,17 @@ Eigen::Matrix<double, 9, 1> ImuFactor::navigation_error(const NavState& xi, cons
                                                         Eigen::MatrixXd* J_xi,
                                                         Eigen::MatrixXd* J_xj,
                                                         Eigen::MatrixXd* J_ci) const {
-  const imu::Vector9 d = pim_.corrected_delta(ci);
+  return imu_navigation_error(pim_, xi, xj, ci, J_xi, J_xj, J_ci);
+}
+
+Eigen::Matrix<double, 9, 1> imu_navigation_error(const imu::PreintegratedImu& pim,
+                                                 const NavState& xi, const NavState& xj,
+                                                 const ImuCalibration& ci, Eigen::MatrixXd* J_xi,
+                                                 Eigen::MatrixXd* J_xj, Eigen::MatrixXd* J_ci) {
+  const imu::Vector9 d = pim.corrected_delta(ci);
   const Vector3 theta_c = d.head<3>(), dp_c = d.segment<3>(3), dv_c = d.tail<3>();
-  const double T = pim_.delta_t();
-  const Vector3& g = pim_.noise().gravity_W;
+  const double T = pim.delta_t();
+  const Vector3& g = pim.noise().gravity_W;
   const Matrix3 Exp_c = so3::exp(theta_c);
   const Matrix3 RjT = xj.R_WB.transpose();
 
@@ -178,7 +185,7 @@ Eigen::Matrix<double, 9, 1> ImuFactor::navigation_error(const NavState& xi, cons
       J_xj->block<3, 3>(6, kTh) = so3::hat(e_v);
     }
     if (J_ci) {
-      const imu::Matrix9x6& H = pim_.bias_jacobian();
+      const imu::Matrix9x6& H = pim.bias_jacobian();
       const Matrix3 RjT_Ri = RjT * xi.R_WB;
       J_ci->resize(9, 6);
       J_ci->topRows<3>() = Jr_inv_e * so3::right_jacobian(theta_c) * H.topRows<3>();

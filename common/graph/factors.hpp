@@ -96,6 +96,16 @@ class CalibrationBetweenFactor final : public Factor {
 // Made by create(), which refuses a covariance that cannot weigh a factor
 // (not finite, not positive definite: e.g. no samples integrated, or a
 // pre-integration from the wire), naming the keys.
+// The IMU factors' 9-residual [e_R, e_p, e_v] of x_j against x_i and c_i
+// pre-integrated (`pim`, any covariance mode: the residual needs none), and
+// its Jacobians w.r.t. x_i, x_j, c_i where asked for (unwhitened). What
+// ImuFactor evaluates, and what a bound that treats the IMU as noiseless
+// (the residual held at zero) propagates states with.
+Eigen::Matrix<double, 9, 1> imu_navigation_error(const imu::PreintegratedImu& pim,
+                                                 const NavState& xi, const NavState& xj,
+                                                 const ImuCalibration& ci, Eigen::MatrixXd* J_xi,
+                                                 Eigen::MatrixXd* J_xj, Eigen::MatrixXd* J_ci);
+
 class ImuFactor : public Factor {
  public:
   static Result<std::shared_ptr<const ImuFactor>> create(Key x_i, Key x_j, Key c_i,

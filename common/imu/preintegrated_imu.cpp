@@ -36,16 +36,16 @@ PreintegratedImu::PreintegratedImu(const ImuNoise& noise, const ImuCalibration& 
     : noise_(noise), bias_hat_(bias_hat), mode_(covariance) {}
 
 const Matrix9& PreintegratedImu::covariance() const {
-  COBSP_CHECK(mode_ != Covariance::kCombined,
-              "delta covariance requested from a PreintegratedImu built with "
-              "Covariance::kCombined");
+  COBSP_CHECK(has_delta_covariance(),
+              std::string("delta covariance requested from a PreintegratedImu built with ") +
+                  (mode_ == Covariance::kNone ? "Covariance::kNone" : "Covariance::kCombined"));
   return cov9_;
 }
 
 const Matrix15& PreintegratedImu::combined_covariance() const {
   COBSP_CHECK(has_combined_covariance(),
-              "combined covariance requested from a PreintegratedImu built with "
-              "Covariance::kDelta");
+              std::string("combined covariance requested from a PreintegratedImu built with ") +
+                  (mode_ == Covariance::kNone ? "Covariance::kNone" : "Covariance::kDelta"));
   return cov15_;
 }
 
@@ -160,8 +160,8 @@ Status PreintegratedImu::integrate(const Vector3& specific_force_B, const Vector
     P.block<3, 3>(6, 3) += qa * B_v * B_p.transpose();
     P.block<3, 3>(6, 6) += qa * B_v * B_v.transpose();
   };
-  if (mode_ != Covariance::kCombined) propagate_delta_block(cov9_);
-  if (mode_ != Covariance::kDelta) {
+  if (has_delta_covariance()) propagate_delta_block(cov9_);
+  if (has_combined_covariance()) {
     // Combined 15x15 with F = [[A, G], [0, I]]: the delta rows couple to
     // the calibration columns by +C (drift) and +B (bias), as GTSAM's
     // CombinedImuFactor; plus the calibration random walk. With

@@ -41,9 +41,11 @@ class PreintegratedImu {
  public:
   // What covariance to propagate: the 9x9 of the delta (ImuFactor, with the
   // calibration's own between factor), also the 15x15 combined one
-  // (CombinedImuFactor), which costs ~3x as much per sample, or the combined
-  // one alone (the planner's future factors, which are all combined).
-  enum class Covariance : std::uint8_t { kDelta, kDeltaAndCombined, kCombined };
+  // (CombinedImuFactor), which costs ~3x as much per sample, the combined
+  // one alone (the planner's future factors, which are all combined), or
+  // none (the delta and its bias Jacobian only, the same numbers: what a
+  // bound that treats the IMU as noiseless needs; no factor can whiten it).
+  enum class Covariance : std::uint8_t { kDelta, kDeltaAndCombined, kCombined, kNone };
 
   // bias_hat: the calibration the samples are corrected with (the current
   // estimate at keyframe i).
@@ -79,14 +81,18 @@ class PreintegratedImu {
   const ImuCalibration& bias_hat() const { return bias_hat_; }
   // d delta / d [gyro drift, accel bias] (first-order bias correction).
   const Matrix9x6& bias_jacobian() const { return H_bias_; }
-  // Covariance of the 9-delta (what GTSAM's ImuFactor uses); not with
-  // Covariance::kCombined.
+  // Covariance of the 9-delta (what GTSAM's ImuFactor uses); only with
+  // Covariance::kDelta and kDeltaAndCombined.
   const Matrix9& covariance() const;
   // Covariance of [delta, calibration change] (GTSAM's CombinedImuFactor);
-  // only with Covariance::kDeltaAndCombined.
+  // only with Covariance::kDeltaAndCombined and kCombined.
   const Matrix15& combined_covariance() const;
-  bool has_combined_covariance() const { return mode_ != Covariance::kDelta; }
-  bool has_delta_covariance() const { return mode_ != Covariance::kCombined; }
+  bool has_combined_covariance() const {
+    return mode_ == Covariance::kDeltaAndCombined || mode_ == Covariance::kCombined;
+  }
+  bool has_delta_covariance() const {
+    return mode_ == Covariance::kDelta || mode_ == Covariance::kDeltaAndCombined;
+  }
   const ImuNoise& noise() const { return noise_; }
 
   // The state at keyframe j predicted from the state at i and the

@@ -1398,17 +1398,16 @@ Result<CandidateEvaluator::TraceBounds> CandidateEvaluator::position_trace_lower
 
 namespace {
 
-// Adds to H at `layout` the information of the relative poses between
-// `path` (robot #`robot`'s) and every candidate of every other robot, their
-// poses known exactly.
-void add_known_partner_relative_poses(const std::vector<std::vector<CandidatePath>>& candidates,
-                                      const FutureBeliefOptions& options, std::size_t robot,
-                                      const CandidatePath& path, const Layout& layout,
-                                      Eigen::MatrixXd& H) {
+// Calls `add(k, J)` with each relative pose's whitened Jacobian J (6 x 9)
+// on robot #`robot`'s state k, for every relative pose between `path` and
+// every candidate of every other robot (their poses known exactly).
+void for_each_known_partner_relative_pose(
+    const std::vector<std::vector<CandidatePath>>& candidates, const FutureBeliefOptions& options,
+    std::size_t robot, const CandidatePath& path,
+    const std::function<void(Key, const Eigen::MatrixXd&)>& add) {
   // In a combination each other robot flies one candidate, so a kept pose
   // has at most one relative pose per other robot: the sum over all their
   // candidates is at least that information.
-  const std::vector<int> pose = {0, 1, 2, 6, 7, 8};
   std::vector<Eigen::MatrixXd> J;
   for (std::size_t q = 0; q < candidates.size(); ++q) {
     if (q == robot) continue;
@@ -1424,17 +1423,31 @@ void add_known_partner_relative_poses(const std::vector<std::vector<CandidatePat
         for (std::size_t a = 0; a < J.size(); ++a) {
           const Key k = f->keys()[a];
           if (k.robot() != path.robot) continue;
-          const auto it = layout.at.find(k);
-          COBSP_CHECK(it != layout.at.end(),
-                      "a relative pose's keyframe " + k.str() + " is kept on the boundary");
-          const auto [o, d] = it->second;
           f->noise().whiten(J[a]);
-          const Eigen::MatrixXd Ja = d == 6 ? Eigen::MatrixXd(J[a](Eigen::all, pose)) : J[a];
-          H.block(o, o, d, d).noalias() += Ja.transpose() * Ja;
+          add(k, J[a]);
         }
       }
     }
   }
+}
+
+// Adds to H at `layout` the information of the relative poses between
+// `path` (robot #`robot`'s) and every candidate of every other robot, their
+// poses known exactly.
+void add_known_partner_relative_poses(const std::vector<std::vector<CandidatePath>>& candidates,
+                                      const FutureBeliefOptions& options, std::size_t robot,
+                                      const CandidatePath& path, const Layout& layout,
+                                      Eigen::MatrixXd& H) {
+  const std::vector<int> pose = {0, 1, 2, 6, 7, 8};
+  for_each_known_partner_relative_pose(
+      candidates, options, robot, path, [&](Key k, const Eigen::MatrixXd& J) {
+        const auto it = layout.at.find(k);
+        COBSP_CHECK(it != layout.at.end(),
+                    "a relative pose's keyframe " + k.str() + " is kept on the boundary");
+        const auto [o, d] = it->second;
+        const Eigen::MatrixXd Ja = d == 6 ? Eigen::MatrixXd(J(Eigen::all, pose)) : J;
+        H.block(o, o, d, d).noalias() += Ja.transpose() * Ja;
+      });
 }
 
 }  // namespace
@@ -1472,6 +1485,70 @@ Result<CandidateEvaluator::TraceBounds> CandidateEvaluator::position_trace_own_l
   if (!trace) return out;                                       // lower stays 0
   out.lower = trace->first;
   out.lower_condition = trace->second;
+  return out;
+}
+
+Result<CandidateEvaluator::TraceBounds> CandidateEvaluator::position_trace_noiseless_lower_bound(
+    std::size_t robot, std::size_t candidate) const {
+  if (Status st = check_candidate(robot, candidate); !st) return st;
+  TraceBounds out;  // upper not computed
+  const CandidatePath& path = candidates_[robot][candidate];
+  const estimation::RobotOptions& o = robots_.at(path.robot);
+  const auto k0 = static_cast<std::uint64_t>(path.first_keyframe);
+  const Key x0 = Key::nav_state(path.robot, k0), c0 = Key::calibration(path.robot, k0);
+  const auto& calibration = values_.get<geometry::ImuCalibration>(c0);
+  auto phi = noiseless_state_jacobians(path, values_.get<NavState>(x0), calibration, o.imu);
+  if (!phi) return phi.status().with_context("noiseless lower bound");
+  // The prior: the belief's information on [x_0, c_0] with every other
+  // condensed key known (a sub-block of the whole information).
+  auto whole = whole_prior_information();
+  if (!whole) return whole.status().with_context("noiseless lower bound");
+  const std::array<std::pair<int, int>, 2> blocks = {std::pair{prior_offset_.at(x0), 9},
+                                                     std::pair{prior_offset_.at(c0), 6}};
+  Eigen::Matrix<double, 15, 15> H;
+  for (int a = 0, ra = 0; a < 2; ra += blocks[a++].second) {
+    for (int b = 0, rb = 0; b < 2; rb += blocks[b++].second) {
+      H.block(ra, rb, blocks[a].second, blocks[b].second) =
+          (**whole).block(blocks[a].first, blocks[b].first, blocks[a].second, blocks[b].second);
+    }
+  }
+  // Each expected observation, its landmark known: its whitened Jacobian on
+  // x_k, through x_k's dependence on [x_0, c_0].
+  const auto pixel = graph::NoiseModel::isotropic(2, o.pixel_sigma);
+  const ExpectedObservations& seen = observations_[robot][candidate];
+  graph::Values at;
+  std::vector<Eigen::MatrixXd> J;
+  for (std::size_t k = 1; k < path.keyframes.size(); ++k) {
+    const Key xk = Key::nav_state(path.robot, k0 + k);
+    at.insert_or_assign(xk, path.keyframes[k].x);
+    for (const auto& [id, uv] : seen[k]) {
+      const Key l = Key::landmark(id);
+      at.insert_or_assign(l, values_.contains(l) ? values_.get<graph::Point3>(l)
+                                                 : graph::Point3{options_.landmarks.at(id).p_W});
+      const graph::ProjectionFactor f(xk, l, uv, o.camera, pixel);
+      (void)f.evaluate_error(at, &J);
+      f.noise().whiten(J[0]);
+      const Eigen::Matrix<double, 2, 15> A = Eigen::Matrix<double, 2, 9>(J[0]) * (*phi)[k];
+      H.noalias() += A.transpose() * A;
+    }
+  }
+  for_each_known_partner_relative_pose(
+      candidates_, options_, robot, path, [&](Key k, const Eigen::MatrixXd& Jk) {
+        const Eigen::Matrix<double, 6, 15> A =
+            Eigen::Matrix<double, 6, 9>(Jk) * (*phi)[k.index() - k0];
+        H.noalias() += A.transpose() * A;
+      });
+  // The final position's covariance: S H^-1 S^T, S the position rows of
+  // d x_K / d [x_0, c_0].
+  const Eigen::Matrix<double, 15, 3> St = phi->back().topRows<3>().transpose();
+  Eigen::Matrix3d position;
+  double condition = 0;
+  if (graph::dense_kernels().projected_inverse(15, H.data(), 15, 3, St.data(), position.data(),
+                                               &condition) == 0) {
+    return out;  // lower stays 0
+  }
+  out.lower = position.trace();
+  out.lower_condition = condition;
   return out;
 }
 

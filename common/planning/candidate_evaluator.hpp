@@ -160,6 +160,20 @@ class CandidateEvaluator {
   // once; see prior_dimension).
   Result<TraceBounds> position_trace_own_lower_bound(std::size_t robot,
                                                      std::size_t candidate) const;
+  // A looser lower bound still, from the candidate's path alone (no
+  // summary: its IMU pre-integrated without covariance, no elimination): a
+  // relaxation that treats the IMU as noiseless (its factors held at zero
+  // residual, the calibration constant: every future state a function of
+  // the current state and calibration, noiseless_state_jacobians), knows
+  // every other condensed key exactly (every landmark, every other robot's
+  // current state and calibration) and adds the relative poses with every
+  // other robot's candidates, their poses known exactly. Its system is 15
+  // x 15: [x_0, c_0]. About a fifth of a summary's cost at E5's keyframe 0
+  // (1.2 against 5.5-7 ms), and where dead reckoning dominates the trace (a
+  // flight without landmarks) still about half of it. upper and
+  // upper_condition 0.
+  Result<TraceBounds> position_trace_noiseless_lower_bound(std::size_t robot,
+                                                           std::size_t candidate) const;
   // The current belief's covariance of robot i's current state and
   // calibration, [x (9), c (6)].
   Eigen::Matrix<double, 15, 15> current_covariance(std::size_t robot) const;

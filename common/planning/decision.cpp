@@ -7,6 +7,7 @@
 #include <map>
 #include <mutex>
 #include <optional>
+#include <queue>
 #include <set>
 
 #include "core/parallel.hpp"
@@ -207,7 +208,7 @@ SearchResult search_combinations(const std::vector<std::size_t>& sizes, const Co
 
 SearchResult certified_search(const std::vector<std::size_t>& sizes, const CombinationBound& lower,
                               const CertifiedCost& cost, const DecisionOptions& options,
-                              const CombinationBound* refined) {
+                              const RefinedBound* refined) {
   SearchResult out;
   out.exhaustive = false;
   out.message = refusal(sizes, options);
@@ -238,10 +239,12 @@ SearchResult certified_search(const std::vector<std::size_t>& sizes, const Combi
     if (std::isnan(bound.back().cost)) bound.back().cost = -std::numeric_limits<double>::infinity();
     margin = std::max(margin, std::isfinite(bound.back().error) ? bound.back().error : 0.0);
   }
-  std::vector<std::size_t> by_bound(all.size());
-  for (std::size_t i = 0; i < by_bound.size(); ++i) by_bound[i] = i;
-  std::stable_sort(by_bound.begin(), by_bound.end(),
-                   [&](std::size_t a, std::size_t b) { return bound[a].cost < bound[b].cost; });
+  // Best-first: the least bound next (ties in exhaustive order); a
+  // combination whose bound can be refined goes back at its refined bound,
+  // one that cannot is evaluated (in batches).
+  using Queued = std::pair<double, std::size_t>;  // bound, index in `all`
+  std::priority_queue<Queued, std::vector<Queued>, std::greater<>> queue;
+  for (std::size_t i = 0; i < all.size(); ++i) queue.emplace(bound[i].cost, i);
   out.cost = std::numeric_limits<double>::infinity();
   std::size_t best = all.size();
   std::vector<std::pair<std::size_t, double>> costs;  // evaluated: index, cost
@@ -251,27 +254,8 @@ SearchResult certified_search(const std::vector<std::size_t>& sizes, const Combi
   const auto prunable = [&](std::size_t i) {
     return best < all.size() && bound[i].cost * (1 - margin) > out.cost * (1 + margin);
   };
-  std::size_t next = 0;
-  while (next < by_bound.size() && !prunable(by_bound[next])) {
-    if (out_of_time()) {
-      complete = false;
-      break;
-    }
-    std::vector<std::size_t> batch;
-    while (next < by_bound.size() &&
-           batch.size() < static_cast<std::size_t>(options.certified_batch) &&
-           !prunable(by_bound[next])) {
-      const std::size_t i = by_bound[next++];
-      if (refined != nullptr && best < all.size()) {
-        const BoundedCost b = (*refined)(all[i]);
-        const double m = std::max(margin, b.error);
-        if (b.cost * (1 - m) > out.cost * (1 + m)) {
-          margin = m;
-          continue;
-        }
-      }
-      batch.push_back(i);
-    }
+  std::vector<std::size_t> batch;
+  const auto evaluate_batch = [&] {
     std::vector<std::optional<Result<BoundedCost>>> results(batch.size());
     parallel_for(batch.size(), options.threads,
                  [&](std::size_t k) { results[k].emplace(cost(all[batch[k]])); });
@@ -291,6 +275,30 @@ SearchResult certified_search(const std::vector<std::size_t>& sizes, const Combi
         best = i;
       }
     }
+    batch.clear();
+  };
+  while (true) {
+    if (out_of_time()) {
+      complete = false;
+      break;
+    }
+    const bool next = !queue.empty() && !prunable(queue.top().second);
+    if (!next || batch.size() == static_cast<std::size_t>(options.certified_batch)) {
+      if (batch.empty()) break;  // every combination left is pruned
+      evaluate_batch();
+      continue;
+    }
+    const std::size_t i = queue.top().second;
+    queue.pop();
+    if (refined != nullptr) {
+      if (const std::optional<BoundedCost> b = (*refined)(all[i], bound[i])) {
+        if (b->cost > bound[i].cost) bound[i] = *b;  // both bound it: the larger
+        margin = std::max(margin, std::isfinite(bound[i].error) ? bound[i].error : 0.0);
+        queue.emplace(bound[i].cost, i);
+        continue;
+      }
+    }
+    batch.push_back(i);
   }
   out.margin = margin;
   out.pruned = total - out.evaluated;
@@ -457,47 +465,82 @@ Result<std::vector<std::vector<CandidateEvaluator::TraceBounds>>> trace_lower_bo
   return bounds;
 }
 
-// The zero-trace bound of a combination refined by the own lower trace
-// bounds of its candidates summarised so far (each made once, when first
-// asked for after its summary; 0 before, and where it cannot be made: the
-// first such error kept in `error`): a combination's cost with each
-// counted trace at its bound. Called from the search's thread only.
-struct OwnBounds {
+// The zero-trace bound of a combination refined step by step, as it comes
+// up, by lower trace bounds of its candidates, each made once per
+// candidate, the cheaper first: the noiseless one (`noiseless`; no
+// summary), then the own one where the candidate is summarised or
+// (`summarise`) may be for it. A combination's bound is its cost with each
+// counted trace at the largest bound made for that candidate; where one
+// cannot be made, the first such error is kept in `error` (the trace stays
+// at the others). Called from the search's thread only.
+struct LazyTraceBounds {
   struct Bound {
-    bool made = false;
+    bool noiseless = false, own = false;  // made (or failed)
     double trace = 0, condition = 0;
   };
   std::vector<std::vector<Bound>> of;  // per robot, per candidate
   std::string error;
 };
-CombinationBound own_bounds_refine(const CandidateEvaluator& evaluator,
-                                   const std::vector<TeamMember>& team, PlanningMethod method,
-                                   const DecisionOptions& options,
-                                   const std::vector<std::vector<CandidateOutcome>>& base,
-                                   OwnBounds& own) {
-  own.of.resize(team.size());
-  for (std::size_t r = 0; r < team.size(); ++r) own.of[r].resize(evaluator.candidate_count(r));
-  return [&evaluator, &team, method, &options, &base, &own](const std::vector<std::size_t>& c) {
-    std::vector<CandidateOutcome> o;
-    double kappa = 0;
-    for (std::size_t r = 0; r < c.size(); ++r) {
-      o.push_back(base[r][c[r]]);
-      // Only the traces the method counts (trace_lower_bounds' rule).
-      if (method != PlanningMethod::kBspMr && !team[r].strategic) continue;
-      OwnBounds::Bound& b = own.of[r][c[r]];
-      if (!b.made && evaluator.has_summary(r, c[r])) {
-        b.made = true;
-        if (auto found = evaluator.position_trace_own_lower_bound(r, c[r])) {
-          b.trace = found->lower;
-          b.condition = found->lower_condition;
-        } else if (own.error.empty()) {
-          own.error = found.status().message();
-        }
+RefinedBound lazy_trace_bounds(const CandidateEvaluator& evaluator,
+                               const std::vector<TeamMember>& team, PlanningMethod method,
+                               const DecisionOptions& options,
+                               const std::vector<std::vector<CandidateOutcome>>& base,
+                               bool noiseless, bool summarise, LazyTraceBounds& lazy) {
+  lazy.of.resize(team.size());
+  for (std::size_t r = 0; r < team.size(); ++r) lazy.of[r].resize(evaluator.candidate_count(r));
+  return [&evaluator, &team, method, &options, &base, noiseless, summarise, &lazy](
+             const std::vector<std::size_t>& c,
+             const BoundedCost& current) -> std::optional<BoundedCost> {
+    // Only the traces the method counts (trace_lower_bounds' rule).
+    const auto counted = [&](std::size_t r) {
+      return method == PlanningMethod::kBspMr || team[r].strategic;
+    };
+    const auto bound = [&] {
+      std::vector<CandidateOutcome> o;
+      double kappa = 0;
+      for (std::size_t r = 0; r < c.size(); ++r) {
+        o.push_back(base[r][c[r]]);
+        if (!counted(r)) continue;
+        const LazyTraceBounds::Bound& b = lazy.of[r][c[r]];
+        o.back().position_trace = b.trace;
+        kappa = std::max(kappa, b.condition);
       }
-      o.back().position_trace = b.trace;
-      kappa = std::max(kappa, b.condition);
+      return BoundedCost{method_cost(method, team, o, options.objective),
+                         10 * kappa * kUnitRoundoff};
+    };
+    const auto take = [&](LazyTraceBounds::Bound& b,
+                          const Result<CandidateEvaluator::TraceBounds>& found) {
+      if (!found) {
+        if (lazy.error.empty()) lazy.error = found.status().message();
+        return;
+      }
+      if (found->lower > b.trace) {
+        b.trace = found->lower;
+        b.condition = found->lower_condition;
+      }
+    };
+    // Bounds made for its candidates since (by other combinations).
+    if (const BoundedCost now = bound(); now.cost > current.cost) return now;
+    // The next step: a noiseless bound, else an own bound of a summarised
+    // candidate, else (summarise) of one to summarise.
+    for (std::size_t r = 0; r < c.size() && noiseless; ++r) {
+      LazyTraceBounds::Bound& b = lazy.of[r][c[r]];
+      if (!counted(r) || b.noiseless) continue;
+      b.noiseless = true;
+      take(b, evaluator.position_trace_noiseless_lower_bound(r, c[r]));
+      return bound();
     }
-    return BoundedCost{method_cost(method, team, o, options.objective), 10 * kappa * kUnitRoundoff};
+    for (const bool made : {true, false}) {
+      if (!made && !summarise) break;
+      for (std::size_t r = 0; r < c.size(); ++r) {
+        LazyTraceBounds::Bound& b = lazy.of[r][c[r]];
+        if (!counted(r) || b.own || (made && !evaluator.has_summary(r, c[r]))) continue;
+        b.own = true;
+        take(b, evaluator.position_trace_own_lower_bound(r, c[r]));
+        return bound();
+      }
+    }
+    return std::nullopt;
   };
 }
 
@@ -557,23 +600,29 @@ Result<SearchResult> certified_plan_search(
   // never summarises the others. Otherwise the trace lower bounds below
   // (options.lower_trace_bounds), which need the summary of every candidate
   // whose trace counts (the copies': of every candidate).
+  const bool own_bounds = options.own_bounds_max_prior > 0 &&
+                          evaluator.prior_dimension() <= options.own_bounds_max_prior;
+  const auto lazy_search = [&](bool summarise, const char* bounds) {
+    LazyTraceBounds lazy;
+    const RefinedBound refined = lazy_trace_bounds(evaluator, team, method, options, base,
+                                                   options.noiseless_bounds, summarise, lazy);
+    SearchResult out =
+        certified_search(sizes, lower_at_zero, cost, options, own_bounds ? &refined : nullptr);
+    out.bounds = bounds;
+    if (!lazy.error.empty()) {
+      out.message += (out.message.empty() ? "" : "; ") +
+                     ("trace bounds left at zero where they failed: " + lazy.error);
+    }
+    return out;
+  };
   if (const auto route =
           zero_trace_route(sizes, candidates, lower_at_zero, cost, options.max_certified)) {
-    if (*route) {
-      const bool refine = options.own_bounds_max_prior > 0 &&
-                          evaluator.prior_dimension() <= options.own_bounds_max_prior;
-      OwnBounds own;
-      const CombinationBound refined =
-          own_bounds_refine(evaluator, team, method, options, base, own);
-      SearchResult out =
-          certified_search(sizes, lower_at_zero, cost, options, refine ? &refined : nullptr);
-      out.bounds = "traces at zero";
-      if (!own.error.empty()) {
-        out.message += (out.message.empty() ? "" : "; ") +
-                       ("own bounds at zero where they failed: " + own.error);
-      }
-      return out;
-    }
+    if (*route) return lazy_search(false, "traces at zero");
+  }
+  // The own bounds made as combinations need them, after the noiseless ones.
+  if (own_bounds && options.noiseless_bounds &&
+      options.lower_trace_bounds == LowerTraceBounds::kOwnSummary) {
+    return lazy_search(true, "own trace bounds");
   }
   std::string unsummarised;
   auto found = trace_lower_bounds(evaluator, team, method, options.lower_trace_bounds,

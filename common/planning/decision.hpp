@@ -76,6 +76,16 @@ struct DecisionOptions {
   // their cost (keyframe 0, BSP-MR: the decision 376 -> 263 ms), and only
   // the candidates whose traces count are summarised for them.
   LowerTraceBounds lower_trace_bounds = LowerTraceBounds::kOwnSummary;
+  // Where own bounds apply (own_bounds_max_prior): first the noiseless
+  // lower trace bound (CandidateEvaluator::position_trace_noiseless_lower_
+  // bound: no summary), then the own one, each made for a candidate when a
+  // combination with it comes up and the bounds made so far do not prune
+  // it; with own trace bounds a candidate is then summarised for its bound
+  // only where the cheaper one does not prune. On E5 at keyframe 0 the
+  // straight routes' dead reckoning alone prunes them. Off: the own bounds
+  // of every candidate whose trace counts, made before the search (as
+  // before 2026-12-24).
+  bool noiseless_bounds = true;
   Status validate() const;
 };
 
@@ -128,11 +138,20 @@ struct BoundedCost {
   double cost = 0.0;
   double error = 0.0;  // relative
 };
+// `refined` is asked for a combination's bound one step tighter than
+// `current` (the one it came up at) each time it comes up: a valid lower
+// bound (the search keeps the larger of it and the last), after which the
+// combination goes back in the order at it; or nullopt when it can be
+// tightened no further, and the combination is evaluated. So a bound is
+// made only for a combination that is the least left (each call should do
+// one step of work).
 using CombinationBound = std::function<BoundedCost(const std::vector<std::size_t>&)>;
+using RefinedBound = std::function<std::optional<BoundedCost>(const std::vector<std::size_t>&,
+                                                              const BoundedCost& current)>;
 using CertifiedCost = std::function<Result<BoundedCost>(const std::vector<std::size_t>&)>;
 SearchResult certified_search(const std::vector<std::size_t>& sizes, const CombinationBound& lower,
                               const CertifiedCost& cost, const DecisionOptions& options,
-                              const CombinationBound* refined = nullptr);
+                              const RefinedBound* refined = nullptr);
 
 // A robot's part in the plan.
 struct TeamMember {

@@ -1,6 +1,7 @@
 #include "planning/future_belief.hpp"
 
 #include <Eigen/Cholesky>
+#include <Eigen/LU>
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -255,6 +256,35 @@ Result<FutureFactors> future_factors(
   const auto relative = future_relative_poses(paths, options);
   out.factors.insert(out.factors.end(), relative.begin(), relative.end());
   out.touched_current.assign(touched.begin(), touched.end());
+  return out;
+}
+
+Result<std::vector<Eigen::Matrix<double, 9, 15>>> noiseless_state_jacobians(
+    const CandidatePath& path, const NavState& x0, const geometry::ImuCalibration& calibration,
+    const imu::ImuNoise& noise) {
+  if (Status s = path.validate(); !s) return s;
+  std::vector<Eigen::Matrix<double, 9, 15>> out(path.keyframes.size());
+  out[0].setZero();
+  out[0].leftCols<9>().setIdentity();
+  Eigen::MatrixXd J_i, J_j, J_c;
+  for (std::size_t k = 1; k < path.keyframes.size(); ++k) {
+    // The mean and bias Jacobian alone: the same numbers the future
+    // factor's pre-integration has, without its covariance.
+    imu::PreintegratedImu pim(noise, calibration, imu::PreintegratedImu::Covariance::kNone);
+    for (const auto& m : path.keyframes[k].imu) {
+      if (Status integrated = pim.integrate(m.head<3>(), m.segment<3>(3), m(6)); !integrated) {
+        return integrated.with_context("noiseless propagation of robot " +
+                                       std::to_string(path.robot) + "'s path, keyframe " +
+                                       std::to_string(path.first_keyframe + static_cast<int>(k)));
+      }
+    }
+    const NavState& x_i = k == 1 ? x0 : path.keyframes[k - 1].x;
+    (void)graph::imu_navigation_error(pim, x_i, path.keyframes[k].x, calibration, &J_i, &J_j, &J_c);
+    // 0 = J_i dx_i + J_j dx_j + J_c dc: dx_j = -J_j^-1 (J_i dx_i + J_c dc).
+    Eigen::Matrix<double, 9, 15> moved = Eigen::Matrix<double, 9, 9>(J_i) * out[k - 1];
+    moved.rightCols<6>() += Eigen::Matrix<double, 9, 6>(J_c);
+    out[k] = -Eigen::Matrix<double, 9, 9>(J_j).partialPivLu().solve(moved);
+  }
   return out;
 }
 

@@ -139,6 +139,20 @@ std::vector<graph::Key> future_touched_current(const CandidatePath& path,
                                                const graph::Values& current,
                                                const FutureBeliefOptions& options);
 
+// How a path's future states move with its current state and calibration
+// when its IMU is noiseless: the future IMU factors held at zero residual
+// (every future state then follows from x_0 and the calibration, which
+// stays constant). Entry k is d x_k / d [x_0 (9), c_0 (6)] in tangent
+// layouts (entry 0: [I 0]), from the factors' own Jacobians at their
+// linearisation point: x_0 at `x0` (the current estimate), the later states
+// at their nominal values, every calibration at `calibration`. What a lower
+// bound that only adds information propagates with (the limit of shrinking
+// IMU noise). An error when a keyframe's samples do not pre-integrate,
+// naming it.
+Result<std::vector<Eigen::Matrix<double, 9, 15>>> noiseless_state_jacobians(
+    const CandidatePath& path, const NavState& x0, const geometry::ImuCalibration& calibration,
+    const imu::ImuNoise& noise);
+
 // The relative poses alone (a subset of future_factors' output): between
 // robots at the same keyframe index, within both candidates' first
 // options.relative_pose_keyframes future keyframes, where their nominal

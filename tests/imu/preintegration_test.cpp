@@ -82,12 +82,23 @@ TEST(Preintegration, MatchesGtsamUnitCases) {
     // computation without the 9x9 one: bit for bit the same result.
     PreintegratedImu combined(noise_from(c), calibration_from_gtsam(c["biasHat_acc_gyro"]),
                               PreintegratedImu::Covariance::kCombined);
+    // No covariance at all: the same delta and bias Jacobian.
+    PreintegratedImu none(noise_from(c), calibration_from_gtsam(c["biasHat_acc_gyro"]),
+                          PreintegratedImu::Covariance::kNone);
     const double dt = c["dt"].get<double>();
     for (const auto& s : c["samples_ax_ay_az_wx_wy_wz"]) {
       const Eigen::VectorXd x = to_matrix(s);
       ASSERT_TRUE(pim.integrate(x.head<3>(), x.tail<3>(), dt));
       ASSERT_TRUE(combined.integrate(x.head<3>(), x.tail<3>(), dt));
+      ASSERT_TRUE(none.integrate(x.head<3>(), x.tail<3>(), dt));
     }
+    EXPECT_EQ(none.delta(), pim.delta()) << name;
+    EXPECT_EQ(none.bias_jacobian(), pim.bias_jacobian()) << name;
+    EXPECT_EQ(none.delta_t(), pim.delta_t()) << name;
+    EXPECT_FALSE(none.has_delta_covariance());
+    EXPECT_FALSE(none.has_combined_covariance());
+    EXPECT_DEATH((void)none.covariance(), "Covariance::kNone");
+    EXPECT_DEATH((void)none.combined_covariance(), "Covariance::kNone");
     nlohmann::json ref = c;
     if (c["biasAccOmegaInt"].get<double>() != 0.0) ref.erase("cov15_CombinedImuFactor");
     expect_matches(pim, ref, 1e-9, name);

@@ -368,7 +368,8 @@ void expect_bounds_bracket_every_combination(const Problem& p, bool relaxation_a
   auto whole_system = make_evaluator(p, kWholeSystem);
   ASSERT_TRUE(whole_system) << whole_system.status().to_string();
   const std::size_t robots = evaluator->robot_count();
-  std::vector<std::vector<CandidateEvaluator::TraceBounds>> bounds(robots), own(robots);
+  std::vector<std::vector<CandidateEvaluator::TraceBounds>> bounds(robots), own(robots),
+      noiseless(robots);
   for (std::size_t r = 0; r < robots; ++r) {
     for (std::size_t i = 0; i < evaluator->candidate_count(r); ++i) {
       auto b = evaluator->position_trace_bounds(r, i);
@@ -386,6 +387,14 @@ void expect_bounds_bracket_every_combination(const Problem& p, bool relaxation_a
         const double slack = 10 * kUnit * std::max(o->lower_condition, b->lower_condition);
         EXPECT_LE(o->lower, b->lower * (1 + slack)) << "robot " << r << " candidate " << i;
       }
+      // The noiseless one adds more still: no tighter than the own one.
+      auto n = evaluator->position_trace_noiseless_lower_bound(r, i);
+      ASSERT_TRUE(n) << n.status().to_string();
+      noiseless[r].push_back(*n);
+      EXPECT_GT(n->lower, 0.0) << "robot " << r << " candidate " << i;
+      EXPECT_LE(n->lower,
+                o->lower * (1 + 10 * kUnit * std::max(o->lower_condition, n->lower_condition)))
+          << "robot " << r << " candidate " << i;
     }
   }
   // The same bounds by the other route (copies without conditionals).
@@ -405,7 +414,8 @@ void expect_bounds_bracket_every_combination(const Problem& p, bool relaxation_a
     }
   }
   std::vector<std::size_t> c(robots, 0);
-  double tightest_low = 1, tightest_high = 1e300, tightest_own = 1;
+  double tightest_low = 1, tightest_high = 1e300, tightest_own = 1, tightest_noiseless = 1,
+         loosest_noiseless = 0;
   int combinations = 0;
   for (bool more = true; more; ++combinations) {
     // Against the other route's trace (the whole boundary system).
@@ -422,6 +432,11 @@ void expect_bounds_bracket_every_combination(const Problem& p, bool relaxation_a
       EXPECT_LE(o.lower, t * (1 + 10 * kUnit * std::max(P->condition, o.lower_condition)))
           << "own bound, robot " << r << ", " << ::testing::PrintToString(c);
       tightest_own = std::min(tightest_own, o.lower / t);
+      const CandidateEvaluator::TraceBounds& n = noiseless[r][c[r]];
+      EXPECT_LE(n.lower, t * (1 + 10 * kUnit * std::max(P->condition, n.lower_condition)))
+          << "noiseless bound, robot " << r << ", " << ::testing::PrintToString(c);
+      tightest_noiseless = std::min(tightest_noiseless, n.lower / t);
+      loosest_noiseless = std::max(loosest_noiseless, n.lower / t);
       tightest_low = std::min(tightest_low, b.lower / t);
       tightest_high = std::min(tightest_high, b.upper / t);
     }
@@ -435,9 +450,11 @@ void expect_bounds_bracket_every_combination(const Problem& p, bool relaxation_a
     }
   }
   std::printf(
-      "bounds over %d combinations: lower / trace >= %.3f, own lower / trace >= %.3f, upper / "
-      "trace >= %.3f; the two routes' lower bounds within %.1e\n",
-      combinations, tightest_low, tightest_own, tightest_high, worst_route);
+      "bounds over %d combinations: lower / trace >= %.3f, own lower / trace >= %.3f, noiseless "
+      "lower / trace in [%.3g, %.3g], upper / trace >= %.3f; the two routes' lower bounds within "
+      "%.1e\n",
+      combinations, tightest_low, tightest_own, tightest_noiseless, loosest_noiseless,
+      tightest_high, worst_route);
 }
 
 TEST(CandidateEvaluator, TraceBoundsBracketEveryCombination) {

@@ -10,6 +10,7 @@
 #include <limits>
 #include <optional>
 #include <random>
+#include <set>
 
 #include "graph/dense_kernels.hpp"
 #include "planning/candidates.hpp"
@@ -173,19 +174,31 @@ TEST(Search, CertifiedSearchFindsTheMinimumAndSaysWhy) {
     return c == std::vector<std::size_t>{2, 0} ? BoundedCost{std::nan(""), 0.0} : lower(c);
   };
   EXPECT_EQ(certified_search({5, 5}, nan_at_min, cost, o).choice, (std::vector<std::size_t>{2, 0}));
-  // A refined bound asked at evaluation time prunes what `lower` left:
-  // exact here, so only the minimum's row is evaluated past the first.
-  const CombinationBound exact = [&](const std::vector<std::size_t>& c) {
+  // A refined bound, asked for when a combination is the least left, puts
+  // it back at that bound: exact here (one step, then no more), so only the
+  // minimum is evaluated, and combinations whose `lower` already exceeds the
+  // minimum's cost are never refined.
+  std::set<std::vector<std::size_t>> asked;
+  const RefinedBound exact = [&](const std::vector<std::size_t>& c,
+                                 const BoundedCost&) -> std::optional<BoundedCost> {
+    if (!asked.insert(c).second) return std::nullopt;
     return BoundedCost{cost(c)->cost, 1e-12};
   };
   const SearchResult refined = certified_search({5, 5}, lower, cost, o, &exact);
   EXPECT_TRUE(refined.certified);
   EXPECT_EQ(refined.choice, (std::vector<std::size_t>{2, 0}));
-  EXPECT_EQ(refined.evaluated, 2);  // {0, 0}, then {1, 0} pruned, {2, 0}
+  EXPECT_EQ(refined.evaluated, 1);
   EXPECT_EQ(refined.evaluated + refined.pruned, 25);
+  for (const auto& c : asked) EXPECT_LE(lower(c).cost, cost({2, 0})->cost);
   // It is trusted: one above the minimum's cost prunes the minimum.
-  const CombinationBound wrong = [&](const std::vector<std::size_t>& c) {
-    return c == std::vector<std::size_t>{2, 0} ? BoundedCost{100.0, 0.0} : exact(c);
+  asked.clear();
+  const RefinedBound wrong = [&](const std::vector<std::size_t>& c,
+                                 const BoundedCost& current) -> std::optional<BoundedCost> {
+    if (c == std::vector<std::size_t>{2, 0}) {
+      if (!asked.insert(c).second) return std::nullopt;
+      return BoundedCost{100.0, 0.0};
+    }
+    return exact(c, current);
   };
   EXPECT_EQ(certified_search({5, 5}, lower, cost, o, &wrong).choice,
             (std::vector<std::size_t>{0, 0}));
@@ -389,8 +402,8 @@ TEST(Plan, TheSamePlanOnAnyNumberOfThreads) {
 // the plan is exhaustive search's to the bit (choice and cost). With the
 // default objective the traces weigh little (alpha_x ~ 1): route lengths
 // prune; weighing uncertainty (beta_x = 1 m^2), the zero bounds leave every
-// candidate and the trace lower bounds run (the candidates' own, or the
-// copies').
+// candidate and the trace lower bounds run (the candidates' own, made as
+// combinations need them after the noiseless ones; or the copies').
 TEST(Plan, CertifiedSearchSummarisesOnlyTheCandidatesItsBoundsLeave) {
   test::TeamFlight s = test::make_setup();
   const graph::Values current = s.team->estimate();
@@ -435,6 +448,21 @@ TEST(Plan, CertifiedSearchSummarisesOnlyTheCandidatesItsBoundsLeave) {
       EXPECT_EQ(z->search.cost, bb->search.cost) << to_string(c.method);
       EXPECT_LE(bb->search.evaluated, z->search.evaluated) << to_string(c.method);
       without_own = z->search.evaluated;
+    } else if (std::string(c.bounds) == "own trace bounds") {
+      // Made as combinations need them, after the noiseless ones: no more
+      // summaries than the own bounds of every candidate made first (the
+      // form without the noiseless bounds), the same plan.
+      DecisionOptions eager = c.options;
+      eager.noiseless_bounds = false;
+      const CandidateEvaluator first = fresh();
+      auto e = plan(first, team, c.method, eager);
+      ASSERT_TRUE(e) << e.status().to_string();
+      EXPECT_TRUE(e->search.certified);
+      EXPECT_EQ(e->search.bounds, "own trace bounds");
+      EXPECT_EQ(first.summaries_made(), all);
+      EXPECT_LT(made, all);
+      EXPECT_EQ(e->search.choice, bb->search.choice);
+      EXPECT_EQ(e->search.cost, bb->search.cost);
     } else {
       EXPECT_EQ(made, all);
     }

@@ -7,6 +7,8 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Dense>
+#include <cstdio>
+#include <limits>
 #include <map>
 #include <set>
 
@@ -195,6 +197,61 @@ TEST(FutureBelief, ExpectedObservationsAreEveryLandmarkInView) {
       << wrong.status().message();
   EXPECT_FALSE(future_factors({&p}, s.robots, current, options, {nullptr}));
   EXPECT_FALSE(future_factors({&p}, s.robots, current, options, {&observed, &observed}));
+}
+
+// The noiseless propagation is the derivative of the IMU's prediction
+// composed along the path: on a path whose states are that prediction (each
+// IMU factor at zero residual), central differences of the composed
+// prediction in each of the 15 directions of [x_0, c_0] against it.
+TEST(FutureBelief, NoiselessStateJacobiansAreTheComposedPredictionsDerivative) {
+  TeamFlight s = make_setup();
+  const graph::Values current = s.team->estimate();
+  CandidatePath path = nominal_path(s, 1, 25);
+  const auto c0 = current.get<geometry::ImuCalibration>(
+      Key::calibration(1, static_cast<std::uint64_t>(path.first_keyframe)));
+  const imu::ImuNoise& noise = s.robots.at(1).imu;
+  std::vector<imu::PreintegratedImu> pims;
+  for (std::size_t k = 1; k < path.keyframes.size(); ++k) {
+    pims.emplace_back(noise, c0, imu::PreintegratedImu::Covariance::kNone);
+    for (const auto& m : path.keyframes[k].imu) {
+      ASSERT_TRUE(pims.back().integrate(m.head<3>(), m.segment<3>(3), m(6)));
+    }
+    path.keyframes[k].x = pims.back().predict(path.keyframes[k - 1].x, c0);
+  }
+  const auto composed = [&](const Eigen::Matrix<double, 15, 1>& d) {
+    std::vector<NavState> x = {path.keyframes[0].x.retract(d.head<9>())};
+    const geometry::ImuCalibration c = c0.retract(d.tail<6>());
+    for (const auto& pim : pims) x.push_back(pim.predict(x.back(), c));
+    return x;
+  };
+  auto phi = noiseless_state_jacobians(path, path.keyframes[0].x, c0, noise);
+  ASSERT_TRUE(phi) << phi.status().to_string();
+  ASSERT_EQ(phi->size(), path.keyframes.size());
+  EXPECT_EQ((*phi)[0], (Eigen::Matrix<double, 9, 15>() << Eigen::Matrix<double, 9, 9>::Identity(),
+                        Eigen::Matrix<double, 9, 6>::Zero())
+                           .finished());
+  constexpr double h = 1e-6;
+  double worst = 0;
+  for (int j = 0; j < 15; ++j) {
+    Eigen::Matrix<double, 15, 1> d = Eigen::Matrix<double, 15, 1>::Zero();
+    d(j) = h;
+    const auto plus = composed(d), minus = composed(-d);
+    for (std::size_t k = 1; k < path.keyframes.size(); ++k) {
+      const Eigen::Matrix<double, 9, 1> numeric =
+          (path.keyframes[k].x.local(plus[k]) - path.keyframes[k].x.local(minus[k])) / (2 * h);
+      const double scale = std::max(1.0, (*phi)[k].col(j).norm());
+      worst = std::max(worst, (numeric - (*phi)[k].col(j)).norm() / scale);
+    }
+  }
+  EXPECT_LT(worst, 1e-6);
+  std::printf("noiseless state Jacobians against central differences: %.1e\n", worst);
+  // Samples that do not pre-integrate are an error naming the keyframe.
+  CandidatePath bad = path;
+  bad.keyframes[3].imu[0](0) = std::numeric_limits<double>::quiet_NaN();
+  auto refused = noiseless_state_jacobians(bad, bad.keyframes[0].x, c0, noise);
+  ASSERT_FALSE(refused);
+  EXPECT_NE(refused.status().message().find("keyframe"), std::string::npos)
+      << refused.status().message();
 }
 
 TEST(FutureBelief, RefusesFactorsOutsideTheCondensedBelief) {
