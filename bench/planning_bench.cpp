@@ -240,7 +240,7 @@ void BM_Decision(benchmark::State& state) {
   planning::DecisionOptions exhaustive = options;
   exhaustive.certified = false;
   if (!use_kernels(state, state.range(3))) return;
-  long evaluated = 0;
+  long evaluated = 0, noiseless = 0;
   std::size_t summarised = 0;
   int route = -1;
   bool same = true;
@@ -250,6 +250,7 @@ void BM_Decision(benchmark::State& state) {
     auto plan = planning::plan(*ev, s.problem.members, method, options);
     COBSP_CHECK(plan && plan->search.status == planning::PlanStatus::kSolved, "a solved plan");
     evaluated = plan->search.evaluated;
+    noiseless = plan->search.noiseless_bounds;
     summarised = ev->summaries_made();
     route = plan->search.bounds == "traces at zero"     ? 0
             : plan->search.bounds == "own trace bounds" ? 1
@@ -266,6 +267,7 @@ void BM_Decision(benchmark::State& state) {
   // at zero, 1 the candidates' own trace lower bounds, 2 the copies' (-1:
   // exhaustive).
   state.counters["summarised"] = static_cast<double>(summarised);
+  state.counters["noiseless_bounds"] = static_cast<double>(noiseless);
   state.counters["bounds"] = options.certified ? route : -1;
   state.counters["same_choice"] = same ? 1 : 0;
   graph::set_dense_kernels(graph::default_dense_kernels());

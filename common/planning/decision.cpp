@@ -480,6 +480,22 @@ struct LazyTraceBounds {
   };
   std::vector<std::vector<Bound>> of;  // per robot, per candidate
   std::string error;
+  // The candidates given noiseless bounds, in that order. Where the last
+  // kNoiselessTrial of them were all summarised after all (for their own
+  // bound or an evaluation), no more are made: where flights see landmarks
+  // to the end the noiseless bound is a few per cent of the trace (E5 late,
+  // the thesis layout) and each costs a fifth of a summary for nothing. Only
+  // which valid bounds are made depends on it, never the plan.
+  static constexpr std::size_t kNoiselessTrial = 4;
+  std::vector<std::pair<std::size_t, std::size_t>> noiseless_order;
+  bool noiseless_pays(const CandidateEvaluator& evaluator) const {
+    if (noiseless_order.size() < kNoiselessTrial) return true;
+    for (std::size_t n = noiseless_order.size() - kNoiselessTrial; n < noiseless_order.size();
+         ++n) {
+      if (!evaluator.has_summary(noiseless_order[n].first, noiseless_order[n].second)) return true;
+    }
+    return false;
+  }
 };
 RefinedBound lazy_trace_bounds(const CandidateEvaluator& evaluator,
                                const std::vector<TeamMember>& team, PlanningMethod method,
@@ -523,10 +539,11 @@ RefinedBound lazy_trace_bounds(const CandidateEvaluator& evaluator,
     if (const BoundedCost now = bound(); now.cost > current.cost) return now;
     // The next step: a noiseless bound, else an own bound of a summarised
     // candidate, else (summarise) of one to summarise.
-    for (std::size_t r = 0; r < c.size() && noiseless; ++r) {
+    for (std::size_t r = 0; r < c.size() && noiseless && lazy.noiseless_pays(evaluator); ++r) {
       LazyTraceBounds::Bound& b = lazy.of[r][c[r]];
       if (!counted(r) || b.noiseless) continue;
       b.noiseless = true;
+      lazy.noiseless_order.emplace_back(r, c[r]);
       take(b, evaluator.position_trace_noiseless_lower_bound(r, c[r]));
       return bound();
     }
@@ -602,13 +619,19 @@ Result<SearchResult> certified_plan_search(
   // whose trace counts (the copies': of every candidate).
   const bool own_bounds = options.own_bounds_max_prior > 0 &&
                           evaluator.prior_dimension() <= options.own_bounds_max_prior;
+  // The noiseless bounds only where candidates are summarised for their
+  // bounds: on traces at zero a candidate is summarised for an evaluation
+  // soon after its noiseless bound, which then spared nothing (E5 keyframe
+  // 60, BSP-MR: 28 made for one summary fewer, 8% slower).
   const auto lazy_search = [&](bool summarise, const char* bounds) {
     LazyTraceBounds lazy;
-    const RefinedBound refined = lazy_trace_bounds(evaluator, team, method, options, base,
-                                                   options.noiseless_bounds, summarise, lazy);
+    const RefinedBound refined =
+        lazy_trace_bounds(evaluator, team, method, options, base,
+                          options.noiseless_bounds && summarise, summarise, lazy);
     SearchResult out =
         certified_search(sizes, lower_at_zero, cost, options, own_bounds ? &refined : nullptr);
     out.bounds = bounds;
+    out.noiseless_bounds = static_cast<long>(lazy.noiseless_order.size());
     if (!lazy.error.empty()) {
       out.message += (out.message.empty() ? "" : "; ") +
                      ("trace bounds left at zero where they failed: " + lazy.error);

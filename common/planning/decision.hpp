@@ -105,6 +105,9 @@ struct SearchResult {
   // exhaustive search's (when status is kSolved).
   bool certified = false;
   long pruned = 0;
+  // Noiseless lower trace bounds the search made (DecisionOptions::
+  // noiseless_bounds).
+  long noiseless_bounds = 0;
   double margin = 0.0;  // relative: the evaluator's and the bounds' error, 10 kappa u
   // A team plan's certified search: the lower bounds it pruned by, "traces
   // at zero" (no belief needed: candidates it pruned are never summarised;
