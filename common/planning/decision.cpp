@@ -488,6 +488,7 @@ struct LazyTraceBounds {
   // which valid bounds are made depends on it, never the plan.
   static constexpr std::size_t kNoiselessTrial = 4;
   std::vector<std::pair<std::size_t, std::size_t>> noiseless_order;
+  bool rest_made = false;  // the own bounds of every candidate with neither
   bool noiseless_pays(const CandidateEvaluator& evaluator) const {
     if (noiseless_order.size() < kNoiselessTrial) return true;
     for (std::size_t n = noiseless_order.size() - kNoiselessTrial; n < noiseless_order.size();
@@ -547,15 +548,43 @@ RefinedBound lazy_trace_bounds(const CandidateEvaluator& evaluator,
       take(b, evaluator.position_trace_noiseless_lower_bound(r, c[r]));
       return bound();
     }
+    // Then the own bounds: of the summarised candidates first (no summary
+    // to make), else (summarise) of the rest of this combination's, on the
+    // options' threads. Once the noiseless bounds stop paying (flights that
+    // see landmarks to the end: nearly every candidate will need its own
+    // bound), of every candidate with neither bound yet, at once, so that
+    // their summaries share the threads as when every own bound was made
+    // first. The same bounds for any thread count.
     for (const bool made : {true, false}) {
       if (!made && !summarise) break;
+      std::vector<std::pair<std::size_t, std::size_t>> wanted;
       for (std::size_t r = 0; r < c.size(); ++r) {
-        LazyTraceBounds::Bound& b = lazy.of[r][c[r]];
-        if (!counted(r) || b.own || (made && !evaluator.has_summary(r, c[r]))) continue;
-        b.own = true;
-        take(b, evaluator.position_trace_own_lower_bound(r, c[r]));
-        return bound();
+        const LazyTraceBounds::Bound& b = lazy.of[r][c[r]];
+        if (counted(r) && !b.own && (!made || evaluator.has_summary(r, c[r]))) {
+          wanted.emplace_back(r, c[r]);
+        }
       }
+      if (wanted.empty()) continue;
+      if (!made && noiseless && !lazy.rest_made && !lazy.noiseless_pays(evaluator)) {
+        lazy.rest_made = true;
+        for (std::size_t r = 0; r < lazy.of.size(); ++r) {
+          for (std::size_t i = 0; i < lazy.of[r].size() && counted(r); ++i) {
+            const LazyTraceBounds::Bound& b = lazy.of[r][i];
+            if (!b.own && !b.noiseless && i != c[r]) wanted.emplace_back(r, i);
+          }
+        }
+      }
+      std::vector<std::optional<Result<CandidateEvaluator::TraceBounds>>> found(wanted.size());
+      parallel_for(wanted.size(), options.threads, [&](std::size_t k) {
+        found[k].emplace(
+            evaluator.position_trace_own_lower_bound(wanted[k].first, wanted[k].second));
+      });
+      for (std::size_t k = 0; k < wanted.size(); ++k) {
+        LazyTraceBounds::Bound& b = lazy.of[wanted[k].first][wanted[k].second];
+        b.own = true;
+        take(b, *found[k]);
+      }
+      return bound();
     }
     return std::nullopt;
   };
