@@ -368,7 +368,9 @@ TEST(Plan, TheSamePlanOnAnyNumberOfThreads) {
   EXPECT_FALSE(CandidateEvaluator::create(p.candidates, s.robots, current, p.future, marginal, 0));
   const Eigen::Vector2d goal = p.goal.center();
   const std::vector<TeamMember> team = {{true, goal}, {false, goal}, {false, goal}};
-  for (DecisionOptions options : {unhurried(), descent(), certified()}) {
+  // Weighing uncertainty: the own-bounds route, its bounds made as
+  // combinations come up (some together, on the threads).
+  for (DecisionOptions options : {unhurried(), descent(), certified(), weighing_uncertainty()}) {
     DecisionOptions threaded = options;
     threaded.threads = 3;
     for (PlanningMethod m : {PlanningMethod::kBspMr, PlanningMethod::kExpendableMr}) {
@@ -380,6 +382,12 @@ TEST(Plan, TheSamePlanOnAnyNumberOfThreads) {
       EXPECT_EQ(parallel->search.cost, serial->search.cost);  // bitwise
       EXPECT_EQ(parallel->search.evaluated, serial->search.evaluated);
       EXPECT_EQ(parallel->search.order, serial->search.order);
+      EXPECT_EQ(parallel->search.bounds, serial->search.bounds);
+      EXPECT_EQ(parallel->search.noiseless_bounds, serial->search.noiseless_bounds);
+      if (options.objective.beta_x == weighing_uncertainty().objective.beta_x) {
+        EXPECT_EQ(serial->search.bounds, "own trace bounds") << to_string(m);
+        EXPECT_GT(serial->search.noiseless_bounds, 0) << to_string(m);
+      }
       ASSERT_EQ(parallel->evaluated.size(), serial->evaluated.size());
       for (std::size_t i = 0; i < serial->evaluated.size(); ++i) {
         EXPECT_EQ(parallel->evaluated[i].choice, serial->evaluated[i].choice);
@@ -437,6 +445,7 @@ TEST(Plan, CertifiedSearchSummarisesOnlyTheCandidatesItsBoundsLeave) {
     long without_own = bb->search.evaluated;
     if (std::string(c.bounds) == "traces at zero") {
       EXPECT_LT(made, all) << to_string(c.method);
+      EXPECT_EQ(bb->search.noiseless_bounds, 0) << "not on traces at zero";
       // Without the own bounds: the same plan, no fewer evaluations.
       DecisionOptions zero_only = c.options;
       zero_only.own_bounds_max_prior = 0;
@@ -460,6 +469,9 @@ TEST(Plan, CertifiedSearchSummarisesOnlyTheCandidatesItsBoundsLeave) {
       EXPECT_TRUE(e->search.certified);
       EXPECT_EQ(e->search.bounds, "own trace bounds");
       EXPECT_EQ(first.summaries_made(), all);
+      EXPECT_EQ(e->search.noiseless_bounds, 0);
+      EXPECT_GT(bb->search.noiseless_bounds, 0);
+      EXPECT_LE(bb->search.noiseless_bounds, static_cast<long>(all));
       EXPECT_LT(made, all);
       EXPECT_EQ(e->search.choice, bb->search.choice);
       EXPECT_EQ(e->search.cost, bb->search.cost);
