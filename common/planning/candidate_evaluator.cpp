@@ -1431,26 +1431,35 @@ void for_each_known_partner_relative_pose(
   }
 }
 
-// Adds to H at `layout` the information of the relative poses between
-// `path` (robot #`robot`'s) and every candidate of every other robot, their
-// poses known exactly.
-void add_known_partner_relative_poses(const std::vector<std::vector<CandidatePath>>& candidates,
-                                      const FutureBeliefOptions& options, std::size_t robot,
-                                      const CandidatePath& path, const Layout& layout,
-                                      Eigen::MatrixXd& H) {
+// Adds to H at `layout` the information of a candidate's relative poses
+// with the other robots' candidates, their poses known exactly (`poses`:
+// known_partner_poses).
+void add_known_partner_relative_poses(
+    const std::vector<std::pair<Key, Eigen::Matrix<double, 6, 9>>>& poses, const Layout& layout,
+    Eigen::MatrixXd& H) {
   const std::vector<int> pose = {0, 1, 2, 6, 7, 8};
-  for_each_known_partner_relative_pose(
-      candidates, options, robot, path, [&](Key k, const Eigen::MatrixXd& J) {
-        const auto it = layout.at.find(k);
-        COBSP_CHECK(it != layout.at.end(),
-                    "a relative pose's keyframe " + k.str() + " is kept on the boundary");
-        const auto [o, d] = it->second;
-        const Eigen::MatrixXd Ja = d == 6 ? Eigen::MatrixXd(J(Eigen::all, pose)) : J;
-        H.block(o, o, d, d).noalias() += Ja.transpose() * Ja;
-      });
+  for (const auto& [k, J] : poses) {
+    const auto it = layout.at.find(k);
+    COBSP_CHECK(it != layout.at.end(),
+                "a relative pose's keyframe " + k.str() + " is kept on the boundary");
+    const auto [o, d] = it->second;
+    const Eigen::MatrixXd Ja = d == 6 ? Eigen::MatrixXd(J(Eigen::all, pose)) : Eigen::MatrixXd(J);
+    H.block(o, o, d, d).noalias() += Ja.transpose() * Ja;
+  }
 }
 
 }  // namespace
+
+const std::vector<std::pair<Key, Eigen::Matrix<double, 6, 9>>>&
+CandidateEvaluator::known_partner_poses(std::size_t robot, std::size_t candidate) const {
+  SummaryCache::Entry& entry = *summary_cache_->entries[robot][candidate];
+  std::call_once(entry.partner_once, [&] {
+    for_each_known_partner_relative_pose(
+        candidates_, options_, robot, candidates_[robot][candidate],
+        [&](Key k, const Eigen::MatrixXd& J) { entry.partner_poses.emplace_back(k, J); });
+  });
+  return entry.partner_poses;
+}
 
 Result<CandidateEvaluator::TraceBounds> CandidateEvaluator::position_trace_own_lower_bound(
     std::size_t robot, std::size_t candidate) const {
@@ -1480,7 +1489,7 @@ Result<CandidateEvaluator::TraceBounds> CandidateEvaluator::position_trace_own_l
   if (!whole) return whole.status().with_context("own lower bound");
   auto [layout, H] = bound_system(base, **whole, prior_offset_, own, final_keys({&own_path}),
                                   [](Key k) { return k.kind() != graph::VariableKind::kLandmark; });
-  add_known_partner_relative_poses(candidates_, options_, robot, own_path, layout, H);
+  add_known_partner_relative_poses(known_partner_poses(robot, candidate), layout, H);
   const auto trace = position_trace_of_tail(std::move(H), 15);  // [x (9), c (6)]
   if (!trace) return out;                                       // lower stays 0
   out.lower = trace->first;
@@ -1532,12 +1541,10 @@ Result<CandidateEvaluator::TraceBounds> CandidateEvaluator::position_trace_noise
       H.noalias() += A.transpose() * A;
     }
   }
-  for_each_known_partner_relative_pose(
-      candidates_, options_, robot, path, [&](Key k, const Eigen::MatrixXd& Jk) {
-        const Eigen::Matrix<double, 6, 15> A =
-            Eigen::Matrix<double, 6, 9>(Jk) * (*phi)[k.index() - k0];
-        H.noalias() += A.transpose() * A;
-      });
+  for (const auto& [k, Jk] : known_partner_poses(robot, candidate)) {
+    const Eigen::Matrix<double, 6, 15> A = Jk * (*phi)[k.index() - k0];
+    H.noalias() += A.transpose() * A;
+  }
   // The final position's covariance: S H^-1 S^T, S the position rows of
   // d x_K / d [x_0, c_0].
   const Eigen::Matrix<double, 15, 3> St = phi->back().topRows<3>().transpose();

@@ -305,6 +305,11 @@ class CandidateEvaluator {
   struct SummaryCache {
     struct Entry {
       std::vector<int> kept;  // keyframe steps kept for relative poses (set at create)
+      // Its relative poses with every other robot's candidates, their poses
+      // known exactly: each one's whitened Jacobian on this candidate's state
+      // (what both lower bounds that know the partners' poses add), made once.
+      std::once_flag partner_once;
+      std::vector<std::pair<graph::Key, Eigen::Matrix<double, 6, 9>>> partner_poses;
       std::once_flag once;
       std::optional<Result<Summary>> value;
       std::atomic<bool> ok{false};  // value made and ok (has_summary)
@@ -315,6 +320,9 @@ class CandidateEvaluator {
   std::shared_ptr<SummaryCache> summary_cache_;
   // A summary summary_of has made (a broken invariant otherwise).
   const Summary& summary(std::size_t robot, std::size_t candidate) const;
+  // SummaryCache::Entry::partner_poses of a candidate (made on first need).
+  const std::vector<std::pair<graph::Key, Eigen::Matrix<double, 6, 9>>>& known_partner_poses(
+      std::size_t robot, std::size_t candidate) const;
   // An error naming them unless robot #robot has that candidate.
   Status check_candidate(std::size_t robot, std::size_t candidate) const;
   // related_[a][b]: some candidates of robots a and b have relative poses.
