@@ -1532,8 +1532,9 @@ Result<CandidateEvaluator::TraceBounds> CandidateEvaluator::position_trace_noise
     at.insert_or_assign(xk, path.keyframes[k].x);
     for (const auto& [id, uv] : seen[k]) {
       const Key l = Key::landmark(id);
-      at.insert_or_assign(l, values_.contains(l) ? values_.get<graph::Point3>(l)
-                                                 : graph::Point3{options_.landmarks.at(id).p_W});
+      const PlanningLandmark& lm = options_.landmarks.at(id);
+      at.insert_or_assign(l, observes_current(lm, l, values_) ? values_.get<graph::Point3>(l)
+                                                              : graph::Point3{lm.p_W});
       const graph::ProjectionFactor f(xk, l, uv, o.camera, pixel);
       (void)f.evaluate_error(at, &J);
       f.noise().whiten(J[0]);

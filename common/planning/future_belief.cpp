@@ -52,13 +52,11 @@ std::vector<std::pair<std::uint64_t, Eigen::Vector2d>> observations_at(
   return in_view;
 }
 
-// Whether an observed planning landmark is a current variable (mapped, or
-// known without a prior) rather than a known one entering with its prior.
+}  // namespace
+
 bool observes_current(const PlanningLandmark& lm, Key l, const graph::Values& current) {
   return !(lm.prior_sigma > 0 && !current.contains(l));
 }
-
-}  // namespace
 
 LandmarkIndex::LandmarkIndex(const std::map<std::uint64_t, PlanningLandmark>& landmarks) {
   for (const auto& [id, lm] : landmarks) {

@@ -54,6 +54,11 @@ struct PlanningLandmark {
   double prior_sigma = 0.0;  // m; 0: mapped (a current variable)
 };
 
+// Whether an observed planning landmark is a current variable (mapped, or
+// known without a prior: linearised at its estimate in `current`) rather
+// than a known one entering with its prior (at its prior position).
+bool observes_current(const PlanningLandmark& lm, graph::Key l, const graph::Values& current);
+
 struct FutureBeliefOptions {
   std::map<std::uint64_t, PlanningLandmark> landmarks;
   int image_width = 640, image_height = 480;  // pixels, for visibility
