@@ -226,10 +226,11 @@ planning::DecisionOptions decision_options(const E5& s) {
 // combinations evaluated, and whether both chose the same; on each of the
 // dense kernels (kernels 0: the baseline, 1: the dispatched AVX2 + FMA,
 // 2: OpenBLAS). certified 1: the default (the noiseless lower trace bounds,
-// then the candidates' own, made as combinations come up), 2: the copies'
-// trace lower bounds instead, 3: without the noiseless bounds (the own
-// ones of every candidate made first, the default before 2026-12-24),
-// 0: exhaustive.
+// then the known-map ones, then the candidates' own, made as combinations
+// come up), 2: the copies' trace lower bounds instead, 3: without the
+// noiseless and known-map bounds (the own ones of every candidate made
+// first, the default before 2026-12-24), 4: without the known-map bounds
+// (the default before 2026-12-25), 0: exhaustive.
 void BM_Decision(benchmark::State& state) {
   const E5& s = e5(static_cast<int>(state.range(0)));
   const auto method = static_cast<planning::PlanningMethod>(state.range(1));
@@ -237,10 +238,11 @@ void BM_Decision(benchmark::State& state) {
   options.certified = state.range(2) != 0;
   if (state.range(2) == 2) options.lower_trace_bounds = planning::LowerTraceBounds::kCopies;
   if (state.range(2) == 3) options.noiseless_bounds = false;
+  if (state.range(2) == 3 || state.range(2) == 4) options.known_map_bounds = false;
   planning::DecisionOptions exhaustive = options;
   exhaustive.certified = false;
   if (!use_kernels(state, state.range(3))) return;
-  long evaluated = 0, noiseless = 0;
+  long evaluated = 0, noiseless = 0, known_map = 0;
   std::size_t summarised = 0;
   int route = -1;
   bool same = true;
@@ -251,6 +253,7 @@ void BM_Decision(benchmark::State& state) {
     COBSP_CHECK(plan && plan->search.status == planning::PlanStatus::kSolved, "a solved plan");
     evaluated = plan->search.evaluated;
     noiseless = plan->search.noiseless_bounds;
+    known_map = plan->search.known_map_bounds;
     summarised = ev->summaries_made();
     route = plan->search.bounds == "traces at zero"     ? 0
             : plan->search.bounds == "own trace bounds" ? 1
@@ -268,13 +271,14 @@ void BM_Decision(benchmark::State& state) {
   // exhaustive).
   state.counters["summarised"] = static_cast<double>(summarised);
   state.counters["noiseless_bounds"] = static_cast<double>(noiseless);
+  state.counters["known_map_bounds"] = static_cast<double>(known_map);
   state.counters["bounds"] = options.certified ? route : -1;
   state.counters["same_choice"] = same ? 1 : 0;
   graph::set_dense_kernels(graph::default_dense_kernels());
 }
 // Every keyframe and method: certified and exhaustive on every kernel
-// table, the copies' bounds and the own bounds without the noiseless ones
-// on the default one.
+// table, the copies' bounds, the own bounds without the cheaper ones and
+// without the known-map ones on the default one.
 void decision_args(benchmark::internal::Benchmark* b) {
   b->ArgNames({"keyframe", "method", "certified", "kernels"});
   for (long keyframe : {0, 60, 120}) {
@@ -286,6 +290,7 @@ void decision_args(benchmark::internal::Benchmark* b) {
       }
       b->Args({keyframe, m, 2, 1});
       b->Args({keyframe, m, 3, 1});
+      b->Args({keyframe, m, 4, 1});
     }
   }
 }

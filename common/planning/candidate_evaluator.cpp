@@ -16,6 +16,7 @@
 #include "graph/batch_solver.hpp"
 #include "graph/dense_inverse.hpp"
 #include "graph/dense_kernels.hpp"
+#include "graph/householder.hpp"
 #include "graph/index_runs.hpp"
 #include "graph/sqrt_elimination.hpp"
 
@@ -801,14 +802,29 @@ Status CandidateEvaluator::check_candidate(std::size_t robot, std::size_t candid
   return Status::ok();
 }
 
+Result<std::shared_ptr<const FutureFactors>> CandidateEvaluator::future_of(
+    std::size_t robot, std::size_t candidate) const {
+  auto future = future_factors({&candidates_[robot][candidate]}, robots_, values_, options_,
+                               {&observations_[robot][candidate]});
+  if (!future) return future.status();
+  return std::make_shared<const FutureFactors>(std::move(*future));
+}
+
 Status CandidateEvaluator::summary_of(std::size_t robot, std::size_t candidate) const {
   if (Status st = check_candidate(robot, candidate); !st) return st;
   SummaryCache::Entry& entry = *summary_cache_->entries[robot][candidate];
   std::call_once(entry.once, [&] {
     const CandidatePath& c = candidates_[robot][candidate];
-    auto future =
-        future_factors({&c}, robots_, values_, options_, {&observations_[robot][candidate]});
-    auto s = future ? summarise(c, *future, entry.kept, values_) : Result<Summary>(future.status());
+    std::shared_ptr<const FutureFactors> kept;
+    {
+      const std::lock_guard<std::mutex> lock(entry.future_mutex);
+      kept = std::move(entry.future);
+      entry.future_taken = true;
+    }
+    auto future = kept ? Result<std::shared_ptr<const FutureFactors>>(std::move(kept))
+                       : future_of(robot, candidate);
+    auto s =
+        future ? summarise(c, **future, entry.kept, values_) : Result<Summary>(future.status());
     if (s && !s->new_known.empty()) {
       std::vector<Key> known;
       for (std::uint64_t id : s->new_known) known.push_back(Key::landmark(id));
@@ -1497,6 +1513,22 @@ Result<CandidateEvaluator::TraceBounds> CandidateEvaluator::position_trace_own_l
   return out;
 }
 
+Result<Eigen::Matrix<double, 15, 15>> CandidateEvaluator::current_state_information(Key x0,
+                                                                                    Key c0) const {
+  auto whole = whole_prior_information();
+  if (!whole) return whole.status();
+  const std::array<std::pair<int, int>, 2> blocks = {std::pair{prior_offset_.at(x0), 9},
+                                                     std::pair{prior_offset_.at(c0), 6}};
+  Eigen::Matrix<double, 15, 15> H;
+  for (int a = 0, ra = 0; a < 2; ra += blocks[a++].second) {
+    for (int b = 0, rb = 0; b < 2; rb += blocks[b++].second) {
+      H.block(ra, rb, blocks[a].second, blocks[b].second) =
+          (**whole).block(blocks[a].first, blocks[b].first, blocks[a].second, blocks[b].second);
+    }
+  }
+  return H;
+}
+
 Result<CandidateEvaluator::TraceBounds> CandidateEvaluator::position_trace_noiseless_lower_bound(
     std::size_t robot, std::size_t candidate) const {
   if (Status st = check_candidate(robot, candidate); !st) return st;
@@ -1508,19 +1540,9 @@ Result<CandidateEvaluator::TraceBounds> CandidateEvaluator::position_trace_noise
   const auto& calibration = values_.get<geometry::ImuCalibration>(c0);
   auto phi = noiseless_state_jacobians(path, values_.get<NavState>(x0), calibration, o.imu);
   if (!phi) return phi.status().with_context("noiseless lower bound");
-  // The prior: the belief's information on [x_0, c_0] with every other
-  // condensed key known (a sub-block of the whole information).
-  auto whole = whole_prior_information();
-  if (!whole) return whole.status().with_context("noiseless lower bound");
-  const std::array<std::pair<int, int>, 2> blocks = {std::pair{prior_offset_.at(x0), 9},
-                                                     std::pair{prior_offset_.at(c0), 6}};
-  Eigen::Matrix<double, 15, 15> H;
-  for (int a = 0, ra = 0; a < 2; ra += blocks[a++].second) {
-    for (int b = 0, rb = 0; b < 2; rb += blocks[b++].second) {
-      H.block(ra, rb, blocks[a].second, blocks[b].second) =
-          (**whole).block(blocks[a].first, blocks[b].first, blocks[a].second, blocks[b].second);
-    }
-  }
+  auto prior = current_state_information(x0, c0);
+  if (!prior) return prior.status().with_context("noiseless lower bound");
+  Eigen::Matrix<double, 15, 15> H = *prior;
   // Each expected observation, its landmark known: its whitened Jacobian on
   // x_k, through x_k's dependence on [x_0, c_0].
   const auto pixel = graph::NoiseModel::isotropic(2, o.pixel_sigma);
@@ -1557,6 +1579,87 @@ Result<CandidateEvaluator::TraceBounds> CandidateEvaluator::position_trace_noise
   }
   out.lower = position.trace();
   out.lower_condition = condition;
+  return out;
+}
+
+Result<CandidateEvaluator::TraceBounds> CandidateEvaluator::position_trace_known_map_lower_bound(
+    std::size_t robot, std::size_t candidate) const {
+  if (Status st = check_candidate(robot, candidate); !st) return st;
+  TraceBounds out;  // upper not computed
+  const auto context = [](const Status& st) { return st.with_context("known-map lower bound"); };
+  SummaryCache::Entry& entry = *summary_cache_->entries[robot][candidate];
+  std::shared_ptr<const FutureFactors> future;
+  {
+    const std::lock_guard<std::mutex> lock(entry.future_mutex);
+    future = entry.future;
+  }
+  if (!future) {
+    auto made = future_of(robot, candidate);
+    if (!made) return context(made.status());
+    future = std::move(*made);
+    const std::lock_guard<std::mutex> lock(entry.future_mutex);
+    if (!entry.future_taken && !entry.future) entry.future = future;
+  }
+  const CandidatePath& path = candidates_[robot][candidate];
+  const auto k0 = static_cast<std::uint64_t>(path.first_keyframe);
+  const std::size_t K = path.keyframes.size() - 1;
+  auto prior =
+      current_state_information(Key::nav_state(path.robot, k0), Key::calibration(path.robot, k0));
+  if (!prior) return context(prior.status());
+  const Eigen::LLT<Eigen::Matrix<double, 15, 15>> prior_root(*prior);
+  if (prior_root.info() != Eigen::Success) return out;  // lower stays 0
+  // Variable k: [x_k, c_k], eliminated in keyframe order (the last kept).
+  graph::SqrtEliminator<double> chain(std::vector<int>(K + 1, 15));
+  if (Status st = chain.add({0}, prior_root.matrixU().toDenseMatrix()); !st) return context(st);
+  graph::Values values = future->nominal;
+  for (Key k : future->touched_current) values.insert_or_assign(k, values_.at(k));
+  // Each keyframe's rows on x_k alone (its landmarks known): its
+  // observations' and relative poses' whitened Jacobians.
+  std::vector<Eigen::MatrixXd> on_state(K + 1);
+  const auto append = [&](std::uint64_t index, const auto& J) {
+    Eigen::MatrixXd& rows = on_state[static_cast<std::size_t>(index - k0)];
+    rows.conservativeResize(rows.rows() + J.rows(), 9);
+    rows.bottomRows(J.rows()) = J;
+  };
+  for (const auto& f : future->factors) {
+    if (dynamic_cast<const graph::LandmarkPriorFactor*>(f.get()) != nullptr) continue;
+    const Eigen::MatrixXd J = graph::whitened_jacobian<double>(*f, values);
+    const std::vector<Key>& keys = f->keys();
+    if (dynamic_cast<const graph::CombinedImuFactor*>(f.get()) != nullptr) {
+      // Keys [x_i, x_j, c_i, c_j]: columns regrouped as [x_i, c_i, x_j, c_j].
+      Eigen::MatrixXd rows(J.rows(), 30);
+      rows << J.middleCols(0, 9), J.middleCols(18, 6), J.middleCols(9, 9), J.middleCols(24, 6);
+      const auto i = static_cast<int>(keys[0].index() - k0);
+      if (Status st = chain.add({i, i + 1}, rows); !st) return context(st);
+    } else {
+      COBSP_CHECK(dynamic_cast<const graph::ProjectionFactor*>(f.get()) != nullptr,
+                  "a single candidate's future factors are IMU, projections, landmark priors");
+      append(keys[0].index(), J.leftCols(9));
+    }
+  }
+  for (const auto& [k, J] : known_partner_poses(robot, candidate)) append(k.index(), J);
+  for (std::size_t k = 1; k <= K; ++k) {
+    Eigen::MatrixXd& rows = on_state[k];
+    if (rows.rows() == 0) continue;
+    if (rows.rows() > 9) {
+      graph::householder_triangularise(rows);
+      rows.conservativeResize(9, 9);
+    }
+    Eigen::MatrixXd padded = Eigen::MatrixXd::Zero(rows.rows(), 15);
+    padded.leftCols(9) = rows;
+    if (Status st = chain.add({static_cast<int>(k)}, padded); !st) return context(st);
+  }
+  for (std::size_t k = 0; k < K; ++k) {
+    const std::string name = "future state " + Key::nav_state(path.robot, k0 + k).str() + " with " +
+                             Key::calibration(path.robot, k0 + k).str();
+    if (Status st = chain.eliminate_next(name); !st) return context(st);
+  }
+  auto information = chain.information_on({static_cast<int>(K)});
+  if (!information) return context(information.status());
+  const auto trace = position_trace_of_tail(std::move(*information), 15);  // [x_K (9), c_K (6)]
+  if (!trace) return out;                                                  // lower stays 0
+  out.lower = trace->first;
+  out.lower_condition = trace->second;
   return out;
 }
 

@@ -174,6 +174,19 @@ class CandidateEvaluator {
   // upper_condition 0.
   Result<TraceBounds> position_trace_noiseless_lower_bound(std::size_t robot,
                                                            std::size_t candidate) const;
+  // Between the noiseless and the own bound: a relaxation that keeps the
+  // candidate's IMU factors as they are (white noise and the calibration's
+  // random walk) but knows every landmark exactly (mapped and a priori
+  // known alike) and every other condensed key, with the relative poses with
+  // every other robot's candidates, their poses known exactly. No landmark
+  // is a variable, so its system is the chain [x_k (9), c_k (6)], k = 0..K,
+  // eliminated in keyframe order in square-root form: no summary. Where a
+  // trace is dead reckoning after the landmarks (E5's routes through the
+  // known region) it is about the own bound; its future factors are the
+  // ones the candidate's summary is made from, kept for it (the summary
+  // takes them over). upper and upper_condition 0.
+  Result<TraceBounds> position_trace_known_map_lower_bound(std::size_t robot,
+                                                           std::size_t candidate) const;
   // The current belief's covariance of robot i's current state and
   // calibration, [x (9), c (6)].
   Eigen::Matrix<double, 15, 15> current_covariance(std::size_t robot) const;
@@ -310,6 +323,11 @@ class CandidateEvaluator {
       // (what both lower bounds that know the partners' poses add), made once.
       std::once_flag partner_once;
       std::vector<std::pair<graph::Key, Eigen::Matrix<double, 6, 9>>> partner_poses;
+      // Its future factors where the known-map bound made them before the
+      // summary (which takes them over: future_taken, then never kept).
+      std::mutex future_mutex;
+      std::shared_ptr<const FutureFactors> future;
+      bool future_taken = false;
       std::once_flag once;
       std::optional<Result<Summary>> value;
       std::atomic<bool> ok{false};  // value made and ok (has_summary)
@@ -323,6 +341,13 @@ class CandidateEvaluator {
   // SummaryCache::Entry::partner_poses of a candidate (made on first need).
   const std::vector<std::pair<graph::Key, Eigen::Matrix<double, 6, 9>>>& known_partner_poses(
       std::size_t robot, std::size_t candidate) const;
+  // A candidate's future factors alone (what its summary is made from).
+  Result<std::shared_ptr<const FutureFactors>> future_of(std::size_t robot,
+                                                         std::size_t candidate) const;
+  // The belief's information on a robot's current [x_0 (9), c_0 (6)] with
+  // every other condensed key known: a sub-block of the whole information.
+  Result<Eigen::Matrix<double, 15, 15>> current_state_information(graph::Key x0,
+                                                                  graph::Key c0) const;
   // An error naming them unless robot #robot has that candidate.
   Status check_candidate(std::size_t robot, std::size_t candidate) const;
   // related_[a][b]: some candidates of robots a and b have relative poses.

@@ -468,32 +468,42 @@ Result<std::vector<std::vector<CandidateEvaluator::TraceBounds>>> trace_lower_bo
 // The zero-trace bound of a combination refined step by step, as it comes
 // up, by lower trace bounds of its candidates, each made once per
 // candidate, the cheaper first: the noiseless one (`noiseless`; no
-// summary), then the own one where the candidate is summarised or
-// (`summarise`) may be for it. A combination's bound is its cost with each
-// counted trace at the largest bound made for that candidate; where one
-// cannot be made, the first such error is kept in `error` (the trace stays
-// at the others). Called from the search's thread only.
+// summary), the own one where the candidate is summarised already, the
+// known-map one (`known_map`; its future factors only, kept for its
+// summary), then (`summarise`) the own one of a candidate with neither. A
+// combination's bound is its cost with each counted trace at the largest
+// bound made for that candidate; where one cannot be made, the first such
+// error is kept in `error` (the trace stays at the others). Called from the
+// search's thread only.
 struct LazyTraceBounds {
   struct Bound {
-    bool noiseless = false, own = false;  // made (or failed)
+    bool noiseless = false, known_map = false, own = false;  // made (or failed)
     double trace = 0, condition = 0;
   };
-  std::vector<std::vector<Bound>> of;  // per robot, per candidate
+  using Candidate = std::pair<std::size_t, std::size_t>;  // robot, candidate
+  std::vector<std::vector<Bound>> of;                     // per robot, per candidate
   std::string error;
-  // The candidates given noiseless bounds, in that order. Where the last
-  // kNoiselessTrial of them were all summarised after all (for their own
-  // bound or an evaluation), no more are made: where flights see landmarks
-  // to the end the noiseless bound is a few per cent of the trace (E5 late,
-  // the thesis layout) and each costs a fifth of a summary for nothing. Only
-  // which valid bounds are made depends on it, never the plan.
-  static constexpr std::size_t kNoiselessTrial = 4;
-  std::vector<std::pair<std::size_t, std::size_t>> noiseless_order;
-  bool rest_made = false;  // the own bounds of every candidate with neither
-  bool noiseless_pays(const CandidateEvaluator& evaluator) const {
-    if (noiseless_order.size() < kNoiselessTrial) return true;
-    for (std::size_t n = noiseless_order.size() - kNoiselessTrial; n < noiseless_order.size();
-         ++n) {
-      if (!evaluator.has_summary(noiseless_order[n].first, noiseless_order[n].second)) return true;
+  // The candidates given noiseless (known-map) bounds, in that order. Where
+  // the last kTrial of them all needed more after all (noiseless: a
+  // known-map or own bound, or a summary for an evaluation; known-map: a
+  // summary), no more are made: where flights see landmarks to the end the
+  // noiseless bound is a few per cent of the trace (E5 late, the thesis
+  // layout) and each costs a fifth of a summary for nothing, as it does on
+  // E5's routes through the known region (their trace is the IMU's noise
+  // after it); where nearly every candidate is evaluated (near-ties: the
+  // thesis layout) a known-map bound costs its chain for nothing (its
+  // future factors are the summary's). Only which valid bounds are made
+  // depends on it, never the plan.
+  static constexpr std::size_t kTrial = 4;
+  std::vector<Candidate> noiseless_order, known_map_order;
+  bool rest_made = false;  // the own bounds of every candidate with none
+  bool pays(const std::vector<Candidate>& order, const CandidateEvaluator& evaluator) const {
+    if (order.size() < kTrial) return true;
+    const bool noiseless = &order == &noiseless_order;
+    for (std::size_t n = order.size() - kTrial; n < order.size(); ++n) {
+      const auto [r, i] = order[n];
+      const Bound& b = of[r][i];
+      if (!(noiseless && (b.known_map || b.own)) && !evaluator.has_summary(r, i)) return true;
     }
     return false;
   }
@@ -502,12 +512,14 @@ RefinedBound lazy_trace_bounds(const CandidateEvaluator& evaluator,
                                const std::vector<TeamMember>& team, PlanningMethod method,
                                const DecisionOptions& options,
                                const std::vector<std::vector<CandidateOutcome>>& base,
-                               bool noiseless, bool summarise, LazyTraceBounds& lazy) {
+                               bool noiseless, bool known_map, bool summarise,
+                               LazyTraceBounds& lazy) {
   lazy.of.resize(team.size());
   for (std::size_t r = 0; r < team.size(); ++r) lazy.of[r].resize(evaluator.candidate_count(r));
-  return [&evaluator, &team, method, &options, &base, noiseless, summarise, &lazy](
+  return [&evaluator, &team, method, &options, &base, noiseless, known_map, summarise, &lazy](
              const std::vector<std::size_t>& c,
              const BoundedCost& current) -> std::optional<BoundedCost> {
+    using Candidate = LazyTraceBounds::Candidate;
     // Only the traces the method counts (trace_lower_bounds' rule).
     const auto counted = [&](std::size_t r) {
       return method == PlanningMethod::kBspMr || team[r].strategic;
@@ -536,11 +548,39 @@ RefinedBound lazy_trace_bounds(const CandidateEvaluator& evaluator,
         b.condition = found->lower_condition;
       }
     };
+    // This combination's counted candidates without a bound `made` says
+    // they have.
+    const auto without = [&](const auto& made) {
+      std::vector<Candidate> wanted;
+      for (std::size_t r = 0; r < c.size(); ++r) {
+        if (counted(r) && !made(lazy.of[r][c[r]], r, c[r])) wanted.emplace_back(r, c[r]);
+      }
+      return wanted;
+    };
+    // Bounds of one kind for `wanted`, together on the options' threads.
+    const auto make = [&](const std::vector<Candidate>& wanted, bool LazyTraceBounds::Bound::*kind,
+                          const auto& find) {
+      std::vector<std::optional<Result<CandidateEvaluator::TraceBounds>>> found(wanted.size());
+      parallel_for(wanted.size(), options.threads, [&](std::size_t k) {
+        found[k].emplace(find(wanted[k].first, wanted[k].second));
+      });
+      for (std::size_t k = 0; k < wanted.size(); ++k) {
+        const auto [r, i] = wanted[k];
+        LazyTraceBounds::Bound& b = lazy.of[r][i];
+        b.*kind = true;
+        take(b, *found[k]);
+      }
+      return bound();
+    };
+    const auto own = [&](std::size_t r, std::size_t i) {
+      return evaluator.position_trace_own_lower_bound(r, i);
+    };
     // Bounds made for its candidates since (by other combinations).
     if (const BoundedCost now = bound(); now.cost > current.cost) return now;
-    // The next step: a noiseless bound, else an own bound of a summarised
-    // candidate, else (summarise) of one to summarise.
-    for (std::size_t r = 0; r < c.size() && noiseless && lazy.noiseless_pays(evaluator); ++r) {
+    const bool noiseless_pays = noiseless && lazy.pays(lazy.noiseless_order, evaluator);
+    const bool known_map_pays = known_map && lazy.pays(lazy.known_map_order, evaluator);
+    // The next step: a noiseless bound, one at a time.
+    for (std::size_t r = 0; r < c.size() && noiseless_pays; ++r) {
       LazyTraceBounds::Bound& b = lazy.of[r][c[r]];
       if (!counted(r) || b.noiseless) continue;
       b.noiseless = true;
@@ -548,45 +588,50 @@ RefinedBound lazy_trace_bounds(const CandidateEvaluator& evaluator,
       take(b, evaluator.position_trace_noiseless_lower_bound(r, c[r]));
       return bound();
     }
-    // Then the own bounds: of the summarised candidates first (no summary
-    // to make), else (summarise) of the rest of this combination's, on the
-    // options' threads. Once the noiseless bounds stop paying (flights that
-    // see landmarks to the end: nearly every candidate will need its own
-    // bound), of every candidate with neither bound yet, at once, so that
-    // their summaries share the threads as when every own bound was made
-    // first. The same bounds for any thread count.
-    for (const bool made : {true, false}) {
-      if (!made && !summarise) break;
-      std::vector<std::pair<std::size_t, std::size_t>> wanted;
-      for (std::size_t r = 0; r < c.size(); ++r) {
-        const LazyTraceBounds::Bound& b = lazy.of[r][c[r]];
-        if (counted(r) && !b.own && (!made || evaluator.has_summary(r, c[r]))) {
-          wanted.emplace_back(r, c[r]);
-        }
-      }
-      if (wanted.empty()) continue;
-      if (!made && noiseless && !lazy.rest_made && !lazy.noiseless_pays(evaluator)) {
-        lazy.rest_made = true;
-        for (std::size_t r = 0; r < lazy.of.size(); ++r) {
-          for (std::size_t i = 0; i < lazy.of[r].size() && counted(r); ++i) {
-            const LazyTraceBounds::Bound& b = lazy.of[r][i];
-            if (!b.own && !b.noiseless && i != c[r]) wanted.emplace_back(r, i);
-          }
-        }
-      }
-      std::vector<std::optional<Result<CandidateEvaluator::TraceBounds>>> found(wanted.size());
-      parallel_for(wanted.size(), options.threads, [&](std::size_t k) {
-        found[k].emplace(
-            evaluator.position_trace_own_lower_bound(wanted[k].first, wanted[k].second));
-      });
-      for (std::size_t k = 0; k < wanted.size(); ++k) {
-        LazyTraceBounds::Bound& b = lazy.of[wanted[k].first][wanted[k].second];
-        b.own = true;
-        take(b, *found[k]);
-      }
-      return bound();
+    // Then the own bounds of its summarised candidates (no summary to make).
+    if (const auto wanted =
+            without([&](const LazyTraceBounds::Bound& b, std::size_t r, std::size_t i) {
+              return b.own || !evaluator.has_summary(r, i);
+            });
+        !wanted.empty()) {
+      return make(wanted, &LazyTraceBounds::Bound::own, own);
     }
-    return std::nullopt;
+    // Then the known-map bounds of the others (no summary): the own bound
+    // where every landmark a candidate sees is known in the own bound's
+    // relaxation too (E5 at keyframe 0), within a fraction of a per cent of
+    // it elsewhere on E5 (the thesis layout: 0.1% at most), so no own bound
+    // follows one; an evaluation does where it does not prune.
+    if (known_map_pays) {
+      const auto wanted = without([](const LazyTraceBounds::Bound& b, std::size_t, std::size_t) {
+        return b.own || b.known_map;
+      });
+      if (!wanted.empty()) {
+        lazy.known_map_order.insert(lazy.known_map_order.end(), wanted.begin(), wanted.end());
+        return make(wanted, &LazyTraceBounds::Bound::known_map, [&](std::size_t r, std::size_t i) {
+          return evaluator.position_trace_known_map_lower_bound(r, i);
+        });
+      }
+    }
+    // Then (summarise) the own bounds of the rest. Once the cheaper bounds
+    // stop paying (flights that see landmarks to the end, or near-ties:
+    // nearly every candidate will be summarised), of every candidate with
+    // none yet, at once, so that their summaries share the threads as when
+    // every own bound was made first. The same bounds for any thread count.
+    if (!summarise) return std::nullopt;
+    auto wanted = without([](const LazyTraceBounds::Bound& b, std::size_t, std::size_t) {
+      return b.own || b.known_map;
+    });
+    if (wanted.empty()) return std::nullopt;
+    if ((noiseless || known_map) && !lazy.rest_made && !noiseless_pays && !known_map_pays) {
+      lazy.rest_made = true;
+      for (std::size_t r = 0; r < lazy.of.size(); ++r) {
+        for (std::size_t i = 0; i < lazy.of[r].size() && counted(r); ++i) {
+          const LazyTraceBounds::Bound& b = lazy.of[r][i];
+          if (!b.own && !b.noiseless && !b.known_map && i != c[r]) wanted.emplace_back(r, i);
+        }
+      }
+    }
+    return make(wanted, &LazyTraceBounds::Bound::own, own);
   };
 }
 
@@ -654,13 +699,14 @@ Result<SearchResult> certified_plan_search(
   // 60, BSP-MR: 28 made for one summary fewer, 8% slower).
   const auto lazy_search = [&](bool summarise, const char* bounds) {
     LazyTraceBounds lazy;
-    const RefinedBound refined =
-        lazy_trace_bounds(evaluator, team, method, options, base,
-                          options.noiseless_bounds && summarise, summarise, lazy);
+    const RefinedBound refined = lazy_trace_bounds(
+        evaluator, team, method, options, base, options.noiseless_bounds && summarise,
+        options.known_map_bounds && summarise, summarise, lazy);
     SearchResult out =
         certified_search(sizes, lower_at_zero, cost, options, own_bounds ? &refined : nullptr);
     out.bounds = bounds;
     out.noiseless_bounds = static_cast<long>(lazy.noiseless_order.size());
+    out.known_map_bounds = static_cast<long>(lazy.known_map_order.size());
     if (!lazy.error.empty()) {
       out.message += (out.message.empty() ? "" : "; ") +
                      ("trace bounds left at zero where they failed: " + lazy.error);
@@ -671,8 +717,8 @@ Result<SearchResult> certified_plan_search(
           zero_trace_route(sizes, candidates, lower_at_zero, cost, options.max_certified)) {
     if (*route) return lazy_search(false, "traces at zero");
   }
-  // The own bounds made as combinations need them, after the noiseless ones.
-  if (own_bounds && options.noiseless_bounds &&
+  // The own bounds made as combinations need them, after the cheaper ones.
+  if (own_bounds && (options.noiseless_bounds || options.known_map_bounds) &&
       options.lower_trace_bounds == LowerTraceBounds::kOwnSummary) {
     return lazy_search(true, "own trace bounds");
   }

@@ -86,6 +86,15 @@ struct DecisionOptions {
   // of every candidate whose trace counts, made before the search (as
   // before 2026-12-24).
   bool noiseless_bounds = true;
+  // There, after the noiseless bound and instead of the own one (unless
+  // the candidate is summarised already), the known-map bound
+  // (CandidateEvaluator::position_trace_known_map_lower_bound: the IMU
+  // chain as it is, every landmark known, no summary; its future factors
+  // are kept for the candidate's summary): on E5 the own bound at keyframe
+  // 0 and within 0.1% of it in the thesis layout, so the routes through the
+  // known region stay unsummarised unless an evaluation needs them. Off: as
+  // before 2026-12-25.
+  bool known_map_bounds = true;
   Status validate() const;
 };
 
@@ -108,7 +117,8 @@ struct SearchResult {
   // Noiseless lower trace bounds the search made (DecisionOptions::
   // noiseless_bounds).
   long noiseless_bounds = 0;
-  double margin = 0.0;  // relative: the evaluator's and the bounds' error, 10 kappa u
+  long known_map_bounds = 0;  // and known-map ones (DecisionOptions::known_map_bounds)
+  double margin = 0.0;        // relative: the evaluator's and the bounds' error, 10 kappa u
   // A team plan's certified search: the lower bounds it pruned by, "traces
   // at zero" (no belief needed: candidates it pruned are never summarised;
   // refined by the summarised candidates' own bounds, see

@@ -361,7 +361,8 @@ TEST(CandidateEvaluator, ThreeRobotsEqualNaive) {
 // exceed the candidate alone. The own lower bound (from the candidate's
 // summary alone) bounds every combination too, is positive, and is no
 // tighter than the lower bound where that applies (its relaxation adds
-// more). Prints how tight they are.
+// more). The known-map bound (landmarks known, the IMU as it is) lies
+// between the noiseless and the own one. Prints how tight they are.
 void expect_bounds_bracket_every_combination(const Problem& p, bool relaxation_applies = true) {
   auto evaluator = make_evaluator(p);
   ASSERT_TRUE(evaluator) << evaluator.status().to_string();
@@ -369,7 +370,8 @@ void expect_bounds_bracket_every_combination(const Problem& p, bool relaxation_a
   ASSERT_TRUE(whole_system) << whole_system.status().to_string();
   const std::size_t robots = evaluator->robot_count();
   std::vector<std::vector<CandidateEvaluator::TraceBounds>> bounds(robots), own(robots),
-      noiseless(robots);
+      noiseless(robots), known_map(robots);
+  double tightest_known_map_own = 1;
   for (std::size_t r = 0; r < robots; ++r) {
     for (std::size_t i = 0; i < evaluator->candidate_count(r); ++i) {
       auto b = evaluator->position_trace_bounds(r, i);
@@ -395,8 +397,17 @@ void expect_bounds_bracket_every_combination(const Problem& p, bool relaxation_a
       EXPECT_LE(n->lower,
                 o->lower * (1 + 10 * kUnit * std::max(o->lower_condition, n->lower_condition)))
           << "robot " << r << " candidate " << i;
+      auto k = evaluator->position_trace_known_map_lower_bound(r, i);
+      ASSERT_TRUE(k) << k.status().to_string();
+      known_map[r].push_back(*k);
+      const double slack_k =
+          10 * kUnit * std::max({o->lower_condition, n->lower_condition, k->lower_condition});
+      EXPECT_LE(n->lower, k->lower * (1 + slack_k)) << "robot " << r << " candidate " << i;
+      EXPECT_LE(k->lower, o->lower * (1 + slack_k)) << "robot " << r << " candidate " << i;
+      tightest_known_map_own = std::min(tightest_known_map_own, k->lower / o->lower);
     }
   }
+  EXPECT_FALSE(evaluator->position_trace_known_map_lower_bound(robots, 0));
   // The same bounds by the other route (copies without conditionals).
   double worst_route = 0;
   for (std::size_t r = 0; r < robots; ++r) {
@@ -415,7 +426,7 @@ void expect_bounds_bracket_every_combination(const Problem& p, bool relaxation_a
   }
   std::vector<std::size_t> c(robots, 0);
   double tightest_low = 1, tightest_high = 1e300, tightest_own = 1, tightest_noiseless = 1,
-         loosest_noiseless = 0;
+         loosest_noiseless = 0, tightest_known_map = 1;
   int combinations = 0;
   for (bool more = true; more; ++combinations) {
     // Against the other route's trace (the whole boundary system).
@@ -435,6 +446,10 @@ void expect_bounds_bracket_every_combination(const Problem& p, bool relaxation_a
       const CandidateEvaluator::TraceBounds& n = noiseless[r][c[r]];
       EXPECT_LE(n.lower, t * (1 + 10 * kUnit * std::max(P->condition, n.lower_condition)))
           << "noiseless bound, robot " << r << ", " << ::testing::PrintToString(c);
+      const CandidateEvaluator::TraceBounds& k = known_map[r][c[r]];
+      EXPECT_LE(k.lower, t * (1 + 10 * kUnit * std::max(P->condition, k.lower_condition)))
+          << "known-map bound, robot " << r << ", " << ::testing::PrintToString(c);
+      tightest_known_map = std::min(tightest_known_map, k.lower / t);
       tightest_noiseless = std::min(tightest_noiseless, n.lower / t);
       loosest_noiseless = std::max(loosest_noiseless, n.lower / t);
       tightest_low = std::min(tightest_low, b.lower / t);
@@ -451,10 +466,10 @@ void expect_bounds_bracket_every_combination(const Problem& p, bool relaxation_a
   }
   std::printf(
       "bounds over %d combinations: lower / trace >= %.3f, own lower / trace >= %.3f, noiseless "
-      "lower / trace in [%.3g, %.3g], upper / trace >= %.3f; the two routes' lower bounds within "
-      "%.1e\n",
+      "lower / trace in [%.3g, %.3g], known-map lower / trace >= %.3f (/ own "
+      ">= %.3f), upper / trace >= %.3f; the two routes' lower bounds within %.1e\n",
       combinations, tightest_low, tightest_own, tightest_noiseless, loosest_noiseless,
-      tightest_high, worst_route);
+      tightest_known_map, tightest_known_map_own, tightest_high, worst_route);
 }
 
 TEST(CandidateEvaluator, TraceBoundsBracketEveryCombination) {

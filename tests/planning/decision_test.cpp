@@ -384,6 +384,7 @@ TEST(Plan, TheSamePlanOnAnyNumberOfThreads) {
       EXPECT_EQ(parallel->search.order, serial->search.order);
       EXPECT_EQ(parallel->search.bounds, serial->search.bounds);
       EXPECT_EQ(parallel->search.noiseless_bounds, serial->search.noiseless_bounds);
+      EXPECT_EQ(parallel->search.known_map_bounds, serial->search.known_map_bounds);
       if (options.objective.beta_x == weighing_uncertainty().objective.beta_x) {
         EXPECT_EQ(serial->search.bounds, "own trace bounds") << to_string(m);
         EXPECT_GT(serial->search.noiseless_bounds, 0) << to_string(m);
@@ -446,6 +447,7 @@ TEST(Plan, CertifiedSearchSummarisesOnlyTheCandidatesItsBoundsLeave) {
     if (std::string(c.bounds) == "traces at zero") {
       EXPECT_LT(made, all) << to_string(c.method);
       EXPECT_EQ(bb->search.noiseless_bounds, 0) << "not on traces at zero";
+      EXPECT_EQ(bb->search.known_map_bounds, 0) << "not on traces at zero";
       // Without the own bounds: the same plan, no fewer evaluations.
       DecisionOptions zero_only = c.options;
       zero_only.own_bounds_max_prior = 0;
@@ -458,11 +460,13 @@ TEST(Plan, CertifiedSearchSummarisesOnlyTheCandidatesItsBoundsLeave) {
       EXPECT_LE(bb->search.evaluated, z->search.evaluated) << to_string(c.method);
       without_own = z->search.evaluated;
     } else if (std::string(c.bounds) == "own trace bounds") {
-      // Made as combinations need them, after the noiseless ones: no more
-      // summaries than the own bounds of every candidate made first (the
-      // form without the noiseless bounds), the same plan.
+      // Made as combinations need them, after the noiseless and the
+      // known-map ones: no more summaries than the own bounds of every
+      // candidate made first (the form without the cheaper bounds) or than
+      // with the noiseless ones alone, the same plan.
       DecisionOptions eager = c.options;
       eager.noiseless_bounds = false;
+      eager.known_map_bounds = false;
       const CandidateEvaluator first = fresh();
       auto e = plan(first, team, c.method, eager);
       ASSERT_TRUE(e) << e.status().to_string();
@@ -470,11 +474,30 @@ TEST(Plan, CertifiedSearchSummarisesOnlyTheCandidatesItsBoundsLeave) {
       EXPECT_EQ(e->search.bounds, "own trace bounds");
       EXPECT_EQ(first.summaries_made(), all);
       EXPECT_EQ(e->search.noiseless_bounds, 0);
+      EXPECT_EQ(e->search.known_map_bounds, 0);
+      DecisionOptions noiseless_only = c.options;
+      noiseless_only.known_map_bounds = false;
+      const CandidateEvaluator second = fresh();
+      auto n = plan(second, team, c.method, noiseless_only);
+      ASSERT_TRUE(n) << n.status().to_string();
+      EXPECT_TRUE(n->search.certified);
+      EXPECT_EQ(n->search.known_map_bounds, 0);
+      EXPECT_GT(n->search.noiseless_bounds, 0);
       EXPECT_GT(bb->search.noiseless_bounds, 0);
       EXPECT_LE(bb->search.noiseless_bounds, static_cast<long>(all));
+      EXPECT_GT(bb->search.known_map_bounds, 0);
+      EXPECT_LE(bb->search.known_map_bounds, static_cast<long>(all));
       EXPECT_LT(made, all);
-      EXPECT_EQ(e->search.choice, bb->search.choice);
-      EXPECT_EQ(e->search.cost, bb->search.cost);
+      EXPECT_LE(made, second.summaries_made());
+      for (const SearchResult* other : {&e->search, &n->search}) {
+        EXPECT_EQ(other->choice, bb->search.choice);
+        EXPECT_EQ(other->cost, bb->search.cost);
+      }
+      std::printf(
+          "own route: %zu summarised with known-map bounds (%ld made, %ld noiseless), %zu "
+          "with noiseless ones alone (%ld), %zu eager\n",
+          made, bb->search.known_map_bounds, bb->search.noiseless_bounds, second.summaries_made(),
+          n->search.noiseless_bounds, first.summaries_made());
     } else {
       EXPECT_EQ(made, all);
     }

@@ -80,6 +80,25 @@ TEST(EvaluatorAccuracy, E5FastWithinItsRoundoffBoundOfTheReferenceAndNoWorseThan
   }
 }
 
+// A new evaluator of a snapshot's problem (its summaries made on need).
+planning::CandidateEvaluator fresh_evaluator(const PlanningSnapshot& s) {
+  const auto marginal = [&](const std::vector<graph::Key>& keys) {
+    return s.team->joint_marginal(keys);
+  };
+  auto ev = planning::CandidateEvaluator::create(s.problem.candidates, s.robots, s.team->estimate(),
+                                                 s.problem.future, marginal);
+  EXPECT_TRUE(ev) << ev.status().to_string();
+  return std::move(*ev);
+}
+
+// The scenario's decision options, no time limit to hit.
+planning::DecisionOptions decision_options(const PlanningSnapshot& s) {
+  planning::DecisionOptions options;
+  options.objective = s.scenario.planning.objective;
+  options.time_limit = 3600;  // s
+  return options;
+}
+
 // E5 at keyframe 60 (after the passive flight so far), BSP-MR: the
 // certified search on traces at zero, with and without the candidates' own
 // lower bounds, makes exhaustive search's plan, and the own bounds leave
@@ -88,18 +107,8 @@ TEST(E5Decision, OwnBoundsPruneEvaluationsAndKeepTheCertifiedPlan) {
   auto snapshot = e5_snapshot(60);
   ASSERT_TRUE(snapshot) << snapshot.status().to_string();
   const PlanningSnapshot& s = **snapshot;
-  const auto marginal = [&](const std::vector<graph::Key>& keys) {
-    return s.team->joint_marginal(keys);
-  };
-  const auto fresh = [&] {
-    auto ev = planning::CandidateEvaluator::create(s.problem.candidates, s.robots,
-                                                   s.team->estimate(), s.problem.future, marginal);
-    EXPECT_TRUE(ev) << ev.status().to_string();
-    return std::move(*ev);
-  };
-  planning::DecisionOptions options;
-  options.objective = s.scenario.planning.objective;
-  options.time_limit = 3600;  // s
+  const auto fresh = [&] { return fresh_evaluator(s); };
+  const planning::DecisionOptions options = decision_options(s);
   planning::DecisionOptions zero_only = options, exhaustive = options;
   zero_only.own_bounds_max_prior = 0;
   exhaustive.certified = false;
@@ -124,6 +133,57 @@ TEST(E5Decision, OwnBoundsPruneEvaluationsAndKeepTheCertifiedPlan) {
       "without (%zu), of 400\n",
       own->search.evaluated, with_own.summaries_made(), zero->search.evaluated,
       without.summaries_made());
+}
+
+// E5 at keyframe 0, BSP-MR: the certified search on the candidates' own
+// bounds. The known-map bounds (no summary) are the own bounds there
+// (every landmark a candidate sees is seen by some candidate of the other
+// robot or known a priori: the own bound's relaxation knows them too), so
+// the routes through the known region (their traces the IMU's noise after
+// it, which the noiseless bound drops) stay unsummarised unless an
+// evaluation needs them (10 of 40 summarised against 22 without, when
+// written); the plan is exhaustive search's.
+TEST(E5Decision, KnownMapBoundsLeaveCandidatesUnsummarisedAndKeepTheCertifiedPlan) {
+  auto snapshot = e5_snapshot(0);
+  ASSERT_TRUE(snapshot) << snapshot.status().to_string();
+  const PlanningSnapshot& s = **snapshot;
+  const auto fresh = [&] { return fresh_evaluator(s); };
+  const planning::DecisionOptions options = decision_options(s);
+  planning::DecisionOptions without_known_map = options, exhaustive = options;
+  without_known_map.known_map_bounds = false;
+  exhaustive.certified = false;
+  const planning::CandidateEvaluator with = fresh(), without = fresh(), all = fresh();
+  const auto method = planning::PlanningMethod::kBspMr;
+  auto known = planning::plan(with, s.problem.members, method, options);
+  auto own = planning::plan(without, s.problem.members, method, without_known_map);
+  auto every = planning::plan(all, s.problem.members, method, exhaustive);
+  ASSERT_TRUE(known && own && every);
+  for (const planning::TeamPlan* p : {&*known, &*own}) {
+    EXPECT_TRUE(p->search.certified) << p->search.message;
+    EXPECT_EQ(p->search.bounds, "own trace bounds");
+    EXPECT_EQ(p->search.choice, every->search.choice);
+    EXPECT_EQ(p->search.cost, every->search.cost);
+  }
+  EXPECT_GT(known->search.known_map_bounds, 0);
+  EXPECT_EQ(own->search.known_map_bounds, 0);
+  EXPECT_LT(with.summaries_made(), without.summaries_made());
+  // The same bound both ways, to the rounding of their systems.
+  constexpr double kUnit = std::numeric_limits<double>::epsilon() / 2;
+  for (std::size_t r = 0; r < all.robot_count(); ++r) {
+    for (std::size_t i = 0; i < all.candidate_count(r); ++i) {
+      auto k = all.position_trace_known_map_lower_bound(r, i);
+      auto o = all.position_trace_own_lower_bound(r, i);
+      ASSERT_TRUE(k && o);
+      EXPECT_NEAR(k->lower, o->lower,
+                  10 * kUnit * std::max(k->lower_condition, o->lower_condition) * o->lower)
+          << "robot #" << r << " candidate " << i;
+    }
+  }
+  std::printf(
+      "E5 keyframe 0, BSP-MR: %zu of 40 summarised with known-map bounds (%ld made, %ld "
+      "evaluated), %zu without (%ld evaluated)\n",
+      with.summaries_made(), known->search.known_map_bounds, known->search.evaluated,
+      without.summaries_made(), own->search.evaluated);
 }
 
 }  // namespace
