@@ -696,12 +696,16 @@ Result<SearchResult> certified_plan_search(
   // The noiseless bounds only where candidates are summarised for their
   // bounds: on traces at zero a candidate is summarised for an evaluation
   // soon after its noiseless bound, which then spared nothing (E5 keyframe
-  // 60, BSP-MR: 28 made for one summary fewer, 8% slower).
+  // 60, BSP-MR: 28 made for one summary fewer, 8% slower). The known-map
+  // ones on both routes: on traces at zero they prune where the traces at
+  // zero do not, and where they do not the summary reuses their future
+  // factors (E5 keyframe 60, BSP-MR: 69 -> 41 evaluations, 30 -> 16
+  // summaries).
   const auto lazy_search = [&](bool summarise, const char* bounds) {
     LazyTraceBounds lazy;
     const RefinedBound refined = lazy_trace_bounds(
         evaluator, team, method, options, base, options.noiseless_bounds && summarise,
-        options.known_map_bounds && summarise, summarise, lazy);
+        options.known_map_bounds, summarise, lazy);
     SearchResult out =
         certified_search(sizes, lower_at_zero, cost, options, own_bounds ? &refined : nullptr);
     out.bounds = bounds;

@@ -86,8 +86,9 @@ struct DecisionOptions {
   // of every candidate whose trace counts, made before the search (as
   // before 2026-12-24).
   bool noiseless_bounds = true;
-  // There, after the noiseless bound and instead of the own one (unless
-  // the candidate is summarised already), the known-map bound
+  // Where own bounds apply, on either route, after the noiseless bound and
+  // instead of the own one (unless the candidate is summarised already),
+  // the known-map bound
   // (CandidateEvaluator::position_trace_known_map_lower_bound: the IMU
   // chain as it is, every landmark known, no summary; its future factors
   // are kept for the candidate's summary): on E5 the own bound at keyframe

@@ -447,18 +447,29 @@ TEST(Plan, CertifiedSearchSummarisesOnlyTheCandidatesItsBoundsLeave) {
     if (std::string(c.bounds) == "traces at zero") {
       EXPECT_LT(made, all) << to_string(c.method);
       EXPECT_EQ(bb->search.noiseless_bounds, 0) << "not on traces at zero";
-      EXPECT_EQ(bb->search.known_map_bounds, 0) << "not on traces at zero";
-      // Without the own bounds: the same plan, no fewer evaluations.
-      DecisionOptions zero_only = c.options;
+      // Without the own bounds (and so the known-map ones), or without the
+      // known-map ones: the same plan, no fewer evaluations or summaries.
+      DecisionOptions zero_only = c.options, no_known_map = c.options;
       zero_only.own_bounds_max_prior = 0;
-      const CandidateEvaluator plain = fresh();
+      no_known_map.known_map_bounds = false;
+      const CandidateEvaluator plain = fresh(), own_only = fresh();
       auto z = plan(plain, team, c.method, zero_only);
+      auto o = plan(own_only, team, c.method, no_known_map);
       ASSERT_TRUE(z) << z.status().to_string();
-      EXPECT_TRUE(z->search.certified);
-      EXPECT_EQ(z->search.choice, bb->search.choice) << to_string(c.method);
-      EXPECT_EQ(z->search.cost, bb->search.cost) << to_string(c.method);
-      EXPECT_LE(bb->search.evaluated, z->search.evaluated) << to_string(c.method);
+      ASSERT_TRUE(o) << o.status().to_string();
+      EXPECT_EQ(z->search.known_map_bounds, 0);
+      EXPECT_EQ(o->search.known_map_bounds, 0);
+      for (const SearchResult* other : {&z->search, &o->search}) {
+        EXPECT_TRUE(other->certified);
+        EXPECT_EQ(other->choice, bb->search.choice) << to_string(c.method);
+        EXPECT_EQ(other->cost, bb->search.cost) << to_string(c.method);
+        EXPECT_LE(bb->search.evaluated, other->evaluated) << to_string(c.method);
+      }
+      EXPECT_LE(made, own_only.summaries_made()) << to_string(c.method);
       without_own = z->search.evaluated;
+      std::printf("traces at zero, %s: %ld known-map bounds, %zu summarised (%zu without them)\n",
+                  to_string(c.method), bb->search.known_map_bounds, made,
+                  own_only.summaries_made());
     } else if (std::string(c.bounds) == "own trace bounds") {
       // Made as combinations need them, after the noiseless and the
       // known-map ones: no more summaries than the own bounds of every

@@ -102,7 +102,8 @@ planning::DecisionOptions decision_options(const PlanningSnapshot& s) {
 // E5 at keyframe 60 (after the passive flight so far), BSP-MR: the
 // certified search on traces at zero, with and without the candidates' own
 // lower bounds, makes exhaustive search's plan, and the own bounds leave
-// fewer combinations to evaluate (212 without them, 75 with, when written).
+// fewer combinations to evaluate (212 without them, 41 with them and the
+// known-map ones, when written).
 TEST(E5Decision, OwnBoundsPruneEvaluationsAndKeepTheCertifiedPlan) {
   auto snapshot = e5_snapshot(60);
   ASSERT_TRUE(snapshot) << snapshot.status().to_string();
