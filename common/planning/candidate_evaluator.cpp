@@ -1582,24 +1582,42 @@ Result<CandidateEvaluator::TraceBounds> CandidateEvaluator::position_trace_noise
   return out;
 }
 
+Result<std::shared_ptr<const FutureFactors>> CandidateEvaluator::kept_future_of(
+    std::size_t robot, std::size_t candidate) const {
+  SummaryCache::Entry& entry = *summary_cache_->entries[robot][candidate];
+  {
+    const std::lock_guard<std::mutex> lock(entry.future_mutex);
+    if (entry.future) return entry.future;
+  }
+  auto made = future_of(robot, candidate);
+  if (!made) return made.status();
+  const std::lock_guard<std::mutex> lock(entry.future_mutex);
+  if (!entry.future_taken && !entry.future) entry.future = *made;
+  return made;
+}
+
+namespace {
+// Rows on a state x_k (9 columns) as rows on its chain variable [x_k, c_k]:
+// no more than 9 (their Householder R where there are more), zero on c_k.
+Eigen::MatrixXd on_state_variable(Eigen::MatrixXd rows) {
+  if (rows.rows() > 9) {
+    graph::householder_triangularise(rows);
+    rows.conservativeResize(9, 9);
+  }
+  Eigen::MatrixXd padded = Eigen::MatrixXd::Zero(rows.rows(), 15);
+  padded.leftCols(9) = rows;
+  return padded;
+}
+}  // namespace
+
 Result<CandidateEvaluator::TraceBounds> CandidateEvaluator::position_trace_known_map_lower_bound(
     std::size_t robot, std::size_t candidate) const {
   if (Status st = check_candidate(robot, candidate); !st) return st;
   TraceBounds out;  // upper not computed
   const auto context = [](const Status& st) { return st.with_context("known-map lower bound"); };
-  SummaryCache::Entry& entry = *summary_cache_->entries[robot][candidate];
-  std::shared_ptr<const FutureFactors> future;
-  {
-    const std::lock_guard<std::mutex> lock(entry.future_mutex);
-    future = entry.future;
-  }
-  if (!future) {
-    auto made = future_of(robot, candidate);
-    if (!made) return context(made.status());
-    future = std::move(*made);
-    const std::lock_guard<std::mutex> lock(entry.future_mutex);
-    if (!entry.future_taken && !entry.future) entry.future = future;
-  }
+  auto kept = kept_future_of(robot, candidate);
+  if (!kept) return context(kept.status());
+  const std::shared_ptr<const FutureFactors> future = std::move(*kept);
   const CandidatePath& path = candidates_[robot][candidate];
   const auto k0 = static_cast<std::uint64_t>(path.first_keyframe);
   const std::size_t K = path.keyframes.size() - 1;
@@ -1639,15 +1657,11 @@ Result<CandidateEvaluator::TraceBounds> CandidateEvaluator::position_trace_known
   }
   for (const auto& [k, J] : known_partner_poses(robot, candidate)) append(k.index(), J);
   for (std::size_t k = 1; k <= K; ++k) {
-    Eigen::MatrixXd& rows = on_state[k];
-    if (rows.rows() == 0) continue;
-    if (rows.rows() > 9) {
-      graph::householder_triangularise(rows);
-      rows.conservativeResize(9, 9);
+    if (on_state[k].rows() == 0) continue;
+    if (Status st = chain.add({static_cast<int>(k)}, on_state_variable(std::move(on_state[k])));
+        !st) {
+      return context(st);
     }
-    Eigen::MatrixXd padded = Eigen::MatrixXd::Zero(rows.rows(), 15);
-    padded.leftCols(9) = rows;
-    if (Status st = chain.add({static_cast<int>(k)}, padded); !st) return context(st);
   }
   for (std::size_t k = 0; k < K; ++k) {
     const std::string name = "future state " + Key::nav_state(path.robot, k0 + k).str() + " with " +

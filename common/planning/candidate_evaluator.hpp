@@ -344,6 +344,10 @@ class CandidateEvaluator {
   // A candidate's future factors alone (what its summary is made from).
   Result<std::shared_ptr<const FutureFactors>> future_of(std::size_t robot,
                                                          std::size_t candidate) const;
+  // The same, kept in its SummaryCache::Entry for its summary (unless that
+  // has been made: then made again and not kept).
+  Result<std::shared_ptr<const FutureFactors>> kept_future_of(std::size_t robot,
+                                                              std::size_t candidate) const;
   // The belief's information on a robot's current [x_0 (9), c_0 (6)] with
   // every other condensed key known: a sub-block of the whole information.
   Result<Eigen::Matrix<double, 15, 15>> current_state_information(graph::Key x0,
