@@ -497,13 +497,25 @@ struct LazyTraceBounds {
   static constexpr std::size_t kTrial = 4;
   std::vector<Candidate> noiseless_order, known_map_order;
   bool rest_made = false;  // the own bounds of every candidate with none
-  bool pays(const std::vector<Candidate>& order, const CandidateEvaluator& evaluator) const {
+  bool noiseless_pays(const CandidateEvaluator& evaluator) const {
+    return pays(noiseless_order, [&](const Bound& b, std::size_t r, std::size_t i) {
+      return b.known_map || b.own || evaluator.has_summary(r, i);
+    });
+  }
+  bool known_map_pays(const CandidateEvaluator& evaluator) const {
+    return pays(known_map_order, [&](const Bound&, std::size_t r, std::size_t i) {
+      return evaluator.has_summary(r, i);
+    });
+  }
+
+ private:
+  // Whether some of the last kTrial in `order` did not need more after all.
+  template <typename NeededMore>
+  bool pays(const std::vector<Candidate>& order, const NeededMore& needed_more) const {
     if (order.size() < kTrial) return true;
-    const bool noiseless = &order == &noiseless_order;
     for (std::size_t n = order.size() - kTrial; n < order.size(); ++n) {
       const auto [r, i] = order[n];
-      const Bound& b = of[r][i];
-      if (!(noiseless && (b.known_map || b.own)) && !evaluator.has_summary(r, i)) return true;
+      if (!needed_more(of[r][i], r, i)) return true;
     }
     return false;
   }
@@ -577,8 +589,8 @@ RefinedBound lazy_trace_bounds(const CandidateEvaluator& evaluator,
     };
     // Bounds made for its candidates since (by other combinations).
     if (const BoundedCost now = bound(); now.cost > current.cost) return now;
-    const bool noiseless_pays = noiseless && lazy.pays(lazy.noiseless_order, evaluator);
-    const bool known_map_pays = known_map && lazy.pays(lazy.known_map_order, evaluator);
+    const bool noiseless_pays = noiseless && lazy.noiseless_pays(evaluator);
+    const bool known_map_pays = known_map && lazy.known_map_pays(evaluator);
     // The next step: a noiseless bound, one at a time.
     for (std::size_t r = 0; r < c.size() && noiseless_pays; ++r) {
       LazyTraceBounds::Bound& b = lazy.of[r][c[r]];
@@ -703,9 +715,9 @@ Result<SearchResult> certified_plan_search(
   // summaries).
   const auto lazy_search = [&](bool summarise, const char* bounds) {
     LazyTraceBounds lazy;
-    const RefinedBound refined = lazy_trace_bounds(
-        evaluator, team, method, options, base, options.noiseless_bounds && summarise,
-        options.known_map_bounds, summarise, lazy);
+    const RefinedBound refined = lazy_trace_bounds(evaluator, team, method, options, base,
+                                                   options.noiseless_bounds && summarise,
+                                                   options.known_map_bounds, summarise, lazy);
     SearchResult out =
         certified_search(sizes, lower_at_zero, cost, options, own_bounds ? &refined : nullptr);
     out.bounds = bounds;
