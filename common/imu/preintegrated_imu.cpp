@@ -1,7 +1,6 @@
 #include "imu/preintegrated_imu.hpp"
 
 #include <cmath>
-#include <optional>
 #include <string>
 #include <utility>
 
@@ -80,20 +79,61 @@ PreintegratedImu PreintegratedImu::from_combined_measurement(const ImuNoise& noi
 Matrix3 PreintegratedImu::delta_R() const { return so3::exp(theta()); }
 
 namespace {
-// The calibration block of a combined covariance as its two variances
-// (drift, bias) when it is exactly diag(drift I3, bias I3), both > 0. (At
-// 0, the first sample's, the dense form's products of zeros have other
-// signs of zero.)
-std::optional<std::pair<double, double>> isotropic_calibration_covariance(
-    const Eigen::Matrix<double, 6, 6>& P22) {
-  const double drift = P22(0, 0), bias = P22(3, 3);
-  if (!(drift > 0 && bias > 0)) return std::nullopt;
-  for (int j = 0; j < 6; ++j) {
-    for (int i = 0; i < 6; ++i) {
-      if (P22(i, j) != (i != j ? 0.0 : i < 3 ? drift : bias)) return std::nullopt;
-    }
+// One sample's Jacobians, in the structure integrate() uses. With h = dt/2:
+// A = [[T, 0, 0], [h D, I, dt I], [D, 0, I]] on [theta, dp, dv] and the
+// calibration columns G = [[C, 0], [0, h V], [0, V]] on [drift, bias].
+struct StepJacobians {
+  Matrix3 T;  // d theta+ / d theta
+  Matrix3 D;  // d v+ / d theta (d p+ / d theta = h D)
+  Matrix3 V;  // d v+ / d accel (R dt; d p+ / d accel = h V)
+  Matrix3 C;  // d theta+ / d rate (Jr^-1 dt)
+  double dt = 0, h = 0;
+};
+
+// P <- F P F^T for the delta's covariance (N = 9, F = A) or the combined
+// one (N = 15, F = [[A, G], [0, I]]), by F's blocks: F P's delta rows are
+// [T P_t + C P_d; P_p + dt P_v + h E; P_v + E] with E = D P_t + V P_b (the
+// calibration rows only where N = 15), and the same on the columns. The
+// calibration rows and columns of F P F^T are F P's (unchanged below P22).
+template <int N>
+void propagate(Eigen::Matrix<double, N, N>& P, const StepJacobians& J) {
+  static_assert(N == 9 || N == 15, "the delta's or the combined covariance");
+  using Rows = Eigen::Matrix<double, 3, N>;
+  // F P: rows of the delta, all N columns (the calibration rows stay P's).
+  Eigen::Matrix<double, 9, N> FP;
+  Rows Nt = J.T * P.template topRows<3>();
+  Rows E = J.D * P.template topRows<3>();
+  if constexpr (N == 15) {
+    Nt.noalias() += J.C * P.template middleRows<3>(9);
+    E.noalias() += J.V * P.template middleRows<3>(12);
   }
-  return std::pair{drift, bias};
+  FP.template topRows<3>() = Nt;
+  FP.template middleRows<3>(3) =
+      P.template middleRows<3>(3) + J.dt * P.template middleRows<3>(6) + J.h * E;
+  FP.template bottomRows<3>() = P.template middleRows<3>(6) + E;
+  // (F P) F^T on the delta's columns, the delta's rows, where the upper
+  // triangle needs them (its calibration rows are F P's calibration
+  // columns, transposed: P is symmetric). Column block t needs rows t only.
+  Matrix9 FPFt;
+  Matrix3 Ctt = FP.template topLeftCorner<3, 3>() * J.T.transpose();
+  Eigen::Matrix<double, 9, 3> K = FP.template leftCols<3>() * J.D.transpose();
+  if constexpr (N == 15) {
+    Ctt.noalias() += FP.template block<3, 3>(0, 9) * J.C.transpose();
+    K.noalias() += FP.template middleCols<3>(12) * J.V.transpose();
+  }
+  FPFt.topLeftCorner<3, 3>() = Ctt;
+  FPFt.middleCols<3>(3) =
+      FP.template middleCols<3>(3) + J.dt * FP.template middleCols<3>(6) + J.h * K;
+  FPFt.rightCols<3>() = FP.template middleCols<3>(6) + K;
+  // The delta block from its upper triangle (exactly symmetric); the
+  // delta-calibration blocks are F P's calibration columns.
+  for (int j = 0; j < 9; ++j) {
+    for (int i = 0; i <= j; ++i) P(i, j) = P(j, i) = FPFt(i, j);
+  }
+  if constexpr (N == 15) {
+    P.template topRightCorner<9, 6>() = FP.template rightCols<6>();
+    P.template bottomLeftCorner<6, 9>() = FP.template rightCols<6>().transpose();
+  }
 }
 }  // namespace
 
@@ -120,108 +160,58 @@ Status PreintegratedImu::integrate(const Vector3& specific_force_B, const Vector
   const Vector3 a_nav = R * a;
   const double dt22 = 0.5 * dt * dt;
 
-  // Jacobians of the new delta w.r.t. the old one (A), the corrected
-  // acceleration (B) and the corrected rate (C). A is I except for the
-  // blocks below; B and C have the non-zero rows shown.
-  //   A_tt = I + d(Jr^-1 w)/dtheta dt, A_pt = d(R a)/dtheta dt^2/2,
-  //   A_pv = I dt, A_vt = d(R a)/dtheta dt
-  //   B_p = R dt^2/2, B_v = R dt, C_t = Jr^-1 dt
-  const Matrix3 dw_dtheta = -Jr_inv * so3::right_jacobian_times_derivative(theta, w_tangent);
-  const Matrix3 da_dtheta = R * so3::hat(-a) * Jr;
-  const Matrix3 A_tt = Matrix3::Identity() + dw_dtheta * dt;
-  const Matrix3 A_pt = da_dtheta * dt22;
-  const Matrix3 A_vt = da_dtheta * dt;
-  const Matrix3 B_p = R * dt22;
-  const Matrix3 B_v = R * dt;
-  const Matrix3 C_t = Jr_inv * dt;
+  // The Jacobians of the new delta w.r.t. the old one, the corrected
+  // acceleration and the corrected rate (StepJacobians):
+  //   T = I + d(Jr^-1 w)/dtheta dt, D = d(R a)/dtheta dt, V = R dt,
+  //   C = Jr^-1 dt.
+  StepJacobians J;
+  J.dt = dt;
+  J.h = 0.5 * dt;
+  J.T =
+      Matrix3::Identity() - (Jr_inv * so3::right_jacobian_times_derivative(theta, w_tangent)) * dt;
+  J.D = (R * so3::hat(-a) * Jr) * dt;
+  J.V = R * dt;
+  J.C = Jr_inv * dt;
 
-  // Covariance, 9x9: P <- A P A^T + B Qa/dt B^T + C Qg/dt C^T (+ Qint dt).
-  // A is applied as a structured update instead of a dense product.
-  // P <- A P for a 9 x N matrix P (N fixed at compile time), by row blocks.
-  auto apply_A = [&](auto& P) {
-    const auto Pt = P.template topRows<3>().eval();
-    P.template middleRows<3>(3) += A_pt * Pt + dt * P.template bottomRows<3>();
-    P.template bottomRows<3>() += A_vt * Pt;
-    P.template topRows<3>() = A_tt * Pt;
-  };
-  // P <- A P A^T + B Qa/dt B^T + C Qg/dt C^T + Qint dt on dp, for the 9x9
-  // delta covariance and the delta block of the combined one.
+  // Covariance: P <- F P F^T + the sample's noise, Qa/dt through V (on dp,
+  // dv: V V^T = dt^2 I, R being a rotation) and Qg/dt through C (on theta),
+  // with Qint dt on dp; the combined one also the calibration random walk.
   const double qa = noise_.accel_cov / dt;
   const double qg = noise_.gyro_cov / dt;
-  auto propagate_delta_block = [&](Matrix9& P) {
-    apply_A(P);
-    Matrix9 Pt = P.transpose();
-    apply_A(Pt);
-    P = Pt.transpose();
-    P.block<3, 3>(0, 0) += qg * C_t * C_t.transpose();
-    P.block<3, 3>(3, 3) +=
-        qa * B_p * B_p.transpose() + noise_.integration_cov * dt * Matrix3::Identity();
-    P.block<3, 3>(3, 6) += qa * B_p * B_v.transpose();
-    P.block<3, 3>(6, 3) += qa * B_v * B_p.transpose();
-    P.block<3, 3>(6, 6) += qa * B_v * B_v.transpose();
-  };
-  if (has_delta_covariance()) propagate_delta_block(cov9_);
-  if (has_combined_covariance()) {
-    // Combined 15x15 with F = [[A, G], [0, I]]: the delta rows couple to
-    // the calibration columns by +C (drift) and +B (bias), as GTSAM's
-    // CombinedImuFactor; plus the calibration random walk. With
-    // P = [[P11, P12], [P21, P22]]:
-    //   P11 <- A P11 A^T + A P12 G^T + G P21 A^T + G P22 G^T
-    //   P12 <- A P12 + G P22,   P22 unchanged (+ random walk).
-    // G has C_t in rows 0..2 / cols 0..2 and B_p, B_v in rows 3..8 / cols 3..5.
-    Matrix9 P11 = cov15_.topLeftCorner<9, 9>();
-    Eigen::Matrix<double, 9, 6> P12 = cov15_.topRightCorner<9, 6>();
-    const Eigen::Matrix<double, 6, 6> P22 = cov15_.bottomRightCorner<6, 6>();
-    propagate_delta_block(P11);  // A P11 A^T + sample noise
-    apply_A(P12);                // A P12
-    // A P12 G^T: columns through G^T's blocks.
-    Eigen::Matrix<double, 9, 9> AP12Gt;
-    AP12Gt.leftCols<3>() = P12.leftCols<3>() * C_t.transpose();
-    AP12Gt.middleCols<3>(3) = P12.rightCols<3>() * B_p.transpose();
-    AP12Gt.rightCols<3>() = P12.rightCols<3>() * B_v.transpose();
-    Matrix9 update = AP12Gt + AP12Gt.transpose();  // + G P22 G^T, below
-    // G P22 (9x6) and G P22 G^T.
-    if (const auto isotropic = isotropic_calibration_covariance(P22)) {
-      // P22 = diag(drift I, bias I) (a pre-integration from its start:
-      // zero plus the random walk): G P22 and G P22 G^T have only the
-      // blocks below, each entry the same product as the dense form's (the
-      // others add exact zeros there, so they are not added at all).
-      const auto [drift_var, bias_var] = *isotropic;
-      const Matrix3 CP = C_t * drift_var, BpP = B_p * bias_var, BvP = B_v * bias_var;
-      update.block<3, 3>(0, 0) += CP * C_t.transpose();
-      update.block<3, 3>(3, 3) += BpP * B_p.transpose();
-      update.block<3, 3>(6, 3) += BvP * B_p.transpose();
-      update.block<3, 3>(3, 6) += BpP * B_v.transpose();
-      update.block<3, 3>(6, 6) += BvP * B_v.transpose();
-      P12.block<3, 3>(0, 0) += CP;
-      P12.block<3, 3>(3, 3) += BpP;
-      P12.block<3, 3>(6, 3) += BvP;
-    } else {
-      Eigen::Matrix<double, 9, 6> GP22;
-      GP22.topRows<3>() = C_t * P22.topRows<3>();
-      GP22.middleRows<3>(3) = B_p * P22.bottomRows<3>();
-      GP22.bottomRows<3>() = B_v * P22.bottomRows<3>();
-      Eigen::Matrix<double, 9, 9> GP22Gt;
-      GP22Gt.leftCols<3>() = GP22.leftCols<3>() * C_t.transpose();
-      GP22Gt.middleCols<3>(3) = GP22.rightCols<3>() * B_p.transpose();
-      GP22Gt.rightCols<3>() = GP22.rightCols<3>() * B_v.transpose();
-      update += GP22Gt;
-      P12 += GP22;
+  const Matrix3 gyro_noise = qg * J.C * J.C.transpose();
+  const double accel_vv = qa * dt * dt;  // qa V V^T = accel_vv I
+  auto add_sample_noise = [&](auto& P) {
+    P.template block<3, 3>(0, 0) += gyro_noise;
+    for (int i = 0; i < 3; ++i) {
+      P(3 + i, 3 + i) += J.h * J.h * accel_vv + noise_.integration_cov * dt;
+      P(3 + i, 6 + i) += J.h * accel_vv;
+      P(6 + i, 3 + i) += J.h * accel_vv;
+      P(6 + i, 6 + i) += accel_vv;
     }
-    P11 += update;
-    cov15_.topLeftCorner<9, 9>() = P11;
-    cov15_.topRightCorner<9, 6>() = P12;
-    cov15_.bottomLeftCorner<6, 9>() = P12.transpose();
+  };
+  if (has_delta_covariance()) {
+    propagate(cov9_, J);
+    add_sample_noise(cov9_);
+  }
+  if (has_combined_covariance()) {
+    propagate(cov15_, J);
+    add_sample_noise(cov15_);
     cov15_.block<3, 3>(9, 9) += noise_.gyro_drift_rw_cov * dt * Matrix3::Identity();
     cov15_.block<3, 3>(12, 12) += noise_.accel_bias_rw_cov * dt * Matrix3::Identity();
   }
 
-  // Bias Jacobians: H <- A H - [C, B] (the corrected inputs fall with the
-  // calibration), columns [drift, bias].
-  apply_A(H_bias_);
-  H_bias_.block<3, 3>(0, 0) -= C_t;
-  H_bias_.block<3, 3>(3, 3) -= B_p;
-  H_bias_.block<3, 3>(6, 3) -= B_v;
+  // Bias Jacobians: H <- A H - [C, 0; 0, h V; 0, V] (the corrected inputs
+  // fall with the calibration), columns [drift, bias].
+  {
+    const Matrix9x6 H = H_bias_;
+    const Eigen::Matrix<double, 3, 6> DH = J.D * H.topRows<3>();
+    H_bias_.topRows<3>() = J.T * H.topRows<3>();
+    H_bias_.middleRows<3>(3) = H.middleRows<3>(3) + dt * H.bottomRows<3>() + J.h * DH;
+    H_bias_.bottomRows<3>() = H.bottomRows<3>() + DH;
+    H_bias_.block<3, 3>(0, 0) -= J.C;
+    H_bias_.block<3, 3>(3, 3) -= J.h * J.V;
+    H_bias_.block<3, 3>(6, 3) -= J.V;
+  }
 
   delta_.head<3>() = theta + w_tangent * dt;
   delta_.segment<3>(3) = p + v * dt + a_nav * dt22;

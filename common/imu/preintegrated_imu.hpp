@@ -41,7 +41,7 @@ class PreintegratedImu {
  public:
   // What covariance to propagate: the 9x9 of the delta (ImuFactor, with the
   // calibration's own between factor), also the 15x15 combined one
-  // (CombinedImuFactor), which costs ~3x as much per sample, the combined
+  // (CombinedImuFactor; ~1.5x the delta's alone per sample), the combined
   // one alone (the planner's future factors, which are all combined), or
   // none (the delta and its bias Jacobian only, the same numbers: what a
   // bound that treats the IMU as noiseless needs; no factor can whiten it).

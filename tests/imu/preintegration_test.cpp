@@ -180,38 +180,109 @@ TEST(Preintegration, MatchesGtsamOnEverySmallCaseInterval) {
   }
 }
 
-// A pre-integration from its start keeps the combined covariance's
-// calibration block diag(g I, a I), and integrate propagates it by the
-// blocks that form leaves non-zero; any other calibration block (a
-// pre-integrated measurement integrated further) takes the dense form. The
-// two forms agree where both apply: the same isotropic block, once exact
-// and once with an off-diagonal entry of 1e-300 (dense), within rounding.
-TEST(Preintegration, CalibrationBlockFormsAgree) {
-  ImuNoise noise;
-  const ImuCalibration bias_hat{Vector3(1e-4, -2e-4, 3e-4), Vector3(0.02, -0.01, 0.03)};
-  Matrix15 P = Matrix15::Zero();
-  Eigen::Matrix<double, 15, 15> M = Eigen::Matrix<double, 15, 15>::Random();
-  P.topLeftCorner<9, 9>() = 1e-4 * (M * M.transpose()).topLeftCorner<9, 9>();
-  P.topRightCorner<9, 6>() = 1e-7 * M.topRightCorner<9, 6>();
-  P.bottomLeftCorner<6, 9>() = P.topRightCorner<9, 6>().transpose();
-  P.diagonal().tail<6>() << 4e-6, 4e-6, 4e-6, 9e-4, 9e-4, 9e-4;
-  Vector9 delta;
-  delta << 0.01, -0.02, 0.03, 1.0, 2.0, -0.5, 3.0, -1.0, 0.2;
-  const Matrix9x6 H = 0.1 * Eigen::Matrix<double, 9, 6>::Random();
-  Matrix15 dense_start = P;
-  dense_start(9, 13) = dense_start(13, 9) = 1e-300;
-  auto isotropic = PreintegratedImu::from_combined_measurement(noise, bias_hat, 0.5, delta, H, P);
-  auto dense =
-      PreintegratedImu::from_combined_measurement(noise, bias_hat, 0.5, delta, H, dense_start);
-  for (int k = 0; k < 20; ++k) {
-    const Vector3 f(0.3 * std::sin(k), 0.2 * std::cos(k), 9.81);
-    const Vector3 w(0.05 * std::cos(k), 0.04, 0.1 * std::sin(0.3 * k));
-    ASSERT_TRUE(isotropic.integrate(f, w, 0.05));
-    ASSERT_TRUE(dense.integrate(f, w, 0.05));
+// integrate() propagates the covariances and the bias Jacobian by the
+// blocks of its Jacobians (StepJacobians). The reference: the textbook
+// dense recursion, P <- F P F^T + G_n Q G_n^T and H <- A H - [C, B], with
+// F = [[A, G], [0, I]] (15 x 15) and G_n the noise inputs' 15 x 6, in
+// long double from the same start. Two starts: a fresh pre-integration
+// (both covariances) and a measurement with a dense calibration block
+// (every block of the combined covariance non-zero), integrated further.
+using Matrix15L = Eigen::Matrix<long double, 15, 15>;
+using Matrix9x6L = Eigen::Matrix<long double, 9, 6>;
+
+struct DenseReference {
+  Matrix15L P;
+  Matrix9x6L H;
+  bool calibration = true;  // false: the delta's covariance (F's calibration columns 0)
+  // One sample at the delta before it, as integrate() applies it.
+  void step(const Vector9& delta, const ImuCalibration& bias_hat, const ImuNoise& noise,
+            const Vector3& f, const Vector3& w_meas, double dt) {
+    namespace so3 = geometry::so3;
+    const Vector3 theta = delta.head<3>();
+    const Vector3 a = f - bias_hat.accel_bias, w = w_meas - bias_hat.gyro_drift;
+    const Matrix3 R = so3::exp(theta), Jr = so3::right_jacobian(theta),
+                  Jr_inv = so3::right_jacobian_inverse(theta);
+    Eigen::Matrix<double, 15, 15> F = Eigen::Matrix<double, 15, 15>::Identity();
+    const Matrix3 da = R * so3::hat(-a) * Jr;
+    F.block<3, 3>(0, 0) -= Jr_inv * so3::right_jacobian_times_derivative(theta, Jr_inv * w) * dt;
+    F.block<3, 3>(3, 0) = da * 0.5 * dt * dt;
+    F.block<3, 3>(3, 6) = Matrix3::Identity() * dt;
+    F.block<3, 3>(6, 0) = da * dt;
+    F.block<3, 3>(0, 9) = Jr_inv * dt;         // drift
+    F.block<3, 3>(3, 12) = R * 0.5 * dt * dt;  // bias
+    F.block<3, 3>(6, 12) = R * dt;
+    Eigen::Matrix<double, 15, 6> Gn = Eigen::Matrix<double, 15, 6>::Zero();  // [accel, rate]
+    Gn.block<3, 3>(3, 0) = R * 0.5 * dt * dt;
+    Gn.block<3, 3>(6, 0) = R * dt;
+    Gn.block<3, 3>(0, 3) = Jr_inv * dt;
+    Eigen::Matrix<long double, 6, 6> Q = Eigen::Matrix<long double, 6, 6>::Zero();
+    Q.diagonal() << noise.accel_cov / dt, noise.accel_cov / dt, noise.accel_cov / dt,
+        noise.gyro_cov / dt, noise.gyro_cov / dt, noise.gyro_cov / dt;
+    Matrix15L FL = F.cast<long double>();
+    const Eigen::Matrix<long double, 9, 6> G = FL.topRightCorner<9, 6>();
+    if (!calibration) FL.topRightCorner<9, 6>().setZero();
+    const Eigen::Matrix<long double, 15, 6> GL = Gn.cast<long double>();
+    P = (FL * P * FL.transpose() + GL * Q * GL.transpose()).eval();
+    for (int i = 0; i < 3; ++i) {
+      P(3 + i, 3 + i) += static_cast<long double>(noise.integration_cov) * dt;
+      P(9 + i, 9 + i) += static_cast<long double>(noise.gyro_drift_rw_cov) * dt;
+      P(12 + i, 12 + i) += static_cast<long double>(noise.accel_bias_rw_cov) * dt;
+    }
+    H = (FL.topLeftCorner<9, 9>() * H - G).eval();
   }
-  EXPECT_LT(relative_error(isotropic.combined_covariance(), dense.combined_covariance()), 1e-14);
-  EXPECT_EQ(isotropic.delta(), dense.delta());
-  EXPECT_EQ(isotropic.bias_jacobian(), dense.bias_jacobian());
+};
+
+template <typename A, typename B>
+double relative_difference(const A& ours, const B& reference) {
+  const Eigen::Matrix<long double, Eigen::Dynamic, Eigen::Dynamic> d =
+      ours.template cast<long double>() - reference;
+  return static_cast<double>(d.norm() / reference.norm());
+}
+
+TEST(Preintegration, CovariancesAndBiasJacobianAreTheDenseRecursionInExtendedPrecision) {
+  ImuNoise noise;
+  noise.integration_cov = 1e-8;
+  const ImuCalibration bias_hat{Vector3(1e-4, -2e-4, 3e-4), Vector3(0.02, -0.01, 0.03)};
+  const auto sample = [](int k) {
+    return std::pair{Vector3(0.3 * std::sin(k), 0.2 * std::cos(k), 9.81),
+                     Vector3(0.5 * std::cos(k), 0.4, 0.8 * std::sin(0.3 * k))};
+  };
+  {
+    SCOPED_TRACE("fresh, both covariances");
+    PreintegratedImu pim(noise, bias_hat, PreintegratedImu::Covariance::kDeltaAndCombined);
+    DenseReference ref{Matrix15L::Zero(), Matrix9x6L::Zero()};
+    DenseReference ref9{Matrix15L::Zero(), Matrix9x6L::Zero(), false};
+    for (int k = 0; k < 100; ++k) {
+      const auto [f, w] = sample(k);
+      ref.step(pim.delta(), bias_hat, noise, f, w, 0.01);
+      ref9.step(pim.delta(), bias_hat, noise, f, w, 0.01);
+      ASSERT_TRUE(pim.integrate(f, w, 0.01));
+    }
+    EXPECT_LT(relative_difference(pim.combined_covariance(), ref.P), 1e-14);
+    EXPECT_LT(relative_difference(pim.covariance(),
+                                  Eigen::Matrix<long double, 9, 9>(ref9.P.topLeftCorner<9, 9>())),
+              1e-14);
+    EXPECT_LT(relative_difference(pim.bias_jacobian(), ref.H), 1e-14);
+    EXPECT_EQ(pim.combined_covariance(), pim.combined_covariance().transpose());
+    EXPECT_EQ(pim.covariance(), pim.covariance().transpose());
+  }
+  {
+    SCOPED_TRACE("a measurement with a dense calibration block, integrated further");
+    Eigen::Matrix<double, 15, 15> M = Eigen::Matrix<double, 15, 15>::Random();
+    Matrix15 P = 1e-4 * M * M.transpose() + 1e-6 * Matrix15::Identity();
+    Vector9 delta;
+    delta << 0.01, -0.02, 0.03, 1.0, 2.0, -0.5, 3.0, -1.0, 0.2;
+    const Matrix9x6 H = 0.1 * Eigen::Matrix<double, 9, 6>::Random();
+    auto pim = PreintegratedImu::from_combined_measurement(noise, bias_hat, 0.5, delta, H, P);
+    DenseReference ref{P.cast<long double>(), H.cast<long double>()};
+    for (int k = 0; k < 20; ++k) {
+      const auto [f, w] = sample(k);
+      ref.step(pim.delta(), bias_hat, noise, f, w, 0.05);
+      ASSERT_TRUE(pim.integrate(f, w, 0.05));
+    }
+    EXPECT_LT(relative_difference(pim.combined_covariance(), ref.P), 1e-14);
+    EXPECT_LT(relative_difference(pim.bias_jacobian(), ref.H), 1e-14);
+  }
 }
 
 TEST(Preintegration, RefusesBadSamples) {
