@@ -10,20 +10,31 @@ Result<NoiseModel> NoiseModel::from_covariance(const Eigen::MatrixXd& covariance
     return invalid_argument("noise covariance must be square and non-empty");
   }
   if (!covariance.allFinite()) return invalid_argument("noise covariance is not finite");
-  // Sigma^-1 = R^T R with R upper triangular: R = chol(Sigma^-1)^T.
-  const Eigen::LLT<Eigen::MatrixXd> llt(covariance);
+  // Sigma^-1 = R^T R with R upper triangular (unique with a positive
+  // diagonal): R = U^-1 for Sigma = U U^T with U upper triangular, the
+  // Cholesky factor of Sigma in reversed order. Sigma^-1 is never formed.
+  const auto n = covariance.rows();
+  const Eigen::LLT<Eigen::MatrixXd> llt(covariance.reverse());
   if (llt.info() != Eigen::Success) {
     return invalid_argument("noise covariance is not positive definite");
   }
-  const Eigen::MatrixXd information =
-      llt.solve(Eigen::MatrixXd::Identity(covariance.rows(), covariance.cols()));
-  const Eigen::LLT<Eigen::MatrixXd> info_llt(0.5 * (information + information.transpose()));
-  if (info_llt.info() != Eigen::Success) {
-    return invalid_argument("noise information is not positive definite");
+  const Eigen::MatrixXd U = llt.matrixL().toDenseMatrix().reverse();
+  // R = U^-1 by back substitution, column by column (R is upper triangular
+  // too: a general solve against I would spend 3x the flops on its zeros).
+  NoiseModel model;
+  Eigen::MatrixXd& R = model.sqrt_information_;
+  R.setZero(n, n);
+  for (Eigen::Index j = 0; j < n; ++j) {
+    R(j, j) = 1.0 / U(j, j);
+    for (Eigen::Index i = j - 1; i >= 0; --i) {
+      const Eigen::Index m = j - i;
+      R(i, j) = -U.row(i).segment(i + 1, m).dot(R.col(j).segment(i + 1, m)) / U(i, i);
+    }
   }
-  NoiseModel n;
-  n.sqrt_information_ = info_llt.matrixU();
-  return n;
+  if (!R.allFinite()) {
+    return invalid_argument("noise covariance is not positive definite (its inverse overflows)");
+  }
+  return model;
 }
 
 NoiseModel NoiseModel::from_sigmas(const Eigen::VectorXd& sigmas) {
