@@ -282,6 +282,28 @@ std::vector<int> IncrementalSmoother::fill_reducing_ordering() const {
   return perm;
 }
 
+Status IncrementalSmoother::refuse_dependent_rows(const SparseMatrix& Jt, int first_row) {
+  // A pivot that is rounding noise next to its diagonal means the row is
+  // (numerically) dependent on the rows eliminated before it: a singular
+  // matrix, whatever sign the rounding gave the pivot (the factorisation
+  // itself refuses only a pivot that is not positive).
+  Eigen::VectorXd diagonal = Eigen::VectorXd::Zero(used_ - first_row);
+  for (int j = 0; j < Jt.outerSize(); ++j) {
+    for (SparseMatrix::InnerIterator it(Jt, j); it; ++it) {
+      if (it.row() >= first_row && it.row() < used_) {
+        diagonal(it.row() - first_row) += it.value() * it.value();
+      }
+    }
+  }
+  for (int k = first_row; k < used_; ++k) {
+    if (!(cholesky_.pivot(k) > kDependentPivot * diagonal(k - first_row))) {
+      return invalid_argument("the system is singular or ill-posed at variable " + variable_at(k) +
+                              ": it is not constrained by its factors");
+    }
+  }
+  return Status::ok();
+}
+
 Status IncrementalSmoother::batch_step() {
   ++batch_steps_;
   swaps_since_batch_ = 0;
@@ -332,6 +354,7 @@ Status IncrementalSmoother::batch_step() {
     return invalid_argument("the system is singular or ill-posed at variable " + variable_at(col) +
                             ": it is not constrained by its factors (" + s.message() + ")");
   }
+  if (Status s = refuse_dependent_rows(C_full, 0); !s) return s;
   factor_ok_ = true;
   linearized_cost_ = 0.0;
   for (const Term& t : terms_) {
@@ -515,20 +538,7 @@ Status IncrementalSmoother::apply(const std::vector<FactorPtr>& new_factors,
     const SparseMatrix Jt = transposed_jacobian(added);
     s = cholesky_.update(Jt);
     if (s) s = cholesky_.update(reserved_columns(first_row, used_), /*downdate=*/true);
-    // A pivot that is rounding noise next to its diagonal means a new row
-    // is (numerically) dependent on the rows before it: a singular matrix.
-    Eigen::VectorXd diagonal = Eigen::VectorXd::Zero(used_ - first_row);
-    for (int j = 0; j < Jt.outerSize(); ++j) {
-      for (SparseMatrix::InnerIterator it(Jt, j); it; ++it) {
-        if (it.row() >= first_row) diagonal(it.row() - first_row) += it.value() * it.value();
-      }
-    }
-    for (int k = first_row; s && k < used_; ++k) {
-      if (!(cholesky_.pivot(k) > 1e-12 * diagonal(k - first_row))) {
-        s = invalid_argument("the system is singular or ill-posed at variable " + variable_at(k) +
-                             ": it is not constrained by its factors");
-      }
-    }
+    if (s) s = refuse_dependent_rows(Jt, first_row);
   } else {
     s = cholesky_.update(transposed_jacobian(added));
   }

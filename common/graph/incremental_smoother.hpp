@@ -174,6 +174,11 @@ class IncrementalSmoother {
   Status apply(const std::vector<FactorPtr>& new_factors, const Values& new_values,
                const std::vector<std::pair<FactorPtr, FactorPtr>>& replaced,
                UpdateSummary& summary);
+  // An error naming the first row in [first_row, used_) whose pivot is at
+  // most kDependentPivot times its diagonal in Jt Jt^T (the rows' new
+  // factors' Jacobian, transposed): numerically dependent on the rows before.
+  static constexpr double kDependentPivot = 1e-12;
+  Status refuse_dependent_rows(const SparseMatrix& Jt, int first_row);
   // Names the variable at a row of A (and records it as singular_variable_:
   // only called to explain a singular system).
   std::string variable_at(int row);
