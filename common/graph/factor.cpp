@@ -2,38 +2,46 @@
 
 #include <Eigen/Cholesky>
 #include <cmath>
+#include <optional>
 
 namespace cobsp::graph {
+
+namespace {
+// Sigma^-1 = R^T R with R upper triangular (unique with a positive
+// diagonal): R = U^-1 for Sigma = U U^T with U upper triangular, the
+// Cholesky factor of Sigma in reversed order. Sigma^-1 is never formed. N
+// fixed at the IMU factors' sizes (9, 15: every keyframe has one), else
+// Eigen::Dynamic. Empty when Sigma is not positive definite.
+template <int N>
+std::optional<Eigen::MatrixXd> sqrt_information_of(const Eigen::MatrixXd& covariance) {
+  using Matrix = Eigen::Matrix<double, N, N>;
+  const Matrix reversed = covariance.reverse();
+  const Eigen::LLT<Matrix> llt(reversed);
+  if (llt.info() != Eigen::Success) return std::nullopt;
+  const Matrix U = llt.matrixL().toDenseMatrix().reverse();
+  const Matrix R = U.template triangularView<Eigen::Upper>().solve(
+      Matrix::Identity(covariance.rows(), covariance.cols()));
+  return Eigen::MatrixXd(R);
+}
+}  // namespace
 
 Result<NoiseModel> NoiseModel::from_covariance(const Eigen::MatrixXd& covariance) {
   if (covariance.rows() != covariance.cols() || covariance.rows() == 0) {
     return invalid_argument("noise covariance must be square and non-empty");
   }
   if (!covariance.allFinite()) return invalid_argument("noise covariance is not finite");
-  // Sigma^-1 = R^T R with R upper triangular (unique with a positive
-  // diagonal): R = U^-1 for Sigma = U U^T with U upper triangular, the
-  // Cholesky factor of Sigma in reversed order. Sigma^-1 is never formed.
-  const auto n = covariance.rows();
-  const Eigen::LLT<Eigen::MatrixXd> llt(covariance.reverse());
-  if (llt.info() != Eigen::Success) {
-    return invalid_argument("noise covariance is not positive definite");
-  }
-  const Eigen::MatrixXd U = llt.matrixL().toDenseMatrix().reverse();
-  // R = U^-1 by back substitution, column by column (R is upper triangular
-  // too: a general solve against I would spend 3x the flops on its zeros).
-  NoiseModel model;
-  Eigen::MatrixXd& R = model.sqrt_information_;
-  R.setZero(n, n);
-  for (Eigen::Index j = 0; j < n; ++j) {
-    R(j, j) = 1.0 / U(j, j);
-    for (Eigen::Index i = j - 1; i >= 0; --i) {
-      const Eigen::Index m = j - i;
-      R(i, j) = -U.row(i).segment(i + 1, m).dot(R.col(j).segment(i + 1, m)) / U(i, i);
-    }
-  }
-  if (!R.allFinite()) {
+  std::optional<Eigen::MatrixXd> R = covariance.rows() == 15 ? sqrt_information_of<15>(covariance)
+                                     : covariance.rows() == 9
+                                         ? sqrt_information_of<9>(covariance)
+                                         : sqrt_information_of<Eigen::Dynamic>(covariance);
+  if (!R) return invalid_argument("noise covariance is not positive definite");
+  if (!R->allFinite()) {
     return invalid_argument("noise covariance is not positive definite (its inverse overflows)");
   }
+  // Exactly upper triangular (whiten multiplies by its upper triangle).
+  R->triangularView<Eigen::StrictlyLower>().setZero();
+  NoiseModel model;
+  model.sqrt_information_ = std::move(*R);
   return model;
 }
 
@@ -63,7 +71,7 @@ void NoiseModel::whiten(Eigen::Ref<Eigen::MatrixXd> x) const {
   if (diagonal_.size() > 0) {
     x = diagonal_.asDiagonal() * x;
   } else {
-    x = (sqrt_information_ * x).eval();
+    x = sqrt_information_.triangularView<Eigen::Upper>() * x;
   }
 }
 
