@@ -94,6 +94,9 @@ find_package(Python3 REQUIRED COMPONENTS Interpreter)
 add_test(NAME tools.bracket_widths
   COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/tools/bracket_widths_test.py
           ${PROJECT_SOURCE_DIR}/tools/bracket_widths.py)
+add_test(NAME tools.compare_plans
+  COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/tools/compare_plans_test.py
+          ${PROJECT_SOURCE_DIR}/tools/compare_plans.py)
 add_dependencies(tools_cobsp_reference_test cobsp-reference)
 add_dependencies(tools_cobsp_sim_test cobsp-sim)
 
