@@ -392,12 +392,10 @@ bool certifiable(PlanningMethod method, const DecisionOptions& options) {
 // them in exhaustive order) evaluated, true when the combinations its
 // bound does not prune against that cost leave some candidate out; nullopt
 // when that evaluation fails or there are more than `max_combinations`
-// (the caller decides without it). `cheaper` (where set): a lower bound of
-// a combination's cost tried first; false without the evaluation when the
-// combinations at that bound already hold every candidate.
+// (the caller decides without it).
 std::optional<bool> zero_trace_route(const std::vector<std::size_t>& sizes, std::size_t candidates,
                                      const CombinationBound& lower, const CertifiedCost& cost,
-                                     long max_combinations, const CombinationBound& cheaper) {
+                                     long max_combinations) {
   long total = 1;
   for (std::size_t n : sizes) {
     total *= static_cast<long>(n);
@@ -413,28 +411,16 @@ std::optional<bool> zero_trace_route(const std::vector<std::size_t>& sizes, std:
     }
   }
   if (least == all.size()) return std::nullopt;  // no finite bound
-  // How many candidates the combinations at most x (with margin m) hold.
-  const auto needed_at = [&](double x, double m) {
-    std::set<std::pair<std::size_t, std::size_t>> needed;  // (robot, candidate)
-    for (std::size_t i = 0; i < all.size(); ++i) {
-      if (!(bound[i] * (1 - m) > x * (1 + m))) {
-        for (std::size_t r = 0; r < all[i].size(); ++r) needed.emplace(r, all[i][r]);
-      }
-    }
-    return needed.size();
-  };
-  // A lower bound of the least one's cost that already holds every
-  // candidate (at its value less its error) decides as its evaluation would
-  // (the cost can only hold more), without its summaries.
-  if (cheaper) {
-    if (const BoundedCost l = cheaper(all[least]);
-        needed_at(l.cost * (1 - l.error), 0.0) == candidates) {
-      return false;
-    }
-  }
   const auto v = cost(all[least]);
   if (!v) return std::nullopt;
-  return needed_at(v->cost, v->error) < candidates;
+  const double m = v->error;
+  std::set<std::pair<std::size_t, std::size_t>> needed;  // (robot, candidate)
+  for (std::size_t i = 0; i < all.size(); ++i) {
+    if (!(bound[i] * (1 - m) > v->cost * (1 + m))) {
+      for (std::size_t r = 0; r < all[i].size(); ++r) needed.emplace(r, all[i][r]);
+    }
+  }
+  return needed.size() < candidates;
 }
 
 // Every candidate's lower trace bound (its own or the copies', `kind`), on
@@ -511,29 +497,6 @@ struct LazyTraceBounds {
   static constexpr std::size_t kTrial = 4;
   std::vector<Candidate> noiseless_order, known_map_order;
   bool rest_made = false;  // the own bounds of every candidate with none
-  void resize(const CandidateEvaluator& evaluator) {
-    of.resize(evaluator.robot_count());
-    for (std::size_t r = 0; r < of.size(); ++r) of[r].resize(evaluator.candidate_count(r));
-  }
-  // A bound made for b: its trace where larger, or the first error.
-  void take(Bound& b, const Result<CandidateEvaluator::TraceBounds>& found) {
-    if (!found) {
-      if (error.empty()) error = found.status().message();
-      return;
-    }
-    if (found->lower > b.trace) {
-      b.trace = found->lower;
-      b.condition = found->lower_condition;
-    }
-  }
-  // The noiseless bound of robot r's candidate i, once.
-  void make_noiseless(const CandidateEvaluator& evaluator, std::size_t r, std::size_t i) {
-    Bound& b = of[r][i];
-    if (b.noiseless) return;
-    b.noiseless = true;
-    noiseless_order.emplace_back(r, i);
-    take(b, evaluator.position_trace_noiseless_lower_bound(r, i));
-  }
   bool noiseless_pays(const CandidateEvaluator& evaluator) const {
     return pays(noiseless_order, [&](const Bound& b, std::size_t r, std::size_t i) {
       return b.known_map || b.own || evaluator.has_summary(r, i);
@@ -557,45 +520,45 @@ struct LazyTraceBounds {
     return false;
   }
 };
-// Only the traces the method counts (trace_lower_bounds' rule).
-bool trace_counted(PlanningMethod method, const std::vector<TeamMember>& team, std::size_t r) {
-  return method == PlanningMethod::kBspMr || team[r].strategic;
-}
-
-// A combination's cost with each counted trace at the largest bound `lazy`
-// holds for its candidate.
-BoundedCost lazy_bound_cost(PlanningMethod method, const std::vector<TeamMember>& team,
-                            const DecisionOptions& options,
-                            const std::vector<std::vector<CandidateOutcome>>& base,
-                            const LazyTraceBounds& lazy, const std::vector<std::size_t>& c) {
-  std::vector<CandidateOutcome> o;
-  double kappa = 0;
-  for (std::size_t r = 0; r < c.size(); ++r) {
-    o.push_back(base[r][c[r]]);
-    if (!trace_counted(method, team, r)) continue;
-    const LazyTraceBounds::Bound& b = lazy.of[r][c[r]];
-    o.back().position_trace = b.trace;
-    kappa = std::max(kappa, b.condition);
-  }
-  return BoundedCost{method_cost(method, team, o, options.objective), 10 * kappa * kUnitRoundoff};
-}
-
 RefinedBound lazy_trace_bounds(const CandidateEvaluator& evaluator,
                                const std::vector<TeamMember>& team, PlanningMethod method,
                                const DecisionOptions& options,
                                const std::vector<std::vector<CandidateOutcome>>& base,
                                bool noiseless, bool known_map, bool summarise,
                                LazyTraceBounds& lazy) {
-  lazy.resize(evaluator);
+  lazy.of.resize(team.size());
+  for (std::size_t r = 0; r < team.size(); ++r) lazy.of[r].resize(evaluator.candidate_count(r));
   return [&evaluator, &team, method, &options, &base, noiseless, known_map, summarise, &lazy](
              const std::vector<std::size_t>& c,
              const BoundedCost& current) -> std::optional<BoundedCost> {
     using Candidate = LazyTraceBounds::Candidate;
-    const auto counted = [&](std::size_t r) { return trace_counted(method, team, r); };
-    const auto bound = [&] { return lazy_bound_cost(method, team, options, base, lazy, c); };
+    // Only the traces the method counts (trace_lower_bounds' rule).
+    const auto counted = [&](std::size_t r) {
+      return method == PlanningMethod::kBspMr || team[r].strategic;
+    };
+    const auto bound = [&] {
+      std::vector<CandidateOutcome> o;
+      double kappa = 0;
+      for (std::size_t r = 0; r < c.size(); ++r) {
+        o.push_back(base[r][c[r]]);
+        if (!counted(r)) continue;
+        const LazyTraceBounds::Bound& b = lazy.of[r][c[r]];
+        o.back().position_trace = b.trace;
+        kappa = std::max(kappa, b.condition);
+      }
+      return BoundedCost{method_cost(method, team, o, options.objective),
+                         10 * kappa * kUnitRoundoff};
+    };
     const auto take = [&](LazyTraceBounds::Bound& b,
                           const Result<CandidateEvaluator::TraceBounds>& found) {
-      lazy.take(b, found);
+      if (!found) {
+        if (lazy.error.empty()) lazy.error = found.status().message();
+        return;
+      }
+      if (found->lower > b.trace) {
+        b.trace = found->lower;
+        b.condition = found->lower_condition;
+      }
     };
     // This combination's counted candidates without a bound `made` says
     // they have.
@@ -630,8 +593,11 @@ RefinedBound lazy_trace_bounds(const CandidateEvaluator& evaluator,
     const bool known_map_pays = known_map && lazy.known_map_pays(evaluator);
     // The next step: a noiseless bound, one at a time.
     for (std::size_t r = 0; r < c.size() && noiseless_pays; ++r) {
-      if (!counted(r) || lazy.of[r][c[r]].noiseless) continue;
-      lazy.make_noiseless(evaluator, r, c[r]);
+      LazyTraceBounds::Bound& b = lazy.of[r][c[r]];
+      if (!counted(r) || b.noiseless) continue;
+      b.noiseless = true;
+      lazy.noiseless_order.emplace_back(r, c[r]);
+      take(b, evaluator.position_trace_noiseless_lower_bound(r, c[r]));
       return bound();
     }
     // Then the own bounds of its summarised candidates (no summary to make).
@@ -747,10 +713,8 @@ Result<SearchResult> certified_plan_search(
   // zero do not, and where they do not the summary reuses their future
   // factors (E5 keyframe 60, BSP-MR: 69 -> 41 evaluations, 30 -> 16
   // summaries).
-  // Bounds made while choosing the route serve the search after it.
-  LazyTraceBounds lazy;
-  lazy.resize(evaluator);
   const auto lazy_search = [&](bool summarise, const char* bounds) {
+    LazyTraceBounds lazy;
     const RefinedBound refined = lazy_trace_bounds(evaluator, team, method, options, base,
                                                    options.noiseless_bounds && summarise,
                                                    options.known_map_bounds, summarise, lazy);
@@ -765,27 +729,15 @@ Result<SearchResult> certified_plan_search(
     }
     return out;
   };
-  const bool own_route = own_bounds && (options.noiseless_bounds || options.known_map_bounds) &&
-                         options.lower_trace_bounds == LowerTraceBounds::kOwnSummary;
-  // Where the route would be the own bounds', the least combination's
-  // noiseless bounds (which that route makes first) may decide it without
-  // the summaries its evaluation needs (E5 keyframe 0, BSP-MR: its exact
-  // cost is 30x what holds every candidate).
-  CombinationBound noiseless_bound;
-  if (own_route && options.noiseless_bounds) {
-    noiseless_bound = [&](const std::vector<std::size_t>& c) {
-      for (std::size_t r = 0; r < c.size(); ++r) {
-        if (trace_counted(method, team, r)) lazy.make_noiseless(evaluator, r, c[r]);
-      }
-      return lazy_bound_cost(method, team, options, base, lazy, c);
-    };
-  }
-  if (const auto route = zero_trace_route(sizes, candidates, lower_at_zero, cost,
-                                          options.max_certified, noiseless_bound)) {
+  if (const auto route =
+          zero_trace_route(sizes, candidates, lower_at_zero, cost, options.max_certified)) {
     if (*route) return lazy_search(false, "traces at zero");
   }
   // The own bounds made as combinations need them, after the cheaper ones.
-  if (own_route) return lazy_search(true, "own trace bounds");
+  if (own_bounds && (options.noiseless_bounds || options.known_map_bounds) &&
+      options.lower_trace_bounds == LowerTraceBounds::kOwnSummary) {
+    return lazy_search(true, "own trace bounds");
+  }
   std::string unsummarised;
   auto found = trace_lower_bounds(evaluator, team, method, options.lower_trace_bounds,
                                   options.threads, unsummarised);

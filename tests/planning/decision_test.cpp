@@ -446,10 +446,7 @@ TEST(Plan, CertifiedSearchSummarisesOnlyTheCandidatesItsBoundsLeave) {
     long without_own = bb->search.evaluated;
     if (std::string(c.bounds) == "traces at zero") {
       EXPECT_LT(made, all) << to_string(c.method);
-      // On traces at zero only the route test's: the least combination's,
-      // one per robot whose trace counts.
-      const long counted = c.method == PlanningMethod::kBspMr ? 2 : 1;
-      EXPECT_LE(bb->search.noiseless_bounds, counted) << "not on traces at zero";
+      EXPECT_EQ(bb->search.noiseless_bounds, 0) << "not on traces at zero";
       // Without the own bounds (and so the known-map ones), or without the
       // known-map ones: the same plan, no fewer evaluations or summaries.
       DecisionOptions zero_only = c.options, no_known_map = c.options;

@@ -8,8 +8,6 @@
 
 #include <cmath>
 #include <limits>
-#include <set>
-#include <utility>
 
 #include "cobsp_sim/closed_loop.hpp"
 #include "planning/candidate_evaluator.hpp"
@@ -170,22 +168,6 @@ TEST(E5Decision, KnownMapBoundsLeaveCandidatesUnsummarisedAndKeepTheCertifiedPla
   EXPECT_GT(known->search.known_map_bounds, 0);
   EXPECT_EQ(own->search.known_map_bounds, 0);
   EXPECT_LT(with.summaries_made(), without.summaries_made());
-  // Every candidate summarised is one an evaluated combination holds: the
-  // route is chosen on the least combination's noiseless bounds (not on its
-  // evaluation, whose two straight candidates' summaries nothing else
-  // needs) and every other bound is a known-map one.
-  std::set<std::pair<std::size_t, std::size_t>> evaluated;
-  for (const auto& c : known->search.order) {
-    for (std::size_t r = 0; r < c.size(); ++r) evaluated.emplace(r, c[r]);
-  }
-  EXPECT_EQ(static_cast<long>(known->search.order.size()), known->search.evaluated);
-  for (std::size_t r = 0; r < with.robot_count(); ++r) {
-    for (std::size_t i = 0; i < with.candidate_count(r); ++i) {
-      if (with.has_summary(r, i)) {
-        EXPECT_TRUE(evaluated.count({r, i})) << "robot #" << r << " candidate " << i;
-      }
-    }
-  }
   // The same bound both ways, to the rounding of their systems.
   constexpr double kUnit = std::numeric_limits<double>::epsilon() / 2;
   for (std::size_t r = 0; r < all.robot_count(); ++r) {
