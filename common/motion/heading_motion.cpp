@@ -82,11 +82,18 @@ Result<Trajectory> fly(const MotionSpec& spec, double duration, double dt,
   x.p_WB = Eigen::Vector3d(spec.start_xy.x(), spec.start_xy.y(), spec.altitude);
   x.v_WB = spec.speed * Eigen::Vector3d(std::cos(heading), std::sin(heading), 0.0);
   std::size_t next = 0;
+  double turned = 0.0;  // rad, net heading change since `next` became the next
   for (long k = 0; k < n; ++k) {
-    while (next < spec.waypoints.size() &&
-           (spec.waypoints[next] - x.p_WB.head<2>()).norm() <= spec.waypoint_radius) {
+    while (next < spec.waypoints.size()) {
+      if ((spec.waypoints[next] - x.p_WB.head<2>()).norm() <= spec.waypoint_radius) {
+        ++traj.waypoints_reached;
+      } else if (std::abs(turned) > 2 * std::numbers::pi) {
+        ++traj.waypoints_missed;
+      } else {
+        break;
+      }
       ++next;
-      ++traj.waypoints_reached;
+      turned = 0.0;
     }
     double rate = 0.0;
     if (next < spec.waypoints.size()) {
@@ -95,6 +102,7 @@ Result<Trajectory> fly(const MotionSpec& spec, double duration, double dt,
       rate = std::clamp(spec.heading_gain * error, -spec.max_turn_rate, spec.max_turn_rate);
     }
     const double new_heading = heading + rate * dt;
+    turned += rate * dt;
     const Eigen::Vector3d v_next =
         spec.speed * Eigen::Vector3d(std::cos(new_heading), std::sin(new_heading), 0.0);
     const Eigen::Vector3d a_W = (v_next - x.v_WB) / dt;  // total acceleration

@@ -1,6 +1,13 @@
 // Aerial robots at constant speed and altitude with heading-only control
 // and a bounded turn rate (thesis §5.1), following waypoints.
 //
+// A waypoint inside the turning circle (radius speed / max_turn_rate) of
+// the robot chasing it is never reached: pursuit at the bounded rate
+// circles it for ever. One not reached within a full turn (2 pi of heading
+// change) since it became the next is given up, and the next one followed
+// (`waypoints_missed`): a waypoint outside the circles is reached within
+// half a turn and a straight leg.
+//
 // Ground truth is defined by the discrete strapdown model the estimator's
 // pre-integration uses (thesis 3.8, Euler with the rotation at the start of
 // each IMU sample): per sample k of length dt, with body rate w_k and
@@ -44,6 +51,7 @@ struct Trajectory {
   Eigen::Vector3d gravity_W = Eigen::Vector3d(0, 0, -9.81);
   std::vector<TruthSample> samples;  // samples[k].x at t = k dt
   int waypoints_reached = 0;
+  int waypoints_missed = 0;  // given up after a full turn (see above)
   // The true state at any t in [0, end], by the same discrete model within
   // the sample holding t.
   geometry::NavState state_at(double t) const;

@@ -103,6 +103,7 @@ Result<CandidatePath> discretise(const CandidateRoute& route, const PathStart& s
   CandidatePath path;
   path.robot = start.robot;
   path.first_keyframe = start.keyframe;
+  path.waypoints_missed = flown->waypoints_missed;
   NominalKeyframe k0;
   k0.x = flown->samples.front().x;
   path.keyframes.push_back(k0);

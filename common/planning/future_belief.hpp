@@ -39,7 +39,8 @@ struct CandidatePath {
   std::uint32_t robot = 0;
   int first_keyframe = 0;  // the current keyframe's index
   std::vector<NominalKeyframe> keyframes;
-  double length() const;  // m, along the nominal positions
+  int waypoints_missed = 0;  // its route's, given up by the flight (motion::fly)
+  double length() const;     // m, along the nominal positions
   // At least two keyframes, every state finite, every keyframe after the
   // first with IMU samples, each finite with dt > 0; the message names the
   // first keyframe (and sample) that is not.

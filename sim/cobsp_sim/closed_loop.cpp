@@ -111,13 +111,28 @@ Result<PlanningProblem> ScenarioPlanner::problem(const graph::Values& estimate, 
     parallel_for(rs->size(), threads_, [&](std::size_t i) {
       flown[i].emplace(path_of((*rs)[i], estimate, keyframe, r));
     });
+    // A route whose flight gave a waypoint up (inside the turning circle:
+    // motion::fly) is not the route its family names, and as flown it
+    // circles a full turn first: it is left out, and counted.
     std::vector<planning::CandidatePath> list;
-    for (auto& p : flown) {
-      if (!*p) return p->status();
-      list.push_back(std::move(**p));
+    std::vector<planning::CandidateRoute> kept;
+    for (std::size_t i = 0; i < flown.size(); ++i) {
+      if (!*flown[i]) return flown[i]->status();
+      if ((*flown[i])->waypoints_missed > 0) {
+        ++out.dropped_routes;
+        continue;
+      }
+      list.push_back(std::move(**flown[i]));
+      kept.push_back(std::move((*rs)[i]));
+    }
+    if (list.empty()) {
+      out.invalid_start = "robot " + std::to_string(r.robot->id) + ": every one of its " +
+                          std::to_string(rs->size()) +
+                          " candidate routes gives a waypoint up (inside its turning circle)";
+      return out;
     }
     out.candidates.push_back(std::move(list));
-    out.routes.push_back(std::move(*rs));
+    out.routes.push_back(std::move(kept));
     out.members.push_back({r.robot->role == RobotRole::kStrategic, goal});
     out.slots.push_back(r.slot);
   }

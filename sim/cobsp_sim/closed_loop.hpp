@@ -95,6 +95,7 @@ struct PlanRecord {
   // What else was evaluated (candidate indices into candidate_families).
   std::vector<planning::EvaluatedCombination> alternatives;
   std::vector<std::vector<std::string>> candidate_families;  // per planned robot
+  int dropped_routes = 0;  // left out: their flight gave a waypoint up (PlanningProblem)
   planning::PlanStatus status = planning::PlanStatus::kSolved;
   std::string message;
   double cost = 0.0;
@@ -144,6 +145,7 @@ struct PlanningProblem {
   std::vector<std::size_t> slots;
   planning::FutureBeliefOptions future;
   std::string invalid_start;  // non-empty: no candidates from a robot's start (why)
+  int dropped_routes = 0;     // routes left out: their flight gave a waypoint up
 };
 class ScenarioPlanner {
  public:

@@ -172,7 +172,8 @@ Status Planner::plan(int k, const graph::Values& estimate, PlanRecord& record,
   for (const PlannedRobot& p : planned) record.robots.push_back(p.robot->id);
   auto problem = planner_.problem(estimate, k, planned);
   if (!problem) return problem.status().with_context(at);
-  const auto& [candidates, routes, members, slots, future, invalid_start] = *problem;
+  const auto& [candidates, routes, members, slots, future, invalid_start, dropped] = *problem;
+  record.dropped_routes = dropped;
   bool expendables_stop = false;
   if (!invalid_start.empty()) {
     record.status = planning::PlanStatus::kInvalidStart;

@@ -349,9 +349,13 @@ nlohmann::json plan_record_json(const PlanRecord& p) {
                       {"ties", p.ties},
                       {"bounds", p.bounds},
                       {"summarised", p.summarised},
+                      {"dropped_routes", p.dropped_routes},
                       {"seconds", p.seconds},
                       {"setup_seconds", p.setup_seconds},
                       {"search_seconds", p.search_seconds}};
+  std::vector<std::size_t> candidates;  // per planned robot
+  for (const auto& families : p.candidate_families) candidates.push_back(families.size());
+  j["candidates"] = candidates;
   nlohmann::json predicted = nlohmann::json::array();
   for (const auto& o : p.predicted) {
     predicted.push_back({{"path_length_m", o.path_length},

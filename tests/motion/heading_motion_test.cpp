@@ -6,6 +6,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
+#include <numbers>
 
 #include "cobsp_sim/sensors.hpp"
 #include "imu/preintegrated_imu.hpp"
@@ -123,6 +125,44 @@ TEST(Motion, TurnRateIsBounded) {
   auto traj = fly(m, 30.0, 0.005);
   ASSERT_TRUE(traj);
   for (const TruthSample& s : traj->samples) ASSERT_LE(std::abs(s.w_B.z()), 0.05 + 1e-15);
+}
+
+// A waypoint 60 m to the side of a robot turning on a 150 m radius lies
+// inside its turning circle: pursuit circles it and never comes within
+// 15 m. It is given up after a full turn and the next one is reached.
+TEST(Motion, AWaypointInsideTheTurningCircleIsGivenUpAfterAFullTurn) {
+  MotionSpec m;
+  m.speed = 15;
+  m.max_turn_rate = 0.1;  // radius 150 m
+  m.waypoints = {{0, 60}, {600, 0}};
+  const double full_turn = 2 * std::numbers::pi / m.max_turn_rate;  // s
+  auto traj = fly(m, 3 * full_turn, 0.005);
+  ASSERT_TRUE(traj);
+  EXPECT_EQ(traj->waypoints_missed, 1);
+  EXPECT_EQ(traj->waypoints_reached, 1);
+  double closest = std::numeric_limits<double>::infinity(), turned = 0;
+  std::size_t given_up = traj->samples.size();
+  for (std::size_t k = 0; k + 1 < traj->samples.size(); ++k) {
+    const TruthSample& s = traj->samples[k];
+    if (given_up == traj->samples.size()) {
+      closest = std::min(closest, (s.x.p_WB.head<2>() - m.waypoints[0]).norm());
+      turned += s.w_B.z() * traj->dt;
+      if (std::abs(turned) > 2 * std::numbers::pi) given_up = k;
+    }
+  }
+  EXPECT_GT(closest, m.waypoint_radius);  // it was never reached
+  ASSERT_LT(given_up, traj->samples.size());
+  EXPECT_NEAR(traj->samples[given_up].t, full_turn, 0.1);  // a full turn at the bounded rate
+  // Without the rule it would circle for ever, back where it gave up after
+  // each turn; instead it flies on (and reaches the next waypoint, above).
+  const Eigen::Vector2d end = traj->samples.back().x.p_WB.head<2>();
+  EXPECT_GT((end - traj->samples[given_up].x.p_WB.head<2>()).norm(), 300.0);
+  // The same waypoint outside the circle (400 m ahead) is reached.
+  m.waypoints = {{400, 60}, {600, 0}};
+  auto reached = fly(m, 3 * full_turn, 0.005);
+  ASSERT_TRUE(reached);
+  EXPECT_EQ(reached->waypoints_missed, 0);
+  EXPECT_EQ(reached->waypoints_reached, 2);
 }
 
 TEST(Motion, BadSpecIsAClearError) {

@@ -102,6 +102,7 @@ TEST(Candidates, TwentyDistinctRoutesFlownIntoKeyframes) {
     ASSERT_TRUE(path) << path.status().to_string();
     EXPECT_EQ(path->robot, 1u);
     EXPECT_EQ(path->first_keyframe, 4);
+    EXPECT_EQ(path->waypoints_missed, 0) << r.family;
     const auto& last = path->keyframes.back().x.p_WB;
     EXPECT_TRUE(goal.contains(Eigen::Vector2d(last.head<2>()))) << r.family;
     lengths.push_back(path->length());

@@ -244,6 +244,47 @@ TEST(ClosedLoop, NoCandidatesFromOutsideTheWorldIsAnInvalidStart) {
   EXPECT_FALSE(ScenarioPlanner::create(e2.scenario, e2.world, bad));
 }
 
+// A robot 60 m beside a via point (flying east, the point on its left)
+// has it inside its turning circle (radius 150 m): its flight gives the
+// via point up after a full turn (motion::fly), so the route through it is
+// left out of the problem, and counted; every other route stays.
+TEST(ClosedLoop, RoutesThroughAWaypointInsideTheTurningCircleAreLeftOut) {
+  Loaded e2 = load("e2_goal_vs_calibration.json", "online_calibration");
+  auto planner = ScenarioPlanner::create(e2.scenario, e2.world, {});
+  ASSERT_TRUE(planner) << planner.status().to_string();
+  const PlannedRobot robot{&e2.scenario.robots[0], e2.world.spec.region("goal"), 0};
+  const auto problem_at = [&](const Eigen::Vector2d& xy) {
+    graph::Values estimate;
+    geometry::NavState x;  // heading east
+    x.p_WB = Eigen::Vector3d(xy.x(), xy.y(), 100);
+    x.v_WB = Eigen::Vector3d(robot.robot->motion.speed, 0, 0);
+    estimate.insert_or_assign(graph::Key::nav_state(1, 0), x);
+    estimate.insert_or_assign(graph::Key::calibration(1, 0), geometry::ImuCalibration{});
+    return planner->problem(estimate, 0, {robot});
+  };
+  const Eigen::Vector2d start = robot.robot->motion.start_xy;
+  auto from_start = problem_at(start);
+  ASSERT_TRUE(from_start) << from_start.status().to_string();
+  ASSERT_TRUE(from_start->invalid_start.empty()) << from_start->invalid_start;
+  EXPECT_EQ(from_start->dropped_routes, 0);
+  const std::vector<planning::CandidateRoute>& routes = from_start->routes[0];
+  const auto via = std::find_if(routes.begin(), routes.end(), [](const auto& r) {
+    return r.family.rfind("via ", 0) == 0 && r.waypoints.size() == 2;
+  });
+  ASSERT_NE(via, routes.end());
+  const Eigen::Vector2d point = via->waypoints[0];
+  auto beside = problem_at(point - Eigen::Vector2d(0, 60));
+  ASSERT_TRUE(beside) << beside.status().to_string();
+  ASSERT_TRUE(beside->invalid_start.empty()) << beside->invalid_start;
+  EXPECT_GE(beside->dropped_routes, 1);
+  ASSERT_EQ(beside->candidates[0].size(), beside->routes[0].size());
+  EXPECT_GT(beside->routes[0].size(), 0u);
+  for (std::size_t i = 0; i < beside->routes[0].size(); ++i) {
+    EXPECT_EQ(beside->candidates[0][i].waypoints_missed, 0) << i;
+    EXPECT_NE(beside->routes[0][i].waypoints[0], point) << i;
+  }
+}
+
 }  // namespace
 }  // namespace cobsp::sim
 

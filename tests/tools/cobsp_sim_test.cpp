@@ -194,7 +194,9 @@ TEST(CobspSim, E5ClosedLoopExpendableMrSendsTheStrategicRobotStraight) {
 // (issue 20: E5 dark corridor, Expendable-MR, seed 0, keyframe 120: a
 // candidate flying the corridor on the IMU alone had an indefinite summary
 // in information form): every plan of the first 122 s, searched
-// exhaustively, evaluates all 400.
+// exhaustively, evaluates every combination (400 where no route is left
+// out; at keyframe 120 each robot's six routes through a via point inside
+// its turning circle are: 14 x 14).
 TEST(CobspSim, E5DarkCorridorPlansEvaluateEveryCombination) {
   const std::string out = kOut + "/e5_dark_corridor_plans";
   const ToolRun run = run_sim("e5_expendable_vs_bsp_mr",
@@ -210,9 +212,19 @@ TEST(CobspSim, E5DarkCorridorPlansEvaluateEveryCombination) {
     at_120 = at_120 || keyframe == 120;
     EXPECT_EQ(plan.value("status", ""), "solved") << "keyframe " << keyframe;
     EXPECT_EQ(plan.value("message", "?"), "") << "keyframe " << keyframe;
-    EXPECT_EQ(plan.value("evaluated", 0), 400) << "keyframe " << keyframe;
+    long combinations = 1, routes = 0;
+    for (const json& n : plan["candidates"]) {
+      combinations *= n.get<long>();
+      routes += n.get<long>();
+    }
+    EXPECT_EQ(routes + plan.value("dropped_routes", -1), 40) << "keyframe " << keyframe;
+    if (keyframe == 120) {
+      EXPECT_EQ(combinations, 196);
+    }
+    EXPECT_EQ(plan.value("evaluated", 0), combinations) << "keyframe " << keyframe;
     EXPECT_EQ(plan.value("pruned", -1), 0) << "keyframe " << keyframe;
-    EXPECT_EQ(plan["alternatives"].size(), 400u) << "keyframe " << keyframe;
+    EXPECT_EQ(static_cast<long>(plan["alternatives"].size()), combinations)
+        << "keyframe " << keyframe;
   }
   EXPECT_TRUE(at_120);
 }
