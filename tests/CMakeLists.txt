@@ -56,10 +56,11 @@ cobsp_add_test(sim_scenario_test SOURCES sim/scenario_test.cpp LIBS cobsp_sim)
 cobsp_add_test(sim_experiments_test SOURCES sim/experiments_test.cpp LIBS cobsp_sim)
 cobsp_add_test(sim_closed_loop_test SOURCES sim/closed_loop_test.cpp LIBS cobsp_sim)
 cobsp_add_test(sim_nodes_test SOURCES sim/nodes_test.cpp LIBS cobsp_sim)
+cobsp_add_test(sim_sensor_simulator_test SOURCES sim/sensor_simulator_test.cpp LIBS cobsp_sim)
 cobsp_add_test(sim_evaluator_accuracy_test SOURCES sim/evaluator_accuracy_test.cpp
   LIBS cobsp_sim)
 foreach(t sim_scenario_test sim_experiments_test sim_closed_loop_test sim_nodes_test
-    sim_evaluator_accuracy_test)
+    sim_sensor_simulator_test sim_evaluator_accuracy_test)
   target_compile_definitions(${t} PRIVATE COBSP_SCENARIO_DIR="${PROJECT_SOURCE_DIR}/sim/scenarios")
 endforeach()
 cobsp_add_test(planning_future_belief_test SOURCES planning/future_belief_test.cpp

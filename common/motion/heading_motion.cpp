@@ -92,6 +92,7 @@ Result<Trajectory> fly(const MotionSpec& spec, double duration, double dt,
       } else {
         break;
       }
+      traj.waypoints_left_at.push_back(static_cast<std::size_t>(k));
       ++next;
       turned = 0.0;
     }

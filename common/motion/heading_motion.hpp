@@ -52,6 +52,9 @@ struct Trajectory {
   std::vector<TruthSample> samples;  // samples[k].x at t = k dt
   int waypoints_reached = 0;
   int waypoints_missed = 0;  // given up after a full turn (see above)
+  // The sample at whose state each waypoint reached or given up was left
+  // for the next, in route order.
+  std::vector<std::size_t> waypoints_left_at;
   // The true state at any t in [0, end], by the same discrete model within
   // the sample holding t.
   geometry::NavState state_at(double t) const;

@@ -34,16 +34,20 @@ Result<SensorSimulator> SensorSimulator::create(const Scenario& scenario, const 
                   {},
                   {},
                   {},
+                  {},
                   Rng(seed, Stream::kImuNoise, r.id),
                   Rng(seed, Stream::kCamera, r.id)};
-    for (int i = 0; i < 3; ++i) f.calibration.gyro_drift(i) = r.imu.gyro_drift_sigma * f.imu_rng.normal();
-    for (int i = 0; i < 3; ++i) f.calibration.accel_bias(i) = r.imu.accel_bias_sigma * f.imu_rng.normal();
+    for (int i = 0; i < 3; ++i)
+      f.calibration.gyro_drift(i) = r.imu.gyro_drift_sigma * f.imu_rng.normal();
+    for (int i = 0; i < 3; ++i)
+      f.calibration.accel_bias(i) = r.imu.accel_bias_sigma * f.imu_rng.normal();
     f.truth.dt = sim.dt_;
     f.truth.gravity_W = scenario.imu.noise_model().gravity_W;
     sim.robots_.push_back(std::move(f));
   }
   for (RobotFlight& f : sim.robots_) {
-    if (Status s = sim.extend(f, 0); !s) return s.with_context("robot " + std::to_string(f.spec->id));
+    if (Status s = sim.extend(f, 0); !s)
+      return s.with_context("robot " + std::to_string(f.spec->id));
   }
   return sim;
 }
@@ -57,9 +61,18 @@ Status SensorSimulator::extend(RobotFlight& r, std::size_t from) const {
     m.start_xy = x.p_WB.head<2>();
     m.start_heading = heading_of(x);
   }
+  // The waypoints the flight left behind by `from` are not flown again: a
+  // flight carried on past its segment goes on along its route from where
+  // it was on it. (A full turn towards a waypoint, motion::fly's rule for
+  // giving it up, counts from the segment's start.)
+  std::size_t left = 0;
+  while (left < r.route_left_at.size() && r.route_left_at[left] <= from) ++left;
+  r.route.erase(r.route.begin(), r.route.begin() + static_cast<long>(left));
   m.waypoints = r.route;
   auto seg = motion::fly(m, segment_, dt_, r.truth.gravity_W);
   if (!seg) return seg.status();
+  r.route_left_at.clear();
+  for (std::size_t n : seg->waypoints_left_at) r.route_left_at.push_back(from + n);
   const ImuRun imu = measure_imu(r.spec->imu, *seg, r.calibration, r.imu_rng);
   r.truth.samples.resize(from);
   r.imu.resize(from);
@@ -81,8 +94,8 @@ Result<SensorSimulator::RobotFlight*> SensorSimulator::flight(std::uint32_t robo
 
 Result<SimulatedKeyframe> SensorSimulator::sense(int keyframe) {
   if (keyframe != next_keyframe_) {
-    return invalid_argument("sensor simulator: keyframe " + std::to_string(keyframe) +
-                            " asked, " + std::to_string(next_keyframe_) + " is next");
+    return invalid_argument("sensor simulator: keyframe " + std::to_string(keyframe) + " asked, " +
+                            std::to_string(next_keyframe_) + " is next");
   }
   const std::size_t sample = static_cast<std::size_t>(keyframe) * per_keyframe_;
   for (RobotFlight& r : robots_) {
@@ -106,9 +119,11 @@ Result<SimulatedKeyframe> SensorSimulator::sense(int keyframe) {
       }
     }
     in.observations = observe(r.spec->camera, *world_, x, r.camera_rng);
-    RobotTruth t{r.spec->id, keyframe, in.stamp, x, r.calibration,
-                 static_cast<int>(in.observations.size()), 0};
-    for (const auto& o : in.observations) t.known_observations += known_ids_.count(o.landmark_id) ? 1 : 0;
+    RobotTruth t{r.spec->id, keyframe,      in.stamp,
+                 x,          r.calibration, static_cast<int>(in.observations.size()),
+                 0};
+    for (const auto& o : in.observations)
+      t.known_observations += known_ids_.count(o.landmark_id) ? 1 : 0;
     out.sensors.push_back(std::move(in));
     out.truth.push_back(t);
   }
@@ -140,6 +155,7 @@ Status SensorSimulator::steer(const RouteCommand& command, bool from_now) {
   const std::size_t sample = static_cast<std::size_t>(command.keyframe) * per_keyframe_;
   const Eigen::Vector2d shift = (r.truth.samples[sample].x.p_WB - command.p_estimate).head<2>();
   r.route.clear();
+  r.route_left_at.clear();
   for (const Eigen::Vector2d& w : command.waypoints) r.route.push_back(w + shift);
   const std::size_t last_sensed = static_cast<std::size_t>(next_keyframe_ - 1) * per_keyframe_;
   return extend(r, from_now ? last_sensed : sample);

@@ -60,7 +60,8 @@ class SensorSimulator {
     const RobotScenario* spec;
     estimation::RobotOptions options;
     std::vector<Eigen::Vector2d> route;
-    motion::Trajectory truth;  // samples[n] at t = n dt, extended as routes change
+    std::vector<std::size_t> route_left_at;  // truth sample each of route's waypoints was left at
+    motion::Trajectory truth;                // samples[n] at t = n dt, extended as routes change
     std::vector<ImuSample> imu;
     geometry::ImuCalibration calibration;
     Rng imu_rng, camera_rng;
