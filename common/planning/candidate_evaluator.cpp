@@ -1632,12 +1632,26 @@ Result<CandidateEvaluator::TraceBounds> CandidateEvaluator::position_trace_known
   graph::Values values = future->nominal;
   for (Key k : future->touched_current) values.insert_or_assign(k, values_.at(k));
   // Each keyframe's rows on x_k alone (its landmarks known): its
-  // observations' and relative poses' whitened Jacobians.
+  // observations' and relative poses' whitened Jacobians, each keyframe's
+  // block sized once (counted first) and filled in factor order.
+  const auto& partner_poses = known_partner_poses(robot, candidate);
+  std::vector<Eigen::Index> filled(K + 1, 0);
+  const auto at = [&](std::uint64_t index) { return static_cast<std::size_t>(index - k0); };
+  for (const auto& f : future->factors) {
+    if (dynamic_cast<const graph::ProjectionFactor*>(f.get()) != nullptr) {
+      filled[at(f->keys()[0].index())] += f->residual_dim();
+    }
+  }
+  for (const auto& [k, J] : partner_poses) filled[at(k.index())] += J.rows();
   std::vector<Eigen::MatrixXd> on_state(K + 1);
+  for (std::size_t k = 0; k <= K; ++k) {
+    on_state[k].resize(filled[k], 9);
+    filled[k] = 0;
+  }
   const auto append = [&](std::uint64_t index, const auto& J) {
-    Eigen::MatrixXd& rows = on_state[static_cast<std::size_t>(index - k0)];
-    rows.conservativeResize(rows.rows() + J.rows(), 9);
-    rows.bottomRows(J.rows()) = J;
+    const std::size_t k = at(index);
+    on_state[k].middleRows(filled[k], J.rows()) = J;
+    filled[k] += J.rows();
   };
   for (const auto& f : future->factors) {
     if (dynamic_cast<const graph::LandmarkPriorFactor*>(f.get()) != nullptr) continue;
@@ -1655,8 +1669,9 @@ Result<CandidateEvaluator::TraceBounds> CandidateEvaluator::position_trace_known
       append(keys[0].index(), J.leftCols(9));
     }
   }
-  for (const auto& [k, J] : known_partner_poses(robot, candidate)) append(k.index(), J);
+  for (const auto& [k, J] : partner_poses) append(k.index(), J);
   for (std::size_t k = 1; k <= K; ++k) {
+    COBSP_CHECK(filled[k] == on_state[k].rows(), "a keyframe's rows on its state are all filled");
     if (on_state[k].rows() == 0) continue;
     if (Status st = chain.add({static_cast<int>(k)}, on_state_variable(std::move(on_state[k])));
         !st) {
