@@ -252,6 +252,63 @@ TEST(DenseKernels, EveryTableFormsTheGramMatrix) {
   }
 }
 
+// The same inputs at other addresses (8-byte steps: every offset modulo a
+// 32- or 64-byte vector) give the same bits: a vectorised sum peeled to an
+// aligned start would add in another order where the data lie otherwise,
+// and the planner's buffers lie where each thread's heap puts them.
+TEST(DenseKernels, EveryTablesResultsDoNotDependOnWhereTheDataLie) {
+  // A copy of `m` (rows x cols, leading dimension ld) `shift` doubles into a
+  // buffer, and the pointer to it.
+  struct Placed {
+    std::vector<double> buffer;
+    double* data;
+  };
+  const auto place = [](const Eigen::MatrixXd& m, int shift) {
+    Placed p{std::vector<double>(static_cast<std::size_t>(m.size() + 16), 0.0), nullptr};
+    p.data = p.buffer.data() + shift;
+    std::copy(m.data(), m.data() + m.size(), p.data);
+    return p;
+  };
+  const auto bits = [](const double* data, Eigen::Index size) {
+    return std::vector<double>(data, data + size);
+  };
+  for (const CobspDenseKernels* k : available_dense_kernels()) {
+    SCOPED_TRACE(k->name);
+    const int n = 77, m = 15, rows = 39, cols = 30;
+    const Eigen::MatrixXd H = spd(n, 4), Gt = Eigen::MatrixXd::Random(n, m);
+    Eigen::MatrixXd M = Eigen::MatrixXd::Random(rows, cols);
+    for (int j = 0; j < cols; ++j) M.col(j) *= std::pow(10.0, 6.0 * j / cols - 3.0);
+    std::vector<double> first_cov, first_R, first_partial, first_gram, first_product;
+    for (int shift = 0; shift < 8; ++shift) {
+      SCOPED_TRACE("shifted by " + std::to_string(shift) + " doubles");
+      Placed h = place(H, shift), g = place(Gt, shift),
+             c = place(Eigen::MatrixXd::Zero(m, m), shift);
+      double condition = 0;
+      ASSERT_EQ(k->projected_inverse(n, h.data, n, m, g.data, c.data, &condition), 1);
+      Placed r = place(M, shift), partial = place(M, shift);
+      k->triangularise(rows, cols, cols, r.data, rows);
+      k->triangularise(rows, cols, 15, partial.data, rows);
+      Placed gram = place(Eigen::MatrixXd::Zero(cols, cols), shift), in = place(M, shift);
+      k->gram(rows, cols, in.data, rows, gram.data);
+      Placed product = place(Eigen::MatrixXd::Zero(n, m), shift), a = place(H, shift);
+      k->multiply(n, n, m, a.data, g.data, product.data);
+      const auto same = [&](std::vector<double>& first, const std::vector<double>& now,
+                            const char* what) {
+        if (shift == 0) {
+          first = now;
+        } else {
+          EXPECT_EQ(now, first) << what;
+        }
+      };
+      same(first_cov, bits(c.data, m * m), "projected inverse");
+      same(first_R, bits(r.data, rows * cols), "triangularised");
+      same(first_partial, bits(partial.data, rows * cols), "partly triangularised");
+      same(first_gram, bits(gram.data, cols * cols), "Gram matrix");
+      same(first_product, bits(product.data, n * m), "product");
+    }
+  }
+}
+
 TEST(DenseKernels, NotPositiveDefiniteIsReported) {
   for (const CobspDenseKernels* k : available_dense_kernels()) {
     SCOPED_TRACE(k->name);
