@@ -253,7 +253,7 @@ TEST(DenseKernels, EveryTableFormsTheGramMatrix) {
 }
 
 // The same inputs at other addresses (8-byte steps: every offset modulo a
-// 32- or 64-byte vector) give the same bits: a vectorised sum peeled to an
+// 32- or 64-byte vector) give the same bits, in every kernel: a vectorised sum peeled to an
 // aligned start would add in another order where the data lie otherwise,
 // and the planner's buffers lie where each thread's heap puts them.
 TEST(DenseKernels, EveryTablesResultsDoNotDependOnWhereTheDataLie) {
@@ -278,7 +278,13 @@ TEST(DenseKernels, EveryTablesResultsDoNotDependOnWhereTheDataLie) {
     const Eigen::MatrixXd H = spd(n, 4), Gt = Eigen::MatrixXd::Random(n, m);
     Eigen::MatrixXd M = Eigen::MatrixXd::Random(rows, cols);
     for (int j = 0; j < cols; ++j) M.col(j) *= std::pow(10.0, 6.0 * j / cols - 3.0);
-    std::vector<double> first_cov, first_R, first_partial, first_gram, first_product;
+    const int na = 40, nb = 30;
+    const Eigen::MatrixXd P = inverse_l(spd(na + nb, 5).cast<long double>()).cast<double>();
+    const Eigen::MatrixXd info_a =
+        inverse_l(P.topLeftCorner(na, na).cast<long double>()).cast<double>();
+    const Eigen::MatrixXd cov_ab = P.topRightCorner(na, nb), cov_bb = P.bottomRightCorner(nb, nb);
+    const Eigen::MatrixXd X = info_a * cov_ab;
+    std::vector<double> first_cov, first_R, first_partial, first_gram, first_product, first_info;
     for (int shift = 0; shift < 8; ++shift) {
       SCOPED_TRACE("shifted by " + std::to_string(shift) + " doubles");
       Placed h = place(H, shift), g = place(Gt, shift),
@@ -292,6 +298,11 @@ TEST(DenseKernels, EveryTablesResultsDoNotDependOnWhereTheDataLie) {
       k->gram(rows, cols, in.data, rows, gram.data);
       Placed product = place(Eigen::MatrixXd::Zero(n, m), shift), a = place(H, shift);
       k->multiply(n, n, m, a.data, g.data, product.data);
+      Placed ia = place(info_a, shift), x = place(X, shift), ab = place(cov_ab, shift),
+             bb = place(cov_bb, shift),
+             info = place(Eigen::MatrixXd::Zero(na + nb, na + nb), shift);
+      ASSERT_EQ(
+          k->prior_block_inverse(na, nb, ia.data, x.data, ab.data, bb.data, info.data, na + nb), 1);
       const auto same = [&](std::vector<double>& first, const std::vector<double>& now,
                             const char* what) {
         if (shift == 0) {
@@ -305,6 +316,8 @@ TEST(DenseKernels, EveryTablesResultsDoNotDependOnWhereTheDataLie) {
       same(first_partial, bits(partial.data, rows * cols), "partly triangularised");
       same(first_gram, bits(gram.data, cols * cols), "Gram matrix");
       same(first_product, bits(product.data, n * m), "product");
+      same(first_info, bits(info.data, (na + nb) * (na + nb)),
+           "information from covariance blocks");
     }
   }
 }
