@@ -285,6 +285,48 @@ TEST(ClosedLoop, RoutesThroughAWaypointInsideTheTurningCircleAreLeftOut) {
   }
 }
 
+// Where every route of a robot gives a waypoint up, the robot has no
+// candidate left: the problem is an invalid start naming it (the plan then
+// records that status, the robot flies on).
+TEST(ClosedLoop, ARobotWhoseEveryRouteGivesAWaypointUpIsAnInvalidStart) {
+  Loaded e2 = load("e2_goal_vs_calibration.json", "online_calibration");
+  ClosedLoopOptions options;
+  options.candidates.straight = 1;  // the direct route alone
+  options.candidates.per_via_region = 0;
+  auto planner = ScenarioPlanner::create(e2.scenario, e2.world, options);
+  ASSERT_TRUE(planner) << planner.status().to_string();
+  const PlannedRobot robot{&e2.scenario.robots[0], e2.world.spec.region("goal"), 0};
+  const Eigen::Vector2d goal = robot.goal->area.center();
+  const auto problem_at = [&](const Eigen::Vector2d& xy) {
+    graph::Values estimate;
+    geometry::NavState x;  // heading east
+    x.p_WB = Eigen::Vector3d(xy.x(), xy.y(), 100);
+    x.v_WB = Eigen::Vector3d(robot.robot->motion.speed, 0, 0);
+    estimate.insert_or_assign(graph::Key::nav_state(1, 0), x);
+    estimate.insert_or_assign(graph::Key::calibration(1, 0), geometry::ImuCalibration{});
+    return planner->problem(estimate, 0, {robot});
+  };
+  // From far west of the goal the direct route reaches it.
+  auto far = problem_at(goal - Eigen::Vector2d(1000, 0));
+  ASSERT_TRUE(far) << far.status().to_string();
+  ASSERT_TRUE(far->invalid_start.empty()) << far->invalid_start;
+  ASSERT_EQ(far->candidates.size(), 1u);
+  EXPECT_EQ(far->candidates[0].size(), 1u);
+  EXPECT_EQ(far->dropped_routes, 0);
+  // 60 m beside it, heading east, the goal is inside the left turning
+  // circle (radius speed / max turn rate, well over 60 m): never reached.
+  const double radius = robot.robot->motion.speed / robot.robot->motion.max_turn_rate;
+  ASSERT_GT(radius, 2 * 60.0);
+  auto beside = problem_at(goal - Eigen::Vector2d(0, 60));
+  ASSERT_TRUE(beside) << beside.status().to_string();
+  EXPECT_EQ(beside->dropped_routes, 1);
+  EXPECT_TRUE(beside->candidates.empty());
+  EXPECT_NE(beside->invalid_start.find("robot 1: every one of its 1 candidate routes gives a "
+                                       "waypoint up"),
+            std::string::npos)
+      << beside->invalid_start;
+}
+
 }  // namespace
 }  // namespace cobsp::sim
 
