@@ -24,8 +24,8 @@ Eigen::Matrix3d rz(double heading) {
 }  // namespace
 
 Status MotionSpec::validate() const {
-  if (!start_xy.allFinite() || !std::isfinite(start_heading)) {
-    return invalid_argument("motion: start and heading must be finite");
+  if (!start_xy.allFinite() || !std::isfinite(start_heading) || !std::isfinite(turned)) {
+    return invalid_argument("motion: start, heading and turn so far must be finite");
   }
   if (!(speed > 0 && speed < 1000))
     return invalid_argument("motion: speed_m_s must be in (0, 1000)");
@@ -82,7 +82,7 @@ Result<Trajectory> fly(const MotionSpec& spec, double duration, double dt,
   x.p_WB = Eigen::Vector3d(spec.start_xy.x(), spec.start_xy.y(), spec.altitude);
   x.v_WB = spec.speed * Eigen::Vector3d(std::cos(heading), std::sin(heading), 0.0);
   std::size_t next = 0;
-  double turned = 0.0;  // rad, net heading change since `next` became the next
+  double turned = spec.turned;  // rad, net heading change since `next` became the next
   for (long k = 0; k < n; ++k) {
     while (next < spec.waypoints.size()) {
       if ((spec.waypoints[next] - x.p_WB.head<2>()).norm() <= spec.waypoint_radius) {

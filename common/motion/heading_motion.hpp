@@ -36,6 +36,9 @@ struct MotionSpec {
   double heading_gain = 1.0;                           // 1/s, turn rate per rad of heading error
   double waypoint_radius = 15.0;                       // m: a waypoint is reached within it
   std::vector<Eigen::Vector2d> waypoints;              // m; after the last, straight on
+  // rad: net heading change already turned towards waypoints[0] since it
+  // became the next (a flight resumed on its route counts the full turn on).
+  double turned = 0.0;
   Status validate() const;
 };
 

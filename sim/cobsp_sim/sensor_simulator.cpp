@@ -32,6 +32,7 @@ Result<SensorSimulator> SensorSimulator::create(const Scenario& scenario, const 
                   robot_options(scenario, r),
                   r.motion.waypoints,
                   {},
+                  0,
                   {},
                   {},
                   {},
@@ -63,12 +64,16 @@ Status SensorSimulator::extend(RobotFlight& r, std::size_t from) const {
   }
   // The waypoints the flight left behind by `from` are not flown again: a
   // flight carried on past its segment goes on along its route from where
-  // it was on it. (A full turn towards a waypoint, motion::fly's rule for
-  // giving it up, counts from the segment's start.)
+  // it was on it, with what it has turned towards the next one since it
+  // became the next (motion::fly gives it up after a full turn), summed as
+  // fly sums it.
   std::size_t left = 0;
   while (left < r.route_left_at.size() && r.route_left_at[left] <= from) ++left;
+  if (left > 0) r.next_since = r.route_left_at[left - 1];
   r.route.erase(r.route.begin(), r.route.begin() + static_cast<long>(left));
   m.waypoints = r.route;
+  m.turned = 0.0;
+  for (std::size_t n = r.next_since; n < from; ++n) m.turned += r.truth.samples[n].w_B.z() * dt_;
   auto seg = motion::fly(m, segment_, dt_, r.truth.gravity_W);
   if (!seg) return seg.status();
   r.route_left_at.clear();
@@ -158,7 +163,8 @@ Status SensorSimulator::steer(const RouteCommand& command, bool from_now) {
   r.route_left_at.clear();
   for (const Eigen::Vector2d& w : command.waypoints) r.route.push_back(w + shift);
   const std::size_t last_sensed = static_cast<std::size_t>(next_keyframe_ - 1) * per_keyframe_;
-  return extend(r, from_now ? last_sensed : sample);
+  r.next_since = from_now ? last_sensed : sample;
+  return extend(r, r.next_since);
 }
 
 }  // namespace cobsp::sim

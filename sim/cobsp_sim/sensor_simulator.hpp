@@ -61,7 +61,8 @@ class SensorSimulator {
     estimation::RobotOptions options;
     std::vector<Eigen::Vector2d> route;
     std::vector<std::size_t> route_left_at;  // truth sample each of route's waypoints was left at
-    motion::Trajectory truth;                // samples[n] at t = n dt, extended as routes change
+    std::size_t next_since = 0;  // truth sample route's first waypoint became the next at
+    motion::Trajectory truth;    // samples[n] at t = n dt, extended as routes change
     std::vector<ImuSample> imu;
     geometry::ImuCalibration calibration;
     Rng imu_rng, camera_rng;

@@ -1,11 +1,14 @@
 // The sensor simulator's ground truth, flown in segments: a flight carried
 // on past a segment's end (no new route) goes on along its route from where
-// it was on it, not from the route's first waypoint again.
+// it was on it, not from the route's first waypoint again, and turns
+// towards its next waypoint as the whole flight at once would.
 #include "cobsp_sim/sensor_simulator.hpp"
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <limits>
+#include <numbers>
 
 #include "cobsp_sim/passive_run.hpp"
 
@@ -47,6 +50,46 @@ TEST(SensorSimulator, AFlightCarriedPastItsSegmentKeepsToItsRoute) {
     }
     last = to_south;
   }
+}
+
+// motion::fly gives a waypoint inside the turning circle up after a full
+// turn; flown in segments shorter than a full turn, the truth turns as
+// much before giving it up (the turn counts across segments), not circling
+// it for as long as the route is flown.
+TEST(SensorSimulator, AWaypointIsGivenUpAfterAFullTurnAcrossSegments) {
+  auto base = load_scenario(std::string(COBSP_SCENARIO_DIR) + "/e2_goal_vs_calibration.json");
+  ASSERT_TRUE(base) << base.status().to_string();
+  Scenario scenario = *with_variant(*base, "reaching_goal");
+  motion::MotionSpec& motion = scenario.robots[0].motion;
+  const double radius = motion.speed / motion.max_turn_rate;
+  const double full_turn = 2 * std::numbers::pi / motion.max_turn_rate;  // s
+  ASSERT_GT(radius, 2 * 60.0);
+  ASSERT_GT(full_turn, 3 * 10.0);  // several segments
+  // 60 m to the left of the start, heading east: inside the left circle.
+  const Eigen::Vector2d start = motion.start_xy;
+  const Eigen::Vector2d dir(std::cos(motion.start_heading), std::sin(motion.start_heading));
+  const Eigen::Vector2d left(-dir.y(), dir.x());
+  const Eigen::Vector2d far = start + 3000 * dir;
+  motion.waypoints = {start + 60 * left, far};
+  const World world = *generate_world(scenario.world, scenario.seed);
+  auto sim = SensorSimulator::create(scenario, world, run_seed(scenario, 0), 10.0);
+  ASSERT_TRUE(sim) << sim.status().to_string();
+  const int keyframes = static_cast<int>(full_turn) + 40;
+  auto whole = motion::fly(motion, keyframes, 1.0 / scenario.imu.rate_hz,
+                           scenario.imu.noise_model().gravity_W);
+  ASSERT_TRUE(whole) << whole.status().to_string();
+  ASSERT_EQ(whole->waypoints_missed, 1);
+  const auto per = static_cast<std::size_t>(scenario.imu_per_keyframe());
+  for (int k = 0; k <= keyframes; ++k) {
+    auto frame = sim->sense(k);
+    ASSERT_TRUE(frame) << frame.status().to_string();
+    const Eigen::Vector2d p = frame->truth[0].x.p_WB.head<2>();
+    ASSERT_LT((p - whole->samples[static_cast<std::size_t>(k) * per].x.p_WB.head<2>()).norm(), 1e-6)
+        << "keyframe " << k;
+  }
+  // And it is heading for the far waypoint by then.
+  const Eigen::Vector2d end = whole->samples.back().x.p_WB.head<2>();
+  EXPECT_LT((end - far).norm(), (start - far).norm() - 100);
 }
 
 }  // namespace
