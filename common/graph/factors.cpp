@@ -248,35 +248,55 @@ ProjectionFactor::ProjectionFactor(Key x, Key l, const Eigen::Vector2d& uv,
                                    const PinholeCamera& camera, NoiseModel noise)
     : Factor({x, l}, std::move(noise)), uv_(uv), camera_(camera) {}
 
+namespace {
+Eigen::Vector2d behind_camera_error_of(const PinholeCamera& camera) {
+  return {2.0 * std::max(camera.fx, camera.cx), 2.0 * std::max(camera.fx, camera.cy)};
+}
+}  // namespace
+
 Eigen::Vector2d ProjectionFactor::behind_camera_error() const {
-  return {2.0 * std::max(camera_.fx, camera_.cx), 2.0 * std::max(camera_.fx, camera_.cy)};
+  return behind_camera_error_of(camera_);
+}
+
+ProjectionFactor::Linearization ProjectionFactor::linearize(const PinholeCamera& camera,
+                                                            const Eigen::Vector2d& uv,
+                                                            const NavState& x, const Vector3& p_W,
+                                                            bool jacobians) {
+  Linearization out;
+  out.J_x.setZero();
+  out.J_l.setZero();
+  const Vector3 P_B = x.R_WB.transpose() * (p_W - x.p_WB);
+  const Vector3 P_C = camera.R_BC.transpose() * (P_B - camera.p_BC);
+  if (!(P_C.z() > 0.0)) {
+    out.error = behind_camera_error_of(camera);
+    return out;
+  }
+  const double iz = 1.0 / P_C.z();
+  const Eigen::Vector2d projected(camera.fx * P_C.x() * iz + camera.cx,
+                                  camera.fy * P_C.y() * iz + camera.cy);
+  out.error = projected - uv;
+  if (!jacobians) return out;
+  Eigen::Matrix<double, 2, 3> D;                             // d uv / d P_C
+  D << camera.fx * iz, 0.0, -camera.fx * P_C.x() * iz * iz,  //
+      0.0, camera.fy * iz, -camera.fy * P_C.y() * iz * iz;
+  const Eigen::Matrix<double, 2, 3> D_B = D * camera.R_BC.transpose();
+  const Matrix3 RT = x.R_WB.transpose();
+  out.J_x.block<2, 3>(0, kP) = -D_B * RT;
+  out.J_x.block<2, 3>(0, kTh) = D_B * so3::hat(P_B);
+  out.J_l = D_B * RT;
+  return out;
 }
 
 Eigen::VectorXd ProjectionFactor::evaluate_error(const Values& v,
                                                  std::vector<Eigen::MatrixXd>* J) const {
-  const auto& x = v.get<NavState>(keys()[0]);
-  const auto& l = v.get<Point3>(keys()[1]);
-  const Vector3 P_B = x.R_WB.transpose() * (l.p_W - x.p_WB);
-  const Vector3 P_C = camera_.R_BC.transpose() * (P_B - camera_.p_BC);
-  if (!(P_C.z() > 0.0)) {
-    if (J) resize(J, keys(), 2);
-    return behind_camera_error();
-  }
-  const double iz = 1.0 / P_C.z();
-  const Eigen::Vector2d uv(camera_.fx * P_C.x() * iz + camera_.cx,
-                           camera_.fy * P_C.y() * iz + camera_.cy);
+  const Linearization lin = linearize(camera_, uv_, v.get<NavState>(keys()[0]),
+                                      v.get<Point3>(keys()[1]).p_W, J != nullptr);
   if (J) {
     resize(J, keys(), 2);
-    Eigen::Matrix<double, 2, 3> D;                               // d uv / d P_C
-    D << camera_.fx * iz, 0.0, -camera_.fx * P_C.x() * iz * iz,  //
-        0.0, camera_.fy * iz, -camera_.fy * P_C.y() * iz * iz;
-    const Eigen::Matrix<double, 2, 3> D_B = D * camera_.R_BC.transpose();
-    const Matrix3 RT = x.R_WB.transpose();
-    (*J)[0].block<2, 3>(0, kP) = -D_B * RT;
-    (*J)[0].block<2, 3>(0, kTh) = D_B * so3::hat(P_B);
-    (*J)[1] = D_B * RT;
+    (*J)[0] = lin.J_x;
+    (*J)[1] = lin.J_l;
   }
-  return uv - uv_;
+  return lin.error;
 }
 
 RelativePoseFactor::RelativePoseFactor(Key x_a, Key x_b, const Vector3& p_AB, const Matrix3& R_AB,

@@ -169,6 +169,21 @@ class ProjectionFactor final : public Factor {
   const PinholeCamera& camera() const { return camera_; }
   const Eigen::Vector2d& measured() const { return uv_; }
   Eigen::Vector2d behind_camera_error() const;
+  // What evaluate_error computes (unwhitened), at a state and point given
+  // directly and in fixed-size blocks: the loops that linearise thousands
+  // of projections (the planner's bounds) without Values or heap memory.
+  // J_x on the state's tangent [dp, dv, dtheta] (zero on dv), J_l on the
+  // point; both zero behind the camera (and without `jacobians`).
+  struct Linearization {
+    Eigen::Vector2d error;
+    Eigen::Matrix<double, 2, 9> J_x;
+    Eigen::Matrix<double, 2, 3> J_l;
+  };
+  static Linearization linearize(const PinholeCamera& camera, const Eigen::Vector2d& uv,
+                                 const NavState& x, const Vector3& p_W, bool jacobians = true);
+  Linearization linearize(const NavState& x, const Vector3& p_W) const {
+    return linearize(camera_, uv_, x, p_W);
+  }
 
  private:
   Eigen::Vector2d uv_;

@@ -1547,20 +1547,15 @@ Result<CandidateEvaluator::TraceBounds> CandidateEvaluator::position_trace_noise
   // x_k, through x_k's dependence on [x_0, c_0].
   const auto pixel = graph::NoiseModel::isotropic(2, o.pixel_sigma);
   const ExpectedObservations& seen = observations_[robot][candidate];
-  graph::Values at;
-  std::vector<Eigen::MatrixXd> J;
   for (std::size_t k = 1; k < path.keyframes.size(); ++k) {
-    const Key xk = Key::nav_state(path.robot, k0 + k);
-    at.insert_or_assign(xk, path.keyframes[k].x);
     for (const auto& [id, uv] : seen[k]) {
       const Key l = Key::landmark(id);
       const PlanningLandmark& lm = options_.landmarks.at(id);
-      at.insert_or_assign(l, observes_current(lm, l, values_) ? values_.get<graph::Point3>(l)
-                                                              : graph::Point3{lm.p_W});
-      const graph::ProjectionFactor f(xk, l, uv, o.camera, pixel);
-      (void)f.evaluate_error(at, &J);
-      f.noise().whiten(J[0]);
-      const Eigen::Matrix<double, 2, 15> A = Eigen::Matrix<double, 2, 9>(J[0]) * (*phi)[k];
+      const Eigen::Vector3d p_W =
+          observes_current(lm, l, values_) ? values_.get<graph::Point3>(l).p_W : lm.p_W;
+      auto lin = graph::ProjectionFactor::linearize(o.camera, uv, path.keyframes[k].x, p_W);
+      pixel.whiten(lin.J_x);
+      const Eigen::Matrix<double, 2, 15> A = lin.J_x * (*phi)[k];
       H.noalias() += A.transpose() * A;
     }
   }
@@ -1655,19 +1650,23 @@ Result<CandidateEvaluator::TraceBounds> CandidateEvaluator::position_trace_known
   };
   for (const auto& f : future->factors) {
     if (dynamic_cast<const graph::LandmarkPriorFactor*>(f.get()) != nullptr) continue;
-    const Eigen::MatrixXd J = graph::whitened_jacobian<double>(*f, values);
     const std::vector<Key>& keys = f->keys();
-    if (dynamic_cast<const graph::CombinedImuFactor*>(f.get()) != nullptr) {
-      // Keys [x_i, x_j, c_i, c_j]: columns regrouped as [x_i, c_i, x_j, c_j].
-      Eigen::MatrixXd rows(J.rows(), 30);
-      rows << J.middleCols(0, 9), J.middleCols(18, 6), J.middleCols(9, 9), J.middleCols(24, 6);
-      const auto i = static_cast<int>(keys[0].index() - k0);
-      if (Status st = chain.add({i, i + 1}, rows); !st) return context(st);
-    } else {
-      COBSP_CHECK(dynamic_cast<const graph::ProjectionFactor*>(f.get()) != nullptr,
-                  "a single candidate's future factors are IMU, projections, landmark priors");
-      append(keys[0].index(), J.leftCols(9));
+    if (const auto* projection = dynamic_cast<const graph::ProjectionFactor*>(f.get())) {
+      // Its whitened rows on the state alone (fixed size: thousands of them).
+      auto lin = projection->linearize(values.get<NavState>(keys[0]),
+                                       values.get<graph::Point3>(keys[1]).p_W);
+      projection->noise().whiten(lin.J_x);
+      append(keys[0].index(), lin.J_x);
+      continue;
     }
+    COBSP_CHECK(dynamic_cast<const graph::CombinedImuFactor*>(f.get()) != nullptr,
+                "a single candidate's future factors are IMU, projections, landmark priors");
+    const Eigen::MatrixXd J = graph::whitened_jacobian<double>(*f, values);
+    // Keys [x_i, x_j, c_i, c_j]: columns regrouped as [x_i, c_i, x_j, c_j].
+    Eigen::MatrixXd rows(J.rows(), 30);
+    rows << J.middleCols(0, 9), J.middleCols(18, 6), J.middleCols(9, 9), J.middleCols(24, 6);
+    const auto i = static_cast<int>(keys[0].index() - k0);
+    if (Status st = chain.add({i, i + 1}, rows); !st) return context(st);
   }
   for (const auto& [k, J] : partner_poses) append(k.index(), J);
   for (std::size_t k = 1; k <= K; ++k) {
