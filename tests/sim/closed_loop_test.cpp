@@ -244,6 +244,19 @@ TEST(ClosedLoop, NoCandidatesFromOutsideTheWorldIsAnInvalidStart) {
   EXPECT_FALSE(ScenarioPlanner::create(e2.scenario, e2.world, bad));
 }
 
+// The planning problem of robot 1 alone at keyframe 0, at `xy` heading
+// east at its speed, 100 m up.
+Result<PlanningProblem> problem_heading_east(const ScenarioPlanner& planner,
+                                             const PlannedRobot& robot, const Eigen::Vector2d& xy) {
+  graph::Values estimate;
+  geometry::NavState x;
+  x.p_WB = Eigen::Vector3d(xy.x(), xy.y(), 100);
+  x.v_WB = Eigen::Vector3d(robot.robot->motion.speed, 0, 0);
+  estimate.insert_or_assign(graph::Key::nav_state(1, 0), x);
+  estimate.insert_or_assign(graph::Key::calibration(1, 0), geometry::ImuCalibration{});
+  return planner.problem(estimate, 0, {robot});
+}
+
 // A robot 60 m beside a via point (flying east, the point on its left)
 // has it inside its turning circle (radius 150 m): its flight gives the
 // via point up after a full turn (motion::fly), so the route through it is
@@ -254,13 +267,7 @@ TEST(ClosedLoop, RoutesThroughAWaypointInsideTheTurningCircleAreLeftOut) {
   ASSERT_TRUE(planner) << planner.status().to_string();
   const PlannedRobot robot{&e2.scenario.robots[0], e2.world.spec.region("goal"), 0};
   const auto problem_at = [&](const Eigen::Vector2d& xy) {
-    graph::Values estimate;
-    geometry::NavState x;  // heading east
-    x.p_WB = Eigen::Vector3d(xy.x(), xy.y(), 100);
-    x.v_WB = Eigen::Vector3d(robot.robot->motion.speed, 0, 0);
-    estimate.insert_or_assign(graph::Key::nav_state(1, 0), x);
-    estimate.insert_or_assign(graph::Key::calibration(1, 0), geometry::ImuCalibration{});
-    return planner->problem(estimate, 0, {robot});
+    return problem_heading_east(*planner, robot, xy);
   };
   const Eigen::Vector2d start = robot.robot->motion.start_xy;
   auto from_start = problem_at(start);
@@ -298,13 +305,7 @@ TEST(ClosedLoop, ARobotWhoseEveryRouteGivesAWaypointUpIsAnInvalidStart) {
   const PlannedRobot robot{&e2.scenario.robots[0], e2.world.spec.region("goal"), 0};
   const Eigen::Vector2d goal = robot.goal->area.center();
   const auto problem_at = [&](const Eigen::Vector2d& xy) {
-    graph::Values estimate;
-    geometry::NavState x;  // heading east
-    x.p_WB = Eigen::Vector3d(xy.x(), xy.y(), 100);
-    x.v_WB = Eigen::Vector3d(robot.robot->motion.speed, 0, 0);
-    estimate.insert_or_assign(graph::Key::nav_state(1, 0), x);
-    estimate.insert_or_assign(graph::Key::calibration(1, 0), geometry::ImuCalibration{});
-    return planner->problem(estimate, 0, {robot});
+    return problem_heading_east(*planner, robot, xy);
   };
   // From far west of the goal the direct route reaches it.
   auto far = problem_at(goal - Eigen::Vector2d(1000, 0));
