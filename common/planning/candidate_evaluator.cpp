@@ -823,21 +823,8 @@ Status CandidateEvaluator::summary_of(std::size_t robot, std::size_t candidate) 
     }
     auto future = kept ? Result<std::shared_ptr<const FutureFactors>>(std::move(kept))
                        : future_of(robot, candidate);
-    auto s =
-        future ? summarise(c, **future, entry.kept, values_) : Result<Summary>(future.status());
-    if (s && !s->new_known.empty()) {
-      std::vector<Key> known;
-      for (std::uint64_t id : s->new_known) known.push_back(Key::landmark(id));
-      auto reduced = eliminate_known(s->boundary, s->dims, s->information, known, options_);
-      if (!reduced) {
-        entry.value.emplace(reduced.status());
-      } else {
-        s->reduced_boundary = std::move(reduced->keys);
-        s->reduced_dims = std::move(reduced->dims);
-        s->reduced_information = std::move(reduced->information);
-      }
-    }
-    if (!entry.value) entry.value.emplace(std::move(s));
+    entry.value.emplace(future ? summarise(c, **future, entry.kept, values_)
+                               : Result<Summary>(future.status()));
     entry.ok.store(entry.value->is_ok(), std::memory_order_release);
     ++summary_cache_->made;
   });
@@ -847,6 +834,29 @@ Status CandidateEvaluator::summary_of(std::size_t robot, std::size_t candidate) 
                                               " candidate " + std::to_string(candidate));
   }
   return Status::ok();
+}
+
+Status CandidateEvaluator::reduced_summary_of(std::size_t robot, std::size_t candidate) const {
+  SummaryCache::Entry& entry = *summary_cache_->entries[robot][candidate];
+  COBSP_CHECK(entry.ok.load(std::memory_order_acquire),
+              "a summary is reduced after summary_of made it");
+  std::call_once(entry.reduced_once, [&] {
+    Summary& s = entry.value->value();
+    if (s.new_known.empty()) return;
+    std::vector<Key> known;
+    for (std::uint64_t id : s.new_known) known.push_back(Key::landmark(id));
+    auto reduced = eliminate_known(s.boundary, s.dims, s.information, known, options_);
+    if (!reduced) {
+      entry.reduced_status = reduced.status().with_context(
+          "evaluator: robot " + std::to_string(candidates_[robot][candidate].robot) +
+          " candidate " + std::to_string(candidate) + "'s summary without its known landmarks");
+      return;
+    }
+    s.reduced_boundary = std::move(reduced->keys);
+    s.reduced_dims = std::move(reduced->dims);
+    s.reduced_information = std::move(reduced->information);
+  });
+  return entry.reduced_status;
 }
 
 const CandidateEvaluator::Summary& CandidateEvaluator::summary(std::size_t robot,
@@ -1727,6 +1737,7 @@ Result<std::vector<CandidateEvaluator::MemberSummary>> CandidateEvaluator::membe
     const Summary& s = summary(chosen[r].robot, chosen[r].candidate);
     MemberSummary& m = out[r];
     if (split.variant[r] == 1) {
+      if (Status st = reduced_summary_of(chosen[r].robot, chosen[r].candidate); !st) return st;
       m.boundary = &s.reduced_boundary;
       m.dims = &s.reduced_dims;
       m.information = &s.reduced_information;
@@ -1811,6 +1822,12 @@ Result<const CandidateEvaluator::Conditional*> CandidateEvaluator::conditional_o
   auto& e = conditional_cache_->entries[m.robot][m.candidate][static_cast<std::size_t>(variant)]
                                        [static_cast<std::size_t>(poses)];
   std::call_once(e.once, [&] {
+    if (variant == 1) {
+      if (Status st = reduced_summary_of(m.robot, m.candidate); !st) {
+        e.status = st;
+        return;
+      }
+    }
     std::vector<std::pair<Key, Eigen::Matrix<double, 6, 6>>> eliminated;
     if (poses != Poses::kKept) eliminated = s.relative_jacobians;
     const bool predicted = poses == Poses::kPredicted;

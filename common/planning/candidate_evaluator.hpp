@@ -220,7 +220,8 @@ class CandidateEvaluator {
     std::vector<std::uint64_t> new_known;  // known landmarks it brings in
     // The same with those landmarks and their priors eliminated, for the
     // combinations where no other chosen candidate sees any of them (empty
-    // when new_known is).
+    // when new_known is): made on first use (reduced_summary_of), as many
+    // summaries never need it (E5 keyframe 0, BSP-MR: 8 made, none used).
     std::vector<graph::Key> reduced_boundary;
     std::vector<int> reduced_dims;
     Eigen::MatrixXd reduced_information;
@@ -331,6 +332,8 @@ class CandidateEvaluator {
       std::once_flag once;
       std::optional<Result<Summary>> value;
       std::atomic<bool> ok{false};  // value made and ok (has_summary)
+      std::once_flag reduced_once;  // its reduced_* made (reduced_summary_of)
+      Status reduced_status;
     };
     std::vector<std::vector<std::unique_ptr<Entry>>> entries;
     std::atomic<std::size_t> made{0};
@@ -338,6 +341,8 @@ class CandidateEvaluator {
   std::shared_ptr<SummaryCache> summary_cache_;
   // A summary summary_of has made (a broken invariant otherwise).
   const Summary& summary(std::size_t robot, std::size_t candidate) const;
+  // Its reduced form made (once), after summary_of made it.
+  Status reduced_summary_of(std::size_t robot, std::size_t candidate) const;
   // SummaryCache::Entry::partner_poses of a candidate (made on first need).
   const std::vector<std::pair<graph::Key, Eigen::Matrix<double, 6, 9>>>& known_partner_poses(
       std::size_t robot, std::size_t candidate) const;
