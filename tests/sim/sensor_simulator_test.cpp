@@ -15,14 +15,21 @@
 namespace cobsp::sim {
 namespace {
 
+// E2's reaching-goal variant: one robot, routes set by each test.
+Result<Scenario> e2_reaching_goal() {
+  auto base = load_scenario(std::string(COBSP_SCENARIO_DIR) + "/e2_goal_vs_calibration.json");
+  if (!base) return base.status();
+  return with_variant(*base, "reaching_goal");
+}
+
 // E2's robot with a route through a waypoint 90 m ahead (reached at ~6 s),
 // then 2 km south, flown in 10 s segments: after the first segment's end
 // the robot keeps closing on the second waypoint (once it has turned to
 // it), as one flight of the whole route does.
 TEST(SensorSimulator, AFlightCarriedPastItsSegmentKeepsToItsRoute) {
-  auto base = load_scenario(std::string(COBSP_SCENARIO_DIR) + "/e2_goal_vs_calibration.json");
-  ASSERT_TRUE(base) << base.status().to_string();
-  Scenario scenario = *with_variant(*base, "reaching_goal");
+  auto loaded = e2_reaching_goal();
+  ASSERT_TRUE(loaded) << loaded.status().to_string();
+  Scenario scenario = std::move(*loaded);
   const Eigen::Vector2d start = scenario.robots[0].motion.start_xy;
   const Eigen::Vector2d ahead = start + Eigen::Vector2d(90, 0);
   const Eigen::Vector2d south = start + Eigen::Vector2d(400, -2000);
@@ -57,9 +64,9 @@ TEST(SensorSimulator, AFlightCarriedPastItsSegmentKeepsToItsRoute) {
 // much before giving it up (the turn counts across segments), not circling
 // it for as long as the route is flown.
 TEST(SensorSimulator, AWaypointIsGivenUpAfterAFullTurnAcrossSegments) {
-  auto base = load_scenario(std::string(COBSP_SCENARIO_DIR) + "/e2_goal_vs_calibration.json");
-  ASSERT_TRUE(base) << base.status().to_string();
-  Scenario scenario = *with_variant(*base, "reaching_goal");
+  auto loaded = e2_reaching_goal();
+  ASSERT_TRUE(loaded) << loaded.status().to_string();
+  Scenario scenario = std::move(*loaded);
   motion::MotionSpec& motion = scenario.robots[0].motion;
   const double radius = motion.speed / motion.max_turn_rate;
   const double full_turn = 2 * std::numbers::pi / motion.max_turn_rate;  // s
