@@ -84,7 +84,7 @@ std::atomic<const CobspDenseKernels*> chosen{nullptr};
 }  // namespace
 
 const CobspDenseKernels& baseline_dense_kernels() {
-  static const CobspDenseKernels table = kernel_table("baseline");
+  static const CobspDenseKernels table = kernel_table("baseline", false);
   return table;
 }
 

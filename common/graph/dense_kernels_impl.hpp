@@ -4,6 +4,10 @@
 #pragma once
 
 #include <Eigen/Cholesky>
+#include <cmath>
+#include <cstring>
+#include <limits>
+#include <vector>
 
 #include "graph/dense_kernels.hpp"
 #include "graph/householder.hpp"
@@ -76,15 +80,188 @@ void gram_impl(int rows, int cols, const double* M_data, int ld, double* G_data)
   G.selfadjointView<Eigen::Lower>().rankUpdate(M.transpose());
 }
 
+// Four doubles: one AVX register here, two SSE2 ones in the baseline.
+using Vec4 = double __attribute__((vector_size(32)));
+
+// Q^T y = y - U (T^T (U^T y)) for columns [from, to) of four reflectors
+// U (zero ones where a group has fewer: they add exact zeros), T upper
+// triangular: the four dot products in one pass, the update in another, two
+// columns at a time (each reflector block loaded once for both), the
+// accumulators in registers.
+template <typename Column>
+void reflect_group(Vec4* const* u, const double (*T)[4], const Column& column, int b0, int blocks,
+                   int from, int to) {
+  const auto sum = [](Vec4 a) { return (a[0] + a[2]) + (a[1] + a[3]); };
+  const auto coefficients = [&](Vec4 a0, Vec4 a1, Vec4 a2, Vec4 a3, double* e) {
+    const double d[4] = {sum(a0), sum(a1), sum(a2), sum(a3)};
+    for (int i = 0; i < 4; ++i) {
+      e[i] = 0;
+      for (int a = 0; a <= i; ++a) e[i] += T[a][i] * d[a];
+    }
+  };
+  const Vec4 *u0 = u[0], *u1 = u[1], *u2 = u[2], *u3 = u[3];
+  int c = from;
+  for (; c + 1 < to; c += 2) {
+    Vec4* y = column(c);
+    Vec4* z = column(c + 1);
+    Vec4 a0{}, a1{}, a2{}, a3{}, b0v{}, b1{}, b2{}, b3{};
+    for (int b = b0; b < blocks; ++b) {
+      const Vec4 yb = y[b], zb = z[b];
+      a0 += u0[b] * yb;
+      a1 += u1[b] * yb;
+      a2 += u2[b] * yb;
+      a3 += u3[b] * yb;
+      b0v += u0[b] * zb;
+      b1 += u1[b] * zb;
+      b2 += u2[b] * zb;
+      b3 += u3[b] * zb;
+    }
+    double e[4], f[4];
+    coefficients(a0, a1, a2, a3, e);
+    coefficients(b0v, b1, b2, b3, f);
+    for (int b = b0; b < blocks; ++b) {
+      y[b] -= ((e[0] * u0[b] + e[1] * u1[b]) + (e[2] * u2[b] + e[3] * u3[b]));
+      z[b] -= ((f[0] * u0[b] + f[1] * u1[b]) + (f[2] * u2[b] + f[3] * u3[b]));
+    }
+  }
+  for (; c < to; ++c) {
+    Vec4* y = column(c);
+    Vec4 a0{}, a1{}, a2{}, a3{};
+    for (int b = b0; b < blocks; ++b) {
+      const Vec4 yb = y[b];
+      a0 += u0[b] * yb;
+      a1 += u1[b] * yb;
+      a2 += u2[b] * yb;
+      a3 += u3[b] * yb;
+    }
+    double e[4];
+    coefficients(a0, a1, a2, a3, e);
+    for (int b = b0; b < blocks; ++b) {
+      y[b] -= ((e[0] * u0[b] + e[1] * u1[b]) + (e[2] * u2[b] + e[3] * u3[b]));
+    }
+  }
+}
+
+// householder_triangularise for a front of few rows (the square-root
+// elimination's are mostly ~30 x 45), on a copy padded with zero rows to
+// whole Vec4s, so that every loop runs over aligned whole vectors. The same
+// reflectors (Eigen's makeHouseholder convention), formed four at a time
+// on their own columns and applied to the columns right of them together
+// (Q^T y = y - U T^T U^T y, LAPACK's dlarft / dlarfb with four): a column
+// is read twice and written once per four reflectors instead of per one.
+void padded_triangularise(int rows, int cols, int pivots, double* M, int ld) {
+  constexpr int kGroup = 4;
+  const int blocks = (rows + 3) / 4;
+  const int steps = std::min(rows - 1, std::min(pivots, cols));
+  thread_local std::vector<Vec4> work, reflectors;
+  // Grown only (each entry used is written first: below, or per group).
+  if (work.size() < static_cast<std::size_t>(cols) * blocks) {
+    work.resize(static_cast<std::size_t>(cols) * blocks);
+  }
+  if (reflectors.size() < static_cast<std::size_t>(kGroup) * blocks) {
+    reflectors.resize(static_cast<std::size_t>(kGroup) * blocks);
+  }
+  const auto column = [&](int c) { return &work[static_cast<std::size_t>(c) * blocks]; };
+  for (int c = 0; c < cols; ++c) {
+    column(c)[blocks - 1] = Vec4{};  // the padding rows
+    std::memcpy(column(c), M + static_cast<std::ptrdiff_t>(c) * ld,
+                sizeof(double) * static_cast<std::size_t>(rows));
+  }
+  const auto dot = [](const Vec4* u, const Vec4* y, int from, int to) {
+    Vec4 acc{};
+    for (int b = from; b < to; ++b) acc += u[b] * y[b];
+    return (acc[0] + acc[2]) + (acc[1] + acc[3]);
+  };
+  for (int k0 = 0; k0 < steps; k0 += kGroup) {
+    const int g = std::min(kGroup, steps - k0), b0 = k0 / 4;
+    double tau[kGroup] = {0, 0, 0, 0};
+    Vec4* u[kGroup];
+    for (int j = 0; j < kGroup; ++j) {
+      u[j] = &reflectors[static_cast<std::size_t>(j) * blocks];
+      for (int b = b0; b < blocks; ++b) u[j][b] = Vec4{};
+    }
+    for (int j = 0; j < g; ++j) {
+      const int k = k0 + j, bk = k / 4;
+      Vec4* x = column(k);
+      // Rows below k (`below`: ones past row k in block bk, zero else).
+      Vec4 below{};
+      for (int t = k % 4 + 1; t < 4; ++t) below[t] = 1.0;
+      const double c0 = x[bk][k % 4];
+      Vec4 squares = (below * x[bk]) * (below * x[bk]);
+      for (int b = bk + 1; b < blocks; ++b) squares += x[b] * x[b];
+      const double tail = (squares[0] + squares[2]) + (squares[1] + squares[3]);
+      Vec4 at_k{};
+      at_k[k % 4] = 1.0;
+      const Vec4 above = 1.0 - below - at_k;             // rows before k in block bk
+      if (tail <= std::numeric_limits<double>::min()) {  // tau 0: the identity
+        x[bk] *= above + at_k;
+        for (int b = bk + 1; b < blocks; ++b) x[b] = Vec4{};
+        continue;
+      }
+      double beta = std::sqrt(c0 * c0 + tail);
+      if (c0 >= 0) beta = -beta;
+      tau[j] = (beta - c0) / beta;
+      const double scale = 1.0 / (c0 - beta);
+      u[j][bk] = at_k + below * x[bk] * scale;
+      for (int b = bk + 1; b < blocks; ++b) u[j][b] = x[b] * scale;
+      x[bk] = above * x[bk] + at_k * beta;
+      for (int b = bk + 1; b < blocks; ++b) x[b] = Vec4{};
+      // The rest of the group's columns, one reflector at a time.
+      for (int c = k + 1; c < k0 + g; ++c) {
+        Vec4* y = column(c);
+        const double s = tau[j] * dot(u[j], y, bk, blocks);
+        for (int b = bk; b < blocks; ++b) y[b] -= s * u[j][b];
+      }
+    }
+    // T upper triangular with H_0 ... H_g-1 = I - U T U^T.
+    double T[kGroup][kGroup] = {};
+    for (int i = 0; i < g; ++i) {
+      T[i][i] = tau[i];
+      double w[kGroup];
+      for (int a = 0; a < i; ++a) w[a] = dot(u[a], u[i], b0, blocks);
+      for (int a = 0; a < i; ++a) {
+        double t = 0;
+        for (int b = a; b < i; ++b) t += T[a][b] * w[b];
+        T[a][i] = -tau[i] * t;
+      }
+    }
+    reflect_group(u, T, column, b0, blocks, k0 + g, cols);
+  }
+  for (int c = 0; c < cols; ++c) {
+    std::memcpy(M + static_cast<std::ptrdiff_t>(c) * ld, column(c),
+                sizeof(double) * static_cast<std::size_t>(rows));
+  }
+}
+
 void triangularise_impl(int rows, int cols, int pivots, double* M, int ld) {
   Eigen::Map<Eigen::MatrixXd, 0, Eigen::OuterStride<>> block(M, rows, cols,
                                                              Eigen::OuterStride<>(ld));
   householder_triangularise(block, pivots);
 }
 
-CobspDenseKernels kernel_table(const char* name) {
-  return CobspDenseKernels{name,           &projected_inverse_impl, &prior_block_inverse_impl,
-                           &multiply_impl, &triangularise_impl,     &gram_impl};
+// Fronts of up to kPaddedRows rows padded (the elimination's: ~3300 per
+// E5 keyframe-0 decision, 30 x 45 the median, a few over 128), larger ones
+// by Eigen's blocks: the padded loops 1.5x faster on the small ones, 1.35x
+// on those of 48-128 rows, the same as the blocked form at 128-256.
+void padded_triangularise_impl(int rows, int cols, int pivots, double* M, int ld) {
+  constexpr int kPaddedRows = 256;
+  if (rows <= kPaddedRows) {
+    padded_triangularise(rows, cols, pivots, M, ld);
+  } else {
+    triangularise_impl(rows, cols, pivots, M, ld);
+  }
+}
+
+// `padded`: triangularise by padded_triangularise, which pays where Vec4
+// is one register (AVX); with SSE2 it runs through memory, 2.5x slower
+// than Eigen's code on the same fronts.
+CobspDenseKernels kernel_table(const char* name, bool padded) {
+  return CobspDenseKernels{name,
+                           &projected_inverse_impl,
+                           &prior_block_inverse_impl,
+                           &multiply_impl,
+                           padded ? &padded_triangularise_impl : &triangularise_impl,
+                           &gram_impl};
 }
 
 }  // namespace

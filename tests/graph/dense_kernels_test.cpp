@@ -194,13 +194,16 @@ TEST(DenseKernels, EveryTableEqualsTheExtendedPrecisionAlgebra) {
 }
 
 // Shapes below and above the size where a panel of reflectors is applied
-// at once (graph/householder.hpp), each with a partial reduction.
+// at once (graph/householder.hpp), and where the AVX2 table pads its
+// fronts (rows not a multiple of four; a group of four reflectors cut
+// short; a front of more rows than it pads), each with a partial reduction.
 TEST(DenseKernels, EveryTableTriangularisesToTheSameInformation) {
   struct Shape {
     int rows, cols, pivots;
   };
   for (const CobspDenseKernels* k : available_dense_kernels()) {
-    for (const Shape shape : {Shape{40, 25, 7}, Shape{130, 100, 37}, Shape{70, 60, 60}}) {
+    for (const Shape shape : {Shape{40, 25, 7}, Shape{130, 100, 37}, Shape{70, 60, 60},
+                              Shape{30, 45, 15}, Shape{13, 9, 9}, Shape{300, 40, 22}}) {
       SCOPED_TRACE(std::string(k->name) + ", " + std::to_string(shape.rows) + " x " +
                    std::to_string(shape.cols));
       const int rows = shape.rows, cols = shape.cols;
@@ -212,9 +215,10 @@ TEST(DenseKernels, EveryTableTriangularisesToTheSameInformation) {
       Eigen::MatrixXd partial = M;
       k->triangularise(rows, cols, cols, M.data(), static_cast<int>(M.rows()));
       const Eigen::MatrixXd R = M.topRows(rows);
-      EXPECT_TRUE(R.bottomRows(rows - cols).isZero(0.0));
+      const int n = std::min(rows, cols);  // wide fronts too (30 x 45)
+      EXPECT_TRUE(R.bottomRows(rows - n).isZero(0.0));
       EXPECT_TRUE(
-          R.topRows(cols).triangularView<Eigen::StrictlyLower>().toDenseMatrix().isZero(0.0));
+          R.topLeftCorner(n, n).triangularView<Eigen::StrictlyLower>().toDenseMatrix().isZero(0.0));
       EXPECT_LT(scaled_relative(R.transpose() * R, information), 1e-13);
       EXPECT_EQ(M.bottomRows(2), below) << "writes only its block";
       // The first columns only: zeros below their diagonal, the rest of the
@@ -229,6 +233,31 @@ TEST(DenseKernels, EveryTableTriangularisesToTheSameInformation) {
       EXPECT_LT((P.topRows(pivots) - R.topRows(pivots)).norm() / R.topRows(pivots).norm(), 1e-13);
       EXPECT_EQ(partial.bottomRows(2), below) << "writes only its block";
     }
+  }
+}
+
+// A column with next to nothing below its diagonal (its squares' sum
+// below the smallest normal double): Eigen's makeHouseholder gives it no
+// reflector (tau 0) and the rows below are set to zero. Every table's R is
+// the baseline's up to its rows' signs (LAPACK reflects such a column).
+TEST(DenseKernels, EveryTableLeavesAColumnWithNothingBelowItsDiagonal) {
+  const int rows = 30, cols = 20;
+  Eigen::MatrixXd M = Eigen::MatrixXd::Random(rows, cols);
+  M.col(0).tail(rows - 1).setConstant(1e-170);
+  const auto signed_rows = [](Eigen::MatrixXd R) {
+    for (Eigen::Index i = 0; i < R.cols(); ++i) R.row(i) *= R(i, i) < 0 ? -1.0 : 1.0;
+    return R;
+  };
+  Eigen::MatrixXd expected = M;
+  baseline_dense_kernels().triangularise(rows, cols, cols, expected.data(), rows);
+  EXPECT_EQ(expected(0, 0), M(0, 0)) << "no reflector";
+  expected = signed_rows(expected);
+  for (const CobspDenseKernels* k : available_dense_kernels()) {
+    SCOPED_TRACE(k->name);
+    Eigen::MatrixXd R = M;
+    k->triangularise(rows, cols, cols, R.data(), rows);
+    EXPECT_TRUE(R.triangularView<Eigen::StrictlyLower>().toDenseMatrix().isZero(0.0));
+    EXPECT_LT((signed_rows(R) - expected).norm() / expected.norm(), 1e-14);
   }
 }
 
