@@ -4,6 +4,8 @@
 #include <cmath>
 #include <optional>
 
+#include "graph/dense_kernels.hpp"
+
 namespace cobsp::graph {
 
 namespace {
@@ -65,6 +67,10 @@ NoiseModel NoiseModel::with_robust_loss(RobustLoss loss, double threshold) const
   n.loss_ = loss;
   n.threshold_ = threshold;
   return n;
+}
+
+void NoiseModel::multiply_by_root(int rows, int cols, const double* x, double* out) const {
+  dense_kernels().multiply(rows, rows, cols, sqrt_information_.data(), x, out);
 }
 
 void NoiseModel::whiten(Eigen::Ref<Eigen::MatrixXd> x) const {

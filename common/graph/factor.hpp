@@ -8,6 +8,7 @@
 #include <memory>
 #include <vector>
 
+#include "core/status.hpp"
 #include "graph/values.hpp"
 
 namespace cobsp::graph {
@@ -30,12 +31,30 @@ class NoiseModel {
   // In-place R * x for a residual or a Jacobian block (rows scaled when R is
   // diagonal).
   void whiten(Eigen::Ref<Eigen::MatrixXd> x) const;
+  // The same on a fixed-size block, the product by the dispatched dense
+  // kernels (graph/dense_kernels.hpp: 2x faster than Eigen's triangular
+  // product at 15 x 30 in the baseline build; the planner whitens thousands
+  // of IMU Jacobians). Rows must be dim().
+  template <int Rows, int Cols>
+  requires(Rows > 0 && Cols > 0) void whiten(Eigen::Matrix<double, Rows, Cols>& x) const {
+    COBSP_CHECK(dim() == Rows, "a fixed-size block to whiten has the noise's rows");
+    if (diagonal_.size() > 0) {
+      x = Eigen::Map<const Eigen::Matrix<double, Rows, 1>>(diagonal_.data()).asDiagonal() * x;
+      return;
+    }
+    Eigen::Matrix<double, Rows, Cols> product;
+    multiply_by_root(Rows, Cols, x.data(), product.data());
+    x = product;
+  }
   // IRLS weight sqrt(w(|e_w|)) that scales whitened residual and Jacobian.
   double robust_sqrt_weight(double whitened_norm) const;
   // The loss rho(|e_w|) (0.5 |e_w|^2 without a robust loss).
   double loss_value(double whitened_norm) const;
 
  private:
+  // out = R x for x (rows x cols, column-major), R's strict lower triangle
+  // being zero (from_covariance).
+  void multiply_by_root(int rows, int cols, const double* x, double* out) const;
   Eigen::MatrixXd sqrt_information_;
   Eigen::VectorXd diagonal_;  // R's diagonal when R is diagonal, else empty
   RobustLoss loss_ = RobustLoss::kNone;

@@ -147,53 +147,72 @@ Eigen::Matrix<double, 9, 1> ImuFactor::navigation_error(const NavState& xi, cons
   return imu_navigation_error(pim_, xi, xj, ci, J_xi, J_xj, J_ci);
 }
 
+namespace {
+// The residual alone, and the rotation pieces its Jacobians reuse.
+struct ImuResidual {
+  Eigen::Matrix<double, 9, 1> e;
+  Vector3 theta_c, dp_c, dv_c;
+  Matrix3 Exp_c, RjT;
+};
+ImuResidual imu_residual(const imu::PreintegratedImu& pim, const NavState& xi, const NavState& xj,
+                         const ImuCalibration& ci) {
+  ImuResidual r;
+  const imu::Vector9 d = pim.corrected_delta(ci);
+  r.theta_c = d.head<3>();
+  r.dp_c = d.segment<3>(3);
+  r.dv_c = d.tail<3>();
+  const double T = pim.delta_t();
+  const Vector3& g = pim.noise().gravity_W;
+  r.Exp_c = so3::exp(r.theta_c);
+  r.RjT = xj.R_WB.transpose();
+  const Vector3 e_R = so3::log(r.RjT * xi.R_WB * r.Exp_c);
+  const Vector3 p_hat = xi.p_WB + xi.v_WB * T + 0.5 * g * T * T + xi.R_WB * r.dp_c;
+  const Vector3 v_hat = xi.v_WB + g * T + xi.R_WB * r.dv_c;
+  r.e << e_R, r.RjT * (p_hat - xj.p_WB), r.RjT * (v_hat - xj.v_WB);
+  return r;
+}
+}  // namespace
+
+ImuLinearization imu_navigation_linearize(const imu::PreintegratedImu& pim, const NavState& xi,
+                                          const NavState& xj, const ImuCalibration& ci) {
+  const ImuResidual r = imu_residual(pim, xi, xj, ci);
+  const Vector3 e_R = r.e.head<3>(), e_p = r.e.segment<3>(3), e_v = r.e.tail<3>();
+  const double T = pim.delta_t();
+  const Matrix3& RjT = r.RjT;
+  const Matrix3 Jr_inv_e = so3::right_jacobian_inverse(e_R);
+  ImuLinearization out;
+  out.error = r.e;
+  out.J_xi.setZero();
+  out.J_xi.block<3, 3>(0, kTh) = Jr_inv_e * r.Exp_c.transpose();
+  out.J_xi.block<3, 3>(3, kP) = RjT;
+  out.J_xi.block<3, 3>(3, kV) = RjT * T;
+  out.J_xi.block<3, 3>(3, kTh) = -RjT * xi.R_WB * so3::hat(r.dp_c);
+  out.J_xi.block<3, 3>(6, kV) = RjT;
+  out.J_xi.block<3, 3>(6, kTh) = -RjT * xi.R_WB * so3::hat(r.dv_c);
+  out.J_xj.setZero();
+  out.J_xj.block<3, 3>(0, kTh) = -Jr_inv_e * so3::exp(e_R).transpose();
+  out.J_xj.block<3, 3>(3, kP) = -RjT;
+  out.J_xj.block<3, 3>(3, kTh) = so3::hat(e_p);
+  out.J_xj.block<3, 3>(6, kV) = -RjT;
+  out.J_xj.block<3, 3>(6, kTh) = so3::hat(e_v);
+  const imu::Matrix9x6& H = pim.bias_jacobian();
+  const Matrix3 RjT_Ri = RjT * xi.R_WB;
+  out.J_ci.topRows<3>() = Jr_inv_e * so3::right_jacobian(r.theta_c) * H.topRows<3>();
+  out.J_ci.middleRows<3>(3) = RjT_Ri * H.middleRows<3>(3);
+  out.J_ci.bottomRows<3>() = RjT_Ri * H.bottomRows<3>();
+  return out;
+}
+
 Eigen::Matrix<double, 9, 1> imu_navigation_error(const imu::PreintegratedImu& pim,
                                                  const NavState& xi, const NavState& xj,
                                                  const ImuCalibration& ci, Eigen::MatrixXd* J_xi,
                                                  Eigen::MatrixXd* J_xj, Eigen::MatrixXd* J_ci) {
-  const imu::Vector9 d = pim.corrected_delta(ci);
-  const Vector3 theta_c = d.head<3>(), dp_c = d.segment<3>(3), dv_c = d.tail<3>();
-  const double T = pim.delta_t();
-  const Vector3& g = pim.noise().gravity_W;
-  const Matrix3 Exp_c = so3::exp(theta_c);
-  const Matrix3 RjT = xj.R_WB.transpose();
-
-  const Vector3 e_R = so3::log(RjT * xi.R_WB * Exp_c);
-  const Vector3 p_hat = xi.p_WB + xi.v_WB * T + 0.5 * g * T * T + xi.R_WB * dp_c;
-  const Vector3 v_hat = xi.v_WB + g * T + xi.R_WB * dv_c;
-  const Vector3 e_p = RjT * (p_hat - xj.p_WB);
-  const Vector3 e_v = RjT * (v_hat - xj.v_WB);
-  Eigen::Matrix<double, 9, 1> e;
-  e << e_R, e_p, e_v;
-  if (J_xi || J_xj || J_ci) {
-    const Matrix3 Jr_inv_e = so3::right_jacobian_inverse(e_R);
-    if (J_xi) {
-      J_xi->setZero(9, 9);
-      J_xi->block<3, 3>(0, kTh) = Jr_inv_e * Exp_c.transpose();
-      J_xi->block<3, 3>(3, kP) = RjT;
-      J_xi->block<3, 3>(3, kV) = RjT * T;
-      J_xi->block<3, 3>(3, kTh) = -RjT * xi.R_WB * so3::hat(dp_c);
-      J_xi->block<3, 3>(6, kV) = RjT;
-      J_xi->block<3, 3>(6, kTh) = -RjT * xi.R_WB * so3::hat(dv_c);
-    }
-    if (J_xj) {
-      J_xj->setZero(9, 9);
-      J_xj->block<3, 3>(0, kTh) = -Jr_inv_e * so3::exp(e_R).transpose();
-      J_xj->block<3, 3>(3, kP) = -RjT;
-      J_xj->block<3, 3>(3, kTh) = so3::hat(e_p);
-      J_xj->block<3, 3>(6, kV) = -RjT;
-      J_xj->block<3, 3>(6, kTh) = so3::hat(e_v);
-    }
-    if (J_ci) {
-      const imu::Matrix9x6& H = pim.bias_jacobian();
-      const Matrix3 RjT_Ri = RjT * xi.R_WB;
-      J_ci->resize(9, 6);
-      J_ci->topRows<3>() = Jr_inv_e * so3::right_jacobian(theta_c) * H.topRows<3>();
-      J_ci->middleRows<3>(3) = RjT_Ri * H.middleRows<3>(3);
-      J_ci->bottomRows<3>() = RjT_Ri * H.bottomRows<3>();
-    }
-  }
-  return e;
+  if (!J_xi && !J_xj && !J_ci) return imu_residual(pim, xi, xj, ci).e;
+  const ImuLinearization lin = imu_navigation_linearize(pim, xi, xj, ci);
+  if (J_xi) *J_xi = lin.J_xi;
+  if (J_xj) *J_xj = lin.J_xj;
+  if (J_ci) *J_ci = lin.J_ci;
+  return lin.error;
 }
 
 Eigen::VectorXd ImuFactor::evaluate_error(const Values& v, std::vector<Eigen::MatrixXd>* J) const {
@@ -218,6 +237,22 @@ Result<std::shared_ptr<const CombinedImuFactor>> CombinedImuFactor::create(
       new CombinedImuFactor(std::move(keys), std::move(*noise), pim));
 }
 
+CombinedImuFactor::Linearization CombinedImuFactor::linearize(const NavState& xi,
+                                                              const NavState& xj,
+                                                              const ImuCalibration& ci,
+                                                              const ImuCalibration& cj) const {
+  const ImuLinearization nav = imu_navigation_linearize(pim_, xi, xj, ci);
+  Linearization out;
+  out.error << nav.error, ci.vector() - cj.vector();
+  out.J.setZero();
+  out.J.block<9, 9>(0, 0) = nav.J_xi;
+  out.J.block<9, 9>(0, 9) = nav.J_xj;
+  out.J.block<9, 6>(0, 18) = nav.J_ci;
+  out.J.block<6, 6>(9, 18).setIdentity();
+  out.J.block<6, 6>(9, 24) = -Eigen::Matrix<double, 6, 6>::Identity();
+  return out;
+}
+
 Eigen::VectorXd CombinedImuFactor::evaluate_error(const Values& v,
                                                   std::vector<Eigen::MatrixXd>* J) const {
   const auto& xi = v.get<NavState>(keys()[0]);
@@ -229,19 +264,13 @@ Eigen::VectorXd CombinedImuFactor::evaluate_error(const Values& v,
     e << navigation_error(xi, xj, ci, nullptr, nullptr, nullptr), ci.vector() - cj.vector();
     return e;
   }
-  Eigen::MatrixXd Jxi, Jxj, Jci;
-  e << navigation_error(xi, xj, ci, &Jxi, &Jxj, &Jci), ci.vector() - cj.vector();
+  const Linearization lin = linearize(xi, xj, ci, cj);
   J->resize(4);
-  (*J)[0].setZero(15, 9);
-  (*J)[0].topRows<9>() = Jxi;
-  (*J)[1].setZero(15, 9);
-  (*J)[1].topRows<9>() = Jxj;
-  (*J)[2].setZero(15, 6);
-  (*J)[2].topRows<9>() = Jci;
-  (*J)[2].bottomRows<6>().setIdentity();
-  (*J)[3].setZero(15, 6);
-  (*J)[3].bottomRows<6>() = -Eigen::MatrixXd::Identity(6, 6);
-  return e;
+  (*J)[0] = lin.J.middleCols<9>(0);
+  (*J)[1] = lin.J.middleCols<9>(9);
+  (*J)[2] = lin.J.middleCols<6>(18);
+  (*J)[3] = lin.J.middleCols<6>(24);
+  return lin.error;
 }
 
 ProjectionFactor::ProjectionFactor(Key x, Key l, const Eigen::Vector2d& uv,

@@ -105,6 +105,15 @@ Eigen::Matrix<double, 9, 1> imu_navigation_error(const imu::PreintegratedImu& pi
                                                  const NavState& xi, const NavState& xj,
                                                  const ImuCalibration& ci, Eigen::MatrixXd* J_xi,
                                                  Eigen::MatrixXd* J_xj, Eigen::MatrixXd* J_ci);
+// The same residual with all three Jacobians, in fixed size (no heap): what
+// imu_navigation_error computes, for the planner's loops over thousands.
+struct ImuLinearization {
+  Eigen::Matrix<double, 9, 1> error;
+  Eigen::Matrix<double, 9, 9> J_xi, J_xj;
+  Eigen::Matrix<double, 9, 6> J_ci;
+};
+ImuLinearization imu_navigation_linearize(const imu::PreintegratedImu& pim, const NavState& xi,
+                                          const NavState& xj, const ImuCalibration& ci);
 
 class ImuFactor : public Factor {
  public:
@@ -131,6 +140,16 @@ class CombinedImuFactor final : public ImuFactor {
   static Result<std::shared_ptr<const CombinedImuFactor>> create(Key x_i, Key x_j, Key c_i, Key c_j,
                                                                  const imu::PreintegratedImu& pim);
   Eigen::VectorXd evaluate_error(const Values& v, std::vector<Eigen::MatrixXd>* J) const override;
+  // Its error and Jacobian (unwhitened) at states and calibrations given
+  // directly, in fixed size: J's columns in key order [x_i, x_j, c_i, c_j]
+  // (9, 9, 6, 6), as evaluate_error's blocks side by side. For the
+  // planner's summaries and bounds (thousands each) without Values or heap.
+  struct Linearization {
+    Eigen::Matrix<double, 15, 1> error;
+    Eigen::Matrix<double, 15, 30> J;
+  };
+  Linearization linearize(const NavState& xi, const NavState& xj, const ImuCalibration& ci,
+                          const ImuCalibration& cj) const;
 
  private:
   using ImuFactor::ImuFactor;

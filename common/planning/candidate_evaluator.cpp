@@ -83,6 +83,19 @@ Result<Eigen::MatrixXd> reference_final_covariance(
 
 namespace {
 
+// A combined IMU factor's whitened Jacobian at `values` in fixed size,
+// columns in key order [x_i, x_j, c_i, c_j]: whitened_jacobian's, without
+// its Values-keyed heap blocks (a summary or bound whitens ~150 a path).
+Eigen::Matrix<double, 15, 30> whitened_imu_jacobian(const graph::CombinedImuFactor& f,
+                                                    const graph::Values& values) {
+  const std::vector<Key>& keys = f.keys();
+  auto lin = f.linearize(values.get<NavState>(keys[0]), values.get<NavState>(keys[1]),
+                         values.get<geometry::ImuCalibration>(keys[2]),
+                         values.get<geometry::ImuCalibration>(keys[3]));
+  f.noise().whiten(lin.J);
+  return lin.J;
+}
+
 // A dense information matrix over variables, each with its dimension (a
 // future state kept for relative poses keeps only its pose), from which
 // some are eliminated in place by a Schur complement: a summary's known
@@ -565,40 +578,48 @@ Result<CandidateEvaluator::Summary> CandidateEvaluator::summarise(
   for (const Var& v : vars) dims.push_back(v.dim);
   graph::SqrtEliminator<double> eliminator(dims);
   std::vector<int> ids, id_offset;
+  // A factor's whitened rows J on the variables it touches (zero where a
+  // variable holds a key the factor does not).
+  const auto add_rows = [&](const graph::Factor* f, const Eigen::Ref<const Eigen::MatrixXd>& J) {
+    ids.clear();
+    id_offset.clear();
+    int cols = 0;
+    for (Key key : f->keys()) {
+      const auto it = parts_of.find(key);
+      COBSP_CHECK(it != parts_of.end(), "a future factor's key " + key.str() + " is a variable");
+      for (const auto& [id, part] : it->second) {
+        if (std::find(ids.begin(), ids.end(), id) != ids.end()) continue;
+        ids.push_back(id);
+        id_offset.push_back(cols);
+        cols += dims[static_cast<std::size_t>(id)];
+      }
+    }
+    Eigen::MatrixXd rows = Eigen::MatrixXd::Zero(J.rows(), cols);
+    Eigen::Index c = 0;
+    for (Key key : f->keys()) {
+      for (const auto& [id, part] : parts_of.at(key)) {
+        const Part& p = vars[static_cast<std::size_t>(id)].parts[static_cast<std::size_t>(part)];
+        const int o = id_offset[static_cast<std::size_t>(std::find(ids.begin(), ids.end(), id) -
+                                                         ids.begin())] +
+                      p.offset;
+        for (std::size_t i = 0; i < p.components.size(); ++i) {
+          rows.col(o + static_cast<int>(i)) = J.col(c + p.components[i]);
+        }
+      }
+      c += graph::dim_of(key.kind());
+    }
+    if (Status st = eliminator.add(ids, rows); !st) {
+      return st.with_context("future factor on " + f->keys().front().str());
+    }
+    return Status::ok();
+  };
   for (std::size_t k = 1; k <= K; ++k) {
     for (const graph::Factor* f : at[k]) {
-      const Eigen::MatrixXd J = graph::whitened_jacobian<double>(*f, values);
-      // The factor's rows on the variables it touches (zero where a
-      // variable holds a key the factor does not).
-      ids.clear();
-      id_offset.clear();
-      int cols = 0;
-      for (Key key : f->keys()) {
-        const auto it = parts_of.find(key);
-        COBSP_CHECK(it != parts_of.end(), "a future factor's key " + key.str() + " is a variable");
-        for (const auto& [id, part] : it->second) {
-          if (std::find(ids.begin(), ids.end(), id) != ids.end()) continue;
-          ids.push_back(id);
-          id_offset.push_back(cols);
-          cols += dims[static_cast<std::size_t>(id)];
-        }
-      }
-      Eigen::MatrixXd rows = Eigen::MatrixXd::Zero(J.rows(), cols);
-      Eigen::Index c = 0;
-      for (Key key : f->keys()) {
-        for (const auto& [id, part] : parts_of.at(key)) {
-          const Part& p = vars[static_cast<std::size_t>(id)].parts[static_cast<std::size_t>(part)];
-          const int o = id_offset[static_cast<std::size_t>(std::find(ids.begin(), ids.end(), id) -
-                                                           ids.begin())] +
-                        p.offset;
-          for (std::size_t i = 0; i < p.components.size(); ++i) {
-            rows.col(o + static_cast<int>(i)) = J.col(c + p.components[i]);
-          }
-        }
-        c += graph::dim_of(key.kind());
-      }
-      if (Status st = eliminator.add(ids, rows); !st) {
-        return st.with_context("future factor on " + f->keys().front().str());
+      const auto* imu = dynamic_cast<const graph::CombinedImuFactor*>(f);
+      if (Status st = imu != nullptr ? add_rows(f, whitened_imu_jacobian(*imu, values))
+                                     : add_rows(f, graph::whitened_jacobian<double>(*f, values));
+          !st) {
+        return st;
       }
     }
   }
@@ -1669,9 +1690,10 @@ Result<CandidateEvaluator::TraceBounds> CandidateEvaluator::position_trace_known
       append(keys[0].index(), lin.J_x);
       continue;
     }
-    COBSP_CHECK(dynamic_cast<const graph::CombinedImuFactor*>(f.get()) != nullptr,
+    const auto* imu = dynamic_cast<const graph::CombinedImuFactor*>(f.get());
+    COBSP_CHECK(imu != nullptr,
                 "a single candidate's future factors are IMU, projections, landmark priors");
-    const Eigen::MatrixXd J = graph::whitened_jacobian<double>(*f, values);
+    const Eigen::Matrix<double, 15, 30> J = whitened_imu_jacobian(*imu, values);
     // Keys [x_i, x_j, c_i, c_j]: columns regrouped as [x_i, c_i, x_j, c_j].
     Eigen::MatrixXd rows(J.rows(), 30);
     rows << J.middleCols(0, 9), J.middleCols(18, 6), J.middleCols(9, 9), J.middleCols(24, 6);

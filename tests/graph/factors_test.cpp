@@ -8,6 +8,7 @@
 
 #include "factor_testing.hpp"
 #include "geometry/se3.hpp"
+#include "graph/sqrt_elimination.hpp"
 
 namespace cobsp::graph {
 namespace {
@@ -97,6 +98,20 @@ TEST(Factors, Imu) {
 TEST(Factors, CombinedImu) {
   const auto f = CombinedImuFactor::create(x0, x1, c0, c1, tumbling_preintegration()).value();
   EXPECT_TRUE(factor_jacobians_match(*f, values_for(f->keys()), 1e-9, 1e-5));
+}
+
+// The planner's fixed-size path (linearize, whitened in fixed size) gives
+// whitened_jacobian's rows (the same product by another code; linearize
+// itself is what evaluate_error returns, checked against central
+// differences above).
+TEST(Factors, CombinedImuLinearisedInFixedSizeIsItsWhitenedJacobian) {
+  const auto f = CombinedImuFactor::create(x0, x1, c0, c1, tumbling_preintegration()).value();
+  const Values v = values_for(f->keys());
+  auto lin = f->linearize(v.get<NavState>(x0), v.get<NavState>(x1), v.get<ImuCalibration>(c0),
+                          v.get<ImuCalibration>(c1));
+  const Eigen::MatrixXd whitened = whitened_jacobian<double>(*f, v);
+  f->noise().whiten(lin.J);
+  EXPECT_LT((Eigen::MatrixXd(lin.J) - whitened).norm() / whitened.norm(), 1e-15);
 }
 
 // Nothing integrated: a zero covariance, no noise model; refused, named.
@@ -212,6 +227,23 @@ TEST(NoiseModel, RobustLossesDownWeightOutliers) {
 // The square-root information of a full covariance: upper triangular with
 // R^T R = Sigma^-1, at the IMU factors' sizes (9, 15) and another, for
 // covariances spanning the IMU's orders of magnitude.
+// A fixed-size block is whitened as a dynamic one is (a full R and a
+// diagonal one).
+TEST(NoiseModel, FixedSizeBlocksAreWhitenedAsDynamicOnes) {
+  Eigen::MatrixXd A = Eigen::MatrixXd::Random(6, 6);
+  const auto full =
+      NoiseModel::from_covariance(A * A.transpose() + Eigen::MatrixXd::Identity(6, 6)).value();
+  const NoiseModel diagonal =
+      NoiseModel::from_sigmas((Eigen::VectorXd(6) << 1, 2, 3, 0.5, 0.25, 4).finished());
+  for (const NoiseModel* noise : {&full, &diagonal}) {
+    Eigen::Matrix<double, 6, 11> fixed = Eigen::Matrix<double, 6, 11>::Random();
+    Eigen::MatrixXd dynamic = fixed;
+    noise->whiten(fixed);
+    noise->whiten(dynamic);
+    EXPECT_LT((Eigen::MatrixXd(fixed) - dynamic).norm() / dynamic.norm(), 1e-15);
+  }
+}
+
 TEST(NoiseModel, SquareRootInformationOfAFullCovariance) {
   for (int n : {4, 9, 15}) {
     Eigen::MatrixXd A = Eigen::MatrixXd::Random(n, n);
