@@ -59,7 +59,7 @@ SqrtEliminator<Scalar>::SqrtEliminator(std::vector<int> dims)
     : dims_(std::move(dims)), blocks_of_(dims_.size()) {}
 
 template <typename Scalar>
-Status SqrtEliminator<Scalar>::add(const std::vector<int>& vars, const Matrix& rows) {
+Status SqrtEliminator<Scalar>::add(const std::vector<int>& vars, Matrix rows) {
   const auto n = static_cast<int>(dims_.size());
   std::vector<int> order(vars.size());
   std::iota(order.begin(), order.end(), 0);
@@ -85,14 +85,18 @@ Status SqrtEliminator<Scalar>::add(const std::vector<int>& vars, const Matrix& r
     c += static_cast<std::size_t>(dims_[static_cast<std::size_t>(vars[i])]);
   }
   Block b;
-  Matrix sorted(rows.rows(), cols);
-  int c = 0;
-  for (int i : order) {
-    const int v = vars[static_cast<std::size_t>(i)];
-    const int d = dims_[static_cast<std::size_t>(v)];
-    sorted.middleCols(c, d) = rows.middleCols(at[static_cast<std::size_t>(i)], d);
-    b.vars.push_back(v);
-    c += d;
+  for (int i : order) b.vars.push_back(vars[static_cast<std::size_t>(i)]);
+  Matrix sorted;
+  if (std::is_sorted(vars.begin(), vars.end())) {
+    sorted = std::move(rows);
+  } else {
+    sorted.resize(rows.rows(), cols);
+    int c = 0;
+    for (int i : order) {
+      const int d = dims_[static_cast<std::size_t>(vars[static_cast<std::size_t>(i)])];
+      sorted.middleCols(c, d) = rows.middleCols(at[static_cast<std::size_t>(i)], d);
+      c += d;
+    }
   }
   // More rows than columns are reduced to as many; the rest stay as they
   // are (all of them join the elimination of the first variable).

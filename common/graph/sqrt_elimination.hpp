@@ -35,8 +35,9 @@ class SqrtEliminator {
   explicit SqrtEliminator(std::vector<int> dims);
 
   // Rows over `vars` (distinct, any order; dims[v] columns each, in that
-  // order). Non-finite rows are an error.
-  Status add(const std::vector<int>& vars, const Matrix& rows);
+  // order). Non-finite rows are an error. Taken by value: rows moved in
+  // over increasing vars are kept as they are (no copy).
+  Status add(const std::vector<int>& vars, Matrix rows);
   // Eliminates the next variable (0, then 1, ...): `name` says which one in
   // errors. An error when it is in no block or not determined by its rows.
   Status eliminate_next(const std::string& name);

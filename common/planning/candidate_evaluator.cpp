@@ -608,7 +608,7 @@ Result<CandidateEvaluator::Summary> CandidateEvaluator::summarise(
       }
       c += graph::dim_of(key.kind());
     }
-    if (Status st = eliminator.add(ids, rows); !st) {
+    if (Status st = eliminator.add(ids, std::move(rows)); !st) {
       return st.with_context("future factor on " + f->keys().front().str());
     }
     return Status::ok();
@@ -1698,7 +1698,7 @@ Result<CandidateEvaluator::TraceBounds> CandidateEvaluator::position_trace_known
     Eigen::MatrixXd rows(J.rows(), 30);
     rows << J.middleCols(0, 9), J.middleCols(18, 6), J.middleCols(9, 9), J.middleCols(24, 6);
     const auto i = static_cast<int>(keys[0].index() - k0);
-    if (Status st = chain.add({i, i + 1}, rows); !st) return context(st);
+    if (Status st = chain.add({i, i + 1}, std::move(rows)); !st) return context(st);
   }
   for (const auto& [k, J] : partner_poses) append(k.index(), J);
   for (std::size_t k = 1; k <= K; ++k) {
