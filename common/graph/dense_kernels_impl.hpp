@@ -91,8 +91,9 @@ using Vec4 = double __attribute__((vector_size(32)));
 template <typename Column>
 void reflect_group(Vec4* const* u, const double (*T)[4], const Column& column, int b0, int blocks,
                    int from, int to) {
-  const auto sum = [](Vec4 a) { return (a[0] + a[2]) + (a[1] + a[3]); };
-  const auto coefficients = [&](Vec4 a0, Vec4 a1, Vec4 a2, Vec4 a3, double* e) {
+  const auto sum = [](const Vec4& a) { return (a[0] + a[2]) + (a[1] + a[3]); };
+  const auto coefficients = [&](const Vec4& a0, const Vec4& a1, const Vec4& a2, const Vec4& a3,
+                                double* e) {
     const double d[4] = {sum(a0), sum(a1), sum(a2), sum(a3)};
     for (int i = 0; i < 4; ++i) {
       e[i] = 0;
@@ -153,6 +154,7 @@ void padded_triangularise(int rows, int cols, int pivots, double* M, int ld) {
   constexpr int kGroup = 4;
   const int blocks = (rows + 3) / 4;
   const int steps = std::min(rows - 1, std::min(pivots, cols));
+  if (steps <= 0) return;  // one row, no rows or no pivots: nothing to reduce
   thread_local std::vector<Vec4> work, reflectors;
   // Grown only (each entry used is written first: below, or per group).
   if (work.size() < static_cast<std::size_t>(cols) * blocks) {
@@ -253,8 +255,8 @@ void padded_triangularise_impl(int rows, int cols, int pivots, double* M, int ld
 }
 
 // `padded`: triangularise by padded_triangularise, which pays where Vec4
-// is one register (AVX); with SSE2 it runs through memory, 2.5x slower
-// than Eigen's code on the same fronts.
+// is one register (AVX); with SSE2 (two registers, emulated) it measured
+// 2.3x slower than Eigen's code on the same fronts.
 CobspDenseKernels kernel_table(const char* name, bool padded) {
   return CobspDenseKernels{name,
                            &projected_inverse_impl,

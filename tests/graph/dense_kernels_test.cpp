@@ -261,6 +261,26 @@ TEST(DenseKernels, EveryTableLeavesAColumnWithNothingBelowItsDiagonal) {
   }
 }
 
+// Fronts with nothing to reduce (one row, no rows, no pivots) are left as
+// they are, and nothing around them is written.
+TEST(DenseKernels, EveryTableLeavesFrontsWithNothingToReduce) {
+  struct Shape {
+    int rows, cols, pivots;
+  };
+  for (const CobspDenseKernels* k : available_dense_kernels()) {
+    for (const Shape shape : {Shape{1, 7, 7}, Shape{0, 5, 5}, Shape{12, 9, 0}}) {
+      SCOPED_TRACE(std::string(k->name) + ", " + std::to_string(shape.rows) + " x " +
+                   std::to_string(shape.cols) + ", " + std::to_string(shape.pivots) + " pivots");
+      // The front inside a larger buffer: a row above and below, by ld.
+      const int ld = shape.rows + 2;
+      const Eigen::MatrixXd before = Eigen::MatrixXd::Random(ld, shape.cols + 1);
+      Eigen::MatrixXd M = before;
+      k->triangularise(shape.rows, shape.cols, shape.pivots, M.data() + 1, ld);
+      EXPECT_EQ(M, before);
+    }
+  }
+}
+
 // The Gram matrix a square-root summary's information comes from: its
 // lower triangle, the strict upper left zero, M read through its leading
 // dimension only.
