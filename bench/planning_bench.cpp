@@ -99,6 +99,20 @@ bool use_kernels(benchmark::State& state, long which) {
 // Every combination, set-up included, by either route (route 0: the
 // candidates' conditionals, the default; 1: the whole boundary system) on
 // any of the kernels.
+// Every combination's final covariance; how many.
+std::size_t evaluate_all(const planning::CandidateEvaluator& ev) {
+  std::size_t combos = 0;
+  for (std::size_t a = 0; a < ev.candidate_count(0); ++a) {
+    for (std::size_t b = 0; b < ev.candidate_count(1); ++b) {
+      auto P = ev.final_covariance({a, b});
+      COBSP_CHECK(static_cast<bool>(P), "combination");
+      benchmark::DoNotOptimize(P->covariance.data());
+      ++combos;
+    }
+  }
+  return combos;
+}
+
 void BM_FastAllCombinations(benchmark::State& state) {
   const E5& s = e5(static_cast<int>(state.range(0)));
   const auto route = static_cast<planning::CandidateEvaluator::Route>(state.range(1));
@@ -107,15 +121,7 @@ void BM_FastAllCombinations(benchmark::State& state) {
   for (auto _ : state) {
     auto ev = make_evaluator(s, route);
     COBSP_CHECK(static_cast<bool>(ev), "evaluator");
-    combos = 0;
-    for (std::size_t a = 0; a < ev->candidate_count(0); ++a) {
-      for (std::size_t b = 0; b < ev->candidate_count(1); ++b) {
-        auto P = ev->final_covariance({a, b});
-        COBSP_CHECK(static_cast<bool>(P), "combination");
-        benchmark::DoNotOptimize(P->covariance.data());
-        ++combos;
-      }
-    }
+    combos = evaluate_all(*ev);
     state.counters["largest_boundary"] = ev->largest_boundary().value();
   }
   state.counters["combinations"] = static_cast<double>(combos);
@@ -124,6 +130,33 @@ void BM_FastAllCombinations(benchmark::State& state) {
 BENCHMARK(BM_FastAllCombinations)
     ->ArgNames({"keyframe", "route", "kernels"})
     ->ArgsProduct({{0, 60, 120}, {0, 1}, {0, 1, 2}})
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(3);
+
+// The combinations alone (issue 20's "after set-up" row): the evaluator
+// and all 40 summaries made with the timer paused, then every combination
+// (the conditionals made on first use inside it, as in a plan).
+void BM_FastAllCombinationsAfterSetUp(benchmark::State& state) {
+  const E5& s = e5(static_cast<int>(state.range(0)));
+  if (!use_kernels(state, state.range(1))) return;
+  std::size_t combos = 0;
+  for (auto _ : state) {
+    state.PauseTiming();
+    auto ev = std::make_unique<Result<planning::CandidateEvaluator>>(make_evaluator(s));
+    COBSP_CHECK(static_cast<bool>(*ev), "evaluator");
+    COBSP_CHECK((*ev)->summarise_all().is_ok(), "summaries");
+    state.ResumeTiming();
+    combos = evaluate_all(**ev);
+    state.PauseTiming();
+    ev.reset();  // its teardown untimed
+    state.ResumeTiming();
+  }
+  state.counters["combinations"] = static_cast<double>(combos);
+  graph::set_dense_kernels(graph::default_dense_kernels());
+}
+BENCHMARK(BM_FastAllCombinationsAfterSetUp)
+    ->ArgNames({"keyframe", "kernels"})
+    ->ArgsProduct({{0, 60, 120}, {0, 1, 2}})
     ->Unit(benchmark::kMillisecond)
     ->Iterations(3);
 
