@@ -83,6 +83,9 @@ void gram_impl(int rows, int cols, const double* M_data, int ld, double* G_data)
 // Four doubles: one AVX register here, two SSE2 ones in the baseline.
 using Vec4 = double __attribute__((vector_size(32)));
 
+// Its entries' sum, in one fixed order.
+double sum_of(const Vec4& a) { return (a[0] + a[2]) + (a[1] + a[3]); }
+
 // Q^T y = y - U (T^T (U^T y)) for columns [from, to) of four reflectors
 // U (zero ones where a group has fewer: they add exact zeros), T upper
 // triangular: the four dot products in one pass, the update in another, two
@@ -91,10 +94,9 @@ using Vec4 = double __attribute__((vector_size(32)));
 template <typename Column>
 void reflect_group(Vec4* const* u, const double (*T)[4], const Column& column, int b0, int blocks,
                    int from, int to) {
-  const auto sum = [](const Vec4& a) { return (a[0] + a[2]) + (a[1] + a[3]); };
   const auto coefficients = [&](const Vec4& a0, const Vec4& a1, const Vec4& a2, const Vec4& a3,
                                 double* e) {
-    const double d[4] = {sum(a0), sum(a1), sum(a2), sum(a3)};
+    const double d[4] = {sum_of(a0), sum_of(a1), sum_of(a2), sum_of(a3)};
     for (int i = 0; i < 4; ++i) {
       e[i] = 0;
       for (int a = 0; a <= i; ++a) e[i] += T[a][i] * d[a];
@@ -172,7 +174,7 @@ void padded_triangularise(int rows, int cols, int pivots, double* M, int ld) {
   const auto dot = [](const Vec4* u, const Vec4* y, int from, int to) {
     Vec4 acc{};
     for (int b = from; b < to; ++b) acc += u[b] * y[b];
-    return (acc[0] + acc[2]) + (acc[1] + acc[3]);
+    return sum_of(acc);
   };
   for (int k0 = 0; k0 < steps; k0 += kGroup) {
     const int g = std::min(kGroup, steps - k0), b0 = k0 / 4;
@@ -191,7 +193,7 @@ void padded_triangularise(int rows, int cols, int pivots, double* M, int ld) {
       const double c0 = x[bk][k % 4];
       Vec4 squares = (below * x[bk]) * (below * x[bk]);
       for (int b = bk + 1; b < blocks; ++b) squares += x[b] * x[b];
-      const double tail = (squares[0] + squares[2]) + (squares[1] + squares[3]);
+      const double tail = sum_of(squares);
       Vec4 at_k{};
       at_k[k % 4] = 1.0;
       const Vec4 above = 1.0 - below - at_k;             // rows before k in block bk
