@@ -41,13 +41,21 @@ struct CobspDenseKernels {
   // G <- M^T M, its lower triangle (G cols x cols, leading dimension cols;
   // its strict upper triangle zero), M rows x cols (leading dimension ld).
   void (*gram)(int rows, int cols, const double* M, int ld, double* G);
+  // Eliminates the first d of the n variables of the symmetric M (n x n,
+  // leading dimension ld; its lower triangle read and written, its strict
+  // upper triangle neither): with M = [[A, .], [B, C]] (A d x d),
+  // A <- L, the lower Cholesky factor of s A s (s = diag(A)^-1/2 when
+  // `scaled`, else 1); B <- B s L^-T; C <- C - B A^-1 B^T (the Schur
+  // complement, = C - (B s L^-T)(B s L^-T)^T). With `condition`, 1 / rcond
+  // of s A s. 0 when A is not positive definite, else 1.
+  int (*schur_complement)(int n, int d, double* M, int ld, int scaled, double* condition);
 };
 // The module's entry point (dense_kernels_avx2.cpp). Its name carries the
 // table's layout version, raised with every change to the table: a module
 // built for another layout (an older build or install beside a newer
 // program) has no such symbol and is not loaded (the baseline runs, and
 // dense_kernels_description() says why) instead of being called wrongly.
-const CobspDenseKernels* cobsp_dense_kernels_avx2_v2();
+const CobspDenseKernels* cobsp_dense_kernels_avx2_v3();
 }
 
 namespace cobsp::graph {

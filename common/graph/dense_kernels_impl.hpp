@@ -11,6 +11,7 @@
 
 #include "graph/dense_kernels.hpp"
 #include "graph/householder.hpp"
+#include "graph/jacobi_scaling.hpp"
 
 namespace cobsp::graph {
 namespace {
@@ -65,6 +66,25 @@ int prior_block_inverse_impl(int na, int nb, const double* info_a_data, const do
   out.topRightCorner(na, nb).noalias() = -W * V;
   out.bottomLeftCorner(nb, na) = out.topRightCorner(na, nb).transpose();
   out.bottomRightCorner(nb, nb).noalias() = V.transpose() * V;
+  return 1;
+}
+
+int schur_complement_impl(int n, int d, double* M_data, int ld, int scaled, double* condition) {
+  Eigen::Map<Eigen::MatrixXd, 0, Eigen::OuterStride<>> M(M_data, n, n, Eigen::OuterStride<>(ld));
+  const int k = n - d;
+  if (d == 0) {  // nothing to eliminate (Eigen's rcond of nothing is infinite)
+    if (condition != nullptr) *condition = 1.0;
+    return 1;
+  }
+  auto A = M.topLeftCorner(d, d);
+  auto B = M.bottomLeftCorner(k, d);
+  if (scaled != 0) jacobi_scale_leading(M, d);
+  Eigen::Ref<Eigen::MatrixXd> factor(A);
+  const Eigen::LLT<Eigen::Ref<Eigen::MatrixXd>> llt(factor);  // in place: reads the lower triangle
+  if (llt.info() != Eigen::Success) return 0;
+  llt.matrixU().solveInPlace<Eigen::OnTheRight>(B);
+  M.bottomRightCorner(k, k).selfadjointView<Eigen::Lower>().rankUpdate(B, -1.0);
+  if (condition != nullptr) *condition = 1.0 / llt.rcond();
   return 1;
 }
 
@@ -265,7 +285,8 @@ CobspDenseKernels kernel_table(const char* name, bool padded) {
                            &prior_block_inverse_impl,
                            &multiply_impl,
                            padded ? &padded_triangularise_impl : &triangularise_impl,
-                           &gram_impl};
+                           &gram_impl,
+                           &schur_complement_impl};
 }
 
 }  // namespace

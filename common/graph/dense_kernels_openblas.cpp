@@ -18,6 +18,7 @@
 
 #include "core/status.hpp"
 #include "graph/dense_kernels.hpp"
+#include "graph/jacobi_scaling.hpp"
 
 namespace cobsp::graph {
 namespace {
@@ -211,6 +212,39 @@ void gram(int rows, int cols, const double* M, int ld, double* G) {
   blas().dsyrk("L", "T", &cols, &rows, &kOne, M, &ld, &kZero, G, &ldc, 1, 1);
 }
 
+int schur_complement(int n, int d, double* M_data, int ld, int scaled, double* condition) {
+  const OpenBlas& b = blas();
+  StridedMap M(M_data, n, n, Eigen::OuterStride<>(ld));
+  const int k = n - d;
+  auto A = M.topLeftCorner(d, d);
+  if (scaled != 0) jacobi_scale_leading(M, d);
+  double norm1 = 0.0;  // of the symmetric s A s, from its lower triangle
+  for (int j = 0; condition != nullptr && j < d; ++j) {
+    norm1 =
+        std::max(norm1, A.col(j).tail(d - j).cwiseAbs().sum() + A.row(j).head(j).cwiseAbs().sum());
+  }
+  const int lda = ld_of(ld);
+  if (d > 0 && !cholesky_lower(M_data, d, lda)) return 0;
+  if (d > 0 && k > 0) {
+    double* B_data = M_data + d;
+    double* C_data = M_data + d + static_cast<std::ptrdiff_t>(d) * ld;
+    b.dtrsm("R", "L", "T", "N", &k, &d, &kOne, M_data, &lda, B_data, &lda, 1, 1, 1, 1);
+    b.dsyrk("L", "N", &k, &d, &kMinusOne, B_data, &lda, &kOne, C_data, &lda, 1, 1);
+  }
+  if (condition != nullptr) {
+    double rcond = 1.0;
+    if (d > 0) {
+      std::vector<double> work(3 * static_cast<std::size_t>(d));
+      std::vector<int> iwork(static_cast<std::size_t>(d));
+      int info = 0;
+      b.dpocon("L", &d, M_data, &lda, &norm1, &rcond, work.data(), iwork.data(), &info, 1);
+      lapack_succeeded("dpocon", info);
+    }
+    *condition = 1.0 / rcond;
+  }
+  return 1;
+}
+
 // Q^T M by LAPACK's Householder QR of the first p columns (the same
 // reflectors as graph/householder.hpp: beta = -sign(alpha) |x|), applied
 // to the columns right of them.
@@ -242,8 +276,9 @@ const CobspDenseKernels* openblas_dense_kernels(std::string* why) {
   const OpenBlas& b = blas();
   if (why != nullptr) *why = b.why;
   if (!b.why.empty()) return nullptr;
-  static const CobspDenseKernels table{b.label.c_str(), &projected_inverse, &prior_block_inverse,
-                                       &multiply,       &triangularise,     &gram};
+  static const CobspDenseKernels table{b.label.c_str(),  &projected_inverse, &prior_block_inverse,
+                                       &multiply,        &triangularise,     &gram,
+                                       &schur_complement};
   return &table;
 }
 

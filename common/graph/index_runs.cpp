@@ -64,16 +64,23 @@ void add_lower_at(const IndexRuns& at, const Eigen::Ref<const Eigen::MatrixXd>& 
   }
 }
 
-Eigen::MatrixXd gather(const Eigen::Ref<const Eigen::MatrixXd>& in, const IndexRuns& rows,
-                       const IndexRuns& cols) {
+void gather(const Eigen::Ref<const Eigen::MatrixXd>& in, const IndexRuns& rows,
+            const IndexRuns& cols, Eigen::Ref<Eigen::MatrixXd> out) {
   COBSP_CHECK(rows.extent() <= in.rows() && cols.extent() <= in.cols(),
               "a gather's index maps lie in its source");
-  Eigen::MatrixXd out(rows.size(), cols.size());
+  COBSP_CHECK(out.rows() == rows.size() && out.cols() == cols.size(),
+              "a gather's output block matches its index maps");
   for (const IndexRuns::Run& c : cols.runs()) {
     for (const IndexRuns::Run& r : rows.runs()) {
       out.block(r.from, c.from, r.length, c.length) = in.block(r.to, c.to, r.length, c.length);
     }
   }
+}
+
+Eigen::MatrixXd gather(const Eigen::Ref<const Eigen::MatrixXd>& in, const IndexRuns& rows,
+                       const IndexRuns& cols) {
+  Eigen::MatrixXd out(rows.size(), cols.size());
+  gather(in, rows, cols, out);
   return out;
 }
 

@@ -46,5 +46,8 @@ void add_lower_at(const IndexRuns& at, const Eigen::Ref<const Eigen::MatrixXd>& 
 // out(i, j) = in(rows[i], cols[j]): out rows.size() x cols.size().
 Eigen::MatrixXd gather(const Eigen::Ref<const Eigen::MatrixXd>& in, const IndexRuns& rows,
                        const IndexRuns& cols);
+// The same into a block of the caller's (rows.size() x cols.size()).
+void gather(const Eigen::Ref<const Eigen::MatrixXd>& in, const IndexRuns& rows,
+            const IndexRuns& cols, Eigen::Ref<Eigen::MatrixXd> out);
 
 }  // namespace cobsp::graph

@@ -9,8 +9,8 @@ namespace cobsp::graph {
 
 namespace so3 = geometry::so3;
 
-LinearizedPriorFactor::LinearizedPriorFactor(std::vector<Key> keys, Values x0,
-                                             Eigen::MatrixXd R, Eigen::VectorXd r)
+LinearizedPriorFactor::LinearizedPriorFactor(std::vector<Key> keys, Values x0, Eigen::MatrixXd R,
+                                             Eigen::VectorXd r)
     : Factor(keys, NoiseModel::isotropic(static_cast<int>(R.rows()), 1.0)),
       x0_(std::move(x0)),
       R_(std::move(R)),
@@ -105,8 +105,9 @@ Result<MarginalizationResult> marginalize(const FactorGraph& graph, const Values
   for (std::size_t i = 0; i < sp.size(); ++i) gs(i) = sys.g(sp[i]);
   const Eigen::LLT<Eigen::MatrixXd> llt(Hrr);
   if (llt.info() != Eigen::Success) {
-    return invalid_argument("cannot marginalise: the removed variables are not constrained "
-                            "by their factors (singular block)");
+    return invalid_argument(
+        "cannot marginalise: the removed variables are not constrained "
+        "by their factors (singular block)");
   }
   if (sp.empty()) return out;
   Eigen::MatrixXd S = Hss - Hrs.transpose() * llt.solve(Hrs);

@@ -47,7 +47,8 @@ struct SparseCholesky::Impl {
     const double* Lx = static_cast<const double*>(factor->x);
     const auto sj = static_cast<std::size_t>(j);
     double v = w[sj];
-    for (int p = Lp[j] + 1; p < Lp[j] + Lnz[j]; ++p) v -= Lx[p] * x[static_cast<std::size_t>(Li[p])];
+    for (int p = Lp[j] + 1; p < Lp[j] + Lnz[j]; ++p)
+      v -= Lx[p] * x[static_cast<std::size_t>(Li[p])];
     x[sj] = factor->is_ll ? v / Lx[Lp[j]] : v;
     known[sj] = 1;
   }
@@ -300,7 +301,8 @@ bool SparseCholesky::begin_solve(const Eigen::VectorXd& b) {
   for (int j = 0; j < n; ++j) {  // L z = P b, column by column
     double& wj = w[static_cast<std::size_t>(j)];
     if (L->is_ll) wj /= Lx[Lp[j]];
-    for (int p = Lp[j] + 1; p < Lp[j] + Lnz[j]; ++p) w[static_cast<std::size_t>(Li[p])] -= Lx[p] * wj;
+    for (int p = Lp[j] + 1; p < Lp[j] + Lnz[j]; ++p)
+      w[static_cast<std::size_t>(Li[p])] -= Lx[p] * wj;
   }
   if (!L->is_ll) {
     for (int j = 0; j < n; ++j) w[static_cast<std::size_t>(j)] /= Lx[Lp[j]];  // D^-1

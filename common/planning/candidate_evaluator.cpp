@@ -149,43 +149,33 @@ class Frontier {
     n_ += d;
     return n_ - d;
   }
-  // Eliminates the rows and columns marked in `out`, in place. Scratch
-  // matrices are kept between calls: the frontiers are small and
-  // eliminated often, so allocation and gathers would cost as much as the
-  // arithmetic.
+  // Eliminates the rows and columns marked in `out`, in place: the
+  // frontier reordered eliminated-first into scratch (kept between calls:
+  // the frontiers are small and eliminated often, so allocation would cost
+  // as much as the arithmetic), its Schur complement there (the
+  // dispatched kernel), copied back.
   Status schur(const std::vector<char>& out, Key named) {
-    drop_.clear();
-    keep_.clear();
-    for (int i = 0; i < n_; ++i) (out[static_cast<std::size_t>(i)] ? drop_ : keep_).push_back(i);
-    const auto d = static_cast<Eigen::Index>(drop_.size());
-    const auto m = static_cast<Eigen::Index>(keep_.size());
-    if (hbb_.rows() < d) hbb_.resize(d, d);
-    if (w_.rows() < d || w_.cols() < m) w_.resize(std::max(d, w_.rows()), std::max(m, w_.cols()));
-    auto Hbb = hbb_.topLeftCorner(d, d);
-    auto W = w_.topLeftCorner(d, m);
-    for (Eigen::Index b = 0; b < d; ++b) {
-      for (Eigen::Index a = 0; a < d; ++a) Hbb(a, b) = buffer_(drop_[a], drop_[b]);
+    order_.clear();
+    for (int i = 0; i < n_; ++i) {
+      if (out[static_cast<std::size_t>(i)]) order_.push_back(i);
     }
-    for (Eigen::Index b = 0; b < m; ++b) {
-      for (Eigen::Index a = 0; a < d; ++a) W(a, b) = buffer_(drop_[a], keep_[b]);
+    const auto d = static_cast<Eigen::Index>(order_.size());
+    for (int i = 0; i < n_; ++i) {
+      if (!out[static_cast<std::size_t>(i)]) order_.push_back(i);
     }
-    const Eigen::LLT<Eigen::Ref<Eigen::MatrixXd>> llt(Hbb);  // in place
-    if (llt.info() != Eigen::Success) {
+    const Eigen::Index m = n_ - d;
+    if (scratch_.rows() < n_) scratch_.resize(n_, n_);
+    auto M = scratch_.topLeftCorner(n_, n_);
+    const graph::IndexRuns at(order_);
+    graph::gather(buffer_.topLeftCorner(n_, n_), at, at, M);
+    if (graph::dense_kernels().schur_complement(n_, static_cast<int>(d), M.data(),
+                                                static_cast<int>(M.outerStride()), 0,
+                                                nullptr) == 0) {
       return invalid_argument(named.str() + " is not determined by its factors");
     }
-    llt.matrixL().solveInPlace(W);
-    // Compact the kept rows and columns to the top left: every target
-    // index is at most its source, and entries are read before written;
-    // the columns and rows before the first eliminated one stay.
-    const Eigen::Index first = drop_.empty() ? m : drop_.front();
-    for (Eigen::Index jj = 0; jj < m; ++jj) {
-      const int j = keep_[static_cast<std::size_t>(jj)];
-      for (Eigen::Index ii = std::max(jj, first); ii < m; ++ii)
-        buffer_(ii, jj) = buffer_(keep_[static_cast<std::size_t>(ii)], j);
-    }
     auto kept = buffer_.topLeftCorner(m, m);
-    kept.selfadjointView<Eigen::Lower>().rankUpdate(W.transpose(), -1.0);
-    kept.triangularView<Eigen::StrictlyUpper>() = kept.transpose();
+    kept.triangularView<Eigen::Lower>() = M.bottomRightCorner(m, m);
+    graph::copy_lower_to_upper(kept);
     // Bookkeeping: each key keeps its components that were not marked.
     std::size_t live = 0;
     int offset = 0;
@@ -216,8 +206,8 @@ class Frontier {
   std::unordered_map<Key, int, graph::KeyHash> index_;
   Eigen::MatrixXd buffer_;  // the information is its top-left n_ x n_
   int n_ = 0;
-  std::vector<int> drop_, keep_;  // scratch of schur
-  Eigen::MatrixXd hbb_, w_;
+  std::vector<int> order_;  // scratch of schur
+  Eigen::MatrixXd scratch_;
 };
 
 // Where each variable of a dense system starts, and its dimension.
@@ -405,39 +395,44 @@ Result<ConditionalParts> split_conditional(
   }
   COBSP_CHECK(from == information.rows() && information.rows() == nx + ne,
               "a summary's keys cover its information");
-  // The system's blocks straight from the summary (by the map's runs; the
-  // whole system is never formed): H_zz, H_Ez and H_EE, with the
-  // predictions' factors (their rows and columns in z beyond the x's).
+  // The system [E, z] straight from the summary (by the map's runs), with
+  // the predictions' factors (their rows and columns in z beyond the x's),
+  // in a workspace of this thread's; E eliminated by its Schur complement
+  // (the dispatched kernel): E's block becomes L, the z-E block V^T, the
+  // z block the information on z.
+  const int n = ne + nz;
+  thread_local Eigen::MatrixXd workspace;
+  if (workspace.rows() < n) workspace.resize(n, n);
+  auto M = workspace.topLeftCorner(n, n);
   const graph::IndexRuns x_runs(x_from), e_runs(e_from);
-  Eigen::MatrixXd H_zz = Eigen::MatrixXd::Zero(nz, nz), H_Ez = Eigen::MatrixXd::Zero(ne, nz);
-  H_zz.topLeftCorner(nx, nx) = graph::gather(information, x_runs, x_runs);
-  H_Ez.leftCols(nx) = graph::gather(information, e_runs, x_runs);
-  Eigen::MatrixXd H_EE = graph::gather(information, e_runs, e_runs);
+  graph::gather(information, e_runs, e_runs, M.topLeftCorner(ne, ne));
+  graph::gather(information, x_runs, e_runs, M.block(ne, 0, nx, ne));
+  graph::gather(information, x_runs, x_runs, M.block(ne, ne, nx, nx));
+  M.bottomLeftCorner(ny, ne).setZero();
+  M.bottomRightCorner(ny, nz).setZero();
   for (std::size_t i = 0; predicted && i < poses.size(); ++i) {
     const Eigen::Matrix<double, 6, 6> W = poses[i].second.transpose() * poses[i].second;
-    const int e = static_cast<int>(6 * i), y = nx + static_cast<int>(6 * i);
-    H_EE.block<6, 6>(e, e) += W;
-    H_zz.block<6, 6>(y, y) += W;
-    H_Ez.block<6, 6>(e, y) -= W;
+    const int e = static_cast<int>(6 * i), y = ne + nx + static_cast<int>(6 * i);
+    M.block<6, 6>(e, e) += W;
+    M.block<6, 6>(y, y) += W;
+    M.block<6, 6>(y, e) -= W;
   }
-  const Eigen::VectorXd se = H_EE.diagonal().cwiseMax(1e-300).cwiseSqrt().cwiseInverse();
-  const Eigen::LLT<Eigen::MatrixXd> llt(se.asDiagonal() * H_EE * se.asDiagonal());
-  if (llt.info() != Eigen::Success) {
+  const Eigen::VectorXd se = M.diagonal().head(ne).cwiseMax(1e-300).cwiseSqrt().cwiseInverse();
+  double condition = 0;
+  if (graph::dense_kernels().schur_complement(n, ne, M.data(), static_cast<int>(M.outerStride()), 1,
+                                              &condition) == 0) {
     return invalid_argument("the final state and kept poses are not determined by the summary");
   }
-  Eigen::MatrixXd V = se.asDiagonal() * H_Ez;
-  llt.matrixL().solveInPlace(V);
-  out.information = std::move(H_zz);
-  out.information.selfadjointView<Eigen::Lower>().rankUpdate(V.transpose(), -1.0);
+  out.information = M.bottomRightCorner(nz, nz);
   graph::copy_lower_to_upper(out.information);
-  const Eigen::MatrixXd L_ff = llt.matrixLLT().bottomRightCorner(15, 15);
-  const Eigen::MatrixXd Li =
-      L_ff.triangularView<Eigen::Lower>().solve(Eigen::MatrixXd::Identity(15, 15));
-  const Eigen::VectorXd s_f = se.tail(15);
-  out.gain = -(s_f.asDiagonal() * (Li.transpose() * V.bottomRows(15)));
+  const Eigen::Matrix<double, 15, 15> L_ff = M.block<15, 15>(ne - 15, ne - 15);
+  const Eigen::Matrix<double, 15, 15> Li =
+      L_ff.triangularView<Eigen::Lower>().solve(Eigen::Matrix<double, 15, 15>::Identity());
+  const Eigen::Matrix<double, 15, 1> s_f = se.tail<15>();
+  out.gain = -(s_f.asDiagonal() * (Li.transpose() * M.block(ne, ne - 15, nz, 15).transpose()));
   out.noise = s_f.asDiagonal() * (Li.transpose() * Li) * s_f.asDiagonal();
   out.noise = 0.5 * (out.noise + out.noise.transpose()).eval();
-  out.condition = 1.0 / llt.rcond();
+  out.condition = condition;
   return out;
 }
 
@@ -1883,47 +1878,56 @@ Result<CandidateEvaluator::Conditional> CandidateEvaluator::with_known_eliminate
   // z = [z', l]: with the priors added, l | z' = -I_ll^-1 I_lz' z' + noise of
   // covariance I_ll^-1, so (W = Lc^-1 I_lz', Wg = Lc^-1 G_l^T, I_ll = Lc Lc^T)
   //   information on z': I_z'z' - W^T W; gain: G_z' - Wg^T W;
-  //   noise: Q + Wg^T Wg.
-  std::vector<int> drop, keep;
+  //   noise: Q + Wg^T Wg;
+  // all three one Schur complement (the dispatched kernel): of l in
+  //   [[I_ll, .], [I_z'l, I_z'z'], [G_l, G_z', -Q]].
+  std::vector<int> order, kept;  // the rows of l, then of z'
   Conditional out;
   int o = 0;
   const std::set<Key> is_known(known.begin(), known.end());
   for (std::size_t a = 0; a < c.keys.size(); ++a) {
-    std::vector<int>& to = is_known.count(c.keys[a]) ? drop : keep;
-    for (int i = 0; i < c.dims[a]; ++i) to.push_back(o + i);
-    if (!is_known.count(c.keys[a])) {
+    if (is_known.count(c.keys[a])) {
+      for (int i = 0; i < c.dims[a]; ++i) order.push_back(o + i);
+    } else {
+      for (int i = 0; i < c.dims[a]; ++i) kept.push_back(o + i);
       out.keys.push_back(c.keys[a]);
       out.dims.push_back(c.dims[a]);
     }
     o += c.dims[a];
   }
-  for (int i = o; i < c.information.rows(); ++i) keep.push_back(i);  // the predictions
-  COBSP_CHECK(drop.size() == 3 * known.size(), "eliminated known landmarks are in the conditional");
+  for (int i = o; i < c.information.rows(); ++i) kept.push_back(i);  // the predictions
+  const auto nl = static_cast<Eigen::Index>(order.size());
+  COBSP_CHECK(nl == static_cast<Eigen::Index>(3 * known.size()),
+              "eliminated known landmarks are in the conditional");
+  order.insert(order.end(), kept.begin(), kept.end());
   out.predicted = c.predicted;
-  const graph::IndexRuns drop_at(drop), keep_at(keep);
-  Eigen::MatrixXd I_ll = graph::gather(c.information, drop_at, drop_at);
+  const auto nz = static_cast<Eigen::Index>(order.size()), ng = c.gain.rows();
+  const auto n = nz + ng;
+  // In a workspace of this thread's (hundreds per decision, as the
+  // combinations' systems).
+  thread_local Eigen::MatrixXd workspace;
+  if (workspace.rows() < n) workspace.resize(n, n);
+  auto M = workspace.topLeftCorner(n, n);
+  const graph::IndexRuns at(order);
+  graph::gather(c.information, at, at, M.topLeftCorner(nz, nz));
+  graph::gather(c.gain, graph::IndexRuns::stretch(0, ng), at, M.bottomLeftCorner(ng, nz));
+  M.bottomRightCorner(ng, ng) = -c.noise;
   for (std::size_t i = 0; i < known.size(); ++i) {
     const double sigma = options_.landmarks.at(known[i].index()).prior_sigma;
-    I_ll.block<3, 3>(static_cast<Eigen::Index>(3 * i), static_cast<Eigen::Index>(3 * i))
+    M.block<3, 3>(static_cast<Eigen::Index>(3 * i), static_cast<Eigen::Index>(3 * i))
         .diagonal()
         .array() += 1.0 / (sigma * sigma);
   }
-  const Eigen::LLT<Eigen::MatrixXd> llt(I_ll);
-  if (llt.info() != Eigen::Success) {
+  if (graph::dense_kernels().schur_complement(static_cast<int>(n), static_cast<int>(nl), M.data(),
+                                              static_cast<int>(M.outerStride()), 0, nullptr) == 0) {
     return invalid_argument("known landmarks are not determined by their priors and the summary");
   }
-  const graph::IndexRuns gain_rows = graph::IndexRuns::stretch(0, c.gain.rows());
-  Eigen::MatrixXd W = graph::gather(c.information, drop_at, keep_at);
-  llt.matrixL().solveInPlace(W);
-  Eigen::MatrixXd Wg = graph::gather(c.gain, gain_rows, drop_at).transpose();
-  llt.matrixL().solveInPlace(Wg);
-  out.information = graph::gather(c.information, keep_at, keep_at);
-  out.information.selfadjointView<Eigen::Lower>().rankUpdate(W.transpose(), -1.0);
+  const Eigen::Index nk = nz - nl;
+  out.information = M.block(nl, nl, nk, nk);
   graph::copy_lower_to_upper(out.information);
-  out.gain = graph::gather(c.gain, gain_rows, keep_at);
-  out.gain.noalias() -= Wg.transpose() * W;
-  out.noise = c.noise;
-  out.noise.noalias() += Wg.transpose() * Wg;
+  out.gain = M.block(nz, nl, ng, nk);
+  out.noise = -M.bottomRightCorner(ng, ng);
+  graph::copy_lower_to_upper(out.noise);
   out.condition = c.condition;
   return out;
 }

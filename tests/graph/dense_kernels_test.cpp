@@ -97,7 +97,7 @@ TEST(DenseKernels, TheModuleLoadsWhereTheCpuHasAvx2AndFma) {
 TEST(DenseKernels, AModuleOfAnotherTableIsNotLoaded) {
   std::string why;
   EXPECT_EQ(load_avx2_module(COBSP_TEST_STALE_MODULE, &why), nullptr);
-  EXPECT_NE(why.find("has no cobsp_dense_kernels_avx2_v2"), std::string::npos) << why;
+  EXPECT_NE(why.find("has no cobsp_dense_kernels_avx2_v3"), std::string::npos) << why;
   EXPECT_NE(why.find(COBSP_TEST_STALE_MODULE), std::string::npos) << why;
   why.clear();
   EXPECT_EQ(load_avx2_module("/nonexistent/libcobsp_dense_avx2.so", &why), nullptr);
@@ -190,6 +190,65 @@ TEST(DenseKernels, EveryTableEqualsTheExtendedPrecisionAlgebra) {
                 e);
     EXPECT_LT(e, 1e-10);
     EXPECT_TRUE((out.bottomRows(3).array() == -1.0).all()) << "writes only its block";
+  }
+}
+
+// The Schur complement in place, scaled and not, against long double: the
+// eliminated block's factor, the solved rows and the complement; nothing
+// outside the lower triangle of its block written.
+TEST(DenseKernels, EveryTableEliminatesLeadingVariablesByTheSchurComplement) {
+  const int n = 90, d = 35, k = n - d, ld = n + 4;
+  const Eigen::MatrixXd M = spd(n, 6);
+  const MatrixL Ml = M.cast<long double>();
+  const MatrixL A = Ml.topLeftCorner(d, d), B = Ml.bottomLeftCorner(k, d);
+  const MatrixL complement = Ml.bottomRightCorner(k, k) - B * inverse_l(A) * B.transpose();
+  for (const CobspDenseKernels* kt : available_dense_kernels()) {
+    for (int scaled : {0, 1}) {
+      SCOPED_TRACE(std::string(kt->name) + (scaled ? ", scaled" : ", unscaled"));
+      Eigen::MatrixXd in_place = Eigen::MatrixXd::Constant(ld, n, -7.0);
+      in_place.topRows(n).triangularView<Eigen::Lower>() = M;
+      const Eigen::MatrixXd untouched = in_place;
+      double condition = 0;
+      ASSERT_EQ(kt->schur_complement(n, d, in_place.data(), ld, scaled, &condition), 1);
+      EXPECT_TRUE(
+          (in_place.topRows(n).triangularView<Eigen::StrictlyUpper>().toDenseMatrix().array() ==
+           untouched.topRows(n).triangularView<Eigen::StrictlyUpper>().toDenseMatrix().array())
+              .all());
+      EXPECT_TRUE((in_place.bottomRows(4).array() == -7.0).all()) << "writes only its block";
+      Eigen::MatrixXd C = in_place.block(d, d, k, k);
+      C.triangularView<Eigen::StrictlyUpper>() = C.transpose();
+      const double e = scaled_relative(C, complement);
+      Eigen::VectorXd s = Eigen::VectorXd::Ones(d);
+      if (scaled) s = M.diagonal().head(d).cwiseSqrt().cwiseInverse();
+      const MatrixL sl = s.cast<long double>();
+      const MatrixL L = in_place.topLeftCorner(d, d)
+                            .triangularView<Eigen::Lower>()
+                            .toDenseMatrix()
+                            .cast<long double>();
+      const MatrixL sAs = sl.asDiagonal() * A * sl.asDiagonal();
+      const MatrixL W = in_place.block(d, 0, k, d).cast<long double>();
+      const double e_factor = static_cast<double>((L * L.transpose() - sAs).norm() / sAs.norm());
+      const double e_rows = static_cast<double>((W * L.transpose() - B * sl.asDiagonal()).norm() /
+                                                (B * sl.asDiagonal()).norm());
+      std::printf(
+          "%s%s: Schur complement within %.1e (Jacobi-scaled), factor %.1e, rows %.1e, "
+          "condition %.1e\n",
+          kt->name, scaled ? " scaled" : "", e, e_factor, e_rows, condition);
+      EXPECT_LT(e, 10 * condition * std::numeric_limits<double>::epsilon() / 2);
+      EXPECT_LT(e_factor, 1e-14);
+      EXPECT_LT(e_rows, 1e-14);
+      EXPECT_GE(condition, 1.0);
+    }
+    SCOPED_TRACE(kt->name);
+    Eigen::MatrixXd nothing = M;  // d = 0: nothing eliminated, nothing changed
+    double condition = 0;
+    ASSERT_EQ(kt->schur_complement(n, 0, nothing.data(), n, 1, &condition), 1);
+    EXPECT_EQ(nothing, M);
+    EXPECT_EQ(condition, 1.0);
+    Eigen::MatrixXd all = M;  // d = n: the factor alone, without a condition asked
+    ASSERT_EQ(kt->schur_complement(n, n, all.data(), n, 0, nullptr), 1);
+    const Eigen::MatrixXd L = all.triangularView<Eigen::Lower>();
+    EXPECT_LT((L * L.transpose() - M).norm() / M.norm(), 1e-14);
   }
 }
 
@@ -333,7 +392,8 @@ TEST(DenseKernels, EveryTablesResultsDoNotDependOnWhereTheDataLie) {
         inverse_l(P.topLeftCorner(na, na).cast<long double>()).cast<double>();
     const Eigen::MatrixXd cov_ab = P.topRightCorner(na, nb), cov_bb = P.bottomRightCorner(nb, nb);
     const Eigen::MatrixXd X = info_a * cov_ab;
-    std::vector<double> first_cov, first_R, first_partial, first_gram, first_product, first_info;
+    std::vector<double> first_cov, first_R, first_partial, first_gram, first_product, first_info,
+        first_schur;
     for (int shift = 0; shift < 8; ++shift) {
       SCOPED_TRACE("shifted by " + std::to_string(shift) + " doubles");
       Placed h = place(H, shift), g = place(Gt, shift),
@@ -352,6 +412,8 @@ TEST(DenseKernels, EveryTablesResultsDoNotDependOnWhereTheDataLie) {
              info = place(Eigen::MatrixXd::Zero(na + nb, na + nb), shift);
       ASSERT_EQ(
           k->prior_block_inverse(na, nb, ia.data, x.data, ab.data, bb.data, info.data, na + nb), 1);
+      Placed schur = place(H, shift);
+      ASSERT_EQ(k->schur_complement(n, 30, schur.data, n, 1, &condition), 1);
       const auto same = [&](std::vector<double>& first, const std::vector<double>& now,
                             const char* what) {
         if (shift == 0) {
@@ -367,6 +429,7 @@ TEST(DenseKernels, EveryTablesResultsDoNotDependOnWhereTheDataLie) {
       same(first_product, bits(product.data, n * m), "product");
       same(first_info, bits(info.data, (na + nb) * (na + nb)),
            "information from covariance blocks");
+      same(first_schur, bits(schur.data, n * n), "Schur complement");
     }
   }
 }
@@ -387,6 +450,11 @@ TEST(DenseKernels, NotPositiveDefiniteIsReported) {
     EXPECT_EQ(k->prior_block_inverse(3, 2, info_a.data(), cov_ab.data(), cov_ab.data(),
                                      cov_bb.data(), out.data(), 5),
               0);
+    Eigen::MatrixXd M = spd(10, 3);
+    M(2, 2) = -1.0;
+    EXPECT_EQ(k->schur_complement(10, 4, M.data(), 10, 1, &condition), 0);
+    M(2, 2) = 0.0;  // singular, unscaled
+    EXPECT_EQ(k->schur_complement(10, 4, M.data(), 10, 0, nullptr), 0);
   }
 }
 
