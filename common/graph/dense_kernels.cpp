@@ -38,7 +38,7 @@ const CobspDenseKernels* load_avx2_module(const std::string& path, std::string* 
     return nullptr;
   }
   using Entry = const CobspDenseKernels* (*)();
-  constexpr const char* kEntry = "cobsp_dense_kernels_avx2_v3";  // dense_kernels.hpp
+  constexpr const char* kEntry = "cobsp_dense_kernels_avx2_v4";  // dense_kernels.hpp
   auto entry = reinterpret_cast<Entry>(dlsym(handle, kEntry));
   if (entry == nullptr) {
     dlclose(handle);

@@ -49,13 +49,19 @@ struct CobspDenseKernels {
   // complement, = C - (B s L^-T)(B s L^-T)^T). With `condition`, 1 / rcond
   // of s A s. 0 when A is not positive definite, else 1.
   int (*schur_complement)(int n, int d, double* M, int ld, int scaled, double* condition);
+  // The inverse of the symmetric positive definite A (n x n, leading
+  // dimension ld, its lower triangle read), Jacobi-scaled: s A s = L L^T,
+  // s = diag(A)^-1/2, A^-1 = s L^-T L^-1 s, written whole and symmetric
+  // into inverse (n x n, leading dimension n). 0 when A is not positive
+  // definite (or has a diagonal entry <= 0), else 1.
+  int (*spd_inverse)(int n, const double* A, int ld, double* inverse);
 };
 // The module's entry point (dense_kernels_avx2.cpp). Its name carries the
 // table's layout version, raised with every change to the table: a module
 // built for another layout (an older build or install beside a newer
 // program) has no such symbol and is not loaded (the baseline runs, and
 // dense_kernels_description() says why) instead of being called wrongly.
-const CobspDenseKernels* cobsp_dense_kernels_avx2_v3();
+const CobspDenseKernels* cobsp_dense_kernels_avx2_v4();
 }
 
 namespace cobsp::graph {

@@ -12,6 +12,7 @@
 #include "graph/dense_kernels.hpp"
 #include "graph/householder.hpp"
 #include "graph/jacobi_scaling.hpp"
+#include "graph/lower_inverse.hpp"
 
 namespace cobsp::graph {
 namespace {
@@ -85,6 +86,21 @@ int schur_complement_impl(int n, int d, double* M_data, int ld, int scaled, doub
   llt.matrixU().solveInPlace<Eigen::OnTheRight>(B);
   M.bottomRightCorner(k, k).selfadjointView<Eigen::Lower>().rankUpdate(B, -1.0);
   if (condition != nullptr) *condition = 1.0 / llt.rcond();
+  return 1;
+}
+
+int spd_inverse_impl(int n, const double* A_data, int ld, double* inverse_data) {
+  Map inverse(inverse_data, n, n);
+  const Eigen::VectorXd s = jacobi_scaled_copy(n, A_data, ld, inverse_data);
+  if (s.size() != n) return 0;
+  Eigen::Ref<Eigen::MatrixXd> factor(inverse);
+  const Eigen::LLT<Eigen::Ref<Eigen::MatrixXd>> llt(factor);  // in place: reads the lower triangle
+  if (llt.info() != Eigen::Success) return 0;
+  Eigen::MatrixXd X = inverse.triangularView<Eigen::Lower>();
+  invert_lower(X);
+  lower_gram(X, inverse);
+  scale_lower(inverse, s, inverse);
+  inverse.triangularView<Eigen::StrictlyUpper>() = inverse.transpose();
   return 1;
 }
 
@@ -286,7 +302,8 @@ CobspDenseKernels kernel_table(const char* name, bool padded) {
                            &multiply_impl,
                            padded ? &padded_triangularise_impl : &triangularise_impl,
                            &gram_impl,
-                           &schur_complement_impl};
+                           &schur_complement_impl,
+                           &spd_inverse_impl};
 }
 
 }  // namespace

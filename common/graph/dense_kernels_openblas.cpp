@@ -1,6 +1,6 @@
 // The dense kernels on OpenBLAS, loaded at run time (dlopen, RTLD_LOCAL):
 // the same algebra as dense_kernels_impl.hpp, the heavy steps as BLAS /
-// LAPACK calls (dpotrf, dtrsm, dsyrk, dgemm, dgeqrf, dormqr; dpocon for the
+// LAPACK calls (dpotrf, dpotri, dtrsm, dsyrk, dgemm, dgeqrf, dormqr; dpocon for the
 // condition estimate). CHOLMOD keeps the BLAS it was linked with: a library
 // loaded locally never rebinds the symbols already resolved in the global
 // scope, and with RTLD_DEEPBIND OpenBLAS's own LAPACK calls its own BLAS
@@ -27,6 +27,7 @@ using Len = std::size_t;  // a Fortran string argument's hidden length
 
 struct OpenBlas {
   void (*dpotrf)(const char*, const int*, double*, const int*, int*, Len) = nullptr;
+  void (*dpotri)(const char*, const int*, double*, const int*, int*, Len) = nullptr;
   void (*dpocon)(const char*, const int*, const double*, const int*, const double*, double*,
                  double*, int*, int*, Len) = nullptr;
   void (*dtrsm)(const char*, const char*, const char*, const char*, const int*, const int*,
@@ -76,6 +77,7 @@ OpenBlas load_openblas() {
   if (handle == nullptr) return b;
   b.why.clear();
   if (!resolve(handle, "dpotrf_", b.dpotrf, b.why) ||
+      !resolve(handle, "dpotri_", b.dpotri, b.why) ||
       !resolve(handle, "dpocon_", b.dpocon, b.why) || !resolve(handle, "dtrsm_", b.dtrsm, b.why) ||
       !resolve(handle, "dsyrk_", b.dsyrk, b.why) || !resolve(handle, "dgemm_", b.dgemm, b.why) ||
       !resolve(handle, "dgeqrf_", b.dgeqrf, b.why) ||
@@ -245,6 +247,21 @@ int schur_complement(int n, int d, double* M_data, int ld, int scaled, double* c
   return 1;
 }
 
+int spd_inverse(int n, const double* A_data, int ld, double* inverse_data) {
+  Map inverse(inverse_data, n, n);
+  const Eigen::VectorXd s = jacobi_scaled_copy(n, A_data, ld, inverse_data);
+  if (s.size() != n) return 0;
+  if (n == 0) return 1;
+  if (!cholesky_lower(inverse_data, n)) return 0;
+  int info = 0;
+  const int ldn = ld_of(n);
+  blas().dpotri("L", &n, inverse_data, &ldn, &info, 1);
+  if (!lapack_succeeded("dpotri", info)) return 0;
+  scale_lower(inverse, s, inverse);
+  mirror_lower(inverse_data, n, n);
+  return 1;
+}
+
 // Q^T M by LAPACK's Householder QR of the first p columns (the same
 // reflectors as graph/householder.hpp: beta = -sign(alpha) |x|), applied
 // to the columns right of them.
@@ -276,9 +293,9 @@ const CobspDenseKernels* openblas_dense_kernels(std::string* why) {
   const OpenBlas& b = blas();
   if (why != nullptr) *why = b.why;
   if (!b.why.empty()) return nullptr;
-  static const CobspDenseKernels table{b.label.c_str(),  &projected_inverse, &prior_block_inverse,
-                                       &multiply,        &triangularise,     &gram,
-                                       &schur_complement};
+  static const CobspDenseKernels table{b.label.c_str(),   &projected_inverse, &prior_block_inverse,
+                                       &multiply,         &triangularise,     &gram,
+                                       &schur_complement, &spd_inverse};
   return &table;
 }
 

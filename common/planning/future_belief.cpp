@@ -11,6 +11,7 @@
 #include <unordered_map>
 
 #include "graph/dense_inverse.hpp"
+#include "graph/dense_kernels.hpp"
 #include "graph/sqrt_elimination.hpp"
 
 namespace cobsp::planning {
@@ -350,21 +351,17 @@ Result<CondensedBelief> CondensedBelief::from_marginal(std::vector<Key> keys,
                             std::to_string(dim));
   }
   // Inverted as a correlation matrix (Jacobi scaling): the variables' units
-  // span ten orders of magnitude (rad/s of drift to m of position).
-  const Eigen::VectorXd d = covariance.diagonal();
-  if (!(d.array() > 0).all()) {
+  // span ten orders of magnitude (rad/s of drift to m of position). The
+  // dispatched kernel: a late condensed belief is ~1200 dimensions.
+  if (!(covariance.diagonal().array() > 0).all()) {
     return invalid_argument(
         "condensed belief: the marginal covariance has a non-positive variance");
   }
-  const Eigen::VectorXd s = d.cwiseSqrt().cwiseInverse();
-  const Eigen::MatrixXd correlation = s.asDiagonal() * covariance * s.asDiagonal();
-  const Eigen::LLT<Eigen::MatrixXd> llt(correlation);
-  if (llt.info() != Eigen::Success) {
+  b.information.resize(dim, dim);
+  if (graph::dense_kernels().spd_inverse(dim, covariance.data(), dim, b.information.data()) == 0) {
     return invalid_argument("condensed belief: the marginal covariance is not positive definite");
   }
   b.keys = std::move(keys);
-  b.information = s.asDiagonal() * graph::inverse_from_cholesky(llt.matrixLLT()) * s.asDiagonal();
-  b.information = 0.5 * (b.information + b.information.transpose()).eval();
   return b;
 }
 

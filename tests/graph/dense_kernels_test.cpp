@@ -8,6 +8,7 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
 #include <Eigen/LU>
 #include <cstdio>
 #include <cstdlib>
@@ -97,7 +98,7 @@ TEST(DenseKernels, TheModuleLoadsWhereTheCpuHasAvx2AndFma) {
 TEST(DenseKernels, AModuleOfAnotherTableIsNotLoaded) {
   std::string why;
   EXPECT_EQ(load_avx2_module(COBSP_TEST_STALE_MODULE, &why), nullptr);
-  EXPECT_NE(why.find("has no cobsp_dense_kernels_avx2_v3"), std::string::npos) << why;
+  EXPECT_NE(why.find("has no cobsp_dense_kernels_avx2_v4"), std::string::npos) << why;
   EXPECT_NE(why.find(COBSP_TEST_STALE_MODULE), std::string::npos) << why;
   why.clear();
   EXPECT_EQ(load_avx2_module("/nonexistent/libcobsp_dense_avx2.so", &why), nullptr);
@@ -252,6 +253,36 @@ TEST(DenseKernels, EveryTableEliminatesLeadingVariablesByTheSchurComplement) {
   }
 }
 
+// The inverse of a covariance (scales over six decades; an information
+// matrix of a condensed belief), against long double, from a block with
+// ld > n whose strict upper triangle is garbage.
+TEST(DenseKernels, EveryTableInvertsAPositiveDefiniteMatrixJacobiScaled) {
+  for (const int n : {1, 47, 130}) {
+    const Eigen::MatrixXd P = inverse_l(spd(n, 7).cast<long double>()).cast<double>();
+    const MatrixL expected = inverse_l(P.cast<long double>());
+    // The bound: 10 kappa u, kappa the condition of the correlation matrix
+    // (what the kernel factors).
+    const Eigen::VectorXd s = P.diagonal().cwiseSqrt().cwiseInverse();
+    const Eigen::VectorXd eig =
+        Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(s.asDiagonal() * P * s.asDiagonal())
+            .eigenvalues();
+    const double bound =
+        10 * eig.maxCoeff() / eig.minCoeff() * std::numeric_limits<double>::epsilon() / 2;
+    Eigen::MatrixXd lower = Eigen::MatrixXd::Constant(n + 3, n, std::nan(""));
+    lower.topRows(n).triangularView<Eigen::Lower>() = P;
+    for (const CobspDenseKernels* k : available_dense_kernels()) {
+      SCOPED_TRACE(std::string(k->name) + ", n " + std::to_string(n));
+      Eigen::MatrixXd inverse(n, n);
+      ASSERT_EQ(k->spd_inverse(n, lower.data(), n + 3, inverse.data()), 1);
+      const double e = scaled_relative(inverse, expected);
+      std::printf("%s: inverse of %d x %d within %.1e (Jacobi-scaled; bound %.1e)\n", k->name, n, n,
+                  e, bound);
+      EXPECT_LT(e, bound);
+      EXPECT_EQ(inverse, inverse.transpose());
+    }
+  }
+}
+
 // Shapes below and above the size where a panel of reflectors is applied
 // at once (graph/householder.hpp), and where the AVX2 table pads its
 // fronts (rows not a multiple of four; a group of four reflectors cut
@@ -393,9 +424,10 @@ TEST(DenseKernels, EveryTablesResultsDoNotDependOnWhereTheDataLie) {
     const Eigen::MatrixXd cov_ab = P.topRightCorner(na, nb), cov_bb = P.bottomRightCorner(nb, nb);
     const Eigen::MatrixXd X = info_a * cov_ab;
     std::vector<double> first_cov, first_R, first_partial, first_gram, first_product, first_info,
-        first_schur;
+        first_schur, first_inverse;
     for (int shift = 0; shift < 8; ++shift) {
       SCOPED_TRACE("shifted by " + std::to_string(shift) + " doubles");
+      Placed h_copy = place(H, shift);  // h is factored in place below
       Placed h = place(H, shift), g = place(Gt, shift),
              c = place(Eigen::MatrixXd::Zero(m, m), shift);
       double condition = 0;
@@ -414,6 +446,8 @@ TEST(DenseKernels, EveryTablesResultsDoNotDependOnWhereTheDataLie) {
           k->prior_block_inverse(na, nb, ia.data, x.data, ab.data, bb.data, info.data, na + nb), 1);
       Placed schur = place(H, shift);
       ASSERT_EQ(k->schur_complement(n, 30, schur.data, n, 1, &condition), 1);
+      Placed inv = place(Eigen::MatrixXd::Zero(n, n), shift);
+      ASSERT_EQ(k->spd_inverse(n, h_copy.data, n, inv.data), 1);
       const auto same = [&](std::vector<double>& first, const std::vector<double>& now,
                             const char* what) {
         if (shift == 0) {
@@ -430,6 +464,7 @@ TEST(DenseKernels, EveryTablesResultsDoNotDependOnWhereTheDataLie) {
       same(first_info, bits(info.data, (na + nb) * (na + nb)),
            "information from covariance blocks");
       same(first_schur, bits(schur.data, n * n), "Schur complement");
+      same(first_inverse, bits(inv.data, n * n), "inverse");
     }
   }
 }
@@ -455,6 +490,11 @@ TEST(DenseKernels, NotPositiveDefiniteIsReported) {
     EXPECT_EQ(k->schur_complement(10, 4, M.data(), 10, 1, &condition), 0);
     M(2, 2) = 0.0;  // singular, unscaled
     EXPECT_EQ(k->schur_complement(10, 4, M.data(), 10, 0, nullptr), 0);
+    Eigen::MatrixXd inverse(10, 10);
+    EXPECT_EQ(k->spd_inverse(10, M.data(), 10, inverse.data()), 0) << "a zero variance";
+    Eigen::MatrixXd indefinite = spd(10, 3);
+    indefinite(0, 9) = indefinite(9, 0) = 2 * std::sqrt(indefinite(0, 0) * indefinite(9, 9));
+    EXPECT_EQ(k->spd_inverse(10, indefinite.data(), 10, inverse.data()), 0);
   }
 }
 

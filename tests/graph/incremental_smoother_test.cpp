@@ -296,11 +296,12 @@ TEST_P(IncrementalSmootherOnReference, OneVariablesEstimateIsThatOfTheWholeStep)
       std::visit(
           [&](const auto& x) {
             using T = std::decay_t<decltype(x)>;
-            const T expected = lin.get<T>(asked[i]).retract(Eigen::Map<const typename T::Tangent>(
-                delta.data() + ordering.offset(asked[i])));
-            worst = std::max(worst, x.local(expected).cwiseAbs().maxCoeff() /
-                                        std::max(1.0, delta.norm()));
-            worst_whole = std::max(worst_whole, x.local(whole.get<T>(asked[i])).cwiseAbs().maxCoeff());
+            const T expected = lin.get<T>(asked[i]).retract(
+                Eigen::Map<const typename T::Tangent>(delta.data() + ordering.offset(asked[i])));
+            worst = std::max(worst,
+                             x.local(expected).cwiseAbs().maxCoeff() / std::max(1.0, delta.norm()));
+            worst_whole =
+                std::max(worst_whole, x.local(whole.get<T>(asked[i])).cwiseAbs().maxCoeff());
           },
           one[i]);
       ++compared;

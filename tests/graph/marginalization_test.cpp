@@ -6,8 +6,8 @@
 #include <gtest/gtest.h>
 
 #include "factor_testing.hpp"
-#include "graph/factors.hpp"
 #include "graph/batch_solver.hpp"
+#include "graph/factors.hpp"
 #include "io/reference_case.hpp"
 #include "reference_data.hpp"
 
@@ -65,7 +65,9 @@ TEST(Marginalization, RemainingMarginalsAreExact) {
   o.relative_tolerance = o.absolute_tolerance = 1e-16;
   (void)solve(m->graph, again, o);
   EXPECT_LT((again.get<NavState>(Key::nav_state(1, 29)).p_WB -
-             f.map.get<NavState>(Key::nav_state(1, 29)).p_WB).norm(), 1e-8);
+             f.map.get<NavState>(Key::nav_state(1, 29)).p_WB)
+                .norm(),
+            1e-8);
 }
 
 TEST(Marginalization, PriorFactorJacobians) {
@@ -77,12 +79,14 @@ TEST(Marginalization, PriorFactorJacobians) {
   // Away from the linearisation point, so the rotation terms matter.
   Values moved = m->values;
   for (Key k : prior.keys()) {
-    std::visit([&](const auto& x) {
-      using T = std::decay_t<decltype(x)>;
-      typename T::Tangent d;
-      for (int i = 0; i < T::kDim; ++i) d(i) = 0.01 * (i + 1);
-      moved.insert_or_assign(k, x.retract(d));
-    }, m->values.at(k));
+    std::visit(
+        [&](const auto& x) {
+          using T = std::decay_t<decltype(x)>;
+          typename T::Tangent d;
+          for (int i = 0; i < T::kDim; ++i) d(i) = 0.01 * (i + 1);
+          moved.insert_or_assign(k, x.retract(d));
+        },
+        m->values.at(k));
   }
   EXPECT_TRUE(testing::factor_jacobians_match(prior, moved, 1e-7, 1e-6));
 }
