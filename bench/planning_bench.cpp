@@ -76,19 +76,21 @@ Result<planning::CandidateEvaluator> make_evaluator(
 }
 
 // The dense kernels a benchmark runs on: 0 the baseline (any x86-64), 1
-// AVX2 + FMA (the dispatched module; the default where the CPU has both),
-// 2 OpenBLAS (loaded at run time). False when they are not available here.
+// AVX2 + FMA (a dispatched module), 2 OpenBLAS (loaded at run time), 3
+// AVX-512 (the other dispatched module; the default where the CPU has it,
+// else 1). False when they are not available here.
 bool use_kernels(benchmark::State& state, long which) {
   if (which == 0) {
     graph::set_dense_kernels(graph::baseline_dense_kernels());
     return true;
   }
   std::string why;
-  const CobspDenseKernels* table =
-      which == 1 ? graph::avx2_dense_kernels(&why) : graph::openblas_dense_kernels(&why);
+  const CobspDenseKernels* table = which == 1   ? graph::avx2_dense_kernels(&why)
+                                   : which == 3 ? graph::avx512_dense_kernels(&why)
+                                                : graph::openblas_dense_kernels(&why);
   if (table == nullptr) {
-    state.SkipWithError(
-        (std::string(which == 1 ? "AVX2 + FMA" : "OpenBLAS") + " kernels: " + why).c_str());
+    const char* what = which == 1 ? "AVX2 + FMA" : which == 3 ? "AVX-512" : "OpenBLAS";
+    state.SkipWithError((std::string(what) + " kernels: " + why).c_str());
     return false;
   }
   graph::set_dense_kernels(*table);
@@ -129,7 +131,7 @@ void BM_FastAllCombinations(benchmark::State& state) {
 }
 BENCHMARK(BM_FastAllCombinations)
     ->ArgNames({"keyframe", "route", "kernels"})
-    ->ArgsProduct({{0, 60, 120}, {0, 1}, {0, 1, 2}})
+    ->ArgsProduct({{0, 60, 120}, {0, 1}, {0, 1, 2, 3}})
     ->Unit(benchmark::kMillisecond)
     ->Iterations(3);
 
@@ -156,7 +158,7 @@ void BM_FastAllCombinationsAfterSetUp(benchmark::State& state) {
 }
 BENCHMARK(BM_FastAllCombinationsAfterSetUp)
     ->ArgNames({"keyframe", "kernels"})
-    ->ArgsProduct({{0, 60, 120}, {0, 1, 2}})
+    ->ArgsProduct({{0, 60, 120}, {0, 1, 2, 3}})
     ->Unit(benchmark::kMillisecond)
     ->Iterations(3);
 
@@ -178,7 +180,7 @@ void BM_FastSetUp(benchmark::State& state) {
 }
 BENCHMARK(BM_FastSetUp)
     ->ArgNames({"keyframe", "kernels", "summaries"})
-    ->ArgsProduct({{0, 60, 120}, {0, 1, 2}, {1, 0}})
+    ->ArgsProduct({{0, 60, 120}, {0, 1, 2, 3}, {1, 0}})
     ->Unit(benchmark::kMillisecond)
     ->Iterations(3);
 
@@ -311,7 +313,7 @@ void BM_Decision(benchmark::State& state) {
 }
 // Every keyframe and method: certified and exhaustive on every kernel
 // table, the copies' bounds, the own bounds without the cheaper ones and
-// without the known-map ones on the default one.
+// without the known-map ones on AVX2 + FMA.
 void decision_args(benchmark::internal::Benchmark* b) {
   b->ArgNames({"keyframe", "method", "certified", "kernels"});
   for (long keyframe : {0, 60, 120}) {
@@ -319,7 +321,7 @@ void decision_args(benchmark::internal::Benchmark* b) {
          {planning::PlanningMethod::kExpendableMr, planning::PlanningMethod::kBspMr}) {
       const auto m = static_cast<long>(method);
       for (long certified : {1, 0}) {
-        for (long kernels : {0, 1, 2}) b->Args({keyframe, m, certified, kernels});
+        for (long kernels : {0, 1, 2, 3}) b->Args({keyframe, m, certified, kernels});
       }
       b->Args({keyframe, m, 2, 1});
       b->Args({keyframe, m, 3, 1});

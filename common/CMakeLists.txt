@@ -24,20 +24,30 @@ add_library(cobsp_graph
   graph/sqrt_elimination.cpp graph/index_runs.cpp graph/dense_kernels.cpp graph/dense_kernels_openblas.cpp)
 target_link_libraries(cobsp_graph PUBLIC cobsp_imu PRIVATE CHOLMOD::CHOLMOD ${CMAKE_DL_LIBS})
 cobsp_configure_target(cobsp_graph)
-# The dense kernels again for AVX2 + FMA, in a module of their own (hidden
-# visibility: its Eigen instantiations never mix with the baseline's),
-# loaded at run time on CPUs that have both (graph/dense_kernels.hpp).
-add_library(cobsp_dense_avx2 MODULE graph/dense_kernels_avx2.cpp)
-target_include_directories(cobsp_dense_avx2 PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(cobsp_dense_avx2 PRIVATE Eigen3::Eigen)
-target_compile_options(cobsp_dense_avx2 PRIVATE -mavx2 -mfma)
-set_target_properties(cobsp_dense_avx2 PROPERTIES CXX_VISIBILITY_PRESET hidden
-                                                  VISIBILITY_INLINES_HIDDEN ON)
-cobsp_configure_target(cobsp_dense_avx2)
-add_dependencies(cobsp_graph cobsp_dense_avx2)
-target_compile_definitions(cobsp_graph PRIVATE
-  COBSP_DENSE_AVX2_MODULE="$<TARGET_FILE:cobsp_dense_avx2>")
-install(TARGETS cobsp_dense_avx2 LIBRARY DESTINATION lib/cobsp)
+# The dense kernels again for AVX2 + FMA and for AVX-512, each in a module
+# of its own (hidden visibility: its Eigen instantiations never mix with
+# the baseline's), loaded at run time on CPUs that have their instructions
+# (graph/dense_kernels.hpp).
+function(cobsp_dense_kernel_module isa)
+  set(target cobsp_dense_${isa})
+  add_library(${target} MODULE graph/dense_kernels_${isa}.cpp)
+  target_include_directories(${target} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_link_libraries(${target} PRIVATE Eigen3::Eigen)
+  target_compile_options(${target} PRIVATE ${ARGN})
+  set_target_properties(${target} PROPERTIES CXX_VISIBILITY_PRESET hidden
+                                             VISIBILITY_INLINES_HIDDEN ON)
+  cobsp_configure_target(${target})
+  add_dependencies(cobsp_graph ${target})
+  string(TOUPPER ${isa} ISA)
+  target_compile_definitions(cobsp_graph PRIVATE
+    COBSP_DENSE_${ISA}_MODULE="$<TARGET_FILE:${target}>")
+  install(TARGETS ${target} LIBRARY DESTINATION lib/cobsp)
+endfunction()
+cobsp_dense_kernel_module(avx2 -mavx2 -mfma)
+# GCC 12's avx512fintrin.h trips -Wmaybe-uninitialized on its own
+# undefined-vector idiom (inside Eigen's AVX-512 packet code).
+cobsp_dense_kernel_module(avx512 -mavx2 -mfma -mavx512f -mavx512dq -mavx512vl
+                          -Wno-maybe-uninitialized)
 
 add_library(cobsp_estimation estimation/team_estimator.cpp estimation/visual_inertial_estimator.cpp
   estimation/team_replica.cpp estimation/robot_estimator.cpp estimation/replica_repair.cpp)

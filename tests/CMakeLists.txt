@@ -35,16 +35,18 @@ cobsp_add_test(graph_sqrt_elimination_test SOURCES graph/sqrt_elimination_test.c
   LIBS cobsp_graph)
 cobsp_add_test(graph_index_runs_test SOURCES graph/index_runs_test.cpp LIBS cobsp_graph)
 cobsp_add_test(graph_dense_kernels_test SOURCES graph/dense_kernels_test.cpp LIBS cobsp_graph)
-# A module with the previous table's (unversioned) entry point, which the
-# loader must refuse; and the real module, by path.
+# A module with the previous tables' entry points, which the loader must
+# refuse; and the real modules, by path.
 add_library(cobsp_test_stale_kernels MODULE graph/stale_kernels_module.cpp)
 target_include_directories(cobsp_test_stale_kernels PRIVATE ${PROJECT_SOURCE_DIR}/common)
 target_link_libraries(cobsp_test_stale_kernels PRIVATE Eigen3::Eigen)
 cobsp_configure_target(cobsp_test_stale_kernels)
-add_dependencies(graph_dense_kernels_test cobsp_test_stale_kernels cobsp_dense_avx2)
+add_dependencies(graph_dense_kernels_test cobsp_test_stale_kernels cobsp_dense_avx2
+  cobsp_dense_avx512)
 target_compile_definitions(graph_dense_kernels_test PRIVATE
   COBSP_TEST_STALE_MODULE="$<TARGET_FILE:cobsp_test_stale_kernels>"
-  COBSP_TEST_AVX2_MODULE="$<TARGET_FILE:cobsp_dense_avx2>")
+  COBSP_TEST_AVX2_MODULE="$<TARGET_FILE:cobsp_dense_avx2>"
+  COBSP_TEST_AVX512_MODULE="$<TARGET_FILE:cobsp_dense_avx512>")
 cobsp_add_test(graph_reference_test SOURCES graph/reference_test.cpp LIBS cobsp_io)
 cobsp_add_test(graph_marginalization_test SOURCES graph/marginalization_test.cpp LIBS cobsp_io)
 cobsp_add_test(graph_incremental_smoother_test SOURCES graph/incremental_smoother_test.cpp

@@ -14,22 +14,20 @@
 namespace cobsp::graph {
 namespace {
 
-// Where the module may be: beside the build tree's library, or installed
+// Where a module may be: beside the build tree's library, or installed
 // under <prefix>/lib/cobsp next to <prefix>/bin.
-std::vector<std::string> module_paths() {
-  std::vector<std::string> paths = {COBSP_DENSE_AVX2_MODULE};
+std::vector<std::string> module_paths(const char* built, const char* file) {
+  std::vector<std::string> paths = {built};
   std::error_code ec;
   const auto exe = std::filesystem::read_symlink("/proc/self/exe", ec);
-  if (!ec) {
-    paths.push_back(
-        (exe.parent_path().parent_path() / "lib" / "cobsp" / "libcobsp_dense_avx2.so").string());
-  }
+  if (!ec) paths.push_back((exe.parent_path().parent_path() / "lib" / "cobsp" / file).string());
   return paths;
 }
 
 }  // namespace
 
-const CobspDenseKernels* load_avx2_module(const std::string& path, std::string* why) {
+const CobspDenseKernels* load_kernel_module(const std::string& path, const std::string& isa,
+                                            std::string* why) {
   // Kept loaded for the process (never closed).
   void* handle = dlopen(path.c_str(), RTLD_NOW | RTLD_LOCAL);
   if (handle == nullptr) {
@@ -38,11 +36,11 @@ const CobspDenseKernels* load_avx2_module(const std::string& path, std::string* 
     return nullptr;
   }
   using Entry = const CobspDenseKernels* (*)();
-  constexpr const char* kEntry = "cobsp_dense_kernels_avx2_v4";  // dense_kernels.hpp
-  auto entry = reinterpret_cast<Entry>(dlsym(handle, kEntry));
+  const std::string entry_name = "cobsp_dense_kernels_" + isa + "_v4";  // dense_kernels.hpp
+  auto entry = reinterpret_cast<Entry>(dlsym(handle, entry_name.c_str()));
   if (entry == nullptr) {
     dlclose(handle);
-    if (why != nullptr) *why = path + " has no " + kEntry + " (built for another kernel table)";
+    if (why != nullptr) *why = path + " has no " + entry_name + " (built for another kernel table)";
     return nullptr;
   }
   return entry();
@@ -55,16 +53,28 @@ struct Loaded {
   std::string why;
 };
 
-Loaded load_avx2() {
-  Loaded out;
+bool cpu_has_avx2() {
   __builtin_cpu_init();
-  if (!__builtin_cpu_supports("avx2") || !__builtin_cpu_supports("fma")) {
-    out.why = "this CPU has no AVX2 + FMA";
+  return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+}
+
+bool cpu_has_avx512() {
+  return cpu_has_avx2() && __builtin_cpu_supports("avx512f") &&
+         __builtin_cpu_supports("avx512dq") && __builtin_cpu_supports("avx512vl");
+}
+
+// The module for `isa` where the CPU has its instructions (`has`; else
+// `missing` says which it lacks).
+Loaded load(const std::string& isa, bool has, const char* missing,
+            const std::vector<std::string>& paths) {
+  Loaded out;
+  if (!has) {
+    out.why = std::string("this CPU has no ") + missing;
     return out;
   }
-  for (const std::string& path : module_paths()) {
+  for (const std::string& path : paths) {
     std::string why;
-    out.kernels = load_avx2_module(path, &why);
+    out.kernels = load_kernel_module(path, isa, &why);
     if (out.kernels != nullptr) {
       out.why.clear();
       return out;
@@ -75,7 +85,16 @@ Loaded load_avx2() {
 }
 
 const Loaded& avx2() {
-  static const Loaded loaded = load_avx2();
+  static const Loaded loaded =
+      load("avx2", cpu_has_avx2(), "AVX2 + FMA",
+           module_paths(COBSP_DENSE_AVX2_MODULE, "libcobsp_dense_avx2.so"));
+  return loaded;
+}
+
+const Loaded& avx512() {
+  static const Loaded loaded =
+      load("avx512", cpu_has_avx512(), "AVX-512 (F, DQ, VL) with AVX2 + FMA",
+           module_paths(COBSP_DENSE_AVX512_MODULE, "libcobsp_dense_avx512.so"));
   return loaded;
 }
 
@@ -93,22 +112,42 @@ const CobspDenseKernels* avx2_dense_kernels(std::string* why) {
   return avx2().kernels;
 }
 
+const CobspDenseKernels* avx512_dense_kernels(std::string* why) {
+  if (why != nullptr) *why = avx512().why;
+  return avx512().kernels;
+}
+
 std::vector<const CobspDenseKernels*> available_dense_kernels() {
   std::vector<const CobspDenseKernels*> out = {&baseline_dense_kernels()};
   if (const CobspDenseKernels* fast = avx2_dense_kernels()) out.push_back(fast);
+  if (const CobspDenseKernels* wide = avx512_dense_kernels()) out.push_back(wide);
   if (const CobspDenseKernels* openblas = openblas_dense_kernels()) out.push_back(openblas);
   return out;
 }
 
+namespace {
+
+// The widest of the dispatched modules that loads, or nullptr.
+const CobspDenseKernels* fastest_module() {
+  if (const CobspDenseKernels* wide = avx512_dense_kernels()) return wide;
+  return avx2_dense_kernels();
+}
+
+}  // namespace
+
 const CobspDenseKernels& default_dense_kernels() {
   // COBSP_DENSE_KERNELS=baseline keeps the baseline (to compare, or on a
-  // machine where the module misbehaves).
+  // machine where a module misbehaves); avx2 keeps the narrower module.
   const char* forced = std::getenv("COBSP_DENSE_KERNELS");
-  if (forced != nullptr && std::string(forced) == "baseline") return baseline_dense_kernels();
-  if (forced != nullptr && std::string(forced) == "openblas") {
+  const std::string force = forced != nullptr ? forced : "";
+  if (force == "baseline") return baseline_dense_kernels();
+  if (force == "openblas") {
     if (const CobspDenseKernels* openblas = openblas_dense_kernels()) return *openblas;
   }
-  const CobspDenseKernels* fast = avx2_dense_kernels();
+  if (force == "avx2") {
+    if (const CobspDenseKernels* fast = avx2_dense_kernels()) return *fast;
+  }
+  const CobspDenseKernels* fast = fastest_module();
   return fast != nullptr ? *fast : baseline_dense_kernels();
 }
 
@@ -126,17 +165,19 @@ void set_dense_kernels(const CobspDenseKernels& kernels) {
 std::string dense_kernels_description() {
   const CobspDenseKernels& k = dense_kernels();
   const char* forced = std::getenv("COBSP_DENSE_KERNELS");
-  std::string why_not_openblas;
-  if (forced != nullptr && std::string(forced) == "openblas" &&
-      openblas_dense_kernels(&why_not_openblas) == nullptr) {
-    return std::string(k.name) + " (COBSP_DENSE_KERNELS=openblas: " + why_not_openblas + ")";
+  const std::string force = forced != nullptr ? forced : "";
+  std::string why_not;
+  if (force == "openblas" && openblas_dense_kernels(&why_not) == nullptr) {
+    return std::string(k.name) + " (COBSP_DENSE_KERNELS=openblas: " + why_not + ")";
+  }
+  if (force == "avx2" && avx2_dense_kernels(&why_not) == nullptr) {
+    return std::string(k.name) + " (COBSP_DENSE_KERNELS=avx2: " + why_not + ")";
   }
   if (&k != &baseline_dense_kernels()) return k.name;
-  if (forced != nullptr && std::string(forced) == "baseline") {
-    return "baseline: COBSP_DENSE_KERNELS=baseline";
-  }
+  if (force == "baseline") return "baseline: COBSP_DENSE_KERNELS=baseline";
+  if (fastest_module() != nullptr) return "baseline: chosen by set_dense_kernels";
   std::string why;
-  if (avx2_dense_kernels(&why) != nullptr) return "baseline: chosen by set_dense_kernels";
+  (void)avx2_dense_kernels(&why);
   return "baseline: " + why;
 }
 

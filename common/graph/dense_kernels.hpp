@@ -1,8 +1,10 @@
-// Dense kernels of the planner's per-combination algebra, compiled twice:
-// for any x86-64 (in cobsp_graph) and for AVX2 + FMA (a separate module
-// with hidden visibility, loaded at run time when the CPU has both; the
-// default build still runs anywhere). The same Eigen code in two instruction
-// sets: results agree to rounding, not bitwise (FMA contracts products).
+// Dense kernels of the planner's per-combination algebra, compiled three
+// times: for any x86-64 (in cobsp_graph), for AVX2 + FMA and for AVX-512
+// (separate modules with hidden visibility, each loaded at run time when
+// the CPU has its instructions; the default build still runs anywhere).
+// The same Eigen code in three instruction sets: results agree to
+// rounding, not bitwise (FMA contracts products; the vectors' widths
+// order sums differently).
 // A third table calls OpenBLAS, loaded at run time where it is installed
 // (dense_kernels_openblas.cpp), to measure against.
 //
@@ -56,12 +58,14 @@ struct CobspDenseKernels {
   // definite (or has a diagonal entry <= 0), else 1.
   int (*spd_inverse)(int n, const double* A, int ld, double* inverse);
 };
-// The module's entry point (dense_kernels_avx2.cpp). Its name carries the
+// The modules' entry points (dense_kernels_avx2.cpp,
+// dense_kernels_avx512.cpp). Their names carry the
 // table's layout version, raised with every change to the table: a module
 // built for another layout (an older build or install beside a newer
 // program) has no such symbol and is not loaded (the baseline runs, and
 // dense_kernels_description() says why) instead of being called wrongly.
 const CobspDenseKernels* cobsp_dense_kernels_avx2_v4();
+const CobspDenseKernels* cobsp_dense_kernels_avx512_v4();
 }
 
 namespace cobsp::graph {
@@ -71,27 +75,34 @@ const CobspDenseKernels& baseline_dense_kernels();
 // The AVX2 + FMA kernels, or nullptr when this CPU lacks either or the
 // module does not load (`why` then says which, when given).
 const CobspDenseKernels* avx2_dense_kernels(std::string* why = nullptr);
+// The same code for AVX-512 (F, DQ and VL, with AVX2 + FMA: Eigen's
+// eight-double vectors), or nullptr when this CPU lacks them or the module
+// does not load (`why` then says which, when given).
+const CobspDenseKernels* avx512_dense_kernels(std::string* why = nullptr);
 // The kernels on OpenBLAS (libopenblas.so.0, loaded locally: CHOLMOD keeps
 // its BLAS), or nullptr when it does not load (`why` then says why).
 const CobspDenseKernels* openblas_dense_kernels(std::string* why = nullptr);
-// The AVX2 + FMA table of the module at `path` (what avx2_dense_kernels
-// loads from its usual places; the CPU is not checked here), or nullptr
-// with `why` (when given): the file does not load, or it has no entry
-// point of this table's layout (a module built for another).
-const CobspDenseKernels* load_avx2_module(const std::string& path, std::string* why = nullptr);
-// Every table that runs here: the baseline, then AVX2 + FMA and OpenBLAS
-// where they load (what tests and benchmarks compare).
+// The table of the module at `path` built for `isa` ("avx2" or "avx512":
+// its entry point cobsp_dense_kernels_<isa>_v4, what avx2_dense_kernels and
+// avx512_dense_kernels load from their usual places; the CPU is not
+// checked here), or nullptr with `why` (when given): the file does not
+// load, or it has no entry point of this table's layout (a module built
+// for another).
+const CobspDenseKernels* load_kernel_module(const std::string& path, const std::string& isa,
+                                            std::string* why = nullptr);
+// Every table that runs here: the baseline, then AVX2 + FMA, AVX-512 and
+// OpenBLAS where they load (what tests and benchmarks compare).
 std::vector<const CobspDenseKernels*> available_dense_kernels();
-// AVX2 + FMA where available, else the baseline; the baseline when the
-// environment says COBSP_DENSE_KERNELS=baseline, OpenBLAS when it says
-// COBSP_DENSE_KERNELS=openblas and OpenBLAS loads.
+// AVX-512 where available, else AVX2 + FMA, else the baseline; what the
+// environment says instead when COBSP_DENSE_KERNELS is baseline, avx2 or
+// openblas (and that table loads).
 const CobspDenseKernels& default_dense_kernels();
 // What the planner uses: the default, unless set_dense_kernels chose others
 // for this process (benchmarks measure both).
 const CobspDenseKernels& dense_kernels();
 void set_dense_kernels(const CobspDenseKernels& kernels);
-// Which table dense_kernels() runs and, for the baseline, why ("avx2-fma";
-// "openblas Haswell";
+// Which table dense_kernels() runs and, for the baseline, why ("avx512";
+// "avx2-fma"; "openblas Haswell";
 // "baseline: this CPU has no AVX2 + FMA", "baseline: <dlopen's error>",
 // "baseline: COBSP_DENSE_KERNELS=baseline"): what a program reports once,
 // since a module that fails to load costs speed, not results.

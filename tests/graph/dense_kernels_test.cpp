@@ -64,29 +64,57 @@ double scaled_relative(const Eigen::MatrixXd& a, const MatrixL& b) {
                   s.asDiagonal() * b * s.asDiagonal());
 }
 
-TEST(DenseKernels, TheModuleLoadsWhereTheCpuHasAvx2AndFma) {
+// What the loader checks, asked here on its own.
+bool cpu_has_avx2() {
   __builtin_cpu_init();
-  std::string why;
-  const CobspDenseKernels* fast = avx2_dense_kernels(&why);
-  const char* forced = std::getenv("COBSP_DENSE_KERNELS");
-  const bool baseline_forced = forced != nullptr && std::string(forced) == "baseline";
-  if (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma")) {
-    ASSERT_NE(fast, nullptr) << why;
-    EXPECT_STREQ(fast->name, "avx2-fma");
-    // What the planner uses by default, and says it uses.
-    EXPECT_EQ(&dense_kernels(), baseline_forced ? &baseline_dense_kernels() : fast);
-    EXPECT_EQ(dense_kernels_description(),
-              baseline_forced ? "baseline: COBSP_DENSE_KERNELS=baseline" : "avx2-fma");
+  return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+}
+bool cpu_has_avx512() {
+  return cpu_has_avx2() && __builtin_cpu_supports("avx512f") &&
+         __builtin_cpu_supports("avx512dq") && __builtin_cpu_supports("avx512vl");
+}
+
+// Each module loads exactly where the CPU has its instructions; the widest
+// that loads is the default (unless COBSP_DENSE_KERNELS says otherwise),
+// and the planner says which it runs.
+TEST(DenseKernels, EachModuleLoadsWhereTheCpuHasItsInstructions) {
+  std::string why_avx2, why_avx512;
+  const CobspDenseKernels* avx2 = avx2_dense_kernels(&why_avx2);
+  const CobspDenseKernels* avx512 = avx512_dense_kernels(&why_avx512);
+  if (cpu_has_avx2()) {
+    ASSERT_NE(avx2, nullptr) << why_avx2;
+    EXPECT_STREQ(avx2->name, "avx2-fma");
   } else {
-    EXPECT_EQ(fast, nullptr);
-    EXPECT_FALSE(why.empty());
+    EXPECT_EQ(avx2, nullptr);
+    EXPECT_FALSE(why_avx2.empty());
+  }
+  if (cpu_has_avx512()) {
+    ASSERT_NE(avx512, nullptr) << why_avx512;
+    EXPECT_STREQ(avx512->name, "avx512");
+  } else {
+    EXPECT_EQ(avx512, nullptr);
+    EXPECT_NE(why_avx512.find("this CPU has no "), std::string::npos) << why_avx512;
+  }
+  const char* forced = std::getenv("COBSP_DENSE_KERNELS");
+  const std::string force = forced != nullptr ? forced : "";
+  const CobspDenseKernels* widest = avx512 != nullptr ? avx512 : avx2;
+  const CobspDenseKernels* expected = force == "baseline"                  ? nullptr
+                                      : force == "avx2" && avx2 != nullptr ? avx2
+                                                                           : widest;
+  if (force == "openblas") GTEST_SKIP() << "COBSP_DENSE_KERNELS=openblas";
+  if (expected != nullptr) {
+    EXPECT_EQ(&dense_kernels(), expected);
+    EXPECT_EQ(dense_kernels_description(), expected->name);
+  } else {
     EXPECT_EQ(&dense_kernels(), &baseline_dense_kernels());
-    EXPECT_EQ(dense_kernels_description(), "baseline: " + why);
+    EXPECT_EQ(dense_kernels_description(), force == "baseline"
+                                               ? "baseline: COBSP_DENSE_KERNELS=baseline"
+                                               : "baseline: " + why_avx2);
   }
   // Chosen for the process: said so, then back to the default.
   const CobspDenseKernels& before = dense_kernels();
   set_dense_kernels(baseline_dense_kernels());
-  if (fast != nullptr && !baseline_forced) {
+  if (widest != nullptr && force != "baseline") {
     EXPECT_EQ(dense_kernels_description(), "baseline: chosen by set_dense_kernels");
   }
   set_dense_kernels(before);
@@ -94,20 +122,32 @@ TEST(DenseKernels, TheModuleLoadsWhereTheCpuHasAvx2AndFma) {
 
 // A module built for another table layout is refused with the reason (an
 // old module beside a newer program crashed it before the entry point was
-// versioned); a missing file too; the real one loads by path.
+// versioned), and one for another instruction set; a missing file too;
+// the real ones load by path.
 TEST(DenseKernels, AModuleOfAnotherTableIsNotLoaded) {
+  for (const std::string isa : {"avx2", "avx512"}) {
+    SCOPED_TRACE(isa);
+    std::string why;
+    EXPECT_EQ(load_kernel_module(COBSP_TEST_STALE_MODULE, isa, &why), nullptr);
+    EXPECT_NE(why.find("has no cobsp_dense_kernels_" + isa + "_v4"), std::string::npos) << why;
+    EXPECT_NE(why.find(COBSP_TEST_STALE_MODULE), std::string::npos) << why;
+    why.clear();
+    EXPECT_EQ(load_kernel_module("/nonexistent/libcobsp_dense_" + isa + ".so", isa, &why), nullptr);
+    EXPECT_FALSE(why.empty());
+  }
   std::string why;
-  EXPECT_EQ(load_avx2_module(COBSP_TEST_STALE_MODULE, &why), nullptr);
-  EXPECT_NE(why.find("has no cobsp_dense_kernels_avx2_v4"), std::string::npos) << why;
-  EXPECT_NE(why.find(COBSP_TEST_STALE_MODULE), std::string::npos) << why;
-  why.clear();
-  EXPECT_EQ(load_avx2_module("/nonexistent/libcobsp_dense_avx2.so", &why), nullptr);
-  EXPECT_FALSE(why.empty());
-  __builtin_cpu_init();
-  if (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma")) {
-    const CobspDenseKernels* real = load_avx2_module(COBSP_TEST_AVX2_MODULE, &why);
+  EXPECT_EQ(load_kernel_module(COBSP_TEST_AVX2_MODULE, "avx512", &why), nullptr)
+      << "the AVX2 module is not taken for the AVX-512 one";
+  EXPECT_NE(why.find("has no cobsp_dense_kernels_avx512_v4"), std::string::npos) << why;
+  if (cpu_has_avx2()) {
+    const CobspDenseKernels* real = load_kernel_module(COBSP_TEST_AVX2_MODULE, "avx2", &why);
     ASSERT_NE(real, nullptr) << why;
     EXPECT_STREQ(real->name, "avx2-fma");
+  }
+  if (cpu_has_avx512()) {
+    const CobspDenseKernels* real = load_kernel_module(COBSP_TEST_AVX512_MODULE, "avx512", &why);
+    ASSERT_NE(real, nullptr) << why;
+    EXPECT_STREQ(real->name, "avx512");
   }
 }
 

@@ -18,3 +18,8 @@ extern "C" __attribute__((visibility("default"))) const CobspDenseKernels*
 cobsp_dense_kernels_avx2_v3() {
   return nullptr;
 }
+
+extern "C" __attribute__((visibility("default"))) const CobspDenseKernels*
+cobsp_dense_kernels_avx512() {
+  return nullptr;
+}
