@@ -103,7 +103,7 @@ std::atomic<const CobspDenseKernels*> chosen{nullptr};
 }  // namespace
 
 const CobspDenseKernels& baseline_dense_kernels() {
-  static const CobspDenseKernels table = kernel_table("baseline", false);
+  static const CobspDenseKernels table = kernel_table("baseline", 0);
   return table;
 }
 

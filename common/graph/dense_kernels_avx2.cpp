@@ -5,6 +5,6 @@
 
 extern "C" __attribute__((visibility("default"))) const CobspDenseKernels*
 cobsp_dense_kernels_avx2_v4() {
-  static const CobspDenseKernels table = cobsp::graph::kernel_table("avx2-fma", true);
+  static const CobspDenseKernels table = cobsp::graph::kernel_table("avx2-fma", 4);
   return &table;
 }

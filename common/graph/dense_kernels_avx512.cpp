@@ -6,6 +6,6 @@
 
 extern "C" __attribute__((visibility("default"))) const CobspDenseKernels*
 cobsp_dense_kernels_avx512_v4() {
-  static const CobspDenseKernels table = cobsp::graph::kernel_table("avx512", true);
+  static const CobspDenseKernels table = cobsp::graph::kernel_table("avx512", 8);
   return &table;
 }

@@ -116,18 +116,33 @@ void gram_impl(int rows, int cols, const double* M_data, int ld, double* G_data)
   G.selfadjointView<Eigen::Lower>().rankUpdate(M.transpose());
 }
 
-// Four doubles: one AVX register here, two SSE2 ones in the baseline.
-using Vec4 = double __attribute__((vector_size(32)));
+// W doubles: four are one AVX register (two SSE2 ones in the baseline),
+// eight one AVX-512 register.
+template <int W>
+struct Lanes;
+template <>
+struct Lanes<4> {
+  using Vec = double __attribute__((vector_size(32)));
+};
+template <>
+struct Lanes<8> {
+  using Vec = double __attribute__((vector_size(64)));
+};
+template <int W>
+using VecOf = typename Lanes<W>::Vec;
 
-// Its entries' sum, in one fixed order.
-double sum_of(const Vec4& a) { return (a[0] + a[2]) + (a[1] + a[3]); }
+// A vector's entries' sum, in one fixed order (a tree over its halves).
+inline double sum_of(const VecOf<4>& a) { return (a[0] + a[2]) + (a[1] + a[3]); }
+inline double sum_of(const VecOf<8>& a) {
+  return ((a[0] + a[4]) + (a[2] + a[6])) + ((a[1] + a[5]) + (a[3] + a[7]));
+}
 
 // Q^T y = y - U (T^T (U^T y)) for columns [from, to) of four reflectors
 // U (zero ones where a group has fewer: they add exact zeros), T upper
 // triangular: the four dot products in one pass, the update in another, two
 // columns at a time (each reflector block loaded once for both), the
 // accumulators in registers.
-template <typename Column>
+template <typename Vec4, typename Column>
 void reflect_group(Vec4* const* u, const double (*T)[4], const Column& column, int b0, int blocks,
                    int from, int to) {
   const auto coefficients = [&](const Vec4& a0, const Vec4& a1, const Vec4& a2, const Vec4& a3,
@@ -183,14 +198,17 @@ void reflect_group(Vec4* const* u, const double (*T)[4], const Column& column, i
 
 // householder_triangularise for a front of few rows (the square-root
 // elimination's are mostly ~30 x 45), on a copy padded with zero rows to
-// whole Vec4s, so that every loop runs over aligned whole vectors. The same
+// whole vectors of W doubles, so that every loop runs over aligned whole
+// vectors. The same
 // reflectors (Eigen's makeHouseholder convention), formed four at a time
 // on their own columns and applied to the columns right of them together
 // (Q^T y = y - U T^T U^T y, LAPACK's dlarft / dlarfb with four): a column
 // is read twice and written once per four reflectors instead of per one.
+template <int W>
 void padded_triangularise(int rows, int cols, int pivots, double* M, int ld) {
+  using Vec4 = VecOf<W>;  // (named for the four-double case it began as)
   constexpr int kGroup = 4;
-  const int blocks = (rows + 3) / 4;
+  const int blocks = (rows + W - 1) / W;
   const int steps = std::min(rows - 1, std::min(pivots, cols));
   if (steps <= 0) return;  // one row, no rows or no pivots: nothing to reduce
   thread_local std::vector<Vec4> work, reflectors;
@@ -213,7 +231,7 @@ void padded_triangularise(int rows, int cols, int pivots, double* M, int ld) {
     return sum_of(acc);
   };
   for (int k0 = 0; k0 < steps; k0 += kGroup) {
-    const int g = std::min(kGroup, steps - k0), b0 = k0 / 4;
+    const int g = std::min(kGroup, steps - k0), b0 = k0 / W;
     double tau[kGroup] = {0, 0, 0, 0};
     Vec4* u[kGroup];
     for (int j = 0; j < kGroup; ++j) {
@@ -221,17 +239,17 @@ void padded_triangularise(int rows, int cols, int pivots, double* M, int ld) {
       for (int b = b0; b < blocks; ++b) u[j][b] = Vec4{};
     }
     for (int j = 0; j < g; ++j) {
-      const int k = k0 + j, bk = k / 4;
+      const int k = k0 + j, bk = k / W, lane = k % W;
       Vec4* x = column(k);
       // Rows below k (`below`: ones past row k in block bk, zero else).
       Vec4 below{};
-      for (int t = k % 4 + 1; t < 4; ++t) below[t] = 1.0;
-      const double c0 = x[bk][k % 4];
+      for (int t = lane + 1; t < W; ++t) below[t] = 1.0;
+      const double c0 = x[bk][lane];
       Vec4 squares = (below * x[bk]) * (below * x[bk]);
       for (int b = bk + 1; b < blocks; ++b) squares += x[b] * x[b];
       const double tail = sum_of(squares);
       Vec4 at_k{};
-      at_k[k % 4] = 1.0;
+      at_k[lane] = 1.0;
       const Vec4 above = 1.0 - below - at_k;             // rows before k in block bk
       if (tail <= std::numeric_limits<double>::min()) {  // tau 0: the identity
         x[bk] *= above + at_k;
@@ -265,7 +283,7 @@ void padded_triangularise(int rows, int cols, int pivots, double* M, int ld) {
         T[a][i] = -tau[i] * t;
       }
     }
-    reflect_group(u, T, column, b0, blocks, k0 + g, cols);
+    reflect_group<Vec4>(u, T, column, b0, blocks, k0 + g, cols);
   }
   for (int c = 0; c < cols; ++c) {
     std::memcpy(M + static_cast<std::ptrdiff_t>(c) * ld, column(c),
@@ -281,26 +299,31 @@ void triangularise_impl(int rows, int cols, int pivots, double* M, int ld) {
 
 // Fronts of up to kPaddedRows rows padded (the elimination's: ~3300 per
 // E5 keyframe-0 decision, 30 x 45 the median, a few over 128), larger ones
-// by Eigen's blocks: the padded loops 1.5x faster on the small ones, 1.35x
-// on those of 48-128 rows, the same as the blocked form at 128-256.
+// by Eigen's blocks: with four doubles, the padded loops 1.5x faster on the
+// small ones, 1.35x on those of 48-128 rows, the same as the blocked form
+// at 128-256.
+template <int W>
 void padded_triangularise_impl(int rows, int cols, int pivots, double* M, int ld) {
   constexpr int kPaddedRows = 256;
   if (rows <= kPaddedRows) {
-    padded_triangularise(rows, cols, pivots, M, ld);
+    padded_triangularise<W>(rows, cols, pivots, M, ld);
   } else {
     triangularise_impl(rows, cols, pivots, M, ld);
   }
 }
 
-// `padded`: triangularise by padded_triangularise, which pays where Vec4
-// is one register (AVX); with SSE2 (two registers, emulated) it measured
-// 2.3x slower than Eigen's code on the same fronts.
-CobspDenseKernels kernel_table(const char* name, bool padded) {
+// `lanes`: triangularise by padded_triangularise on vectors of that many
+// doubles (4 where they are one AVX register, 8 one AVX-512 register), or
+// 0 by Eigen's code: with SSE2 (two registers for four, emulated) the
+// padded form measured 2.3x slower than Eigen's on the same fronts.
+CobspDenseKernels kernel_table(const char* name, int lanes) {
   return CobspDenseKernels{name,
                            &projected_inverse_impl,
                            &prior_block_inverse_impl,
                            &multiply_impl,
-                           padded ? &padded_triangularise_impl : &triangularise_impl,
+                           lanes == 8   ? &padded_triangularise_impl<8>
+                           : lanes == 4 ? &padded_triangularise_impl<4>
+                                        : &triangularise_impl,
                            &gram_impl,
                            &schur_complement_impl,
                            &spd_inverse_impl};
