@@ -96,120 +96,6 @@ Eigen::Matrix<double, 15, 30> whitened_imu_jacobian(const graph::CombinedImuFact
   return lin.J;
 }
 
-// A dense information matrix over variables, each with its dimension (a
-// future state kept for relative poses keeps only its pose), from which
-// some are eliminated in place by a Schur complement: a summary's known
-// landmarks with their priors. There the information form is safe: the
-// eliminated block is dominated by the stiff prior, so what is subtracted
-// is small (unlike along an IMU chain; see summarise).
-class Frontier {
- public:
-  Frontier() = default;
-  Frontier(const std::vector<Key>& keys, const std::vector<int>& dims,
-           const Eigen::MatrixXd& information) {
-    for (std::size_t i = 0; i < keys.size(); ++i) append(keys[i], dims[i]);
-    buffer_.topLeftCorner(n_, n_) = information;
-  }
-  void add_to_diagonal(Key k, double value) {
-    const int o = offset(k);
-    for (int i = 0; i < dims_[index_.at(k)]; ++i) buffer_(o + i, o + i) += value;
-  }
-  int offset(Key k) const {
-    const auto it = index_.find(k);
-    return it == index_.end() ? -1 : offsets_[it->second];
-  }
-  // Schur complement: eliminates `keys` (whole).
-  Status eliminate(const std::vector<Key>& keys) {
-    std::vector<char> out(static_cast<std::size_t>(n_), 0);
-    for (Key k : keys) {
-      const int o = offset(k);
-      COBSP_CHECK(o >= 0, "an eliminated key is in the frontier");
-      std::fill_n(out.begin() + o, dims_[index_.at(k)], 1);
-    }
-    return schur(out, keys.front());
-  }
-  const std::vector<Key>& keys() const { return keys_; }
-  const std::vector<int>& dims() const { return dims_; }
-  Eigen::MatrixXd information() const { return buffer_.topLeftCorner(n_, n_); }
-
- private:
-  int append(Key k, int d) {
-    if (n_ + d > buffer_.rows()) {
-      const Eigen::Index cap = std::max<Eigen::Index>(2 * buffer_.rows(), n_ + d + 64);
-      Eigen::MatrixXd grown(cap, cap);  // only the top-left n_ x n_ is read
-      grown.topLeftCorner(n_, n_) = buffer_.topLeftCorner(n_, n_);
-      buffer_.swap(grown);
-    }
-    buffer_.block(n_, 0, d, n_ + d).setZero();
-    buffer_.block(0, n_, n_, d).setZero();
-    index_[k] = static_cast<int>(keys_.size());
-    keys_.push_back(k);
-    dims_.push_back(d);
-    offsets_.push_back(n_);
-    n_ += d;
-    return n_ - d;
-  }
-  // Eliminates the rows and columns marked in `out`, in place: the
-  // frontier reordered eliminated-first into scratch (kept between calls:
-  // the frontiers are small and eliminated often, so allocation would cost
-  // as much as the arithmetic), its Schur complement there (the
-  // dispatched kernel), copied back.
-  Status schur(const std::vector<char>& out, Key named) {
-    order_.clear();
-    for (int i = 0; i < n_; ++i) {
-      if (out[static_cast<std::size_t>(i)]) order_.push_back(i);
-    }
-    const auto d = static_cast<Eigen::Index>(order_.size());
-    for (int i = 0; i < n_; ++i) {
-      if (!out[static_cast<std::size_t>(i)]) order_.push_back(i);
-    }
-    const Eigen::Index m = n_ - d;
-    if (scratch_.rows() < n_) scratch_.resize(n_, n_);
-    auto M = scratch_.topLeftCorner(n_, n_);
-    const graph::IndexRuns at(order_);
-    graph::gather(buffer_.topLeftCorner(n_, n_), at, at, M);
-    if (graph::dense_kernels().schur_complement(n_, static_cast<int>(d), M.data(),
-                                                static_cast<int>(M.outerStride()), 0,
-                                                nullptr) == 0) {
-      return invalid_argument(named.str() + " is not determined by its factors");
-    }
-    auto kept = buffer_.topLeftCorner(m, m);
-    kept.triangularView<Eigen::Lower>() = M.bottomRightCorner(m, m);
-    graph::copy_lower_to_upper(kept);
-    // Bookkeeping: each key keeps its components that were not marked.
-    std::size_t live = 0;
-    int offset = 0;
-    for (std::size_t a = 0; a < keys_.size(); ++a) {
-      const int left = static_cast<int>(
-          std::count(out.begin() + offsets_[a], out.begin() + offsets_[a] + dims_[a], 0));
-      if (left == 0) {
-        index_.erase(keys_[a]);
-        continue;
-      }
-      keys_[live] = keys_[a];
-      dims_[live] = left;
-      offsets_[live] = offset;
-      if (live != a) index_[keys_[live]] = static_cast<int>(live);
-      offset += left;
-      ++live;
-    }
-    keys_.resize(live);
-    dims_.resize(live);
-    offsets_.resize(live);
-    n_ = offset;
-    COBSP_CHECK(n_ == m, "frontier bookkeeping after an elimination");
-    return Status::ok();
-  }
-
-  std::vector<Key> keys_;
-  std::vector<int> dims_, offsets_;
-  std::unordered_map<Key, int, graph::KeyHash> index_;
-  Eigen::MatrixXd buffer_;  // the information is its top-left n_ x n_
-  int n_ = 0;
-  std::vector<int> order_;  // scratch of schur
-  Eigen::MatrixXd scratch_;
-};
-
 // Where each variable of a dense system starts, and its dimension.
 struct Layout {
   std::unordered_map<Key, std::pair<int, int>, graph::KeyHash> at;  // offset, dimension
@@ -318,24 +204,85 @@ void add_relative_poses(const std::vector<graph::FactorPtr>& relative,
   }
 }
 
-// A summary's information with some of its known landmarks eliminated,
-// their priors added first.
+// An information on `keys` (of `dims`; then rows and columns beyond them
+// that are no key's: a conditional's predictions) with the known landmarks
+// `known` among them eliminated, their priors added first; with a gain G
+// (rows on the same columns) and its noise Q, the conditional's too. All
+// one Schur complement (the dispatched kernel), of l in
+//   [[I_ll, .], [I_zl, I_zz], [G_l, G_z, -Q]]:
+// information I_zz - I_zl I_ll^-1 I_lz, gain G_z - G_l I_ll^-1 I_lz,
+// noise Q + G_l I_ll^-1 G_l^T (l given z: -I_ll^-1 I_lz z + noise of
+// covariance I_ll^-1). The information form is safe here: the eliminated
+// block is dominated by the stiff prior, so what is subtracted is small
+// (unlike along an IMU chain; see summarise).
 struct WithoutKnown {
   std::vector<Key> keys;
   std::vector<int> dims;
   Eigen::MatrixXd information;
+  Eigen::MatrixXd gain;  // when one was given
+  Eigen::Matrix<double, 15, 15> noise = Eigen::Matrix<double, 15, 15>::Zero();
 };
 Result<WithoutKnown> eliminate_known(const std::vector<Key>& keys, const std::vector<int>& dims,
                                      const Eigen::MatrixXd& information,
                                      const std::vector<Key>& known,
-                                     const FutureBeliefOptions& options) {
-  Frontier f(keys, dims, information);
-  for (Key l : known) {
-    const double sigma = options.landmarks.at(l.index()).prior_sigma;
-    f.add_to_diagonal(l, 1.0 / (sigma * sigma));
+                                     const FutureBeliefOptions& options,
+                                     const Eigen::MatrixXd* gain = nullptr,
+                                     const Eigen::Matrix<double, 15, 15>* noise = nullptr) {
+  std::vector<int> order, kept;  // the rows of l, then of z
+  std::vector<double> prior;     // each eliminated row's prior information
+  WithoutKnown out;
+  int o = 0;
+  const std::set<Key> is_known(known.begin(), known.end());
+  for (std::size_t a = 0; a < keys.size(); ++a) {
+    if (is_known.count(keys[a])) {
+      const double sigma = options.landmarks.at(keys[a].index()).prior_sigma;
+      for (int i = 0; i < dims[a]; ++i) {
+        order.push_back(o + i);
+        prior.push_back(1.0 / (sigma * sigma));
+      }
+    } else {
+      for (int i = 0; i < dims[a]; ++i) kept.push_back(o + i);
+      out.keys.push_back(keys[a]);
+      out.dims.push_back(dims[a]);
+    }
+    o += dims[a];
   }
-  if (Status st = f.eliminate(known); !st) return st;
-  return WithoutKnown{f.keys(), f.dims(), f.information()};
+  for (int i = o; i < information.rows(); ++i) kept.push_back(i);
+  const auto nl = static_cast<Eigen::Index>(order.size());
+  COBSP_CHECK(nl == static_cast<Eigen::Index>(3 * known.size()),
+              "eliminated known landmarks are in the information");
+  order.insert(order.end(), kept.begin(), kept.end());
+  const auto nz = static_cast<Eigen::Index>(order.size());
+  const Eigen::Index ng = gain != nullptr ? gain->rows() : 0;
+  const Eigen::Index n = nz + ng;
+  // In a workspace of this thread's (hundreds per decision, as the
+  // combinations' systems).
+  thread_local Eigen::MatrixXd workspace;
+  if (workspace.rows() < n) workspace.resize(n, n);
+  auto M = workspace.topLeftCorner(n, n);
+  const graph::IndexRuns at(order);
+  graph::gather(information, at, at, M.topLeftCorner(nz, nz));
+  for (Eigen::Index i = 0; i < nl; ++i) M(i, i) += prior[static_cast<std::size_t>(i)];
+  if (gain != nullptr) {
+    COBSP_CHECK(noise != nullptr && ng == 15, "a gain comes with its noise");
+    graph::gather(*gain, graph::IndexRuns::stretch(0, ng), at, M.bottomLeftCorner(ng, nz));
+    M.bottomRightCorner(ng, ng) = -*noise;
+  }
+  if (graph::dense_kernels().schur_complement(static_cast<int>(n), static_cast<int>(nl), M.data(),
+                                              static_cast<int>(M.outerStride()), 0, nullptr) == 0) {
+    return invalid_argument(known.front().str() +
+                            " and the known landmarks with it are not determined by their "
+                            "priors and the summary");
+  }
+  const Eigen::Index nk = nz - nl;
+  out.information = M.block(nl, nl, nk, nk);
+  graph::copy_lower_to_upper(out.information);
+  if (gain != nullptr) {
+    out.gain = M.block(nz, nl, ng, nk);
+    out.noise = -M.bottomRightCorner(ng, ng);
+    graph::copy_lower_to_upper(out.noise);
+  }
+  return out;
 }
 
 // A summary (keys, dims, information) split into a conditional of its
@@ -1875,59 +1822,15 @@ Result<const CandidateEvaluator::Conditional*> CandidateEvaluator::conditional_o
 
 Result<CandidateEvaluator::Conditional> CandidateEvaluator::with_known_eliminated(
     const Conditional& c, const std::vector<Key>& known) const {
-  // z = [z', l]: with the priors added, l | z' = -I_ll^-1 I_lz' z' + noise of
-  // covariance I_ll^-1, so (W = Lc^-1 I_lz', Wg = Lc^-1 G_l^T, I_ll = Lc Lc^T)
-  //   information on z': I_z'z' - W^T W; gain: G_z' - Wg^T W;
-  //   noise: Q + Wg^T Wg;
-  // all three one Schur complement (the dispatched kernel): of l in
-  //   [[I_ll, .], [I_z'l, I_z'z'], [G_l, G_z', -Q]].
-  std::vector<int> order, kept;  // the rows of l, then of z'
+  auto reduced = eliminate_known(c.keys, c.dims, c.information, known, options_, &c.gain, &c.noise);
+  if (!reduced) return reduced.status();
   Conditional out;
-  int o = 0;
-  const std::set<Key> is_known(known.begin(), known.end());
-  for (std::size_t a = 0; a < c.keys.size(); ++a) {
-    if (is_known.count(c.keys[a])) {
-      for (int i = 0; i < c.dims[a]; ++i) order.push_back(o + i);
-    } else {
-      for (int i = 0; i < c.dims[a]; ++i) kept.push_back(o + i);
-      out.keys.push_back(c.keys[a]);
-      out.dims.push_back(c.dims[a]);
-    }
-    o += c.dims[a];
-  }
-  for (int i = o; i < c.information.rows(); ++i) kept.push_back(i);  // the predictions
-  const auto nl = static_cast<Eigen::Index>(order.size());
-  COBSP_CHECK(nl == static_cast<Eigen::Index>(3 * known.size()),
-              "eliminated known landmarks are in the conditional");
-  order.insert(order.end(), kept.begin(), kept.end());
+  out.keys = std::move(reduced->keys);
+  out.dims = std::move(reduced->dims);
   out.predicted = c.predicted;
-  const auto nz = static_cast<Eigen::Index>(order.size()), ng = c.gain.rows();
-  const auto n = nz + ng;
-  // In a workspace of this thread's (hundreds per decision, as the
-  // combinations' systems).
-  thread_local Eigen::MatrixXd workspace;
-  if (workspace.rows() < n) workspace.resize(n, n);
-  auto M = workspace.topLeftCorner(n, n);
-  const graph::IndexRuns at(order);
-  graph::gather(c.information, at, at, M.topLeftCorner(nz, nz));
-  graph::gather(c.gain, graph::IndexRuns::stretch(0, ng), at, M.bottomLeftCorner(ng, nz));
-  M.bottomRightCorner(ng, ng) = -c.noise;
-  for (std::size_t i = 0; i < known.size(); ++i) {
-    const double sigma = options_.landmarks.at(known[i].index()).prior_sigma;
-    M.block<3, 3>(static_cast<Eigen::Index>(3 * i), static_cast<Eigen::Index>(3 * i))
-        .diagonal()
-        .array() += 1.0 / (sigma * sigma);
-  }
-  if (graph::dense_kernels().schur_complement(static_cast<int>(n), static_cast<int>(nl), M.data(),
-                                              static_cast<int>(M.outerStride()), 0, nullptr) == 0) {
-    return invalid_argument("known landmarks are not determined by their priors and the summary");
-  }
-  const Eigen::Index nk = nz - nl;
-  out.information = M.block(nl, nl, nk, nk);
-  graph::copy_lower_to_upper(out.information);
-  out.gain = M.block(nz, nl, ng, nk);
-  out.noise = -M.bottomRightCorner(ng, ng);
-  graph::copy_lower_to_upper(out.noise);
+  out.information = std::move(reduced->information);
+  out.gain = std::move(reduced->gain);
+  out.noise = reduced->noise;
   out.condition = c.condition;
   return out;
 }
