@@ -173,6 +173,12 @@ std::string dense_kernels_description() {
   if (force == "avx2" && avx2_dense_kernels(&why_not) == nullptr) {
     return std::string(k.name) + " (COBSP_DENSE_KERNELS=avx2: " + why_not + ")";
   }
+  std::string why_not_wide;
+  if (&k == avx2_dense_kernels() && force != "avx2" && cpu_has_avx512() &&
+      avx512_dense_kernels(&why_not_wide) == nullptr) {
+    // The wider module should have run: say why it did not.
+    return std::string(k.name) + " (avx512: " + why_not_wide + ")";
+  }
   if (&k != &baseline_dense_kernels()) return k.name;
   if (force == "baseline") return "baseline: COBSP_DENSE_KERNELS=baseline";
   if (fastest_module() != nullptr) return "baseline: chosen by set_dense_kernels";

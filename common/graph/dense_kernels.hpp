@@ -102,7 +102,8 @@ const CobspDenseKernels& default_dense_kernels();
 const CobspDenseKernels& dense_kernels();
 void set_dense_kernels(const CobspDenseKernels& kernels);
 // Which table dense_kernels() runs and, for the baseline, why ("avx512";
-// "avx2-fma"; "openblas Haswell";
+// "avx2-fma"; "avx2-fma (avx512: <dlopen's error>)" where the CPU has
+// AVX-512 but its module did not load; "openblas Haswell";
 // "baseline: this CPU has no AVX2 + FMA", "baseline: <dlopen's error>",
 // "baseline: COBSP_DENSE_KERNELS=baseline"): what a program reports once,
 // since a module that fails to load costs speed, not results.
