@@ -30,7 +30,9 @@ cobsp_configure_target(cobsp_graph)
 # (graph/dense_kernels.hpp).
 function(cobsp_dense_kernel_module isa)
   set(target cobsp_dense_${isa})
-  add_library(${target} MODULE graph/dense_kernels_${isa}.cpp)
+  # so3: the pre-integration's rotations, compiled into the module too (it
+  # links nothing of ours).
+  add_library(${target} MODULE graph/dense_kernels_${isa}.cpp geometry/so3.cpp)
   target_include_directories(${target} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_link_libraries(${target} PRIVATE Eigen3::Eigen)
   target_compile_options(${target} PRIVATE ${ARGN})

@@ -36,7 +36,7 @@ const CobspDenseKernels* load_kernel_module(const std::string& path, const std::
     return nullptr;
   }
   using Entry = const CobspDenseKernels* (*)();
-  const std::string entry_name = "cobsp_dense_kernels_" + isa + "_v4";  // dense_kernels.hpp
+  const std::string entry_name = "cobsp_dense_kernels_" + isa + "_v5";  // dense_kernels.hpp
   auto entry = reinterpret_cast<Entry>(dlsym(handle, entry_name.c_str()));
   if (entry == nullptr) {
     dlclose(handle);
@@ -185,6 +185,28 @@ std::string dense_kernels_description() {
   std::string why;
   (void)avx2_dense_kernels(&why);
   return "baseline: " + why;
+}
+
+imu::PreintegratedImu preintegrated(const CobspDenseKernels& kernels, const imu::ImuNoise& noise,
+                                    const geometry::ImuCalibration& bias_hat,
+                                    const std::vector<Eigen::Matrix<double, 7, 1>>& samples) {
+  static_assert(sizeof(Eigen::Matrix<double, 7, 1>) == 7 * sizeof(double),
+                "samples lie 7 doubles apart");
+  double parameters[11];  // dense_kernels.hpp: preintegrate
+  Eigen::Map<Eigen::Matrix<double, 6, 1>>{parameters} = bias_hat.vector();
+  parameters[6] = noise.accel_cov;
+  parameters[7] = noise.gyro_cov;
+  parameters[8] = noise.integration_cov;
+  parameters[9] = noise.accel_bias_rw_cov;
+  parameters[10] = noise.gyro_drift_rw_cov;
+  imu::Vector9 delta;
+  imu::Matrix9x6 bias_jacobian;
+  imu::Matrix15 covariance;
+  double delta_t = 0;
+  kernels.preintegrate(static_cast<int>(samples.size()), samples.data()->data(), parameters,
+                       delta.data(), bias_jacobian.data(), covariance.data(), &delta_t);
+  return imu::PreintegratedImu::from_combined_measurement(noise, bias_hat, delta_t, delta,
+                                                          bias_jacobian, covariance);
 }
 
 }  // namespace cobsp::graph

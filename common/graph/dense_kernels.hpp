@@ -1,4 +1,5 @@
-// Dense kernels of the planner's per-combination algebra, compiled three
+// Dense kernels of the planner's per-combination algebra (and its IMU
+// pre-integration), compiled three
 // times: for any x86-64 (in cobsp_graph), for AVX2 + FMA and for AVX-512
 // (separate modules with hidden visibility, each loaded at run time when
 // the CPU has its instructions; the default build still runs anywhere).
@@ -15,6 +16,8 @@
 #include <Eigen/Core>
 #include <string>
 #include <vector>
+
+#include "imu/preintegrated_imu.hpp"
 
 extern "C" {
 struct CobspDenseKernels {
@@ -57,6 +60,17 @@ struct CobspDenseKernels {
   // into inverse (n x n, leading dimension n). 0 when A is not positive
   // definite (or has a diagonal entry <= 0), else 1.
   int (*spd_inverse)(int n, const double* A, int ld, double* inverse);
+  // The pre-integration of n IMU samples from the start of an interval
+  // (imu::PreintegratedImu with Covariance::kCombined, integrate() on each;
+  // the planner's future factors): samples 7 doubles each (specific force,
+  // angular rate, dt; finite, dt > 0: the caller checks), imu = [bias_hat
+  // as ImuCalibration::vector() (gyro drift, accel bias), accel_cov,
+  // gyro_cov, integration_cov, accel_bias_rw_cov, gyro_drift_rw_cov]; out:
+  // the delta (9), its bias Jacobian (9 x 6), the combined covariance
+  // (15 x 15, symmetric), column-major, and delta_t. The baseline table's
+  // is PreintegratedImu's code, bit for bit.
+  void (*preintegrate)(int n, const double* samples, const double* imu, double* delta,
+                       double* bias_jacobian, double* covariance, double* delta_t);
 };
 // The modules' entry points (dense_kernels_avx2.cpp,
 // dense_kernels_avx512.cpp). Their names carry the
@@ -64,8 +78,8 @@ struct CobspDenseKernels {
 // built for another layout (an older build or install beside a newer
 // program) has no such symbol and is not loaded (the baseline runs, and
 // dense_kernels_description() says why) instead of being called wrongly.
-const CobspDenseKernels* cobsp_dense_kernels_avx2_v4();
-const CobspDenseKernels* cobsp_dense_kernels_avx512_v4();
+const CobspDenseKernels* cobsp_dense_kernels_avx2_v5();
+const CobspDenseKernels* cobsp_dense_kernels_avx512_v5();
 }
 
 namespace cobsp::graph {
@@ -83,7 +97,7 @@ const CobspDenseKernels* avx512_dense_kernels(std::string* why = nullptr);
 // its BLAS), or nullptr when it does not load (`why` then says why).
 const CobspDenseKernels* openblas_dense_kernels(std::string* why = nullptr);
 // The table of the module at `path` built for `isa` ("avx2" or "avx512":
-// its entry point cobsp_dense_kernels_<isa>_v4, what avx2_dense_kernels and
+// its entry point cobsp_dense_kernels_<isa>_v5, what avx2_dense_kernels and
 // avx512_dense_kernels load from their usual places; the CPU is not
 // checked here), or nullptr with `why` (when given): the file does not
 // load, or it has no entry point of this table's layout (a module built
@@ -108,5 +122,13 @@ void set_dense_kernels(const CobspDenseKernels& kernels);
 // "baseline: COBSP_DENSE_KERNELS=baseline"): what a program reports once,
 // since a module that fails to load costs speed, not results.
 std::string dense_kernels_description();
+
+// A keyframe's IMU samples (specific force, angular rate, dt; finite, dt >
+// 0: CandidatePath::validate's) pre-integrated with the combined
+// covariance by `kernels` (their preintegrate), as
+// imu::PreintegratedImu::integrate on each would.
+imu::PreintegratedImu preintegrated(const CobspDenseKernels& kernels, const imu::ImuNoise& noise,
+                                    const geometry::ImuCalibration& bias_hat,
+                                    const std::vector<Eigen::Matrix<double, 7, 1>>& samples);
 
 }  // namespace cobsp::graph

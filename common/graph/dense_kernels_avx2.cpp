@@ -4,7 +4,7 @@
 #include "graph/dense_kernels_impl.hpp"
 
 extern "C" __attribute__((visibility("default"))) const CobspDenseKernels*
-cobsp_dense_kernels_avx2_v4() {
+cobsp_dense_kernels_avx2_v5() {
   static const CobspDenseKernels table = cobsp::graph::kernel_table("avx2-fma", 4);
   return &table;
 }

@@ -5,7 +5,7 @@
 #include "graph/dense_kernels_impl.hpp"
 
 extern "C" __attribute__((visibility("default"))) const CobspDenseKernels*
-cobsp_dense_kernels_avx512_v4() {
+cobsp_dense_kernels_avx512_v5() {
   static const CobspDenseKernels table = cobsp::graph::kernel_table("avx512", 8);
   return &table;
 }

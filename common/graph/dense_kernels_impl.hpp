@@ -13,6 +13,7 @@
 #include "graph/householder.hpp"
 #include "graph/jacobi_scaling.hpp"
 #include "graph/lower_inverse.hpp"
+#include "imu/preintegration_step.hpp"
 
 namespace cobsp::graph {
 namespace {
@@ -130,6 +131,18 @@ struct Lanes<8> {
 };
 template <int W>
 using VecOf = typename Lanes<W>::Vec;
+
+// A vector of doubles from or to memory (a plain vector load or store, no
+// alignment assumed; by reference: a vector return would change the ABI
+// where the baseline table instantiates it).
+template <typename Vec>
+void load(Vec& v, const double* p) {
+  std::memcpy(&v, p, sizeof(Vec));
+}
+template <typename Vec>
+void store(double* p, const Vec& v) {
+  std::memcpy(p, &v, sizeof(Vec));
+}
 
 // A vector's entries' sum, in one fixed order (a tree over its halves).
 inline double sum_of(const VecOf<4>& a) { return (a[0] + a[2]) + (a[1] + a[3]); }
@@ -312,6 +325,123 @@ void padded_triangularise_impl(int rows, int cols, int pivots, double* M, int ld
   }
 }
 
+// The table's IMU parameters (dense_kernels.hpp: preintegrate).
+struct PreintegrationInput {
+  geometry::ImuCalibration bias_hat;
+  imu::ImuNoise noise;
+};
+inline PreintegrationInput preintegration_input(const double* imu) {
+  PreintegrationInput in;
+  in.bias_hat =
+      geometry::ImuCalibration::from_vector(Eigen::Map<const Eigen::Matrix<double, 6, 1>>(imu));
+  in.noise.accel_cov = imu[6];
+  in.noise.gyro_cov = imu[7];
+  in.noise.integration_cov = imu[8];
+  in.noise.accel_bias_rw_cov = imu[9];
+  in.noise.gyro_drift_rw_cov = imu[10];
+  return in;
+}
+
+// The baseline's: PreintegratedImu::integrate's steps, the covariance by
+// Eigen's fixed-size blocks (imu/preintegration_step.hpp).
+void preintegrate_impl(int n, const double* samples, const double* imu, double* delta_out,
+                       double* bias_jacobian, double* covariance, double* delta_t) {
+  const PreintegrationInput in = preintegration_input(imu);
+  imu::Vector9 delta = imu::Vector9::Zero();
+  imu::Matrix9x6 H = imu::Matrix9x6::Zero();
+  imu::Matrix15 P = imu::Matrix15::Zero();
+  double t = 0;
+  for (int k = 0; k < n; ++k) {
+    const double* s = samples + static_cast<std::ptrdiff_t>(7) * k;
+    const imu::StepJacobians J = imu::advance(in.bias_hat, Eigen::Vector3d(s[0], s[1], s[2]),
+                                              Eigen::Vector3d(s[3], s[4], s[5]), s[6], delta, H, t);
+    imu::propagate(P, J);
+    imu::add_sample_noise(P, in.noise, J, true);
+  }
+  Eigen::Map<imu::Vector9>{delta_out} = delta;
+  Eigen::Map<imu::Matrix9x6>{bias_jacobian} = H;
+  Eigen::Map<imu::Matrix15>{covariance} = P;
+  *delta_t = t;
+}
+
+// The combined covariance held as 15 columns of 16 doubles (a zero row
+// below), so that each column is whole vectors of W.
+struct PaddedCovariance {
+  alignas(64) double column[15][16];
+  double& operator()(int i, int j) { return column[j][i]; }
+};
+
+// out (9 columns of 16) = X F_delta^T for X (15 columns of 16, X(k) its
+// column k): F's delta rows on X's columns (propagate's blocks, on columns
+// instead of rows): [X_t T^T + X_d C^T, X_p + dt X_v + h E, X_v + E] with
+// E = X_t D^T + X_b V^T, whole vectors down each column.
+template <int W, typename Columns>
+void times_delta_rows(const Columns& X, const imu::StepJacobians& J, double (*out)[16]) {
+  using Vec = VecOf<W>;
+  constexpr int B = 16 / W;  // vectors per column
+  Vec x, o[B], e[B];
+  for (int c = 0; c < 3; ++c) {
+    for (int b = 0; b < B; ++b) o[b] = e[b] = Vec{};
+    for (int k = 0; k < 3; ++k) {
+      for (int b = 0; b < B; ++b) {
+        load(x, X(k) + b * W);
+        o[b] += J.T(c, k) * x;
+        e[b] += J.D(c, k) * x;
+        load(x, X(9 + k) + b * W);
+        o[b] += J.C(c, k) * x;
+        load(x, X(12 + k) + b * W);
+        e[b] += J.V(c, k) * x;
+      }
+    }
+    Vec p, v;
+    for (int b = 0; b < B; ++b) {
+      store(out[c] + b * W, o[b]);
+      load(p, X(3 + c) + b * W);
+      load(v, X(6 + c) + b * W);
+      store(out[3 + c] + b * W, p + J.dt * v + J.h * e[b]);
+      store(out[6 + c] + b * W, v + e[b]);
+    }
+  }
+}
+
+// preintegrate on W-double vectors: P <- F P F^T as M = P F^T (its delta
+// columns; P symmetric, so column operations), then the delta block F M =
+// (M^T F^T)^T from M's delta columns transposed, the calibration rows and
+// columns M's (F's calibration rows are [0, I]).
+template <int W>
+void padded_preintegrate(int n, const double* samples, const double* imu, double* delta_out,
+                         double* bias_jacobian, double* covariance, double* delta_t) {
+  const PreintegrationInput in = preintegration_input(imu);
+  imu::Vector9 delta = imu::Vector9::Zero();
+  imu::Matrix9x6 H = imu::Matrix9x6::Zero();
+  PaddedCovariance P{};
+  alignas(64) double M[9][16];
+  alignas(64) double Mt[15][16] = {};  // rows 9-15 stay zero
+  alignas(64) double top[9][16];
+  double t = 0;
+  for (int k = 0; k < n; ++k) {
+    const double* s = samples + static_cast<std::ptrdiff_t>(7) * k;
+    const imu::StepJacobians J = imu::advance(in.bias_hat, Eigen::Vector3d(s[0], s[1], s[2]),
+                                              Eigen::Vector3d(s[3], s[4], s[5]), s[6], delta, H, t);
+    times_delta_rows<W>([&](int c) { return P.column[c]; }, J, M);
+    for (int j = 0; j < 15; ++j) {
+      for (int i = 0; i < 9; ++i) Mt[j][i] = M[i][j];
+    }
+    times_delta_rows<W>([&](int c) { return Mt[c]; }, J, top);
+    for (int j = 0; j < 9; ++j) {
+      for (int i = 0; i <= j; ++i) P.column[j][i] = P.column[i][j] = top[j][i];
+      for (int i = 9; i < 15; ++i) P.column[j][i] = P.column[i][j] = M[j][i];
+    }
+    imu::add_sample_noise(P, in.noise, J, true);
+  }
+  Eigen::Map<imu::Vector9>{delta_out} = delta;
+  Eigen::Map<imu::Matrix9x6>{bias_jacobian} = H;
+  for (int j = 0; j < 15; ++j) {
+    for (int i = 0; i < 15; ++i) covariance[15 * j + i] = P.column[j][i];
+  }
+  *delta_t = t;
+}
+
 // `lanes`: triangularise by padded_triangularise on vectors of that many
 // doubles (4 where they are one AVX register, 8 one AVX-512 register), or
 // 0 by Eigen's code: with SSE2 (two registers for four, emulated) the
@@ -326,7 +456,10 @@ CobspDenseKernels kernel_table(const char* name, int lanes) {
                                         : &triangularise_impl,
                            &gram_impl,
                            &schur_complement_impl,
-                           &spd_inverse_impl};
+                           &spd_inverse_impl,
+                           lanes == 8   ? &padded_preintegrate<8>
+                           : lanes == 4 ? &padded_preintegrate<4>
+                                        : &preintegrate_impl};
 }
 
 }  // namespace

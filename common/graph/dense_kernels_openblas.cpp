@@ -293,9 +293,11 @@ const CobspDenseKernels* openblas_dense_kernels(std::string* why) {
   const OpenBlas& b = blas();
   if (why != nullptr) *why = b.why;
   if (!b.why.empty()) return nullptr;
-  static const CobspDenseKernels table{b.label.c_str(),   &projected_inverse, &prior_block_inverse,
-                                       &multiply,         &triangularise,     &gram,
-                                       &schur_complement, &spd_inverse};
+  // No BLAS routine pre-integrates: the baseline's.
+  static const CobspDenseKernels table{
+      b.label.c_str(),   &projected_inverse, &prior_block_inverse,
+      &multiply,         &triangularise,     &gram,
+      &schur_complement, &spd_inverse,       baseline_dense_kernels().preintegrate};
   return &table;
 }
 

@@ -222,15 +222,13 @@ Result<FutureFactors> future_factors(
       const auto i = static_cast<std::uint64_t>(k0) + k - 1, j = i + 1;
       const Key xi = Key::nav_state(r, i), xj = Key::nav_state(r, j);
       const Key ci = Key::calibration(r, i), cj = Key::calibration(r, j);
-      imu::PreintegratedImu pim(o.imu, calibration, imu::PreintegratedImu::Covariance::kCombined);
       const auto where = [&] {
         return "candidate path of robot " + std::to_string(r) + ", keyframe " + std::to_string(j);
       };
-      for (const auto& s : path->keyframes[k].imu) {
-        if (Status integrated = pim.integrate(s.head<3>(), s.segment<3>(3), s(6)); !integrated) {
-          return integrated.with_context(where());
-        }
-      }
+      // By the dispatched kernels: a candidate's thousands of samples a
+      // decision.
+      const imu::PreintegratedImu pim =
+          graph::preintegrated(graph::dense_kernels(), o.imu, calibration, path->keyframes[k].imu);
       auto imu_factor = graph::CombinedImuFactor::create(xi, xj, ci, cj, pim);
       if (!imu_factor) return imu_factor.status().with_context(where());
       out.factors.push_back(std::move(*imu_factor));

@@ -10,6 +10,7 @@
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 #include <Eigen/LU>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -19,6 +20,7 @@
 #include <vector>
 
 #include "graph/sparse_cholesky.hpp"
+#include "imu/preintegrated_imu.hpp"
 
 namespace cobsp::graph {
 namespace {
@@ -129,7 +131,7 @@ TEST(DenseKernels, AModuleOfAnotherTableIsNotLoaded) {
     SCOPED_TRACE(isa);
     std::string why;
     EXPECT_EQ(load_kernel_module(COBSP_TEST_STALE_MODULE, isa, &why), nullptr);
-    EXPECT_NE(why.find("has no cobsp_dense_kernels_" + isa + "_v4"), std::string::npos) << why;
+    EXPECT_NE(why.find("has no cobsp_dense_kernels_" + isa + "_v5"), std::string::npos) << why;
     EXPECT_NE(why.find(COBSP_TEST_STALE_MODULE), std::string::npos) << why;
     why.clear();
     EXPECT_EQ(load_kernel_module("/nonexistent/libcobsp_dense_" + isa + ".so", isa, &why), nullptr);
@@ -138,7 +140,7 @@ TEST(DenseKernels, AModuleOfAnotherTableIsNotLoaded) {
   std::string why;
   EXPECT_EQ(load_kernel_module(COBSP_TEST_AVX2_MODULE, "avx512", &why), nullptr)
       << "the AVX2 module is not taken for the AVX-512 one";
-  EXPECT_NE(why.find("has no cobsp_dense_kernels_avx512_v4"), std::string::npos) << why;
+  EXPECT_NE(why.find("has no cobsp_dense_kernels_avx512_v5"), std::string::npos) << why;
   if (cpu_has_avx2()) {
     const CobspDenseKernels* real = load_kernel_module(COBSP_TEST_AVX2_MODULE, "avx2", &why);
     ASSERT_NE(real, nullptr) << why;
@@ -148,6 +150,52 @@ TEST(DenseKernels, AModuleOfAnotherTableIsNotLoaded) {
     const CobspDenseKernels* real = load_kernel_module(COBSP_TEST_AVX512_MODULE, "avx512", &why);
     ASSERT_NE(real, nullptr) << why;
     EXPECT_STREQ(real->name, "avx512");
+  }
+}
+
+// A keyframe's IMU samples (a turning, accelerating flight; a calibration
+// far from zero) pre-integrated by each table against
+// PreintegratedImu::integrate on each: the baseline's bit for bit (the same
+// code), the others to rounding (FMA; the covariance by vectors down its
+// columns): the delta, its bias Jacobian and the combined covariance within
+// 1e-12 of their norms, the covariance symmetric to rounding (the gyro
+// noise's (qg C) C^T is not exactly).
+TEST(DenseKernels, EveryTablePreintegratesAsPreintegratedImu) {
+  imu::ImuNoise noise;
+  noise.accel_cov = 4e-4;
+  noise.gyro_cov = 3e-6;
+  noise.integration_cov = 1e-8;
+  noise.accel_bias_rw_cov = 1e-7;
+  noise.gyro_drift_rw_cov = 1e-9;
+  const geometry::ImuCalibration bias_hat{Eigen::Vector3d(1e-3, -2e-3, 5e-4),
+                                          Eigen::Vector3d(0.02, -0.01, 0.03)};
+  std::vector<Eigen::Matrix<double, 7, 1>> samples(40);
+  imu::PreintegratedImu reference(noise, bias_hat, imu::PreintegratedImu::Covariance::kCombined);
+  for (int k = 0; k < 40; ++k) {
+    auto& s = samples[static_cast<std::size_t>(k)];
+    s << 0.8 * std::sin(0.3 * k), 0.5 * std::cos(0.2 * k), 9.81 + 0.3 * std::sin(0.5 * k),
+        0.4 * std::sin(0.1 * k), -0.3, 0.6 * std::cos(0.15 * k), 0.005 + 1e-4 * (k % 3);
+    ASSERT_TRUE(reference.integrate(s.head<3>(), s.segment<3>(3), s(6)));
+  }
+  for (const CobspDenseKernels* k : available_dense_kernels()) {
+    SCOPED_TRACE(k->name);
+    const imu::PreintegratedImu made = preintegrated(*k, noise, bias_hat, samples);
+    ASSERT_TRUE(made.has_combined_covariance());
+    const imu::Vector9& delta = made.delta();
+    const imu::Matrix9x6& H = made.bias_jacobian();
+    const imu::Matrix15& P = made.combined_covariance();
+    EXPECT_EQ(made.delta_t(), reference.delta_t());
+    EXPECT_LT((P - P.transpose()).norm(), 1e-15 * P.norm());
+    if (k == &baseline_dense_kernels()) {
+      EXPECT_TRUE(delta == reference.delta());
+      EXPECT_TRUE(H == reference.bias_jacobian());
+      EXPECT_TRUE(P == reference.combined_covariance());
+      continue;
+    }
+    EXPECT_LT((delta - reference.delta()).norm(), 1e-12 * reference.delta().norm());
+    EXPECT_LT((H - reference.bias_jacobian()).norm(), 1e-12 * reference.bias_jacobian().norm());
+    EXPECT_LT((P - reference.combined_covariance()).norm(),
+              1e-12 * reference.combined_covariance().norm());
   }
 }
 
