@@ -96,6 +96,20 @@ Eigen::Matrix<double, 15, 30> whitened_imu_jacobian(const graph::CombinedImuFact
   return lin.J;
 }
 
+// A projection's whitened Jacobian at `values` in fixed size, columns in
+// key order [x (9), l (3)]: whitened_jacobian's (the same linearisation and
+// whitening), without its heap blocks (a summary whitens ~5 a keyframe).
+Eigen::Matrix<double, 2, 12> whitened_projection_jacobian(const graph::ProjectionFactor& f,
+                                                          const graph::Values& values) {
+  const std::vector<Key>& keys = f.keys();
+  const auto lin =
+      f.linearize(values.get<NavState>(keys[0]), values.get<graph::Point3>(keys[1]).p_W);
+  Eigen::Matrix<double, 2, 12> J;
+  J << lin.J_x, lin.J_l;
+  f.noise().whiten(J);
+  return J;
+}
+
 // Where each variable of a dense system starts, and its dimension.
 struct Layout {
   std::unordered_map<Key, std::pair<int, int>, graph::KeyHash> at;  // offset, dimension
@@ -558,8 +572,12 @@ Result<CandidateEvaluator::Summary> CandidateEvaluator::summarise(
   for (std::size_t k = 1; k <= K; ++k) {
     for (const graph::Factor* f : at[k]) {
       const auto* imu = dynamic_cast<const graph::CombinedImuFactor*>(f);
+      const auto* projection =
+          imu == nullptr ? dynamic_cast<const graph::ProjectionFactor*>(f) : nullptr;
       if (Status st = imu != nullptr ? add_rows(f, whitened_imu_jacobian(*imu, values))
-                                     : add_rows(f, graph::whitened_jacobian<double>(*f, values));
+                      : projection != nullptr
+                          ? add_rows(f, whitened_projection_jacobian(*projection, values))
+                          : add_rows(f, graph::whitened_jacobian<double>(*f, values));
           !st) {
         return st;
       }
