@@ -5,30 +5,11 @@
 #include <optional>
 
 #include "graph/dense_kernels.hpp"
+#include "graph/lower_inverse.hpp"
 
 namespace cobsp::graph {
 
 namespace {
-// X <- L^-1 for L lower triangular (its lower triangle read, X's strict
-// upper triangle zero), by forward substitution column by column, each
-// step an axpy down a column. Eigen's triangular solve with a matrix right
-// side takes its blocked GEMM path even at 15 x 15: most of a combined IMU
-// factor's construction, which the planner does ~6000 times a decision.
-template <int N>
-void invert_lower_small(const Eigen::Matrix<double, N, N>& L, Eigen::Matrix<double, N, N>& X) {
-  const Eigen::Index n = L.rows();
-  const Eigen::Matrix<double, N, 1> reciprocal = L.diagonal().cwiseInverse();
-  X.setZero(n, n);
-  for (Eigen::Index j = 0; j < n; ++j) {
-    X(j, j) = 1.0;
-    for (Eigen::Index k = j; k < n; ++k) {
-      const double x = X(k, j) * reciprocal(k);
-      X(k, j) = x;
-      for (Eigen::Index i = k + 1; i < n; ++i) X(i, j) -= L(i, k) * x;
-    }
-  }
-}
-
 // Sigma^-1 = R^T R with R upper triangular (unique with a positive
 // diagonal): R = U^-1 for Sigma = U U^T with U upper triangular, the
 // Cholesky factor of Sigma in reversed order (U = L reversed, so R = L^-1

@@ -1,7 +1,8 @@
 // The inverse of a Cholesky factor and the Gram matrix of a triangular one
 // by recursive halving (as LAPACK's trtri and lauum do), shared by
-// graph/dense_inverse.cpp and the dense kernel tables: internal linkage,
-// so the AVX2 module keeps its own copy.
+// graph/dense_inverse.cpp and the dense kernel tables, and a small
+// fixed-size factor's inverse by substitution (graph/factor.cpp's noise
+// models): internal linkage, so each module keeps its own copy.
 #pragma once
 
 #include <Eigen/Dense>
@@ -29,6 +30,26 @@ inline void invert_lower(Eigen::Ref<Eigen::MatrixXd> X) {
       X.bottomLeftCorner(n2, n1) * X.topLeftCorner(n1, n1).triangularView<Eigen::Lower>();
   X.bottomLeftCorner(n2, n1).noalias() =
       -(X.bottomRightCorner(n2, n2).triangularView<Eigen::Lower>() * T);
+}
+
+// X <- L^-1 for L lower triangular (its lower triangle read, X's strict
+// upper triangle zero), by forward substitution column by column, each
+// step an axpy down a column. Eigen's triangular solve with a matrix right
+// side takes its blocked GEMM path even at 15 x 15: most of a combined IMU
+// factor's construction, which the planner does ~6000 times a decision.
+template <int N>
+void invert_lower_small(const Eigen::Matrix<double, N, N>& L, Eigen::Matrix<double, N, N>& X) {
+  const Eigen::Index n = L.rows();
+  const Eigen::Matrix<double, N, 1> reciprocal = L.diagonal().cwiseInverse();
+  X.setZero(n, n);
+  for (Eigen::Index j = 0; j < n; ++j) {
+    X(j, j) = 1.0;
+    for (Eigen::Index k = j; k < n; ++k) {
+      const double x = X(k, j) * reciprocal(k);
+      X(k, j) = x;
+      for (Eigen::Index i = k + 1; i < n; ++i) X(i, j) -= L(i, k) * x;
+    }
+  }
 }
 
 // The lower triangle of A <- X^T X, X lower triangular (its lower triangle
